@@ -1,0 +1,11 @@
+pub mod bench;
+pub mod demo;
+pub mod entities;
+pub mod eval;
+pub mod features;
+pub mod kb;
+pub mod learn;
+pub mod locate;
+pub mod matching;
+pub mod recognize;
+pub mod rectify;

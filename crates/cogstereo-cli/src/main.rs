@@ -1,0 +1,73 @@
+//! `cogstereo`: object-level stereovision that learns. One subcommand per job; each lives in
+//! `commands/<name>.rs`. Errors print as one readable line and exit non-zero.
+
+mod commands;
+mod output;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "cogstereo",
+    version,
+    about = "Object-level stereovision that learns (Xie, Lai & Fang 2023)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print the feature vector of each image, one JSON line per image.
+    Features(commands::features::Args),
+    /// Learn one training session of an entity from sample images.
+    Learn(commands::learn::Args),
+    /// List the entities of a knowledge base and their nodes.
+    Entities(commands::entities::Args),
+    /// Recognise learnt entities in images.
+    Recognize(commands::recognize::Args),
+    /// Match left windows in the right image along the epipolar line.
+    Match(commands::matching::Args),
+    /// The full pipeline: recognise in the left image, match in the right, locate in 3D.
+    Locate(commands::locate::Args),
+    /// Learn, recognise, match and locate on a synthetic scene, with no arguments and no data.
+    Demo(commands::demo::Args),
+    /// Measure matching and recognition on real data against baselines.
+    #[command(subcommand)]
+    Eval(commands::eval::EvalCommand),
+    /// Inspect and edit a knowledge base.
+    #[command(subcommand)]
+    Kb(commands::kb::KbCommand),
+    /// Undistort and rectify a stereo pair from its calibration.
+    Rectify(commands::rectify::Args),
+    /// Time each stage of the pipeline on a dataset.
+    Bench(commands::bench::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Features(a) => commands::features::run(a),
+        Command::Learn(a) => commands::learn::run(a),
+        Command::Entities(a) => commands::entities::run(a),
+        Command::Recognize(a) => commands::recognize::run(a),
+        Command::Match(a) => commands::matching::run(a),
+        Command::Locate(a) => commands::locate::run(a),
+        Command::Demo(a) => commands::demo::run(a),
+        Command::Eval(a) => commands::eval::run(a),
+        Command::Kb(a) => commands::kb::run(a),
+        Command::Rectify(a) => commands::rectify::run(a),
+        Command::Bench(a) => commands::bench::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            // One readable line: the chain of causes joined.
+            let msg: Vec<String> = e.chain().map(|c| c.to_string()).collect();
+            eprintln!("error: {}", msg.join(": "));
+            ExitCode::FAILURE
+        }
+    }
+}

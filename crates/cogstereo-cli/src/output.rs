@@ -1,0 +1,9 @@
+//! Printing helpers shared by the subcommands.
+
+use serde::Serialize;
+
+/// Prints one JSON value on one line.
+pub fn json_line<T: Serialize>(value: &T) -> anyhow::Result<()> {
+    println!("{}", serde_json::to_string(value)?);
+    Ok(())
+}

@@ -1,0 +1,1 @@
+//! The knowledge base: learnt entities in SQLite.

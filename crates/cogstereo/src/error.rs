@@ -1,0 +1,61 @@
+//! The one error type of the core library.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in the core library. Each variant names the input and the problem.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error("cannot read image {path}: {reason}")]
+    ImageRead { path: PathBuf, reason: String },
+
+    #[error("cannot write image {path}: {reason}")]
+    ImageWrite { path: PathBuf, reason: String },
+
+    #[error("images differ in size: left is {left_width}x{left_height}, right is {right_width}x{right_height}")]
+    SizeMismatch {
+        left_width: usize,
+        left_height: usize,
+        right_width: usize,
+        right_height: usize,
+    },
+
+    #[error("window {rect} lies outside the {width}x{height} image")]
+    WindowOutside {
+        rect: crate::types::Rect,
+        width: usize,
+        height: usize,
+    },
+
+    #[error("empty window {0}: width and height must be at least 1")]
+    EmptyWindow(crate::types::Rect),
+
+    #[error("empty training session for label '{0}': give at least one sample")]
+    EmptySession(String),
+
+    #[error("feature vector has a non-finite value (NaN or infinite) at index {index}")]
+    NonFiniteFeature { index: usize },
+
+    #[error("feature vector has length {found}, expected {expected}")]
+    FeatureLength { expected: usize, found: usize },
+
+    #[error("incompatible feature configuration: {found} given, but the knowledge was learnt with {expected}")]
+    IncompatibleConfig { expected: String, found: String },
+
+    #[error("unknown label '{0}'")]
+    UnknownLabel(String),
+
+    #[error("cannot parse calibration {path}: {reason}")]
+    Calibration { path: PathBuf, reason: String },
+
+    #[error("cannot read {path}: {reason}")]
+    Io { path: PathBuf, reason: String },
+
+    #[error("invalid parameter {name}: {reason}")]
+    InvalidParameter { name: &'static str, reason: String },
+
+    #[error("degenerate geometry: {0}")]
+    Degenerate(String),
+}
+
+/// Result with the core library's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;

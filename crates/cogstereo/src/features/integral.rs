@@ -1,0 +1,225 @@
+//! The fast path for windows at native resolution: summed-area tables of I, I^2, I*x, I*x^2,
+//! I*y and I*y^2 for each of the six time-domain matrices of a whole image.
+//!
+//! The filters run once on the whole image (reflect-101 at the image border only); the time-domain
+//! features of any axis-aligned window then cost O(1). The moments about the window's origin follow
+//! from the global ones: with u = x - x0, `sum I u = sum I x - x0 sum I` and
+//! `sum I u^2 = sum I x^2 - 2 x0 sum I x + x0^2 sum I`. Scanning along an epipolar line uses this path.
+
+use super::spatial::time_matrices;
+use super::stats::Moments;
+use super::{DOMAIN_LEN, MATRICES_PER_DOMAIN, STATS_PER_MATRIX};
+use crate::image::ColorImage;
+use crate::{Error, Rect, Result};
+use std::ops::Range;
+
+/// Sums kept per matrix and cell: I, I^2, I*x, I*x^2, I*y, I*y^2.
+const SUMS: usize = 6;
+/// Values per table cell: every sum of every matrix, interleaved so that a window reads four
+/// contiguous runs.
+const CELL: usize = SUMS * MATRICES_PER_DOMAIN;
+
+/// Summed-area tables of the six time-domain matrices of one image, over a band of rows.
+#[derive(Debug, Clone)]
+pub struct TimeIntegrals {
+    width: usize,
+    height: usize,
+    band: Range<usize>,
+    data: Vec<f64>,
+}
+
+impl TimeIntegrals {
+    /// Tables over the whole image.
+    pub fn new(img: &ColorImage) -> Self {
+        Self::with_band(img, 0..img.height())
+    }
+
+    /// Tables over rows `band` only: windows must then lie inside the band. The filters still see
+    /// the whole image, so results equal those of [`TimeIntegrals::new`].
+    pub fn with_band(img: &ColorImage, band: Range<usize>) -> Self {
+        let (w, h) = (img.width(), img.height());
+        let band = band.start.min(h)..band.end.min(h).max(band.start.min(h));
+        let mats = time_matrices(img);
+        let stride = (w + 1) * CELL;
+        let rows = band.len();
+        let mut data = vec![0.0f64; (rows + 1) * stride];
+        let mut row_acc = vec![0.0f64; CELL];
+        for (by, y) in band.clone().enumerate() {
+            row_acc.iter_mut().for_each(|v| *v = 0.0);
+            let yf = y as f64;
+            let (prev, cur) = data.split_at_mut((by + 1) * stride);
+            let prev = &prev[by * stride..];
+            let cur = &mut cur[..stride];
+            for x in 0..w {
+                let xf = x as f64;
+                for (m, mat) in mats.iter().enumerate() {
+                    let i = f64::from(mat[y * w + x]);
+                    let acc = &mut row_acc[m * SUMS..(m + 1) * SUMS];
+                    acc[0] += i;
+                    acc[1] += i * i;
+                    acc[2] += i * xf;
+                    acc[3] += i * xf * xf;
+                    acc[4] += i * yf;
+                    acc[5] += i * yf * yf;
+                }
+                let base = (x + 1) * CELL;
+                for k in 0..CELL {
+                    cur[base + k] = prev[base + k] + row_acc[k];
+                }
+            }
+        }
+        Self {
+            width: w,
+            height: h,
+            band,
+            data,
+        }
+    }
+
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// The rows the tables cover.
+    pub fn band(&self) -> Range<usize> {
+        self.band.clone()
+    }
+
+    /// Raw window sums of the six matrices, in window coordinates (u = x - rect.x, v = y - rect.y).
+    pub fn window_moments(&self, rect: Rect) -> Result<[Moments; MATRICES_PER_DOMAIN]> {
+        rect.check_inside(self.width, self.height)?;
+        if rect.y < self.band.start || rect.bottom() > self.band.end {
+            return Err(Error::InvalidParameter {
+                name: "window",
+                reason: format!(
+                    "{rect} leaves the rows {}..{} that the summed-area tables cover",
+                    self.band.start, self.band.end
+                ),
+            });
+        }
+        let stride = (self.width + 1) * CELL;
+        let (r0, r1) = (
+            (rect.y - self.band.start) * stride,
+            (rect.bottom() - self.band.start) * stride,
+        );
+        let (c0, c1) = (rect.x * CELL, rect.right() * CELL);
+        let d = &self.data;
+        let n = rect.area() as f64;
+        let (x0, y0) = (rect.x as f64, rect.y as f64);
+        Ok(std::array::from_fn(|m| {
+            let sum = |k: usize| {
+                let o = m * SUMS + k;
+                d[r1 + c1 + o] - d[r0 + c1 + o] - d[r1 + c0 + o] + d[r0 + c0 + o]
+            };
+            let (s, s2, sx, sxx, sy, syy) = (sum(0), sum(1), sum(2), sum(3), sum(4), sum(5));
+            Moments {
+                n,
+                s,
+                s2,
+                su: sx - x0 * s,
+                suu: sxx - 2.0 * x0 * sx + x0 * x0 * s,
+                sv: sy - y0 * s,
+                svv: syy - 2.0 * y0 * sy + y0 * y0 * s,
+            }
+        }))
+    }
+
+    /// F1..F24 of a window at native resolution, filters taken on the whole image.
+    pub fn window_features(&self, rect: Rect) -> Result<[f64; DOMAIN_LEN]> {
+        let moments = self.window_moments(rect)?;
+        let mut out = [0.0; DOMAIN_LEN];
+        for (m, mo) in moments.iter().enumerate() {
+            out[m * STATS_PER_MATRIX..(m + 1) * STATS_PER_MATRIX]
+                .copy_from_slice(&mo.stats().to_array());
+        }
+        Ok(out)
+    }
+}
+
+/// The direct computation the fast path must equal: Eq. 7-10 over `rect` of the whole-image
+/// matrices. Slow; used by tests and as the reference in benchmarks.
+pub fn window_features_direct(img: &ColorImage, rect: Rect) -> Result<[f64; DOMAIN_LEN]> {
+    rect.check_inside(img.width(), img.height())?;
+    let mats = time_matrices(img);
+    let w = img.width();
+    let mut out = [0.0; DOMAIN_LEN];
+    for (m, mat) in mats.iter().enumerate() {
+        let window: Vec<f32> = (rect.y..rect.bottom())
+            .flat_map(|y| mat[y * w + rect.x..y * w + rect.right()].iter().copied())
+            .collect();
+        let s = super::spatial::time_stats(&window, rect.w, rect.h).to_array();
+        out[m * STATS_PER_MATRIX..(m + 1) * STATS_PER_MATRIX].copy_from_slice(&s);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn noise_image(w: usize, h: usize, seed: u64) -> ColorImage {
+        let mut state = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 33) % 256) as f32
+        };
+        let planes = std::array::from_fn(|_| (0..w * h).map(|_| next()).collect());
+        ColorImage::from_planes(w, h, planes).unwrap()
+    }
+
+    fn rel_err(a: f64, b: f64) -> f64 {
+        (a - b).abs() / a.abs().max(b.abs()).max(1.0)
+    }
+
+    #[test]
+    fn fast_path_equals_direct_on_a_fixed_window() {
+        let img = noise_image(53, 37, 7);
+        let sat = TimeIntegrals::new(&img);
+        let r = Rect::new(11, 5, 23, 19);
+        let fast = sat.window_features(r).unwrap();
+        let direct = window_features_direct(&img, r).unwrap();
+        for (a, b) in fast.iter().zip(&direct) {
+            assert!(rel_err(*a, *b) < 1e-6, "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn band_gives_the_same_features_and_rejects_windows_outside_it() {
+        let img = noise_image(40, 30, 3);
+        let full = TimeIntegrals::new(&img);
+        let band = TimeIntegrals::with_band(&img, 8..20);
+        let r = Rect::new(4, 9, 17, 10);
+        let (a, b) = (
+            full.window_features(r).unwrap(),
+            band.window_features(r).unwrap(),
+        );
+        for (x, y) in a.iter().zip(&b) {
+            assert!(rel_err(*x, *y) < 1e-9, "{x} vs {y}");
+        }
+        assert!(band.window_features(Rect::new(0, 0, 5, 5)).is_err());
+        assert!(full.window_features(Rect::new(30, 0, 11, 5)).is_err());
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+        #[test]
+        fn fast_path_equals_direct(seed in 0u64..1000, x in 0usize..30, y in 0usize..20, w in 1usize..30, h in 1usize..20) {
+            let img = noise_image(61, 41, seed);
+            let r = Rect::new(x, y, w, h);
+            let fast = TimeIntegrals::new(&img).window_features(r).unwrap();
+            let direct = window_features_direct(&img, r).unwrap();
+            for (a, b) in fast.iter().zip(&direct) {
+                prop_assert!(rel_err(*a, *b) < 1e-6, "{} vs {}", a, b);
+            }
+        }
+    }
+}

@@ -1,0 +1,216 @@
+//! Hybrid feature extraction: time-domain ([`spatial`], Eq. 2-11) and frequency-domain
+//! ([`frequency`], Eq. 12-14) statistics of an image sample.
+//!
+//! A feature vector is, in this order (the core pipeline issue fixes it):
+//! - F1..F24: `[R0, G0, B0, R1, G1, B1] x [mean, std, sigma_u, sigma_v]`;
+//! - F25..F48: `[|A_R|, |A_G|, |A_B|, |B_R|, |B_G|, |B_B|] x [mean, std, sigma_wu, sigma_wv]`.
+
+pub mod frequency;
+pub mod integral;
+pub mod spatial;
+pub mod stats;
+
+use crate::image::ColorImage;
+use crate::sampling::{resize, SampleSize};
+use crate::{Error, Rect, Result};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// Statistics per matrix: `[mean, std, sigma_u, sigma_v]` (Eq. 11).
+pub const STATS_PER_MATRIX: usize = 4;
+/// Matrices per domain: three channels, two kinds each.
+pub const MATRICES_PER_DOMAIN: usize = 6;
+/// Values per domain (24).
+pub const DOMAIN_LEN: usize = STATS_PER_MATRIX * MATRICES_PER_DOMAIN;
+
+/// Which feature space a vector lives in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Domain {
+    /// F1..F24 (section 6).
+    Time,
+    /// F25..F48 (section 7).
+    Frequency,
+    /// Time then frequency, 48 values.
+    #[default]
+    Hybrid,
+}
+
+impl Domain {
+    /// Length of a vector of this domain.
+    pub const fn len(self) -> usize {
+        match self {
+            Domain::Time | Domain::Frequency => DOMAIN_LEN,
+            Domain::Hybrid => 2 * DOMAIN_LEN,
+        }
+    }
+
+    pub const fn has_time(self) -> bool {
+        matches!(self, Domain::Time | Domain::Hybrid)
+    }
+
+    pub const fn has_frequency(self) -> bool {
+        matches!(self, Domain::Frequency | Domain::Hybrid)
+    }
+
+    pub const fn name(self) -> &'static str {
+        match self {
+            Domain::Time => "time",
+            Domain::Frequency => "frequency",
+            Domain::Hybrid => "hybrid",
+        }
+    }
+}
+
+impl fmt::Display for Domain {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Domain {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "time" => Ok(Domain::Time),
+            "frequency" => Ok(Domain::Frequency),
+            "hybrid" => Ok(Domain::Hybrid),
+            _ => Err(format!(
+                "unknown domain '{s}': expected time, frequency or hybrid"
+            )),
+        }
+    }
+}
+
+/// The standard sample size the paper leaves open (note 6). 32 x 32 measured as good as 16 and
+/// better than 64 in the prototype.
+pub const DEFAULT_SAMPLE_SIZE: SampleSize = SampleSize { u: 32, v: 32 };
+
+/// How a feature vector is computed from a sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct FeatureConfig {
+    pub domain: Domain,
+    /// The standard U x V every sample is resized to before features are taken (section 5);
+    /// `None` takes the features at the sample's own size.
+    pub size: Option<SampleSize>,
+}
+
+impl Default for FeatureConfig {
+    fn default() -> Self {
+        Self {
+            domain: Domain::Hybrid,
+            size: Some(DEFAULT_SAMPLE_SIZE),
+        }
+    }
+}
+
+impl fmt::Display for FeatureConfig {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.size {
+            Some(s) => write!(f, "{} features at {}x{}", self.domain, s.u, s.v),
+            None => write!(f, "{} features at native size", self.domain),
+        }
+    }
+}
+
+/// A feature vector F_j. Every value is finite (checked on construction from outside data).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(transparent)]
+pub struct FeatureVector(pub Vec<f64>);
+
+impl FeatureVector {
+    /// Wraps values, rejecting NaN and infinities.
+    pub fn new(values: Vec<f64>) -> Result<Self> {
+        if let Some(index) = values.iter().position(|v| !v.is_finite()) {
+            return Err(Error::NonFiniteFeature { index });
+        }
+        Ok(Self(values))
+    }
+
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+
+    pub fn as_slice(&self) -> &[f64] {
+        &self.0
+    }
+
+    /// Squared Euclidean distance, the quadratic form of Eq. 17 and 18.
+    pub fn distance_sq(&self, other: &FeatureVector) -> f64 {
+        self.0
+            .iter()
+            .zip(&other.0)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum()
+    }
+
+    /// Cosine similarity, Eq. 20. Zero vectors give 0.
+    pub fn cosine(&self, other: &FeatureVector) -> f64 {
+        cosine(&self.0, &other.0)
+    }
+
+    /// Errors unless the length is `expected`.
+    pub fn check_len(&self, expected: usize) -> Result<()> {
+        if self.len() != expected {
+            return Err(Error::FeatureLength {
+                expected,
+                found: self.len(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Cosine similarity of two slices (Eq. 20); 0 when either is the zero vector.
+pub fn cosine(a: &[f64], b: &[f64]) -> f64 {
+    let (mut ab, mut aa, mut bb) = (0.0, 0.0, 0.0);
+    for (x, y) in a.iter().zip(b) {
+        ab += x * y;
+        aa += x * x;
+        bb += y * y;
+    }
+    if aa <= 0.0 || bb <= 0.0 {
+        0.0
+    } else {
+        ab / (aa.sqrt() * bb.sqrt())
+    }
+}
+
+/// Features of a whole image (taken as one sample), resized first when the config asks.
+pub fn extract(img: &ColorImage, config: &FeatureConfig) -> Result<FeatureVector> {
+    match config.size {
+        Some(size) if size.u != img.width() || size.v != img.height() => {
+            extract_native(&resize(img, img.rect(), size)?, config.domain)
+        }
+        _ => extract_native(img, config.domain),
+    }
+}
+
+/// Features of the sample `rect` of `img`: cropped, resized to the standard size, then extracted.
+pub fn extract_sample(
+    img: &ColorImage,
+    rect: Rect,
+    config: &FeatureConfig,
+) -> Result<FeatureVector> {
+    rect.check_inside(img.width(), img.height())?;
+    match config.size {
+        Some(size) => extract_native(&resize(img, rect, size)?, config.domain),
+        None => extract_native(&img.crop(rect)?, config.domain),
+    }
+}
+
+/// Features of `img` at its own size: filters and DFT on the sample itself.
+pub fn extract_native(img: &ColorImage, domain: Domain) -> Result<FeatureVector> {
+    let mut out = Vec::with_capacity(domain.len());
+    if domain.has_time() {
+        out.extend_from_slice(&spatial::time_features(img));
+    }
+    if domain.has_frequency() {
+        out.extend_from_slice(&frequency::frequency_features(img));
+    }
+    FeatureVector::new(out)
+}

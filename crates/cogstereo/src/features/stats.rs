@@ -1,0 +1,147 @@
+//! The four statistics of Eq. 7-10 on one matrix, shared by both domains.
+
+use serde::{Deserialize, Serialize};
+
+/// `[mean, std, sigma_u, sigma_v]` of one matrix (Eq. 11).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct MatrixStats {
+    /// Eq. 7.
+    pub mean: f64,
+    /// Eq. 8, population standard deviation.
+    pub std: f64,
+    /// Eq. 9: intensity-weighted spread of the column coordinate about the weighted centroid.
+    pub sigma_u: f64,
+    /// Eq. 10: the same for the row coordinate.
+    pub sigma_v: f64,
+}
+
+impl MatrixStats {
+    pub fn to_array(self) -> [f64; 4] {
+        [self.mean, self.std, self.sigma_u, self.sigma_v]
+    }
+}
+
+/// Raw sums of a matrix over a window: count and the sums of I, I^2, I*u, I*u^2, I*v, I*v^2,
+/// with (u, v) the coordinates used for the spreads. Eq. 7-10 follow from these alone, which is
+/// what lets summed-area tables compute them in O(1) (see [`super::integral`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Moments {
+    pub n: f64,
+    pub s: f64,
+    pub s2: f64,
+    pub su: f64,
+    pub suu: f64,
+    pub sv: f64,
+    pub svv: f64,
+}
+
+impl Moments {
+    /// Accumulates one value at coordinates (u, v).
+    #[inline]
+    pub fn add(&mut self, value: f64, u: f64, v: f64) {
+        self.n += 1.0;
+        self.s += value;
+        self.s2 += value * value;
+        self.su += value * u;
+        self.suu += value * u * u;
+        self.sv += value * v;
+        self.svv += value * v * v;
+    }
+
+    /// Eq. 7-10. A matrix that sums to zero has no centroid: its spreads are 0, never NaN.
+    pub fn stats(&self) -> MatrixStats {
+        if self.n <= 0.0 {
+            return MatrixStats::default();
+        }
+        let mean = self.s / self.n;
+        let std = (self.s2 / self.n - mean * mean).max(0.0).sqrt();
+        let (sigma_u, sigma_v) = if self.s.abs() > f64::EPSILON * self.s2.sqrt().max(1.0) {
+            let uc = self.su / self.s;
+            let vc = self.sv / self.s;
+            // sum I (u - uc)^2 = sum I u^2 - uc^2 sum I; clamp tiny negatives from rounding.
+            let su2 = (self.suu / self.s - uc * uc).max(0.0);
+            let sv2 = (self.svv / self.s - vc * vc).max(0.0);
+            (su2.sqrt(), sv2.sqrt())
+        } else {
+            (0.0, 0.0)
+        };
+        MatrixStats {
+            mean,
+            std,
+            sigma_u,
+            sigma_v,
+        }
+    }
+}
+
+/// Statistics of a row-major `width` x `height` matrix of non-negative values, with column and row
+/// coordinates given by `coord_u(col)` and `coord_v(row)`.
+pub fn matrix_stats<T: Copy + Into<f64>>(
+    values: &[T],
+    width: usize,
+    height: usize,
+    coord_u: impl Fn(usize) -> f64,
+    coord_v: impl Fn(usize) -> f64,
+) -> MatrixStats {
+    let us: Vec<f64> = (0..width).map(coord_u).collect();
+    let mut m = Moments::default();
+    for row in 0..height {
+        let v = coord_v(row);
+        // Sums per row first: fewer multiplications and better rounding.
+        let mut r = Moments::default();
+        for (x, &val) in values[row * width..(row + 1) * width].iter().enumerate() {
+            let val: f64 = val.into();
+            r.n += 1.0;
+            r.s += val;
+            r.s2 += val * val;
+            r.su += val * us[x];
+            r.suu += val * us[x] * us[x];
+        }
+        m.n += r.n;
+        m.s += r.s;
+        m.s2 += r.s2;
+        m.su += r.su;
+        m.suu += r.suu;
+        m.sv += r.s * v;
+        m.svv += r.s * v * v;
+    }
+    m.stats()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn constant_matrix_has_zero_std_and_uniform_spread() {
+        let n = 7;
+        let values = vec![3.0f32; n * n];
+        let s = matrix_stats(&values, n, n, |u| u as f64, |v| v as f64);
+        assert!((s.mean - 3.0).abs() < 1e-12);
+        assert!(s.std.abs() < 1e-12);
+        // Spread of a uniform distribution over 0..n-1: sqrt((n^2 - 1) / 12).
+        let expected = (((n * n - 1) as f64) / 12.0).sqrt();
+        assert!((s.sigma_u - expected).abs() < 1e-12);
+        assert!((s.sigma_v - expected).abs() < 1e-12);
+    }
+
+    #[test]
+    fn zero_matrix_gives_zero_spreads_not_nan() {
+        let s = matrix_stats(&[0.0f32; 16], 4, 4, |u| u as f64, |v| v as f64);
+        assert_eq!(s.to_array(), [0.0; 4]);
+    }
+
+    #[test]
+    fn hand_computed_two_by_two() {
+        // [[0, 1], [2, 3]]: mean 1.5, std sqrt(1.25); uc = (1 + 3)/6, vc = (2 + 3)/6.
+        let s = matrix_stats(&[0.0f32, 1.0, 2.0, 3.0], 2, 2, |u| u as f64, |v| v as f64);
+        assert!((s.mean - 1.5).abs() < 1e-12);
+        assert!((s.std - 1.25f64.sqrt()).abs() < 1e-12);
+        let uc = 4.0 / 6.0;
+        let su = ((1.0 + 3.0) / 6.0 - uc * uc as f64).sqrt();
+        assert!((s.sigma_u - su).abs() < 1e-12);
+        let vc = 5.0 / 6.0;
+        let sv = ((2.0 + 3.0) / 6.0 - vc * vc as f64).sqrt();
+        assert!((s.sigma_v - sv).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,1 @@
+//! Forward and inverse template matching (section 10, Eq. 20-21).

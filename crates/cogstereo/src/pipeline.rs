@@ -1,0 +1,1 @@
+//! The pipeline: the stages put together, with named presets.

@@ -1,0 +1,297 @@
+//! Top-down image sampling (section 5, Eq. 1).
+//!
+//! For k = 1..K, every ordered factorisation `dv x dh = k` divides the image into a grid of dv rows
+//! and dh columns of cells with integer bounds `floor(i * W / dh)`: the cells of one grid partition
+//! the image exactly, with no gap and no overlap. Each cell is one image sample; before features
+//! are taken it is resized to a standard U x V (see [`resize`]).
+
+use crate::image::{ColorImage, CHANNELS};
+use crate::{Rect, Result};
+use serde::{Deserialize, Serialize};
+
+/// The paper's example finds its buoy at k = 28 (4 x 7); 28 is the default depth.
+pub const DEFAULT_MAX_K: usize = 28;
+
+/// A standard sample size U x V (columns x rows).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct SampleSize {
+    pub u: usize,
+    pub v: usize,
+}
+
+impl SampleSize {
+    pub const fn square(n: usize) -> Self {
+        Self { u: n, v: n }
+    }
+}
+
+/// A grid of `dv` rows by `dh` columns, `dv * dh = k`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(from = "[usize; 2]", into = "[usize; 2]")]
+pub struct Grid {
+    pub dv: usize,
+    pub dh: usize,
+}
+
+impl Grid {
+    pub const fn k(&self) -> usize {
+        self.dv * self.dh
+    }
+
+    /// The cell at `(row, col)` of this grid over a `width` x `height` area starting at (x0, y0).
+    pub fn cell_rect(&self, area: Rect, cell: Cell) -> Rect {
+        let x0 = area.x + cell.col * area.w / self.dh;
+        let x1 = area.x + (cell.col + 1) * area.w / self.dh;
+        let y0 = area.y + cell.row * area.h / self.dv;
+        let y1 = area.y + (cell.row + 1) * area.h / self.dv;
+        Rect::new(x0, y0, x1 - x0, y1 - y0)
+    }
+
+    /// Every cell of the grid over `area`, row by row.
+    pub fn cells(&self, area: Rect) -> impl Iterator<Item = (Cell, Rect)> + '_ {
+        (0..self.dv).flat_map(move |row| {
+            (0..self.dh).map(move |col| {
+                let cell = Cell { row, col };
+                (cell, self.cell_rect(area, cell))
+            })
+        })
+    }
+}
+
+impl From<[usize; 2]> for Grid {
+    fn from(a: [usize; 2]) -> Self {
+        Grid { dv: a[0], dh: a[1] }
+    }
+}
+
+impl From<Grid> for [usize; 2] {
+    fn from(g: Grid) -> Self {
+        [g.dv, g.dh]
+    }
+}
+
+/// The position of a cell in its grid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(from = "[usize; 2]", into = "[usize; 2]")]
+pub struct Cell {
+    pub row: usize,
+    pub col: usize,
+}
+
+impl From<[usize; 2]> for Cell {
+    fn from(a: [usize; 2]) -> Self {
+        Cell {
+            row: a[0],
+            col: a[1],
+        }
+    }
+}
+
+impl From<Cell> for [usize; 2] {
+    fn from(c: Cell) -> Self {
+        [c.row, c.col]
+    }
+}
+
+/// One image sample of S_k (Eq. 1): where it came from and its rectangle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Sample {
+    pub k: usize,
+    pub grid: Grid,
+    pub cell: Cell,
+    pub rect: Rect,
+}
+
+/// Parameters of the sampling stage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SamplingConfig {
+    /// The largest k; every k in 1..=max_k is sampled.
+    pub max_k: usize,
+}
+
+impl Default for SamplingConfig {
+    fn default() -> Self {
+        Self {
+            max_k: DEFAULT_MAX_K,
+        }
+    }
+}
+
+/// Every ordered factorisation `dv x dh = k`, in increasing dv: k = 4 gives 1x4, 2x2, 4x1.
+pub fn grids(k: usize) -> Vec<Grid> {
+    (1..=k)
+        .filter(|dv| k % dv == 0)
+        .map(|dv| Grid { dv, dh: k / dv })
+        .collect()
+}
+
+/// The samples of S_1 .. S_max_k over a `width` x `height` image. Grids with more columns than
+/// pixels (or rows than lines) would have empty cells and are skipped.
+pub fn top_down(width: usize, height: usize, config: &SamplingConfig) -> Vec<Sample> {
+    let area = Rect::new(0, 0, width, height);
+    let mut out = Vec::new();
+    for k in 1..=config.max_k {
+        for grid in grids(k) {
+            if grid.dh > width || grid.dv > height {
+                continue;
+            }
+            out.extend(grid.cells(area).map(|(cell, rect)| Sample {
+                k,
+                grid,
+                cell,
+                rect,
+            }));
+        }
+    }
+    out
+}
+
+/// Weights of one output index along one axis: `(first source index, weights)`.
+type Taps = Vec<(usize, Vec<f32>)>;
+
+/// Area averaging (OpenCV's INTER_AREA) for shrinking: each output pixel averages the source
+/// interval it covers, with fractional weights at the ends.
+fn area_taps(src: usize, dst: usize) -> Taps {
+    let scale = src as f64 / dst as f64;
+    (0..dst)
+        .map(|i| {
+            let (a, b) = (i as f64 * scale, (i + 1) as f64 * scale);
+            let first = a.floor() as usize;
+            let last = (b.ceil() as usize).min(src);
+            let w: Vec<f32> = (first..last)
+                .map(|j| ((b.min(j as f64 + 1.0) - a.max(j as f64)) / scale) as f32)
+                .collect();
+            (first, w)
+        })
+        .collect()
+}
+
+/// Bilinear interpolation (OpenCV's INTER_LINEAR, pixel centres at +0.5) for enlarging.
+fn linear_taps(src: usize, dst: usize) -> Taps {
+    let scale = src as f64 / dst as f64;
+    (0..dst)
+        .map(|i| {
+            let pos = ((i as f64 + 0.5) * scale - 0.5).clamp(0.0, (src - 1) as f64);
+            let first = (pos.floor() as usize).min(src.saturating_sub(2));
+            if src == 1 {
+                return (0, vec![1.0]);
+            }
+            let t = (pos - first as f64) as f32;
+            (first, vec![1.0 - t, t])
+        })
+        .collect()
+}
+
+fn taps(src: usize, dst: usize) -> Taps {
+    if dst < src {
+        area_taps(src, dst)
+    } else {
+        linear_taps(src, dst)
+    }
+}
+
+/// Crops `rect` out of `img` and resizes it to `size`: area averaging along an axis that shrinks,
+/// bilinear along one that grows (section 5's size normalisation).
+pub fn resize(img: &ColorImage, rect: Rect, size: SampleSize) -> Result<ColorImage> {
+    rect.check_inside(img.width(), img.height())?;
+    if size.u == 0 || size.v == 0 {
+        return Err(crate::Error::InvalidParameter {
+            name: "sample size",
+            reason: format!("{}x{} is empty", size.u, size.v),
+        });
+    }
+    let tx = taps(rect.w, size.u);
+    let ty = taps(rect.h, size.v);
+    let width = img.width();
+    let planes: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| {
+        let src = img.plane(c);
+        // Rows first: rect.h rows of size.u values.
+        let mut tmp = vec![0.0f32; rect.h * size.u];
+        for y in 0..rect.h {
+            let row = &src[(rect.y + y) * width + rect.x..(rect.y + y) * width + rect.right()];
+            for (o, (first, w)) in tx.iter().enumerate() {
+                tmp[y * size.u + o] = w
+                    .iter()
+                    .enumerate()
+                    .map(|(j, wj)| wj * row[first + j])
+                    .sum();
+            }
+        }
+        let mut out = vec![0.0f32; size.u * size.v];
+        for (o, (first, w)) in ty.iter().enumerate() {
+            let dst = &mut out[o * size.u..(o + 1) * size.u];
+            for (j, wj) in w.iter().enumerate() {
+                let srow = &tmp[(first + j) * size.u..(first + j + 1) * size.u];
+                for (d, s) in dst.iter_mut().zip(srow) {
+                    *d += wj * s;
+                }
+            }
+        }
+        out
+    });
+    ColorImage::from_planes(size.u, size.v, planes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn grids_are_every_ordered_factorisation() {
+        let g: Vec<[usize; 2]> = grids(4).into_iter().map(Into::into).collect();
+        assert_eq!(g, vec![[1, 4], [2, 2], [4, 1]]);
+        assert_eq!(grids(28).len(), 6);
+        assert_eq!(grids(1).len(), 1);
+    }
+
+    #[test]
+    fn sample_count_up_to_28() {
+        // sum over k of k * d(k): every grid of S_k has k cells.
+        let expected: usize = (1..=28).map(|k| k * grids(k).len()).sum();
+        assert_eq!(
+            top_down(741, 500, &SamplingConfig::default()).len(),
+            expected
+        );
+    }
+
+    proptest! {
+        #[test]
+        fn every_grid_partitions_the_image(w in 1usize..200, h in 1usize..200, k in 1usize..30) {
+            for grid in grids(k) {
+                if grid.dh > w || grid.dv > h { continue; }
+                let mut cover = vec![0u8; w * h];
+                for (_, r) in grid.cells(Rect::new(0, 0, w, h)) {
+                    prop_assert!(r.w > 0 && r.h > 0);
+                    for y in r.y..r.bottom() { for x in r.x..r.right() { cover[y * w + x] += 1; } }
+                }
+                prop_assert!(cover.iter().all(|&c| c == 1));
+            }
+        }
+
+        #[test]
+        fn resize_keeps_a_constant_image_constant(w in 1usize..60, h in 1usize..60, u in 1usize..40, v in 1usize..40) {
+            let img = ColorImage::filled(w, h, [7.0, 100.0, 255.0]);
+            let out = resize(&img, img.rect(), SampleSize { u, v }).unwrap();
+            for (c, val) in [7.0f32, 100.0, 255.0].iter().enumerate() {
+                prop_assert!(out.plane(c).iter().all(|x| (x - val).abs() < 1e-3));
+            }
+        }
+    }
+
+    #[test]
+    fn area_shrink_averages_blocks() {
+        let grey: Vec<f32> = vec![0.0, 2.0, 4.0, 6.0, 1.0, 3.0, 5.0, 7.0];
+        let img = ColorImage::from_grey(4, 2, grey).unwrap();
+        let out = resize(&img, img.rect(), SampleSize { u: 2, v: 1 }).unwrap();
+        assert_eq!(out.plane(0), &[1.5, 5.5]);
+    }
+
+    #[test]
+    fn bilinear_enlarge_interpolates() {
+        let img = ColorImage::from_grey(2, 1, vec![0.0, 4.0]).unwrap();
+        let out = resize(&img, img.rect(), SampleSize { u: 4, v: 1 }).unwrap();
+        // OpenCV INTER_LINEAR: centres at -0.25, 0.25, 0.75, 1.25 -> clamped 0, 1, 3, 4.
+        assert_eq!(out.plane(0), &[0.0, 1.0, 3.0, 4.0]);
+    }
+}

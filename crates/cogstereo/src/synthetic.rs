@@ -1,0 +1,1 @@
+//! Deterministic synthetic stereo scenes with exact ground truth.
