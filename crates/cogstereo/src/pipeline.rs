@@ -1,1 +1,136 @@
-//! The pipeline: the stages put together, with named presets.
+//! The pipeline: top-down sampling, features, recognition in the left image, matching in the
+//! right, and 3D location, with named presets.
+
+use crate::cognition::{CognitionConfig, Cognizer, PAPER_SIGMA_FLOOR};
+use crate::features::{Domain, FeatureConfig, DEFAULT_SAMPLE_SIZE};
+use crate::geometry::StereoRig;
+use crate::image::ColorImage;
+use crate::matching::{Match, MatchConfig, MatchMethod, Sigma0, StereoMatcher, PAPER_SIGMA0};
+use crate::recognition::{detect, Detection, RecognitionConfig, DEFAULT_P_MIN};
+use crate::sampling::SamplingConfig;
+use crate::{Error, Point3, Result};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// Every stage's parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct PipelineConfig {
+    pub sampling: SamplingConfig,
+    pub features: FeatureConfig,
+    pub cognition: CognitionConfig,
+    pub recognition: RecognitionConfig,
+    pub matching: MatchConfig,
+}
+
+/// Named configurations. `paper` is the paper-faithful one and must stay as it is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// Raw hybrid features at 32 x 32 (the paper gives no size; 32 measured as good as 16 and
+    /// better than 64), sigma0 = 10, p_min = 0.5, no sigma floor beyond avoiding a division by
+    /// zero, forward matching with time-domain features.
+    Paper,
+    /// The product's defaults.
+    #[default]
+    Default,
+}
+
+impl Preset {
+    pub const ALL: [Preset; 2] = [Preset::Paper, Preset::Default];
+
+    pub fn from_name(name: &str) -> Result<Self> {
+        Preset::ALL.into_iter().find(|p| p.name() == name).ok_or_else(|| Error::InvalidParameter {
+            name: "preset",
+            reason: format!("unknown preset '{name}': expected one of paper, default"),
+        })
+    }
+
+    pub const fn name(self) -> &'static str {
+        match self {
+            Preset::Paper => "paper",
+            Preset::Default => "default",
+        }
+    }
+
+    pub fn config(self) -> PipelineConfig {
+        match self {
+            Preset::Paper => PipelineConfig {
+                sampling: SamplingConfig::default(),
+                features: FeatureConfig { domain: Domain::Hybrid, size: Some(DEFAULT_SAMPLE_SIZE) },
+                cognition: CognitionConfig { sigma_floor: PAPER_SIGMA_FLOOR },
+                recognition: RecognitionConfig { p_min: DEFAULT_P_MIN, ..RecognitionConfig::default() },
+                matching: MatchConfig {
+                    method: MatchMethod::Forward,
+                    domain: Domain::Time,
+                    sigma0: Sigma0::Fixed(PAPER_SIGMA0),
+                    ..MatchConfig::default()
+                },
+            },
+            Preset::Default => PipelineConfig::default(),
+        }
+    }
+
+    pub fn features(self) -> FeatureConfig {
+        self.config().features
+    }
+
+    pub fn cognition(self) -> CognitionConfig {
+        self.config().cognition
+    }
+}
+
+impl fmt::Display for Preset {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// One entity found in the left image, matched in the right and placed in 3D.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Located {
+    pub detection: Detection,
+    #[serde(rename = "match")]
+    pub matched: Match,
+    /// The window centre in the left camera's frame; `None` without a calibration or when the
+    /// disparity gives no finite depth.
+    pub point: Option<Point3>,
+}
+
+/// The whole pipeline over one stereo pair: recognise every learnt entity in the left image
+/// (top-down sampling up to max_k), match each detection along its epipolar line, locate it.
+pub fn locate(
+    left: &ColorImage,
+    right: &ColorImage,
+    rig: Option<&StereoRig>,
+    cognizers: &[Cognizer],
+    config: &PipelineConfig,
+) -> Result<Vec<Located>> {
+    left.check_same_size(right)?;
+    let detections = detect(left, cognizers, &config.sampling, &config.recognition)?;
+    let matcher = StereoMatcher::new(left, right, rig, config.matching)?;
+    detections
+        .into_par_iter()
+        .map(|d| {
+            let matched = matcher.match_window(d.sample.rect, None)?;
+            let point = rig.and_then(|r| StereoMatcher::point(r, &matched).ok());
+            Ok(Located { detection: d, matched, point })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_by_name() {
+        assert_eq!(Preset::from_name("paper").unwrap(), Preset::Paper);
+        assert!(Preset::from_name("nope").unwrap_err().to_string().contains("nope"));
+        let p = Preset::Paper.config();
+        assert_eq!(p.matching.sigma0, Sigma0::Fixed(10.0));
+        assert_eq!(p.recognition.p_min, 0.5);
+        assert_eq!(p.features.size, Some(DEFAULT_SAMPLE_SIZE));
+        assert_eq!(p.features.domain, Domain::Hybrid);
+    }
+}

@@ -1,1 +1,0 @@
-//! Forward and inverse template matching (section 10, Eq. 20-21).

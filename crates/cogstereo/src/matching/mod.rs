@@ -1,0 +1,450 @@
+//! Forward and inverse template matching along the epipolar line (section 10, Eq. 20-21).
+//!
+//! For a rectified pair the epipolar line of a left window is the same rows of the right image
+//! (note 9); a window at disparity d sits at `x - d`. Candidate features are taken on the fly with
+//! the summed-area tables of [`crate::features::integral`] (time domain, native resolution) and, for
+//! the frequency domain, by resizing each candidate to a standard size before the DFT.
+
+pub mod zncc;
+
+use crate::features::integral::TimeIntegrals;
+use crate::features::{cosine, frequency, Domain, FeatureVector};
+use crate::geometry::StereoRig;
+use crate::image::ColorImage;
+use crate::recognition::Possibility;
+use crate::sampling::{resize, Grid, SampleSize};
+use crate::{Error, Point3, Rect, Result};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use zncc::GreyIntegral;
+
+/// The paper's sigma0 of Eq. 21. On a cosine distance in [0, 2] it makes every P >= 0.98 (note 1).
+pub const PAPER_SIGMA0: f64 = 10.0;
+/// A match is accepted when its possibility reaches this (section 10, step 9).
+pub const DEFAULT_ACCEPT: f64 = 0.5;
+/// Disparity range when neither the calibration nor the caller gives one.
+pub const DEFAULT_MAX_DISPARITY: usize = 64;
+/// Inverse matching splits each candidate into this many sub-samples per side (2 x 2).
+pub const DEFAULT_INVERSE_GRID: usize = 2;
+/// Frequency-domain features of scanned windows are taken at this size.
+pub const DEFAULT_FREQUENCY_SIZE: SampleSize = SampleSize { u: 32, v: 32 };
+/// Self-determined sigma0 from a scan: the median candidate sits this many sigma0 away, so that it
+/// gets P = exp(-AUTO_SIGMAS^2 / 2) ~ 0.01 while a clear winner gets P near 1.
+pub const AUTO_SIGMAS: f64 = 3.0;
+/// Scores this close count as tied.
+const TIE_EPS: f64 = 1e-9;
+/// Forward and inverse "agree" when their disparities differ by at most this (px).
+pub const AGREE_PX: f64 = 1.0;
+
+/// Which matching process to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MatchMethod {
+    /// Section 10, steps 1-9: scan, cosine distance, best candidate, Eq. 21.
+    Forward,
+    /// Section 10, inverse steps 1-9: sub-samples of each candidate matched inside the left sample.
+    Inverse,
+    /// Forward and inverse side by side; the better-supported decision wins.
+    Combined,
+    /// Baseline: grey-level ZNCC (OpenCV `TM_CCOEFF_NORMED`).
+    Zncc,
+}
+
+impl MatchMethod {
+    pub const ALL: [MatchMethod; 4] = [MatchMethod::Forward, MatchMethod::Inverse, MatchMethod::Combined, MatchMethod::Zncc];
+
+    pub const fn name(self) -> &'static str {
+        match self {
+            MatchMethod::Forward => "forward",
+            MatchMethod::Inverse => "inverse",
+            MatchMethod::Combined => "combined",
+            MatchMethod::Zncc => "zncc",
+        }
+    }
+}
+
+impl fmt::Display for MatchMethod {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for MatchMethod {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        MatchMethod::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| format!("unknown matching method '{s}': expected forward, inverse, combined or zncc"))
+    }
+}
+
+/// sigma0 of Eq. 21.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Sigma0 {
+    /// A fixed value; the paper's is [`PAPER_SIGMA0`].
+    Fixed(f64),
+    /// Self-determined (note 1): from the entity's training session when the caller passes one
+    /// (the node's cosine spread), else from the scan itself (see [`AUTO_SIGMAS`]).
+    Auto,
+}
+
+/// Parameters of the matching stage.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MatchConfig {
+    pub method: MatchMethod,
+    /// Feature space of the cosine distance (Eq. 20).
+    pub domain: Domain,
+    /// Size that windows are resized to before their DFT.
+    pub frequency_size: SampleSize,
+    /// Largest disparity scanned; `None` takes the calibration's ndisp, else [`DEFAULT_MAX_DISPARITY`].
+    pub max_disparity: Option<usize>,
+    pub sigma0: Sigma0,
+    /// Acceptance threshold on the possibility.
+    pub accept: f64,
+    /// Inverse matching: sub-samples per side of each candidate.
+    pub inverse_grid: usize,
+    /// Inverse matching: step in pixels when sliding a sub-sample over the left sample.
+    pub inverse_stride: usize,
+}
+
+impl Default for MatchConfig {
+    fn default() -> Self {
+        Self {
+            method: MatchMethod::Combined,
+            domain: Domain::Time,
+            frequency_size: DEFAULT_FREQUENCY_SIZE,
+            max_disparity: None,
+            sigma0: Sigma0::Auto,
+            accept: DEFAULT_ACCEPT,
+            inverse_grid: DEFAULT_INVERSE_GRID,
+            inverse_stride: 1,
+        }
+    }
+}
+
+/// The result of matching one left window.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Match {
+    /// The left window.
+    pub rect: Rect,
+    /// The matched window in the right image.
+    pub match_rect: Rect,
+    /// x_left - x_right, in pixels.
+    pub disparity: f64,
+    pub possibility: Possibility,
+    pub accepted: bool,
+    /// The method that was asked for.
+    pub method: MatchMethod,
+    /// Combined matching: the process whose decision won.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub winner: Option<MatchMethod>,
+    /// Combined matching: whether forward and inverse agree within [`AGREE_PX`].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub agree: Option<bool>,
+}
+
+/// One image prepared for scanning: its time-domain tables and grey integral.
+pub struct ScanImage<'a> {
+    img: &'a ColorImage,
+    sat: TimeIntegrals,
+    grey: GreyIntegral,
+}
+
+impl<'a> ScanImage<'a> {
+    pub fn new(img: &'a ColorImage) -> Self {
+        Self {
+            img,
+            sat: TimeIntegrals::new(img),
+            grey: GreyIntegral::new(img.grey(), img.width(), img.height()),
+        }
+    }
+
+    pub fn image(&self) -> &ColorImage {
+        self.img
+    }
+
+    /// Feature vector of a window in `domain`: time-domain at native resolution via the tables,
+    /// frequency-domain after resizing to `frequency_size`.
+    pub fn features(&self, rect: Rect, domain: Domain, frequency_size: SampleSize) -> Result<FeatureVector> {
+        let mut v = Vec::with_capacity(domain.len());
+        if domain.has_time() {
+            v.extend_from_slice(&self.sat.window_features(rect)?);
+        }
+        if domain.has_frequency() {
+            let sample = resize(self.img, rect, frequency_size)?;
+            v.extend_from_slice(&frequency::frequency_features(&sample));
+        }
+        FeatureVector::new(v)
+    }
+}
+
+/// Eq. 21 with the cosine *distance* d = 1 - cos (note 1).
+pub fn match_possibility(distance: f64, sigma0: f64) -> Possibility {
+    Possibility((-distance * distance / (2.0 * sigma0 * sigma0)).exp())
+}
+
+/// sigma0 from a scan's distances: the median sits [`AUTO_SIGMAS`] sigma0 away.
+fn scan_sigma0(distances: &[f64]) -> f64 {
+    let mut d: Vec<f64> = distances.to_vec();
+    d.sort_by(f64::total_cmp);
+    let median = d.get(d.len() / 2).copied().unwrap_or(0.0);
+    (median / AUTO_SIGMAS).max(f64::MIN_POSITIVE)
+}
+
+/// A matcher for one rectified stereo pair: both images prepared once, any number of windows.
+pub struct StereoMatcher<'a> {
+    left: ScanImage<'a>,
+    right: ScanImage<'a>,
+    config: MatchConfig,
+    max_disparity: usize,
+}
+
+impl<'a> StereoMatcher<'a> {
+    /// Prepares a pair. `rig` supplies ndisp when the config gives no range; an unrectified rig is
+    /// refused (rectify the pair first: `cogstereo rectify`).
+    pub fn new(left: &'a ColorImage, right: &'a ColorImage, rig: Option<&StereoRig>, config: MatchConfig) -> Result<Self> {
+        left.check_same_size(right)?;
+        if let Some(r) = rig {
+            if !r.is_rectified() {
+                return Err(Error::InvalidParameter {
+                    name: "calibration",
+                    reason: "the rig is not rectified: run `cogstereo rectify` first".into(),
+                });
+            }
+        }
+        if config.inverse_grid == 0 || config.inverse_stride == 0 {
+            return Err(Error::InvalidParameter { name: "inverse matching", reason: "grid and stride must be at least 1".into() });
+        }
+        let max_disparity =
+            config.max_disparity.or_else(|| rig.and_then(|r| r.ndisp)).unwrap_or(DEFAULT_MAX_DISPARITY);
+        Ok(Self { left: ScanImage::new(left), right: ScanImage::new(right), config, max_disparity })
+    }
+
+    pub fn config(&self) -> &MatchConfig {
+        &self.config
+    }
+
+    pub fn max_disparity(&self) -> usize {
+        self.max_disparity
+    }
+
+    /// The candidate windows of `rect` along its epipolar line: disparities 0..=max that keep the
+    /// window inside the right image.
+    pub fn candidates(&self, rect: Rect) -> impl Iterator<Item = (usize, Rect)> {
+        (0..=self.max_disparity.min(rect.x)).map(move |d| (d, Rect { x: rect.x - d, ..rect }))
+    }
+
+    /// Matches one left window with the configured method. `session_sigma0` is the entity's own
+    /// scale (a node's cosine spread) when known.
+    pub fn match_window(&self, rect: Rect, session_sigma0: Option<f64>) -> Result<Match> {
+        self.match_with(self.config.method, rect, session_sigma0)
+    }
+
+    /// Matches one left window with `method`.
+    pub fn match_with(&self, method: MatchMethod, rect: Rect, session_sigma0: Option<f64>) -> Result<Match> {
+        rect.check_inside(self.left.img.width(), self.left.img.height())?;
+        match method {
+            MatchMethod::Forward => self.forward(rect, session_sigma0),
+            MatchMethod::Inverse => self.inverse(rect, session_sigma0),
+            MatchMethod::Combined => self.combined(rect, session_sigma0),
+            MatchMethod::Zncc => Ok(self.zncc(rect)),
+        }
+    }
+
+    fn sigma0(&self, session: Option<f64>, scan: &[f64]) -> f64 {
+        match self.config.sigma0 {
+            Sigma0::Fixed(s) => s,
+            Sigma0::Auto => match session {
+                Some(s) if s > 0.0 => s,
+                _ => scan_sigma0(scan),
+            },
+        }
+    }
+
+    fn finish(&self, rect: Rect, d: usize, p: Possibility, method: MatchMethod) -> Match {
+        Match {
+            rect,
+            match_rect: Rect { x: rect.x - d, ..rect },
+            disparity: d as f64,
+            possibility: p,
+            accepted: p.0 >= self.config.accept,
+            method,
+            winner: None,
+            agree: None,
+        }
+    }
+
+    /// Forward process (section 10, steps 1-9).
+    fn forward(&self, rect: Rect, session_sigma0: Option<f64>) -> Result<Match> {
+        let c = &self.config;
+        let fj = self.left.features(rect, c.domain, c.frequency_size)?;
+        let mut dists = Vec::with_capacity(self.max_disparity + 1);
+        for (_, cand) in self.candidates(rect) {
+            let fe = self.right.features(cand, c.domain, c.frequency_size)?;
+            dists.push(1.0 - fj.cosine(&fe));
+        }
+        let (best_d, best) = argmin(&dists);
+        let p = match_possibility(best, self.sigma0(session_sigma0, &dists));
+        Ok(self.finish(rect, best_d, p, MatchMethod::Forward))
+    }
+
+    /// Inverse process (section 10, inverse steps 1-9): each candidate is split into a g x g grid
+    /// of sub-samples; each sub-sample slides over the left sample and keeps its best possibility;
+    /// the candidate scores the mean. The best candidate *maximises* the score (note 2).
+    fn inverse(&self, rect: Rect, session_sigma0: Option<f64>) -> Result<Match> {
+        let c = &self.config;
+        let g = c.inverse_grid.min(rect.w).min(rect.h);
+        let grid = Grid { dv: g, dh: g };
+        let local = Rect::new(0, 0, rect.w, rect.h);
+        // Left sub-windows depend only on the sub-sample size: compute each size's features once,
+        // with their offsets inside the left sample.
+        let mut left_sets: Vec<((usize, usize), Vec<((usize, usize), FeatureVector)>)> = Vec::new();
+        for (_, sub) in grid.cells(local) {
+            let size = (sub.w, sub.h);
+            if left_sets.iter().any(|(s, _)| *s == size) {
+                continue;
+            }
+            let mut set = Vec::new();
+            for oy in (0..=rect.h - sub.h).step_by(c.inverse_stride) {
+                for ox in (0..=rect.w - sub.w).step_by(c.inverse_stride) {
+                    let r = Rect::new(rect.x + ox, rect.y + oy, sub.w, sub.h);
+                    set.push(((ox, oy), self.left.features(r, c.domain, c.frequency_size)?));
+                }
+            }
+            left_sets.push((size, set));
+        }
+        // For every candidate and sub-sample: the best (smallest) distance inside the left sample,
+        // and how far from the sub-sample's own place it was found.
+        let mut best_dists: Vec<Vec<f64>> = Vec::new();
+        let mut displacement: Vec<f64> = Vec::new();
+        for (_, cand) in self.candidates(rect) {
+            let mut per_sub = Vec::with_capacity(g * g);
+            let mut moved = 0.0;
+            for (_, sub) in grid.cells(local) {
+                let r = Rect::new(cand.x + sub.x, cand.y + sub.y, sub.w, sub.h);
+                let fe = self.right.features(r, c.domain, c.frequency_size)?;
+                let set = &left_sets.iter().find(|(s, _)| *s == (sub.w, sub.h)).ok_or_else(|| {
+                    Error::InvalidParameter { name: "inverse matching", reason: "sub-sample size not prepared".into() }
+                })?.1;
+                let (mut dmin, mut at) = (f64::INFINITY, (sub.x, sub.y));
+                for (off, fl) in set {
+                    let d = 1.0 - cosine(&fl.0, &fe.0);
+                    if d < dmin {
+                        (dmin, at) = (d, *off);
+                    }
+                }
+                per_sub.push(dmin);
+                moved += (at.0 as f64 - sub.x as f64).abs() + (at.1 as f64 - sub.y as f64).abs();
+            }
+            best_dists.push(per_sub);
+            displacement.push(moved);
+        }
+        let all: Vec<f64> = best_dists.iter().flatten().copied().collect();
+        let sigma0 = self.sigma0(session_sigma0, &all);
+        let scores: Vec<f64> = best_dists
+            .iter()
+            .map(|subs| subs.iter().map(|d| match_possibility(*d, sigma0).0).sum::<f64>() / subs.len() as f64)
+            .collect();
+        // The paper leaves ties open; sub-samples that match in place are the better support.
+        let (_, top) = argmax(&scores);
+        let best_d = (0..scores.len())
+            .filter(|&i| scores[i] >= top - TIE_EPS)
+            .min_by(|&a, &b| displacement[a].total_cmp(&displacement[b]))
+            .unwrap_or(0);
+        let best = scores.get(best_d).copied().unwrap_or(0.0);
+        Ok(self.finish(rect, best_d, Possibility(best), MatchMethod::Inverse))
+    }
+
+    /// Forward and inverse side by side (rayon). Decision rule: the process with the higher
+    /// possibility wins (ties go to forward, the cheaper and sharper one); the output says which
+    /// won and whether the two agree within [`AGREE_PX`].
+    fn combined(&self, rect: Rect, session_sigma0: Option<f64>) -> Result<Match> {
+        let (f, i) = rayon::join(|| self.forward(rect, session_sigma0), || self.inverse(rect, session_sigma0));
+        let (f, i) = (f?, i?);
+        let agree = (f.disparity - i.disparity).abs() <= AGREE_PX;
+        let (mut m, winner) = if i.possibility.0 > f.possibility.0 { (i, MatchMethod::Inverse) } else { (f, MatchMethod::Forward) };
+        m.method = MatchMethod::Combined;
+        m.winner = Some(winner);
+        m.agree = Some(agree);
+        Ok(m)
+    }
+
+    /// ZNCC baseline; the possibility is the correlation clamped to [0, 1].
+    fn zncc(&self, rect: Rect) -> Match {
+        let scores: Vec<f64> =
+            self.candidates(rect).map(|(_, cand)| zncc::zncc(&self.left.grey, rect, &self.right.grey, cand)).collect();
+        let (best_d, best) = argmax(&scores);
+        self.finish(rect, best_d, Possibility(best.max(0.0)), MatchMethod::Zncc)
+    }
+
+    /// The 3D point of a match's window centre, when the rig is known.
+    pub fn point(rig: &StereoRig, m: &Match) -> Result<Point3> {
+        let (cx, cy) = m.rect.centre();
+        rig.point(cx, cy, m.disparity)
+    }
+}
+
+/// Index and value of the smallest element (first on ties); `(0, inf)` when empty.
+fn argmin(v: &[f64]) -> (usize, f64) {
+    v.iter().enumerate().fold((0, f64::INFINITY), |(bi, bv), (i, &x)| if x < bv { (i, x) } else { (bi, bv) })
+}
+
+/// Index and value of the largest element (first on ties); `(0, -inf)` when empty.
+fn argmax(v: &[f64]) -> (usize, f64) {
+    v.iter().enumerate().fold((0, f64::NEG_INFINITY), |(bi, bv), (i, &x)| if x > bv { (i, x) } else { (bi, bv) })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A textured left image and its right view shifted by `d` pixels.
+    fn shifted_pair(w: usize, h: usize, d: usize) -> (ColorImage, ColorImage) {
+        // Hash noise in 4x4 blocks plus fine noise: no period along the rows.
+        let hash = |x: usize, y: usize, c: usize| -> f32 {
+            let mut v = (x as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (y as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F) ^ (c as u64 + 1);
+            v ^= v >> 29;
+            v = v.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            v ^= v >> 32;
+            (v % 256) as f32
+        };
+        let tex = |x: usize, y: usize, c: usize| -> f32 { 0.7 * hash(x / 4, y / 4, c) + 0.3 * hash(x, y, c) };
+        let left = std::array::from_fn(|c| (0..w * h).map(|i| tex(i % w, i / w, c)).collect());
+        let right = std::array::from_fn(|c| (0..w * h).map(|i| tex((i % w) + d, i / w, c)).collect());
+        (ColorImage::from_planes(w, h, left).unwrap(), ColorImage::from_planes(w, h, right).unwrap())
+    }
+
+    #[test]
+    fn every_method_finds_a_pure_shift() {
+        let (l, r) = shifted_pair(120, 40, 9);
+        let cfg = MatchConfig { max_disparity: Some(20), ..MatchConfig::default() };
+        let m = StereoMatcher::new(&l, &r, None, cfg).unwrap();
+        let rect = Rect::new(50, 10, 24, 20);
+        for method in MatchMethod::ALL {
+            let got = m.match_with(method, rect, None).unwrap();
+            assert_eq!(got.disparity, 9.0, "{method}");
+            assert_eq!(got.match_rect.x, 41);
+        }
+        let c = m.match_window(rect, None).unwrap();
+        assert_eq!(c.agree, Some(true));
+        assert!(c.winner.is_some());
+    }
+
+    #[test]
+    fn eq21_on_hand_values_and_paper_sigma0_saturates() {
+        assert!((match_possibility(0.1, 0.1).0 - (-0.5f64).exp()).abs() < 1e-12);
+        // Note 1: with sigma0 = 10, any cosine distance in [0, 2] gives P >= 0.98.
+        assert!(match_possibility(2.0, PAPER_SIGMA0).0 >= 0.98);
+    }
+
+    #[test]
+    fn windows_outside_and_size_mismatch_are_errors() {
+        let (l, r) = shifted_pair(60, 30, 3);
+        let m = StereoMatcher::new(&l, &r, None, MatchConfig::default()).unwrap();
+        assert!(matches!(m.match_window(Rect::new(50, 0, 20, 10), None), Err(Error::WindowOutside { .. })));
+        let small = ColorImage::filled(10, 10, [0.0; 3]);
+        assert!(matches!(StereoMatcher::new(&l, &small, None, MatchConfig::default()), Err(Error::SizeMismatch { .. })));
+    }
+}
