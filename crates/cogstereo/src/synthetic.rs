@@ -1,1 +1,0 @@
-//! Deterministic synthetic stereo scenes with exact ground truth.
