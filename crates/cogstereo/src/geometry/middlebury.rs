@@ -1,6 +1,7 @@
 //! Middlebury 2014 `calib.txt`: `cam0=[f 0 cx0; 0 f cy; 0 0 1]`, `cam1=[...]`, `doffs`, `baseline`,
 //! `width`, `height`, `ndisp` (and optional vmin/vmax/dyavg/dymax, ignored).
 
+use super::calibration::{calibration_error, read_text};
 use super::StereoRig;
 use crate::{Error, Result};
 use std::collections::HashMap;
@@ -9,13 +10,53 @@ use std::path::Path;
 /// Reads and parses a Middlebury `calib.txt`.
 pub fn read_middlebury(path: impl AsRef<Path>) -> Result<StereoRig> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|e| Error::Calibration {
+    parse_middlebury(&read_text(path)?).map_err(|reason| calibration_error(path, reason))
+}
+
+/// The Middlebury `calib.txt` text of a rectified rig (as [`StereoRig::rectified`] builds it):
+/// `cam0`, `cam1`, `doffs`, `baseline` (in the rig's units), `width`, `height` and, where known,
+/// `ndisp`. Errors for an unrectified rig: rectify it first ([`stereo_rectify`](super::stereo_rectify)).
+pub fn format_middlebury(rig: &StereoRig) -> Result<String> {
+    const FOCAL_TOL: f64 = 1e-9;
+    let horizontal = rig.translation.x < 0.0;
+    if !rig.is_rectified()
+        || !horizontal
+        || (rig.left.fx() - rig.right.fx()).abs() > FOCAL_TOL * rig.left.fx()
+        || (rig.left.fx() - rig.left.fy()).abs() > FOCAL_TOL * rig.left.fx()
+    {
+        return Err(Error::InvalidParameter {
+            name: "rig",
+            reason: "Middlebury calib.txt needs a rectified rig (one focal length, shared rows, right camera along +x): rectify it first".into(),
+        });
+    }
+    if !rig.has_image_size() {
+        return Err(Error::InvalidParameter {
+            name: "rig",
+            reason: "Middlebury calib.txt needs the image size".into(),
+        });
+    }
+    let cam = |c: &super::Camera| format!("[{} 0 {}; 0 {} {}; 0 0 1]", c.fx(), c.cx(), c.fy(), c.cy());
+    let mut text = format!(
+        "cam0={}\ncam1={}\ndoffs={}\nbaseline={}\nwidth={}\nheight={}\n",
+        cam(&rig.left),
+        cam(&rig.right),
+        rig.doffs(),
+        rig.baseline(),
+        rig.width,
+        rig.height
+    );
+    if let Some(n) = rig.ndisp {
+        text.push_str(&format!("ndisp={n}\n"));
+    }
+    Ok(text)
+}
+
+/// Writes a rectified rig as a Middlebury `calib.txt` ([`format_middlebury`]).
+pub fn write_middlebury(path: impl AsRef<Path>, rig: &StereoRig) -> Result<()> {
+    let path = path.as_ref();
+    std::fs::write(path, format_middlebury(rig)?).map_err(|e| Error::Io {
         path: path.to_path_buf(),
         reason: e.to_string(),
-    })?;
-    parse_middlebury(&text).map_err(|reason| Error::Calibration {
-        path: path.to_path_buf(),
-        reason,
     })
 }
 
@@ -27,12 +68,8 @@ fn parse_matrix(name: &str, s: &str) -> Result<[f64; 9], String> {
         .map(str::parse::<f64>)
         .collect();
     let vals = vals.map_err(|e| format!("field '{name}': {e} in '{s}'"))?;
-    <[f64; 9]>::try_from(vals.as_slice()).map_err(|_| {
-        format!(
-            "field '{name}': expected a 3x3 matrix, got {} numbers",
-            vals.len()
-        )
-    })
+    <[f64; 9]>::try_from(vals.as_slice())
+        .map_err(|_| format!("field '{name}': expected a 3x3 matrix, got {} numbers", vals.len()))
 }
 
 /// Parses the text of a Middlebury `calib.txt`. The error names the field and the problem.
@@ -75,9 +112,7 @@ pub fn parse_middlebury(text: &str) -> Result<StereoRig, String> {
         }
     }
     if !(width >= 1.0 && height >= 1.0) {
-        return Err(format!(
-            "width and height must be positive, got {width} x {height}"
-        ));
+        return Err(format!("width and height must be positive, got {width} x {height}"));
     }
     StereoRig::rectified(
         cam0[0],
@@ -114,11 +149,20 @@ ndisp=64
     }
 
     #[test]
+    fn write_then_read_is_the_same_rig() {
+        let rig = parse_middlebury(MOTORCYCLE).unwrap();
+        let back = parse_middlebury(&format_middlebury(&rig).unwrap()).unwrap();
+        assert_eq!(back, rig);
+        let mut tilted = rig.clone();
+        tilted.translation.y = 1.0;
+        assert!(format_middlebury(&tilted).is_err());
+    }
+
+    #[test]
     fn errors_name_the_field() {
         let e = parse_middlebury("cam0=[1 2 3]\n").unwrap_err();
         assert!(e.contains("cam0"), "{e}");
-        let e =
-            parse_middlebury(&MOTORCYCLE.replace("baseline=193.001", "baseline=abc")).unwrap_err();
+        let e = parse_middlebury(&MOTORCYCLE.replace("baseline=193.001", "baseline=abc")).unwrap_err();
         assert!(e.contains("baseline"), "{e}");
         let e = parse_middlebury("garbage").unwrap_err();
         assert!(e.contains("line 1"), "{e}");

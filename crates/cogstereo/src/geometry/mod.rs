@@ -1,11 +1,38 @@
 //! Geometry: the calibrated stereo rig, disparity, depth and 3D position (paper section 2,
-//! question 4; note 9).
+//! question 4; note 9), for rectified and unrectified rigs.
 //!
 //! [`StereoRig`] is the one place that knows how a disparity becomes a point. Calibration readers
-//! live in sub-modules, one per file format, and all produce a [`StereoRig`].
+//! live in sub-modules, one per file format, and all produce a [`StereoRig`]; [`read_calibration`]
+//! picks the reader. For raw (unrectified) pairs: [`epipolar`] gives the line l' = F x and the
+//! points to scan, [`warp`] samples windows and remaps images, [`rectify`] computes Bouguet's
+//! rectification like OpenCV's `stereoRectify`, and [`triangulate`] locates matched pixels.
 
+pub mod calibration;
+pub mod distortion;
+pub mod epipolar;
+pub mod kitti;
 pub mod middlebury;
+pub mod opencv;
+mod point;
+pub mod rectify;
 mod rig;
+pub mod ros;
+pub mod triangulate;
+pub mod warp;
+pub mod yaml;
 
-pub use middlebury::{parse_middlebury, read_middlebury};
-pub use rig::{Camera, Distortion, StereoRig};
+pub use calibration::{read_calibration, read_calibration_with, CalibrationOptions};
+pub use distortion::{Distortion, UndistortConfig};
+pub use epipolar::{epipolar_scan, EpipolarLine, EpipolarScan, EpipolarScanConfig, ScanPoint, ScanRange};
+pub use kitti::{parse_kitti, read_kitti, KittiPair};
+pub use middlebury::{format_middlebury, parse_middlebury, read_middlebury, write_middlebury};
+pub use opencv::read_opencv;
+pub use point::Point2;
+pub use rectify::{
+    init_undistort_rectify_map, stereo_rectify, undistort_rectify_point, Rectification, RectifiedPair, RectifyConfig,
+    Side,
+};
+pub use rig::{Camera, StereoRig, StoredRectification};
+pub use ros::{parse_ros_camera, read_ros_pair, RosCamera};
+pub use triangulate::{triangulate, TriangulatedPoint, TriangulationConfig, TriangulationMethod};
+pub use warp::{remap, sample_point, sample_window, window_fits, RemapTable};

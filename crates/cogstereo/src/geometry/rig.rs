@@ -1,24 +1,10 @@
+//! The calibrated stereo rig: two pinhole cameras with lens distortion and the pose of the right
+//! camera in the left camera's frame.
+
+use super::{Distortion, Point2, UndistortConfig};
 use crate::{Error, Point3, Result};
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, Matrix3x4, Vector3};
 use serde::{Deserialize, Serialize};
-
-/// Brown-Conrady ("plumb_bob") lens distortion, OpenCV's order k1, k2, p1, p2, k3.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct Distortion {
-    pub k1: f64,
-    pub k2: f64,
-    pub p1: f64,
-    pub p2: f64,
-    pub k3: f64,
-}
-
-impl Distortion {
-    pub fn is_zero(&self) -> bool {
-        [self.k1, self.k2, self.p1, self.p2, self.k3]
-            .iter()
-            .all(|v| *v == 0.0)
-    }
-}
 
 /// One pinhole camera: intrinsic matrix K and lens distortion.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -50,11 +36,79 @@ impl Camera {
     pub fn cy(&self) -> f64 {
         self.k[(1, 2)]
     }
+
+    /// Pixel of an ideal (undistorted) normalised point: K (x, y, 1).
+    pub fn to_pixel(&self, n: Point2) -> Point2 {
+        Point2::new(
+            self.fx() * n.x + self.k[(0, 1)] * n.y + self.cx(),
+            self.fy() * n.y + self.cy(),
+        )
+    }
+
+    /// Normalised point of a pixel, ignoring distortion: K^-1 (u, v, 1).
+    pub fn from_pixel(&self, px: Point2) -> Point2 {
+        let y = (px.y - self.cy()) / self.fy();
+        Point2::new((px.x - self.cx() - self.k[(0, 1)] * y) / self.fx(), y)
+    }
+
+    /// The ideal normalised point (ray x/z, y/z) seen at the distorted pixel `px` (OpenCV
+    /// `undistortPoints` with no R and no P).
+    pub fn undistort_pixel(&self, px: Point2, config: &UndistortConfig) -> Point2 {
+        self.distortion.undistort(self.from_pixel(px), config)
+    }
+
+    /// The distorted pixel of an ideal normalised point.
+    pub fn distort_normalised(&self, n: Point2) -> Point2 {
+        self.to_pixel(self.distortion.distort(n))
+    }
+
+    /// Pixel (with distortion) of a point in this camera's frame (OpenCV `projectPoints`);
+    /// `None` at or behind the camera.
+    pub fn project(&self, p: &Vector3<f64>) -> Option<Point2> {
+        Point2::from_homogeneous(p).map(|n| self.distort_normalised(n))
+    }
+
+    /// Whether K is a finite upper-triangular pinhole matrix with positive focal lengths.
+    pub fn check(&self) -> std::result::Result<(), String> {
+        let k = &self.k;
+        if k.iter().any(|v| !v.is_finite()) {
+            return Err("has a non-finite value".into());
+        }
+        if !(self.fx() > 0.0 && self.fy() > 0.0) {
+            return Err(format!(
+                "focal lengths fx = {}, fy = {} must be positive",
+                self.fx(),
+                self.fy()
+            ));
+        }
+        let bottom = [k[(1, 0)], k[(2, 0)], k[(2, 1)], k[(2, 2)] - 1.0];
+        if bottom.iter().any(|v| v.abs() > 1e-9) {
+            return Err("is not a camera matrix [fx s cx; 0 fy cy; 0 0 1]".into());
+        }
+        Ok(())
+    }
+}
+
+/// Rectifying rotations and projections as a calibration file gives them: OpenCV's R1, R2, P1,
+/// P2; ROS's R and P of each camera; KITTI's R_rect and P_rect. `r1` turns the left camera's
+/// frame into the rectified frame; `p1`, `p2` project rectified points into the rectified
+/// images, of `width` x `height` pixels.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StoredRectification {
+    pub r1: Matrix3<f64>,
+    pub r2: Matrix3<f64>,
+    pub p1: Matrix3x4<f64>,
+    pub p2: Matrix3x4<f64>,
+    pub width: usize,
+    pub height: usize,
 }
 
 /// A calibrated stereo pair. The right camera's frame is `X_r = rotation * X_l + translation`, as
 /// OpenCV's `stereoCalibrate` gives R and T. Points are in the left camera's frame, in the
-/// calibration's units (millimetres for Middlebury).
+/// calibration's units (millimetres for Middlebury, metres for KITTI and OpenCV's sample).
+///
+/// `width` and `height` are the raw images' size; 0 where the calibration does not say (OpenCV's
+/// `stereo_calib` files): [`StereoRig::with_image_size`] sets it from the images.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StereoRig {
     pub left: Camera,
@@ -65,6 +119,9 @@ pub struct StereoRig {
     pub height: usize,
     /// The disparity search range the calibration suggests (Middlebury's ndisp).
     pub ndisp: Option<usize>,
+    /// The rectification the calibration file itself carries, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stored_rectification: Option<StoredRectification>,
 }
 
 impl StereoRig {
@@ -81,14 +138,10 @@ impl StereoRig {
         ndisp: Option<usize>,
     ) -> Result<Self> {
         if !(focal > 0.0 && focal.is_finite()) {
-            return Err(Error::Degenerate(format!(
-                "focal length {focal} must be positive"
-            )));
+            return Err(Error::Degenerate(format!("focal length {focal} must be positive")));
         }
         if !(baseline > 0.0 && baseline.is_finite()) {
-            return Err(Error::Degenerate(format!(
-                "baseline {baseline} must be positive"
-            )));
+            return Err(Error::Degenerate(format!("baseline {baseline} must be positive")));
         }
         Ok(Self {
             left: Camera::new(focal, focal, cx0, cy),
@@ -98,7 +151,55 @@ impl StereoRig {
             width,
             height,
             ndisp,
+            stored_rectification: None,
         })
+    }
+
+    /// The rig for images of `width` x `height`: sets the size where the calibration did not give
+    /// one, and errors where it gave another.
+    pub fn with_image_size(mut self, width: usize, height: usize) -> Result<Self> {
+        if width == 0 || height == 0 {
+            return Err(Error::InvalidParameter {
+                name: "image size",
+                reason: format!("{width}x{height} is empty"),
+            });
+        }
+        if self.has_image_size() && (self.width, self.height) != (width, height) {
+            return Err(Error::InvalidParameter {
+                name: "image size",
+                reason: format!(
+                    "the calibration is for {}x{} images but these are {width}x{height}",
+                    self.width, self.height
+                ),
+            });
+        }
+        self.width = width;
+        self.height = height;
+        if let Some(r) = self.stored_rectification.as_mut() {
+            if r.width == 0 || r.height == 0 {
+                (r.width, r.height) = (width, height);
+            }
+        }
+        Ok(self)
+    }
+
+    /// Whether the calibration gave the images' size.
+    pub fn has_image_size(&self) -> bool {
+        self.width > 0 && self.height > 0
+    }
+
+    /// Errors unless both cameras' K are pinhole matrices and R is a rotation.
+    pub fn check(&self) -> std::result::Result<(), String> {
+        self.left.check().map_err(|e| format!("left camera matrix {e}"))?;
+        self.right.check().map_err(|e| format!("right camera matrix {e}"))?;
+        super::calibration::check_rotation("rotation", &self.rotation)?;
+        if !(self.translation.iter().all(|v| v.is_finite()) && self.baseline() > 0.0) {
+            return Err(format!(
+                "the translation {:?} must be finite and non-zero",
+                self.translation.as_slice()
+            ));
+        }
+        Ok(())
     }
 
     /// Whether rows correspond (identity rotation, translation along x, no distortion, equal
@@ -159,8 +260,7 @@ mod tests {
 
     #[test]
     fn depth_and_point_of_a_rectified_rig() {
-        let rig =
-            StereoRig::rectified(1000.0, 300.0, 330.0, 250.0, 200.0, 640, 480, Some(64)).unwrap();
+        let rig = StereoRig::rectified(1000.0, 300.0, 330.0, 250.0, 200.0, 640, 480, Some(64)).unwrap();
         assert!(rig.is_rectified());
         assert_eq!(rig.doffs(), 30.0);
         // Z = 1000 * 200 / (70 + 30) = 2000.
