@@ -1,0 +1,659 @@
+//! Recognition evaluation on a folder of labelled images, with baselines on the same draws.
+//!
+//! **Draws.** A ChaCha8 generator seeded with `seed` shuffles each label's images once per draw;
+//! the first `shots` of each label are its training session, the rest its test samples. Every
+//! method sees the same draws.
+//!
+//! **Methods.** Each preset learns one cognizer per label from one session (one RCE node,
+//! section 8) and decides with the core's [`recognize`] at the preset's p_min. The baselines:
+//! - `1nn-features`: the label of the nearest training vector (Euclidean), same features;
+//! - `1nn-pixels`: the same on raw pixels at the standard sample size;
+//! - `nearest-mean`: the label of the nearest class mean (Eq. 16's centre), same features.
+//!
+//! **Closed set** (every label learnt): accuracy (mean and sample std over draws), the share
+//! rejected as unknown, and the accuracy when the best label is taken even below p_min (the
+//! possibilities without floor; a sample whose every P underflows to 0 counts as wrong).
+//!
+//! **One class** (only `--one-class LABEL` learnt): TPR on that label's held-out samples and FPR
+//! on every sample of the other labels, at the preset's p_min; ROC AUC of the unfloored P against
+//! the other labels, and against random square crops of a negatives folder. The baselines score
+//! by minus their distance; having no threshold of their own, they report AUCs only.
+
+use crate::dataset::{read_images, LabelledSet};
+use crate::metrics::{percent, roc_auc, MeanStd};
+use crate::{EvalError, Named, Progress, Result};
+use cogstereo::cognition::{Cognizer, Node};
+use cogstereo::features::{extract, FeatureConfig, FeatureVector, DEFAULT_SAMPLE_SIZE};
+use cogstereo::pipeline::Preset;
+use cogstereo::recognition::{cognizer_possibility, recognize, RecognitionConfig};
+use cogstereo::sampling::resize;
+use cogstereo::{ColorImage, Rect};
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::path::Path;
+
+/// Training samples per label and draw (the paper trains with 10).
+pub const DEFAULT_SHOTS: usize = 10;
+/// Number of draws.
+pub const DEFAULT_DRAWS: usize = 20;
+/// Random crops taken from the negatives folder.
+pub const NEGATIVE_CROPS: usize = 500;
+/// Smallest side of a negative crop (px).
+pub const NEGATIVE_SIDE_MIN: usize = 24;
+/// Largest side of a negative crop (px).
+pub const NEGATIVE_SIDE_MAX: usize = 128;
+/// Mixed into the seed for the negative crops, so that they differ from the draws' stream.
+const NEGATIVE_SEED_OFFSET: u64 = 0x6e65_6761_7469_7665;
+/// The recognition method of `cogstereo recognize` without `--preset`.
+pub const DEFAULT_RECOGNITION_METHOD: &str = "default";
+/// Baseline names.
+pub const NN_FEATURES: &str = "1nn-features";
+pub const NN_PIXELS: &str = "1nn-pixels";
+pub const NEAREST_MEAN: &str = "nearest-mean";
+
+/// How the recognition evaluation runs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecognitionEvalConfig {
+    pub shots: usize,
+    pub draws: usize,
+    pub seed: u64,
+    /// The presets evaluated, each a method named after it.
+    pub presets: Vec<Preset>,
+    /// Whose features the feature baselines use.
+    pub baseline_preset: Preset,
+    /// `Some(label)`: one-class mode.
+    pub one_class: Option<String>,
+    /// Crops taken from the negatives folder (one-class mode).
+    pub negative_crops: usize,
+}
+
+impl Default for RecognitionEvalConfig {
+    fn default() -> Self {
+        Self {
+            shots: DEFAULT_SHOTS,
+            draws: DEFAULT_DRAWS,
+            seed: 0,
+            presets: Preset::ALL.to_vec(),
+            baseline_preset: Preset::Default,
+            one_class: None,
+            negative_crops: NEGATIVE_CROPS,
+        }
+    }
+}
+
+/// What a method is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Kind {
+    Preset(Preset),
+    NearestFeatures,
+    NearestPixels,
+    NearestMean,
+}
+
+/// Feature vectors of every image, per label.
+type Encoded = Vec<Vec<FeatureVector>>;
+
+/// Raw pixels of `img` resized to `size`: all three planes, row-major.
+fn pixel_vector(img: &ColorImage, config: &FeatureConfig) -> Result<FeatureVector> {
+    let small = resize(img, img.rect(), config.size.unwrap_or(DEFAULT_SAMPLE_SIZE))?;
+    Ok(FeatureVector::new(
+        small.planes().iter().flatten().map(|&v| f64::from(v)).collect(),
+    )?)
+}
+
+/// One feature space: how its vectors are made, and those of every image.
+struct Space {
+    config: FeatureConfig,
+    pixels: bool,
+    labels: Encoded,
+    negatives: Vec<FeatureVector>,
+}
+
+impl Space {
+    fn encode(set: &LabelledSet, negatives: &[ColorImage], config: FeatureConfig, pixels: bool) -> Result<Self> {
+        let enc = |img: &ColorImage| -> Result<FeatureVector> {
+            if pixels {
+                pixel_vector(img, &config)
+            } else {
+                Ok(extract(img, &config)?)
+            }
+        };
+        let labels = set
+            .labels
+            .iter()
+            .map(|l| l.images.par_iter().map(enc).collect())
+            .collect::<Result<_>>()?;
+        let negatives = negatives.par_iter().map(enc).collect::<Result<_>>()?;
+        Ok(Self {
+            config,
+            pixels,
+            labels,
+            negatives,
+        })
+    }
+}
+
+/// One draw: per label, the indices of its training and test images.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Draw {
+    pub train: Vec<Vec<usize>>,
+    pub test: Vec<Vec<usize>>,
+}
+
+/// The draws: each label's images shuffled, the first `shots` for training.
+pub fn make_draws(sizes: &[usize], shots: usize, draws: usize, seed: u64) -> Vec<Draw> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..draws)
+        .map(|_| {
+            let (mut train, mut test) = (Vec::new(), Vec::new());
+            for &n in sizes {
+                let mut idx: Vec<usize> = (0..n).collect();
+                idx.shuffle(&mut rng);
+                let rest = idx.split_off(shots.min(n));
+                train.push(idx);
+                test.push(rest);
+            }
+            Draw { train, test }
+        })
+        .collect()
+}
+
+/// Random square crops of `images`, from a fixed seed.
+pub fn negative_crops(images: &[ColorImage], count: usize, seed: u64) -> Result<Vec<ColorImage>> {
+    if images.is_empty() {
+        return Ok(Vec::new());
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ NEGATIVE_SEED_OFFSET);
+    let mut out = Vec::with_capacity(count);
+    for _ in 0..count {
+        let img = &images[rng.random_range(0..images.len())];
+        let limit = img.width().min(img.height());
+        let hi = NEGATIVE_SIDE_MAX.min(limit);
+        let side = if hi > NEGATIVE_SIDE_MIN {
+            rng.random_range(NEGATIVE_SIDE_MIN..=hi)
+        } else {
+            hi
+        };
+        let x = rng.random_range(0..=img.width() - side);
+        let y = rng.random_range(0..=img.height() - side);
+        out.push(img.crop(Rect::new(x, y, side, side))?);
+    }
+    Ok(out)
+}
+
+/// A trained method of one draw.
+enum Model {
+    Cognizers {
+        cognizers: Vec<Cognizer>,
+        recognition: RecognitionConfig,
+    },
+    /// Training vectors with their label index.
+    Nearest(Vec<(usize, FeatureVector)>),
+    Means(Vec<(usize, FeatureVector)>),
+}
+
+/// One session per learnt label, with the preset's cognition stage.
+fn learn(preset: Preset, label: &str, vectors: &[FeatureVector]) -> Result<Cognizer> {
+    let cfg = preset.config();
+    let mut c = Cognizer::new(label, cfg.features);
+    c.learn_session(vectors, &cfg.cognition)?;
+    Ok(c)
+}
+
+/// A test decision: the label, or unknown; and the label taken even below p_min.
+struct Decision {
+    label: Option<usize>,
+    forced: Option<usize>,
+}
+
+impl Model {
+    /// Trains on `learnt` labels of `draw`.
+    fn train(kind: Kind, space: &Space, set: &LabelledSet, draw: &Draw, learnt: &[usize]) -> Result<Self> {
+        let session =
+            |l: usize| -> Vec<FeatureVector> { draw.train[l].iter().map(|&i| space.labels[l][i].clone()).collect() };
+        Ok(match kind {
+            Kind::Preset(p) => Model::Cognizers {
+                cognizers: learnt
+                    .iter()
+                    .map(|&l| learn(p, &set.labels[l].label, &session(l)))
+                    .collect::<Result<_>>()?,
+                recognition: p.config().recognition,
+            },
+            Kind::NearestFeatures | Kind::NearestPixels => Model::Nearest(
+                learnt
+                    .iter()
+                    .flat_map(|&l| session(l).into_iter().map(move |v| (l, v)))
+                    .collect(),
+            ),
+            Kind::NearestMean => Model::Means(
+                learnt
+                    .iter()
+                    .map(|&l| {
+                        Ok((
+                            l,
+                            Node::from_session(&set.labels[l].label, &session(l), &Default::default())?.centre,
+                        ))
+                    })
+                    .collect::<Result<_>>()?,
+            ),
+        })
+    }
+
+    /// The nearest stored vector's label and its distance.
+    fn nearest(refs: &[(usize, FeatureVector)], f: &FeatureVector) -> Option<(usize, f64)> {
+        refs.iter()
+            .map(|(l, v)| (*l, v.distance_sq(f)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
+    fn label_of(set: &LabelledSet, name: Option<String>) -> Option<usize> {
+        let name = name?;
+        set.labels.iter().position(|l| l.label == name)
+    }
+
+    fn decide(&self, set: &LabelledSet, f: &FeatureVector) -> Decision {
+        match self {
+            Model::Cognizers { cognizers, recognition } => {
+                let floorless = RecognitionConfig {
+                    p_min: 0.0,
+                    ..*recognition
+                };
+                Decision {
+                    label: Self::label_of(set, recognize(cognizers, f, recognition).label),
+                    forced: Self::label_of(set, recognize(cognizers, f, &floorless).label),
+                }
+            }
+            Model::Nearest(refs) | Model::Means(refs) => {
+                let l = Self::nearest(refs, f).map(|(l, _)| l);
+                Decision { label: l, forced: l }
+            }
+        }
+    }
+
+    /// One-class score: the unfloored possibility, or minus the distance.
+    fn score(&self, f: &FeatureVector) -> f64 {
+        match self {
+            Model::Cognizers { cognizers, .. } => cognizers
+                .iter()
+                .map(|c| cognizer_possibility(c, f, 0.0).value())
+                .fold(0.0, f64::max),
+            Model::Nearest(refs) | Model::Means(refs) => {
+                Self::nearest(refs, f).map_or(f64::NEG_INFINITY, |(_, d)| -d.sqrt())
+            }
+        }
+    }
+
+    /// One-class acceptance at p_min; `None` for the baselines.
+    fn accepts(&self, f: &FeatureVector) -> Option<bool> {
+        match self {
+            Model::Cognizers { cognizers, recognition } => Some(recognize(cognizers, f, recognition).label.is_some()),
+            _ => None,
+        }
+    }
+}
+
+/// Closed-set metrics of a method (percentages).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ClosedSetMetrics {
+    pub accuracy: MeanStd,
+    pub rejected: f64,
+    pub accuracy_forced: f64,
+}
+
+/// One-class metrics of a method, means over draws; rates in percent.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct OneClassMetrics {
+    pub tpr: Option<f64>,
+    pub fpr: Option<f64>,
+    pub auc: Option<f64>,
+    pub auc_negatives: Option<f64>,
+}
+
+/// A method's metrics in either mode.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum RecognitionMetrics {
+    ClosedSet(ClosedSetMetrics),
+    OneClass(OneClassMetrics),
+}
+
+impl RecognitionMetrics {
+    /// Whether every reported number is finite (`null` allowed).
+    pub fn is_finite(&self) -> bool {
+        match self {
+            RecognitionMetrics::ClosedSet(m) => [m.accuracy.mean, m.accuracy.std, m.rejected, m.accuracy_forced]
+                .iter()
+                .all(|v| v.is_finite()),
+            RecognitionMetrics::OneClass(m) => [m.tpr, m.fpr, m.auc, m.auc_negatives]
+                .iter()
+                .flatten()
+                .all(|v| v.is_finite()),
+        }
+    }
+}
+
+/// The recognition evaluation, in the JSON form of the issue.
+#[derive(Debug, Clone, Serialize)]
+pub struct RecognitionReport {
+    pub dataset: String,
+    pub shots: usize,
+    pub draws: usize,
+    pub default_method: String,
+    /// The learnt label in one-class mode.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub one_class: Option<String>,
+    pub methods: Named<RecognitionMetrics>,
+    /// For the report (not in the JSON): the feature baselines' features.
+    #[serde(skip)]
+    pub baseline_features: String,
+    /// Negative crops used (not in the JSON).
+    #[serde(skip)]
+    pub negatives: usize,
+}
+
+/// Per-draw counts of a closed-set method.
+struct ClosedCounts {
+    total: usize,
+    correct: usize,
+    rejected: usize,
+    forced: usize,
+}
+
+fn closed_set_draw(model: &Model, space: &Space, set: &LabelledSet, draw: &Draw) -> ClosedCounts {
+    let mut c = ClosedCounts {
+        total: 0,
+        correct: 0,
+        rejected: 0,
+        forced: 0,
+    };
+    for (l, idx) in draw.test.iter().enumerate() {
+        for &i in idx {
+            let d = model.decide(set, &space.labels[l][i]);
+            c.total += 1;
+            c.correct += usize::from(d.label == Some(l));
+            c.rejected += usize::from(d.label.is_none());
+            c.forced += usize::from(d.forced == Some(l));
+        }
+    }
+    c
+}
+
+fn one_class_draw(model: &Model, space: &Space, target: usize, draw: &Draw) -> OneClassMetrics {
+    let positives: Vec<&FeatureVector> = draw.test[target].iter().map(|&i| &space.labels[target][i]).collect();
+    let others: Vec<&FeatureVector> = space
+        .labels
+        .iter()
+        .enumerate()
+        .filter(|(l, _)| *l != target)
+        .flat_map(|(_, v)| v.iter())
+        .collect();
+    let scores = |v: &[&FeatureVector]| -> Vec<f64> { v.iter().map(|f| model.score(f)).collect() };
+    let rate = |v: &[&FeatureVector]| -> Option<f64> {
+        let acc: Option<Vec<bool>> = v.iter().map(|f| model.accepts(f)).collect();
+        acc.and_then(|a| percent(a.iter().filter(|x| **x).count(), a.len()))
+    };
+    let pos = scores(&positives);
+    let negatives: Vec<&FeatureVector> = space.negatives.iter().collect();
+    OneClassMetrics {
+        tpr: rate(&positives),
+        fpr: rate(&others),
+        auc: roc_auc(&pos, &scores(&others)),
+        auc_negatives: roc_auc(&pos, &scores(&negatives)),
+    }
+}
+
+fn mean_of(values: impl Iterator<Item = Option<f64>>) -> Option<f64> {
+    let v: Option<Vec<f64>> = values.collect();
+    v.and_then(|v| crate::metrics::mean(&v))
+}
+
+/// Runs the evaluation. `negatives` is the folder of background images for one-class mode.
+pub fn evaluate_recognition(
+    set: &LabelledSet,
+    negatives: Option<&Path>,
+    config: &RecognitionEvalConfig,
+    progress: &dyn Progress,
+) -> Result<RecognitionReport> {
+    if config.shots == 0 || config.draws == 0 {
+        return Err(EvalError::InvalidParameter {
+            name: "--shots/--draws",
+            reason: "both must be at least 1".into(),
+        });
+    }
+    let target = config.one_class.as_deref().map(|l| set.label_index(l)).transpose()?;
+    for (i, l) in set.labels.iter().enumerate() {
+        let needs_tests = target.is_none_or(|t| t == i);
+        if needs_tests && l.images.len() <= config.shots {
+            return Err(EvalError::InvalidParameter {
+                name: "--shots",
+                reason: format!(
+                    "label '{}' has {} images: {} shots leave none to test (use fewer shots)",
+                    l.label,
+                    l.images.len(),
+                    config.shots
+                ),
+            });
+        }
+    }
+    let crops = match (target, negatives) {
+        (Some(_), Some(dir)) => negative_crops(&read_images(dir)?, config.negative_crops, config.seed)?,
+        _ => Vec::new(),
+    };
+    // The methods and the feature spaces they need, each space encoded once.
+    let mut methods: Vec<(String, Kind)> = config
+        .presets
+        .iter()
+        .map(|p| (p.name().to_string(), Kind::Preset(*p)))
+        .collect();
+    methods.push((NN_FEATURES.into(), Kind::NearestFeatures));
+    methods.push((NN_PIXELS.into(), Kind::NearestPixels));
+    methods.push((NEAREST_MEAN.into(), Kind::NearestMean));
+    let baseline = config.baseline_preset.features();
+    let space_of = |k: Kind| -> (FeatureConfig, bool) {
+        match k {
+            Kind::Preset(p) => (p.features(), false),
+            Kind::NearestPixels => (baseline, true),
+            Kind::NearestFeatures | Kind::NearestMean => (baseline, false),
+        }
+    };
+    let mut spaces: Vec<Space> = Vec::new();
+    for (_, k) in &methods {
+        let (fc, px) = space_of(*k);
+        if !spaces.iter().any(|s| s.config == fc && s.pixels == px) {
+            spaces.push(Space::encode(set, &crops, fc, px)?);
+        }
+    }
+    let sizes: Vec<usize> = set.labels.iter().map(|l| l.images.len()).collect();
+    let draws = make_draws(&sizes, config.shots, config.draws, config.seed);
+    let learnt: Vec<usize> = match target {
+        Some(t) => vec![t],
+        None => (0..set.labels.len()).collect(),
+    };
+    let mut results = Vec::with_capacity(methods.len());
+    for (name, kind) in &methods {
+        let (fc, px) = space_of(*kind);
+        let space = spaces
+            .iter()
+            .find(|s| s.config == fc && s.pixels == px)
+            .ok_or_else(|| EvalError::InvalidParameter {
+                name: "feature space",
+                reason: format!("{fc} was not encoded"),
+            })?;
+        let per_draw: Vec<Model> = draws
+            .par_iter()
+            .map(|d| {
+                let m = Model::train(*kind, space, set, d, &learnt);
+                progress.advance(1);
+                m
+            })
+            .collect::<Result<_>>()?;
+        let metrics = match target {
+            None => {
+                let counts: Vec<ClosedCounts> = per_draw
+                    .par_iter()
+                    .zip(&draws)
+                    .map(|(m, d)| closed_set_draw(m, space, set, d))
+                    .collect();
+                let acc: Vec<f64> = counts.iter().filter_map(|c| percent(c.correct, c.total)).collect();
+                let total: usize = counts.iter().map(|c| c.total).sum();
+                RecognitionMetrics::ClosedSet(ClosedSetMetrics {
+                    accuracy: MeanStd::of(&acc).unwrap_or(MeanStd { mean: 0.0, std: 0.0 }),
+                    rejected: percent(counts.iter().map(|c| c.rejected).sum(), total).unwrap_or(0.0),
+                    accuracy_forced: percent(counts.iter().map(|c| c.forced).sum(), total).unwrap_or(0.0),
+                })
+            }
+            Some(t) => {
+                let per: Vec<OneClassMetrics> = per_draw
+                    .par_iter()
+                    .zip(&draws)
+                    .map(|(m, d)| one_class_draw(m, space, t, d))
+                    .collect();
+                RecognitionMetrics::OneClass(OneClassMetrics {
+                    tpr: mean_of(per.iter().map(|m| m.tpr)),
+                    fpr: mean_of(per.iter().map(|m| m.fpr)),
+                    auc: mean_of(per.iter().map(|m| m.auc)),
+                    auc_negatives: mean_of(per.iter().map(|m| m.auc_negatives)),
+                })
+            }
+        };
+        results.push((name.clone(), metrics));
+    }
+    Ok(RecognitionReport {
+        dataset: set.name(),
+        shots: config.shots,
+        draws: config.draws,
+        default_method: DEFAULT_RECOGNITION_METHOD.to_string(),
+        one_class: config.one_class.clone(),
+        methods: Named(results),
+        baseline_features: baseline.to_string(),
+        negatives: crops.len(),
+    })
+}
+
+/// Total progress steps of [`evaluate_recognition`]: one per method and draw.
+pub fn progress_steps(config: &RecognitionEvalConfig) -> u64 {
+    ((config.presets.len() + 3) * config.draws) as u64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dataset::LabelImages;
+    use crate::NoProgress;
+
+    /// Two labels: dark and bright flat images with a little variation.
+    fn two_labels(n: usize) -> LabelledSet {
+        let mk = |base: f32| -> Vec<ColorImage> {
+            (0..n)
+                .map(|i| {
+                    let g: Vec<f32> = (0..64).map(|p| base + ((p * 7 + i * 3) % 5) as f32).collect();
+                    ColorImage::from_grey(8, 8, g).unwrap()
+                })
+                .collect()
+        };
+        LabelledSet {
+            root: "tiny".into(),
+            labels: vec![
+                LabelImages {
+                    label: "dark".into(),
+                    images: mk(20.0),
+                },
+                LabelImages {
+                    label: "bright".into(),
+                    images: mk(220.0),
+                },
+            ],
+        }
+    }
+
+    #[test]
+    fn draws_are_deterministic_disjoint_and_sized() {
+        let d = make_draws(&[5, 7], 2, 3, 42);
+        assert_eq!(d, make_draws(&[5, 7], 2, 3, 42));
+        assert_ne!(d[0], d[1]);
+        for draw in &d {
+            assert_eq!(draw.train[1].len(), 2);
+            assert_eq!(draw.test[1].len(), 5);
+            assert!(draw.train[0].iter().all(|i| !draw.test[0].contains(i)));
+        }
+    }
+
+    #[test]
+    fn separable_labels_are_recognised_by_every_method() {
+        let set = two_labels(6);
+        let cfg = RecognitionEvalConfig {
+            shots: 3,
+            draws: 2,
+            ..Default::default()
+        };
+        let r = evaluate_recognition(&set, None, &cfg, &NoProgress).unwrap();
+        assert_eq!(r.methods.0.len(), Preset::ALL.len() + 3);
+        for (name, m) in &r.methods.0 {
+            let RecognitionMetrics::ClosedSet(m) = m else {
+                panic!("closed set expected")
+            };
+            assert_eq!(m.accuracy_forced, 100.0, "{name}");
+            assert!(m.accuracy.mean + m.rejected <= 100.0 + 1e-9);
+        }
+        let json = serde_json::to_value(&r).unwrap();
+        assert!(json["methods"]["1nn-pixels"]["accuracy"]["mean"].is_number());
+        assert!(json.get("one_class").is_none());
+    }
+
+    #[test]
+    fn one_class_reports_rates_and_aucs() {
+        let set = two_labels(6);
+        let cfg = RecognitionEvalConfig {
+            shots: 3,
+            draws: 2,
+            one_class: Some("dark".into()),
+            ..Default::default()
+        };
+        let r = evaluate_recognition(&set, None, &cfg, &NoProgress).unwrap();
+        for (name, m) in &r.methods.0 {
+            let RecognitionMetrics::OneClass(m) = m else {
+                panic!("one class expected")
+            };
+            assert_eq!(m.auc, Some(1.0), "{name}");
+            assert_eq!(m.auc_negatives, None);
+        }
+        let RecognitionMetrics::OneClass(paper) = r.methods.get("paper").unwrap() else {
+            panic!()
+        };
+        assert_eq!(paper.fpr, Some(0.0));
+        assert!(paper.tpr.is_some());
+        let RecognitionMetrics::OneClass(nn) = r.methods.get(NN_PIXELS).unwrap() else {
+            panic!()
+        };
+        assert_eq!(nn.tpr, None);
+        let bad = RecognitionEvalConfig {
+            one_class: Some("cats".into()),
+            ..cfg.clone()
+        };
+        assert!(evaluate_recognition(&set, None, &bad, &NoProgress)
+            .unwrap_err()
+            .to_string()
+            .contains("cats"));
+        let many = RecognitionEvalConfig { shots: 6, ..cfg };
+        assert!(evaluate_recognition(&set, None, &many, &NoProgress)
+            .unwrap_err()
+            .to_string()
+            .contains("dark"));
+    }
+
+    #[test]
+    fn negative_crops_are_reproducible_squares() {
+        let imgs = vec![
+            ColorImage::filled(200, 100, [1.0; 3]),
+            ColorImage::filled(30, 30, [2.0; 3]),
+        ];
+        let a = negative_crops(&imgs, 20, 7).unwrap();
+        assert_eq!(a, negative_crops(&imgs, 20, 7).unwrap());
+        assert!(a
+            .iter()
+            .all(|c| c.width() == c.height() && c.width() >= NEGATIVE_SIDE_MIN && c.width() <= 100));
+    }
+}
