@@ -1,0 +1,90 @@
+//! Shared helpers of the store's integration tests: synthetic sessions, no images needed.
+#![allow(dead_code)]
+
+use cogstereo::cognition::{CognitionConfig, Node};
+use cogstereo::features::{FeatureConfig, FeatureVector};
+use cogstereo::Rect;
+use cogstereo_store::{content_hash, KnowledgeBase, NewSession, SampleProvenance};
+use std::path::{Path, PathBuf};
+
+/// A small deterministic generator (SplitMix64), so that the tests need no RNG crate.
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    pub fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// A session of `n` samples of `config`'s length, scattered around a centre set by `seed`.
+pub fn session(label: &str, n: usize, seed: u64, config: FeatureConfig) -> NewSession {
+    let mut rng = Rng(seed);
+    let dim = config.domain.len();
+    let centre: Vec<f64> = (0..dim).map(|_| 255.0 * rng.unit()).collect();
+    let vectors: Vec<FeatureVector> = (0..n)
+        .map(|_| FeatureVector(centre.iter().map(|c| c + 10.0 * (rng.unit() - 0.5)).collect()))
+        .collect();
+    let node = Node::from_session(label, &vectors, &CognitionConfig::default()).unwrap();
+    let samples = vectors
+        .into_iter()
+        .enumerate()
+        .map(|(j, features)| SampleProvenance {
+            source: format!("images/{label}-{seed}-{j}.png"),
+            crop: (j % 2 == 0).then(|| Rect::new(j, 2 * j, 16 + j, 20)),
+            content_hash: content_hash(format!("{label}{seed}{j}").as_bytes()),
+            features,
+        })
+        .collect();
+    NewSession {
+        label: label.into(),
+        preset: "default".into(),
+        features: config,
+        node,
+        negative: false,
+        samples,
+    }
+}
+
+/// A temporary folder and a knowledge base path inside it.
+pub fn temp_kb() -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("kb.db");
+    (dir, path)
+}
+
+/// A knowledge base with two labels, three sessions and one counter-example.
+pub fn filled_kb(path: &Path) -> KnowledgeBase {
+    let mut kb = KnowledgeBase::open(path).unwrap();
+    let cfg = FeatureConfig::default();
+    kb.learn_session(&session("buoy", 3, 1, cfg)).unwrap();
+    kb.learn_session(&session("buoy", 2, 2, cfg)).unwrap();
+    kb.learn_session(&session("placard", 4, 3, cfg)).unwrap();
+    let mut neg = session("buoy", 2, 4, cfg);
+    neg.negative = true;
+    kb.learn_session(&neg).unwrap();
+    kb
+}
+
+/// Every file in `dir`, with its bytes: to show that a failed open changed nothing.
+pub fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_file())
+        .map(|p| {
+            let b = std::fs::read(&p).unwrap();
+            (p, b)
+        })
+        .collect();
+    out.sort();
+    out
+}
