@@ -121,8 +121,10 @@ struct Bounds {
 /// Grid points per side when measuring the undistorted image's extent (OpenCV uses 9).
 const GRID: usize = 9;
 
-/// OpenCV's `icvGetRectangles`: the largest box inside (`inner`) and the smallest box around
-/// (`outer`) the raw image once undistorted and rectified, from a 9 x 9 grid of raw points.
+/// OpenCV's `getUndistortRectangles` (4.8 and later): the largest box inside (`inner`) and the
+/// smallest box around (`outer`) the raw image once undistorted and rectified, measured on the
+/// border points of a 9 x 9 grid over [0, w-1] x [0, h-1], less the four corners (where
+/// undistortion is least reliable).
 fn rectangles(
     camera: &Camera,
     r: &Matrix3<f64>,
@@ -143,10 +145,16 @@ fn rectangles(
         x1: f64::MIN,
         y1: f64::MIN,
     };
-    let last = (GRID - 1) as f64;
+    let last = GRID - 1;
+    let step = Point2::new((width - 1) as f64 / last as f64, (height - 1) as f64 / last as f64);
     for j in 0..GRID {
         for i in 0..GRID {
-            let raw = Point2::new(i as f64 * width as f64 / last, j as f64 * height as f64 / last);
+            let on_border_x = i == 0 || i == last;
+            let on_border_y = j == 0 || j == last;
+            if !(on_border_x || on_border_y) || (on_border_x && on_border_y) {
+                continue;
+            }
+            let raw = Point2::new(i as f64 * step.x, j as f64 * step.y);
             let q = undistort_rectify_point(camera, r, p, raw, config)
                 .ok_or_else(|| Error::Degenerate("the rectified image turns behind the camera".into()))?;
             outer.x0 = outer.x0.min(q.x);
@@ -156,13 +164,13 @@ fn rectangles(
             if i == 0 {
                 inner.x0 = inner.x0.max(q.x);
             }
-            if i == GRID - 1 {
+            if i == last {
                 inner.x1 = inner.x1.min(q.x);
             }
             if j == 0 {
                 inner.y0 = inner.y0.max(q.y);
             }
-            if j == GRID - 1 {
+            if j == last {
                 inner.y1 = inner.y1.min(q.y);
             }
         }
@@ -248,8 +256,8 @@ pub fn stereo_rectify(rig: &StereoRig, config: &RectifyConfig) -> Result<Rectifi
             [
                 c.x / (c.x - b.x0),
                 c.y / (c.y - b.y0),
-                (nx - c.x) / (b.x1 - c.x),
-                (ny - c.y) / (b.y1 - c.y),
+                (nx - 1.0 - c.x) / (b.x1 - c.x),
+                (ny - 1.0 - c.y) / (b.y1 - c.y),
             ]
         };
         let s0 = ratios(c1, &in1)
