@@ -70,7 +70,12 @@ pub(crate) fn inspect(path: &Path, write: bool) -> Result<FileState, StoreError>
     Ok(FileState::Sqlite)
 }
 
-/// Opening for writing without truncating or creating changes nothing in the file.
+/// Whether this process may write `path` (opening for writing without truncating or creating
+/// changes nothing in the file).
+pub(crate) fn is_writable(path: &Path) -> bool {
+    OpenOptions::new().write(true).open(path).is_ok()
+}
+
 fn check_writable(path: &Path, write: bool) -> Result<(), StoreError> {
     if !write {
         return Ok(());

@@ -111,7 +111,19 @@ impl KnowledgeBase {
             }
             FileState::Sqlite => {}
         }
-        let kb = Self::configure(open_read_only_connection(path)?, path, true)?;
+        let conn = if file::is_writable(path) {
+            // A writable file is read through a query-only read-write connection: unlike a
+            // read-only one, it removes the `-wal` and `-shm` files on close, so that reading
+            // leaves the folder as it was.
+            let flags = OpenFlags::SQLITE_OPEN_READ_WRITE | OpenFlags::SQLITE_OPEN_NO_MUTEX;
+            let conn = Connection::open_with_flags(path, flags).map_err(|e| StoreError::sqlite(path, "open", e))?;
+            conn.pragma_update(None, "query_only", true)
+                .map_err(|e| StoreError::sqlite(path, "open read-only", e))?;
+            conn
+        } else {
+            open_read_only_connection(path)?
+        };
+        let kb = Self::configure(conn, path, true)?;
         let version = kb.check_identity()?;
         if version < SCHEMA_VERSION {
             return Err(if version == 0 {

@@ -74,15 +74,15 @@ pub fn filled_kb(path: &Path) -> KnowledgeBase {
     kb
 }
 
-/// Every file in `dir`, with its bytes: to show that a failed open changed nothing.
-pub fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+/// Every file in `dir` with its length and SHA-256: to show that a failed open changed nothing.
+pub fn snapshot(dir: &Path) -> Vec<(PathBuf, u64, String)> {
     let mut out: Vec<_> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| p.is_file())
         .map(|p| {
             let b = std::fs::read(&p).unwrap();
-            (p, b)
+            (p, b.len() as u64, content_hash(&b))
         })
         .collect();
     out.sort();
