@@ -1,6 +1,8 @@
 //! The one error type of the store. Every variant names the file and the problem, and says what the
 //! user can do: the knowledge base is the product's most valuable data, so an error must never be a
-//! riddle, and no error path writes to the file.
+//! riddle, and no error path writes to the file. Causes are part of each message (fields named
+//! `error`, not `source`), so that the message alone tells the whole story and a printer of
+//! error chains shows it once.
 
 use crate::model::SessionId;
 use std::path::PathBuf;
@@ -8,12 +10,8 @@ use std::path::PathBuf;
 /// Everything that can go wrong with a knowledge base file or an export file.
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {
-    #[error("cannot access {path}: {source}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    #[error("cannot access {path}: {error}")]
+    Io { path: PathBuf, error: std::io::Error },
 
     #[error("no knowledge base at {path}: no such file")]
     NotFound { path: PathBuf },
@@ -54,12 +52,11 @@ pub enum StoreError {
         timeout_ms: u64,
     },
 
-    #[error("{path}: cannot {operation}: {source}")]
+    #[error("{path}: cannot {operation}: {error}")]
     Sqlite {
         path: PathBuf,
         operation: &'static str,
-        #[source]
-        source: rusqlite::Error,
+        error: rusqlite::Error,
     },
 
     #[error(
@@ -85,12 +82,8 @@ pub enum StoreError {
     #[error("{path}: {reason}; nothing was imported")]
     ImportRejected { path: PathBuf, reason: String },
 
-    #[error("{path}: cannot write the export: {source}")]
-    Export {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    #[error("cannot write the export {path}: {error}")]
+    Export { path: PathBuf, error: std::io::Error },
 
     #[error("cannot merge {path} into itself")]
     SameFile { path: PathBuf },
@@ -146,7 +139,7 @@ impl StoreError {
         StoreError::Sqlite {
             path,
             operation,
-            source: e,
+            error: e,
         }
     }
 }

@@ -230,9 +230,9 @@ impl KnowledgeBase {
 
     /// Writes [`KnowledgeBase::export`] to `out` atomically (a temporary file renamed into place).
     pub fn export_to_file(&self, out: &Path, existing: ExistingFile) -> Result<(), StoreError> {
-        let fail = |source: std::io::Error| StoreError::Export {
+        let fail = |error: std::io::Error| StoreError::Export {
             path: out.to_path_buf(),
-            source,
+            error,
         };
         if existing == ExistingFile::Refuse && out.exists() {
             return Err(fail(std::io::Error::new(
@@ -265,9 +265,9 @@ impl KnowledgeBase {
 
     /// Reads, checks and imports an export file; a bad file is rejected whole.
     pub fn import_file(&mut self, path: &Path) -> Result<ImportReport, StoreError> {
-        let text = std::fs::read_to_string(path).map_err(|source| StoreError::Io {
+        let text = std::fs::read_to_string(path).map_err(|error| StoreError::Io {
             path: path.to_path_buf(),
-            source,
+            error,
         })?;
         let data = KbExport::from_json(&text, path)?;
         self.import(&data, path)

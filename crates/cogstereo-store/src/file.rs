@@ -24,9 +24,9 @@ pub(crate) enum FileState {
 
 /// Inspects `path`, reading only its header; `write` also checks that it may be written.
 pub(crate) fn inspect(path: &Path, write: bool) -> Result<FileState, StoreError> {
-    let io = |source: std::io::Error| StoreError::Io {
+    let io = |error: std::io::Error| StoreError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     };
     let meta = match std::fs::metadata(path) {
         Ok(m) => m,
@@ -88,7 +88,7 @@ fn check_writable(path: &Path, write: bool) -> Result<(), StoreError> {
             ErrorKind::PermissionDenied => denied(path, Access::Write),
             _ => StoreError::Io {
                 path: path.to_path_buf(),
-                source: e,
+                error: e,
             },
         })
 }

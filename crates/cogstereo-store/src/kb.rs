@@ -84,7 +84,7 @@ impl KnowledgeBase {
             return Err(StoreError::Sqlite {
                 path: kb.path.clone(),
                 operation: "switch to WAL mode",
-                source: rusqlite::Error::InvalidParameterName(format!("journal mode stayed {mode}")),
+                error: rusqlite::Error::InvalidParameterName(format!("journal mode stayed {mode}")),
             });
         }
         kb.conn
