@@ -17,6 +17,10 @@ use std::time::Instant;
 
 /// The method `cogstereo match` uses without `--method`: the default preset's matching.
 pub const DEFAULT_STEREO_METHOD: &str = "default";
+/// Inverse matching with frequency-domain features slides its sub-samples with this step (px):
+/// each position needs a resize and a DFT, so stride 1 would take about 16 times as long (seconds
+/// per window on Motorcycle).
+pub const SLOW_INVERSE_STRIDE: usize = 4;
 /// Milliseconds per second, for timings.
 const MS_PER_S: f64 = 1e3;
 
@@ -60,6 +64,15 @@ pub const STEREO_METHODS: &[StereoMethod] = &[
         name: "paper-inverse",
         summary: "paper preset, inverse matching (2x2 sub-samples, stride 1), time-domain features",
         config: || paper(MatchMethod::Inverse, Domain::Time),
+    },
+    StereoMethod {
+        name: "paper-inverse-hybrid",
+        summary: "paper preset, inverse matching on hybrid features; left sub-samples every 4 px (stride 4): \
+                  each position costs a DFT, stride 1 would take about 16 times as long",
+        config: || MatchConfig {
+            inverse_stride: SLOW_INVERSE_STRIDE,
+            ..paper(MatchMethod::Inverse, Domain::Hybrid)
+        },
     },
     StereoMethod {
         name: "paper-combined",
@@ -291,6 +304,16 @@ mod tests {
         assert_eq!(parse_methods("zncc, paper-inverse").unwrap().len(), 2);
         let err = parse_methods("zncc,sgbm").unwrap_err().to_string();
         assert!(err.contains("sgbm") && err.contains("paper-forward-time"), "{err}");
+    }
+
+    #[test]
+    fn every_matching_method_of_the_core_has_a_row() {
+        for method in MatchMethod::ALL {
+            assert!(
+                STEREO_METHODS.iter().any(|m| (m.config)().method == method),
+                "MatchMethod::{method:?} has no row in STEREO_METHODS: add one"
+            );
+        }
     }
 
     /// A known disparity map: a textured pair shifted by 6 px with ground truth 6 everywhere.

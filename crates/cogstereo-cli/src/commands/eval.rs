@@ -1,9 +1,214 @@
+//! `cogstereo eval`: measure matching and recognition on real data against baselines
+//! (the protocol is in `crates/cogstereo-eval` and `docs/EVALUATION.md`).
+
+use crate::output;
+use anyhow::Context;
+use cogstereo::pipeline::Preset;
+use cogstereo_eval::dataset::{GroundTruthSource, LabelledSet, StereoDataset};
+use cogstereo_eval::recognition::{self, RecognitionEvalConfig, DEFAULT_DRAWS, DEFAULT_SHOTS};
+use cogstereo_eval::stereo::{self, STEREO_METHODS};
+use cogstereo_eval::windows::{limit_windows, load_windows, save_windows, WindowProtocol};
+use cogstereo_eval::{report, Progress};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
 #[derive(clap::Subcommand)]
 pub enum EvalCommand {
-    /// Placeholder.
-    List,
+    /// Stereo matching on a Middlebury 2014 folder (im0.png, im1.png, disp0.pfm, calib.txt).
+    Stereo(StereoArgs),
+    /// Recognition on a folder with one sub-folder of images per label.
+    Recognition(RecognitionArgs),
+    /// List the stereo methods and their configurations.
+    Methods,
 }
 
-pub fn run(_cmd: EvalCommand) -> anyhow::Result<()> {
-    anyhow::bail!("'eval' is not implemented yet")
+#[derive(clap::Args)]
+pub struct StereoArgs {
+    /// The dataset folder.
+    #[arg(long)]
+    dataset: PathBuf,
+    /// Largest disparity scanned and kept (default: the calibration's ndisp, else 64).
+    #[arg(long)]
+    max_disparity: Option<usize>,
+    /// Comma-separated method names, or "all" (see `cogstereo eval methods`).
+    #[arg(long, default_value = "all")]
+    methods: String,
+    /// Print the results as JSON instead of markdown.
+    #[arg(long)]
+    json: bool,
+    /// Also write the markdown report to this file.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// Write the evaluated windows as JSON (for bench/compare_opencv.py).
+    #[arg(long)]
+    export_windows: Option<PathBuf>,
+    /// Evaluate these windows (JSON) instead of the protocol's.
+    #[arg(long)]
+    windows: Option<PathBuf>,
+    /// Ground truth from a PNG (disparity = value / --gt-scale, 0 = unknown) instead of disp0.pfm.
+    #[arg(long, requires = "gt_scale")]
+    gt_png: Option<PathBuf>,
+    /// Scale of --gt-png (Middlebury 2006: 1, 2 or 4 by size; KITTI: 256).
+    #[arg(long, requires = "gt_png")]
+    gt_scale: Option<f64>,
+    /// Evaluate a deterministic, evenly spread subset of this many windows.
+    #[arg(long)]
+    limit: Option<usize>,
+}
+
+#[derive(clap::Args)]
+pub struct RecognitionArgs {
+    /// The dataset folder: one sub-folder of images per label.
+    #[arg(long)]
+    dataset: PathBuf,
+    /// Training samples per label and draw (one session).
+    #[arg(long, default_value_t = DEFAULT_SHOTS)]
+    shots: usize,
+    /// Number of random draws.
+    #[arg(long, default_value_t = DEFAULT_DRAWS)]
+    draws: usize,
+    /// Seed of the draws and of the negative crops.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Learn only this label and measure it against the others (and --negatives).
+    #[arg(long)]
+    one_class: Option<String>,
+    /// One-class mode: a folder of background images to take random crops from.
+    #[arg(long, requires = "one_class")]
+    negatives: Option<PathBuf>,
+    /// Comma-separated presets to evaluate (default: all); the baselines use the first one's
+    /// features when one is given, else the default preset's.
+    #[arg(long)]
+    preset: Option<String>,
+    /// Print the results as JSON instead of markdown.
+    #[arg(long)]
+    json: bool,
+    /// Also write the markdown report to this file.
+    #[arg(long)]
+    report: Option<PathBuf>,
+}
+
+/// A progress bar on stderr, hidden when stderr is not a terminal or JSON is printed.
+struct Bar(ProgressBar);
+
+impl Bar {
+    fn new(total: u64, json: bool) -> Self {
+        if json || !std::io::stderr().is_terminal() {
+            return Self(ProgressBar::hidden());
+        }
+        let bar = ProgressBar::new(total);
+        if let Ok(style) = ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} {msg} (eta {eta})") {
+            bar.set_style(style.progress_chars("=> "));
+        }
+        Self(bar)
+    }
+}
+
+impl Progress for Bar {
+    fn advance(&self, steps: u64) {
+        self.0.inc(steps);
+    }
+}
+
+/// Prints the report (JSON or markdown) and writes the markdown file when asked.
+fn emit<T: serde::Serialize>(value: &T, markdown: &str, json: bool, path: Option<&Path>) -> anyhow::Result<()> {
+    if json {
+        output::json_line(value)?;
+    } else {
+        print!("{markdown}");
+    }
+    if let Some(p) = path {
+        std::fs::write(p, markdown).with_context(|| format!("cannot write report {}", p.display()))?;
+    }
+    Ok(())
+}
+
+fn run_stereo(args: StereoArgs) -> anyhow::Result<()> {
+    let start = Instant::now();
+    let gt = match (&args.gt_png, args.gt_scale) {
+        (Some(path), Some(scale)) => GroundTruthSource::Png {
+            path: path.clone(),
+            scale,
+        },
+        _ => GroundTruthSource::MiddleburyPfm,
+    };
+    let ds = StereoDataset::open(&args.dataset, &gt)?;
+    let max_d = ds.max_disparity(args.max_disparity);
+    let mut windows = match &args.windows {
+        Some(p) => load_windows(p, ds.left.width(), ds.left.height())?,
+        None => WindowProtocol::default().windows(&ds.ground_truth, max_d),
+    };
+    if let Some(n) = args.limit {
+        windows = limit_windows(&windows, n);
+    }
+    if let Some(p) = &args.export_windows {
+        save_windows(p, &windows)?;
+    }
+    let methods = stereo::parse_methods(&args.methods)?;
+    let bar = Bar::new((windows.len() * methods.len()) as u64, args.json);
+    let rep = stereo::evaluate_stereo(&ds, &windows, &methods, max_d, &bar)?;
+    bar.0.finish_and_clear();
+    emit(&rep, &report::stereo_markdown(&rep), args.json, args.report.as_deref())?;
+    eprintln!(
+        "evaluated {} windows x {} methods in {:.1} s",
+        windows.len(),
+        methods.len(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+fn run_recognition(args: RecognitionArgs) -> anyhow::Result<()> {
+    let start = Instant::now();
+    let presets: Vec<Preset> = match &args.preset {
+        Some(list) => list
+            .split(',')
+            .map(|p| Preset::from_name(p.trim()))
+            .collect::<Result<_, _>>()?,
+        None => Preset::ALL.to_vec(),
+    };
+    let baseline_preset = match &args.preset {
+        Some(_) => presets.first().copied().unwrap_or_default(),
+        None => Preset::Default,
+    };
+    let config = RecognitionEvalConfig {
+        shots: args.shots,
+        draws: args.draws,
+        seed: args.seed,
+        presets,
+        baseline_preset,
+        one_class: args.one_class.clone(),
+        ..RecognitionEvalConfig::default()
+    };
+    let set = LabelledSet::open(&args.dataset)?;
+    let bar = Bar::new(recognition::progress_steps(&config), args.json);
+    let rep = recognition::evaluate_recognition(&set, args.negatives.as_deref(), &config, &bar)?;
+    bar.0.finish_and_clear();
+    emit(
+        &rep,
+        &report::recognition_markdown(&rep),
+        args.json,
+        args.report.as_deref(),
+    )?;
+    eprintln!(
+        "evaluated {} draws in {:.1} s",
+        config.draws,
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+pub fn run(cmd: EvalCommand) -> anyhow::Result<()> {
+    match cmd {
+        EvalCommand::Stereo(a) => run_stereo(a),
+        EvalCommand::Recognition(a) => run_recognition(a),
+        EvalCommand::Methods => {
+            for m in STEREO_METHODS {
+                println!("{:<24} {}", m.name, m.summary);
+            }
+            Ok(())
+        }
+    }
 }
