@@ -2,7 +2,9 @@
 //! `commands/<name>.rs`. Errors print as one readable line and exit non-zero.
 
 mod commands;
+mod inputs;
 mod output;
+mod overlay;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

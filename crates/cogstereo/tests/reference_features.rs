@@ -7,10 +7,15 @@ use cogstereo::features::{extract_native, integral::TimeIntegrals, Domain};
 use cogstereo::{ColorImage, Rect};
 use serde_json::Value;
 
-const REL_TOL: f64 = 1e-4;
+/// PNG inputs decode identically everywhere: the values must agree to rounding.
+const REL_TOL_LOSSLESS: f64 = 1e-4;
+/// JPEG decoders differ (the `image` crate's versus libjpeg in OpenCV, chroma upsampling and IDCT
+/// rounding): the mean R of the fruits crop is 161.94 here and 161.78 with OpenCV, before any
+/// feature is taken. Features of JPEG inputs are checked to this looser tolerance.
+const REL_TOL_JPEG: f64 = 0.03;
 
-fn close(a: f64, b: f64) -> bool {
-    (a - b).abs() <= REL_TOL * b.abs().max(1.0)
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol * b.abs().max(1.0)
 }
 
 fn load() -> Option<(std::path::PathBuf, Value)> {
@@ -43,13 +48,11 @@ fn samples_match_the_reference() {
         };
         let got = extract_native(&img, Domain::Hybrid).unwrap();
         let want = floats(&s["features"]);
+        let name = s["image"].as_str().unwrap();
+        let tol = if name.ends_with(".jpg") { REL_TOL_JPEG } else { REL_TOL_LOSSLESS };
+        assert_eq!(got.len(), want.len());
         for (i, (g, w)) in got.0.iter().zip(&want).enumerate() {
-            assert!(
-                close(*g, *w),
-                "{} F{}: got {g}, reference {w}",
-                s["image"],
-                i + 1
-            );
+            assert!(close(*g, *w, tol), "{name} F{}: got {g}, reference {w}", i + 1);
         }
     }
 }
@@ -72,7 +75,7 @@ fn full_image_windows_match_the_reference() {
         let got = sat.window_features(rect).unwrap();
         let want = floats(&win["time_features"]);
         for (i, (g, w)) in got.iter().zip(&want).enumerate() {
-            assert!(close(*g, *w), "{rect} F{}: got {g}, reference {w}", i + 1);
+            assert!(close(*g, *w, REL_TOL_LOSSLESS), "{rect} F{}: got {g}, reference {w}", i + 1);
         }
     }
 }

@@ -1,6 +1,89 @@
-#[derive(clap::Args)]
-pub struct Args {}
+//! `cogstereo locate`: the full pipeline on a stereo pair.
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("'locate' is not implemented yet")
+use super::matching::MatchLine;
+use super::recognize::DetectionOut;
+use crate::{inputs, output};
+use cogstereo::pipeline::locate;
+use serde::Serialize;
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The knowledge base (SQLite file).
+    #[arg(long)]
+    kb: PathBuf,
+    #[arg(long)]
+    left: PathBuf,
+    #[arg(long)]
+    right: PathBuf,
+    /// Calibration (Middlebury calib.txt).
+    #[arg(long)]
+    calib: Vec<PathBuf>,
+    /// Largest k of the top-down sampling.
+    #[arg(long)]
+    max_k: Option<usize>,
+    /// Largest disparity scanned.
+    #[arg(long)]
+    max_disparity: Option<usize>,
+    #[arg(long, default_value = "default")]
+    preset: String,
+    /// Write an annotated side-by-side PNG.
+    #[arg(long)]
+    overlay: Option<PathBuf>,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Serialize)]
+struct Located {
+    #[serde(flatten)]
+    detection: DetectionOut,
+    #[serde(rename = "match")]
+    matched: MatchLine,
+}
+
+#[derive(Serialize)]
+struct Output<'a> {
+    left: &'a str,
+    right: &'a str,
+    detections: Vec<Located>,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let (left, right) = inputs::pair(&args.left, &args.right)?;
+    let rig = inputs::calibration(&args.calib)?;
+    let cognizers = inputs::cognizers(&args.kb)?;
+    let (_, mut config) = inputs::preset(&args.preset)?;
+    if let Some(k) = args.max_k {
+        config.sampling.max_k = k;
+    }
+    if args.max_disparity.is_some() {
+        config.matching.max_disparity = args.max_disparity;
+    }
+    let found = locate(&left, &right, rig.as_ref(), &cognizers, &config)?;
+    let out: Vec<Located> = found
+        .iter()
+        .map(|l| Located {
+            detection: DetectionOut::from(&l.detection),
+            matched: MatchLine { matched: l.matched.clone(), point: l.point },
+        })
+        .collect();
+    if args.json {
+        output::json_line(&Output {
+            left: &args.left.display().to_string(),
+            right: &args.right.display().to_string(),
+            detections: out,
+        })?;
+    } else {
+        println!("{} detection(s)", out.len());
+        for l in &out {
+            println!("  {}\n    {}", l.detection.text(), l.matched.text());
+        }
+    }
+    if let Some(path) = &args.overlay {
+        let _ = path;
+        anyhow::bail!("--overlay is not available in this build yet");
+    }
+    Ok(())
 }

@@ -1,6 +1,116 @@
-#[derive(clap::Args)]
-pub struct Args {}
+//! `cogstereo recognize`: recognise learnt entities in images (section 9).
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("'recognize' is not implemented yet")
+use crate::{inputs, output};
+use cogstereo::features::extract;
+use cogstereo::recognition::{detect, recognize, Detection, Possibility};
+use cogstereo::sampling::{Cell, Grid};
+use cogstereo::Rect;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The knowledge base (SQLite file).
+    #[arg(long)]
+    kb: PathBuf,
+    /// Take each image as one sample instead of sampling it top-down.
+    #[arg(long)]
+    whole: bool,
+    /// Largest k of the top-down sampling.
+    #[arg(long)]
+    max_k: Option<usize>,
+    /// Preset whose recognition parameters (p_min) are used.
+    #[arg(long, default_value = "default")]
+    preset: String,
+    /// Print JSON lines instead of text.
+    #[arg(long)]
+    json: bool,
+    #[arg(required = true)]
+    images: Vec<PathBuf>,
+}
+
+/// A detection as the CLI prints it.
+#[derive(Serialize)]
+pub struct DetectionOut {
+    pub label: String,
+    pub possibility: Possibility,
+    pub k: usize,
+    pub grid: Grid,
+    pub cell: Cell,
+    pub rect: Rect,
+}
+
+impl From<&Detection> for DetectionOut {
+    fn from(d: &Detection) -> Self {
+        Self {
+            label: d.label.clone(),
+            possibility: d.possibility,
+            k: d.sample.k,
+            grid: d.sample.grid,
+            cell: d.sample.cell,
+            rect: d.sample.rect,
+        }
+    }
+}
+
+impl DetectionOut {
+    pub fn text(&self) -> String {
+        format!(
+            "{} P={:.3} k={} grid {}x{} cell ({}, {}) {}",
+            self.label, self.possibility.0, self.k, self.grid.dv, self.grid.dh, self.cell.row, self.cell.col, self.rect
+        )
+    }
+}
+
+#[derive(Serialize)]
+struct WholeLine<'a> {
+    image: &'a str,
+    label: Option<String>,
+    possibility: Possibility,
+    scores: BTreeMap<String, Possibility>,
+}
+
+#[derive(Serialize)]
+struct SceneLine<'a> {
+    image: &'a str,
+    detections: Vec<DetectionOut>,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let cognizers = inputs::cognizers(&args.kb)?;
+    let (_, mut config) = inputs::preset(&args.preset)?;
+    if let Some(k) = args.max_k {
+        config.sampling.max_k = k;
+    }
+    for path in &args.images {
+        let img = inputs::image(path)?;
+        let name = path.display().to_string();
+        if args.whole {
+            // Every cognizer must share one feature configuration to compare P across labels.
+            let fc = cognizers[0].features;
+            for c in &cognizers {
+                c.check_config(&fc)?;
+            }
+            let f = extract(&img, &fc)?;
+            let r = recognize(&cognizers, &f, &config.recognition);
+            if args.json {
+                output::json_line(&WholeLine { image: &name, label: r.label, possibility: r.possibility, scores: r.scores })?;
+            } else {
+                println!("{name}: {} (P={:.3})", r.label.as_deref().unwrap_or("unknown"), r.possibility.0);
+            }
+        } else {
+            let dets: Vec<DetectionOut> =
+                detect(&img, &cognizers, &config.sampling, &config.recognition)?.iter().map(DetectionOut::from).collect();
+            if args.json {
+                output::json_line(&SceneLine { image: &name, detections: dets })?;
+            } else {
+                println!("{name}: {} detection(s)", dets.len());
+                for d in &dets {
+                    println!("  {}", d.text());
+                }
+            }
+        }
+    }
+    Ok(())
 }

@@ -37,9 +37,13 @@ impl TimeIntegrals {
     /// Tables over rows `band` only: windows must then lie inside the band. The filters still see
     /// the whole image, so results equal those of [`TimeIntegrals::new`].
     pub fn with_band(img: &ColorImage, band: Range<usize>) -> Self {
-        let (w, h) = (img.width(), img.height());
+        Self::from_matrices(&time_matrices(img), img.width(), img.height(), band)
+    }
+
+    /// Tables over rows `band` of six already computed `w` x `h` matrices (see
+    /// [`time_matrices`]), for callers that need the matrices themselves too.
+    pub fn from_matrices(mats: &[Vec<f32>; MATRICES_PER_DOMAIN], w: usize, h: usize, band: Range<usize>) -> Self {
         let band = band.start.min(h)..band.end.min(h).max(band.start.min(h));
-        let mats = time_matrices(img);
         let stride = (w + 1) * CELL;
         let rows = band.len();
         let mut data = vec![0.0f64; (rows + 1) * stride];

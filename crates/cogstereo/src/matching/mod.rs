@@ -5,9 +5,12 @@
 //! the summed-area tables of [`crate::features::integral`] (time domain, native resolution) and, for
 //! the frequency domain, by resizing each candidate to a standard size before the DFT.
 
+pub mod voting;
 pub mod zncc;
 
 use crate::features::integral::TimeIntegrals;
+use crate::features::spatial::time_matrices;
+use crate::features::MATRICES_PER_DOMAIN;
 use crate::features::{cosine, frequency, Domain, FeatureVector};
 use crate::geometry::StereoRig;
 use crate::image::ColorImage;
@@ -16,6 +19,7 @@ use crate::sampling::{resize, Grid, SampleSize};
 use crate::{Error, Point3, Rect, Result};
 use serde::{Deserialize, Serialize};
 use std::fmt;
+use voting::VotingConfig;
 use zncc::GreyIntegral;
 
 /// The paper's sigma0 of Eq. 21. On a cosine distance in [0, 2] it makes every P >= 0.98 (note 1).
@@ -48,10 +52,14 @@ pub enum MatchMethod {
     Combined,
     /// Baseline: grey-level ZNCC (OpenCV `TM_CCOEFF_NORMED`).
     Zncc,
+    /// Every pixel's sub-sample votes for its own disparity (six-channel ZNCC, left-right
+    /// checked, sub-pixel); the window takes the median: see [`voting`].
+    Voting,
 }
 
 impl MatchMethod {
-    pub const ALL: [MatchMethod; 4] = [MatchMethod::Forward, MatchMethod::Inverse, MatchMethod::Combined, MatchMethod::Zncc];
+    pub const ALL: [MatchMethod; 5] =
+        [MatchMethod::Forward, MatchMethod::Inverse, MatchMethod::Combined, MatchMethod::Zncc, MatchMethod::Voting];
 
     pub const fn name(self) -> &'static str {
         match self {
@@ -59,6 +67,7 @@ impl MatchMethod {
             MatchMethod::Inverse => "inverse",
             MatchMethod::Combined => "combined",
             MatchMethod::Zncc => "zncc",
+            MatchMethod::Voting => "voting",
         }
     }
 }
@@ -75,7 +84,7 @@ impl std::str::FromStr for MatchMethod {
         MatchMethod::ALL
             .into_iter()
             .find(|m| m.name() == s)
-            .ok_or_else(|| format!("unknown matching method '{s}': expected forward, inverse, combined or zncc"))
+            .ok_or_else(|| format!("unknown matching method '{s}': expected forward, inverse, combined, zncc or voting"))
     }
 }
 
@@ -107,12 +116,14 @@ pub struct MatchConfig {
     pub inverse_grid: usize,
     /// Inverse matching: step in pixels when sliding a sub-sample over the left sample.
     pub inverse_stride: usize,
+    /// Voting matching.
+    pub voting: VotingConfig,
 }
 
 impl Default for MatchConfig {
     fn default() -> Self {
         Self {
-            method: MatchMethod::Combined,
+            method: MatchMethod::Voting,
             domain: Domain::Time,
             frequency_size: DEFAULT_FREQUENCY_SIZE,
             max_disparity: None,
@@ -120,6 +131,7 @@ impl Default for MatchConfig {
             accept: DEFAULT_ACCEPT,
             inverse_grid: DEFAULT_INVERSE_GRID,
             inverse_stride: 1,
+            voting: VotingConfig::default(),
         }
     }
 }
@@ -148,15 +160,19 @@ pub struct Match {
 /// One image prepared for scanning: its time-domain tables and grey integral.
 pub struct ScanImage<'a> {
     img: &'a ColorImage,
+    matrices: [Vec<f32>; MATRICES_PER_DOMAIN],
     sat: TimeIntegrals,
     grey: GreyIntegral,
 }
 
 impl<'a> ScanImage<'a> {
     pub fn new(img: &'a ColorImage) -> Self {
+        let matrices = time_matrices(img);
+        let sat = TimeIntegrals::from_matrices(&matrices, img.width(), img.height(), 0..img.height());
         Self {
             img,
-            sat: TimeIntegrals::new(img),
+            matrices,
+            sat,
             grey: GreyIntegral::new(img.grey(), img.width(), img.height()),
         }
     }
@@ -250,6 +266,7 @@ impl<'a> StereoMatcher<'a> {
             MatchMethod::Inverse => self.inverse(rect, session_sigma0),
             MatchMethod::Combined => self.combined(rect, session_sigma0),
             MatchMethod::Zncc => Ok(self.zncc(rect)),
+            MatchMethod::Voting => Ok(self.voting(rect)),
         }
     }
 
@@ -379,6 +396,36 @@ impl<'a> StereoMatcher<'a> {
         self.finish(rect, best_d, Possibility(best.max(0.0)), MatchMethod::Zncc)
     }
 
+    /// Voting matching; the possibility is the share of the window's pixels that support the
+    /// median vote. With no surviving vote the ZNCC baseline answers, with possibility 0.
+    fn voting(&self, rect: Rect) -> Match {
+        let (w, h) = (self.left.img.width(), self.left.img.height());
+        let max_d = self.max_disparity.min(rect.x + rect.w - 1);
+        match voting::vote(&self.left.matrices, &self.right.matrices, w, h, rect, max_d, &self.config.voting) {
+            Some(v) => {
+                let d = v.disparity.clamp(0.0, rect.x as f64);
+                let p = Possibility(v.support);
+                Match {
+                    rect,
+                    match_rect: Rect { x: rect.x - d.round() as usize, ..rect },
+                    disparity: d,
+                    possibility: p,
+                    accepted: p.0 >= self.config.accept,
+                    method: MatchMethod::Voting,
+                    winner: None,
+                    agree: None,
+                }
+            }
+            None => {
+                let mut m = self.zncc(rect);
+                m.method = MatchMethod::Voting;
+                m.possibility = Possibility(0.0);
+                m.accepted = false;
+                m
+            }
+        }
+    }
+
     /// The 3D point of a match's window centre, when the rig is known.
     pub fn point(rig: &StereoRig, m: &Match) -> Result<Point3> {
         let (cx, cy) = m.rect.centre();
@@ -424,7 +471,7 @@ mod tests {
         let rect = Rect::new(50, 10, 24, 20);
         for method in MatchMethod::ALL {
             let got = m.match_with(method, rect, None).unwrap();
-            assert_eq!(got.disparity, 9.0, "{method}");
+            assert!((got.disparity - 9.0).abs() < 0.05, "{method}: {}", got.disparity);
             assert_eq!(got.match_rect.x, 41);
         }
         let c = m.match_window(rect, None).unwrap();

@@ -1,0 +1,42 @@
+//! Recognition on real data: a face cognizer learnt from 10 LFW faces (paper preset).
+
+mod common;
+
+use cogstereo::cognition::Cognizer;
+use cogstereo::features::{extract, FeatureVector};
+use cogstereo::pipeline::Preset;
+use cogstereo::recognition::cognizer_possibility;
+use cogstereo::ColorImage;
+use std::path::Path;
+
+const TRAIN: usize = 10;
+
+fn vectors(dir: &Path, preset: Preset) -> Vec<FeatureVector> {
+    let mut files: Vec<_> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).collect();
+    files.sort();
+    files.iter().map(|p| extract(&ColorImage::open(p).unwrap(), &preset.features()).unwrap()).collect()
+}
+
+/// Share of `p` above the floor.
+fn accepted(p: &[f64], p_min: f64) -> f64 {
+    p.iter().filter(|&&v| v > p_min).count() as f64 / p.len() as f64
+}
+
+#[test]
+#[ignore = "needs ../shared; run by .ci/run"]
+fn paper_face_cognizer_accepts_faces_and_rejects_most_nonfaces() {
+    let Some(lfw) = common::dataset("lfw-subset") else { return };
+    let preset = Preset::Paper;
+    let faces = vectors(&lfw.join("faces"), preset);
+    let nonfaces = vectors(&lfw.join("nonfaces"), preset);
+    let mut c = Cognizer::new("face", preset.features());
+    c.learn_session(&faces[..TRAIN], &preset.cognition()).unwrap();
+    let p_min = preset.config().recognition.p_min;
+    let pf: Vec<f64> = faces[TRAIN..].iter().map(|f| cognizer_possibility(&c, f, p_min).0).collect();
+    let pn: Vec<f64> = nonfaces.iter().map(|f| cognizer_possibility(&c, f, p_min).0).collect();
+    let (tpr, fpr) = (accepted(&pf, p_min), accepted(&pn, p_min));
+    eprintln!("paper preset, one session of {TRAIN} faces: TPR {tpr:.3} FPR {fpr:.3}");
+    // Measured: TPR 0.456, FPR 0.130 (raw hybrid features, 32 x 32).
+    assert!(tpr > fpr + 0.2, "held-out faces must be recognised well above chance");
+    assert!(fpr < 0.3, "most non-faces must be rejected");
+}
