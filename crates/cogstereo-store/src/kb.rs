@@ -650,7 +650,8 @@ fn open_read_only_connection(path: &Path) -> Result<Connection, StoreError> {
     match first {
         Ok(c) => Ok(c),
         Err(rusqlite::Error::SqliteFailure(f, _))
-            if f.code == rusqlite::ErrorCode::CannotOpen && !file::wal_path(path).exists() =>
+            if matches!(f.code, rusqlite::ErrorCode::CannotOpen | rusqlite::ErrorCode::ReadOnly)
+                && !file::wal_path(path).exists() =>
         {
             let uri = format!("file:{}?immutable=1", uri_path(path));
             Connection::open_with_flags(uri, flags | OpenFlags::SQLITE_OPEN_URI)
