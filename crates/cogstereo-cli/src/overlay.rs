@@ -45,14 +45,13 @@ pub fn draw_overlay(left: &ColorImage, right: &ColorImage, items: &[Located], ma
     image::imageops::replace(&mut out, &r, i64::from(offset), 0);
     let canvas = Canvas { offset };
     for (i, item) in items.iter().enumerate() {
-        canvas.item(
-            &mut out,
-            item,
-            PALETTE[i % PALETTE.len()],
-            max_disparity,
-            l.width(),
-            l.height(),
-        );
+        if i == 0 {
+            let whole = Rect::new(0, 0, l.width() as usize, l.height() as usize);
+            for (_, cell) in item.detection.sample.grid.cells(whole) {
+                outline(&mut out, cell, 0, PALETTE[0], 1, GRID_ALPHA);
+            }
+        }
+        canvas.item(&mut out, item, PALETTE[i % PALETTE.len()], max_disparity);
     }
     out
 }

@@ -17,6 +17,7 @@ mod render;
 
 use crate::geometry::StereoRig;
 use crate::image::{ColorImage, CHANNELS};
+use crate::sampling::{top_down, SamplingConfig};
 use crate::{Error, Rect, Result};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -35,7 +36,7 @@ const FOCAL_PER_HEIGHT: f64 = 1.25;
 /// Distance between the two cameras (m), as on a small surface vessel.
 pub const BASELINE_M: f64 = 0.6;
 /// Height of the cameras above the water (m).
-pub const CAMERA_HEIGHT_M: f64 = 2.0;
+pub const CAMERA_HEIGHT_M: f64 = 1.5;
 /// Rays per pixel along each axis: 3 x 3 supersampling softens edges as a real lens does.
 pub const DEFAULT_SUPERSAMPLING: usize = 3;
 /// Default camera differences: sensor noise (grey levels) and the right camera's response.
@@ -46,8 +47,8 @@ pub const DEFAULT_RIGHT_BIAS: f32 = -6.0;
 /// Buoys: a 0.9 m ball (Polyform A-3 class) floating with its centre this many radii above water.
 const BUOY_DIAMETER_M: f64 = 0.9;
 const BUOY_FLOAT: f64 = 0.6;
-const RED_BUOY_DEPTH_M: [f64; 2] = [6.5, 10.0];
-const GREEN_BUOY_DEPTH_M: [f64; 2] = [7.0, 10.5];
+const RED_BUOY_DEPTH_M: [f64; 2] = [4.5, 6.5];
+const GREEN_BUOY_DEPTH_M: [f64; 2] = [5.0, 8.0];
 const RED: Rgb = [205.0, 32.0, 28.0];
 const GREEN: Rgb = [28.0, 165.0, 62.0];
 const BLUE: Rgb = [30.0, 70.0, 200.0];
@@ -60,7 +61,7 @@ const PLACARD_SPACING_M: f64 = 2.0;
 const PLACARD_CENTRE_M: f64 = 1.6;
 /// Mooring post in front of the green buoy.
 const POST_WIDTH_M: f64 = 0.3;
-const POST_TOP_M: f64 = 2.8;
+const POST_TOP_M: f64 = 1.5;
 /// Share of the green buoy's width the post hides in the right view, and the gap between them in
 /// the left view (px).
 const HIDDEN_SHARE: f64 = 0.4;
@@ -685,17 +686,67 @@ pub fn generate(config: &SceneConfig) -> Result<Scene> {
     })
 }
 
-/// How training crops of an entity are drawn.
+/// Which window of a training image becomes the training sample.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CropStyle {
+    /// The top-down sample (section 5, Eq. 1) that best covers the object (highest IoU with its
+    /// box): the kind of window recognition will judge in a new scene, background included. This
+    /// is how the paper's ten training samples per entity are read here (section 11): samples of
+    /// training images, labelled. Measured better than hand crops (see the synthetic pipeline
+    /// test): recognition compares whole grid cells, not tight boxes.
+    TopDown(SamplingConfig),
+    /// The object's box with this share of its width and height added on each side: a person's
+    /// hand crop.
+    Margin(f64),
+}
+
+impl Default for CropStyle {
+    fn default() -> Self {
+        CropStyle::TopDown(SamplingConfig::default())
+    }
+}
+
+impl CropStyle {
+    /// The training window of `object` in a `width` x `height` image.
+    fn window(&self, object: Rect, width: usize, height: usize) -> Result<Rect> {
+        match *self {
+            CropStyle::TopDown(sampling) => top_down(width, height, &sampling)
+                .into_iter()
+                .map(|s| s.rect)
+                .filter(|r| r.iou(&object) > 0.0)
+                .max_by(|a, b| a.iou(&object).total_cmp(&b.iou(&object)))
+                .ok_or_else(|| Error::InvalidParameter {
+                    name: "crop style",
+                    reason: format!("no top-down sample up to k = {} overlaps {object}", sampling.max_k),
+                }),
+            CropStyle::Margin(m) if m >= 0.0 && m.is_finite() => {
+                let (mx, my) = (m * object.w as f64, m * object.h as f64);
+                let b = [
+                    object.x as f64 - mx,
+                    object.y as f64 - my,
+                    object.right() as f64 + mx,
+                    object.bottom() as f64 + my,
+                ];
+                Ok(pixel_rect(b, width, height))
+            }
+            CropStyle::Margin(m) => Err(Error::InvalidParameter {
+                name: "crop margin",
+                reason: format!("{m} must be finite and not negative"),
+            }),
+        }
+    }
+}
+
+/// How training samples of an entity are drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TrainingConfig {
     /// The paper trains each entity on ten samples (section 11).
     pub samples: usize,
     /// Seeds the training scenes; they are mixed so they never coincide with a small test seed.
     pub seed: u64,
-    /// Background kept around the object on each side, as a share of its width and height: a
-    /// person cropping an example leaves some.
-    pub margin: f64,
-    /// Scene brightness is drawn uniformly from this range for each crop.
+    pub crop: CropStyle,
+    /// Scene brightness is drawn uniformly from this range for each sample.
     pub illumination: [f32; 2],
     /// Everything else about the training scenes (size, noise).
     pub scene: SceneConfig,
@@ -703,7 +754,6 @@ pub struct TrainingConfig {
 
 /// The paper's ten samples per entity.
 pub const DEFAULT_TRAINING_SAMPLES: usize = 10;
-pub const DEFAULT_TRAINING_MARGIN: f64 = 0.25;
 /// +-20 % light: morning to noon.
 pub const DEFAULT_TRAINING_ILLUMINATION: [f32; 2] = [0.8, 1.2];
 /// Mixed into training seeds (SplitMix64's increment) to keep them apart from test seeds.
@@ -714,25 +764,22 @@ impl Default for TrainingConfig {
         Self {
             samples: DEFAULT_TRAINING_SAMPLES,
             seed: 0,
-            margin: DEFAULT_TRAINING_MARGIN,
+            crop: CropStyle::default(),
             illumination: DEFAULT_TRAINING_ILLUMINATION,
             scene: SceneConfig::default(),
         }
     }
 }
 
-/// Training samples of one entity: the object cropped, with a margin, out of the left image of
-/// `samples` scenes with their own seeds, so that position, depth (hence scale), background,
-/// waves, noise and light all vary.
+/// Training samples of one entity, cut (see [`CropStyle`]) out of the left image of `samples`
+/// scenes with their own seeds, so that position, depth (hence scale), background, waves, noise
+/// and light all vary.
 pub fn training_crops(kind: ObjectKind, config: &TrainingConfig) -> Result<Vec<ColorImage>> {
     let [lo, hi] = config.illumination;
-    if !(lo > 0.0 && lo <= hi && hi.is_finite()) || !(config.margin >= 0.0 && config.margin.is_finite()) {
+    if !(lo > 0.0 && lo <= hi && hi.is_finite()) {
         return Err(Error::InvalidParameter {
-            name: "training config",
-            reason: format!(
-                "illumination {lo}..{hi} must be positive and ordered, margin {} not negative",
-                config.margin
-            ),
+            name: "training illumination",
+            reason: format!("{lo}..{hi} must be positive and ordered"),
         });
     }
     let mut light = ChaCha8Rng::seed_from_u64(config.seed ^ TRAINING_SEED_MIX);
@@ -748,15 +795,10 @@ pub fn training_crops(kind: ObjectKind, config: &TrainingConfig) -> Result<Vec<C
             let obj = scene
                 .object(kind)
                 .ok_or_else(|| Error::UnknownLabel(kind.label().to_string()))?;
-            let r = obj.rect_left;
-            let (mx, my) = (config.margin * r.w as f64, config.margin * r.h as f64);
-            let b = [
-                r.x as f64 - mx,
-                r.y as f64 - my,
-                r.right() as f64 + mx,
-                r.bottom() as f64 + my,
-            ];
-            scene.left.crop(pixel_rect(b, scene.left.width(), scene.left.height()))
+            let window = config
+                .crop
+                .window(obj.rect_left, scene.left.width(), scene.left.height())?;
+            scene.left.crop(window)
         })
         .collect()
 }
@@ -925,14 +967,31 @@ mod tests {
 
     #[test]
     fn training_crops_vary_and_hold_the_entity() {
-        let crops = training_crops(ObjectKind::RedBuoy, &TrainingConfig::default()).unwrap();
-        assert_eq!(crops.len(), DEFAULT_TRAINING_SAMPLES);
-        let sizes: std::collections::BTreeSet<usize> = crops.iter().map(|c| c.width()).collect();
-        assert!(sizes.len() > 2, "scale should vary: {sizes:?}");
-        for c in &crops {
-            // Red dominates the crop's centre.
-            let (x, y) = (c.width() / 2, c.height() / 2);
-            assert!(c.get(0, x, y) > c.get(1, x, y) + 50.0);
+        for crop in [CropStyle::default(), CropStyle::Margin(0.25)] {
+            let crops = training_crops(
+                ObjectKind::RedBuoy,
+                &TrainingConfig {
+                    crop,
+                    ..TrainingConfig::default()
+                },
+            )
+            .unwrap();
+            assert_eq!(crops.len(), DEFAULT_TRAINING_SAMPLES);
+            let sizes: std::collections::BTreeSet<(usize, usize)> =
+                crops.iter().map(|c| (c.width(), c.height())).collect();
+            assert!(sizes.len() > 2, "{crop:?}: the window should vary: {sizes:?}");
+            for c in &crops {
+                // At least a tenth of every sample is buoy red.
+                let red = (0..c.width() * c.height())
+                    .filter(|i| c.plane(0)[*i] > c.plane(1)[*i] + 80.0)
+                    .count();
+                assert!(
+                    red * 10 > c.width() * c.height(),
+                    "{crop:?}: {red} red pixels of {}x{}",
+                    c.width(),
+                    c.height()
+                );
+            }
         }
     }
 
@@ -955,6 +1014,11 @@ mod tests {
         .is_err());
         let bad = TrainingConfig {
             illumination: [1.2, 0.8],
+            ..TrainingConfig::default()
+        };
+        assert!(training_crops(ObjectKind::Cross, &bad).is_err());
+        let bad = TrainingConfig {
+            crop: CropStyle::Margin(-1.0),
             ..TrainingConfig::default()
         };
         assert!(training_crops(ObjectKind::Cross, &bad).is_err());
