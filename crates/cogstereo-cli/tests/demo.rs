@@ -1,0 +1,59 @@
+//! `cogstereo demo` end to end: no data, no arguments beyond where to write.
+
+use std::process::Command;
+
+fn demo() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_cogstereo"))
+}
+
+#[test]
+fn demo_finds_the_buoy_within_tolerance_and_writes_the_picture() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("demo.png");
+    let out = demo().args(["demo", "--json", "--out"]).arg(&png).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["entity"], "red-buoy");
+    assert_eq!(v["training_samples"], 10);
+    let verdict = &v["verdict"];
+    assert_eq!(verdict["recognised"], true, "{v}");
+    assert_eq!(verdict["success"], true, "{v}");
+    // Measured on the default seed: -0.30 px (disparity 36.70 against 37), Z 4.90 m against 4.86 m.
+    let error = verdict["disparity_error"].as_f64().unwrap();
+    assert!(error.abs() <= 1.0, "disparity error {error}");
+    let answer = v["answer"].as_u64().unwrap() as usize;
+    let best = &v["detections"][answer];
+    assert_eq!(best["label"], "red-buoy");
+    let z = best["match"]["point"][2].as_f64().unwrap();
+    let truth_z = v["truth"]["depth"].as_f64().unwrap();
+    assert!((z - truth_z).abs() < 0.2, "Z {z} vs {truth_z}");
+    // Side by side: two 320 x 240 images and a 6 px gap.
+    let img = image::open(&png).unwrap();
+    assert_eq!((img.width(), img.height()), (646, 240));
+}
+
+#[test]
+fn demo_prints_readable_text_and_writes_to_the_current_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = demo().arg("demo").current_dir(dir.path()).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    for line in [
+        "truth:",
+        "recognised: red-buoy",
+        "matched:",
+        "3D point:",
+        "verdict:    OK",
+    ] {
+        assert!(text.contains(line), "no '{line}' in:\n{text}");
+    }
+    assert!(dir.path().join("cogstereo-demo.png").is_file());
+}
+
+#[test]
+fn an_unknown_entity_is_one_clear_error() {
+    let out = demo().args(["demo", "--entity", "whale"]).output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("whale") && err.contains("red-buoy"), "{err}");
+}
