@@ -255,20 +255,20 @@ mod tests {
 
     #[test]
     fn draws_the_sample_band_and_match_side_by_side() {
-        let (w, h) = (64, 48);
+        let (w, h) = (160, 120);
         let img = ColorImage::filled(w, h, [100.0; 3]);
-        let rect = Rect::new(32, 24, 32, 24);
+        let rect = Rect::new(80, 60, 48, 40);
         let out = draw_overlay(&img, &img, &[located(rect, 10, true)], 20);
         assert_eq!(out.dimensions(), (2 * w as u32 + GAP, h as u32));
         // The sample's outline, in the first colour, on the left image.
-        assert_eq!(*out.get_pixel(40, 47), PALETTE[0]);
+        assert_eq!(*out.get_pixel(90, 99), PALETTE[0]);
         // The match outline (accepted: green) on the right image, at x - d.
         let right_x = w as u32 + GAP;
-        assert_eq!(*out.get_pixel(right_x + 22, 47), ACCEPTED);
+        assert_eq!(*out.get_pixel(right_x + 75, 99), ACCEPTED);
         // The band tints the sample's rows inside the scanned range, and only those rows.
-        let band = out.get_pixel(right_x + 15, 30);
+        let band = out.get_pixel(right_x + 62, 70);
         assert!(band.0[2] > band.0[0], "{band:?}");
-        assert_eq!(*out.get_pixel(right_x + 15, 10), Rgb([100, 100, 100]));
+        assert_eq!(*out.get_pixel(right_x + 62, 20), Rgb([100, 100, 100]));
         // The gap.
         assert_eq!(*out.get_pixel(w as u32 + 1, 5), GAP_COLOUR);
     }
