@@ -3,8 +3,7 @@
 
 use cogstereo::geometry::{
     read_calibration, read_calibration_with, read_kitti, read_middlebury, read_opencv, read_ros_pair, stereo_rectify,
-    write_middlebury, CalibrationOptions, KittiPair, Point2, Rectification, RectifyConfig, Side, StereoRig,
-    UndistortConfig,
+    write_middlebury, CalibrationOptions, KittiPair, Rectification, RectifyConfig, Side, StereoRig, UndistortConfig,
 };
 use cogstereo::Error;
 use nalgebra::Vector3;
@@ -52,10 +51,10 @@ fn assert_same_pose(a: &StereoRig, b: &StereoRig, tol: f64) {
 #[test]
 fn opencv_yaml_reads_into_the_rig() {
     let rig = chessboard();
-    assert!((rig.left.fx() - 536.07343317891571).abs() < 1e-12);
-    assert!((rig.right.cy() - 246.94735030553809).abs() < 1e-12);
-    assert!((rig.left.distortion.k3 - 0.25231620097281166).abs() < 1e-15);
-    assert!((rig.translation.x + 0.083606246673406825).abs() < 1e-15);
+    assert!((rig.left.fx() - 536.073_433_178_915_7).abs() < 1e-12);
+    assert!((rig.right.cy() - 246.947_350_305_538_1).abs() < 1e-12);
+    assert!((rig.left.distortion.k3 - 0.252_316_200_972_811_66).abs() < 1e-15);
+    assert!((rig.translation.x + 0.083_606_246_673_406_83).abs() < 1e-15);
     assert!(!rig.is_rectified());
     assert!(rig.stored_rectification.is_some());
     // The dispatcher takes the pair in either order.
@@ -108,7 +107,7 @@ fn ros_pair_gives_the_extrinsics_implied_by_r_and_p() {
     let via_dispatch = read_calibration(&[l, r]).unwrap();
     assert_eq!(via_dispatch, rig);
     let stored = Rectification::from_stored(&rig).unwrap();
-    assert!((stored.rectified_rig.left.fx() - 520.79560501201377).abs() < 1e-9);
+    assert!((stored.rectified_rig.left.fx() - 520.795_605_012_013_8).abs() < 1e-9);
 }
 
 /// Projects `x` (in the left camera's frame) into both raw cameras of `rect`'s rig and returns
@@ -128,12 +127,12 @@ fn row_error(rect: &Rectification, x: Vector3<f64>) -> f64 {
 #[test]
 fn kitti_pairs_and_their_stored_rectification() {
     let path = fixture("kitti-calib_cam_to_cam.txt");
-    let grey = read_calibration(&[path.clone()]).unwrap();
+    let grey = read_calibration(std::slice::from_ref(&path)).unwrap();
     assert_eq!((grey.width, grey.height), SIZE);
     assert_same_pose(&grey, &chessboard(), KITTI_TOL);
 
     let colour = read_calibration_with(
-        &[path.clone()],
+        std::slice::from_ref(&path),
         &CalibrationOptions {
             kitti: KittiPair::Colour,
         },
@@ -162,7 +161,7 @@ fn middlebury_written_then_read_back() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("calib.txt");
     write_middlebury(&path, &rect.rectified_rig).unwrap();
-    let back = read_calibration(&[path.clone()]).unwrap();
+    let back = read_calibration(std::slice::from_ref(&path)).unwrap();
     assert_eq!(back, read_middlebury(&path).unwrap());
     assert!((back.left.fx() - rect.rectified_rig.left.fx()).abs() < 1e-9);
     assert!((back.baseline() - rect.rectified_rig.baseline()).abs() < 1e-12);
@@ -237,7 +236,7 @@ fn malformed_ros_files_name_file_field_and_problem() {
     let indent = write(dir.path(), "r4.yaml", &rtext.replacen("  cols: 3", "     cols: 3", 1));
     assert_calibration_error(read_ros_pair(&l, &indent), &indent, &["line 7", "indentation"]);
     // One ROS file alone is not a stereo calibration.
-    assert_calibration_error(read_calibration(&[l.clone()]), &l, &["left and the right"]);
+    assert_calibration_error(read_calibration(std::slice::from_ref(&l)), &l, &["left and the right"]);
 }
 
 #[test]
@@ -274,17 +273,17 @@ fn malformed_middlebury_and_unknown_files() {
         "calib.txt",
         "cam0=[1 0 2; 0 1 3; 0 0 1]\ncam1=[1 0 2; 0 1 3; 0 0 1]\nbaseline=abc\nwidth=10\nheight=10\n",
     );
-    assert_calibration_error(read_calibration(&[m.clone()]), &m, &["baseline", "'abc'"]);
+    assert_calibration_error(read_calibration(std::slice::from_ref(&m)), &m, &["baseline", "'abc'"]);
     let unknown = write(dir.path(), "x.yml", "foo: 1\nbar: [1, 2]\n");
     assert_calibration_error(
-        read_calibration(&[unknown.clone()]),
+        read_calibration(std::slice::from_ref(&unknown)),
         &unknown,
         &["unknown calibration format", "foo"],
     );
     let [i, _] = opencv_pair();
-    assert_calibration_error(read_calibration(&[i.clone()]), &i, &["extrinsics"]);
+    assert_calibration_error(read_calibration(std::slice::from_ref(&i)), &i, &["extrinsics"]);
     let missing = dir.path().join("none.yml");
-    assert_calibration_error(read_calibration(&[missing.clone()]), &missing, &[]);
+    assert_calibration_error(read_calibration(std::slice::from_ref(&missing)), &missing, &[]);
     assert!(matches!(read_calibration(&[]), Err(Error::InvalidParameter { .. })));
 }
 

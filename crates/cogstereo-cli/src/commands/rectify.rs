@@ -105,7 +105,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(n) = args.ndisp {
         r.ndisp = Some(n);
     } else if let Some(z) = args.min_depth {
-        if !(z > 0.0) {
+        if !(z.is_finite() && z > 0.0) {
             bail!("--min-depth {z} must be positive");
         }
         r.ndisp = Some((r.left.fx() * r.baseline() / z - r.doffs()).ceil().max(1.0) as usize);

@@ -169,7 +169,7 @@ pub fn epipolar_scan(
     range: ScanRange,
     config: &EpipolarScanConfig,
 ) -> Result<EpipolarScan> {
-    if !(config.step_px > 0.0) {
+    if !(config.step_px.is_finite() && config.step_px > 0.0) {
         return Err(Error::InvalidParameter {
             name: "step_px",
             reason: format!("{} must be positive", config.step_px),

@@ -306,7 +306,7 @@ impl Rectification {
         // Tx = f * t_x, t the right camera's offset in the rectified frame (negative: +x).
         let tx = (p2[(0, 3)] - p1[(0, 3)]) / f;
         let baseline = -tx;
-        if !(baseline > 0.0) {
+        if !(baseline.is_finite() && baseline > 0.0) {
             return Err(Error::Degenerate(format!(
                 "the right camera is not to the right of the left (rectified Tx = {tx}): are left and right swapped?"
             )));

@@ -228,7 +228,7 @@ impl StereoRig {
     /// Depth of a rectified disparity: Z = f * baseline / (d + doffs).
     pub fn depth(&self, disparity: f64) -> Result<f64> {
         let denom = disparity + self.doffs();
-        if !(denom > 0.0) || !disparity.is_finite() {
+        if !(disparity.is_finite() && denom > 0.0) {
             return Err(Error::Degenerate(format!(
                 "disparity {disparity} + doffs {} is not positive: the point would be at or behind infinity",
                 self.doffs()
