@@ -13,8 +13,8 @@ ndisp, else 64):
   x - d for d = 0..=max disparity (windows stay inside the image); the disparity is the arg-max,
   the possibility the best correlation clamped to [0, 1].
 - ``opencv-sgbm-median``: one dense ``cv2.StereoSGBM`` map of the colour pair (parameters in
-  ``SGBM_PARAMS`` below: OpenCV's sample ``stereo_match.py`` settings with block size 5, 3-way
-  mode); a window's disparity is the median of the map's valid pixels (>= minDisparity) inside
+  ``SGBM_PARAMS`` below: block size 5, 3-way mode, penalties as in OpenCV's sample
+  ``stereo_match.py``); a window's disparity is the median of the map's valid pixels (>= minDisparity) inside
   it. A window with no valid pixel predicts 0 (counted, reported as ``sgbm_windows_without_valid``).
   SGBM reports no possibility (AUC null).
 
@@ -45,8 +45,8 @@ DEFAULT_COGSTEREO = os.path.join(REPO, "target", "release", "cogstereo")
 DEFAULT_MAX_DISPARITY = 64
 CORRECT_PX = 2.0
 BAD_THRESHOLDS = (1.0, 2.0, 4.0)
-# SGBM: OpenCV's samples/python/stereo_match.py settings (P1 = 8 * 3 * b^2, P2 = 32 * 3 * b^2),
-# with block size 5 and the 3-way mode; numDisparities is the range rounded up to 16.
+# SGBM: penalties as in OpenCV's samples/python/stereo_match.py (P1 = 8 * 3 * b^2, P2 = 32 * 3 * b^2),
+# block size 5, the 3-way mode; numDisparities is the range rounded up to a multiple of 16.
 SGBM_BLOCK = 5
 SGBM_PARAMS = dict(
     minDisparity=0,
