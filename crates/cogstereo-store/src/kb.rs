@@ -350,11 +350,14 @@ impl KnowledgeBase {
             .prepare_cached(
                 "SELECT e.label, n.features, n.dim, n.centre, n.sigma, n.sample_count, n.cosine_spread, n.extra
                  FROM nodes n JOIN sessions s ON s.id = n.session_id JOIN entities e ON e.id = s.entity_id
-                 WHERE s.negative = ?1 ORDER BY e.label, s.id",
+                 WHERE s.negative = ?1 ORDER BY s.id",
             )
             .map_err(self.err("read the nodes"))?;
         let mut rows = stmt.query([negative]).map_err(self.err("read the nodes"))?;
+        // Sessions in id order (a scan, no sort in SQLite: sorting the rows with their blobs by
+        // label cost 3x the whole load); grouped by label here.
         let mut out: Vec<Cognizer> = Vec::new();
+        let mut index: HashMap<String, usize> = HashMap::new();
         let mut config: Option<(String, FeatureConfig)> = None;
         while let Some(row) = rows.next().map_err(self.err("read the nodes"))? {
             let read = |e| StoreError::sqlite(&self.path, "read the nodes", e);
@@ -377,15 +380,17 @@ impl KnowledgeBase {
                 .map_err(read)?
                 .into_node()
                 .map_err(|r| self.corrupt(format!("a node of '{label}' is unreadable: {r}")))?;
-            match out.last_mut() {
-                Some(c) if c.label == label => c.nodes.push(node),
-                _ => {
+            match index.get(label) {
+                Some(&i) => out[i].nodes.push(node),
+                None => {
+                    index.insert(label.to_string(), out.len());
                     let mut c = Cognizer::new(label, features);
                     c.nodes.push(node);
                     out.push(c);
                 }
             }
         }
+        out.sort_by(|a, b| a.label.cmp(&b.label));
         Ok(out)
     }
 

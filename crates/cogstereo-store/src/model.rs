@@ -225,7 +225,7 @@ pub(crate) fn validate_session<'a>(
         label: label.to_string(),
         reason,
     };
-    let dim = features.domain.len();
+    let dim = features.len();
     if node.centre.len() != dim {
         return Err(bad(format!(
             "the node's centre has {} values, but {} gives {dim}",

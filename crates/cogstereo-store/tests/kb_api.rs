@@ -64,12 +64,14 @@ fn an_incompatible_configuration_is_refused_naming_both() {
     let other = FeatureConfig {
         domain: Domain::Time,
         size: Some(SampleSize::square(16)),
+        ..FeatureConfig::default()
     };
     let err = kb.learn_session(&session("kayak", 2, 9, other)).unwrap_err();
     let msg = err.to_string();
     assert!(matches!(err, StoreError::IncompatibleConfig { .. }), "{msg}");
+    let (kb_cfg, given) = (FeatureConfig::default().to_string(), other.to_string());
     assert!(
-        msg.contains("hybrid features at 32x32") && msg.contains("time features at 16x16"),
+        msg.contains(&kb_cfg) && msg.contains(&given) && kb_cfg != given,
         "{msg}"
     );
     assert!(kb.check_features(&other).is_err());

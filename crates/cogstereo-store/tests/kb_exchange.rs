@@ -3,7 +3,7 @@
 mod common;
 
 use cogstereo::cognition::Node;
-use cogstereo::features::{Domain, FeatureConfig, FeatureVector};
+use cogstereo::features::{Descriptor, Domain, FeatureConfig, FeatureVector};
 use cogstereo::sampling::SampleSize;
 use cogstereo::Rect;
 use cogstereo_store::{
@@ -72,6 +72,7 @@ fn merge_adds_the_other_file_once() {
     let time = FeatureConfig {
         domain: Domain::Time,
         size: None,
+        ..FeatureConfig::default()
     };
     t.learn_session(&session("buoy", 2, 30, time)).unwrap();
     drop(t);
@@ -211,8 +212,16 @@ fn config() -> impl Strategy<Value = FeatureConfig> {
     (
         prop_oneof![Just(Domain::Time), Just(Domain::Frequency), Just(Domain::Hybrid)],
         proptest::option::of((1usize..100, 1usize..100).prop_map(|(u, v)| SampleSize { u, v })),
+        prop_oneof![
+            Just(Descriptor::Statistics),
+            (1usize..4).prop_map(|grid| Descriptor::Layout { grid })
+        ],
     )
-        .prop_map(|(domain, size)| FeatureConfig { domain, size })
+        .prop_map(|(domain, size, descriptor)| FeatureConfig {
+            domain,
+            size,
+            descriptor,
+        })
 }
 
 fn sample(dim: usize) -> impl Strategy<Value = ExportSample> {
@@ -235,7 +244,7 @@ fn sample(dim: usize) -> impl Strategy<Value = ExportSample> {
 }
 
 fn export_session(config: FeatureConfig) -> impl Strategy<Value = ExportSession> {
-    let dim = config.domain.len();
+    let dim = config.len();
     (
         hex_string(32),
         0i64..4_000_000_000_000,

@@ -28,7 +28,7 @@ impl Rng {
 /// A session of `n` samples of `config`'s length, scattered around a centre set by `seed`.
 pub fn session(label: &str, n: usize, seed: u64, config: FeatureConfig) -> NewSession {
     let mut rng = Rng(seed);
-    let dim = config.domain.len();
+    let dim = config.len();
     let centre: Vec<f64> = (0..dim).map(|_| 255.0 * rng.unit()).collect();
     let vectors: Vec<FeatureVector> = (0..n)
         .map(|_| FeatureVector(centre.iter().map(|c| c + 10.0 * (rng.unit() - 0.5)).collect()))
