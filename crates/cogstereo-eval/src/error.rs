@@ -35,7 +35,7 @@ pub enum EvalError {
     #[error("no query windows left: {0}")]
     NoWindows(String),
 
-    #[error("label folder {path} holds no images (expected .png, .jpg or .jpeg files)")]
+    #[error("folder {path} holds no images (expected .png, .jpg or .jpeg files)")]
     EmptyLabel { path: PathBuf },
 
     #[error("dataset {path} has no label folders (expected one sub-folder of images per label)")]
