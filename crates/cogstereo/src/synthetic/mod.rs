@@ -853,6 +853,17 @@ mod tests {
         .unwrap()
     }
 
+    /// One ray per pixel: layout checks need no anti-aliasing.
+    fn quick(seed: u64, occlusion: bool) -> Scene {
+        generate(&SceneConfig {
+            seed,
+            supersampling: 1,
+            occlusion,
+            ..SceneConfig::default()
+        })
+        .unwrap()
+    }
+
     #[test]
     fn same_seed_same_bytes() {
         let a = generate(&SceneConfig::default()).unwrap();
@@ -871,12 +882,7 @@ mod tests {
     #[test]
     fn every_kind_is_present_and_inside_both_views() {
         for seed in 0..12 {
-            let s = generate(&SceneConfig {
-                seed,
-                supersampling: 1,
-                ..SceneConfig::default()
-            })
-            .unwrap();
+            let s = quick(seed, true);
             let (w, h) = (s.left.width(), s.left.height());
             for kind in ObjectKind::ALL {
                 let o = s.object(kind).unwrap_or_else(|| panic!("seed {seed}: no {kind}"));
@@ -974,12 +980,7 @@ mod tests {
     #[test]
     fn the_post_hides_part_of_the_green_buoy_in_the_right_view_only() {
         for seed in 0..6 {
-            let s = generate(&SceneConfig {
-                seed,
-                supersampling: 1,
-                ..SceneConfig::default()
-            })
-            .unwrap();
+            let s = quick(seed, true);
             let green = s.object(ObjectKind::GreenBuoy).unwrap();
             assert!(
                 (0.2..0.6).contains(&green.hidden_right),
@@ -988,13 +989,7 @@ mod tests {
             );
             let red = s.object(ObjectKind::RedBuoy).unwrap();
             assert!(red.hidden_right < 0.02, "seed {seed}: {}", red.hidden_right);
-            let open = generate(&SceneConfig {
-                seed,
-                supersampling: 1,
-                occlusion: false,
-                ..SceneConfig::default()
-            })
-            .unwrap();
+            let open = quick(seed, false);
             assert!(open.object(ObjectKind::Post).is_none());
             assert!(open.object(ObjectKind::GreenBuoy).unwrap().hidden_right < 0.02);
         }
