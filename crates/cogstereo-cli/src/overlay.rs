@@ -136,7 +136,7 @@ fn text_near(out: &mut RgbImage, text: &str, rect: Rect, dx: u32, colour: Rgb<u8
     let box_h = GLYPH_H * TEXT_SCALE + 2 * TEXT_PAD;
     let box_w = text.chars().count() as u32 * advance + 2 * TEXT_PAD;
     let x = (rect.x as u32 + dx).min(out.width().saturating_sub(box_w));
-    let y = if rect.y as u32 >= box_h + 1 {
+    let y = if rect.y as u32 > box_h {
         rect.y as u32 - box_h - 1
     } else {
         (rect.bottom() as u32 + 1).min(out.height().saturating_sub(box_h))

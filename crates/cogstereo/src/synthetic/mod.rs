@@ -505,11 +505,14 @@ struct View {
     object: Vec<Option<usize>>,
 }
 
+/// One rendered row: the colours and, per pixel, the centre ray's depth and object.
+type Row = (Vec<Rgb>, Vec<(f64, Option<usize>)>);
+
 /// Renders the view of the camera at (origin_x, 0, 0): each pixel averages `ss` x `ss` rays; the
 /// depth and object are those of the ray through the pixel centre.
 fn render(world: &World, geom: &Geometry, origin_x: f64, ss: usize) -> View {
     let (w, h) = (geom.width, geom.height);
-    let rows: Vec<(Vec<Rgb>, Vec<(f64, Option<usize>)>)> = (0..h)
+    let rows: Vec<Row> = (0..h)
         .into_par_iter()
         .map(|y| {
             let mut colours = Vec::with_capacity(w);
