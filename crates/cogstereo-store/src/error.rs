@@ -108,6 +108,14 @@ impl std::fmt::Display for Access {
 /// How long a writer waits for another process's transaction before giving up.
 pub const BUSY_TIMEOUT_MS: u64 = 10_000;
 
+/// A `map_err` adapter: a SQLite error during `operation` on `path`.
+pub(crate) fn sql_err<'a>(
+    path: &'a std::path::Path,
+    operation: &'static str,
+) -> impl Fn(rusqlite::Error) -> StoreError + 'a {
+    move |e| StoreError::sqlite(path, operation, e)
+}
+
 impl StoreError {
     /// Classifies a SQLite error on `path` during `operation`: damage, locking and read-only
     /// failures get their own variants so that the message says what happened.

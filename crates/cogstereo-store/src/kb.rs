@@ -1,6 +1,6 @@
 //! [`KnowledgeBase`]: opening, learning, reading and editing.
 
-use crate::error::{StoreError, BUSY_TIMEOUT_MS};
+use crate::error::{sql_err, StoreError, BUSY_TIMEOUT_MS};
 use crate::file::{self, FileState};
 use crate::model::{
     validate_label, validate_session, EntityInfo, NewSession, SampleProvenance, SessionId, SessionInfo, Stats,
@@ -169,7 +169,7 @@ impl KnowledgeBase {
 
     /// Maps a SQLite error during `operation` to a [`StoreError`] naming this file.
     pub(crate) fn err(&self, operation: &'static str) -> impl Fn(rusqlite::Error) -> StoreError + '_ {
-        move |e| StoreError::sqlite(&self.path, operation, e)
+        sql_err(&self.path, operation)
     }
 
     fn corrupt(&self, reason: String) -> StoreError {
@@ -238,19 +238,14 @@ impl KnowledgeBase {
         if self.schema_version()? == SCHEMA_VERSION {
             return Ok(());
         }
-        let path = &self.path;
-        let err = |op| move |e| StoreError::sqlite(path, op, e);
-        let tx = self
-            .conn
-            .transaction_with_behavior(TransactionBehavior::Immediate)
-            .map_err(err("start the migration"))?;
+        let (tx, path) = self.write_transaction("migrate the schema")?;
         let version: i64 = tx
             .pragma_query_value(None, "user_version", |r| r.get(0))
-            .map_err(err("read the schema version"))?;
+            .map_err(sql_err(path, "read the schema version"))?;
         if version < SCHEMA_VERSION {
-            schema::migrate(&tx, version).map_err(err("migrate the schema"))?;
+            schema::migrate(&tx, version).map_err(sql_err(path, "migrate the schema"))?;
         }
-        tx.commit().map_err(err("commit the migration"))
+        tx.commit().map_err(sql_err(path, "commit the migration"))
     }
 
     pub(crate) fn require_writable(&self, operation: &'static str) -> Result<(), StoreError> {
@@ -320,11 +315,7 @@ impl KnowledgeBase {
             node: &session.node,
             samples: session.samples.iter().map(|p| (p, created)).collect(),
         };
-        let path = self.path.clone();
-        let tx = self
-            .conn
-            .transaction_with_behavior(TransactionBehavior::Immediate)
-            .map_err(|e| StoreError::sqlite(&path, "start learning", e))?;
+        let (tx, path) = self.write_transaction("learn")?;
         let id = insert_session(&tx, &path, &record, observer)?.ok_or_else(|| StoreError::InvalidSession {
             label: session.label.clone(),
             reason: format!("a session with uid {uid} is already stored"),
@@ -478,43 +469,31 @@ impl KnowledgeBase {
 
     /// Forgets an entity and all its sessions; returns how many sessions went.
     pub fn forget(&mut self, label: &str) -> Result<usize, StoreError> {
-        self.require_writable("forget an entity")?;
-        let path = &self.path;
-        let err = |op| move |e| StoreError::sqlite(path, op, e);
-        let tx = self
-            .conn
-            .transaction_with_behavior(TransactionBehavior::Immediate)
-            .map_err(err("start forgetting"))?;
+        let (tx, path) = self.write_transaction("forget an entity")?;
         let sessions: i64 = tx
             .query_row(
                 "SELECT count(s.id) FROM entities e LEFT JOIN sessions s ON s.entity_id = e.id WHERE e.label = ?1",
                 [label],
                 |r| r.get(0),
             )
-            .map_err(err("count the sessions"))?;
+            .map_err(sql_err(path, "count the sessions"))?;
         let removed = tx
             .execute("DELETE FROM entities WHERE label = ?1", [label])
-            .map_err(err("forget an entity"))?;
+            .map_err(sql_err(path, "forget an entity"))?;
         if removed == 0 {
             return Err(StoreError::UnknownLabel {
-                path: self.path.clone(),
+                path: path.to_path_buf(),
                 label: label.to_string(),
             });
         }
-        tx.commit().map_err(err("commit the forget"))?;
+        tx.commit().map_err(sql_err(path, "commit the forget"))?;
         Ok(usize::try_from(sessions).unwrap_or(0))
     }
 
     /// Forgets one session (the undo of a bad learn). An entity left without sessions goes too,
     /// so that undoing an entity's first learn leaves the knowledge base as it was before.
     pub fn forget_session(&mut self, id: SessionId) -> Result<ForgottenSession, StoreError> {
-        self.require_writable("forget a session")?;
-        let path = &self.path;
-        let err = |op| move |e| StoreError::sqlite(path, op, e);
-        let tx = self
-            .conn
-            .transaction_with_behavior(TransactionBehavior::Immediate)
-            .map_err(err("start forgetting"))?;
+        let (tx, path) = self.write_transaction("forget a session")?;
         let Some((entity_id, label)) = tx
             .query_row(
                 "SELECT e.id, e.label FROM sessions s JOIN entities e ON e.id = s.entity_id WHERE s.id = ?1",
@@ -522,23 +501,23 @@ impl KnowledgeBase {
                 |r| Ok((r.get::<_, i64>(0)?, r.get::<_, String>(1)?)),
             )
             .optional()
-            .map_err(err("find the session"))?
+            .map_err(sql_err(path, "find the session"))?
         else {
             return Err(StoreError::UnknownSession {
-                path: self.path.clone(),
+                path: path.to_path_buf(),
                 id,
             });
         };
         tx.execute("DELETE FROM sessions WHERE id = ?1", [id.0])
-            .map_err(err("forget a session"))?;
+            .map_err(sql_err(path, "forget a session"))?;
         let entity_removed = tx
             .execute(
                 "DELETE FROM entities WHERE id = ?1 AND NOT EXISTS (SELECT 1 FROM sessions WHERE entity_id = ?1)",
                 [entity_id],
             )
-            .map_err(err("forget an empty entity"))?
+            .map_err(sql_err(path, "forget an empty entity"))?
             > 0;
-        tx.commit().map_err(err("commit the forget"))?;
+        tx.commit().map_err(sql_err(path, "commit the forget"))?;
         Ok(ForgottenSession {
             id,
             label,
@@ -548,35 +527,29 @@ impl KnowledgeBase {
 
     /// Renames an entity; the new label must be free.
     pub fn rename(&mut self, old: &str, new: &str) -> Result<(), StoreError> {
-        self.require_writable("rename an entity")?;
         validate_label(new)?;
-        let path = &self.path;
-        let err = |op| move |e| StoreError::sqlite(path, op, e);
-        let tx = self
-            .conn
-            .transaction_with_behavior(TransactionBehavior::Immediate)
-            .map_err(err("start renaming"))?;
+        let (tx, path) = self.write_transaction("rename an entity")?;
         let taken = tx
             .query_row("SELECT 1 FROM entities WHERE label = ?1", [new], |_| Ok(()))
             .optional()
-            .map_err(err("look up the new label"))?
+            .map_err(sql_err(path, "look up the new label"))?
             .is_some();
         if taken {
             return Err(StoreError::LabelExists {
-                path: self.path.clone(),
+                path: path.to_path_buf(),
                 label: new.to_string(),
             });
         }
         let n = tx
             .execute("UPDATE entities SET label = ?1 WHERE label = ?2", [new, old])
-            .map_err(err("rename an entity"))?;
+            .map_err(sql_err(path, "rename an entity"))?;
         if n == 0 {
             return Err(StoreError::UnknownLabel {
-                path: self.path.clone(),
+                path: path.to_path_buf(),
                 label: old.to_string(),
             });
         }
-        tx.commit().map_err(err("commit the rename"))
+        tx.commit().map_err(sql_err(path, "commit the rename"))
     }
 
     /// Replaces an entity's notes.
@@ -768,15 +741,14 @@ pub(crate) fn ensure_entity(
     created: Timestamp,
     notes: &str,
 ) -> Result<i64, StoreError> {
-    let err = |op| move |e| StoreError::sqlite(path, op, e);
     tx.prepare_cached(
         "INSERT INTO entities (label, created_ms, notes) VALUES (?1, ?2, ?3) ON CONFLICT (label) DO NOTHING",
     )
     .and_then(|mut s| s.execute(params![label, created.unix_ms(), notes]))
-    .map_err(err("add an entity"))?;
+    .map_err(sql_err(path, "add an entity"))?;
     tx.prepare_cached("SELECT id FROM entities WHERE label = ?1")
         .and_then(|mut s| s.query_row([label], |r| r.get(0)))
-        .map_err(err("find an entity"))
+        .map_err(sql_err(path, "find an entity"))
 }
 
 /// Inserts one session, its node and samples inside `tx`, creating the entity if needed.
@@ -787,7 +759,6 @@ pub(crate) fn insert_session(
     rec: &SessionRecord,
     observer: &mut dyn FnMut(usize),
 ) -> Result<Option<SessionId>, StoreError> {
-    let err = |op| move |e| StoreError::sqlite(path, op, e);
     let invalid = |reason: String| StoreError::InvalidSession {
         label: rec.label.to_string(),
         reason,
@@ -795,7 +766,7 @@ pub(crate) fn insert_session(
     let known = tx
         .prepare_cached("SELECT 1 FROM sessions WHERE uid = ?1")
         .and_then(|mut s| s.exists([rec.uid]))
-        .map_err(err("look up a session"))?;
+        .map_err(sql_err(path, "look up a session"))?;
     if known {
         return Ok(None);
     }
@@ -803,7 +774,7 @@ pub(crate) fn insert_session(
     let entity_id = ensure_entity(tx, path, rec.label, rec.entity_created, rec.entity_notes)?;
     tx.prepare_cached("INSERT INTO sessions (entity_id, created_ms, negative, uid) VALUES (?1, ?2, ?3, ?4)")
         .and_then(|mut s| s.execute(params![entity_id, rec.created.unix_ms(), rec.negative, rec.uid]))
-        .map_err(err("add a session"))?;
+        .map_err(sql_err(path, "add a session"))?;
     let session_id = tx.last_insert_rowid();
     let node = NodeRow::from_node(rec.node).map_err(invalid)?;
     let features_json = serde_json::to_string(rec.features).map_err(|e| invalid(e.to_string()))?;
@@ -824,13 +795,13 @@ pub(crate) fn insert_session(
             node.extra
         ])
     })
-    .map_err(err("add a node"))?;
+    .map_err(sql_err(path, "add a node"))?;
     let mut insert = tx
         .prepare_cached(
             "INSERT INTO samples (session_id, ordinal, source, crop_x, crop_y, crop_w, crop_h, content_hash, created_ms, features)
              VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)",
         )
-        .map_err(err("add a sample"))?;
+        .map_err(sql_err(path, "add a sample"))?;
     for (j, (sample, created)) in rec.samples.iter().enumerate() {
         let [x, y, w, h] = crop_to_columns(sample.crop).map_err(invalid)?;
         insert
@@ -846,7 +817,7 @@ pub(crate) fn insert_session(
                 created.unix_ms(),
                 vector_to_blob(&sample.features)
             ])
-            .map_err(err("add a sample"))?;
+            .map_err(sql_err(path, "add a sample"))?;
         observer(j);
     }
     Ok(Some(SessionId(session_id)))

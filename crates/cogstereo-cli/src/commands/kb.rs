@@ -3,7 +3,7 @@
 
 use crate::output;
 use anyhow::{Context, Result};
-use cogstereo_store::{EntityInfo, ExistingFile, KnowledgeBase, SessionId, SessionInfo, Timestamp};
+use cogstereo_store::{EntityInfo, ExistingFile, ImportReport, KnowledgeBase, SessionId, SessionInfo, Timestamp};
 use serde::Serialize;
 use std::io::Write;
 use std::path::PathBuf;
@@ -133,27 +133,11 @@ pub fn run(cmd: KbCommand) -> Result<()> {
         KbCommand::Export { kb, file, force } => export(&kb, &file, force),
         KbCommand::Import { kb, file } => {
             let r = KnowledgeBase::open(&kb.kb)?.import_file(&file)?;
-            report(&kb, &r, || {
-                format!(
-                    "imported {}: {} new entities, {} sessions added, {} already present",
-                    file.display(),
-                    r.entities_added,
-                    r.sessions_added,
-                    r.sessions_skipped
-                )
-            })
+            report(&kb, &r, || import_text("imported", &file, &r))
         }
         KbCommand::Merge { kb, other } => {
             let r = KnowledgeBase::open(&kb.kb)?.merge(&other)?;
-            report(&kb, &r, || {
-                format!(
-                    "merged {}: {} new entities, {} sessions added, {} already present",
-                    other.display(),
-                    r.entities_added,
-                    r.sessions_added,
-                    r.sessions_skipped
-                )
-            })
+            report(&kb, &r, || import_text("merged", &other, &r))
         }
         KbCommand::Stats { kb } => {
             let s = KnowledgeBase::open_read_only(&kb.kb)?.stats()?;
@@ -176,6 +160,17 @@ pub fn run(cmd: KbCommand) -> Result<()> {
             })
         }
     }
+}
+
+/// The text report of an import or merge.
+fn import_text(verb: &str, from: &std::path::Path, r: &ImportReport) -> String {
+    format!(
+        "{verb} {}: {} new entities, {} sessions added, {} already present",
+        from.display(),
+        r.entities_added,
+        r.sessions_added,
+        r.sessions_skipped
+    )
 }
 
 /// Prints `value` as one JSON line with `--json`, else the text.
