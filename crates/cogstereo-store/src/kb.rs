@@ -316,12 +316,11 @@ impl KnowledgeBase {
             samples: session.samples.iter().map(|p| (p, created)).collect(),
         };
         let (tx, path) = self.write_transaction("learn")?;
-        let id = insert_session(&tx, &path, &record, observer)?.ok_or_else(|| StoreError::InvalidSession {
+        let id = insert_session(&tx, path, &record, observer)?.ok_or_else(|| StoreError::InvalidSession {
             label: session.label.clone(),
             reason: format!("a session with uid {uid} is already stored"),
         })?;
-        tx.commit()
-            .map_err(|e| StoreError::sqlite(&path, "commit the session", e))?;
+        tx.commit().map_err(sql_err(path, "commit the session"))?;
         Ok(id)
     }
 
@@ -610,7 +609,7 @@ impl KnowledgeBase {
         let tx = self
             .conn
             .transaction_with_behavior(TransactionBehavior::Immediate)
-            .map_err(|e| StoreError::sqlite(&self.path, operation, e))?;
+            .map_err(sql_err(&self.path, operation))?;
         Ok((tx, &self.path))
     }
 

@@ -81,7 +81,7 @@ fn a_v1_database_migrates_and_keeps_its_data() {
     let learnt = session("buoy", 2, 11, FeatureConfig::default());
     let cognizers = kb.cognizers().unwrap();
     assert_eq!(cognizers.len(), 1);
-    assert_eq!(cognizers[0].nodes, [learnt.node.clone()]);
+    assert_eq!(cognizers[0].nodes, std::slice::from_ref(&learnt.node));
     assert!(kb.negatives().unwrap().is_empty());
     let buoy = kb.entity("buoy").unwrap();
     assert_eq!(buoy.notes, "from v1");
