@@ -80,10 +80,7 @@ pub struct Cell {
 
 impl From<[usize; 2]> for Cell {
     fn from(a: [usize; 2]) -> Self {
-        Cell {
-            row: a[0],
-            col: a[1],
-        }
+        Cell { row: a[0], col: a[1] }
     }
 }
 
@@ -111,9 +108,7 @@ pub struct SamplingConfig {
 
 impl Default for SamplingConfig {
     fn default() -> Self {
-        Self {
-            max_k: DEFAULT_MAX_K,
-        }
+        Self { max_k: DEFAULT_MAX_K }
     }
 }
 
@@ -135,63 +130,104 @@ pub fn top_down(width: usize, height: usize, config: &SamplingConfig) -> Vec<Sam
             if grid.dh > width || grid.dv > height {
                 continue;
             }
-            out.extend(grid.cells(area).map(|(cell, rect)| Sample {
-                k,
-                grid,
-                cell,
-                rect,
-            }));
+            out.extend(grid.cells(area).map(|(cell, rect)| Sample { k, grid, cell, rect }));
         }
     }
     out
 }
 
-/// Weights of one output index along one axis: `(first source index, weights)`.
-type Taps = Vec<(usize, Vec<f32>)>;
+/// The weights of every output index along one axis, flat: output `i` reads source indices
+/// `first[i]..first[i] + len` with `weights[offset[i]..offset[i + 1]]`. One allocation per axis
+/// instead of one per output.
+struct Taps {
+    first: Vec<usize>,
+    offset: Vec<usize>,
+    weights: Vec<f32>,
+}
 
-/// Area averaging (OpenCV's INTER_AREA) for shrinking: each output pixel averages the source
-/// interval it covers, with fractional weights at the ends.
-fn area_taps(src: usize, dst: usize) -> Taps {
-    let scale = src as f64 / dst as f64;
-    (0..dst)
-        .map(|i| {
+impl Taps {
+    /// Area averaging (OpenCV's INTER_AREA) when shrinking, bilinear (INTER_LINEAR) otherwise.
+    fn new(src: usize, dst: usize) -> Self {
+        let mut taps = Taps {
+            first: Vec::with_capacity(dst),
+            offset: Vec::with_capacity(dst + 1),
+            weights: Vec::new(),
+        };
+        taps.offset.push(0);
+        if dst < src {
+            taps.area(src, dst);
+        } else {
+            taps.linear(src, dst);
+        }
+        taps
+    }
+
+    /// Area averaging for shrinking: each output pixel averages the source interval it covers,
+    /// with fractional weights at the ends.
+    fn area(&mut self, src: usize, dst: usize) {
+        let scale = src as f64 / dst as f64;
+        self.weights.reserve(src + dst);
+        for i in 0..dst {
             let (a, b) = (i as f64 * scale, (i + 1) as f64 * scale);
             let first = a.floor() as usize;
             let last = (b.ceil() as usize).min(src);
-            let w: Vec<f32> = (first..last)
-                .map(|j| ((b.min(j as f64 + 1.0) - a.max(j as f64)) / scale) as f32)
-                .collect();
-            (first, w)
-        })
-        .collect()
-}
-
-/// Bilinear interpolation (OpenCV's INTER_LINEAR, pixel centres at +0.5) for enlarging.
-fn linear_taps(src: usize, dst: usize) -> Taps {
-    let scale = src as f64 / dst as f64;
-    (0..dst)
-        .map(|i| {
-            let pos = ((i as f64 + 0.5) * scale - 0.5).clamp(0.0, (src - 1) as f64);
-            let first = (pos.floor() as usize).min(src.saturating_sub(2));
-            if src == 1 {
-                return (0, vec![1.0]);
-            }
-            let t = (pos - first as f64) as f32;
-            (first, vec![1.0 - t, t])
-        })
-        .collect()
-}
-
-fn taps(src: usize, dst: usize) -> Taps {
-    if dst < src {
-        area_taps(src, dst)
-    } else {
-        linear_taps(src, dst)
+            self.weights
+                .extend((first..last).map(|j| ((b.min(j as f64 + 1.0) - a.max(j as f64)) / scale) as f32));
+            self.push(first);
+        }
     }
+
+    /// Bilinear interpolation (pixel centres at +0.5) for enlarging.
+    fn linear(&mut self, src: usize, dst: usize) {
+        let scale = src as f64 / dst as f64;
+        for i in 0..dst {
+            if src == 1 {
+                self.weights.push(1.0);
+                self.push(0);
+                continue;
+            }
+            let pos = ((i as f64 + 0.5) * scale - 0.5).clamp(0.0, (src - 1) as f64);
+            let first = (pos.floor() as usize).min(src - 2);
+            let t = (pos - first as f64) as f32;
+            self.weights.extend([1.0 - t, t]);
+            self.push(first);
+        }
+    }
+
+    fn push(&mut self, first: usize) {
+        self.first.push(first);
+        self.offset.push(self.weights.len());
+    }
+
+    /// Output `i`: its first source index and its weights.
+    #[inline]
+    fn get(&self, i: usize) -> (usize, &[f32]) {
+        (self.first[i], &self.weights[self.offset[i]..self.offset[i + 1]])
+    }
+}
+
+/// The intermediate buffers of [`resize`], kept per thread: resizing runs once per sample.
+#[derive(Default)]
+struct ResizeScratch {
+    /// `size.v` rows of `rect.w` values: the source rows combined.
+    rows: Vec<f32>,
+    /// The same transposed, `rect.w` columns of `size.v` values.
+    columns: Vec<f32>,
+    /// One output column being accumulated.
+    column: Vec<f32>,
+}
+
+thread_local! {
+    static RESIZE_SCRATCH: std::cell::RefCell<ResizeScratch> = std::cell::RefCell::new(ResizeScratch::default());
 }
 
 /// Crops `rect` out of `img` and resizes it to `size`: area averaging along an axis that shrinks,
 /// bilinear along one that grows (section 5's size normalisation).
+///
+/// The rows are combined first (`size.v` rows of `rect.w` values, whole source rows at a time),
+/// then the columns of the transposed result (all `size.v` rows at a time): both passes are loops
+/// the compiler vectorises. Each output is the same weighted sum as combining the columns first,
+/// added in another order (within 2e-4 grey levels on Motorcycle).
 pub fn resize(img: &ColorImage, rect: Rect, size: SampleSize) -> Result<ColorImage> {
     rect.check_inside(img.width(), img.height())?;
     if size.u == 0 || size.v == 0 {
@@ -200,34 +236,50 @@ pub fn resize(img: &ColorImage, rect: Rect, size: SampleSize) -> Result<ColorIma
             reason: format!("{}x{} is empty", size.u, size.v),
         });
     }
-    let tx = taps(rect.w, size.u);
-    let ty = taps(rect.h, size.v);
+    let tx = Taps::new(rect.w, size.u);
+    let ty = Taps::new(rect.h, size.v);
     let width = img.width();
-    let planes: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| {
-        let src = img.plane(c);
-        // Rows first: rect.h rows of size.u values.
-        let mut tmp = vec![0.0f32; rect.h * size.u];
-        for y in 0..rect.h {
-            let row = &src[(rect.y + y) * width + rect.x..(rect.y + y) * width + rect.right()];
-            for (o, (first, w)) in tx.iter().enumerate() {
-                tmp[y * size.u + o] = w
-                    .iter()
-                    .enumerate()
-                    .map(|(j, wj)| wj * row[first + j])
-                    .sum();
-            }
-        }
-        let mut out = vec![0.0f32; size.u * size.v];
-        for (o, (first, w)) in ty.iter().enumerate() {
-            let dst = &mut out[o * size.u..(o + 1) * size.u];
-            for (j, wj) in w.iter().enumerate() {
-                let srow = &tmp[(first + j) * size.u..(first + j + 1) * size.u];
-                for (d, s) in dst.iter_mut().zip(srow) {
-                    *d += wj * s;
+    let planes: [Vec<f32>; CHANNELS] = RESIZE_SCRATCH.with(|scratch| {
+        let ResizeScratch { rows, columns, column } = &mut *scratch.borrow_mut();
+        rows.clear();
+        rows.resize(size.v * rect.w, 0.0);
+        columns.clear();
+        columns.resize(size.v * rect.w, 0.0);
+        column.clear();
+        column.resize(size.v, 0.0);
+        std::array::from_fn(|c| {
+            let src = img.plane(c);
+            for (o, dst) in rows.chunks_exact_mut(rect.w).enumerate() {
+                let (first, w) = ty.get(o);
+                dst.fill(0.0);
+                for (j, wj) in w.iter().enumerate() {
+                    let start = (rect.y + first + j) * width + rect.x;
+                    for (d, s) in dst.iter_mut().zip(&src[start..start + rect.w]) {
+                        *d += wj * s;
+                    }
                 }
             }
-        }
-        out
+            for (o, row) in rows.chunks_exact(rect.w).enumerate() {
+                for (x, v) in row.iter().enumerate() {
+                    columns[x * size.v + o] = *v;
+                }
+            }
+            let mut out = vec![0.0f32; size.u * size.v];
+            for i in 0..size.u {
+                let (first, w) = tx.get(i);
+                column.fill(0.0);
+                for (j, wj) in w.iter().enumerate() {
+                    let src = &columns[(first + j) * size.v..(first + j + 1) * size.v];
+                    for (acc, s) in column.iter_mut().zip(src) {
+                        *acc += wj * s;
+                    }
+                }
+                for (o, v) in column.iter().enumerate() {
+                    out[o * size.u + i] = *v;
+                }
+            }
+            out
+        })
     });
     ColorImage::from_planes(size.u, size.v, planes)
 }
@@ -249,10 +301,7 @@ mod tests {
     fn sample_count_up_to_28() {
         // sum over k of k * d(k): every grid of S_k has k cells.
         let expected: usize = (1..=28).map(|k| k * grids(k).len()).sum();
-        assert_eq!(
-            top_down(741, 500, &SamplingConfig::default()).len(),
-            expected
-        );
+        assert_eq!(top_down(741, 500, &SamplingConfig::default()).len(), expected);
     }
 
     proptest! {

@@ -1,6 +1,350 @@
-#[derive(clap::Args)]
-pub struct Args {}
+//! `cogstereo bench`: a quick timing table of each stage of the pipeline on a stereo pair (issue 7).
+//!
+//! Every stage runs `--runs` times inside a rayon pool of `--threads` threads; the table gives the
+//! median, min and max per operation, and each median as a multiple of the pixel-reading floor
+//! (one 3x3 filtering pass over both images, see [`workload::floor`]). Stages shorter than
+//! [`MIN_RUN_MS`] are repeated within a run and reported per operation. The workload (the pair,
+//! the learnt entities, the 64 x 64 window) is the criterion benchmarks' own: `benches/common`.
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("'bench' is not implemented yet")
+#[path = "../../../cogstereo/benches/common/workload.rs"]
+#[allow(dead_code)]
+mod workload;
+
+use crate::output;
+use anyhow::Context;
+use cogstereo::features::{extract_native, extract_sample, Domain, FeatureConfig, FeatureVector};
+use cogstereo::matching::{MatchMethod, StereoMatcher};
+use cogstereo::pipeline::{locate, PipelineConfig, Preset};
+use cogstereo::recognition::{detect, recognize, RecognitionConfig};
+use cogstereo::sampling::{resize, top_down, SampleSize, SamplingConfig, DEFAULT_MAX_K};
+use cogstereo::Rect;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::hint::black_box;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Runs per stage by default: enough for a stable median on a shared machine.
+pub const DEFAULT_RUNS: usize = 11;
+/// A run shorter than this repeats its operation until it lasts this long (ms).
+pub const MIN_RUN_MS: f64 = 20.0;
+/// At most this many operations per run.
+const MAX_REPS: usize = 100_000;
+/// The name of the full-pipeline stage (the issue asks for it by name).
+pub const LOCATE: &str = "locate";
+/// The name of the floor stage.
+pub const FLOOR: &str = "floor";
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// A Middlebury folder (im0.png, im1.png, calib.txt). Default: Motorcycle under $COGSTEREO_DATA or
+    /// ../shared/data; without a pair there, a synthetic scene of Motorcycle's size.
+    #[arg(long)]
+    dataset: Option<PathBuf>,
+    /// Threads of the rayon pool every stage runs in.
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Timed runs per stage (the table gives their median, min and max).
+    #[arg(long, default_value_t = DEFAULT_RUNS)]
+    runs: usize,
+    /// Only these stages (comma-separated names; the floor always runs).
+    #[arg(long)]
+    stages: Option<String>,
+    /// Largest k of the top-down sampling in the sampling, features, detect and locate stages.
+    #[arg(long, default_value_t = DEFAULT_MAX_K)]
+    max_k: usize,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// The timings of one stage, per operation.
+#[derive(Debug, Clone, Serialize)]
+pub struct StageTiming {
+    pub median_ms: f64,
+    pub min_ms: f64,
+    pub max_ms: f64,
+    pub runs: usize,
+    /// Operations per timed run (1 unless the stage is shorter than [`MIN_RUN_MS`]).
+    pub ops_per_run: usize,
+    /// The median as a multiple of the floor's median.
+    pub floor_ratio: f64,
+    /// What one operation is.
+    pub what: &'static str,
+}
+
+#[derive(Serialize)]
+struct Report {
+    threads: usize,
+    dataset: String,
+    width: usize,
+    height: usize,
+    max_k: usize,
+    samples: usize,
+    entities: usize,
+    detections: usize,
+    floor_ms: f64,
+    stages: BTreeMap<&'static str, StageTiming>,
+}
+
+/// One timed stage: a name, what one operation is, and the operation.
+struct Stage<'a> {
+    name: &'static str,
+    what: &'static str,
+    op: Box<dyn Fn() -> cogstereo::Result<()> + 'a>,
+}
+
+impl<'a> Stage<'a> {
+    fn new(name: &'static str, what: &'static str, op: impl Fn() -> cogstereo::Result<()> + 'a) -> Self {
+        Self {
+            name,
+            what,
+            op: Box::new(op),
+        }
+    }
+}
+
+/// Times `op` `runs` times (after one warm-up call that also sizes the batch): per-operation ms.
+fn time_op(
+    op: &dyn Fn() -> cogstereo::Result<()>,
+    runs: usize,
+    bar: &ProgressBar,
+) -> cogstereo::Result<(Vec<f64>, usize)> {
+    let start = Instant::now();
+    op()?;
+    let once = start.elapsed().as_secs_f64() * 1e3;
+    let reps = if once >= MIN_RUN_MS {
+        1
+    } else {
+        ((MIN_RUN_MS / once.max(1e-6)).ceil() as usize).clamp(1, MAX_REPS)
+    };
+    let mut ms = Vec::with_capacity(runs);
+    for _ in 0..runs {
+        let start = Instant::now();
+        for _ in 0..reps {
+            op()?;
+        }
+        ms.push(start.elapsed().as_secs_f64() * 1e3 / reps as f64);
+        bar.inc(1);
+    }
+    Ok((ms, reps))
+}
+
+/// A progress bar on stderr, hidden when stderr is not a terminal or JSON is printed.
+fn progress(total: u64, json: bool) -> ProgressBar {
+    if json || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(total);
+    if let Ok(style) = ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} {msg}") {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar
+}
+
+/// The pipeline configuration `locate` and `detect` run with: the default preset, `max_k`.
+fn pipeline_config(max_k: usize) -> PipelineConfig {
+    let mut config = Preset::Default.config();
+    config.sampling.max_k = max_k;
+    config
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    if args.threads == 0 || args.runs == 0 {
+        anyhow::bail!("--threads and --runs must be at least 1");
+    }
+    let dir = args.dataset.clone().unwrap_or_else(workload::default_dataset);
+    let (work, why) = workload::load_or_synthetic(&dir).with_context(|| format!("dataset {}", dir.display()))?;
+    if let Some(why) = why {
+        eprintln!("note: {why}");
+    }
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build()?;
+    pool.install(|| bench(&args, &work))
+}
+
+fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
+    let config = pipeline_config(args.max_k);
+    let sampling = SamplingConfig { max_k: args.max_k };
+    let hybrid = config.features;
+    let time = FeatureConfig {
+        domain: Domain::Time,
+        ..hybrid
+    };
+    let size = hybrid.size.unwrap_or(SampleSize::square(32));
+    let (left, right) = (&work.left, &work.right);
+    let samples = top_down(left.width(), left.height(), &sampling);
+    let centre = Rect::new(left.width() / 4, left.height() / 4, left.width() / 2, left.height() / 2);
+    let sample32 = resize(left, centre, size)?;
+    let entities = workload::learn_entities(left, workload::LOCATE_ENTITIES, &hybrid)?;
+    let many = workload::many_entities(
+        left,
+        workload::RECOGNITION_ENTITIES,
+        workload::RECOGNITION_NODES,
+        &hybrid,
+    )?;
+    let vector: FeatureVector = extract_sample(left, centre, &hybrid)?;
+    let matcher = StereoMatcher::new(left, right, work.rig.as_ref(), config.matching)?;
+    let window = work.match_window();
+    let recognition = RecognitionConfig::default();
+
+    let features_all = |fc: FeatureConfig| {
+        let samples = &samples;
+        move || -> cogstereo::Result<()> {
+            for s in samples {
+                black_box(extract_sample(left, s.rect, &fc)?);
+            }
+            Ok(())
+        }
+    };
+    let match_op = |method: MatchMethod| {
+        let matcher = &matcher;
+        move || matcher.match_with(method, window, None).map(|m| drop(black_box(m)))
+    };
+    let mut stages = vec![
+        Stage::new(FLOOR, "3x3 filter of both images", || {
+            black_box(workload::floor(left, right));
+            Ok(())
+        }),
+        Stage::new("sampling", "top-down rectangles, k <= max_k", || {
+            black_box(top_down(left.width(), left.height(), &sampling));
+            Ok(())
+        }),
+        Stage::new("features-time-32", "time features of one 32x32 sample", || {
+            extract_native(&sample32, Domain::Time).map(|f| drop(black_box(f)))
+        }),
+        Stage::new("features-hybrid-32", "hybrid features of one 32x32 sample", || {
+            extract_native(&sample32, Domain::Hybrid).map(|f| drop(black_box(f)))
+        }),
+        Stage::new("resize-32", "resize one quarter-image sample to 32x32", || {
+            resize(left, centre, size).map(|f| drop(black_box(f)))
+        }),
+        Stage::new(
+            "features-time-all",
+            "resize + time features of every sample",
+            features_all(time),
+        ),
+        Stage::new(
+            "features-hybrid-all",
+            "resize + hybrid features of every sample",
+            features_all(hybrid),
+        ),
+        Stage::new(
+            "recognition-100x10",
+            "one vector against 100 entities x 10 nodes",
+            || {
+                black_box(recognize(&many, &vector, &recognition));
+                Ok(())
+            },
+        ),
+        Stage::new(
+            "detect",
+            "sampling + hybrid features + recognition, 10 entities",
+            || detect(left, &entities, &sampling, &recognition).map(|d| drop(black_box(d))),
+        ),
+        Stage::new("prepare", "StereoMatcher::new: both images' tables", || {
+            StereoMatcher::new(left, right, work.rig.as_ref(), config.matching).map(|m| drop(black_box(m)))
+        }),
+        Stage::new(
+            "match-forward",
+            "64x64 window, 64 disparities",
+            match_op(MatchMethod::Forward),
+        ),
+        Stage::new(
+            "match-inverse",
+            "64x64 window, 64 disparities, 2x2 sub-samples",
+            match_op(MatchMethod::Inverse),
+        ),
+        Stage::new(
+            "match-zncc",
+            "64x64 window, 64 disparities, grey ZNCC",
+            match_op(MatchMethod::Zncc),
+        ),
+        Stage::new(
+            "match-voting",
+            "64x64 window, 64 disparities (default matcher)",
+            match_op(MatchMethod::Voting),
+        ),
+        Stage::new(LOCATE, "full pipeline: detect, match every detection, 3D", || {
+            locate(left, right, work.rig.as_ref(), &entities, &config).map(|l| drop(black_box(l)))
+        }),
+    ];
+    if let Some(list) = &args.stages {
+        let wanted: Vec<&str> = list.split(',').map(str::trim).collect();
+        if let Some(bad) = wanted.iter().find(|w| !stages.iter().any(|s| s.name == **w)) {
+            let names: Vec<&str> = stages.iter().map(|s| s.name).collect();
+            anyhow::bail!("unknown stage '{bad}': expected some of {}", names.join(", "));
+        }
+        stages.retain(|s| s.name == FLOOR || wanted.contains(&s.name));
+    }
+
+    // Counted only when timed: one locate is as long as all the other set-up.
+    let detections = if stages.iter().any(|s| s.name == LOCATE) {
+        locate(left, right, work.rig.as_ref(), &entities, &config)?.len()
+    } else {
+        0
+    };
+    let bar = progress((stages.len() * args.runs) as u64, args.json);
+    let mut timed = Vec::with_capacity(stages.len());
+    for stage in &stages {
+        bar.set_message(stage.name);
+        let (mut ms, reps) = time_op(&*stage.op, args.runs, &bar)?;
+        let (median, min, max) = workload::summary(&mut ms);
+        timed.push((stage, median, min, max, reps));
+    }
+    bar.finish_and_clear();
+    let floor_ms = timed.iter().find(|t| t.0.name == FLOOR).map_or(f64::NAN, |t| t.1);
+    let table: BTreeMap<&'static str, StageTiming> = timed
+        .iter()
+        .map(|(s, median, min, max, reps)| {
+            let t = StageTiming {
+                median_ms: *median,
+                min_ms: *min,
+                max_ms: *max,
+                runs: args.runs,
+                ops_per_run: *reps,
+                floor_ratio: median / floor_ms,
+                what: s.what,
+            };
+            (s.name, t)
+        })
+        .collect();
+    let report = Report {
+        threads: args.threads,
+        dataset: work.name.clone(),
+        width: left.width(),
+        height: left.height(),
+        max_k: args.max_k,
+        samples: samples.len(),
+        entities: entities.len(),
+        detections,
+        floor_ms,
+        stages: table,
+    };
+    if args.json {
+        return output::json_line(&report);
+    }
+    println!(
+        "{} {}x{}, {} thread(s), {} runs per stage; max_k {} ({} samples), {} entities, {} detections",
+        report.dataset,
+        report.width,
+        report.height,
+        report.threads,
+        args.runs,
+        report.max_k,
+        report.samples,
+        report.entities,
+        report.detections
+    );
+    println!("| stage | median ms | min ms | max ms | x floor | one operation |");
+    println!("|---|---:|---:|---:|---:|---|");
+    for (s, ..) in &timed {
+        let t = &report.stages[s.name];
+        println!(
+            "| {} | {:.4} | {:.4} | {:.4} | {:.2} | {} |",
+            s.name, t.median_ms, t.min_ms, t.max_ms, t.floor_ratio, t.what
+        );
+    }
+    Ok(())
 }

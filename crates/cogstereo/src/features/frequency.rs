@@ -31,28 +31,30 @@ pub fn signed_frequency(i: usize, n: usize) -> f64 {
     }
 }
 
-/// Eq. 13: unnormalised 2D DFT of a row-major real matrix; the result is row-major too.
-pub fn dft2(plane: &[f32], width: usize, height: usize) -> Vec<Complex<f64>> {
-    let mut data: Vec<Complex<f64>> = plane
-        .iter()
-        .map(|&v| Complex::new(f64::from(v), 0.0))
-        .collect();
-    let row_fft = plan(width);
-    let mut scratch = vec![Complex::new(0.0, 0.0); row_fft.get_inplace_scratch_len()];
-    // rustfft transforms consecutive chunks of the buffer: every row in one call.
-    row_fft.process_with_scratch(&mut data, &mut scratch);
-    let col_fft = plan(height);
-    let mut column = vec![Complex::new(0.0, 0.0); height];
-    scratch.resize(col_fft.get_inplace_scratch_len(), Complex::new(0.0, 0.0));
-    for x in 0..width {
-        for (y, c) in column.iter_mut().enumerate() {
-            *c = data[y * width + x];
-        }
-        col_fft.process_with_scratch(&mut column, &mut scratch);
-        for (y, c) in column.iter().enumerate() {
-            data[y * width + x] = *c;
+/// Transposes a row-major `width` x `height` matrix into `out` (`height` x `width`).
+fn transpose(src: &[Complex<f64>], width: usize, height: usize, out: &mut [Complex<f64>]) {
+    for (y, row) in src.chunks_exact(width).enumerate() {
+        for (x, &z) in row.iter().enumerate() {
+            out[x * height + y] = z;
         }
     }
+}
+
+/// Eq. 13: unnormalised 2D DFT of a row-major real matrix; the result is row-major too.
+///
+/// rustfft transforms consecutive chunks of a buffer: every row in one call, then, after a
+/// transpose, every column in one call. Each column sees the same transform as on its own.
+pub fn dft2(plane: &[f32], width: usize, height: usize) -> Vec<Complex<f64>> {
+    let mut data: Vec<Complex<f64>> = plane.iter().map(|&v| Complex::new(f64::from(v), 0.0)).collect();
+    let row_fft = plan(width);
+    let col_fft = plan(height);
+    let zero = Complex::new(0.0, 0.0);
+    let mut scratch = vec![zero; row_fft.get_inplace_scratch_len().max(col_fft.get_inplace_scratch_len())];
+    row_fft.process_with_scratch(&mut data, &mut scratch[..row_fft.get_inplace_scratch_len()]);
+    let mut columns = vec![zero; data.len()];
+    transpose(&data, width, height, &mut columns);
+    col_fft.process_with_scratch(&mut columns, &mut scratch[..col_fft.get_inplace_scratch_len()]);
+    transpose(&columns, height, width, &mut data);
     data
 }
 
@@ -61,18 +63,16 @@ pub fn dft2(plane: &[f32], width: usize, height: usize) -> Vec<Complex<f64>> {
 pub fn frequency_features(img: &ColorImage) -> [f64; DOMAIN_LEN] {
     let (w, h) = (img.width(), img.height());
     let mut out = [0.0; DOMAIN_LEN];
+    let us: Vec<f64> = (0..w).map(|u| signed_frequency(u, w)).collect();
+    let vs: Vec<f64> = (0..h).map(|v| signed_frequency(v, h)).collect();
+    let mut weights = vec![0.0f64; w * h];
     for c in 0..CHANNELS {
         let spectrum = dft2(img.plane(c), w, h);
-        let abs_a: Vec<f64> = spectrum.iter().map(|z| z.re.abs()).collect();
-        let abs_b: Vec<f64> = spectrum.iter().map(|z| z.im.abs()).collect();
-        for (m, weights) in [(c, abs_a), (CHANNELS + c, abs_b)] {
-            let s = matrix_stats(
-                &weights,
-                w,
-                h,
-                |u| signed_frequency(u, w),
-                |v| signed_frequency(v, h),
-            );
+        for (m, part) in [(c, 0), (CHANNELS + c, 1)] {
+            for (wt, z) in weights.iter_mut().zip(&spectrum) {
+                *wt = if part == 0 { z.re.abs() } else { z.im.abs() };
+            }
+            let s = matrix_stats(&weights, w, h, |u| us[u], |v| vs[v]);
             out[m * STATS_PER_MATRIX..(m + 1) * STATS_PER_MATRIX].copy_from_slice(&s.to_array());
         }
     }
@@ -113,9 +113,8 @@ mod tests {
                 let mut z = Complex::new(0.0, 0.0);
                 for v in 0..h {
                     for u in 0..w {
-                        let ang = -2.0
-                            * std::f64::consts::PI
-                            * ((ou * u) as f64 / w as f64 + (ov * v) as f64 / h as f64);
+                        let ang =
+                            -2.0 * std::f64::consts::PI * ((ou * u) as f64 / w as f64 + (ov * v) as f64 / h as f64);
                         z += Complex::from_polar(f64::from(plane[v * w + u]), ang);
                     }
                 }

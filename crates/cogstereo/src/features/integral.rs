@@ -12,6 +12,7 @@ use super::{DOMAIN_LEN, MATRICES_PER_DOMAIN, STATS_PER_MATRIX};
 use crate::image::ColorImage;
 use crate::{Error, Rect, Result};
 use std::ops::Range;
+use std::sync::OnceLock;
 
 /// Sums kept per matrix and cell: I, I^2, I*x, I*x^2, I*y, I*y^2.
 const SUMS: usize = 6;
@@ -20,12 +21,19 @@ const SUMS: usize = 6;
 const CELL: usize = SUMS * MATRICES_PER_DOMAIN;
 
 /// Summed-area tables of the six time-domain matrices of one image, over a band of rows.
+///
+/// The tables hold 36 `f64` sums per pixel: 107 MB for a 741 x 500 image. They are built on the
+/// first window asked for, from a copy of the band's matrices (24 bytes per pixel), so that a
+/// [`crate::matching::ScanImage`] whose matcher never scans windows this way (voting, ZNCC) never
+/// pays for them.
 #[derive(Debug, Clone)]
 pub struct TimeIntegrals {
     width: usize,
     height: usize,
     band: Range<usize>,
-    data: Vec<f64>,
+    /// The band's rows of the six matrices, `[matrix][row - band.start][x]`.
+    rows: Vec<f32>,
+    data: OnceLock<Vec<f64>>,
 }
 
 impl TimeIntegrals {
@@ -44,40 +52,23 @@ impl TimeIntegrals {
     /// [`time_matrices`]), for callers that need the matrices themselves too.
     pub fn from_matrices(mats: &[Vec<f32>; MATRICES_PER_DOMAIN], w: usize, h: usize, band: Range<usize>) -> Self {
         let band = band.start.min(h)..band.end.min(h).max(band.start.min(h));
-        let stride = (w + 1) * CELL;
-        let rows = band.len();
-        let mut data = vec![0.0f64; (rows + 1) * stride];
-        let mut row_acc = vec![0.0f64; CELL];
-        for (by, y) in band.clone().enumerate() {
-            row_acc.iter_mut().for_each(|v| *v = 0.0);
-            let yf = y as f64;
-            let (prev, cur) = data.split_at_mut((by + 1) * stride);
-            let prev = &prev[by * stride..];
-            let cur = &mut cur[..stride];
-            for x in 0..w {
-                let xf = x as f64;
-                for (m, mat) in mats.iter().enumerate() {
-                    let i = f64::from(mat[y * w + x]);
-                    let acc = &mut row_acc[m * SUMS..(m + 1) * SUMS];
-                    acc[0] += i;
-                    acc[1] += i * i;
-                    acc[2] += i * xf;
-                    acc[3] += i * xf * xf;
-                    acc[4] += i * yf;
-                    acc[5] += i * yf * yf;
-                }
-                let base = (x + 1) * CELL;
-                for k in 0..CELL {
-                    cur[base + k] = prev[base + k] + row_acc[k];
-                }
-            }
+        let mut rows = Vec::with_capacity(MATRICES_PER_DOMAIN * band.len() * w);
+        for mat in mats {
+            rows.extend_from_slice(&mat[band.start * w..band.end * w]);
         }
         Self {
             width: w,
             height: h,
             band,
-            data,
+            rows,
+            data: OnceLock::new(),
         }
+    }
+
+    /// The tables, built on first use.
+    fn tables(&self) -> &[f64] {
+        self.data
+            .get_or_init(|| build_tables(&self.rows, self.width, self.band.clone()))
     }
 
     pub fn width(&self) -> usize {
@@ -111,7 +102,7 @@ impl TimeIntegrals {
             (rect.bottom() - self.band.start) * stride,
         );
         let (c0, c1) = (rect.x * CELL, rect.right() * CELL);
-        let d = &self.data;
+        let d = self.tables();
         let n = rect.area() as f64;
         let (x0, y0) = (rect.x as f64, rect.y as f64);
         Ok(std::array::from_fn(|m| {
@@ -137,11 +128,44 @@ impl TimeIntegrals {
         let moments = self.window_moments(rect)?;
         let mut out = [0.0; DOMAIN_LEN];
         for (m, mo) in moments.iter().enumerate() {
-            out[m * STATS_PER_MATRIX..(m + 1) * STATS_PER_MATRIX]
-                .copy_from_slice(&mo.stats().to_array());
+            out[m * STATS_PER_MATRIX..(m + 1) * STATS_PER_MATRIX].copy_from_slice(&mo.stats().to_array());
         }
         Ok(out)
     }
+}
+
+/// The summed-area tables of the band's rows `rows` (`[matrix][row][x]`, `w` wide): a
+/// `(rows + 1) x (w + 1)` grid of [`CELL`] sums each.
+fn build_tables(rows: &[f32], w: usize, band: Range<usize>) -> Vec<f64> {
+    let stride = (w + 1) * CELL;
+    let plane = band.len() * w;
+    let mut data = vec![0.0f64; (band.len() + 1) * stride];
+    let mut row_acc = vec![0.0f64; CELL];
+    for (by, y) in band.enumerate() {
+        row_acc.iter_mut().for_each(|v| *v = 0.0);
+        let yf = y as f64;
+        let (prev, cur) = data.split_at_mut((by + 1) * stride);
+        let prev = &prev[by * stride..];
+        let cur = &mut cur[..stride];
+        for x in 0..w {
+            let xf = x as f64;
+            for m in 0..MATRICES_PER_DOMAIN {
+                let i = f64::from(rows[m * plane + by * w + x]);
+                let acc = &mut row_acc[m * SUMS..(m + 1) * SUMS];
+                acc[0] += i;
+                acc[1] += i * i;
+                acc[2] += i * xf;
+                acc[3] += i * xf * xf;
+                acc[4] += i * yf;
+                acc[5] += i * yf * yf;
+            }
+            let base = (x + 1) * CELL;
+            for k in 0..CELL {
+                cur[base + k] = prev[base + k] + row_acc[k];
+            }
+        }
+    }
+    data
 }
 
 /// The direct computation the fast path must equal: Eq. 7-10 over `rect` of the whole-image
@@ -167,9 +191,7 @@ mod tests {
     use proptest::prelude::*;
 
     fn noise_image(w: usize, h: usize, seed: u64) -> ColorImage {
-        let mut state = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
+        let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         let mut next = || {
             state = state
                 .wrapping_mul(6364136223846793005)
@@ -202,10 +224,7 @@ mod tests {
         let full = TimeIntegrals::new(&img);
         let band = TimeIntegrals::with_band(&img, 8..20);
         let r = Rect::new(4, 9, 17, 10);
-        let (a, b) = (
-            full.window_features(r).unwrap(),
-            band.window_features(r).unwrap(),
-        );
+        let (a, b) = (full.window_features(r).unwrap(), band.window_features(r).unwrap());
         for (x, y) in a.iter().zip(&b) {
             assert!(rel_err(*x, *y) < 1e-9, "{x} vs {y}");
         }

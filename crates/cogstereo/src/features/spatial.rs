@@ -9,8 +9,8 @@ use crate::image::{ColorImage, CHANNELS};
 /// Eq. 2 is separable: `[1 2 1] / 4` along each axis gives the 3x3 kernel `/ 16`.
 const SMOOTH_TAP: [f32; 3] = [0.25, 0.5, 0.25];
 /// Eq. 4 and 5 factor into a smoothing `[1 2 1]` and a difference `[1 0 -1]`.
-const SOBEL_SMOOTH: [f32; 3] = [1.0, 2.0, 1.0];
-const SOBEL_DIFF: [f32; 3] = [1.0, 0.0, -1.0];
+pub const SOBEL_SMOOTH: [f32; 3] = [1.0, 2.0, 1.0];
+pub const SOBEL_DIFF: [f32; 3] = [1.0, 0.0, -1.0];
 
 /// OpenCV's default border, reflect-101 (`gfedcb|abcdefgh|gfedcba`): the index of `i` in `0..n`.
 #[inline]
@@ -27,38 +27,88 @@ pub fn reflect101(i: isize, n: usize) -> usize {
     i as usize
 }
 
+/// One row correlated with a 3-tap kernel, reflect-101 at both ends. The interior is one loop over
+/// three shifted slices, which the compiler vectorises.
+#[inline]
+fn row_pass(row: &[f32], k: [f32; 3], out: &mut [f32]) {
+    let w = row.len();
+    if w == 1 {
+        out[0] = row[0] * (k[0] + k[1] + k[2]);
+        return;
+    }
+    out[0] = k[0] * row[1] + k[1] * row[0] + k[2] * row[1];
+    for (((o, a), b), c) in out[1..w - 1]
+        .iter_mut()
+        .zip(&row[..w - 2])
+        .zip(&row[1..w - 1])
+        .zip(&row[2..])
+    {
+        *o = k[0] * a + k[1] * b + k[2] * c;
+    }
+    out[w - 1] = k[0] * row[w - 2] + k[1] * row[w - 1] + k[2] * row[w - 2];
+}
+
+/// Three rows combined with a 3-tap kernel: the column pass of a separable filter.
+#[inline]
+fn column_pass(up: &[f32], mid: &[f32], down: &[f32], k: [f32; 3], out: &mut [f32]) {
+    for (((o, a), b), c) in out.iter_mut().zip(up).zip(mid).zip(down) {
+        *o = k[0] * a + k[1] * b + k[2] * c;
+    }
+}
+
+/// The row passes of one kernel over the rows a column pass needs, three rows at a time: the
+/// filters stream through a plane instead of writing a whole intermediate plane.
+struct RowRing {
+    k: [f32; 3],
+    rows: [Vec<f32>; 3],
+    /// The source row each slot holds (`usize::MAX`: none).
+    held: [usize; 3],
+}
+
+impl RowRing {
+    fn new(width: usize, k: [f32; 3]) -> Self {
+        Self {
+            k,
+            rows: std::array::from_fn(|_| vec![0.0; width]),
+            held: [usize::MAX; 3],
+        }
+    }
+
+    /// The slots holding the row passes of source rows `up`, `y`, `down` (reflect-101 around `y`).
+    fn slots(&mut self, src: &[f32], width: usize, height: usize, y: usize) -> [usize; 3] {
+        let want = [
+            reflect101(y as isize - 1, height),
+            y,
+            reflect101(y as isize + 1, height),
+        ];
+        let mut slots = [usize::MAX; 3];
+        for (slot, &r) in slots.iter_mut().zip(&want) {
+            if let Some(i) = self.held.iter().position(|&h| h == r) {
+                *slot = i;
+            }
+        }
+        for (j, &r) in want.iter().enumerate() {
+            if slots[j] != usize::MAX {
+                continue;
+            }
+            // A slot no wanted row uses.
+            let free = (0..3).find(|i| !slots.contains(i)).unwrap_or(j);
+            row_pass(&src[r * width..(r + 1) * width], self.k, &mut self.rows[free]);
+            self.held[free] = r;
+            slots[j] = free;
+        }
+        slots
+    }
+}
+
 /// Correlates a row-major plane with a separable 3-tap kernel (`kx` along rows, `ky` along
 /// columns), reflect-101 at the borders.
-pub fn separable3(
-    src: &[f32],
-    width: usize,
-    height: usize,
-    kx: [f32; 3],
-    ky: [f32; 3],
-) -> Vec<f32> {
-    let mut tmp = vec![0.0f32; width * height];
-    for y in 0..height {
-        let row = &src[y * width..(y + 1) * width];
-        let out = &mut tmp[y * width..(y + 1) * width];
-        if width == 1 {
-            out[0] = row[0] * (kx[0] + kx[1] + kx[2]);
-            continue;
-        }
-        out[0] = kx[0] * row[1] + kx[1] * row[0] + kx[2] * row[1];
-        for x in 1..width - 1 {
-            out[x] = kx[0] * row[x - 1] + kx[1] * row[x] + kx[2] * row[x + 1];
-        }
-        out[width - 1] = kx[0] * row[width - 2] + kx[1] * row[width - 1] + kx[2] * row[width - 2];
-    }
+pub fn separable3(src: &[f32], width: usize, height: usize, kx: [f32; 3], ky: [f32; 3]) -> Vec<f32> {
     let mut out = vec![0.0f32; width * height];
-    for y in 0..height {
-        let up = reflect101(y as isize - 1, height) * width;
-        let mid = y * width;
-        let down = reflect101(y as isize + 1, height) * width;
-        let dst = &mut out[mid..mid + width];
-        for x in 0..width {
-            dst[x] = ky[0] * tmp[up + x] + ky[1] * tmp[mid + x] + ky[2] * tmp[down + x];
-        }
+    let mut ring = RowRing::new(width, kx);
+    for (y, dst) in out.chunks_exact_mut(width).enumerate() {
+        let [a, b, c] = ring.slots(src, width, height, y);
+        column_pass(&ring.rows[a], &ring.rows[b], &ring.rows[c], ky, dst);
     }
     out
 }
@@ -68,15 +118,24 @@ pub fn smooth(src: &[f32], width: usize, height: usize) -> Vec<f32> {
     separable3(src, width, height, SMOOTH_TAP, SMOOTH_TAP)
 }
 
-/// Eq. 4-6: L2 norm of the two Sobel responses of a (smoothed) channel.
+/// Eq. 4-6: L2 norm of the two Sobel responses of a (smoothed) channel. Both responses stream
+/// through the plane together, one row at a time, and are never stored whole.
 pub fn sobel_magnitude(src: &[f32], width: usize, height: usize) -> Vec<f32> {
     // C_h differentiates across rows, C_v across columns.
-    let gh = separable3(src, width, height, SOBEL_SMOOTH, SOBEL_DIFF);
-    let gv = separable3(src, width, height, SOBEL_DIFF, SOBEL_SMOOTH);
-    gh.iter()
-        .zip(&gv)
-        .map(|(h, v)| (h * h + v * v).sqrt())
-        .collect()
+    let mut out = vec![0.0f32; width * height];
+    let mut h_ring = RowRing::new(width, SOBEL_SMOOTH);
+    let mut v_ring = RowRing::new(width, SOBEL_DIFF);
+    let mut gv = vec![0.0f32; width];
+    for (y, dst) in out.chunks_exact_mut(width).enumerate() {
+        let [a, b, c] = h_ring.slots(src, width, height, y);
+        column_pass(&h_ring.rows[a], &h_ring.rows[b], &h_ring.rows[c], SOBEL_DIFF, dst);
+        let [a, b, c] = v_ring.slots(src, width, height, y);
+        column_pass(&v_ring.rows[a], &v_ring.rows[b], &v_ring.rows[c], SOBEL_SMOOTH, &mut gv);
+        for (h, v) in dst.iter_mut().zip(&gv) {
+            *h = (*h * *h + v * v).sqrt();
+        }
+    }
+    out
 }
 
 /// The six time-domain matrices `[R0, G0, B0, R1, G1, B1]` (Eq. 3 and 6) of an image.

@@ -74,6 +74,19 @@ impl Moments {
     }
 }
 
+/// Rows summed side by side in [`matrix_stats`]: each row keeps its own sequential sums, so the
+/// result is the same as one row at a time, but the four rows' additions do not wait on each other.
+const ROWS_AT_ONCE: usize = 4;
+
+/// Sums of one row: I, I^2, I*u, I*u^2.
+#[derive(Clone, Copy, Default)]
+struct RowSums {
+    s: f64,
+    s2: f64,
+    su: f64,
+    suu: f64,
+}
+
 /// Statistics of a row-major `width` x `height` matrix of non-negative values, with column and row
 /// coordinates given by `coord_u(col)` and `coord_v(row)`.
 pub fn matrix_stats<T: Copy + Into<f64>>(
@@ -85,25 +98,50 @@ pub fn matrix_stats<T: Copy + Into<f64>>(
 ) -> MatrixStats {
     let us: Vec<f64> = (0..width).map(coord_u).collect();
     let mut m = Moments::default();
-    for row in 0..height {
+    // Sums per row first: fewer multiplications and better rounding; then the rows in order.
+    let add_row = |m: &mut Moments, row: usize, r: &RowSums| {
         let v = coord_v(row);
-        // Sums per row first: fewer multiplications and better rounding.
-        let mut r = Moments::default();
-        for (x, &val) in values[row * width..(row + 1) * width].iter().enumerate() {
-            let val: f64 = val.into();
-            r.n += 1.0;
-            r.s += val;
-            r.s2 += val * val;
-            r.su += val * us[x];
-            r.suu += val * us[x] * us[x];
-        }
-        m.n += r.n;
+        m.n += width as f64;
         m.s += r.s;
         m.s2 += r.s2;
         m.su += r.su;
         m.suu += r.suu;
         m.sv += r.s * v;
         m.svv += r.s * v * v;
+    };
+    let mut row = 0;
+    while row < height {
+        let n = ROWS_AT_ONCE.min(height - row);
+        let mut r = [RowSums::default(); ROWS_AT_ONCE];
+        let block = &values[row * width..(row + n) * width];
+        if n == ROWS_AT_ONCE {
+            let (a, rest) = block.split_at(width);
+            let (b, rest) = rest.split_at(width);
+            let (c, d) = rest.split_at(width);
+            for (x, &u) in us.iter().enumerate() {
+                for (acc, val) in r.iter_mut().zip([a[x], b[x], c[x], d[x]]) {
+                    let val: f64 = val.into();
+                    acc.s += val;
+                    acc.s2 += val * val;
+                    acc.su += val * u;
+                    acc.suu += val * u * u;
+                }
+            }
+        } else {
+            for (acc, vals) in r.iter_mut().zip(block.chunks_exact(width)) {
+                for (&u, &val) in us.iter().zip(vals) {
+                    let val: f64 = val.into();
+                    acc.s += val;
+                    acc.s2 += val * val;
+                    acc.su += val * u;
+                    acc.suu += val * u * u;
+                }
+            }
+        }
+        for (i, acc) in r.iter().take(n).enumerate() {
+            add_row(&mut m, row + i, acc);
+        }
+        row += n;
     }
     m.stats()
 }

@@ -64,62 +64,313 @@ pub struct VoteResult {
     pub survived: f64,
 }
 
-/// Running box sums of a row-major `w` x `h` plane over `(2r+1)^2` neighbourhoods; entries whose
-/// neighbourhood leaves the plane are left at 0 (callers never read them).
-pub(crate) fn box_sum(src: &[f32], w: usize, h: usize, r: usize, out: &mut Vec<f32>) {
-    out.clear();
-    out.resize(w * h, 0.0);
-    let k = 2 * r + 1;
-    if w < k || h < k {
+/// Marks a disparity without a score: a sub-sample leaving the image, or a textureless one.
+const NO_SCORE: f32 = f32::NEG_INFINITY;
+/// Marks "no disparity" in the per-pixel arg-max rows.
+const NO_DISPARITY: u32 = u32::MAX;
+/// Subtracted from the smoothed colours before any product. The ZNCC is the same for any constant
+/// shift of a channel, and values around 0 lose fewer bits to f32 rounding in the sums of products
+/// than values around 128 (the gradient channels are small already).
+const COLOUR_CENTRE: f32 = 128.0;
+/// The colour channels of the six matrices come first: R0, G0, B0, then R1, G1, B1.
+const COLOUR_MATRICES: usize = 3;
+/// The six time-domain matrices.
+const MATRICES: usize = 6;
+
+/// Where the scores of one window live: left pixels `lo..hi` of rows `ylo..yhi` (every pixel whose
+/// vote or left-right check the window needs), their sub-samples, and the right pixels they see.
+#[derive(Debug, Clone, Copy)]
+struct Span {
+    /// Sub-sample side `k = 2r + 1` and its pixel count `n = k^2`.
+    k: usize,
+    n: f32,
+    /// Disparities `0..nd`.
+    nd: usize,
+    lo: usize,
+    hi: usize,
+    ylo: usize,
+    yhi: usize,
+    /// Scored left pixels per row, `hi - lo`.
+    cols: usize,
+    /// Left columns read: `lx0 .. lx0 + lw` (`lo - r .. hi + r`).
+    lx0: usize,
+    lw: usize,
+    /// Right columns read: `rx0 .. rx0 + rw`, from the leftmost any left column sees.
+    rx0: usize,
+    rw: usize,
+    /// Right pixels with a sub-sample inside the image: `rp0 .. hi`.
+    rp0: usize,
+    /// First right pixel whose left-right check may be asked for: `lo - max_d`, clamped at 0.
+    back0: usize,
+    /// A row of scores per disparity holds `pad` [`NO_SCORE`]s, the `cols` scores, then `pad +
+    /// LANES` more: a read at any disparity for any pixel near the row needs no bounds logic.
+    pad: usize,
+    stride: usize,
+}
+
+impl Span {
+    fn new(width: usize, height: usize, win: crate::Rect, max_d: usize, r: usize) -> Option<Self> {
+        let lo = win.x.saturating_sub(max_d).max(r);
+        let hi = (win.right() + max_d).min(width.saturating_sub(r));
+        let ylo = win.y.max(r);
+        let yhi = win.bottom().min(height.saturating_sub(r));
+        if lo >= hi || ylo >= yhi {
+            return None;
+        }
+        let k = 2 * r + 1;
+        let rx0 = (lo - r).saturating_sub(max_d);
+        Some(Self {
+            k,
+            n: (k * k) as f32,
+            nd: max_d + 1,
+            lo,
+            hi,
+            ylo,
+            yhi,
+            cols: hi - lo,
+            lx0: lo - r,
+            lw: hi - lo + 2 * r,
+            rx0,
+            rw: hi + r - rx0,
+            rp0: rx0 + r,
+            back0: lo.saturating_sub(max_d),
+            pad: max_d + 1,
+            stride: hi - lo + 2 * (max_d + 1) + LANES,
+        })
+    }
+
+    /// Right pixels with a sub-sample inside the image.
+    fn right_count(&self) -> usize {
+        self.hi - self.rp0
+    }
+
+    /// The first left pixel (index from `lo`) whose right partner at disparity `d` has its
+    /// sub-sample inside the image.
+    fn first_scored(&self, d: usize) -> usize {
+        (d + self.rp0).saturating_sub(self.lo).min(self.cols)
+    }
+}
+
+/// The working rows of one vote, kept per thread and reused: a vote runs once per window, and a
+/// wide window needs a few megabytes.
+#[derive(Default)]
+struct Scratch {
+    /// The last `k` rows of the six weighted matrices, `[row % k][matrix][column]`.
+    left_rows: Vec<f32>,
+    right_rows: Vec<f32>,
+    /// Per disparity, the last `k` rows of six-channel products boxed along the row,
+    /// `[d][row % k][left pixel - lo]`.
+    products: Vec<f32>,
+    /// One row of six-channel products over the left columns.
+    product_row: Vec<f32>,
+    /// Sub-sample statistics of the current row: left means `[matrix][pixel - lo]`, right sums
+    /// `[matrix][pixel - rp0]`, and each side's `1 / sqrt(pooled variance)` (0: textureless).
+    left_mean: Vec<f32>,
+    left_inv: Vec<f32>,
+    right_sum: Vec<f32>,
+    right_inv: Vec<f32>,
+    column: Vec<f32>,
+    column_sq: Vec<f32>,
+    /// The scores of the current row, `[d][pixel - lo]`.
+    scores: Vec<f32>,
+    boxed: Vec<f32>,
+    /// Per left pixel its best score and disparity; per right pixel its best left partner.
+    left_best: Vec<f32>,
+    left_arg: Vec<u32>,
+    right_arg: Vec<u32>,
+    row_votes: Vec<Option<f64>>,
+    fill: Vec<Option<f64>>,
+}
+
+thread_local! {
+    static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::new(Scratch::default());
+}
+
+/// Clears `v` and fills it with `len` copies of `value`, keeping its allocation.
+fn reset<T: Clone>(v: &mut Vec<T>, len: usize, value: T) {
+    v.clear();
+    v.resize(len, value);
+}
+
+/// `out[j] = src[j] + src[j + 1] + .. + src[j + k - 1]`, added in that order.
+#[inline(always)]
+fn box_along_row(src: &[f32], k: usize, out: &mut [f32]) {
+    let n = out.len();
+    out.copy_from_slice(&src[..n]);
+    for t in 1..k {
+        for (o, s) in out.iter_mut().zip(&src[t..t + n]) {
+            *o += s;
+        }
+    }
+}
+
+/// Lanes of the arg-max over disparities: pixels handled side by side in registers (AVX2's 8).
+const LANES: usize = 8;
+
+/// For each of [`LANES`] pixels `i`, the best score over `d` of `scores[d * step + base + i]` and
+/// the first `d` that reaches it; [`NO_DISPARITY`] where every score is [`NO_SCORE`]. The pixels'
+/// running maxima stay in registers: written with `if` on memory, the compiler emits masked
+/// stores, which are slow.
+#[inline(always)]
+fn lanes_argmax(scores: &[f32], step: usize, nd: usize, base: usize) -> ([f32; LANES], [u32; LANES]) {
+    let mut best = [NO_SCORE; LANES];
+    let mut arg = [NO_DISPARITY; LANES];
+    for d in 0..nd {
+        let o = d * step + base;
+        let v = &scores[o..o + LANES];
+        for i in 0..LANES {
+            let better = v[i] > best[i];
+            best[i] = if better { v[i] } else { best[i] };
+            arg[i] = if better { d as u32 } else { arg[i] };
+        }
+    }
+    (best, arg)
+}
+
+/// Row `y`, columns `x0 .. x0 + len` of the six matrices, weighted and centred, into `slot`.
+#[inline(always)]
+fn load_row(
+    mats: &[Vec<f32>; MATRICES],
+    width: usize,
+    y: usize,
+    x0: usize,
+    weights: &[f32; MATRICES],
+    slot: &mut [f32],
+) {
+    let len = slot.len() / MATRICES;
+    for (c, dst) in slot.chunks_exact_mut(len).enumerate() {
+        let centre = if c < COLOUR_MATRICES { COLOUR_CENTRE } else { 0.0 };
+        let src = &mats[c][y * width + x0..y * width + x0 + len];
+        for (d, s) in dst.iter_mut().zip(src) {
+            *d = s * weights[c] - centre;
+        }
+    }
+}
+
+/// One row's six-channel products `sum_c L_c(x) R_c(x - d)` at disparity `d`, boxed along the row:
+/// `out[j]`, for `j` from `sp.first_scored(d)`, sums left columns `lo + j - r ..= lo + j + r`.
+#[inline(always)]
+fn boxed_products(sp: &Span, d: usize, left: &[f32], right: &[f32], row: &mut [f32], out: &mut [f32]) {
+    let first = sp.first_scored(d);
+    if first >= sp.cols {
         return;
     }
-    // Column sums over k rows, then row sums over k columns.
-    let mut col = vec![0.0f32; w];
-    for y in 0..k {
-        for (c, v) in col.iter_mut().zip(&src[y * w..(y + 1) * w]) {
-            *c += v;
-        }
+    // Left column index i (image column lx0 + i) meets right image column lx0 + i - d.
+    let len = sp.lw - first;
+    let rs = sp.lx0 + first - d - sp.rx0;
+    let l = |c: usize| &left[c * sp.lw + first..(c + 1) * sp.lw];
+    let r = |c: usize| &right[c * sp.rw + rs..c * sp.rw + rs + len];
+    let (l0, l1, l2, l3, l4, l5) = (l(0), l(1), l(2), l(3), l(4), l(5));
+    let (r0, r1, r2, r3, r4, r5) = (r(0), r(1), r(2), r(3), r(4), r(5));
+    let row = &mut row[..len];
+    for i in 0..len {
+        row[i] = l0[i] * r0[i] + l1[i] * r1[i] + l2[i] * r2[i] + l3[i] * r3[i] + l4[i] * r4[i] + l5[i] * r5[i];
     }
-    for yc in r..h - r {
-        if yc > r {
-            let (add, sub) = ((yc + r) * w, (yc - r - 1) * w);
-            for x in 0..w {
-                col[x] += src[add + x] - src[sub + x];
+    box_along_row(row, sp.k, &mut out[first..sp.cols]);
+}
+
+/// The sub-sample statistics of one row from a ring of `k` rows of `len` columns (`top`: the slot
+/// of the top row), for the `count` pixels whose sub-sample fits: per matrix the sum (divided by
+/// `n` when `as_mean`), and `1 / sqrt(pooled variance)`, 0 when the variance is at most
+/// `min_var` per pixel.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn sub_sample_stats(
+    sp: &Span,
+    rows: &[f32],
+    top: usize,
+    count: usize,
+    as_mean: bool,
+    min_var: f32,
+    scratch: (&mut Vec<f32>, &mut Vec<f32>),
+    sums: &mut [f32],
+    inv: &mut [f32],
+) {
+    let k = sp.k;
+    let len = rows.len() / (k * MATRICES);
+    let (column, column_sq) = scratch;
+    reset(column, len, 0.0);
+    reset(column_sq, len, 0.0);
+    let var = &mut inv[..count];
+    var.fill(0.0);
+    for c in 0..MATRICES {
+        let at = |t: usize| &rows[(((top + t) % k) * MATRICES + c) * len..][..len];
+        for ((o, q), v) in column.iter_mut().zip(column_sq.iter_mut()).zip(at(0)) {
+            *o = *v;
+            *q = v * v;
+        }
+        for t in 1..k {
+            for ((o, q), v) in column.iter_mut().zip(column_sq.iter_mut()).zip(at(t)) {
+                *o += v;
+                *q += v * v;
             }
         }
-        let row = &mut out[yc * w..(yc + 1) * w];
-        let mut s: f32 = col[..k].iter().sum();
-        row[r] = s;
-        for xc in r + 1..w - r {
-            s += col[xc + r] - col[xc - r - 1];
-            row[xc] = s;
+        let s = &mut sums[c * count..(c + 1) * count];
+        box_along_row(column, k, s);
+        // The column sums are boxed: their buffer takes the boxed squares.
+        box_along_row(column_sq, k, &mut column[..count]);
+        for ((v, q), s) in var.iter_mut().zip(&column[..count]).zip(s.iter_mut()) {
+            *v += q - *s * *s / sp.n;
+            if as_mean {
+                *s /= sp.n;
+            }
         }
     }
-}
-
-/// The pixels of a region: columns `x0..x0+w`, rows `y0..y0+h` of the image.
-#[derive(Debug, Clone, Copy)]
-struct Region {
-    x0: usize,
-    y0: usize,
-    w: usize,
-    h: usize,
-}
-
-/// Copies the region of one weighted matrix.
-fn crop(mat: &[f32], width: usize, reg: Region, weight: f32) -> Vec<f32> {
-    let mut out = Vec::with_capacity(reg.w * reg.h);
-    for y in reg.y0..reg.y0 + reg.h {
-        out.extend(mat[y * width + reg.x0..y * width + reg.x0 + reg.w].iter().map(|v| v * weight));
+    let floor = min_var * sp.n;
+    for v in var.iter_mut() {
+        *v = if *v > floor { 1.0 / v.sqrt() } else { 0.0 };
     }
-    out
 }
 
-/// Votes of every pixel of the left window `(x, y, w, h)` over disparities `0..=max_d`.
+/// The six-channel ZNCC of one row at disparity `d` (see [`vote`]); pixels before
+/// `sp.first_scored(d)` or textureless ones get [`NO_SCORE`].
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn row_scores(
+    sp: &Span,
+    d: usize,
+    boxed: &[f32],
+    left_mean: &[f32],
+    left_inv: &[f32],
+    right_sum: &[f32],
+    right_inv: &[f32],
+    out: &mut [f32],
+) {
+    let (cols, first) = (sp.cols, sp.first_scored(d));
+    out[..first].fill(NO_SCORE);
+    let len = cols - first;
+    // Left pixel lo + j sees right pixel lo + j - d, at index lo + j - d - rp0.
+    let rs = (sp.lo + first - d).saturating_sub(sp.rp0);
+    let rn = sp.right_count();
+    let lm = |c: usize| &left_mean[c * cols + first..(c + 1) * cols];
+    let rm = |c: usize| &right_sum[c * rn + rs..c * rn + rs + len];
+    let (l0, l1, l2, l3, l4, l5) = (lm(0), lm(1), lm(2), lm(3), lm(4), lm(5));
+    let (r0, r1, r2, r3, r4, r5) = (rm(0), rm(1), rm(2), rm(3), rm(4), rm(5));
+    let (li, ri, b) = (&left_inv[first..cols], &right_inv[rs..rs + len], &boxed[first..cols]);
+    let out = &mut out[first..cols];
+    for j in 0..len {
+        let cross =
+            b[j] - l0[j] * r0[j] - l1[j] * r1[j] - l2[j] * r2[j] - l3[j] * r3[j] - l4[j] * r4[j] - l5[j] * r5[j];
+        let g = li[j] * ri[j];
+        out[j] = if g > 0.0 { cross * g } else { NO_SCORE };
+    }
+}
+
+/// Votes of every pixel of the left window `win` over disparities `0..=max_d`.
 ///
 /// `left` and `right` are the six time-domain matrices of each image (`width` x `height`).
 /// Returns `None` when no vote survives.
-#[allow(clippy::too_many_arguments)]
+///
+/// The score of left pixel (x, y) at disparity d is the ZNCC of the six matrices (colours weight
+/// 1, gradients `gradient_weight`) over the `(2r+1)^2` sub-samples around (x, y) and (x - d, y):
+/// `(sum LR - sum_c sum L_c sum R_c / n) / sqrt(var L var R)`, with each side's variance pooled
+/// over the six matrices and at least `min_variance` per pixel. A pixel votes for its best d when
+/// that score reaches `min_score` and the right pixel's own best partner lies within
+/// `lr_tolerance`; a parabola through the neighbouring scores makes the vote sub-pixel.
+///
+/// It runs one image row at a time: per disparity, the last `2r + 1` rows of products boxed along
+/// the row stay in a ring, so each product is taken once, and every sum has a fixed order (no
+/// running sums), so a pixel's score does not depend on the window it is computed for.
 pub fn vote(
     left: &[Vec<f32>; 6],
     right: &[Vec<f32>; 6],
@@ -129,155 +380,207 @@ pub fn vote(
     max_d: usize,
     cfg: &VotingConfig,
 ) -> Option<VoteResult> {
-    let r = cfg.support_radius;
-    // Left pixels whose costs are needed: the window's, plus those that its right pixels may
-    // match back to (left-right check), all with their sub-sample inside the image.
-    let lo = win.x.saturating_sub(max_d).max(r);
-    let hi = (win.right() + max_d).min(width.saturating_sub(r));
-    let ylo = win.y.max(r);
-    let yhi = win.bottom().min(height.saturating_sub(r));
-    if lo >= hi || ylo >= yhi {
-        return None;
-    }
-    // Region (with margins r) of the left image, and the same rows of the right image from
-    // `lo - max_d` (the leftmost right pixel any of these can see).
-    let lreg = Region { x0: lo - r, y0: ylo - r, w: hi - lo + 2 * r, h: yhi - ylo + 2 * r };
-    let rx0 = (lo - r).saturating_sub(max_d);
-    let rreg = Region { x0: rx0, y0: lreg.y0, w: lreg.x0 + lreg.w - rx0, h: lreg.h };
-    let weights = [1.0, 1.0, 1.0, cfg.gradient_weight, cfg.gradient_weight, cfg.gradient_weight];
-    let lm: Vec<Vec<f32>> = (0..6).map(|c| crop(&left[c], width, lreg, weights[c])).collect();
-    let rm: Vec<Vec<f32>> = (0..6).map(|c| crop(&right[c], width, rreg, weights[c])).collect();
-    let n = ((2 * r + 1) * (2 * r + 1)) as f32;
-
-    // Per-channel box sums of both images (needed once), pooled variances.
-    let mut tmp = Vec::new();
-    let mut sq = Vec::new();
-    let mut lsum: Vec<Vec<f32>> = Vec::with_capacity(6);
-    let mut rsum: Vec<Vec<f32>> = Vec::with_capacity(6);
-    let mut lvar = vec![0.0f32; lreg.w * lreg.h];
-    let mut rvar = vec![0.0f32; rreg.w * rreg.h];
-    for c in 0..6 {
-        for (m, reg, sums, var) in [(&lm[c], lreg, &mut lsum, &mut lvar), (&rm[c], rreg, &mut rsum, &mut rvar)] {
-            box_sum(m, reg.w, reg.h, r, &mut tmp);
-            sq.clear();
-            sq.extend(m.iter().map(|v| v * v));
-            let mut s2 = Vec::new();
-            box_sum(&sq, reg.w, reg.h, r, &mut s2);
-            for ((v, s), q) in var.iter_mut().zip(&tmp).zip(&s2) {
-                *v += q - s * s / n;
-            }
-            sums.push(tmp.clone());
-        }
-    }
-
-    // Score volume over the left pixels lo..hi, rows ylo..yhi: score[(y * cols + x) * nd + d].
-    let cols = hi - lo;
-    let rows = yhi - ylo;
-    let nd = max_d + 1;
-    let mut score = vec![f32::NEG_INFINITY; rows * cols * nd];
-    let mut prod = vec![0.0f32; lreg.w * lreg.h];
-    let mut bprod = Vec::new();
-    for d in 0..=max_d {
-        // Left region column lx is image column lreg.x0 + lx; it sees right image column
-        // lreg.x0 + lx - d, which is right region column lreg.x0 + lx - d - rreg.x0.
-        let lx_start = (d + rreg.x0).saturating_sub(lreg.x0).min(lreg.w);
-        let base = lreg.x0 + lx_start - d - rreg.x0;
-        prod.iter_mut().for_each(|v| *v = 0.0);
-        for c in 0..6 {
-            for y in 0..lreg.h {
-                let lrow = &lm[c][y * lreg.w + lx_start..(y + 1) * lreg.w];
-                let rrow = &rm[c][y * rreg.w + base..y * rreg.w + base + lrow.len()];
-                for ((p, a), b) in prod[y * lreg.w + lx_start..(y + 1) * lreg.w].iter_mut().zip(lrow).zip(rrow) {
-                    *p += a * b;
-                }
-            }
-        }
-        box_sum(&prod, lreg.w, lreg.h, r, &mut bprod);
-        for yy in 0..rows {
-            let ly = yy + r;
-            for xx in 0..cols {
-                let x = lo + xx;
-                if x < d + r {
-                    continue;
-                }
-                let li = ly * lreg.w + xx + r;
-                // Right pixel x - d in right region coordinates (x - d >= r >= rreg.x0 offset).
-                let ri = ly * rreg.w + (x - d - rreg.x0);
-                let (vl, vr) = (lvar[li], rvar[ri]);
-                if vl <= cfg.min_variance * n || vr <= cfg.min_variance * n {
-                    continue;
-                }
-                let mut cross = bprod[li];
-                for c in 0..6 {
-                    cross -= lsum[c][li] * rsum[c][ri] / n;
-                }
-                score[(yy * cols + xx) * nd + d] = cross / (vl * vr).sqrt();
-            }
-        }
-    }
-
-    let best = |s: &[f32]| -> Option<usize> {
-        let (i, v) = s.iter().enumerate().fold((0, f32::NEG_INFINITY), |a, (i, &v)| if v > a.1 { (i, v) } else { a });
-        v.is_finite().then_some(i)
+    let sp = Span::new(width, height, win, max_d, cfg.support_radius)?;
+    let input = VoteInput {
+        left,
+        right,
+        width,
+        win,
+        cfg,
     };
-    // Right-to-left: the best left partner of right pixel xr is the d' maximising the score of left
-    // pixel xr + d' at disparity d'.
-    let right_best = |yy: usize, xr: usize| -> Option<usize> {
-        let mut bd = None;
-        let mut bv = f32::NEG_INFINITY;
-        for d in 0..=max_d {
-            let x = xr + d;
-            if x < lo || x >= hi {
-                continue;
-            }
-            let v = score[(yy * cols + x - lo) * nd + d];
-            if v > bv {
-                (bv, bd) = (v, Some(d));
+    SCRATCH.with(|scratch| {
+        let s = &mut scratch.borrow_mut();
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked just above. The AVX2 build computes the
+                // same values as the generic one: Rust never fuses a multiply and an add.
+                return unsafe { vote_avx2(s, &sp, &input) };
             }
         }
-        bd
-    };
+        vote_in(s, &sp, &input)
+    })
+}
 
-    // Per row, the votes of every left pixel lo..hi (context beyond the window helps filling).
+/// The arguments of [`vote`] that the row loop reads.
+struct VoteInput<'a> {
+    left: &'a [Vec<f32>; MATRICES],
+    right: &'a [Vec<f32>; MATRICES],
+    width: usize,
+    win: crate::Rect,
+    cfg: &'a VotingConfig,
+}
+
+/// [`vote`] compiled for AVX2: 8 lanes instead of 4 in the loops over a row.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn vote_avx2(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<VoteResult> {
+    vote_in(s, sp, input)
+}
+
+#[inline(always)]
+fn vote_in(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<VoteResult> {
+    let VoteInput {
+        left,
+        right,
+        width,
+        win,
+        cfg,
+    } = *input;
+    let (k, nd, cols) = (sp.k, sp.nd, sp.cols);
+    let r = k / 2;
+    let gw = cfg.gradient_weight;
+    let weights = [1.0, 1.0, 1.0, gw, gw, gw];
+    let rn = sp.right_count();
+    let backs = sp.hi - sp.back0;
+    reset(&mut s.left_rows, k * MATRICES * sp.lw, 0.0);
+    reset(&mut s.right_rows, k * MATRICES * sp.rw, 0.0);
+    reset(&mut s.products, nd * k * cols, 0.0);
+    reset(&mut s.product_row, sp.lw, 0.0);
+    reset(&mut s.left_mean, MATRICES * cols, 0.0);
+    reset(&mut s.left_inv, cols, 0.0);
+    reset(&mut s.right_sum, MATRICES * rn, 0.0);
+    reset(&mut s.right_inv, rn, 0.0);
+    reset(&mut s.scores, nd * sp.stride, NO_SCORE);
+    reset(&mut s.boxed, cols, 0.0);
+
     let total = win.area();
     let mut votes = Vec::with_capacity(total);
     let mut survived = 0usize;
-    let mut row: Vec<Option<f64>> = vec![None; cols];
-    for yy in 0..rows {
-        let y = ylo + yy;
-        if y < win.y || y >= win.bottom() {
-            continue;
+    let (a, b) = (win.x.max(sp.lo) - sp.lo, win.right().min(sp.hi).saturating_sub(sp.lo));
+    for y in sp.ylo..sp.yhi {
+        // New rows enter the rings: all 2r + 1 at the first row, then the one below.
+        let first_new = if y == sp.ylo { y - r } else { y + r };
+        for yn in first_new..=y + r {
+            let slot = yn % k;
+            let lslot = &mut s.left_rows[slot * MATRICES * sp.lw..(slot + 1) * MATRICES * sp.lw];
+            load_row(left, width, yn, sp.lx0, &weights, lslot);
+            let rslot = &mut s.right_rows[slot * MATRICES * sp.rw..(slot + 1) * MATRICES * sp.rw];
+            load_row(right, width, yn, sp.rx0, &weights, rslot);
+            let lslot = &s.left_rows[slot * MATRICES * sp.lw..(slot + 1) * MATRICES * sp.lw];
+            let rslot = &s.right_rows[slot * MATRICES * sp.rw..(slot + 1) * MATRICES * sp.rw];
+            for d in 0..nd {
+                let out = &mut s.products[(d * k + slot) * cols..(d * k + slot + 1) * cols];
+                boxed_products(sp, d, lslot, rslot, &mut s.product_row, out);
+            }
         }
-        for (xx, slot) in row.iter_mut().enumerate() {
-            let x = lo + xx;
-            let s = &score[(yy * cols + xx) * nd..(yy * cols + xx + 1) * nd];
-            *slot = best(s).filter(|&d| s[d] >= cfg.min_score).and_then(|d| {
-                let back = right_best(yy, x - d)?;
-                (back.abs_diff(d) <= cfg.lr_tolerance).then(|| d as f64 + parabola(s, d))
-            });
+        let top = (y - r) % k;
+        let cs = (&mut s.column, &mut s.column_sq);
+        sub_sample_stats(
+            sp,
+            &s.left_rows,
+            top,
+            cols,
+            true,
+            cfg.min_variance,
+            cs,
+            &mut s.left_mean,
+            &mut s.left_inv,
+        );
+        let cs = (&mut s.column, &mut s.column_sq);
+        sub_sample_stats(
+            sp,
+            &s.right_rows,
+            top,
+            rn,
+            false,
+            cfg.min_variance,
+            cs,
+            &mut s.right_sum,
+            &mut s.right_inv,
+        );
+        for d in 0..nd {
+            let first = sp.first_scored(d);
+            let ring = &s.products[d * k * cols..(d + 1) * k * cols];
+            let at = |t: usize| &ring[((top + t) % k) * cols + first..((top + t) % k + 1) * cols];
+            let boxed = &mut s.boxed[first..];
+            boxed.copy_from_slice(at(0));
+            for t in 1..k {
+                for (o, v) in boxed.iter_mut().zip(at(t)) {
+                    *o += v;
+                }
+            }
+            let o = d * sp.stride + sp.pad;
+            let out = &mut s.scores[o..o + cols];
+            row_scores(
+                sp,
+                d,
+                &s.boxed,
+                &s.left_mean,
+                &s.left_inv,
+                &s.right_sum,
+                &s.right_inv,
+                out,
+            );
         }
-        let (a, b) = (win.x.max(lo) - lo, win.right().min(hi) - lo);
-        survived += row[a..b].iter().filter(|v| v.is_some()).count();
+
+        // Best disparity of each left pixel (the first of equal scores).
+        reset(&mut s.left_best, cols.div_ceil(LANES) * LANES, NO_SCORE);
+        reset(&mut s.left_arg, cols.div_ceil(LANES) * LANES, NO_DISPARITY);
+        for j0 in (0..cols).step_by(LANES) {
+            let (best, arg) = lanes_argmax(&s.scores, sp.stride, nd, sp.pad + j0);
+            s.left_best[j0..j0 + LANES].copy_from_slice(&best);
+            s.left_arg[j0..j0 + LANES].copy_from_slice(&arg);
+        }
+        // Right-to-left: the best left partner of right pixel xr is the d maximising the score of
+        // left pixel xr + d at disparity d; outside lo..hi the padding's NO_SCORE never wins.
+        reset(&mut s.right_arg, backs.div_ceil(LANES) * LANES, NO_DISPARITY);
+        for q0 in (0..backs).step_by(LANES) {
+            let (_, arg) = lanes_argmax(&s.scores, sp.stride + 1, nd, sp.pad + sp.back0 + q0 - sp.lo);
+            s.right_arg[q0..q0 + LANES].copy_from_slice(&arg);
+        }
+        // The votes of every pixel lo..hi (context beyond the window helps filling).
+        reset(&mut s.row_votes, cols, None);
+        for j in 0..cols {
+            let d = s.left_arg[j];
+            if d == NO_DISPARITY || s.left_best[j] < cfg.min_score {
+                continue;
+            }
+            let d = d as usize;
+            let back = s.right_arg[sp.lo + j - d - sp.back0];
+            if back == NO_DISPARITY || (back as usize).abs_diff(d) > cfg.lr_tolerance {
+                continue;
+            }
+            let at = |dd: usize| f64::from(s.scores[dd * sp.stride + sp.pad + j]);
+            let offset = if d == 0 || d + 1 >= nd {
+                0.0
+            } else {
+                parabola3(at(d - 1), at(d), at(d + 1))
+            };
+            s.row_votes[j] = Some(d as f64 + offset);
+        }
+        if a < b {
+            survived += s.row_votes[a..b].iter().filter(|v| v.is_some()).count();
+        }
         if cfg.fill {
-            fill_row(&mut row);
+            fill_row(&mut s.row_votes, &mut s.fill);
         }
-        votes.extend(row[a..b].iter().flatten());
+        if a < b {
+            votes.extend(s.row_votes[a..b].iter().flatten());
+        }
     }
     if votes.is_empty() {
         return None;
     }
     votes.sort_by(f64::total_cmp);
     let disparity = votes[votes.len() / 2];
-    let near = votes.iter().filter(|v| (*v - disparity).abs() <= cfg.support_px).count();
-    Some(VoteResult { disparity, support: near as f64 / total as f64, survived: survived as f64 / total as f64 })
+    let near = votes
+        .iter()
+        .filter(|v| (*v - disparity).abs() <= cfg.support_px)
+        .count();
+    Some(VoteResult {
+        disparity,
+        support: near as f64 / total as f64,
+        survived: survived as f64 / total as f64,
+    })
 }
 
 /// Fills the pixels of a row whose vote did not survive with the smaller of their nearest surviving
 /// neighbours' votes: a pixel that fails the left-right check is most often occluded, and occluded
 /// pixels belong to the background (the farther, smaller disparity).
-fn fill_row(row: &mut [Option<f64>]) {
+fn fill_row(row: &mut [Option<f64>], left: &mut Vec<Option<f64>>) {
     let n = row.len();
-    let mut left = vec![None; n];
+    reset(left, n, None);
     let mut last = None;
     for i in 0..n {
         if row[i].is_some() {
@@ -303,7 +606,12 @@ pub fn parabola(s: &[f32], d: usize) -> f64 {
     if d == 0 || d + 1 >= s.len() {
         return 0.0;
     }
-    let (a, b, c) = (f64::from(s[d - 1]), f64::from(s[d]), f64::from(s[d + 1]));
+    parabola3(f64::from(s[d - 1]), f64::from(s[d]), f64::from(s[d + 1]))
+}
+
+/// The vertex offset of the parabola through (-1, a), (0, b), (1, c), in [-0.5, 0.5]; 0 when a
+/// neighbour has no score or the three points are not a peak.
+fn parabola3(a: f64, b: f64, c: f64) -> f64 {
     if !(a.is_finite() && c.is_finite()) {
         return 0.0;
     }
@@ -315,8 +623,286 @@ pub fn parabola(s: &[f32], d: usize) -> f64 {
 }
 
 #[cfg(test)]
+mod reference {
+    use super::{fill_row, parabola, VoteResult, VotingConfig};
+
+    /// Running box sums of a row-major `w` x `h` plane over `(2r+1)^2` neighbourhoods; entries whose
+    /// neighbourhood leaves the plane are left at 0 (callers never read them).
+    pub(super) fn box_sum(src: &[f32], w: usize, h: usize, r: usize, out: &mut Vec<f32>) {
+        out.clear();
+        out.resize(w * h, 0.0);
+        let k = 2 * r + 1;
+        if w < k || h < k {
+            return;
+        }
+        // Column sums over k rows, then row sums over k columns.
+        let mut col = vec![0.0f32; w];
+        for y in 0..k {
+            for (c, v) in col.iter_mut().zip(&src[y * w..(y + 1) * w]) {
+                *c += v;
+            }
+        }
+        for yc in r..h - r {
+            if yc > r {
+                let (add, sub) = ((yc + r) * w, (yc - r - 1) * w);
+                for x in 0..w {
+                    col[x] += src[add + x] - src[sub + x];
+                }
+            }
+            let row = &mut out[yc * w..(yc + 1) * w];
+            let mut s: f32 = col[..k].iter().sum();
+            row[r] = s;
+            for xc in r + 1..w - r {
+                s += col[xc + r] - col[xc - r - 1];
+                row[xc] = s;
+            }
+        }
+    }
+
+    /// The pixels of a region: columns `x0..x0+w`, rows `y0..y0+h` of the image.
+    #[derive(Debug, Clone, Copy)]
+    struct Region {
+        x0: usize,
+        y0: usize,
+        w: usize,
+        h: usize,
+    }
+
+    /// Copies the region of one weighted matrix.
+    fn crop(mat: &[f32], width: usize, reg: Region, weight: f32) -> Vec<f32> {
+        let mut out = Vec::with_capacity(reg.w * reg.h);
+        for y in reg.y0..reg.y0 + reg.h {
+            out.extend(
+                mat[y * width + reg.x0..y * width + reg.x0 + reg.w]
+                    .iter()
+                    .map(|v| v * weight),
+            );
+        }
+        out
+    }
+
+    /// The first implementation of [`vote`] (one ZNCC volume per window, running box sums): the
+    /// reference the row-streaming one must agree with.
+    ///
+    /// `left` and `right` are the six time-domain matrices of each image (`width` x `height`).
+    /// Returns `None` when no vote survives.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn reference_vote(
+        left: &[Vec<f32>; 6],
+        right: &[Vec<f32>; 6],
+        width: usize,
+        height: usize,
+        win: crate::Rect,
+        max_d: usize,
+        cfg: &VotingConfig,
+    ) -> Option<VoteResult> {
+        let r = cfg.support_radius;
+        // Left pixels whose costs are needed: the window's, plus those that its right pixels may
+        // match back to (left-right check), all with their sub-sample inside the image.
+        let lo = win.x.saturating_sub(max_d).max(r);
+        let hi = (win.right() + max_d).min(width.saturating_sub(r));
+        let ylo = win.y.max(r);
+        let yhi = win.bottom().min(height.saturating_sub(r));
+        if lo >= hi || ylo >= yhi {
+            return None;
+        }
+        // Region (with margins r) of the left image, and the same rows of the right image from
+        // `lo - max_d` (the leftmost right pixel any of these can see).
+        let lreg = Region {
+            x0: lo - r,
+            y0: ylo - r,
+            w: hi - lo + 2 * r,
+            h: yhi - ylo + 2 * r,
+        };
+        let rx0 = (lo - r).saturating_sub(max_d);
+        let rreg = Region {
+            x0: rx0,
+            y0: lreg.y0,
+            w: lreg.x0 + lreg.w - rx0,
+            h: lreg.h,
+        };
+        let weights = [
+            1.0,
+            1.0,
+            1.0,
+            cfg.gradient_weight,
+            cfg.gradient_weight,
+            cfg.gradient_weight,
+        ];
+        let lm: Vec<Vec<f32>> = (0..6).map(|c| crop(&left[c], width, lreg, weights[c])).collect();
+        let rm: Vec<Vec<f32>> = (0..6).map(|c| crop(&right[c], width, rreg, weights[c])).collect();
+        let n = ((2 * r + 1) * (2 * r + 1)) as f32;
+
+        // Per-channel box sums of both images (needed once), pooled variances.
+        let mut tmp = Vec::new();
+        let mut sq = Vec::new();
+        let mut lsum: Vec<Vec<f32>> = Vec::with_capacity(6);
+        let mut rsum: Vec<Vec<f32>> = Vec::with_capacity(6);
+        let mut lvar = vec![0.0f32; lreg.w * lreg.h];
+        let mut rvar = vec![0.0f32; rreg.w * rreg.h];
+        for c in 0..6 {
+            for (m, reg, sums, var) in [
+                (&lm[c], lreg, &mut lsum, &mut lvar),
+                (&rm[c], rreg, &mut rsum, &mut rvar),
+            ] {
+                box_sum(m, reg.w, reg.h, r, &mut tmp);
+                sq.clear();
+                sq.extend(m.iter().map(|v| v * v));
+                let mut s2 = Vec::new();
+                box_sum(&sq, reg.w, reg.h, r, &mut s2);
+                for ((v, s), q) in var.iter_mut().zip(&tmp).zip(&s2) {
+                    *v += q - s * s / n;
+                }
+                sums.push(tmp.clone());
+            }
+        }
+
+        // Score volume over the left pixels lo..hi, rows ylo..yhi: score[(y * cols + x) * nd + d].
+        let cols = hi - lo;
+        let rows = yhi - ylo;
+        let nd = max_d + 1;
+        let mut score = vec![f32::NEG_INFINITY; rows * cols * nd];
+        let mut prod = vec![0.0f32; lreg.w * lreg.h];
+        let mut bprod = Vec::new();
+        for d in 0..=max_d {
+            // Left region column lx is image column lreg.x0 + lx; it sees right image column
+            // lreg.x0 + lx - d, which is right region column lreg.x0 + lx - d - rreg.x0.
+            let lx_start = (d + rreg.x0).saturating_sub(lreg.x0).min(lreg.w);
+            let base = lreg.x0 + lx_start - d - rreg.x0;
+            prod.iter_mut().for_each(|v| *v = 0.0);
+            for c in 0..6 {
+                for y in 0..lreg.h {
+                    let lrow = &lm[c][y * lreg.w + lx_start..(y + 1) * lreg.w];
+                    let rrow = &rm[c][y * rreg.w + base..y * rreg.w + base + lrow.len()];
+                    for ((p, a), b) in prod[y * lreg.w + lx_start..(y + 1) * lreg.w]
+                        .iter_mut()
+                        .zip(lrow)
+                        .zip(rrow)
+                    {
+                        *p += a * b;
+                    }
+                }
+            }
+            box_sum(&prod, lreg.w, lreg.h, r, &mut bprod);
+            for yy in 0..rows {
+                let ly = yy + r;
+                for xx in 0..cols {
+                    let x = lo + xx;
+                    if x < d + r {
+                        continue;
+                    }
+                    let li = ly * lreg.w + xx + r;
+                    // Right pixel x - d in right region coordinates (x - d >= r >= rreg.x0 offset).
+                    let ri = ly * rreg.w + (x - d - rreg.x0);
+                    let (vl, vr) = (lvar[li], rvar[ri]);
+                    if vl <= cfg.min_variance * n || vr <= cfg.min_variance * n {
+                        continue;
+                    }
+                    let mut cross = bprod[li];
+                    for c in 0..6 {
+                        cross -= lsum[c][li] * rsum[c][ri] / n;
+                    }
+                    score[(yy * cols + xx) * nd + d] = cross / (vl * vr).sqrt();
+                }
+            }
+        }
+
+        let best = |s: &[f32]| -> Option<usize> {
+            let (i, v) = s
+                .iter()
+                .enumerate()
+                .fold((0, f32::NEG_INFINITY), |a, (i, &v)| if v > a.1 { (i, v) } else { a });
+            v.is_finite().then_some(i)
+        };
+        // Right-to-left: the best left partner of right pixel xr is the d' maximising the score of left
+        // pixel xr + d' at disparity d'.
+        let right_best = |yy: usize, xr: usize| -> Option<usize> {
+            let mut bd = None;
+            let mut bv = f32::NEG_INFINITY;
+            for d in 0..=max_d {
+                let x = xr + d;
+                if x < lo || x >= hi {
+                    continue;
+                }
+                let v = score[(yy * cols + x - lo) * nd + d];
+                if v > bv {
+                    (bv, bd) = (v, Some(d));
+                }
+            }
+            bd
+        };
+
+        // Per row, the votes of every left pixel lo..hi (context beyond the window helps filling).
+        let total = win.area();
+        let mut votes = Vec::with_capacity(total);
+        let mut survived = 0usize;
+        let mut row: Vec<Option<f64>> = vec![None; cols];
+        for yy in 0..rows {
+            let y = ylo + yy;
+            if y < win.y || y >= win.bottom() {
+                continue;
+            }
+            for (xx, slot) in row.iter_mut().enumerate() {
+                let x = lo + xx;
+                let s = &score[(yy * cols + xx) * nd..(yy * cols + xx + 1) * nd];
+                *slot = best(s).filter(|&d| s[d] >= cfg.min_score).and_then(|d| {
+                    let back = right_best(yy, x - d)?;
+                    (back.abs_diff(d) <= cfg.lr_tolerance).then(|| d as f64 + parabola(s, d))
+                });
+            }
+            let (a, b) = (win.x.max(lo) - lo, win.right().min(hi) - lo);
+            survived += row[a..b].iter().filter(|v| v.is_some()).count();
+            if cfg.fill {
+                fill_row(&mut row, &mut Vec::new());
+            }
+            votes.extend(row[a..b].iter().flatten());
+        }
+        if votes.is_empty() {
+            return None;
+        }
+        votes.sort_by(f64::total_cmp);
+        let disparity = votes[votes.len() / 2];
+        let near = votes
+            .iter()
+            .filter(|v| (*v - disparity).abs() <= cfg.support_px)
+            .count();
+        Some(VoteResult {
+            disparity,
+            support: near as f64 / total as f64,
+            survived: survived as f64 / total as f64,
+        })
+    }
+}
+
+#[cfg(test)]
 mod tests {
+    use super::reference::{box_sum, reference_vote};
     use super::*;
+    use crate::Rect;
+    use proptest::prelude::*;
+
+    /// Six matrices of a textured `w` x `h` image and of its view shifted by `shift` pixels, with
+    /// a flat patch (textureless) and noise from `seed`.
+    fn shifted_matrices(w: usize, h: usize, shift: usize, seed: u64) -> ([Vec<f32>; 6], [Vec<f32>; 6]) {
+        let hash = |x: usize, y: usize, c: usize| -> f32 {
+            let mut v = (x as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                ^ (y as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
+                ^ (c as u64 + 1).wrapping_mul(seed | 1);
+            v ^= v >> 29;
+            v = v.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            v ^= v >> 32;
+            (v % 256) as f32
+        };
+        let tex = |x: usize, y: usize, c: usize| -> f32 {
+            if (10..18).contains(&x) && (5..12).contains(&y) {
+                return 90.0;
+            }
+            0.6 * hash(x / 3, y / 3, c) + 0.4 * hash(x, y, c)
+        };
+        let left = std::array::from_fn(|c| (0..w * h).map(|i| tex(i % w, i / w, c)).collect());
+        let right = std::array::from_fn(|c| (0..w * h).map(|i| tex(i % w + shift, i / w, c)).collect());
+        (left, right)
+    }
 
     #[test]
     fn box_sum_of_ones_counts_the_neighbourhood() {
@@ -326,6 +912,39 @@ mod tests {
         assert_eq!(out[2 * w + 3], 9.0);
         assert_eq!(out[w + 1], 9.0);
         assert_eq!(out[0], 0.0);
+    }
+
+    #[test]
+    fn a_pure_shift_gets_its_disparity_and_full_support() {
+        let (w, h) = (90, 30);
+        let (l, r) = shifted_matrices(w, h, 7, 3);
+        let got = vote(&l, &r, w, h, Rect::new(40, 8, 20, 14), 16, &VotingConfig::default()).unwrap();
+        assert!((got.disparity - 7.0).abs() < 0.05, "{got:?}");
+        assert!(got.support > 0.9, "{got:?}");
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(40))]
+        /// The row-streaming vote agrees with the first implementation: the same disparity (the
+        /// two differ only in f32 rounding), support and survival within a few pixels' share.
+        #[test]
+        fn streaming_vote_agrees_with_the_reference(
+            seed in 0u64..1000, shift in 0usize..12, x in 0usize..70, y in 0usize..26,
+            ww in 1usize..30, wh in 1usize..14, max_d in 0usize..20, fill in any::<bool>(),
+        ) {
+            let (w, h) = (97, 37);
+            let (l, r) = shifted_matrices(w, h, shift, seed);
+            let win = Rect::new(x, y, ww.min(w - x), wh.min(h - y));
+            let max_d = max_d.min(win.right() - 1);
+            let cfg = VotingConfig { fill, ..VotingConfig::default() };
+            let (a, b) = (vote(&l, &r, w, h, win, max_d, &cfg), reference_vote(&l, &r, w, h, win, max_d, &cfg));
+            prop_assert_eq!(a.is_some(), b.is_some());
+            if let (Some(a), Some(b)) = (a, b) {
+                let px = 1.5 / win.area() as f64;
+                prop_assert!((a.disparity - b.disparity).abs() < 1e-3, "{:?} vs {:?}", a, b);
+                prop_assert!((a.support - b.support).abs() <= px && (a.survived - b.survived).abs() <= px, "{:?} vs {:?}", a, b);
+            }
+        }
     }
 
     #[test]
