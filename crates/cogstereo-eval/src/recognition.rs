@@ -22,7 +22,7 @@
 use crate::dataset::{read_images, LabelledSet};
 use crate::metrics::{percent, roc_auc, MeanStd};
 use crate::{EvalError, Named, Progress, Result};
-use cogstereo::cognition::{Cognizer, Node};
+use cogstereo::cognition::{resolve_conflicts, Cognizer, Node};
 use cogstereo::features::{extract, FeatureConfig, FeatureVector, DEFAULT_SAMPLE_SIZE};
 use cogstereo::pipeline::Preset;
 use cogstereo::recognition::{cognizer_possibility, recognize, RecognitionConfig};
@@ -215,13 +215,12 @@ impl Model {
         let session =
             |l: usize| -> Vec<FeatureVector> { draw.train[l].iter().map(|&i| space.labels[l][i].clone()).collect() };
         Ok(match kind {
-            Kind::Preset(p) => Model::Cognizers {
-                cognizers: learnt
-                    .iter()
-                    .map(|&l| learn(p, &set.labels[l].label, &session(l)))
-                    .collect::<Result<_>>()?,
-                recognition: p.config().recognition,
-            },
+            Kind::Preset(p) => {
+                let mut cognizers: Vec<Cognizer> =
+                    learnt.iter().map(|&l| learn(p, &set.labels[l].label, &session(l))).collect::<Result<_>>()?;
+                resolve_conflicts(&mut cognizers, &[], &p.config().cognition);
+                Model::Cognizers { cognizers, recognition: p.config().recognition }
+            }
             Kind::NearestFeatures | Kind::NearestPixels => Model::Nearest(
                 learnt
                     .iter()

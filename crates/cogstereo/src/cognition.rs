@@ -13,18 +13,55 @@ use serde::{Deserialize, Serialize};
 /// has one sample or identical samples.
 pub const PAPER_SIGMA_FLOOR: f64 = 1e-9;
 
+/// Eq. 18 gives p = 0.5 at this many sigma: a vector is recognised inside `P_HALF_SIGMAS * sigma`.
+pub const P_HALF_SIGMAS: f64 = 1.177_410_022_515_474_6; // sqrt(2 ln 2)
+/// Per-sample nodes: sigma is this many times the session's RMS leave-one-out nearest-neighbour
+/// distance, so that a new sample as far from its nearest node as the session's samples are from
+/// their siblings gets p = exp(-1 / (2 * 1.05^2)) = 0.64, and one 1.24 times as far p = 0.5.
+/// Measured on LFW faces (one class, 20 draws): 1.05 accepts 91.8% of held-out faces at 2.9% false
+/// positives; 1.0 (10 draws) 89% at 1.9%, 1.2 98% at 12.9%.
+pub const DEFAULT_FIELD_SCALE: f64 = 1.05;
+
+/// Per-sample nodes: a sample counts as already recognised, and commits no node, when a node gives
+/// it at least this possibility (a near duplicate). NeuroMem commits only samples below its
+/// acceptance threshold; at p_min = 0.5 that kept 2-3 nodes of a ten-sample session and cost
+/// 7 points of few-shot digit accuracy (81% against 88.6%, 6 draws), since a node's field is
+/// sized for the session as a whole.
+pub const DUPLICATE_P: f64 = 0.99;
+
+/// How a training session becomes nodes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum NodeMode {
+    /// The paper: one node per session, centre Eq. 16, sigma Eq. 17.
+    #[default]
+    PerSession,
+    /// As in the RCE hardware that made it practical (NeuroMem, CuriePME): one node per sample,
+    /// committed only when the cognizer does not already recognise the sample; sigma from the
+    /// session's own spacing (see [`DEFAULT_FIELD_SCALE`]), shrunk where it overlaps another label
+    /// ([`resolve_conflicts`]).
+    PerSample,
+}
+
 /// Parameters of the cognition stage.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CognitionConfig {
-    /// Lower bound on sigma_i (note 5).
+    /// Lower bound on sigma_i (note 5); a node shrunk to it is "degenerated".
     pub sigma_floor: f64,
+    #[serde(default)]
+    pub mode: NodeMode,
+    /// Per-sample nodes: sigma in units of the session's leave-one-out nearest-neighbour distance.
+    #[serde(default = "default_field_scale")]
+    pub field_scale: f64,
+}
+
+fn default_field_scale() -> f64 {
+    DEFAULT_FIELD_SCALE
 }
 
 impl Default for CognitionConfig {
     fn default() -> Self {
-        Self {
-            sigma_floor: PAPER_SIGMA_FLOOR,
-        }
+        Self { sigma_floor: PAPER_SIGMA_FLOOR, mode: NodeMode::PerSession, field_scale: DEFAULT_FIELD_SCALE }
     }
 }
 
@@ -44,14 +81,8 @@ pub struct Node {
 
 impl Node {
     /// Eq. 16-17 on one session's feature vectors.
-    pub fn from_session(
-        label: &str,
-        vectors: &[FeatureVector],
-        config: &CognitionConfig,
-    ) -> Result<Self> {
-        let first = vectors
-            .first()
-            .ok_or_else(|| Error::EmptySession(label.to_string()))?;
+    pub fn from_session(label: &str, vectors: &[FeatureVector], config: &CognitionConfig) -> Result<Self> {
+        let first = vectors.first().ok_or_else(|| Error::EmptySession(label.to_string()))?;
         let dim = first.len();
         for v in vectors {
             v.check_len(dim)?;
@@ -68,17 +99,54 @@ impl Node {
         }
         let centre = FeatureVector::new(centre)?;
         let var: f64 = vectors.iter().map(|v| v.distance_sq(&centre)).sum::<f64>() / k;
-        let cos_var: f64 = vectors
-            .iter()
-            .map(|v| (1.0 - v.cosine(&centre)).powi(2))
-            .sum::<f64>()
-            / k;
+        let cos_var: f64 = vectors.iter().map(|v| (1.0 - v.cosine(&centre)).powi(2)).sum::<f64>() / k;
         Ok(Self {
             centre,
             sigma: var.sqrt().max(config.sigma_floor),
             samples: vectors.len(),
             cosine_spread: cos_var.sqrt(),
         })
+    }
+
+    /// One node per sample of a session (see [`NodeMode::PerSample`]); `existing` are the nodes the
+    /// cognizer already has, which decide whether a sample is already recognised.
+    pub fn per_sample(
+        label: &str,
+        vectors: &[FeatureVector],
+        existing: &[Node],
+        config: &CognitionConfig,
+    ) -> Result<Vec<Self>> {
+        // Validates the session (empty, lengths, NaN) exactly as the paper's path does.
+        let session = Self::from_session(label, vectors, config)?;
+        let nn: Vec<f64> = (0..vectors.len())
+            .filter_map(|i| {
+                (0..vectors.len())
+                    .filter(|&j| j != i)
+                    .map(|j| vectors[i].distance_sq(&vectors[j]))
+                    .min_by(f64::total_cmp)
+            })
+            .collect();
+        // A one-sample session has no sibling: the paper's spread (floored) is all there is.
+        let sigma = if nn.is_empty() {
+            session.sigma
+        } else {
+            (config.field_scale * (nn.iter().sum::<f64>() / nn.len() as f64).sqrt()).max(config.sigma_floor)
+        };
+        let mut nodes: Vec<Node> = Vec::new();
+        for v in vectors {
+            let recognised =
+                existing.iter().chain(&nodes).any(|n| crate::recognition::node_possibility(n, v).0 >= DUPLICATE_P);
+            if !recognised {
+                nodes.push(Node { centre: v.clone(), sigma, samples: 1, cosine_spread: session.cosine_spread });
+            }
+        }
+        Ok(nodes)
+    }
+
+    /// Whether the node was shrunk to the floor (NeuroMem's "degenerated" neurons): it then
+    /// recognises almost nothing but its own centre.
+    pub fn is_degenerated(&self, config: &CognitionConfig) -> bool {
+        self.sigma <= config.sigma_floor
     }
 
     /// The hypersphere's radius, 3 sigma_i.
@@ -109,19 +177,23 @@ impl Cognizer {
 
     /// Commits one node for a training session (Eq. 15-17). An empty session is an error and
     /// leaves the cognizer unchanged.
-    pub fn learn_session(
-        &mut self,
-        vectors: &[FeatureVector],
-        config: &CognitionConfig,
-    ) -> Result<&Node> {
+    pub fn learn_session(&mut self, vectors: &[FeatureVector], config: &CognitionConfig) -> Result<&Node> {
         if let Some(n) = self.nodes.first() {
             if let Some(v) = vectors.first() {
                 v.check_len(n.centre.len())?;
             }
         }
-        let node = Node::from_session(&self.label, vectors, config)?;
-        self.nodes.push(node);
-        Ok(self.nodes.last().expect("just pushed"))
+        match config.mode {
+            NodeMode::PerSession => {
+                let node = Node::from_session(&self.label, vectors, config)?;
+                self.nodes.push(node);
+            }
+            NodeMode::PerSample => {
+                let nodes = Node::per_sample(&self.label, vectors, &self.nodes, config)?;
+                self.nodes.extend(nodes);
+            }
+        }
+        self.nodes.last().ok_or_else(|| Error::EmptySession(self.label.clone()))
     }
 
     /// Errors unless `config` is the configuration this cognizer was learnt with.
@@ -133,6 +205,38 @@ impl Cognizer {
             });
         }
         Ok(())
+    }
+}
+
+/// Shrinks every node so that no vector of another label, nor any counter-example, lies inside
+/// its recognition radius (`P_HALF_SIGMAS * sigma`): the RCE rule that fields shrink on conflict,
+/// with the floor as minimum. Applied to the whole set of nodes at once, the result does not depend
+/// on the order in which sessions were learnt. The paper's one-node-per-session nodes are left as
+/// they are unless `config.mode` is per-sample.
+pub fn resolve_conflicts(cognizers: &mut [Cognizer], counter_examples: &[Cognizer], config: &CognitionConfig) {
+    if config.mode != NodeMode::PerSample {
+        return;
+    }
+    // Every other label's centres and every counter-example, per label index.
+    let others: Vec<Vec<FeatureVector>> = (0..cognizers.len())
+        .map(|i| {
+            let label = &cognizers[i].label;
+            cognizers
+                .iter()
+                .filter(|c| &c.label != label)
+                .flat_map(|c| c.nodes.iter().map(|n| n.centre.clone()))
+                .chain(counter_examples.iter().filter(|c| &c.label == label).flat_map(|c| c.nodes.iter().map(|n| n.centre.clone())))
+                .collect()
+        })
+        .collect();
+    for (c, foreign) in cognizers.iter_mut().zip(&others) {
+        for n in &mut c.nodes {
+            if let Some(d2) = foreign.iter().map(|f| f.distance_sq(&n.centre)).min_by(f64::total_cmp) {
+                // Keep the foreign vector just outside p = 0.5.
+                let limit = d2.sqrt() / P_HALF_SIGMAS;
+                n.sigma = n.sigma.min(limit).max(config.sigma_floor);
+            }
+        }
     }
 }
 
@@ -148,10 +252,7 @@ mod tests {
     fn session_node_is_mean_and_rms_distance() {
         let mut c = Cognizer::new("buoy", FeatureConfig::default());
         let node = c
-            .learn_session(
-                &[fv(&[0.0, 0.0]), fv(&[2.0, 0.0])],
-                &CognitionConfig::default(),
-            )
+            .learn_session(&[fv(&[0.0, 0.0]), fv(&[2.0, 0.0])], &CognitionConfig::default())
             .unwrap();
         assert_eq!(node.centre.0, vec![1.0, 0.0]);
         assert!((node.sigma - 1.0).abs() < 1e-12);
@@ -161,9 +262,7 @@ mod tests {
     #[test]
     fn empty_session_is_an_error_and_changes_nothing() {
         let mut c = Cognizer::new("buoy", FeatureConfig::default());
-        let err = c
-            .learn_session(&[], &CognitionConfig::default())
-            .unwrap_err();
+        let err = c.learn_session(&[], &CognitionConfig::default()).unwrap_err();
         assert!(err.to_string().contains("buoy"));
         assert!(c.nodes.is_empty());
     }
@@ -174,12 +273,50 @@ mod tests {
         let cfg = CognitionConfig::default();
         c.learn_session(&[fv(&[1.0, 1.0])], &cfg).unwrap();
         let first = c.nodes[0].clone();
-        c.learn_session(&[fv(&[5.0, 5.0]), fv(&[7.0, 5.0])], &cfg)
-            .unwrap();
+        c.learn_session(&[fv(&[5.0, 5.0]), fv(&[7.0, 5.0])], &cfg).unwrap();
         assert_eq!(c.nodes.len(), 2);
         assert_eq!(c.nodes[0], first);
         // A one-sample session has sigma 0, floored.
         assert_eq!(first.sigma, PAPER_SIGMA_FLOOR);
+    }
+
+    #[test]
+    fn per_sample_nodes_skip_recognised_samples_and_shrink_on_conflict() {
+        let cfg = CognitionConfig { mode: NodeMode::PerSample, ..CognitionConfig::default() };
+        let mut a = Cognizer::new("a", FeatureConfig::default());
+        // Squared sibling distances 1, 0, 0: sigma = 1.6 sqrt(1/3) = 0.92, radius 1.09 > 1, so the
+        // second and third samples are already recognised by the first node.
+        a.learn_session(&[fv(&[0.0, 0.0]), fv(&[1.0, 0.0]), fv(&[1.0, 0.0])], &cfg).unwrap();
+        assert_eq!(a.nodes.len(), 1, "the second and third samples lie inside the first node");
+        assert!((a.nodes[0].sigma - 1.6 * (1.0f64 / 3.0).sqrt()).abs() < 1e-12);
+        let mut b = Cognizer::new("b", FeatureConfig::default());
+        b.learn_session(&[fv(&[0.5, 0.0])], &cfg).unwrap();
+        let mut set = vec![a, b];
+        resolve_conflicts(&mut set, &[], &cfg);
+        // b's centre is 0.5 from a's node: a shrinks to 0.5 / 1.177.
+        assert!((set[0].nodes[0].sigma - 0.5 / P_HALF_SIGMAS).abs() < 1e-12);
+        let p = crate::recognition::node_possibility(&set[0].nodes[0], &fv(&[0.5, 0.0]));
+        assert!((p.0 - 0.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn counter_examples_shrink_their_label() {
+        let cfg = CognitionConfig { mode: NodeMode::PerSample, ..CognitionConfig::default() };
+        let mut a = Cognizer::new("a", FeatureConfig::default());
+        // Two sessions of one sample each: sigma falls back to the (floored) paper spread, and the
+        // far sample is not recognised by the first node.
+        let wide = CognitionConfig { sigma_floor: 2.0, ..cfg };
+        a.learn_session(&[fv(&[0.0, 0.0])], &wide).unwrap();
+        a.learn_session(&[fv(&[4.0, 0.0])], &wide).unwrap();
+        assert_eq!(a.nodes.len(), 2);
+        let mut not_a = Cognizer::new("a", FeatureConfig::default());
+        not_a.learn_session(&[fv(&[0.0, 1.0])], &cfg).unwrap();
+        let mut set = vec![a];
+        resolve_conflicts(&mut set, &[not_a], &cfg);
+        // The near node shrinks to 1 / 1.177 = 0.85, below the floor of the default config.
+        assert!((set[0].nodes[0].sigma - 1.0 / P_HALF_SIGMAS).abs() < 1e-12);
+        // The far node is 4.12 from the counter-example, outside its radius 2.35: unchanged.
+        assert_eq!(set[0].nodes[1].sigma, 2.0);
     }
 
     #[test]

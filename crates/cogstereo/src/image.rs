@@ -45,11 +45,7 @@ impl ColorImage {
                 reason: format!("each plane must hold {width}x{height} = {n} values"),
             });
         }
-        Ok(Self {
-            width,
-            height,
-            planes,
-        })
+        Ok(Self { width, height, planes })
     }
 
     /// A grey image (R = G = B) from one plane.
@@ -197,9 +193,7 @@ mod tests {
 
     #[test]
     fn missing_file_is_named() {
-        let err = ColorImage::open("/no/such/image.png")
-            .unwrap_err()
-            .to_string();
+        let err = ColorImage::open("/no/such/image.png").unwrap_err().to_string();
         assert!(err.contains("/no/such/image.png"), "{err}");
     }
 }

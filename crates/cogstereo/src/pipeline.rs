@@ -1,8 +1,13 @@
 //! The pipeline: top-down sampling, features, recognition in the left image, matching in the
 //! right, and 3D location, with named presets.
 
-use crate::cognition::{CognitionConfig, Cognizer, PAPER_SIGMA_FLOOR};
-use crate::features::{Domain, FeatureConfig, DEFAULT_SAMPLE_SIZE};
+use crate::cognition::{CognitionConfig, Cognizer, NodeMode, DEFAULT_FIELD_SCALE, PAPER_SIGMA_FLOOR};
+use crate::features::layout::DEFAULT_LAYOUT_GRID;
+use crate::features::{Descriptor, Domain, FeatureConfig, DEFAULT_SAMPLE_SIZE};
+
+/// The default preset's sigma floor: in the normalised layout space a node narrower than this
+/// (about a tenth of the typical sibling distance of a session) recognises only itself.
+pub const DEFAULT_SIGMA_FLOOR: f64 = 0.1;
 use crate::geometry::StereoRig;
 use crate::image::ColorImage;
 use crate::matching::{Match, MatchConfig, MatchMethod, Sigma0, StereoMatcher, PAPER_SIGMA0};
@@ -40,10 +45,13 @@ impl Preset {
     pub const ALL: [Preset; 2] = [Preset::Paper, Preset::Default];
 
     pub fn from_name(name: &str) -> Result<Self> {
-        Preset::ALL.into_iter().find(|p| p.name() == name).ok_or_else(|| Error::InvalidParameter {
-            name: "preset",
-            reason: format!("unknown preset '{name}': expected one of paper, default"),
-        })
+        Preset::ALL
+            .into_iter()
+            .find(|p| p.name() == name)
+            .ok_or_else(|| Error::InvalidParameter {
+                name: "preset",
+                reason: format!("unknown preset '{name}': expected one of paper, default"),
+            })
     }
 
     pub const fn name(self) -> &'static str {
@@ -57,9 +65,20 @@ impl Preset {
         match self {
             Preset::Paper => PipelineConfig {
                 sampling: SamplingConfig::default(),
-                features: FeatureConfig { domain: Domain::Hybrid, size: Some(DEFAULT_SAMPLE_SIZE) },
-                cognition: CognitionConfig { sigma_floor: PAPER_SIGMA_FLOOR },
-                recognition: RecognitionConfig { p_min: DEFAULT_P_MIN, ..RecognitionConfig::default() },
+                features: FeatureConfig {
+                    domain: Domain::Hybrid,
+                    size: Some(DEFAULT_SAMPLE_SIZE),
+                    descriptor: Descriptor::Statistics,
+                },
+                cognition: CognitionConfig {
+                    sigma_floor: PAPER_SIGMA_FLOOR,
+                    mode: NodeMode::PerSession,
+                    ..CognitionConfig::default()
+                },
+                recognition: RecognitionConfig {
+                    p_min: DEFAULT_P_MIN,
+                    ..RecognitionConfig::default()
+                },
                 matching: MatchConfig {
                     method: MatchMethod::Forward,
                     domain: Domain::Time,
@@ -67,7 +86,26 @@ impl Preset {
                     ..MatchConfig::default()
                 },
             },
-            Preset::Default => PipelineConfig::default(),
+            // Each setting and its reason: docs/EVALUATION.md, "The default preset".
+            Preset::Default => PipelineConfig {
+                sampling: SamplingConfig::default(),
+                // The paper's statistics on a 4 x 4 sub-grid with gradient orientation, normalised
+                // per sample, plus the log-compressed frequency statistics (both domains kept).
+                features: FeatureConfig {
+                    domain: Domain::Hybrid,
+                    size: Some(DEFAULT_SAMPLE_SIZE),
+                    descriptor: Descriptor::Layout { grid: DEFAULT_LAYOUT_GRID },
+                },
+                // A node per sample, fields from the session's own spacing, shrunk on conflict.
+                cognition: CognitionConfig {
+                    sigma_floor: DEFAULT_SIGMA_FLOOR,
+                    mode: NodeMode::PerSample,
+                    field_scale: DEFAULT_FIELD_SCALE,
+                },
+                recognition: RecognitionConfig::default(),
+                // Voting: every pixel's sub-sample votes, left-right checked, sub-pixel.
+                matching: MatchConfig { method: MatchMethod::Voting, ..MatchConfig::default() },
+            },
         }
     }
 
@@ -114,7 +152,11 @@ pub fn locate(
         .map(|d| {
             let matched = matcher.match_window(d.sample.rect, None)?;
             let point = rig.and_then(|r| StereoMatcher::point(r, &matched).ok());
-            Ok(Located { detection: d, matched, point })
+            Ok(Located {
+                detection: d,
+                matched,
+                point,
+            })
         })
         .collect()
 }

@@ -70,11 +70,7 @@ pub struct Recognition {
 }
 
 /// Recognises one feature vector against every cognizer; the highest P wins.
-pub fn recognize(
-    cognizers: &[Cognizer],
-    f: &FeatureVector,
-    config: &RecognitionConfig,
-) -> Recognition {
+pub fn recognize(cognizers: &[Cognizer], f: &FeatureVector, config: &RecognitionConfig) -> Recognition {
     let mut scores = BTreeMap::new();
     let mut best: Option<(&str, Possibility)> = None;
     for c in cognizers {
@@ -125,11 +121,7 @@ pub fn detect(
     }
     let mut found = Vec::new();
     for fc in configs {
-        let group: Vec<Cognizer> = cognizers
-            .iter()
-            .filter(|c| c.features == fc)
-            .cloned()
-            .collect();
+        let group: Vec<Cognizer> = cognizers.iter().filter(|c| c.features == fc).cloned().collect();
         let hits: Result<Vec<Option<Detection>>> = samples
             .par_iter()
             .map(|s| {
@@ -200,10 +192,7 @@ mod tests {
 
     #[test]
     fn eq19_is_a_floored_max_over_nodes() {
-        let c = cognizer(
-            "a",
-            &[&[&[0.0, 0.0], &[2.0, 0.0]], &[&[10.0, 0.0], &[14.0, 0.0]]],
-        );
+        let c = cognizer("a", &[&[&[0.0, 0.0], &[2.0, 0.0]], &[&[10.0, 0.0], &[14.0, 0.0]]]);
         // Second node: centre 12, sigma 2. F = 13: p2 = exp(-1/8), p1 = exp(-144/2).
         let p = cognizer_possibility(&c, &fv(&[13.0, 0.0]), 0.5);
         assert!((p.0 - (-0.125f64).exp()).abs() < 1e-12);

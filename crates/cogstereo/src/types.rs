@@ -74,10 +74,7 @@ impl Rect {
 
     /// Centre in pixel coordinates (continuous: the centre of a 1x1 rect at 0 is 0.5).
     pub fn centre(&self) -> (f64, f64) {
-        (
-            self.x as f64 + self.w as f64 / 2.0,
-            self.y as f64 + self.h as f64 / 2.0,
-        )
+        (self.x as f64 + self.w as f64 / 2.0, self.y as f64 + self.h as f64 / 2.0)
     }
 }
 
@@ -95,11 +92,7 @@ impl From<Rect> for [usize; 4] {
 
 impl fmt::Display for Rect {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "[x={}, y={}, w={}, h={}]",
-            self.x, self.y, self.w, self.h
-        )
+        write!(f, "[x={}, y={}, w={}, h={}]", self.x, self.y, self.w, self.h)
     }
 }
 

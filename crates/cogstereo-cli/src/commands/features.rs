@@ -34,7 +34,7 @@ struct Line<'a> {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let size = if args.native { None } else { Some(args.size.map_or(DEFAULT_SAMPLE_SIZE, SampleSize::square)) };
-    let config = FeatureConfig { domain: args.domain, size };
+    let config = FeatureConfig { domain: args.domain, size, ..FeatureConfig::default() };
     for path in &args.images {
         let img = inputs::image(path)?;
         let f = extract(&img, &config)?;

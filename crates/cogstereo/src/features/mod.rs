@@ -7,6 +7,7 @@
 
 pub mod frequency;
 pub mod integral;
+pub mod layout;
 pub mod spatial;
 pub mod stats;
 
@@ -75,9 +76,7 @@ impl std::str::FromStr for Domain {
             "time" => Ok(Domain::Time),
             "frequency" => Ok(Domain::Frequency),
             "hybrid" => Ok(Domain::Hybrid),
-            _ => Err(format!(
-                "unknown domain '{s}': expected time, frequency or hybrid"
-            )),
+            _ => Err(format!("unknown domain '{s}': expected time, frequency or hybrid")),
         }
     }
 }
@@ -86,6 +85,19 @@ impl std::str::FromStr for Domain {
 /// better than 64 in the prototype.
 pub const DEFAULT_SAMPLE_SIZE: SampleSize = SampleSize { u: 32, v: 32 };
 
+/// What is computed from the (resized) sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase", tag = "kind")]
+pub enum Descriptor {
+    /// The paper's statistics of the whole sample (Eq. 7-14): 24 or 48 values by domain.
+    #[default]
+    Statistics,
+    /// The paper's time-domain statistics on a `grid` x `grid` sub-grid of the sample, normalised
+    /// per sample ([`layout`]); with a frequency domain, followed by the whole sample's
+    /// frequency statistics, log-compressed.
+    Layout { grid: usize },
+}
+
 /// How a feature vector is computed from a sample.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct FeatureConfig {
@@ -93,6 +105,9 @@ pub struct FeatureConfig {
     /// The standard U x V every sample is resized to before features are taken (section 5);
     /// `None` takes the features at the sample's own size.
     pub size: Option<SampleSize>,
+    /// Absent in knowledge bases written before descriptors existed: those are `Statistics`.
+    #[serde(default)]
+    pub descriptor: Descriptor,
 }
 
 impl Default for FeatureConfig {
@@ -100,15 +115,32 @@ impl Default for FeatureConfig {
         Self {
             domain: Domain::Hybrid,
             size: Some(DEFAULT_SAMPLE_SIZE),
+            descriptor: Descriptor::Statistics,
+        }
+    }
+}
+
+impl FeatureConfig {
+    /// Length of the vectors this configuration makes.
+    pub const fn len(&self) -> usize {
+        match self.descriptor {
+            Descriptor::Statistics => self.domain.len(),
+            Descriptor::Layout { grid } => {
+                layout::layout_len(grid) + if self.domain.has_frequency() { DOMAIN_LEN } else { 0 }
+            }
         }
     }
 }
 
 impl fmt::Display for FeatureConfig {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.descriptor {
+            Descriptor::Statistics => write!(f, "{} statistics", self.domain)?,
+            Descriptor::Layout { grid } => write!(f, "{} layout {grid}x{grid}", self.domain)?,
+        }
         match self.size {
-            Some(s) => write!(f, "{} features at {}x{}", self.domain, s.u, s.v),
-            None => write!(f, "{} features at native size", self.domain),
+            Some(s) => write!(f, " at {}x{}", s.u, s.v),
+            None => write!(f, " at native size"),
         }
     }
 }
@@ -141,11 +173,7 @@ impl FeatureVector {
 
     /// Squared Euclidean distance, the quadratic form of Eq. 17 and 18.
     pub fn distance_sq(&self, other: &FeatureVector) -> f64 {
-        self.0
-            .iter()
-            .zip(&other.0)
-            .map(|(a, b)| (a - b) * (a - b))
-            .sum()
+        self.0.iter().zip(&other.0).map(|(a, b)| (a - b) * (a - b)).sum()
     }
 
     /// Cosine similarity, Eq. 20. Zero vectors give 0.
@@ -184,22 +212,33 @@ pub fn cosine(a: &[f64], b: &[f64]) -> f64 {
 pub fn extract(img: &ColorImage, config: &FeatureConfig) -> Result<FeatureVector> {
     match config.size {
         Some(size) if size.u != img.width() || size.v != img.height() => {
-            extract_native(&resize(img, img.rect(), size)?, config.domain)
+            describe(&resize(img, img.rect(), size)?, config)
         }
-        _ => extract_native(img, config.domain),
+        _ => describe(img, config),
     }
 }
 
 /// Features of the sample `rect` of `img`: cropped, resized to the standard size, then extracted.
-pub fn extract_sample(
-    img: &ColorImage,
-    rect: Rect,
-    config: &FeatureConfig,
-) -> Result<FeatureVector> {
+pub fn extract_sample(img: &ColorImage, rect: Rect, config: &FeatureConfig) -> Result<FeatureVector> {
     rect.check_inside(img.width(), img.height())?;
     match config.size {
-        Some(size) => extract_native(&resize(img, rect, size)?, config.domain),
-        None => extract_native(&img.crop(rect)?, config.domain),
+        Some(size) => describe(&resize(img, rect, size)?, config),
+        None => describe(&img.crop(rect)?, config),
+    }
+}
+
+/// The configured descriptor of an already resized sample.
+fn describe(sample: &ColorImage, config: &FeatureConfig) -> Result<FeatureVector> {
+    match config.descriptor {
+        Descriptor::Statistics => extract_native(sample, config.domain),
+        Descriptor::Layout { grid } => {
+            let mut v = layout::layout_features(sample, grid)?;
+            if config.domain.has_frequency() {
+                // DFT magnitudes span 1 to 1e5: a log keeps one of them from dominating.
+                v.extend(frequency::frequency_features(sample).iter().map(|x| x.max(0.0).ln_1p()));
+            }
+            FeatureVector::new(v)
+        }
     }
 }
 

@@ -58,8 +58,13 @@ pub enum MatchMethod {
 }
 
 impl MatchMethod {
-    pub const ALL: [MatchMethod; 5] =
-        [MatchMethod::Forward, MatchMethod::Inverse, MatchMethod::Combined, MatchMethod::Zncc, MatchMethod::Voting];
+    pub const ALL: [MatchMethod; 5] = [
+        MatchMethod::Forward,
+        MatchMethod::Inverse,
+        MatchMethod::Combined,
+        MatchMethod::Zncc,
+        MatchMethod::Voting,
+    ];
 
     pub const fn name(self) -> &'static str {
         match self {
@@ -81,10 +86,9 @@ impl fmt::Display for MatchMethod {
 impl std::str::FromStr for MatchMethod {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        MatchMethod::ALL
-            .into_iter()
-            .find(|m| m.name() == s)
-            .ok_or_else(|| format!("unknown matching method '{s}': expected forward, inverse, combined, zncc or voting"))
+        MatchMethod::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| {
+            format!("unknown matching method '{s}': expected forward, inverse, combined, zncc or voting")
+        })
     }
 }
 
@@ -220,7 +224,12 @@ pub struct StereoMatcher<'a> {
 impl<'a> StereoMatcher<'a> {
     /// Prepares a pair. `rig` supplies ndisp when the config gives no range; an unrectified rig is
     /// refused (rectify the pair first: `cogstereo rectify`).
-    pub fn new(left: &'a ColorImage, right: &'a ColorImage, rig: Option<&StereoRig>, config: MatchConfig) -> Result<Self> {
+    pub fn new(
+        left: &'a ColorImage,
+        right: &'a ColorImage,
+        rig: Option<&StereoRig>,
+        config: MatchConfig,
+    ) -> Result<Self> {
         left.check_same_size(right)?;
         if let Some(r) = rig {
             if !r.is_rectified() {
@@ -231,11 +240,21 @@ impl<'a> StereoMatcher<'a> {
             }
         }
         if config.inverse_grid == 0 || config.inverse_stride == 0 {
-            return Err(Error::InvalidParameter { name: "inverse matching", reason: "grid and stride must be at least 1".into() });
+            return Err(Error::InvalidParameter {
+                name: "inverse matching",
+                reason: "grid and stride must be at least 1".into(),
+            });
         }
-        let max_disparity =
-            config.max_disparity.or_else(|| rig.and_then(|r| r.ndisp)).unwrap_or(DEFAULT_MAX_DISPARITY);
-        Ok(Self { left: ScanImage::new(left), right: ScanImage::new(right), config, max_disparity })
+        let max_disparity = config
+            .max_disparity
+            .or_else(|| rig.and_then(|r| r.ndisp))
+            .unwrap_or(DEFAULT_MAX_DISPARITY);
+        Ok(Self {
+            left: ScanImage::new(left),
+            right: ScanImage::new(right),
+            config,
+            max_disparity,
+        })
     }
 
     pub fn config(&self) -> &MatchConfig {
@@ -342,9 +361,14 @@ impl<'a> StereoMatcher<'a> {
             for (_, sub) in grid.cells(local) {
                 let r = Rect::new(cand.x + sub.x, cand.y + sub.y, sub.w, sub.h);
                 let fe = self.right.features(r, c.domain, c.frequency_size)?;
-                let set = &left_sets.iter().find(|(s, _)| *s == (sub.w, sub.h)).ok_or_else(|| {
-                    Error::InvalidParameter { name: "inverse matching", reason: "sub-sample size not prepared".into() }
-                })?.1;
+                let set = &left_sets
+                    .iter()
+                    .find(|(s, _)| *s == (sub.w, sub.h))
+                    .ok_or_else(|| Error::InvalidParameter {
+                        name: "inverse matching",
+                        reason: "sub-sample size not prepared".into(),
+                    })?
+                    .1;
                 let (mut dmin, mut at) = (f64::INFINITY, (sub.x, sub.y));
                 for (off, fl) in set {
                     let d = 1.0 - cosine(&fl.0, &fe.0);
@@ -378,10 +402,17 @@ impl<'a> StereoMatcher<'a> {
     /// possibility wins (ties go to forward, the cheaper and sharper one); the output says which
     /// won and whether the two agree within [`AGREE_PX`].
     fn combined(&self, rect: Rect, session_sigma0: Option<f64>) -> Result<Match> {
-        let (f, i) = rayon::join(|| self.forward(rect, session_sigma0), || self.inverse(rect, session_sigma0));
+        let (f, i) = rayon::join(
+            || self.forward(rect, session_sigma0),
+            || self.inverse(rect, session_sigma0),
+        );
         let (f, i) = (f?, i?);
         let agree = (f.disparity - i.disparity).abs() <= AGREE_PX;
-        let (mut m, winner) = if i.possibility.0 > f.possibility.0 { (i, MatchMethod::Inverse) } else { (f, MatchMethod::Forward) };
+        let (mut m, winner) = if i.possibility.0 > f.possibility.0 {
+            (i, MatchMethod::Inverse)
+        } else {
+            (f, MatchMethod::Forward)
+        };
         m.method = MatchMethod::Combined;
         m.winner = Some(winner);
         m.agree = Some(agree);
@@ -390,8 +421,10 @@ impl<'a> StereoMatcher<'a> {
 
     /// ZNCC baseline; the possibility is the correlation clamped to [0, 1].
     fn zncc(&self, rect: Rect) -> Match {
-        let scores: Vec<f64> =
-            self.candidates(rect).map(|(_, cand)| zncc::zncc(&self.left.grey, rect, &self.right.grey, cand)).collect();
+        let scores: Vec<f64> = self
+            .candidates(rect)
+            .map(|(_, cand)| zncc::zncc(&self.left.grey, rect, &self.right.grey, cand))
+            .collect();
         let (best_d, best) = argmax(&scores);
         self.finish(rect, best_d, Possibility(best.max(0.0)), MatchMethod::Zncc)
     }
@@ -401,13 +434,24 @@ impl<'a> StereoMatcher<'a> {
     fn voting(&self, rect: Rect) -> Match {
         let (w, h) = (self.left.img.width(), self.left.img.height());
         let max_d = self.max_disparity.min(rect.x + rect.w - 1);
-        match voting::vote(&self.left.matrices, &self.right.matrices, w, h, rect, max_d, &self.config.voting) {
+        match voting::vote(
+            &self.left.matrices,
+            &self.right.matrices,
+            w,
+            h,
+            rect,
+            max_d,
+            &self.config.voting,
+        ) {
             Some(v) => {
                 let d = v.disparity.clamp(0.0, rect.x as f64);
                 let p = Possibility(v.support);
                 Match {
                     rect,
-                    match_rect: Rect { x: rect.x - d.round() as usize, ..rect },
+                    match_rect: Rect {
+                        x: rect.x - d.round() as usize,
+                        ..rect
+                    },
                     disparity: d,
                     possibility: p,
                     accepted: p.0 >= self.config.accept,
@@ -435,12 +479,18 @@ impl<'a> StereoMatcher<'a> {
 
 /// Index and value of the smallest element (first on ties); `(0, inf)` when empty.
 fn argmin(v: &[f64]) -> (usize, f64) {
-    v.iter().enumerate().fold((0, f64::INFINITY), |(bi, bv), (i, &x)| if x < bv { (i, x) } else { (bi, bv) })
+    v.iter().enumerate().fold(
+        (0, f64::INFINITY),
+        |(bi, bv), (i, &x)| if x < bv { (i, x) } else { (bi, bv) },
+    )
 }
 
 /// Index and value of the largest element (first on ties); `(0, -inf)` when empty.
 fn argmax(v: &[f64]) -> (usize, f64) {
-    v.iter().enumerate().fold((0, f64::NEG_INFINITY), |(bi, bv), (i, &x)| if x > bv { (i, x) } else { (bi, bv) })
+    v.iter().enumerate().fold(
+        (0, f64::NEG_INFINITY),
+        |(bi, bv), (i, &x)| if x > bv { (i, x) } else { (bi, bv) },
+    )
 }
 
 #[cfg(test)]
@@ -451,7 +501,9 @@ mod tests {
     fn shifted_pair(w: usize, h: usize, d: usize) -> (ColorImage, ColorImage) {
         // Hash noise in 4x4 blocks plus fine noise: no period along the rows.
         let hash = |x: usize, y: usize, c: usize| -> f32 {
-            let mut v = (x as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (y as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F) ^ (c as u64 + 1);
+            let mut v = (x as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                ^ (y as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
+                ^ (c as u64 + 1);
             v ^= v >> 29;
             v = v.wrapping_mul(0xBF58_476D_1CE4_E5B9);
             v ^= v >> 32;
@@ -460,13 +512,19 @@ mod tests {
         let tex = |x: usize, y: usize, c: usize| -> f32 { 0.7 * hash(x / 4, y / 4, c) + 0.3 * hash(x, y, c) };
         let left = std::array::from_fn(|c| (0..w * h).map(|i| tex(i % w, i / w, c)).collect());
         let right = std::array::from_fn(|c| (0..w * h).map(|i| tex((i % w) + d, i / w, c)).collect());
-        (ColorImage::from_planes(w, h, left).unwrap(), ColorImage::from_planes(w, h, right).unwrap())
+        (
+            ColorImage::from_planes(w, h, left).unwrap(),
+            ColorImage::from_planes(w, h, right).unwrap(),
+        )
     }
 
     #[test]
     fn every_method_finds_a_pure_shift() {
         let (l, r) = shifted_pair(120, 40, 9);
-        let cfg = MatchConfig { max_disparity: Some(20), ..MatchConfig::default() };
+        let cfg = MatchConfig {
+            max_disparity: Some(20),
+            ..MatchConfig::default()
+        };
         let m = StereoMatcher::new(&l, &r, None, cfg).unwrap();
         let rect = Rect::new(50, 10, 24, 20);
         for method in MatchMethod::ALL {
@@ -474,7 +532,7 @@ mod tests {
             assert!((got.disparity - 9.0).abs() < 0.05, "{method}: {}", got.disparity);
             assert_eq!(got.match_rect.x, 41);
         }
-        let c = m.match_window(rect, None).unwrap();
+        let c = m.match_with(MatchMethod::Combined, rect, None).unwrap();
         assert_eq!(c.agree, Some(true));
         assert!(c.winner.is_some());
     }
@@ -490,8 +548,14 @@ mod tests {
     fn windows_outside_and_size_mismatch_are_errors() {
         let (l, r) = shifted_pair(60, 30, 3);
         let m = StereoMatcher::new(&l, &r, None, MatchConfig::default()).unwrap();
-        assert!(matches!(m.match_window(Rect::new(50, 0, 20, 10), None), Err(Error::WindowOutside { .. })));
+        assert!(matches!(
+            m.match_window(Rect::new(50, 0, 20, 10), None),
+            Err(Error::WindowOutside { .. })
+        ));
         let small = ColorImage::filled(10, 10, [0.0; 3]);
-        assert!(matches!(StereoMatcher::new(&l, &small, None, MatchConfig::default()), Err(Error::SizeMismatch { .. })));
+        assert!(matches!(
+            StereoMatcher::new(&l, &small, None, MatchConfig::default()),
+            Err(Error::SizeMismatch { .. })
+        ));
     }
 }

@@ -37,7 +37,8 @@ impl GreyIntegral {
     fn window_sums(&self, r: Rect) -> (f64, f64) {
         let s = self.width + 1;
         let at = |t: &[f64], x: usize, y: usize| t[y * s + x];
-        let f = |t: &[f64]| at(t, r.right(), r.bottom()) - at(t, r.x, r.bottom()) - at(t, r.right(), r.y) + at(t, r.x, r.y);
+        let f =
+            |t: &[f64]| at(t, r.right(), r.bottom()) - at(t, r.x, r.bottom()) - at(t, r.right(), r.y) + at(t, r.x, r.y);
         (f(&self.sum), f(&self.sum2))
     }
 

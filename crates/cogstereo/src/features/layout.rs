@@ -1,0 +1,136 @@
+//! Spatial layout in the descriptor: the paper's statistics (Eq. 7-10) on a g x g sub-grid of the
+//! sample, that is, the top-down sampling of section 5 applied inside the sample.
+//!
+//! The whole-sample statistics of Eq. 11 barely change when a window slides or when an entity's
+//! parts move (the accuracy issue measured it); a grid of cells keeps where the energy is. Each
+//! cell's statistics are normalised by the sample's own, so that the descriptor does not depend on
+//! contrast or sample size, and its mean and std not on brightness either (the spreads are
+//! intensity-weighted, Eq. 9-10, so an offset flattens them) (note 7: raw features differ in scale by three orders of
+//! magnitude):
+//! - mean: `(cell mean - sample mean) / sample std`;
+//! - std: `cell std / sample std`;
+//! - sigma_u, sigma_v: divided by the cell's width and height (a uniform cell gives 0.29).
+//!
+//! Each cell also keeps the orientation of its gradient: the mean structure tensor
+//! `[Ch^2, Cv^2, Ch Cv]` of the paper's two Sobel responses (Eq. 4-5, before their norm), divided by
+//! the sample's mean gradient energy. The norm of Eq. 6 discards that direction, and few-shot digits
+//! showed it matters (1-NN accuracy 90.4% without, 92.7% with, on 20 draws of 10 shots).
+
+use super::integral::TimeIntegrals;
+use super::spatial::{separable3, smooth, SOBEL_DIFF, SOBEL_SMOOTH};
+use super::stats::MatrixStats;
+use super::{MATRICES_PER_DOMAIN, STATS_PER_MATRIX};
+use crate::image::{ColorImage, CHANNELS};
+use crate::sampling::Grid;
+use crate::Result;
+
+/// Cells per side of the default layout (4 x 4 = 16 cells).
+pub const DEFAULT_LAYOUT_GRID: usize = 4;
+/// Added to a sample's std before dividing by it: a flat sample (std 0) gives zeros, not NaN.
+/// In grey levels, well below the noise of an 8-bit camera.
+const STD_EPS: f64 = 1.0;
+
+/// Weights of the four statistics after normalisation. Measured on digits and LFW faces (1-NN over
+/// 20 draws): the cell means carry most of the information, the std half as much; the spreads,
+/// whose position information the grid already holds, neither help nor hurt at weight 1.
+const STAT_WEIGHTS: [f64; STATS_PER_MATRIX] = [1.0, 0.5, 1.0, 1.0];
+/// Weights of the six matrices: gradient magnitudes (Sobel of 8-bit data, up to ~1400) would drown
+/// the smoothed colours at equal weight; the orientation block carries the gradient information.
+const MATRIX_WEIGHTS: [f64; MATRICES_PER_DOMAIN] = [1.0, 1.0, 1.0, 0.25, 0.25, 0.25];
+/// Weight of the orientation block (structure tensor) against the statistics.
+const ORIENTATION_WEIGHT: f64 = 1.5;
+/// Structure tensor entries per channel and cell: Ch^2, Cv^2, Ch Cv.
+const TENSOR_LEN: usize = 3;
+
+/// Length of the layout descriptor of a `grid` x `grid` layout.
+pub const fn layout_len(grid: usize) -> usize {
+    grid * grid * (MATRICES_PER_DOMAIN * STATS_PER_MATRIX + CHANNELS * TENSOR_LEN)
+}
+
+fn normalised(cell: MatrixStats, sample: MatrixStats, w: usize, h: usize) -> [f64; STATS_PER_MATRIX] {
+    let scale = sample.std + STD_EPS;
+    [
+        (cell.mean - sample.mean) / scale * STAT_WEIGHTS[0],
+        cell.std / scale * STAT_WEIGHTS[1],
+        cell.sigma_u / w as f64 * STAT_WEIGHTS[2],
+        cell.sigma_v / h as f64 * STAT_WEIGHTS[3],
+    ]
+}
+
+/// The layout descriptor of an image taken as one sample: for each cell of a `grid` x `grid`
+/// grid (row by row) and each of the six time-domain matrices, the normalised
+/// `[mean, std, sigma_u, sigma_v]`.
+pub fn layout_features(img: &ColorImage, grid: usize) -> Result<Vec<f64>> {
+    let g = Grid {
+        dv: grid.min(img.height()).max(1),
+        dh: grid.min(img.width()).max(1),
+    };
+    let sat = TimeIntegrals::new(img);
+    let whole = sat.window_moments(img.rect())?.map(|m| m.stats());
+    let mut out = Vec::with_capacity(layout_len(grid));
+    for (_, cell) in g.cells(img.rect()) {
+        let moments = sat.window_moments(cell)?;
+        for (m, mo) in moments.iter().enumerate() {
+            out.extend(normalised(mo.stats(), whole[m], cell.w, cell.h).iter().map(|v| v * MATRIX_WEIGHTS[m]));
+        }
+    }
+    orientation(img, g, &mut out);
+    // A grid clipped by a tiny image still yields a vector of the configured length.
+    out.resize(layout_len(grid), 0.0);
+    Ok(out)
+}
+
+/// Appends each channel's per-cell structure tensor, normalised by the sample's gradient energy.
+fn orientation(img: &ColorImage, g: Grid, out: &mut Vec<f64>) {
+    let (w, h) = (img.width(), img.height());
+    for c in 0..CHANNELS {
+        let sm = smooth(img.plane(c), w, h);
+        let gh = separable3(&sm, w, h, SOBEL_SMOOTH, SOBEL_DIFF);
+        let gv = separable3(&sm, w, h, SOBEL_DIFF, SOBEL_SMOOTH);
+        let energy = gh.iter().zip(&gv).map(|(a, b)| f64::from(a * a + b * b)).sum::<f64>() / (w * h) as f64;
+        // One grey level of gradient energy: a flat sample gives zeros.
+        let scale = ORIENTATION_WEIGHT / (energy + STD_EPS);
+        for (_, cell) in g.cells(img.rect()) {
+            let mut t = [0.0f64; TENSOR_LEN];
+            for y in cell.y..cell.bottom() {
+                for x in cell.x..cell.right() {
+                    let (a, b) = (f64::from(gh[y * w + x]), f64::from(gv[y * w + x]));
+                    t[0] += a * a;
+                    t[1] += b * b;
+                    t[2] += a * b;
+                }
+            }
+            out.extend(t.map(|v| v / cell.area() as f64 * scale));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn contrast_does_not_change_the_layout() {
+        let (w, h) = (16, 16);
+        let grey: Vec<f32> = (0..w * h)
+            .map(|i| 60.0 + 50.0 * ((i % w) as f32 / 2.5).sin() * ((i / w) as f32 / 3.5).cos())
+            .collect();
+        let a = ColorImage::from_grey(w, h, grey.clone()).unwrap();
+        let b = ColorImage::from_grey(w, h, grey.iter().map(|v| 2.0 * v).collect()).unwrap();
+        let (fa, fb) = (layout_features(&a, 4).unwrap(), layout_features(&b, 4).unwrap());
+        assert_eq!(fa.len(), layout_len(4));
+        for (i, (x, y)) in fa.iter().zip(&fb).enumerate() {
+            // Only STD_EPS breaks the invariance.
+            assert!((x - y).abs() < 0.05 * x.abs().max(1.0), "{i}: {x} vs {y}");
+        }
+    }
+
+    #[test]
+    fn flat_sample_gives_zeros_for_intensity_stats() {
+        let img = ColorImage::filled(8, 8, [50.0; 3]);
+        let f = layout_features(&img, 2).unwrap();
+        assert!(f.iter().all(|v| v.is_finite()));
+        assert_eq!(f[0], 0.0);
+        assert_eq!(f[1], 0.0);
+    }
+}
