@@ -284,11 +284,11 @@ mod tests {
     fn per_sample_nodes_skip_recognised_samples_and_shrink_on_conflict() {
         let cfg = CognitionConfig { mode: NodeMode::PerSample, ..CognitionConfig::default() };
         let mut a = Cognizer::new("a", FeatureConfig::default());
-        // Squared sibling distances 1, 0, 0: sigma = 1.6 sqrt(1/3) = 0.92, radius 1.09 > 1, so the
-        // second and third samples are already recognised by the first node.
+        // Squared sibling distances 1, 0, 0: sigma = 1.05 sqrt(1/3) = 0.61. The second sample gets
+        // p = 0.26 from the first node and commits its own; the third duplicates it (p = 1).
         a.learn_session(&[fv(&[0.0, 0.0]), fv(&[1.0, 0.0]), fv(&[1.0, 0.0])], &cfg).unwrap();
-        assert_eq!(a.nodes.len(), 1, "the second and third samples lie inside the first node");
-        assert!((a.nodes[0].sigma - 1.6 * (1.0f64 / 3.0).sqrt()).abs() < 1e-12);
+        assert_eq!(a.nodes.len(), 2, "the duplicate sample commits no node");
+        assert!((a.nodes[0].sigma - DEFAULT_FIELD_SCALE * (1.0f64 / 3.0).sqrt()).abs() < 1e-12);
         let mut b = Cognizer::new("b", FeatureConfig::default());
         b.learn_session(&[fv(&[0.5, 0.0])], &cfg).unwrap();
         let mut set = vec![a, b];
