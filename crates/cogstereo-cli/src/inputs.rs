@@ -1,7 +1,9 @@
 //! Loading what the subcommands take: images, stereo pairs, calibrations, presets.
 
 use anyhow::{Context, Result};
-use cogstereo::geometry::StereoRig;
+use cogstereo::cognition::{resolve_conflicts, CognitionConfig, Cognizer};
+use cogstereo::features::FeatureVector;
+use cogstereo::geometry::{read_calibration_with, read_ros_pair, CalibrationOptions, KittiPair, StereoRig};
 use cogstereo::pipeline::{PipelineConfig, Preset};
 use cogstereo::ColorImage;
 use std::path::{Path, PathBuf};
@@ -18,14 +20,34 @@ pub fn pair(left: &Path, right: &Path) -> Result<(ColorImage, ColorImage)> {
     Ok((l, r))
 }
 
-/// Reads the calibration files given with `--calib` (one file, or a pair such as OpenCV's
-/// intrinsics.yml + extrinsics.yml).
-pub fn calibration(paths: &[PathBuf]) -> Result<Option<StereoRig>> {
-    match paths {
-        [] => Ok(None),
-        [one] => Ok(Some(cogstereo::geometry::read_middlebury(one)?)),
-        _ => anyhow::bail!("{} calibration files given; this build reads one Middlebury calib.txt", paths.len()),
+/// The calibration options shared by `match` and `locate`.
+#[derive(clap::Args, Debug, Default)]
+pub struct CalibArgs {
+    /// Calibration file: Middlebury calib.txt, KITTI calib_cam_to_cam.txt, or OpenCV YAML
+    /// (repeat for intrinsics.yml + extrinsics.yml).
+    #[arg(long)]
+    pub calib: Vec<PathBuf>,
+    /// ROS camera_info YAML of the left camera (with --calib-right).
+    #[arg(long, requires = "calib_right", conflicts_with = "calib")]
+    pub calib_left: Option<PathBuf>,
+    /// ROS camera_info YAML of the right camera (with --calib-left).
+    #[arg(long, requires = "calib_left")]
+    pub calib_right: Option<PathBuf>,
+    /// KITTI camera pair: 00-01 (grey, default) or 02-03 (colour).
+    #[arg(long)]
+    pub kitti_cameras: Option<KittiPair>,
+}
+
+/// Reads the calibration the options name, if any.
+pub fn calibration(args: &CalibArgs) -> Result<Option<StereoRig>> {
+    if let (Some(l), Some(r)) = (&args.calib_left, &args.calib_right) {
+        return Ok(Some(read_ros_pair(l, r)?));
     }
+    if args.calib.is_empty() {
+        return Ok(None);
+    }
+    let options = CalibrationOptions { kitti: args.kitti_cameras.unwrap_or_default() };
+    Ok(Some(read_calibration_with(&args.calib, &options)?))
 }
 
 /// The pipeline configuration of a preset name.
@@ -34,12 +56,35 @@ pub fn preset(name: &str) -> Result<(Preset, PipelineConfig)> {
     Ok((p, p.config()))
 }
 
-/// The cognizers of a knowledge base, opened read-only (recognition never writes).
-pub fn cognizers(kb: &Path) -> Result<Vec<cogstereo::cognition::Cognizer>> {
+/// The cognizers of a knowledge base, opened read-only (recognition never writes), and ready to
+/// recognise: each session's nodes are rebuilt from its stored sample vectors with the cognition
+/// stage of the preset it was learnt with (one node per session for `paper`, one per sample for
+/// `default`), then every field is shrunk against the other labels and the counter-examples.
+pub fn cognizers(kb: &Path) -> Result<Vec<Cognizer>> {
     let store = cogstereo_store::KnowledgeBase::open_read_only(kb)?;
-    let c = store.cognizers()?;
-    if c.is_empty() {
+    let data = store.export()?;
+    let (mut positives, mut negatives) = (Vec::new(), Vec::new());
+    let mut cognition = CognitionConfig::default();
+    for entity in &data.entities {
+        let (mut pos, mut neg): (Option<Cognizer>, Option<Cognizer>) = (None, None);
+        for s in &entity.sessions {
+            cognition = Preset::from_name(&s.preset).map(|p| p.cognition()).unwrap_or_default();
+            let target = if s.negative { &mut neg } else { &mut pos };
+            let c = target.get_or_insert_with(|| Cognizer::new(&entity.label, s.features));
+            let vectors: Vec<FeatureVector> = s.samples.iter().map(|x| x.sample.features.clone()).collect();
+            if vectors.is_empty() {
+                c.nodes.push(s.node.clone());
+            } else {
+                c.learn_session(&vectors, &cognition)
+                    .with_context(|| format!("{}: session {} of '{}'", kb.display(), s.uid, entity.label))?;
+            }
+        }
+        positives.extend(pos);
+        negatives.extend(neg);
+    }
+    if positives.is_empty() {
         anyhow::bail!("knowledge base {} holds no entity: learn one first (cogstereo learn)", kb.display());
     }
-    Ok(c)
+    resolve_conflicts(&mut positives, &negatives, &cognition);
+    Ok(positives)
 }

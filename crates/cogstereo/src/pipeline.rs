@@ -10,6 +10,7 @@ use crate::features::{Descriptor, Domain, FeatureConfig, DEFAULT_SAMPLE_SIZE};
 pub const DEFAULT_SIGMA_FLOOR: f64 = 0.1;
 use crate::geometry::StereoRig;
 use crate::image::ColorImage;
+use crate::matching::epipolar::{EpipolarMatchConfig, EpipolarMatcher};
 use crate::matching::{Match, MatchConfig, MatchMethod, Sigma0, StereoMatcher, PAPER_SIGMA0};
 use crate::recognition::{detect, Detection, RecognitionConfig, DEFAULT_P_MIN};
 use crate::sampling::SamplingConfig;
@@ -146,17 +147,25 @@ pub fn locate(
 ) -> Result<Vec<Located>> {
     left.check_same_size(right)?;
     let detections = detect(left, cognizers, &config.sampling, &config.recognition)?;
+    if let Some(r) = rig.filter(|r| !r.is_rectified()) {
+        // A raw pair: scan each detection's epipolar line l' = F x (note 9).
+        let matcher = EpipolarMatcher::new(left, right, r, config.matching, EpipolarMatchConfig::default())?;
+        return detections
+            .into_par_iter()
+            .map(|d| {
+                let m = matcher.match_window(d.sample.rect, None)?;
+                let point = m.point.map(|t| t.point);
+                Ok(Located { detection: d, matched: m.into_match(), point })
+            })
+            .collect();
+    }
     let matcher = StereoMatcher::new(left, right, rig, config.matching)?;
     detections
         .into_par_iter()
         .map(|d| {
             let matched = matcher.match_window(d.sample.rect, None)?;
             let point = rig.and_then(|r| StereoMatcher::point(r, &matched).ok());
-            Ok(Located {
-                detection: d,
-                matched,
-                point,
-            })
+            Ok(Located { detection: d, matched, point })
         })
         .collect()
 }

@@ -2,7 +2,9 @@
 
 use super::matching::MatchLine;
 use super::recognize::DetectionOut;
-use crate::{inputs, output};
+use crate::{inputs, output, overlay};
+use anyhow::Context;
+use cogstereo::matching::DEFAULT_MAX_DISPARITY;
 use cogstereo::pipeline::locate;
 use serde::Serialize;
 use std::path::PathBuf;
@@ -16,9 +18,8 @@ pub struct Args {
     left: PathBuf,
     #[arg(long)]
     right: PathBuf,
-    /// Calibration (Middlebury calib.txt).
-    #[arg(long)]
-    calib: Vec<PathBuf>,
+    #[command(flatten)]
+    calib: inputs::CalibArgs,
     /// Largest k of the top-down sampling.
     #[arg(long)]
     max_k: Option<usize>,
@@ -82,8 +83,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     if let Some(path) = &args.overlay {
-        let _ = path;
-        anyhow::bail!("--overlay is not available in this build yet");
+        let max_d = config.matching.max_disparity.or(rig.as_ref().and_then(|r| r.ndisp)).unwrap_or(DEFAULT_MAX_DISPARITY);
+        overlay::draw_overlay(&left, &right, &found, max_d)
+            .save(path)
+            .with_context(|| format!("cannot write overlay {}", path.display()))?;
     }
     Ok(())
 }

@@ -2,6 +2,7 @@
 
 use crate::{inputs, output};
 use anyhow::Context;
+use cogstereo::matching::epipolar::{EpipolarMatchConfig, EpipolarMatcher};
 use cogstereo::matching::{Match, MatchMethod, StereoMatcher};
 use cogstereo::{Point3, Rect};
 use serde::Serialize;
@@ -13,9 +14,8 @@ pub struct Args {
     left: PathBuf,
     #[arg(long)]
     right: PathBuf,
-    /// Calibration (Middlebury calib.txt); gives ndisp and the 3D points.
-    #[arg(long)]
-    calib: Vec<PathBuf>,
+    #[command(flatten)]
+    calib: inputs::CalibArgs,
     /// Largest disparity scanned (default: the calibration's ndisp, else 64).
     #[arg(long)]
     max_disparity: Option<usize>,
@@ -81,6 +81,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         (None, Some(path)) => read_rects(path)?,
         (None, None) => anyhow::bail!("give --rect x,y,w,h or --rects FILE.json"),
     };
+    if let Some(r) = rig.as_ref().filter(|r| !r.is_rectified()) {
+        // A raw pair: each window is scanned along its epipolar line l' = F x.
+        let epipolar = EpipolarMatchConfig { keep_scan: args.json, ..EpipolarMatchConfig::default() };
+        let matcher = EpipolarMatcher::new(&left, &right, r, config.matching, epipolar)?;
+        for rect in rects {
+            let m = matcher.match_window(rect, None).with_context(|| format!("left window {rect}"))?;
+            if args.json {
+                output::json_line(&m)?;
+            } else {
+                let point = m.point.map_or("no 3D point".into(), |t| {
+                    format!("X={:.3} Y={:.3} Z={:.3} (+-{:.3})", t.point.x, t.point.y, t.point.z, t.depth_sigma)
+                });
+                println!(
+                    "{rect} -> right ({:.1}, {:.1}) on the epipolar line, possibility {:.3} {}, {point}",
+                    m.best.right.x,
+                    m.best.right.y,
+                    m.possibility.0,
+                    if m.accepted { "accepted" } else { "rejected" }
+                );
+            }
+        }
+        return Ok(());
+    }
     let matcher = StereoMatcher::new(&left, &right, rig.as_ref(), config.matching)?;
     for rect in rects {
         let matched = matcher.match_window(rect, None).with_context(|| format!("left window {rect}"))?;

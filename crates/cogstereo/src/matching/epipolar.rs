@@ -9,7 +9,7 @@
 //! ([`extract_native`]). For a rectified rig use [`StereoMatcher`](super::StereoMatcher), which
 //! is faster (summed-area tables, integer disparities).
 
-use super::{argmin, match_possibility, scan_sigma0, MatchConfig, Sigma0, DEFAULT_MAX_DISPARITY};
+use super::{argmin, match_possibility, resolve_sigma0, MatchConfig, DEFAULT_MAX_DISPARITY};
 use crate::features::extract_native;
 use crate::geometry::{
     epipolar_scan, sample_window, triangulate, window_fits, EpipolarLine, EpipolarScanConfig, Point2, ScanPoint,
@@ -50,6 +50,26 @@ pub struct EpipolarMatch {
     /// The candidates scanned (right pixels), when [`EpipolarMatchConfig::keep_scan`] is set.
     #[serde(skip_serializing_if = "Vec::is_empty", default)]
     pub scanned: Vec<ScanPoint>,
+}
+
+impl EpipolarMatch {
+    /// The result in the form of a rectified match: the right window centred on the best raw
+    /// pixel, and the disparity as the horizontal offset of the two centres.
+    pub fn into_match(self) -> super::Match {
+        let (w, h) = (self.rect.w as f64, self.rect.h as f64);
+        let x = (self.best.right.x + 0.5 - w / 2.0).round().max(0.0) as usize;
+        let y = (self.best.right.y + 0.5 - h / 2.0).round().max(0.0) as usize;
+        super::Match {
+            rect: self.rect,
+            match_rect: Rect { x, y, ..self.rect },
+            disparity: self.centre.x - self.best.right.x,
+            possibility: self.possibility,
+            accepted: self.accepted,
+            method: super::MatchMethod::Forward,
+            winner: None,
+            agree: None,
+        }
+    }
 }
 
 /// A matcher for one raw stereo pair and its calibration.
@@ -95,13 +115,6 @@ impl<'a> EpipolarMatcher<'a> {
         })
     }
 
-    fn sigma0(&self, session: Option<f64>, scan: &[f64]) -> f64 {
-        match (self.config.sigma0, session) {
-            (Sigma0::Fixed(s), _) => s,
-            (Sigma0::Auto, Some(s)) if s > 0.0 => s,
-            (Sigma0::Auto, _) => scan_sigma0(scan),
-        }
-    }
 
     /// The forward process along the epipolar line of `rect`'s centre: every scanned right
     /// window whose samples lie inside the right image is a candidate; the best minimises the
@@ -130,7 +143,7 @@ impl<'a> EpipolarMatcher<'a> {
             name: "window",
             reason: format!("no window of {rect} along its epipolar line fits in the right image"),
         })?;
-        let possibility = match_possibility(best_distance, self.sigma0(session_sigma0, &dists));
+        let possibility = match_possibility(best_distance, resolve_sigma0(self.config.sigma0, session_sigma0, &dists));
         Ok(EpipolarMatch {
             rect,
             centre,

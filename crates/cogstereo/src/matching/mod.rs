@@ -5,6 +5,7 @@
 //! the summed-area tables of [`crate::features::integral`] (time domain, native resolution) and, for
 //! the frequency domain, by resizing each candidate to a standard size before the DFT.
 
+pub mod epipolar;
 pub mod voting;
 pub mod zncc;
 
@@ -35,6 +36,8 @@ pub const DEFAULT_FREQUENCY_SIZE: SampleSize = SampleSize { u: 32, v: 32 };
 /// Self-determined sigma0 from a scan: the median candidate sits this many sigma0 away, so that it
 /// gets P = exp(-AUTO_SIGMAS^2 / 2) ~ 0.01 while a clear winner gets P near 1.
 pub const AUTO_SIGMAS: f64 = 3.0;
+/// Voting: a median disparity within this of a range cut short by the left border is not trusted.
+const BORDER_CUT_PX: f64 = 1.0;
 /// Scores this close count as tied.
 const TIE_EPS: f64 = 1e-9;
 /// Forward and inverse "agree" when their disparities differ by at most this (px).
@@ -213,6 +216,16 @@ fn scan_sigma0(distances: &[f64]) -> f64 {
     (median / AUTO_SIGMAS).max(f64::MIN_POSITIVE)
 }
 
+/// sigma0 of Eq. 21 for one scan: the fixed value, else the session's scale when known, else
+/// the scan's own ([`scan_sigma0`]).
+fn resolve_sigma0(sigma0: Sigma0, session: Option<f64>, scan: &[f64]) -> f64 {
+    match (sigma0, session) {
+        (Sigma0::Fixed(s), _) => s,
+        (Sigma0::Auto, Some(s)) if s > 0.0 => s,
+        (Sigma0::Auto, _) => scan_sigma0(scan),
+    }
+}
+
 /// A matcher for one rectified stereo pair: both images prepared once, any number of windows.
 pub struct StereoMatcher<'a> {
     left: ScanImage<'a>,
@@ -290,14 +303,9 @@ impl<'a> StereoMatcher<'a> {
     }
 
     fn sigma0(&self, session: Option<f64>, scan: &[f64]) -> f64 {
-        match self.config.sigma0 {
-            Sigma0::Fixed(s) => s,
-            Sigma0::Auto => match session {
-                Some(s) if s > 0.0 => s,
-                _ => scan_sigma0(scan),
-            },
-        }
+        resolve_sigma0(self.config.sigma0, session, scan)
     }
+
 
     fn finish(&self, rect: Rect, d: usize, p: Possibility, method: MatchMethod) -> Match {
         Match {
@@ -445,7 +453,10 @@ impl<'a> StereoMatcher<'a> {
         ) {
             Some(v) => {
                 let d = v.disparity.clamp(0.0, rect.x as f64);
-                let p = Possibility(v.support);
+                // A window near the left border cannot be scanned over the whole range: a median
+                // at the cut means the match may lie outside the right image.
+                let cut = rect.x < self.max_disparity && d >= rect.x as f64 - BORDER_CUT_PX;
+                let p = Possibility(if cut { 0.0 } else { v.support });
                 Match {
                     rect,
                     match_rect: Rect {
