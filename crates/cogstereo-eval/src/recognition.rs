@@ -4,8 +4,10 @@
 //! the first `shots` of each label are its training session, the rest its test samples. Every
 //! method sees the same draws.
 //!
-//! **Methods.** Each preset learns one cognizer per label from one session (one RCE node,
-//! section 8) and decides with the core's [`recognize`] at the preset's p_min. The baselines:
+//! **Methods.** Each row of [`RECOGNITION_METHODS`] (the presets, and the ablation steps between
+//! them) learns one cognizer per label from one session (one RCE node per session in the paper's
+//! mode, section 8; one per sample in the default's), optionally shrinks fields that overlap
+//! another label, and decides with the core's [`recognize`] at its p_min. The baselines:
 //! - `1nn-features`: the label of the nearest training vector (Euclidean), same features;
 //! - `1nn-pixels`: the same on raw pixels at the standard sample size;
 //! - `nearest-mean`: the label of the nearest class mean (Eq. 16's centre), same features.
@@ -24,7 +26,7 @@ use crate::metrics::{percent, roc_auc, MeanStd};
 use crate::{EvalError, Named, Progress, Result};
 use cogstereo::cognition::{resolve_conflicts, Cognizer, Node};
 use cogstereo::features::{extract, FeatureConfig, FeatureVector, DEFAULT_SAMPLE_SIZE};
-use cogstereo::pipeline::Preset;
+use cogstereo::pipeline::{PipelineConfig, Preset};
 use cogstereo::recognition::{cognizer_possibility, recognize, RecognitionConfig};
 use cogstereo::sampling::resize;
 use cogstereo::{ColorImage, Rect};
@@ -53,17 +55,114 @@ pub const DEFAULT_RECOGNITION_METHOD: &str = "default";
 pub const NN_FEATURES: &str = "1nn-features";
 pub const NN_PIXELS: &str = "1nn-pixels";
 pub const NEAREST_MEAN: &str = "nearest-mean";
+/// The number of baselines, which run beside every selection of methods.
+pub const BASELINES: usize = 3;
+
+/// A named recognition method: a row of [`RECOGNITION_METHODS`].
+#[derive(Debug, Clone, Copy)]
+pub struct RecognitionMethod {
+    pub name: &'static str,
+    /// One line for reports and `cogstereo eval methods`.
+    pub summary: &'static str,
+    /// Features, cognition and recognition stages (a function, so that preset rows follow the
+    /// presets as they change).
+    pub config: fn() -> PipelineConfig,
+    /// Whether the learnt nodes' fields shrink where they overlap another label
+    /// ([`resolve_conflicts`], which changes only per-sample nodes).
+    pub resolve_conflicts: bool,
+}
+
+/// The paper preset with the default preset's descriptor: the first ablation step.
+fn paper_with_layout() -> PipelineConfig {
+    PipelineConfig {
+        features: Preset::Default.features(),
+        ..Preset::Paper.config()
+    }
+}
+
+/// The presets and the ablation steps from `paper` to `default`, each changing one thing.
+pub const RECOGNITION_METHODS: &[RecognitionMethod] = &[
+    RecognitionMethod {
+        name: "paper",
+        summary: "paper preset: 48 raw hybrid statistics at 32x32, one node per session, sigma0 = 10, p_min 0.5",
+        config: || Preset::Paper.config(),
+        resolve_conflicts: false,
+    },
+    RecognitionMethod {
+        name: "paper+layout",
+        summary: "ablation: paper preset on the default descriptor (4x4 layout with orientation + log frequency \
+                  statistics), still one node per session",
+        config: paper_with_layout,
+        resolve_conflicts: false,
+    },
+    RecognitionMethod {
+        name: "layout+per-sample",
+        summary: "ablation: the default's features and per-sample nodes (field 1.05 x leave-one-out spacing, \
+                  floor 0.1), fields not shrunk on conflict",
+        config: || Preset::Default.config(),
+        resolve_conflicts: false,
+    },
+    RecognitionMethod {
+        name: DEFAULT_RECOGNITION_METHOD,
+        summary: "the default preset: layout features, per-sample nodes, fields shrunk on conflict with other labels",
+        config: || Preset::Default.config(),
+        resolve_conflicts: true,
+    },
+];
+
+/// The names of the table, comma-separated, for messages.
+pub fn recognition_method_names() -> String {
+    RECOGNITION_METHODS
+        .iter()
+        .map(|m| m.name)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Looks a method up by name.
+pub fn recognition_method(name: &str) -> Result<&'static RecognitionMethod> {
+    RECOGNITION_METHODS
+        .iter()
+        .find(|m| m.name == name)
+        .ok_or_else(|| EvalError::UnknownMethod {
+            name: name.to_string(),
+            known: recognition_method_names(),
+        })
+}
+
+/// The row that evaluates `preset` as `cogstereo recognize --preset` runs it.
+pub fn preset_method(preset: Preset) -> Result<&'static RecognitionMethod> {
+    recognition_method(preset.name())
+}
+
+/// The rows of every preset, in [`Preset::ALL`]'s order: what runs without `--methods`.
+pub fn preset_methods() -> Vec<&'static RecognitionMethod> {
+    Preset::ALL.iter().filter_map(|p| preset_method(*p).ok()).collect()
+}
+
+/// Parses a comma-separated list of method names; `all` is the whole table, an empty list the
+/// presets ([`preset_methods`]).
+pub fn parse_recognition_methods(list: &str) -> Result<Vec<&'static RecognitionMethod>> {
+    let names: Vec<&str> = list.split(',').map(str::trim).filter(|s| !s.is_empty()).collect();
+    if names.is_empty() {
+        return Ok(preset_methods());
+    }
+    if names == ["all"] {
+        return Ok(RECOGNITION_METHODS.iter().collect());
+    }
+    names.into_iter().map(recognition_method).collect()
+}
 
 /// How the recognition evaluation runs.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct RecognitionEvalConfig {
     pub shots: usize,
     pub draws: usize,
     pub seed: u64,
-    /// The presets evaluated, each a method named after it.
-    pub presets: Vec<Preset>,
-    /// Whose features the feature baselines use.
-    pub baseline_preset: Preset,
+    /// The methods evaluated (rows of [`RECOGNITION_METHODS`]).
+    pub methods: Vec<&'static RecognitionMethod>,
+    /// The features of the feature baselines.
+    pub baseline_features: FeatureConfig,
     /// `Some(label)`: one-class mode.
     pub one_class: Option<String>,
     /// Crops taken from the negatives folder (one-class mode).
@@ -76,8 +175,8 @@ impl Default for RecognitionEvalConfig {
             shots: DEFAULT_SHOTS,
             draws: DEFAULT_DRAWS,
             seed: 0,
-            presets: Preset::ALL.to_vec(),
-            baseline_preset: Preset::Default,
+            methods: preset_methods(),
+            baseline_features: Preset::Default.features(),
             one_class: None,
             negative_crops: NEGATIVE_CROPS,
         }
@@ -85,9 +184,9 @@ impl Default for RecognitionEvalConfig {
 }
 
 /// What a method is.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy)]
 enum Kind {
-    Preset(Preset),
+    Cognition(&'static RecognitionMethod),
     NearestFeatures,
     NearestPixels,
     NearestMean,
@@ -195,9 +294,8 @@ enum Model {
     Means(Vec<(usize, FeatureVector)>),
 }
 
-/// One session per learnt label, with the preset's cognition stage.
-fn learn(preset: Preset, label: &str, vectors: &[FeatureVector]) -> Result<Cognizer> {
-    let cfg = preset.config();
+/// One session per learnt label, with the configuration's cognition stage.
+fn learn(cfg: &PipelineConfig, label: &str, vectors: &[FeatureVector]) -> Result<Cognizer> {
     let mut c = Cognizer::new(label, cfg.features);
     c.learn_session(vectors, &cfg.cognition)?;
     Ok(c)
@@ -215,11 +313,19 @@ impl Model {
         let session =
             |l: usize| -> Vec<FeatureVector> { draw.train[l].iter().map(|&i| space.labels[l][i].clone()).collect() };
         Ok(match kind {
-            Kind::Preset(p) => {
-                let mut cognizers: Vec<Cognizer> =
-                    learnt.iter().map(|&l| learn(p, &set.labels[l].label, &session(l))).collect::<Result<_>>()?;
-                resolve_conflicts(&mut cognizers, &[], &p.config().cognition);
-                Model::Cognizers { cognizers, recognition: p.config().recognition }
+            Kind::Cognition(m) => {
+                let cfg = (m.config)();
+                let mut cognizers: Vec<Cognizer> = learnt
+                    .iter()
+                    .map(|&l| learn(&cfg, &set.labels[l].label, &session(l)))
+                    .collect::<Result<_>>()?;
+                if m.resolve_conflicts {
+                    resolve_conflicts(&mut cognizers, &[], &cfg.cognition);
+                }
+                Model::Cognizers {
+                    cognizers,
+                    recognition: cfg.recognition,
+                }
             }
             Kind::NearestFeatures | Kind::NearestPixels => Model::Nearest(
                 learnt
@@ -443,17 +549,17 @@ pub fn evaluate_recognition(
     };
     // The methods and the feature spaces they need, each space encoded once.
     let mut methods: Vec<(String, Kind)> = config
-        .presets
+        .methods
         .iter()
-        .map(|p| (p.name().to_string(), Kind::Preset(*p)))
+        .map(|m| (m.name.to_string(), Kind::Cognition(m)))
         .collect();
     methods.push((NN_FEATURES.into(), Kind::NearestFeatures));
     methods.push((NN_PIXELS.into(), Kind::NearestPixels));
     methods.push((NEAREST_MEAN.into(), Kind::NearestMean));
-    let baseline = config.baseline_preset.features();
+    let baseline = config.baseline_features;
     let space_of = |k: Kind| -> (FeatureConfig, bool) {
         match k {
-            Kind::Preset(p) => (p.features(), false),
+            Kind::Cognition(m) => ((m.config)().features, false),
             Kind::NearestPixels => (baseline, true),
             Kind::NearestFeatures | Kind::NearestMean => (baseline, false),
         }
@@ -534,7 +640,7 @@ pub fn evaluate_recognition(
 
 /// Total progress steps of [`evaluate_recognition`]: one per method and draw.
 pub fn progress_steps(config: &RecognitionEvalConfig) -> u64 {
-    ((config.presets.len() + 3) * config.draws) as u64
+    ((config.methods.len() + BASELINES) * config.draws) as u64
 }
 
 #[cfg(test)]
@@ -542,6 +648,8 @@ mod tests {
     use super::*;
     use crate::dataset::LabelImages;
     use crate::NoProgress;
+    use cogstereo::cognition::NodeMode;
+    use cogstereo::features::Descriptor;
 
     /// Two labels: dark and bright flat images with a little variation.
     fn two_labels(n: usize) -> LabelledSet {
@@ -569,6 +677,73 @@ mod tests {
     }
 
     #[test]
+    fn the_method_table_has_the_presets_and_one_change_per_step() {
+        let mut names: Vec<&str> = RECOGNITION_METHODS.iter().map(|m| m.name).collect();
+        names.sort();
+        names.dedup();
+        assert_eq!(names.len(), RECOGNITION_METHODS.len());
+        for p in Preset::ALL {
+            assert_eq!((preset_method(p).unwrap().config)(), p.config(), "{p}");
+        }
+        assert!(preset_method(Preset::Default).unwrap().resolve_conflicts);
+        let names_of = |v: Vec<&RecognitionMethod>| v.iter().map(|m| m.name).collect::<Vec<_>>();
+        assert_eq!(names_of(preset_methods()), ["paper", "default"]);
+        assert_eq!(names_of(RecognitionEvalConfig::default().methods), ["paper", "default"]);
+        assert_eq!(names_of(parse_recognition_methods("").unwrap()), ["paper", "default"]);
+        assert_eq!(
+            parse_recognition_methods("all").unwrap().len(),
+            RECOGNITION_METHODS.len()
+        );
+        assert_eq!(
+            names_of(parse_recognition_methods(" paper+layout ,default").unwrap()),
+            ["paper+layout", "default"]
+        );
+        let err = parse_recognition_methods("paper,hog").unwrap_err().to_string();
+        assert!(err.contains("hog") && err.contains("layout+per-sample"), "{err}");
+        // Each step changes one stage of the one before it.
+        let cfg = |n: &str| (recognition_method(n).unwrap().config)();
+        let (paper, layout, per_sample) = (cfg("paper"), cfg("paper+layout"), cfg("layout+per-sample"));
+        assert!(matches!(layout.features.descriptor, Descriptor::Layout { .. }));
+        assert_eq!(
+            PipelineConfig {
+                features: paper.features,
+                ..layout
+            },
+            paper
+        );
+        assert_eq!(layout.cognition.mode, NodeMode::PerSession);
+        assert_eq!(per_sample.cognition.mode, NodeMode::PerSample);
+        assert_eq!(
+            PipelineConfig {
+                cognition: layout.cognition,
+                ..per_sample
+            }
+            .features,
+            layout.features
+        );
+        assert!(!recognition_method("layout+per-sample").unwrap().resolve_conflicts);
+        assert_eq!(per_sample, cfg("default"));
+    }
+
+    #[test]
+    fn every_row_runs_beside_the_baselines() {
+        let set = two_labels(6);
+        let cfg = RecognitionEvalConfig {
+            shots: 3,
+            draws: 2,
+            methods: parse_recognition_methods("all").unwrap(),
+            ..Default::default()
+        };
+        let r = evaluate_recognition(&set, None, &cfg, &NoProgress).unwrap();
+        assert_eq!(r.methods.0.len(), RECOGNITION_METHODS.len() + BASELINES);
+        assert_eq!(
+            progress_steps(&cfg),
+            ((RECOGNITION_METHODS.len() + BASELINES) * 2) as u64
+        );
+        assert!(r.methods.get("paper+layout").is_some_and(RecognitionMetrics::is_finite));
+    }
+
+    #[test]
     fn draws_are_deterministic_disjoint_and_sized() {
         let d = make_draws(&[5, 7], 2, 3, 42);
         assert_eq!(d, make_draws(&[5, 7], 2, 3, 42));
@@ -589,7 +764,7 @@ mod tests {
             ..Default::default()
         };
         let r = evaluate_recognition(&set, None, &cfg, &NoProgress).unwrap();
-        assert_eq!(r.methods.0.len(), Preset::ALL.len() + 3);
+        assert_eq!(r.methods.0.len(), Preset::ALL.len() + BASELINES);
         for (name, m) in &r.methods.0 {
             let RecognitionMetrics::ClosedSet(m) = m else {
                 panic!("closed set expected")

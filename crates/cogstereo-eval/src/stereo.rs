@@ -9,6 +9,7 @@ use crate::metrics::{auc_by_label, explained_share, percent, ErrorMetrics, Windo
 use crate::windows::Window;
 use crate::{EvalError, Named, Progress, Result};
 use cogstereo::features::Domain;
+use cogstereo::matching::voting::VotingConfig;
 use cogstereo::matching::{MatchConfig, MatchMethod, StereoMatcher};
 use cogstereo::pipeline::Preset;
 use rayon::prelude::*;
@@ -21,6 +22,14 @@ pub const DEFAULT_STEREO_METHOD: &str = "default";
 /// each position needs a resize and a DFT, so stride 1 would take about 16 times as long (seconds
 /// per window on Motorcycle).
 pub const SLOW_INVERSE_STRIDE: usize = 4;
+/// An `lr_tolerance` that no left-right disagreement exceeds: the check is off.
+pub const NO_LR_CHECK: usize = usize::MAX;
+/// Ablation `voting-support-1px`: votes within 1 px of the median support the window.
+pub const NARROW_SUPPORT_PX: f64 = 1.0;
+/// Ablation `voting-r2`: 5 x 5 sub-samples.
+pub const SMALL_SUPPORT_RADIUS: usize = 2;
+/// Ablation `voting-r5`: 11 x 11 sub-samples.
+pub const LARGE_SUPPORT_RADIUS: usize = 5;
 /// Milliseconds per second, for timings.
 const MS_PER_S: f64 = 1e3;
 
@@ -43,7 +52,22 @@ fn paper(method: MatchMethod, domain: Domain) -> MatchConfig {
     }
 }
 
-/// Every matching method and preset of the project, plus the ZNCC baseline.
+/// The default preset's matching with other voting parameters (the ablation rows).
+fn voting(voting: VotingConfig) -> MatchConfig {
+    MatchConfig {
+        voting,
+        ..Preset::Default.config().matching
+    }
+}
+
+/// The default preset's voting parameters.
+fn default_voting() -> VotingConfig {
+    Preset::Default.config().matching.voting
+}
+
+/// Every matching method and preset of the project, the ablation steps from the paper's matching
+/// to the default (`voting-*`, each the default with one or two settings changed back), and the
+/// ZNCC baseline.
 pub const STEREO_METHODS: &[StereoMethod] = &[
     StereoMethod {
         name: "paper-forward-time",
@@ -83,6 +107,67 @@ pub const STEREO_METHODS: &[StereoMethod] = &[
         name: DEFAULT_STEREO_METHOD,
         summary: "the default preset's matching (what `cogstereo match` runs without --method)",
         config: || Preset::Default.config().matching,
+    },
+    StereoMethod {
+        name: "voting-bare",
+        summary: "ablation: default voting without left-right check and without row fill (median of all votes)",
+        config: || {
+            voting(VotingConfig {
+                lr_tolerance: NO_LR_CHECK,
+                fill: false,
+                ..default_voting()
+            })
+        },
+    },
+    StereoMethod {
+        name: "voting-no-fill",
+        summary: "ablation: default voting with the left-right check but without the row fill of failed votes",
+        config: || {
+            voting(VotingConfig {
+                fill: false,
+                ..default_voting()
+            })
+        },
+    },
+    StereoMethod {
+        name: "voting-colour",
+        summary: "ablation: default voting on the three smoothed colours only (gradient weight 0)",
+        config: || {
+            voting(VotingConfig {
+                gradient_weight: 0.0,
+                ..default_voting()
+            })
+        },
+    },
+    StereoMethod {
+        name: "voting-support-1px",
+        summary: "ablation: default voting, possibility = share of votes within 1 px (not 3) of the median",
+        config: || {
+            voting(VotingConfig {
+                support_px: NARROW_SUPPORT_PX,
+                ..default_voting()
+            })
+        },
+    },
+    StereoMethod {
+        name: "voting-r2",
+        summary: "ablation: default voting with 5x5 sub-samples (radius 2, not 3)",
+        config: || {
+            voting(VotingConfig {
+                support_radius: SMALL_SUPPORT_RADIUS,
+                ..default_voting()
+            })
+        },
+    },
+    StereoMethod {
+        name: "voting-r5",
+        summary: "ablation: default voting with 11x11 sub-samples (radius 5, not 3)",
+        config: || {
+            voting(VotingConfig {
+                support_radius: LARGE_SUPPORT_RADIUS,
+                ..default_voting()
+            })
+        },
     },
     StereoMethod {
         name: "zncc",
@@ -304,6 +389,38 @@ mod tests {
         assert_eq!(parse_methods("zncc, paper-inverse").unwrap().len(), 2);
         let err = parse_methods("zncc,sgbm").unwrap_err().to_string();
         assert!(err.contains("sgbm") && err.contains("paper-forward-time"), "{err}");
+    }
+
+    #[test]
+    fn ablation_rows_differ_from_the_default_only_in_voting() {
+        let default = Preset::Default.config().matching;
+        let ablations: Vec<&StereoMethod> = STEREO_METHODS
+            .iter()
+            .filter(|m| m.name.starts_with("voting-"))
+            .collect();
+        assert_eq!(ablations.len(), 6);
+        for m in ablations {
+            let c = (m.config)();
+            assert_ne!(c, default, "{} is the default", m.name);
+            assert_eq!(
+                MatchConfig {
+                    voting: default.voting,
+                    ..c
+                },
+                default,
+                "{}",
+                m.name
+            );
+        }
+        let bare = (stereo_method("voting-bare").unwrap().config)().voting;
+        assert_eq!((bare.lr_tolerance, bare.fill), (NO_LR_CHECK, false));
+        assert!(!(stereo_method("voting-no-fill").unwrap().config)().voting.fill);
+        assert_eq!(
+            (stereo_method("voting-support-1px").unwrap().config)()
+                .voting
+                .support_px,
+            NARROW_SUPPORT_PX
+        );
     }
 
     #[test]

@@ -5,7 +5,7 @@ use crate::output;
 use anyhow::Context;
 use cogstereo::pipeline::Preset;
 use cogstereo_eval::dataset::{GroundTruthSource, LabelledSet, StereoDataset};
-use cogstereo_eval::recognition::{self, RecognitionEvalConfig, DEFAULT_DRAWS, DEFAULT_SHOTS};
+use cogstereo_eval::recognition::{self, RecognitionEvalConfig, DEFAULT_DRAWS, DEFAULT_SHOTS, RECOGNITION_METHODS};
 use cogstereo_eval::stereo::{self, STEREO_METHODS};
 use cogstereo_eval::windows::{limit_windows, load_windows, save_windows, WindowProtocol};
 use cogstereo_eval::{report, Progress};
@@ -20,7 +20,7 @@ pub enum EvalCommand {
     Stereo(StereoArgs),
     /// Recognition on a folder with one sub-folder of images per label.
     Recognition(RecognitionArgs),
-    /// List the stereo methods and their configurations.
+    /// List the stereo and recognition methods and their configurations.
     Methods,
 }
 
@@ -80,8 +80,13 @@ pub struct RecognitionArgs {
     negatives: Option<PathBuf>,
     /// Comma-separated presets to evaluate (default: all); the baselines use the first one's
     /// features when one is given, else the default preset's.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "methods")]
     preset: Option<String>,
+    /// Comma-separated recognition methods (presets and ablation steps, see `cogstereo eval
+    /// methods`), or "all"; default: the presets. The baselines always run, on the default
+    /// preset's features.
+    #[arg(long)]
+    methods: Option<String>,
     /// Print the results as JSON instead of markdown.
     #[arg(long)]
     json: bool,
@@ -162,23 +167,29 @@ fn run_stereo(args: StereoArgs) -> anyhow::Result<()> {
 
 fn run_recognition(args: RecognitionArgs) -> anyhow::Result<()> {
     let start = Instant::now();
-    let presets: Vec<Preset> = match &args.preset {
-        Some(list) => list
-            .split(',')
-            .map(|p| Preset::from_name(p.trim()))
-            .collect::<Result<_, _>>()?,
-        None => Preset::ALL.to_vec(),
-    };
-    let baseline_preset = match &args.preset {
-        Some(_) => presets.first().copied().unwrap_or_default(),
-        None => Preset::Default,
+    let (methods, baseline_features) = match (&args.preset, &args.methods) {
+        (Some(list), _) => {
+            let presets: Vec<Preset> = list
+                .split(',')
+                .map(|p| Preset::from_name(p.trim()))
+                .collect::<Result<_, _>>()?;
+            let methods = presets
+                .iter()
+                .map(|p| recognition::preset_method(*p))
+                .collect::<Result<Vec<_>, _>>()?;
+            (methods, presets.first().copied().unwrap_or_default().features())
+        }
+        (None, list) => (
+            recognition::parse_recognition_methods(list.as_deref().unwrap_or_default())?,
+            Preset::Default.features(),
+        ),
     };
     let config = RecognitionEvalConfig {
         shots: args.shots,
         draws: args.draws,
         seed: args.seed,
-        presets,
-        baseline_preset,
+        methods,
+        baseline_features,
         one_class: args.one_class.clone(),
         ..RecognitionEvalConfig::default()
     };
@@ -205,8 +216,13 @@ pub fn run(cmd: EvalCommand) -> anyhow::Result<()> {
         EvalCommand::Stereo(a) => run_stereo(a),
         EvalCommand::Recognition(a) => run_recognition(a),
         EvalCommand::Methods => {
+            println!("stereo (eval stereo --methods):");
             for m in STEREO_METHODS {
-                println!("{:<24} {}", m.name, m.summary);
+                println!("  {:<24} {}", m.name, m.summary);
+            }
+            println!("recognition (eval recognition --methods; baselines always run):");
+            for m in RECOGNITION_METHODS {
+                println!("  {:<24} {}", m.name, m.summary);
             }
             Ok(())
         }
