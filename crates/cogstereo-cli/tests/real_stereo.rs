@@ -37,7 +37,7 @@ fn paper_forward_time_features_away_from_depth_edges() {
     };
     let b = bad2(&ds, &flat, config);
     eprintln!("paper forward, time features, {} non-edge windows: bad-2 {b:.1}%", flat.len());
-    // Measured: bad-2 = MEASURED% (prototype: 45.7%). Chance over 65 disparities is ~94%.
+    // Measured: bad-2 = 44.4% on 239 windows (prototype: 45.7%). Chance over 65 disparities is ~94%.
     assert!(b < 60.0, "bad-2 {b:.1}%");
 }
 

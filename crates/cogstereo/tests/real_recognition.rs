@@ -36,7 +36,25 @@ fn paper_face_cognizer_accepts_faces_and_rejects_most_nonfaces() {
     let pn: Vec<f64> = nonfaces.iter().map(|f| cognizer_possibility(&c, f, p_min).0).collect();
     let (tpr, fpr) = (accepted(&pf, p_min), accepted(&pn, p_min));
     eprintln!("paper preset, one session of {TRAIN} faces: TPR {tpr:.3} FPR {fpr:.3}");
-    // Measured: TPR 0.456, FPR 0.130 (raw hybrid features, 32 x 32).
+    // Measured: TPR 0.478, FPR 0.050 (raw hybrid features, 32 x 32, the first 10 faces).
     assert!(tpr > fpr + 0.2, "held-out faces must be recognised well above chance");
     assert!(fpr < 0.3, "most non-faces must be rejected");
+}
+
+#[test]
+#[ignore = "needs ../shared; run by .ci/run"]
+fn default_face_cognizer_accepts_most_faces_and_few_nonfaces() {
+    let Some(lfw) = common::dataset("lfw-subset") else { return };
+    let preset = Preset::Default;
+    let faces = vectors(&lfw.join("faces"), preset);
+    let nonfaces = vectors(&lfw.join("nonfaces"), preset);
+    let mut c = Cognizer::new("face", preset.features());
+    c.learn_session(&faces[..TRAIN], &preset.cognition()).unwrap();
+    let p_min = preset.config().recognition.p_min;
+    let pf: Vec<f64> = faces[TRAIN..].iter().map(|f| cognizer_possibility(&c, f, p_min).0).collect();
+    let pn: Vec<f64> = nonfaces.iter().map(|f| cognizer_possibility(&c, f, p_min).0).collect();
+    let (tpr, fpr) = (accepted(&pf, p_min), accepted(&pn, p_min));
+    eprintln!("default preset, one session of {TRAIN} faces: TPR {tpr:.3} FPR {fpr:.3}");
+    // Measured: TPR 0.956, FPR 0.040 (the first 10 faces; 20 random draws give 0.918 / 0.029).
+    assert!(tpr >= 0.8 && fpr <= 0.08, "TPR {tpr:.3} FPR {fpr:.3}");
 }
