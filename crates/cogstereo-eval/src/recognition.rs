@@ -27,7 +27,7 @@ use crate::{EvalError, Named, Progress, Result};
 use cogstereo::cognition::{resolve_conflicts, Cognizer, Node};
 use cogstereo::features::{extract, FeatureConfig, FeatureVector, DEFAULT_SAMPLE_SIZE};
 use cogstereo::pipeline::{PipelineConfig, Preset};
-use cogstereo::recognition::{cognizer_possibility, recognize, RecognitionConfig};
+use cogstereo::recognition::{best_label, cognizer_possibility, recognize, RecognitionConfig};
 use cogstereo::sampling::resize;
 use cogstereo::{ColorImage, Rect};
 use rand::seq::SliceRandom;
@@ -362,13 +362,9 @@ impl Model {
     fn decide(&self, set: &LabelledSet, f: &FeatureVector) -> Decision {
         match self {
             Model::Cognizers { cognizers, recognition } => {
-                let floorless = RecognitionConfig {
-                    p_min: 0.0,
-                    ..*recognition
-                };
                 Decision {
                     label: Self::label_of(set, recognize(cognizers, f, recognition).label),
-                    forced: Self::label_of(set, recognize(cognizers, f, &floorless).label),
+                    forced: Self::label_of(set, best_label(cognizers, f).map(str::to_string)),
                 }
             }
             Model::Nearest(refs) | Model::Means(refs) => {

@@ -45,8 +45,23 @@ impl Default for RecognitionConfig {
 
 /// Eq. 18: possibility that `f` belongs to the entity according to node i.
 pub fn node_possibility(node: &Node, f: &FeatureVector) -> Possibility {
-    let d2 = node.centre.distance_sq(f);
-    Possibility((-d2 / (2.0 * node.sigma * node.sigma)).exp())
+    Possibility(node_log_possibility(node, f).exp())
+}
+
+/// The exponent of Eq. 18, `-|F - c|^2 / (2 sigma^2)`: it ranks nodes even where the possibility
+/// itself underflows to 0 (far vectors, narrow nodes).
+pub fn node_log_possibility(node: &Node, f: &FeatureVector) -> f64 {
+    -node.centre.distance_sq(f) / (2.0 * node.sigma * node.sigma)
+}
+
+/// The label whose best node gives `f` the highest possibility, however low (the decision "even
+/// below p_min"), ranked by [`node_log_possibility`] so that underflow cannot hide the winner.
+pub fn best_label<'a>(cognizers: &'a [Cognizer], f: &FeatureVector) -> Option<&'a str> {
+    cognizers
+        .iter()
+        .flat_map(|c| c.nodes.iter().map(move |n| (c.label.as_str(), node_log_possibility(n, f))))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(label, _)| label)
 }
 
 /// Eq. 19: P = max(p_min, max_i p_i). (The paper calls it Soft-Max; it is a floored max, note 3.)
@@ -198,6 +213,16 @@ mod tests {
         assert!((p.0 - (-0.125f64).exp()).abs() < 1e-12);
         // Far from both: the floor.
         assert_eq!(cognizer_possibility(&c, &fv(&[100.0, 0.0]), 0.5).0, 0.5);
+    }
+
+    #[test]
+    fn best_label_survives_underflow() {
+        let a = cognizer("a", &[&[&[0.0, 0.0], &[0.002, 0.0]]]);
+        let b = cognizer("b", &[&[&[10.0, 0.0], &[10.002, 0.0]]]);
+        let far = fv(&[7.0, 0.0]);
+        let cs = [a, b];
+        assert_eq!(cognizer_possibility(&cs[0], &far, 0.0).0, 0.0, "underflows");
+        assert_eq!(best_label(&cs, &far), Some("b"));
     }
 
     #[test]
