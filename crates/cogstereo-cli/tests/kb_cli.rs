@@ -11,6 +11,11 @@ fn json_lines(text: &str) -> Vec<Value> {
         .collect()
 }
 
+/// Length of the default preset's feature vectors.
+fn default_dimension() -> u64 {
+    cogstereo::pipeline::Preset::Default.features().len() as u64
+}
+
 #[test]
 fn learn_inspect_undo_export() {
     let dir = tempfile::tempdir().unwrap();
@@ -23,15 +28,19 @@ fn learn_inspect_undo_export() {
     let v: Value = serde_json::from_str(&out).unwrap();
     assert_eq!(
         (v["session"].as_i64(), v["samples"].as_u64(), v["dimension"].as_u64()),
-        (Some(1), Some(3), Some(48))
+        (Some(1), Some(3), Some(default_dimension()))
     );
     assert_eq!(v["preset"], "default");
     learn(
         &kb,
         "green buoy",
         &green,
-        &["--crop", "2,3,20,16", "--crop", "0,0,40,30", "--preset", "paper"],
+        &["--crop", "2,3,20,16", "--crop", "0,0,40,30"],
     );
+    // The paper preset's features differ from the default's: the knowledge base refuses them,
+    // naming both configurations.
+    let err = fails(&["learn", "--kb", s(&kb), "--label", "green buoy", "--preset", "paper", s(&green[0])]);
+    assert!(err.contains("layout") && err.contains("statistics"), "{err}");
     let text = learn(&kb, "green buoy", &red[..1], &["--negative", "--notes", "not red"]);
     assert!(text.contains("counter-example session 3"), "{text}");
 
@@ -46,7 +55,7 @@ fn learn_inspect_undo_export() {
         ),
         (Some(1), Some(1))
     );
-    assert_eq!(entities[0]["nodes"][0]["preset"], "paper");
+    assert_eq!(entities[0]["nodes"][0]["preset"], "default");
     let text = ok(&["entities", "--kb", s(&kb)]);
     assert!(
         text.contains("red buoy: 1 node(s)") && text.contains("(counter-example)"),
@@ -56,7 +65,7 @@ fn learn_inspect_undo_export() {
     // `kb show`: node centre, sigma, sample count and provenance.
     let show: Value = serde_json::from_str(&ok(&["kb", "show", "--kb", s(&kb), "green buoy", "--json"])).unwrap();
     let first = &show["sessions"][0];
-    assert_eq!(first["node"]["centre"].as_array().unwrap().len(), 48);
+    assert_eq!(first["node"]["centre"].as_array().unwrap().len() as u64, default_dimension());
     assert!(first["node"]["sigma"].as_f64().unwrap() > 0.0);
     assert_eq!(first["node"]["samples"], 2);
     assert_eq!(first["samples"][0]["crop"], serde_json::json!([2, 3, 20, 16]));
@@ -75,7 +84,7 @@ fn learn_inspect_undo_export() {
         (Some(2), Some(3), Some(6))
     );
     assert_eq!(stats["negative_sessions"], 1);
-    assert_eq!(stats["presets"], serde_json::json!(["default", "paper"]));
+    assert_eq!(stats["presets"], serde_json::json!(["default"]));
 
     // Export, undo a session, then import the export back: the session returns as it was.
     let exported = dir.path().join("kb.json");
