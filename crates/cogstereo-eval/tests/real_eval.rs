@@ -1,12 +1,16 @@
 //! Short evaluations on the real data (`../shared/data`): every method must run and report
-//! finite metrics, and the in-project ZNCC must agree with OpenCV's `TM_CCOEFF_NORMED`.
+//! finite metrics, the in-project ZNCC must agree with OpenCV's `TM_CCOEFF_NORMED`, and the
+//! default preset must stay a little above its measured figures (regression bounds; the
+//! measurements are in `docs/EVALUATION.md`).
 //! Run by `.ci/run` with `cargo test -- --ignored` and `COGSTEREO_REQUIRE_DATA=1`.
 
-mod common;
+use cogstereo_testdata as common;
 
 use cogstereo_eval::dataset::{GroundTruthSource, LabelledSet, StereoDataset};
-use cogstereo_eval::recognition::{evaluate_recognition, RecognitionEvalConfig, RecognitionMetrics};
-use cogstereo_eval::stereo::{evaluate_stereo, parse_methods, STEREO_METHODS};
+use cogstereo_eval::recognition::{
+    evaluate_recognition, RecognitionEvalConfig, RecognitionMetrics, DEFAULT_DRAWS, DEFAULT_RECOGNITION_METHOD,
+};
+use cogstereo_eval::stereo::{evaluate_stereo, parse_methods, DEFAULT_STEREO_METHOD, STEREO_METHODS};
 use cogstereo_eval::windows::{limit_windows, WindowProtocol};
 use cogstereo_eval::NoProgress;
 
@@ -17,6 +21,25 @@ const SHORT_WINDOWS: usize = 40;
 const OPENCV_TM_BAD2: f64 = 40.5;
 /// The issue's tolerance for the in-project ZNCC against OpenCV (points).
 const ZNCC_TOLERANCE: f64 = 5.0;
+
+/// Windows of the default matcher's regression run (an even subset, a few seconds in release).
+const DEFAULT_WINDOWS: usize = 200;
+/// Default matching on those windows: bad-2 all / non-edge at most (measured 10.5 / 0.0 on 38 windows).
+const DEFAULT_BAD2_ALL_MAX: f64 = 12.5;
+const DEFAULT_BAD2_NO_EDGE_MAX: f64 = 3.0;
+/// ... possibility AUC at least (measured 0.936) and accepted matches correct at least (measured 100.0 %).
+const DEFAULT_POSSIBILITY_AUC_MIN: f64 = 0.90;
+const DEFAULT_ACCEPTED_CORRECT_MIN: f64 = 95.0;
+/// LFW one-class faces, default preset, 20 draws (measured TPR 91.8%, FPR 2.85%, AUC 0.9929
+/// against the other label, 0.955 against background crops).
+const LFW_TPR_MIN: f64 = 90.0;
+const LFW_FPR_MAX: f64 = 3.5;
+const LFW_AUC_MIN: f64 = 0.99;
+const LFW_AUC_NEGATIVES_MIN: f64 = 0.95;
+/// Digits closed set, default preset, 3 draws (measured 83.5%; 83.6% over 20 draws).
+const DIGITS_ACCURACY_MIN: f64 = 81.5;
+/// 1-NN on pixels with 10 shots: about 90% (issue 4 measured 91.4% over 20 draws).
+const DIGITS_NN_PIXELS_MIN: f64 = 80.0;
 
 fn motorcycle() -> Option<StereoDataset> {
     let dir = common::dataset("middlebury-motorcycle")?;
@@ -55,6 +78,32 @@ fn in_project_zncc_agrees_with_opencv_on_all_windows() {
     );
 }
 
+#[test]
+#[ignore = "needs ../shared; run by .ci/run"]
+fn default_matching_stays_above_its_measured_accuracy() {
+    let Some(ds) = motorcycle() else { return };
+    let max_d = ds.max_disparity(None);
+    let all = WindowProtocol::default().windows(&ds.ground_truth, max_d);
+    let windows = limit_windows(&all, DEFAULT_WINDOWS);
+    let methods = parse_methods(DEFAULT_STEREO_METHOD).unwrap();
+    let report = evaluate_stereo(&ds, &windows, &methods, max_d, &NoProgress).unwrap();
+    let m = report.methods.get(DEFAULT_STEREO_METHOD).unwrap();
+    let (all, no_edge) = (m.all.unwrap(), m.no_edge.unwrap());
+    assert!(all.bad2 <= DEFAULT_BAD2_ALL_MAX, "default bad-2 {:.1}%", all.bad2);
+    assert!(
+        no_edge.bad2 <= DEFAULT_BAD2_NO_EDGE_MAX,
+        "default non-edge bad-2 {:.1}%",
+        no_edge.bad2
+    );
+    let auc = m.possibility_auc.unwrap();
+    assert!(auc >= DEFAULT_POSSIBILITY_AUC_MIN, "possibility AUC {auc:.3}");
+    let correct = m.accepted_correct.unwrap();
+    assert!(
+        correct >= DEFAULT_ACCEPTED_CORRECT_MIN,
+        "accepted correct {correct:.1}%"
+    );
+}
+
 fn assert_finite(report: &cogstereo_eval::recognition::RecognitionReport) {
     for (name, m) in &report.methods.0 {
         assert!(m.is_finite(), "{name}: a metric is not finite: {m:?}");
@@ -69,7 +118,7 @@ fn lfw_one_class_faces_with_background_negatives() {
     };
     let set = LabelledSet::open(lfw).unwrap();
     let cfg = RecognitionEvalConfig {
-        draws: 2,
+        draws: DEFAULT_DRAWS,
         one_class: Some("faces".into()),
         ..Default::default()
     };
@@ -81,6 +130,19 @@ fn lfw_one_class_faces_with_background_negatives() {
         };
         assert!(m.auc.is_some() && m.auc_negatives.is_some(), "{name}: {m:?}");
     }
+    let Some(RecognitionMetrics::OneClass(d)) = r.methods.get(DEFAULT_RECOGNITION_METHOD) else {
+        panic!("no default one-class metrics")
+    };
+    let (tpr, fpr) = (d.tpr.unwrap(), d.fpr.unwrap());
+    assert!(
+        tpr >= LFW_TPR_MIN && fpr <= LFW_FPR_MAX,
+        "default TPR {tpr:.1}% FPR {fpr:.2}%"
+    );
+    let (auc, neg) = (d.auc.unwrap(), d.auc_negatives.unwrap());
+    assert!(
+        auc >= LFW_AUC_MIN && neg >= LFW_AUC_NEGATIVES_MIN,
+        "default AUC {auc:.4} / {neg:.3}"
+    );
 }
 
 #[test]
@@ -100,6 +162,17 @@ fn digits_closed_set_with_baselines() {
     let RecognitionMetrics::ClosedSet(px) = r.methods.get("1nn-pixels").unwrap() else {
         panic!()
     };
-    // 1-NN on pixels with 10 shots: about 90% (issue 4 measured 91.4% over 20 draws).
-    assert!(px.accuracy.mean > 80.0, "1-NN pixels {:.1}%", px.accuracy.mean);
+    assert!(
+        px.accuracy.mean > DIGITS_NN_PIXELS_MIN,
+        "1-NN pixels {:.1}%",
+        px.accuracy.mean
+    );
+    let RecognitionMetrics::ClosedSet(d) = r.methods.get(DEFAULT_RECOGNITION_METHOD).unwrap() else {
+        panic!()
+    };
+    assert!(
+        d.accuracy.mean >= DIGITS_ACCURACY_MIN,
+        "default {:.1}%",
+        d.accuracy.mean
+    );
 }
