@@ -206,28 +206,107 @@ impl Taps {
     }
 }
 
-/// The intermediate buffers of [`resize`], kept per thread: resizing runs once per sample.
-#[derive(Default)]
-struct ResizeScratch {
-    /// `size.v` rows of `rect.w` values: the source rows combined.
-    rows: Vec<f32>,
-    /// The same transposed, `rect.w` columns of `size.v` values.
-    columns: Vec<f32>,
-    /// One output column being accumulated.
-    column: Vec<f32>,
+/// Defines `fn $name` whose body runs compiled for AVX2 when the CPU has it, else for the
+/// baseline target: the loops over a row get 8 `f32` lanes instead of 4. Both builds compute the
+/// same values (Rust never fuses a multiply and an add), so no result depends on the CPU. The
+/// pixel loops of sampling, the filters and voting use it.
+#[doc(hidden)]
+#[macro_export]
+macro_rules! avx2_dispatch {
+    ($(#[$meta:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty $body:block) => {
+        $(#[$meta])*
+        $vis fn $name($($arg: $ty),*) -> $ret {
+            #[inline(always)]
+            fn body($($arg: $ty),*) -> $ret $body
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2")]
+                unsafe fn avx2($($arg: $ty),*) -> $ret {
+                    body($($arg),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU supports AVX2, checked just above.
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            body($($arg),*)
+        }
+    };
 }
 
+/// Pixels combined side by side in [`resize`]'s row pass: two AVX2 registers.
+const RESIZE_LANES: usize = 16;
+/// Lanes of the dot products of [`resize`]'s column pass.
+const DOT_LANES: usize = 8;
+
 thread_local! {
-    static RESIZE_SCRATCH: std::cell::RefCell<ResizeScratch> = std::cell::RefCell::new(ResizeScratch::default());
+    /// The intermediate rows of [`resize`], kept per thread: resizing runs once per sample.
+    static RESIZE_ROWS: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// `sum w[k] s[k]`: [`DOT_LANES`] partial sums (added in a fixed tree), then the tail in order.
+#[inline(always)]
+fn dot(w: &[f32], s: &[f32]) -> f32 {
+    let mut acc = [0.0f32; DOT_LANES];
+    let mut wc = w.chunks_exact(DOT_LANES);
+    let mut sc = s.chunks_exact(DOT_LANES);
+    for (wc, sc) in wc.by_ref().zip(sc.by_ref()) {
+        for ((a, w), s) in acc.iter_mut().zip(wc).zip(sc) {
+            *a += w * s;
+        }
+    }
+    let tail: f32 = wc.remainder().iter().zip(sc.remainder()).map(|(w, s)| w * s).sum();
+    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])) + tail
+}
+
+crate::avx2_dispatch! {
+    /// One plane of [`resize`]: the source rows combined into `rows` (`v` rows of `rect.w`),
+    /// then each of those rows into `u` outputs of `out` (row-major).
+    fn resize_plane(src: &[f32], width: usize, rect: Rect, tx: &Taps, ty: &Taps, rows: &mut [f32], out: &mut [f32]) -> () {
+        let u = tx.first.len();
+        for (o, dst) in rows.chunks_exact_mut(rect.w).enumerate() {
+            let (first, w) = ty.get(o);
+            let row = |j: usize| (rect.y + first + j) * width + rect.x;
+            // Each output is the weighted sum of its rows in tap order, RESIZE_LANES columns at a
+            // time in registers.
+            let mut chunks = dst.chunks_exact_mut(RESIZE_LANES);
+            for (c, out) in chunks.by_ref().enumerate() {
+                let x = c * RESIZE_LANES;
+                // A fixed width keeps the accumulators in registers.
+                let mut acc = [0.0f32; RESIZE_LANES];
+                for (j, wj) in w.iter().enumerate() {
+                    let s = &src[row(j) + x..row(j) + x + RESIZE_LANES];
+                    for (a, s) in acc.iter_mut().zip(s) {
+                        *a += wj * s;
+                    }
+                }
+                out.copy_from_slice(&acc);
+            }
+            let tail = chunks.into_remainder();
+            let x = rect.w - tail.len();
+            tail.fill(0.0);
+            for (j, wj) in w.iter().enumerate() {
+                for (a, s) in tail.iter_mut().zip(&src[row(j) + x..row(j) + rect.w]) {
+                    *a += wj * s;
+                }
+            }
+        }
+        for (row, dst) in rows.chunks_exact(rect.w).zip(out.chunks_exact_mut(u)) {
+            for (i, d) in dst.iter_mut().enumerate() {
+                let (first, w) = tx.get(i);
+                *d = dot(w, &row[first..first + w.len()]);
+            }
+        }
+    }
 }
 
 /// Crops `rect` out of `img` and resizes it to `size`: area averaging along an axis that shrinks,
 /// bilinear along one that grows (section 5's size normalisation).
 ///
-/// The rows are combined first (`size.v` rows of `rect.w` values, whole source rows at a time),
-/// then the columns of the transposed result (all `size.v` rows at a time): both passes are loops
-/// the compiler vectorises. Each output is the same weighted sum as combining the columns first,
-/// added in another order (within 2e-4 grey levels on Motorcycle).
+/// The rows are combined first, whole source rows at a time (the pass that reads every source
+/// pixel, vectorised), then each combined row's columns by short dot products. Each output is the
+/// same weighted sum as combining the columns first, added in another order (within 2e-4 grey
+/// levels on Motorcycle).
 pub fn resize(img: &ColorImage, rect: Rect, size: SampleSize) -> Result<ColorImage> {
     rect.check_inside(img.width(), img.height())?;
     if size.u == 0 || size.v == 0 {
@@ -238,46 +317,13 @@ pub fn resize(img: &ColorImage, rect: Rect, size: SampleSize) -> Result<ColorIma
     }
     let tx = Taps::new(rect.w, size.u);
     let ty = Taps::new(rect.h, size.v);
-    let width = img.width();
-    let planes: [Vec<f32>; CHANNELS] = RESIZE_SCRATCH.with(|scratch| {
-        let ResizeScratch { rows, columns, column } = &mut *scratch.borrow_mut();
+    let planes: [Vec<f32>; CHANNELS] = RESIZE_ROWS.with(|rows| {
+        let rows = &mut *rows.borrow_mut();
         rows.clear();
         rows.resize(size.v * rect.w, 0.0);
-        columns.clear();
-        columns.resize(size.v * rect.w, 0.0);
-        column.clear();
-        column.resize(size.v, 0.0);
         std::array::from_fn(|c| {
-            let src = img.plane(c);
-            for (o, dst) in rows.chunks_exact_mut(rect.w).enumerate() {
-                let (first, w) = ty.get(o);
-                dst.fill(0.0);
-                for (j, wj) in w.iter().enumerate() {
-                    let start = (rect.y + first + j) * width + rect.x;
-                    for (d, s) in dst.iter_mut().zip(&src[start..start + rect.w]) {
-                        *d += wj * s;
-                    }
-                }
-            }
-            for (o, row) in rows.chunks_exact(rect.w).enumerate() {
-                for (x, v) in row.iter().enumerate() {
-                    columns[x * size.v + o] = *v;
-                }
-            }
             let mut out = vec![0.0f32; size.u * size.v];
-            for i in 0..size.u {
-                let (first, w) = tx.get(i);
-                column.fill(0.0);
-                for (j, wj) in w.iter().enumerate() {
-                    let src = &columns[(first + j) * size.v..(first + j + 1) * size.v];
-                    for (acc, s) in column.iter_mut().zip(src) {
-                        *acc += wj * s;
-                    }
-                }
-                for (o, v) in column.iter().enumerate() {
-                    out[o * size.u + i] = *v;
-                }
-            }
+            resize_plane(img.plane(c), img.width(), rect, &tx, &ty, rows, &mut out);
             out
         })
     });

@@ -16,7 +16,8 @@ use std::sync::OnceLock;
 
 /// Sums kept per matrix and cell: I, I^2, I*x, I*x^2, I*y, I*y^2.
 const SUMS: usize = 6;
-/// Values per table cell: every sum of every matrix, interleaved so that a window reads four
+/// Values per table cell: every sum of every matrix (`[sum][matrix]`, so that one sum of the six
+/// matrices is one short vector when the tables are built), interleaved so that a window reads four
 /// contiguous runs.
 const CELL: usize = SUMS * MATRICES_PER_DOMAIN;
 
@@ -107,7 +108,7 @@ impl TimeIntegrals {
         let (x0, y0) = (rect.x as f64, rect.y as f64);
         Ok(std::array::from_fn(|m| {
             let sum = |k: usize| {
-                let o = m * SUMS + k;
+                let o = k * MATRICES_PER_DOMAIN + m;
                 d[r1 + c1 + o] - d[r0 + c1 + o] - d[r1 + c0 + o] + d[r0 + c0 + o]
             };
             let (s, s2, sx, sxx, sy, syy) = (sum(0), sum(1), sum(2), sum(3), sum(4), sum(5));
@@ -134,38 +135,54 @@ impl TimeIntegrals {
     }
 }
 
-/// The summed-area tables of the band's rows `rows` (`[matrix][row][x]`, `w` wide): a
-/// `(rows + 1) x (w + 1)` grid of [`CELL`] sums each.
-fn build_tables(rows: &[f32], w: usize, band: Range<usize>) -> Vec<f64> {
-    let stride = (w + 1) * CELL;
-    let plane = band.len() * w;
-    let mut data = vec![0.0f64; (band.len() + 1) * stride];
-    let mut row_acc = vec![0.0f64; CELL];
-    for (by, y) in band.enumerate() {
-        row_acc.iter_mut().for_each(|v| *v = 0.0);
-        let yf = y as f64;
-        let (prev, cur) = data.split_at_mut((by + 1) * stride);
-        let prev = &prev[by * stride..];
-        let cur = &mut cur[..stride];
-        for x in 0..w {
-            let xf = x as f64;
-            for m in 0..MATRICES_PER_DOMAIN {
-                let i = f64::from(rows[m * plane + by * w + x]);
-                let acc = &mut row_acc[m * SUMS..(m + 1) * SUMS];
-                acc[0] += i;
-                acc[1] += i * i;
-                acc[2] += i * xf;
-                acc[3] += i * xf * xf;
-                acc[4] += i * yf;
-                acc[5] += i * yf * yf;
+crate::avx2_dispatch! {
+    /// The summed-area tables of the band's rows `rows` (`[matrix][row][x]`, `w` wide): a
+    /// `(rows + 1) x (w + 1)` grid of [`CELL`] sums each. Each table row is built in a reused
+    /// buffer and appended: nothing is zeroed but the first row and column.
+    fn build_tables(rows: &[f32], w: usize, band: Range<usize>) -> Vec<f64> {
+        let stride = (w + 1) * CELL;
+        let plane = band.len() * w;
+        let mut data = Vec::with_capacity((band.len() + 1) * stride);
+        data.resize(stride, 0.0);
+        let mut cur = vec![0.0f64; stride];
+        // The six matrices' values of one row, pixel by pixel; one pixel's 36 terms; the row's
+        // running sums. Slices, not arrays: the loops over 36 values then vectorise.
+        let mut values = vec![0.0f64; w * MATRICES_PER_DOMAIN];
+        let mut terms = vec![0.0f64; CELL];
+        let mut acc = vec![0.0f64; CELL];
+        for (by, y) in band.enumerate() {
+            for (m, mat_row) in rows.chunks_exact(plane).map(|p| &p[by * w..(by + 1) * w]).enumerate() {
+                for (x, v) in mat_row.iter().enumerate() {
+                    values[x * MATRICES_PER_DOMAIN + m] = f64::from(*v);
+                }
             }
-            let base = (x + 1) * CELL;
-            for k in 0..CELL {
-                cur[base + k] = prev[base + k] + row_acc[k];
+            acc.fill(0.0);
+            let yf = y as f64;
+            let prev = &data[by * stride..(by + 1) * stride];
+            for (x, i) in values.chunks_exact(MATRICES_PER_DOMAIN).enumerate() {
+                let xf = x as f64;
+                let t = &mut terms[..];
+                let m6 = MATRICES_PER_DOMAIN;
+                for m in 0..m6 {
+                    t[m] = i[m];
+                    t[m6 + m] = i[m] * i[m];
+                    t[2 * m6 + m] = i[m] * xf;
+                    t[3 * m6 + m] = i[m] * xf * xf;
+                    t[4 * m6 + m] = i[m] * yf;
+                    t[5 * m6 + m] = i[m] * yf * yf;
+                }
+                for (a, t) in acc.iter_mut().zip(t.iter()) {
+                    *a += t;
+                }
+                let base = (x + 1) * CELL;
+                for ((c, p), a) in cur[base..base + CELL].iter_mut().zip(&prev[base..base + CELL]).zip(&acc) {
+                    *c = p + a;
+                }
             }
+            data.extend_from_slice(&cur);
         }
+        data
     }
-    data
 }
 
 /// The direct computation the fast path must equal: Eq. 7-10 over `rect` of the whole-image
