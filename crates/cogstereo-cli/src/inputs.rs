@@ -16,7 +16,8 @@ pub fn image(path: &Path) -> Result<ColorImage> {
 /// Reads a stereo pair and checks that both images have one size.
 pub fn pair(left: &Path, right: &Path) -> Result<(ColorImage, ColorImage)> {
     let (l, r) = (image(left)?, image(right)?);
-    l.check_same_size(&r).with_context(|| format!("stereo pair {} / {}", left.display(), right.display()))?;
+    l.check_same_size(&r)
+        .with_context(|| format!("stereo pair {} / {}", left.display(), right.display()))?;
     Ok((l, r))
 }
 
@@ -46,7 +47,9 @@ pub fn calibration(args: &CalibArgs) -> Result<Option<StereoRig>> {
     if args.calib.is_empty() {
         return Ok(None);
     }
-    let options = CalibrationOptions { kitti: args.kitti_cameras.unwrap_or_default() };
+    let options = CalibrationOptions {
+        kitti: args.kitti_cameras.unwrap_or_default(),
+    };
     Ok(Some(read_calibration_with(&args.calib, &options)?))
 }
 
@@ -83,7 +86,10 @@ pub fn cognizers(kb: &Path) -> Result<Vec<Cognizer>> {
         negatives.extend(neg);
     }
     if positives.is_empty() {
-        anyhow::bail!("knowledge base {} holds no entity: learn one first (cogstereo learn)", kb.display());
+        anyhow::bail!(
+            "knowledge base {} holds no entity: learn one first (cogstereo learn)",
+            kb.display()
+        );
     }
     resolve_conflicts(&mut positives, &negatives, &cognition);
     Ok(positives)

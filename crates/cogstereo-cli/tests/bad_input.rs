@@ -4,7 +4,10 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn cogstereo(args: &[&str]) -> (bool, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_cogstereo")).args(args).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_cogstereo"))
+        .args(args)
+        .output()
+        .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
     assert!(!stderr.contains("panicked"), "panic: {stderr}");
     (out.status.success(), stderr)
@@ -12,7 +15,9 @@ fn cogstereo(args: &[&str]) -> (bool, String) {
 
 /// A small textured PNG.
 fn png(dir: &Path, name: &str, w: u32, h: u32) -> PathBuf {
-    let img = image::RgbImage::from_fn(w, h, |x, y| image::Rgb([(x * 7 % 256) as u8, (y * 13 % 256) as u8, ((x + y) * 5 % 256) as u8]));
+    let img = image::RgbImage::from_fn(w, h, |x, y| {
+        image::Rgb([(x * 7 % 256) as u8, (y * 13 % 256) as u8, ((x + y) * 5 % 256) as u8])
+    });
     let p = dir.join(name);
     img.save(&p).unwrap();
     p
@@ -42,9 +47,23 @@ fn size_mismatch_and_window_outside() {
     let l = png(dir.path(), "l.png", 64, 48);
     let r = png(dir.path(), "r.png", 60, 48);
     let (l, r) = (l.to_str().unwrap(), r.to_str().unwrap());
-    fails_naming(&["match", "--left", l, "--right", r, "--rect", "0,0,8,8"], "differ in size");
+    fails_naming(
+        &["match", "--left", l, "--right", r, "--rect", "0,0,8,8"],
+        "differ in size",
+    );
     let r2 = png(dir.path(), "r2.png", 64, 48);
-    fails_naming(&["match", "--left", l, "--right", r2.to_str().unwrap(), "--rect", "60,40,10,10"], "outside");
+    fails_naming(
+        &[
+            "match",
+            "--left",
+            l,
+            "--right",
+            r2.to_str().unwrap(),
+            "--rect",
+            "60,40,10,10",
+        ],
+        "outside",
+    );
 }
 
 #[test]
@@ -64,5 +83,18 @@ fn empty_session_unknown_label_and_bad_calibration() {
     std::fs::write(&calib, "cam0=[1 2 3]\nbaseline=abc\n").unwrap();
     let l = png(dir.path(), "l.png", 64, 48);
     let l = l.to_str().unwrap();
-    fails_naming(&["match", "--left", l, "--right", l, "--calib", calib.to_str().unwrap(), "--rect", "0,0,8,8"], "calib.txt");
+    fails_naming(
+        &[
+            "match",
+            "--left",
+            l,
+            "--right",
+            l,
+            "--calib",
+            calib.to_str().unwrap(),
+            "--rect",
+            "0,0,8,8",
+        ],
+        "calib.txt",
+    );
 }

@@ -39,7 +39,16 @@ fn learn_inspect_undo_export() {
     );
     // The paper preset's features differ from the default's: the knowledge base refuses them,
     // naming both configurations.
-    let err = fails(&["learn", "--kb", s(&kb), "--label", "green buoy", "--preset", "paper", s(&green[0])]);
+    let err = fails(&[
+        "learn",
+        "--kb",
+        s(&kb),
+        "--label",
+        "green buoy",
+        "--preset",
+        "paper",
+        s(&green[0]),
+    ]);
     assert!(err.contains("layout") && err.contains("statistics"), "{err}");
     let text = learn(&kb, "green buoy", &red[..1], &["--negative", "--notes", "not red"]);
     assert!(text.contains("counter-example session 3"), "{text}");
@@ -65,7 +74,10 @@ fn learn_inspect_undo_export() {
     // `kb show`: node centre, sigma, sample count and provenance.
     let show: Value = serde_json::from_str(&ok(&["kb", "show", "--kb", s(&kb), "green buoy", "--json"])).unwrap();
     let first = &show["sessions"][0];
-    assert_eq!(first["node"]["centre"].as_array().unwrap().len() as u64, default_dimension());
+    assert_eq!(
+        first["node"]["centre"].as_array().unwrap().len() as u64,
+        default_dimension()
+    );
     assert!(first["node"]["sigma"].as_f64().unwrap() > 0.0);
     assert_eq!(first["node"]["samples"], 2);
     assert_eq!(first["samples"][0]["crop"], serde_json::json!([2, 3, 20, 16]));

@@ -3,7 +3,7 @@
 //! corners lie on the same row. (That our R1, R2, P1, P2 match OpenCV's is checked on the copied
 //! fixture files in `calibration.rs`, without ../shared.)
 
-mod common;
+use cogstereo_testdata as common;
 
 use cogstereo::geometry::{read_opencv, stereo_rectify, Point2, Rectification, RectifyConfig, Side, UndistortConfig};
 use serde::Deserialize;

@@ -1,7 +1,7 @@
 //! Feature values against an independent numpy/OpenCV implementation of Eq. 2-14
 //! (`../shared/reference/features.json`).
 
-mod common;
+use cogstereo_testdata as common;
 
 use cogstereo::features::{extract_native, integral::TimeIntegrals, Domain};
 use cogstereo::{ColorImage, Rect};

@@ -33,12 +33,23 @@ struct Line<'a> {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let size = if args.native { None } else { Some(args.size.map_or(DEFAULT_SAMPLE_SIZE, SampleSize::square)) };
-    let config = FeatureConfig { domain: args.domain, size, ..FeatureConfig::default() };
+    let size = if args.native {
+        None
+    } else {
+        Some(args.size.map_or(DEFAULT_SAMPLE_SIZE, SampleSize::square))
+    };
+    let config = FeatureConfig {
+        domain: args.domain,
+        size,
+        ..FeatureConfig::default()
+    };
     for path in &args.images {
         let img = inputs::image(path)?;
         let f = extract(&img, &config)?;
-        let s = size.unwrap_or(SampleSize { u: img.width(), v: img.height() });
+        let s = size.unwrap_or(SampleSize {
+            u: img.width(),
+            v: img.height(),
+        });
         output::json_line(&Line {
             image: &path.display().to_string(),
             domain: args.domain,

@@ -22,9 +22,6 @@ pub const PAUSE_ENV: &str = "COGSTEREO_TEST_LEARN_PAUSE_MS";
 /// What the test hook prints when the transaction has begun.
 pub const PAUSE_MARKER: &str = "cogstereo-test: inside the learn transaction";
 
-/// File name extensions `--dir` takes, lower case.
-const IMAGE_EXTENSIONS: [&str; 3] = ["png", "jpg", "jpeg"];
-
 #[derive(clap::Args)]
 pub struct Args {
     /// The knowledge base (SQLite file); created if missing.
@@ -148,16 +145,7 @@ pub fn run(args: Args) -> Result<()> {
 fn image_list(images: &[PathBuf], dir: Option<&Path>) -> Result<Vec<PathBuf>> {
     let mut all = images.to_vec();
     if let Some(dir) = dir {
-        let mut found: Vec<PathBuf> = std::fs::read_dir(dir)
-            .with_context(|| format!("cannot read folder {}", dir.display()))?
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| {
-                p.is_file()
-                    && p.extension()
-                        .and_then(|x| x.to_str())
-                        .is_some_and(|x| IMAGE_EXTENSIONS.contains(&x.to_ascii_lowercase().as_str()))
-            })
-            .collect();
+        let mut found = cogstereo_eval::dataset::image_files(dir)?;
         if found.is_empty() {
             anyhow::bail!("folder {} holds no PNG or JPEG image", dir.display());
         }

@@ -67,7 +67,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .iter()
         .map(|l| Located {
             detection: DetectionOut::from(&l.detection),
-            matched: MatchLine { matched: l.matched.clone(), point: l.point },
+            matched: MatchLine {
+                matched: l.matched.clone(),
+                point: l.point,
+            },
         })
         .collect();
     if args.json {
@@ -83,7 +86,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     if let Some(path) = &args.overlay {
-        let max_d = config.matching.max_disparity.or(rig.as_ref().and_then(|r| r.ndisp)).unwrap_or(DEFAULT_MAX_DISPARITY);
+        let max_d = config
+            .matching
+            .max_disparity
+            .or(rig.as_ref().and_then(|r| r.ndisp))
+            .unwrap_or(DEFAULT_MAX_DISPARITY);
         overlay::draw_overlay(&left, &right, &found, max_d)
             .save(path)
             .with_context(|| format!("cannot write overlay {}", path.display()))?;

@@ -48,7 +48,9 @@ impl MatchLine {
     /// Human-readable form.
     pub fn text(&self) -> String {
         let m = &self.matched;
-        let point = self.point.map_or("no 3D point".into(), |p| format!("X={:.1} Y={:.1} Z={:.1}", p.x, p.y, p.z));
+        let point = self.point.map_or("no 3D point".into(), |p| {
+            format!("X={:.1} Y={:.1} Z={:.1}", p.x, p.y, p.z)
+        });
         format!(
             "{} -> {} disparity {:.2} possibility {:.3} {} ({}), {point}",
             m.rect,
@@ -83,15 +85,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     if let Some(r) = rig.as_ref().filter(|r| !r.is_rectified()) {
         // A raw pair: each window is scanned along its epipolar line l' = F x.
-        let epipolar = EpipolarMatchConfig { keep_scan: args.json, ..EpipolarMatchConfig::default() };
+        let epipolar = EpipolarMatchConfig {
+            keep_scan: args.json,
+            ..EpipolarMatchConfig::default()
+        };
         let matcher = EpipolarMatcher::new(&left, &right, r, config.matching, epipolar)?;
         for rect in rects {
-            let m = matcher.match_window(rect, None).with_context(|| format!("left window {rect}"))?;
+            let m = matcher
+                .match_window(rect, None)
+                .with_context(|| format!("left window {rect}"))?;
             if args.json {
                 output::json_line(&m)?;
             } else {
                 let point = m.point.map_or("no 3D point".into(), |t| {
-                    format!("X={:.3} Y={:.3} Z={:.3} (+-{:.3})", t.point.x, t.point.y, t.point.z, t.depth_sigma)
+                    format!(
+                        "X={:.3} Y={:.3} Z={:.3} (+-{:.3})",
+                        t.point.x, t.point.y, t.point.z, t.depth_sigma
+                    )
                 });
                 println!(
                     "{rect} -> right ({:.1}, {:.1}) on the epipolar line, possibility {:.3} {}, {point}",
@@ -106,7 +116,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let matcher = StereoMatcher::new(&left, &right, rig.as_ref(), config.matching)?;
     for rect in rects {
-        let matched = matcher.match_window(rect, None).with_context(|| format!("left window {rect}"))?;
+        let matched = matcher
+            .match_window(rect, None)
+            .with_context(|| format!("left window {rect}"))?;
         let point = rig.as_ref().and_then(|r| StereoMatcher::point(r, &matched).ok());
         let line = MatchLine { matched, point };
         if args.json {

@@ -95,15 +95,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let f = extract(&img, &fc)?;
             let r = recognize(&cognizers, &f, &config.recognition);
             if args.json {
-                output::json_line(&WholeLine { image: &name, label: r.label, possibility: r.possibility, scores: r.scores })?;
+                output::json_line(&WholeLine {
+                    image: &name,
+                    label: r.label,
+                    possibility: r.possibility,
+                    scores: r.scores,
+                })?;
             } else {
-                println!("{name}: {} (P={:.3})", r.label.as_deref().unwrap_or("unknown"), r.possibility.0);
+                println!(
+                    "{name}: {} (P={:.3})",
+                    r.label.as_deref().unwrap_or("unknown"),
+                    r.possibility.0
+                );
             }
         } else {
-            let dets: Vec<DetectionOut> =
-                detect(&img, &cognizers, &config.sampling, &config.recognition)?.iter().map(DetectionOut::from).collect();
+            let dets: Vec<DetectionOut> = detect(&img, &cognizers, &config.sampling, &config.recognition)?
+                .iter()
+                .map(DetectionOut::from)
+                .collect();
             if args.json {
-                output::json_line(&SceneLine { image: &name, detections: dets })?;
+                output::json_line(&SceneLine {
+                    image: &name,
+                    detections: dets,
+                })?;
             } else {
                 println!("{name}: {} detection(s)", dets.len());
                 for d in &dets {

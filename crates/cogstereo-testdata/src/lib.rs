@@ -1,7 +1,9 @@
-//! Where the real data lives. Tests on real data are `#[ignore]`d so that `cargo test` passes on a
-//! fresh clone; `.ci/run` runs them with `--ignored` and `COGSTEREO_REQUIRE_DATA=1`, which turns a
-//! missing dataset into a failure instead of a skip.
-#![allow(dead_code)]
+//! Where the real data lives, for the tests of every crate of the workspace.
+//!
+//! Tests on real data are `#[ignore]`d so that `cargo test` passes on a fresh clone; `.ci/run` runs
+//! them with `--ignored` and `COGSTEREO_REQUIRE_DATA=1`, which turns a missing dataset into a
+//! failure instead of a skip. The data is `$COGSTEREO_DATA`, else `../shared/data` beside the
+//! checkout (see the README, "Data").
 
 use std::path::PathBuf;
 
