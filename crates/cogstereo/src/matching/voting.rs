@@ -180,6 +180,8 @@ struct Scratch {
     right_arg: Vec<u32>,
     row_votes: Vec<Option<f64>>,
     fill: Vec<Option<f64>>,
+    /// The ring slot of each row of the current sub-samples, top to bottom.
+    slots: Vec<usize>,
 }
 
 thread_local! {
@@ -192,16 +194,57 @@ fn reset<T: Clone>(v: &mut Vec<T>, len: usize, value: T) {
     v.resize(len, value);
 }
 
+/// Sub-sample sides up to this sum their rows in registers ([`sum_rows`]); larger ones (a support
+/// radius above 7) add row after row in memory.
+const MAX_SIDE: usize = 15;
+
+/// `out[j] = row(0)[j] + row(1)[j] + .. + row(k - 1)[j]`, added in that order: [`LANES`] pixels
+/// at a time in registers, one store per output instead of one per term.
+#[inline(always)]
+fn sum_rows<'a>(k: usize, row: impl Fn(usize) -> &'a [f32], out: &mut [f32]) {
+    let n = out.len();
+    if k > MAX_SIDE {
+        out.copy_from_slice(&row(0)[..n]);
+        for t in 1..k {
+            for (o, v) in out.iter_mut().zip(&row(t)[..n]) {
+                *o += v;
+            }
+        }
+        return;
+    }
+    let mut rows: [&[f32]; MAX_SIDE] = [&[]; MAX_SIDE];
+    for (t, r) in rows.iter_mut().take(k).enumerate() {
+        *r = &row(t)[..n];
+    }
+    let rows = &rows[..k];
+    let mut chunks = out.chunks_exact_mut(LANES);
+    for (c, o) in chunks.by_ref().enumerate() {
+        let j = c * LANES;
+        let mut acc = [0.0f32; LANES];
+        acc.copy_from_slice(&rows[0][j..j + LANES]);
+        for r in &rows[1..] {
+            for (a, v) in acc.iter_mut().zip(&r[j..j + LANES]) {
+                *a += v;
+            }
+        }
+        o.copy_from_slice(&acc);
+    }
+    let tail = chunks.into_remainder();
+    let j0 = n - tail.len();
+    for (i, o) in tail.iter_mut().enumerate() {
+        let mut acc = rows[0][j0 + i];
+        for r in &rows[1..] {
+            acc += r[j0 + i];
+        }
+        *o = acc;
+    }
+}
+
 /// `out[j] = src[j] + src[j + 1] + .. + src[j + k - 1]`, added in that order.
 #[inline(always)]
 fn box_along_row(src: &[f32], k: usize, out: &mut [f32]) {
     let n = out.len();
-    out.copy_from_slice(&src[..n]);
-    for t in 1..k {
-        for (o, s) in out.iter_mut().zip(&src[t..t + n]) {
-            *o += s;
-        }
-    }
+    sum_rows(k, |t| &src[t..t + n], out);
 }
 
 /// Lanes of the arg-max over disparities: pixels handled side by side in registers (AVX2's 8).
@@ -388,18 +431,7 @@ pub fn vote(
         win,
         cfg,
     };
-    SCRATCH.with(|scratch| {
-        let s = &mut scratch.borrow_mut();
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2, checked just above. The AVX2 build computes the
-                // same values as the generic one: Rust never fuses a multiply and an add.
-                return unsafe { vote_avx2(s, &sp, &input) };
-            }
-        }
-        vote_in(s, &sp, &input)
-    })
+    SCRATCH.with(|scratch| vote_rows(&mut scratch.borrow_mut(), &sp, &input))
 }
 
 /// The arguments of [`vote`] that the row loop reads.
@@ -411,11 +443,11 @@ struct VoteInput<'a> {
     cfg: &'a VotingConfig,
 }
 
-/// [`vote`] compiled for AVX2: 8 lanes instead of 4 in the loops over a row.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn vote_avx2(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<VoteResult> {
-    vote_in(s, sp, input)
+crate::avx2_dispatch! {
+    /// The row loop of [`vote`], compiled for AVX2 where the CPU has it.
+    fn vote_rows(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<VoteResult> {
+        vote_in(s, sp, input)
+    }
 }
 
 #[inline(always)]
@@ -489,17 +521,18 @@ fn vote_in(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<VoteResult> 
             &mut s.right_sum,
             &mut s.right_inv,
         );
+        // The ring slot of each of the 2r + 1 rows around y, top to bottom.
+        s.slots.clear();
+        s.slots.extend((0..k).map(|t| (top + t) % k));
         for d in 0..nd {
             let first = sp.first_scored(d);
             let ring = &s.products[d * k * cols..(d + 1) * k * cols];
-            let at = |t: usize| &ring[((top + t) % k) * cols + first..((top + t) % k + 1) * cols];
-            let boxed = &mut s.boxed[first..];
-            boxed.copy_from_slice(at(0));
-            for t in 1..k {
-                for (o, v) in boxed.iter_mut().zip(at(t)) {
-                    *o += v;
-                }
-            }
+            let slots = &s.slots;
+            sum_rows(
+                k,
+                |t| &ring[slots[t] * cols + first..(slots[t] + 1) * cols],
+                &mut s.boxed[first..],
+            );
             let o = d * sp.stride + sp.pad;
             let out = &mut s.scores[o..o + cols];
             row_scores(
