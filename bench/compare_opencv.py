@@ -26,7 +26,13 @@ telling correct (error <= 2 px) from wrong matches (midranks for ties), ms per w
 ``--ours`` also runs ``cogstereo eval stereo --windows ... --json`` in the same run and prints
 one table with our methods and OpenCV's side by side (``--json`` prints it as JSON instead);
 ``--ours-json FILE`` reads a saved run of it instead of running it again.
-``--timing`` is the hook for a timing mode (issue 7); it is not implemented yet.
+``--timing`` (issue 7) times instead of scoring, with no windows file: in one run it times
+OpenCV's SGBM dense map of the pair and ``matchTemplate`` (``TM_CCOEFF_NORMED``) of one 64 x 64
+window over its band of 64 disparities (the window ``cogstereo bench`` matches: the image centre,
+moved right until all 64 disparities fit), then runs ``cogstereo bench --json`` on the same
+folder, and prints each of our stages beside the OpenCV figure it compares with and their ratio
+(``--runs``, ``--threads``; ``--json`` prints it all as JSON). OpenCV runs on one thread
+(``cv2.setNumThreads``) unless ``--threads`` says otherwise, like ours.
 """
 
 import argparse
@@ -225,10 +231,93 @@ def table(result):
     return "\n".join(rows) + "\n"
 
 
+TIMING_RUNS = 11
+TIMING_WINDOW = 64
+# Our stages and the OpenCV figure each one is set beside.
+TIMING_PAIRS = (
+    ("locate", "sgbm-dense"),
+    ("prepare", "sgbm-dense"),
+    ("match-voting", "match-template-64"),
+    ("match-zncc", "match-template-64"),
+    ("match-forward", "match-template-64"),
+    ("match-inverse", "match-template-64"),
+    ("floor", "sgbm-dense"),
+)
+
+
+def median_ms(fn, runs):
+    """Median, min and max wall time of `fn` in ms, after one warm-up call."""
+    fn()
+    times = []
+    for _ in range(runs):
+        start = time.perf_counter()
+        fn()
+        times.append(1e3 * (time.perf_counter() - start))
+    times.sort()
+    return {"median_ms": times[len(times) // 2], "min_ms": times[0], "max_ms": times[-1], "runs": runs}
+
+
+def timing_window(width, height, max_d):
+    """The window `cogstereo bench` matches (benches/common/workload.rs, Workload::match_window)."""
+    side = min(TIMING_WINDOW, width, height)
+    x = max((width - side) // 2, min(max_d, width - side))
+    return x, (height - side) // 2, side
+
+
+def run_timing(args):
+    max_d = args.max_disparity or calib_ndisp(args.dataset) or DEFAULT_MAX_DISPARITY
+    left = cv2.imread(os.path.join(args.dataset, "im0.png"), cv2.IMREAD_COLOR)
+    right = cv2.imread(os.path.join(args.dataset, "im1.png"), cv2.IMREAD_COLOR)
+    if left is None or right is None:
+        sys.exit(f"compare_opencv.py: cannot read im0.png / im1.png in {args.dataset}")
+    cv2.setNumThreads(args.threads)
+    left_grey = cv2.cvtColor(left, cv2.COLOR_BGR2GRAY)
+    right_grey = cv2.cvtColor(right, cv2.COLOR_BGR2GRAY)
+    num = int(math.ceil(max(max_d, 1) / 16.0) * 16)
+    sgbm = cv2.StereoSGBM_create(numDisparities=num, **SGBM_PARAMS)
+    x, y, side = timing_window(left.shape[1], left.shape[0], max_d)
+    tpl = left_grey[y : y + side, x : x + side]
+    band = right_grey[y : y + side, max(0, x - max_d) : x + side]
+    opencv = {
+        "sgbm-dense": median_ms(lambda: sgbm.compute(left, right), args.runs),
+        "match-template-64": median_ms(lambda: cv2.matchTemplate(band, tpl, cv2.TM_CCOEFF_NORMED), args.runs),
+    }
+    cmd = [args.cogstereo, "bench", "--json", "--dataset", args.dataset]
+    cmd += ["--runs", str(args.runs), "--threads", str(args.threads)]
+    print("running: " + " ".join(cmd), file=sys.stderr)
+    ours = json.loads(subprocess.run(cmd, check=True, stdout=subprocess.PIPE, text=True).stdout)
+    rows = []
+    for stage, reference in TIMING_PAIRS:
+        if stage in ours["stages"]:
+            a, b = ours["stages"][stage]["median_ms"], opencv[reference]["median_ms"]
+            rows.append({"ours": stage, "ours_ms": a, "opencv": reference, "opencv_ms": b, "ratio": a / b})
+    result = {
+        "dataset": os.path.basename(os.path.normpath(args.dataset)),
+        "threads": args.threads,
+        "window": [x, y, side, side],
+        "max_disparity": max_d,
+        "opencv_version": cv2.__version__,
+        "opencv": opencv,
+        "ours": ours,
+        "ratios": rows,
+    }
+    if args.json:
+        print(json.dumps(result))
+        return
+    print(
+        f"{result['dataset']}: {args.threads} thread(s), median of {args.runs} runs, disparities 0..={max_d}, "
+        f"window {result['window']}, OpenCV {cv2.__version__}\n"
+    )
+    print("| ours | ms | OpenCV | ms | ours / OpenCV |")
+    print("|---|---:|---|---:|---:|")
+    for r in rows:
+        print(f"| {r['ours']} | {r['ours_ms']:.3f} | {r['opencv']} | {r['opencv_ms']:.3f} | {r['ratio']:.2f} |")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--dataset", required=True, help="Middlebury 2014 folder (im0.png, im1.png, disp0.pfm)")
-    ap.add_argument("--windows", required=True, help="windows JSON from `cogstereo eval stereo --export-windows`")
+    ap.add_argument("--windows", help="windows JSON from `cogstereo eval stereo --export-windows` (not with --timing)")
     ap.add_argument("--max-disparity", type=int, help="default: calib.txt's ndisp, else 64")
     ap.add_argument("--gt-png", help="ground truth PNG instead of disp0.pfm (disparity = value / --gt-scale)")
     ap.add_argument("--gt-scale", type=float, default=1.0)
@@ -238,11 +327,14 @@ def main():
     ap.add_argument("--methods", default="all", help="our methods for --ours (comma-separated)")
     ap.add_argument("--json", action="store_true", help="print JSON instead of a markdown table")
     ap.add_argument("--report", help="also write the markdown table to this file")
-    ap.add_argument("--timing", action="store_true", help="timing mode (issue 7; not implemented yet)")
+    ap.add_argument("--timing", action="store_true", help="time OpenCV and `cogstereo bench` instead (issue 7)")
+    ap.add_argument("--runs", type=int, default=TIMING_RUNS, help="--timing: timed runs per measurement")
+    ap.add_argument("--threads", type=int, default=1, help="--timing: threads for OpenCV and ours")
     args = ap.parse_args()
     if args.timing:
-        # Hook for issue 7: time ours and OpenCV's per window and per image size.
-        sys.exit("compare_opencv.py: --timing is not implemented yet (issue 7)")
+        return run_timing(args)
+    if not args.windows:
+        ap.error("--windows is required (except with --timing)")
 
     max_d = args.max_disparity or calib_ndisp(args.dataset) or DEFAULT_MAX_DISPARITY
     windows = json.load(open(args.windows))

@@ -6,6 +6,7 @@
 //! [`MIN_RUN_MS`] are repeated within a run and reported per operation. The workload (the pair,
 //! the learnt entities, the 64 x 64 window) is the criterion benchmarks' own: `benches/common`.
 
+mod scaling;
 #[path = "../../../cogstereo/benches/common/workload.rs"]
 #[allow(dead_code)]
 mod workload;
@@ -58,6 +59,10 @@ pub struct Args {
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
+    /// Instead of the table, measure how the cost grows (max_k 1-40, image size 0.25x-2x, 1-1000
+    /// entities, 1-2 threads) and write PNG plots and `scaling.md` into this folder.
+    #[arg(long, value_name = "DIR")]
+    scaling: Option<PathBuf>,
 }
 
 /// The timings of one stage, per operation.
@@ -161,6 +166,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         eprintln!("note: {why}");
     }
     let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build()?;
+    if let Some(out) = &args.scaling {
+        // The threads series builds its own pools; the others run in this one.
+        return pool.install(|| scaling::run(&work, args.runs, args.threads, out, &progress(0, args.json)));
+    }
     pool.install(|| bench(&args, &work))
 }
 

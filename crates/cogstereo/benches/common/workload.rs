@@ -14,7 +14,7 @@ use cogstereo::cognition::{CognitionConfig, Cognizer, Node};
 use cogstereo::features::{extract_sample, spatial, FeatureConfig, FeatureVector};
 use cogstereo::geometry::{read_middlebury, StereoRig};
 use cogstereo::image::CHANNELS;
-use cogstereo::sampling::{top_down, Sample, SamplingConfig};
+use cogstereo::sampling::{resize, top_down, Sample, SampleSize, SamplingConfig};
 use cogstereo::synthetic::{generate, SceneConfig};
 use cogstereo::{ColorImage, Rect, Result};
 use std::path::{Path, PathBuf};
@@ -51,6 +51,37 @@ impl Workload {
     /// Pixels of one image.
     pub fn pixels(&self) -> usize {
         self.left.width() * self.left.height()
+    }
+
+    /// The pair resized by `scale` (area averaging when shrinking, bilinear when growing, as every
+    /// sample is), with the rig's focal length, principal points and ndisp scaled alike.
+    pub fn scaled(&self, scale: f64) -> Result<Workload> {
+        let size = |n: usize| ((n as f64 * scale).round() as usize).max(1);
+        let (w, h) = (size(self.left.width()), size(self.left.height()));
+        let to = SampleSize { u: w, v: h };
+        let (left, right) = (
+            resize(&self.left, self.left.rect(), to)?,
+            resize(&self.right, self.right.rect(), to)?,
+        );
+        let rig = match &self.rig {
+            Some(r) => Some(StereoRig::rectified(
+                r.left.fx() * scale,
+                r.left.cx() * scale,
+                r.right.cx() * scale,
+                r.left.cy() * scale,
+                r.baseline(),
+                w,
+                h,
+                r.ndisp.map(size),
+            )?),
+            None => None,
+        };
+        Ok(Workload {
+            name: format!("{} x{scale}", self.name),
+            left,
+            right,
+            rig,
+        })
     }
 
     /// The matching benchmarks' window: 64 x 64 at the image centre, moved right so that every one

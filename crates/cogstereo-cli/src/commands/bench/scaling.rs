@@ -1,0 +1,370 @@
+//! `cogstereo bench --scaling DIR`: how the cost grows (issue 7), measured and plotted with
+//! plotters: time against max_k, image size, the number of entities and the number of threads.
+//! Each series is a markdown table (printed, and written to `DIR/scaling.md`) and a PNG.
+
+use super::workload::{self, Workload};
+use super::{pipeline_config, time_op};
+use anyhow::Context;
+use cogstereo::features::{extract_sample, FeatureConfig};
+use cogstereo::matching::StereoMatcher;
+use cogstereo::pipeline::locate;
+use cogstereo::recognition::{detect, recognize, RecognitionConfig};
+use cogstereo::sampling::{top_down, SamplingConfig};
+use cogstereo::Rect;
+use indicatif::ProgressBar;
+use plotters::prelude::*;
+use std::fmt::Write as _;
+use std::hint::black_box;
+use std::path::Path;
+
+/// The max_k series, 1 to 40.
+const MAX_K: [usize; 14] = [1, 2, 4, 6, 8, 10, 13, 16, 20, 24, 28, 32, 36, 40];
+/// Image sizes against Motorcycle's, 0.25x to 2x.
+const SCALES: [f64; 8] = [0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0];
+/// Learnt entities, 1 to 1,000.
+const ENTITIES: [usize; 10] = [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000];
+/// Rayon threads.
+const THREADS: [usize; 2] = [1, 2];
+/// The PNGs' size in pixels.
+const PLOT_SIZE: (u32, u32) = (800, 500);
+/// Colours of the series of one plot, in order.
+const COLOURS: [RGBColor; 4] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+];
+
+/// One measured series: a name and its (x, median ms) points.
+struct Series {
+    name: &'static str,
+    points: Vec<(f64, f64)>,
+}
+
+/// A plot and its table: what x is, the series, and whether x is on a log scale.
+struct Figure {
+    file: &'static str,
+    title: &'static str,
+    x_label: &'static str,
+    log_x: bool,
+    series: Vec<Series>,
+}
+
+/// The median of `runs` timed calls of `op`, in ms.
+fn median(op: &dyn Fn() -> cogstereo::Result<()>, runs: usize) -> anyhow::Result<f64> {
+    let (mut ms, _) = time_op(op, runs, &ProgressBar::hidden())?;
+    Ok(workload::summary(&mut ms).0)
+}
+
+/// Detect and locate against max_k, with the 10 entities of the default workload.
+fn max_k_figure(work: &Workload, runs: usize, bar: &ProgressBar) -> anyhow::Result<Figure> {
+    let base = pipeline_config(cogstereo::sampling::DEFAULT_MAX_K);
+    let entities = workload::learn_entities(&work.left, workload::LOCATE_ENTITIES, &base.features)?;
+    let (mut det, mut loc, mut count) = (Vec::new(), Vec::new(), Vec::new());
+    for k in MAX_K {
+        bar.set_message(format!("max_k {k}"));
+        let config = pipeline_config(k);
+        let x = k as f64;
+        let n = top_down(work.left.width(), work.left.height(), &config.sampling).len();
+        count.push((x, n as f64));
+        det.push((
+            x,
+            median(
+                &|| detect(&work.left, &entities, &config.sampling, &config.recognition).map(drop),
+                runs,
+            )?,
+        ));
+        loc.push((
+            x,
+            median(
+                &|| locate(&work.left, &work.right, work.rig.as_ref(), &entities, &config).map(drop),
+                runs,
+            )?,
+        ));
+        bar.inc(1);
+    }
+    Ok(Figure {
+        file: "max_k.png",
+        title: "Time against max_k (10 entities)",
+        x_label: "max_k",
+        log_x: false,
+        series: vec![
+            Series {
+                name: "detect",
+                points: det,
+            },
+            Series {
+                name: "locate",
+                points: loc,
+            },
+            Series {
+                name: "samples (count, not ms)",
+                points: count,
+            },
+        ],
+    })
+}
+
+/// Detect, prepare and locate against the image size (10 entities learnt at each size).
+fn size_figure(work: &Workload, runs: usize, bar: &ProgressBar) -> anyhow::Result<Figure> {
+    let config = pipeline_config(cogstereo::sampling::DEFAULT_MAX_K);
+    let (mut det, mut prep, mut loc) = (Vec::new(), Vec::new(), Vec::new());
+    for s in SCALES {
+        bar.set_message(format!("size x{s}"));
+        let w = work.scaled(s)?;
+        let entities = workload::learn_entities(&w.left, workload::LOCATE_ENTITIES, &config.features)?;
+        let x = s;
+        det.push((
+            x,
+            median(
+                &|| detect(&w.left, &entities, &config.sampling, &config.recognition).map(drop),
+                runs,
+            )?,
+        ));
+        let prepare = || StereoMatcher::new(&w.left, &w.right, w.rig.as_ref(), config.matching).map(drop);
+        prep.push((x, median(&prepare, runs)?));
+        loc.push((
+            x,
+            median(
+                &|| locate(&w.left, &w.right, w.rig.as_ref(), &entities, &config).map(drop),
+                runs,
+            )?,
+        ));
+        bar.inc(1);
+    }
+    Ok(Figure {
+        file: "image_size.png",
+        title: "Time against image size (10 entities learnt at each size)",
+        x_label: "side, times Motorcycle's 741x500",
+        log_x: false,
+        series: vec![
+            Series {
+                name: "detect",
+                points: det,
+            },
+            Series {
+                name: "prepare",
+                points: prep,
+            },
+            Series {
+                name: "locate",
+                points: loc,
+            },
+        ],
+    })
+}
+
+/// Recognition of one vector and the whole detect against the number of entities (one node each).
+fn entities_figure(work: &Workload, runs: usize, bar: &ProgressBar) -> anyhow::Result<Figure> {
+    let config = pipeline_config(cogstereo::sampling::DEFAULT_MAX_K);
+    let fc: FeatureConfig = config.features;
+    let all = workload::learn_entities(&work.left, *ENTITIES.iter().max().unwrap_or(&1), &fc)?;
+    let centre = Rect::new(
+        work.left.width() / 4,
+        work.left.height() / 4,
+        work.left.width() / 2,
+        work.left.height() / 2,
+    );
+    let vector = extract_sample(&work.left, centre, &fc)?;
+    let rc = RecognitionConfig::default();
+    let (mut one, mut det) = (Vec::new(), Vec::new());
+    for n in ENTITIES {
+        bar.set_message(format!("{n} entities"));
+        let cognizers = &all[..n.min(all.len())];
+        let x = n as f64;
+        one.push((
+            x,
+            median(&|| Ok(drop(black_box(recognize(cognizers, &vector, &rc)))), runs)?,
+        ));
+        det.push((
+            x,
+            median(&|| detect(&work.left, cognizers, &config.sampling, &rc).map(drop), runs)?,
+        ));
+        bar.inc(1);
+    }
+    Ok(Figure {
+        file: "entities.png",
+        title: "Time against learnt entities (one node each, max_k 28)",
+        x_label: "entities",
+        log_x: true,
+        series: vec![
+            Series {
+                name: "detect",
+                points: det,
+            },
+            Series {
+                name: "recognize one vector",
+                points: one,
+            },
+        ],
+    })
+}
+
+/// Each stage with 1 and 2 rayon threads.
+fn threads_figure(work: &Workload, runs: usize, bar: &ProgressBar) -> anyhow::Result<Figure> {
+    let config = pipeline_config(cogstereo::sampling::DEFAULT_MAX_K);
+    let entities = workload::learn_entities(&work.left, workload::LOCATE_ENTITIES, &config.features)?;
+    let sampling = SamplingConfig {
+        max_k: config.sampling.max_k,
+    };
+    let (mut det, mut prep, mut loc) = (Vec::new(), Vec::new(), Vec::new());
+    for t in THREADS {
+        bar.set_message(format!("{t} threads"));
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build()?;
+        let x = t as f64;
+        pool.install(|| -> anyhow::Result<()> {
+            det.push((
+                x,
+                median(
+                    &|| detect(&work.left, &entities, &sampling, &config.recognition).map(drop),
+                    runs,
+                )?,
+            ));
+            let prepare = || StereoMatcher::new(&work.left, &work.right, work.rig.as_ref(), config.matching).map(drop);
+            prep.push((x, median(&prepare, runs)?));
+            let full = || locate(&work.left, &work.right, work.rig.as_ref(), &entities, &config).map(drop);
+            loc.push((x, median(&full, runs)?));
+            Ok(())
+        })?;
+        bar.inc(1);
+    }
+    Ok(Figure {
+        file: "threads.png",
+        title: "Time against rayon threads (10 entities, max_k 28)",
+        x_label: "threads",
+        log_x: false,
+        series: vec![
+            Series {
+                name: "detect",
+                points: det,
+            },
+            Series {
+                name: "prepare",
+                points: prep,
+            },
+            Series {
+                name: "locate",
+                points: loc,
+            },
+        ],
+    })
+}
+
+/// The figure as a markdown table: one row per x, one column per series.
+fn table(f: &Figure) -> String {
+    let mut out = format!("### {}\n\n| {} |", f.title, f.x_label);
+    let mut rule = String::from("|---:|");
+    for s in &f.series {
+        let _ = write!(
+            out,
+            " {} |",
+            if s.name.contains("count") {
+                s.name.to_string()
+            } else {
+                format!("{} ms", s.name)
+            }
+        );
+        rule.push_str("---:|");
+    }
+    out.push('\n');
+    out.push_str(&rule);
+    out.push('\n');
+    let xs: Vec<f64> = f
+        .series
+        .first()
+        .map(|s| s.points.iter().map(|p| p.0).collect())
+        .unwrap_or_default();
+    for (i, x) in xs.iter().enumerate() {
+        let _ = write!(out, "| {} |", trim(*x));
+        for s in &f.series {
+            let _ = write!(out, " {} |", s.points.get(i).map_or("-".to_string(), |p| trim(p.1)));
+        }
+        out.push('\n');
+    }
+    out.push('\n');
+    out
+}
+
+/// A number with as many decimals as it needs (at most three).
+fn trim(v: f64) -> String {
+    let s = format!("{v:.3}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
+/// Draws the figure's timing series (not counts) as lines, ms on a log axis.
+fn plot(f: &Figure, dir: &Path) -> anyhow::Result<()> {
+    let path = dir.join(f.file);
+    let root = BitMapBackend::new(&path, PLOT_SIZE).into_drawing_area();
+    root.fill(&WHITE)?;
+    let timed: Vec<&Series> = f.series.iter().filter(|s| !s.name.contains("count")).collect();
+    let pts = || timed.iter().flat_map(|s| s.points.iter());
+    let (x0, x1) = pts().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0), b.max(p.0)));
+    let (y0, y1) = pts().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
+    let (y0, y1) = (y0.max(1e-4) / 1.5, y1 * 1.5);
+    let mut builder = ChartBuilder::on(&root);
+    builder
+        .caption(f.title, ("sans-serif", 20))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(70);
+    macro_rules! draw {
+        ($chart:expr) => {{
+            let mut chart = $chart;
+            chart
+                .configure_mesh()
+                .x_desc(f.x_label)
+                .y_desc("median ms (log)")
+                .draw()?;
+            for (s, colour) in timed.iter().zip(COLOURS.iter().cycle()) {
+                chart
+                    .draw_series(LineSeries::new(s.points.iter().copied(), colour.stroke_width(2)))?
+                    .label(s.name)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+                chart.draw_series(s.points.iter().map(|p| Circle::new(*p, 3, colour.filled())))?;
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperLeft)
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()?;
+        }};
+    }
+    if f.log_x {
+        draw!(builder.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?);
+    } else {
+        let pad = (x1 - x0).max(1.0) * 0.03;
+        draw!(builder.build_cartesian_2d((x0 - pad)..(x1 + pad), (y0..y1).log_scale())?);
+    }
+    root.present()
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
+
+/// Runs the four series, writes the PNGs and `scaling.md` under `dir`, prints the tables.
+pub fn run(work: &Workload, runs: usize, threads: usize, dir: &Path, bar: &ProgressBar) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    bar.set_length((MAX_K.len() + SCALES.len() + ENTITIES.len() + THREADS.len()) as u64);
+    let figures = [
+        max_k_figure(work, runs, bar)?,
+        size_figure(work, runs, bar)?,
+        entities_figure(work, runs, bar)?,
+        threads_figure(work, runs, bar)?,
+    ];
+    bar.finish_and_clear();
+    let mut md = format!(
+        "{} {}x{}, median of {runs} runs per point, {threads} thread(s) except in the threads series\n\n",
+        work.name,
+        work.left.width(),
+        work.left.height()
+    );
+    for f in &figures {
+        plot(f, dir)?;
+        md.push_str(&table(f));
+        let _ = writeln!(md, "![{}]({})\n", f.title, f.file);
+    }
+    let path = dir.join("scaling.md");
+    std::fs::write(&path, &md).with_context(|| format!("cannot write {}", path.display()))?;
+    print!("{md}");
+    Ok(())
+}
