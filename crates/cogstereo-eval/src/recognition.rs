@@ -361,12 +361,10 @@ impl Model {
 
     fn decide(&self, set: &LabelledSet, f: &FeatureVector) -> Decision {
         match self {
-            Model::Cognizers { cognizers, recognition } => {
-                Decision {
-                    label: Self::label_of(set, recognize(cognizers, f, recognition).label),
-                    forced: Self::label_of(set, best_label(cognizers, f).map(str::to_string)),
-                }
-            }
+            Model::Cognizers { cognizers, recognition } => Decision {
+                label: Self::label_of(set, recognize(cognizers, f, recognition).label),
+                forced: Self::label_of(set, best_label(cognizers, f).map(str::to_string)),
+            },
             Model::Nearest(refs) | Model::Means(refs) => {
                 let l = Self::nearest(refs, f).map(|(l, _)| l);
                 Decision { label: l, forced: l }

@@ -61,7 +61,11 @@ fn default_field_scale() -> f64 {
 
 impl Default for CognitionConfig {
     fn default() -> Self {
-        Self { sigma_floor: PAPER_SIGMA_FLOOR, mode: NodeMode::PerSession, field_scale: DEFAULT_FIELD_SCALE }
+        Self {
+            sigma_floor: PAPER_SIGMA_FLOOR,
+            mode: NodeMode::PerSession,
+            field_scale: DEFAULT_FIELD_SCALE,
+        }
     }
 }
 
@@ -134,10 +138,17 @@ impl Node {
         };
         let mut nodes: Vec<Node> = Vec::new();
         for v in vectors {
-            let recognised =
-                existing.iter().chain(&nodes).any(|n| crate::recognition::node_possibility(n, v).0 >= DUPLICATE_P);
+            let recognised = existing
+                .iter()
+                .chain(&nodes)
+                .any(|n| crate::recognition::node_possibility(n, v).0 >= DUPLICATE_P);
             if !recognised {
-                nodes.push(Node { centre: v.clone(), sigma, samples: 1, cosine_spread: session.cosine_spread });
+                nodes.push(Node {
+                    centre: v.clone(),
+                    sigma,
+                    samples: 1,
+                    cosine_spread: session.cosine_spread,
+                });
             }
         }
         Ok(nodes)
@@ -225,7 +236,12 @@ pub fn resolve_conflicts(cognizers: &mut [Cognizer], counter_examples: &[Cognize
                 .iter()
                 .filter(|c| &c.label != label)
                 .flat_map(|c| c.nodes.iter().map(|n| n.centre.clone()))
-                .chain(counter_examples.iter().filter(|c| &c.label == label).flat_map(|c| c.nodes.iter().map(|n| n.centre.clone())))
+                .chain(
+                    counter_examples
+                        .iter()
+                        .filter(|c| &c.label == label)
+                        .flat_map(|c| c.nodes.iter().map(|n| n.centre.clone())),
+                )
                 .collect()
         })
         .collect();
@@ -282,11 +298,15 @@ mod tests {
 
     #[test]
     fn per_sample_nodes_skip_recognised_samples_and_shrink_on_conflict() {
-        let cfg = CognitionConfig { mode: NodeMode::PerSample, ..CognitionConfig::default() };
+        let cfg = CognitionConfig {
+            mode: NodeMode::PerSample,
+            ..CognitionConfig::default()
+        };
         let mut a = Cognizer::new("a", FeatureConfig::default());
         // Squared sibling distances 1, 0, 0: sigma = 1.05 sqrt(1/3) = 0.61. The second sample gets
         // p = 0.26 from the first node and commits its own; the third duplicates it (p = 1).
-        a.learn_session(&[fv(&[0.0, 0.0]), fv(&[1.0, 0.0]), fv(&[1.0, 0.0])], &cfg).unwrap();
+        a.learn_session(&[fv(&[0.0, 0.0]), fv(&[1.0, 0.0]), fv(&[1.0, 0.0])], &cfg)
+            .unwrap();
         assert_eq!(a.nodes.len(), 2, "the duplicate sample commits no node");
         assert!((a.nodes[0].sigma - DEFAULT_FIELD_SCALE * (1.0f64 / 3.0).sqrt()).abs() < 1e-12);
         let mut b = Cognizer::new("b", FeatureConfig::default());
@@ -301,11 +321,17 @@ mod tests {
 
     #[test]
     fn counter_examples_shrink_their_label() {
-        let cfg = CognitionConfig { mode: NodeMode::PerSample, ..CognitionConfig::default() };
+        let cfg = CognitionConfig {
+            mode: NodeMode::PerSample,
+            ..CognitionConfig::default()
+        };
         let mut a = Cognizer::new("a", FeatureConfig::default());
         // Two sessions of one sample each: sigma falls back to the (floored) paper spread, and the
         // far sample is not recognised by the first node.
-        let wide = CognitionConfig { sigma_floor: 2.0, ..cfg };
+        let wide = CognitionConfig {
+            sigma_floor: 2.0,
+            ..cfg
+        };
         a.learn_session(&[fv(&[0.0, 0.0])], &wide).unwrap();
         a.learn_session(&[fv(&[4.0, 0.0])], &wide).unwrap();
         assert_eq!(a.nodes.len(), 2);

@@ -95,7 +95,9 @@ impl Preset {
                 features: FeatureConfig {
                     domain: Domain::Hybrid,
                     size: Some(DEFAULT_SAMPLE_SIZE),
-                    descriptor: Descriptor::Layout { grid: DEFAULT_LAYOUT_GRID },
+                    descriptor: Descriptor::Layout {
+                        grid: DEFAULT_LAYOUT_GRID,
+                    },
                 },
                 // A node per sample, fields from the session's own spacing, shrunk on conflict.
                 cognition: CognitionConfig {
@@ -105,7 +107,10 @@ impl Preset {
                 },
                 recognition: RecognitionConfig::default(),
                 // Voting: every pixel's sub-sample votes, left-right checked, sub-pixel.
-                matching: MatchConfig { method: MatchMethod::Voting, ..MatchConfig::default() },
+                matching: MatchConfig {
+                    method: MatchMethod::Voting,
+                    ..MatchConfig::default()
+                },
             },
         }
     }
@@ -155,7 +160,11 @@ pub fn locate(
             .map(|d| {
                 let m = matcher.match_window(d.sample.rect, None)?;
                 let point = m.point.map(|t| t.point);
-                Ok(Located { detection: d, matched: m.into_match(), point })
+                Ok(Located {
+                    detection: d,
+                    matched: m.into_match(),
+                    point,
+                })
             })
             .collect();
     }
@@ -165,7 +174,11 @@ pub fn locate(
         .map(|d| {
             let matched = matcher.match_window(d.sample.rect, None)?;
             let point = rig.and_then(|r| StereoMatcher::point(r, &matched).ok());
-            Ok(Located { detection: d, matched, point })
+            Ok(Located {
+                detection: d,
+                matched,
+                point,
+            })
         })
         .collect()
 }

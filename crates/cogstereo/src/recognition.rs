@@ -59,7 +59,11 @@ pub fn node_log_possibility(node: &Node, f: &FeatureVector) -> f64 {
 pub fn best_label<'a>(cognizers: &'a [Cognizer], f: &FeatureVector) -> Option<&'a str> {
     cognizers
         .iter()
-        .flat_map(|c| c.nodes.iter().map(move |n| (c.label.as_str(), node_log_possibility(n, f))))
+        .flat_map(|c| {
+            c.nodes
+                .iter()
+                .map(move |n| (c.label.as_str(), node_log_possibility(n, f)))
+        })
         .max_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(label, _)| label)
 }

@@ -26,11 +26,7 @@ fn load() -> Option<(std::path::PathBuf, Value)> {
 }
 
 fn floats(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
+    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
 }
 
 #[test]
@@ -49,7 +45,11 @@ fn samples_match_the_reference() {
         let got = extract_native(&img, Domain::Hybrid).unwrap();
         let want = floats(&s["features"]);
         let name = s["image"].as_str().unwrap();
-        let tol = if name.ends_with(".jpg") { REL_TOL_JPEG } else { REL_TOL_LOSSLESS };
+        let tol = if name.ends_with(".jpg") {
+            REL_TOL_JPEG
+        } else {
+            REL_TOL_LOSSLESS
+        };
         assert_eq!(got.len(), want.len());
         for (i, (g, w)) in got.0.iter().zip(&want).enumerate() {
             assert!(close(*g, *w, tol), "{name} F{}: got {g}, reference {w}", i + 1);
@@ -75,7 +75,11 @@ fn full_image_windows_match_the_reference() {
         let got = sat.window_features(rect).unwrap();
         let want = floats(&win["time_features"]);
         for (i, (g, w)) in got.iter().zip(&want).enumerate() {
-            assert!(close(*g, *w, REL_TOL_LOSSLESS), "{rect} F{}: got {g}, reference {w}", i + 1);
+            assert!(
+                close(*g, *w, REL_TOL_LOSSLESS),
+                "{rect} F{}: got {g}, reference {w}",
+                i + 1
+            );
         }
     }
 }

@@ -71,7 +71,11 @@ pub fn layout_features(img: &ColorImage, grid: usize) -> Result<Vec<f64>> {
     for (_, cell) in g.cells(img.rect()) {
         let moments = sat.window_moments(cell)?;
         for (m, mo) in moments.iter().enumerate() {
-            out.extend(normalised(mo.stats(), whole[m], cell.w, cell.h).iter().map(|v| v * MATRIX_WEIGHTS[m]));
+            out.extend(
+                normalised(mo.stats(), whole[m], cell.w, cell.h)
+                    .iter()
+                    .map(|v| v * MATRIX_WEIGHTS[m]),
+            );
         }
     }
     orientation(img, g, &mut out);

@@ -115,7 +115,6 @@ impl<'a> EpipolarMatcher<'a> {
         })
     }
 
-
     /// The forward process along the epipolar line of `rect`'s centre: every scanned right
     /// window whose samples lie inside the right image is a candidate; the best minimises the
     /// cosine distance (note 1).
@@ -143,7 +142,10 @@ impl<'a> EpipolarMatcher<'a> {
             name: "window",
             reason: format!("no window of {rect} along its epipolar line fits in the right image"),
         })?;
-        let possibility = match_possibility(best_distance, resolve_sigma0(self.config.sigma0, session_sigma0, &dists));
+        let possibility = match_possibility(
+            best_distance,
+            resolve_sigma0(self.config.sigma0, session_sigma0, &dists),
+        );
         Ok(EpipolarMatch {
             rect,
             centre,
