@@ -306,7 +306,6 @@ impl<'a> StereoMatcher<'a> {
         resolve_sigma0(self.config.sigma0, session, scan)
     }
 
-
     fn finish(&self, rect: Rect, d: usize, p: Possibility, method: MatchMethod) -> Match {
         Match {
             rect,
