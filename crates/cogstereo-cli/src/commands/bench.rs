@@ -173,30 +173,87 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     pool.install(|| bench(&args, &work))
 }
 
+/// Every stage's name, in the order of the table.
+const STAGES: [&str; 17] = [
+    FLOOR,
+    "sampling",
+    "features-time-32",
+    "features-hybrid-32",
+    "resize-32",
+    "features-time-all",
+    "features-hybrid-all",
+    "features-preset-all",
+    "recognition-100x10",
+    "detect",
+    "prepare",
+    "match-forward",
+    "match-inverse",
+    "match-zncc",
+    "match-voting",
+    "match-voting-detections",
+    LOCATE,
+];
+
+/// The stages `--stages` asks for (all without it; the floor always).
+fn wanted(list: Option<&str>) -> anyhow::Result<Vec<&'static str>> {
+    let Some(list) = list else { return Ok(STAGES.to_vec()) };
+    let asked: Vec<&str> = list.split(',').map(str::trim).collect();
+    if let Some(bad) = asked.iter().find(|a| !STAGES.contains(a)) {
+        anyhow::bail!("unknown stage '{bad}': expected some of {}", STAGES.join(", "));
+    }
+    Ok(STAGES
+        .iter()
+        .copied()
+        .filter(|s| *s == FLOOR || asked.contains(s))
+        .collect())
+}
+
 fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
+    let names = wanted(args.stages.as_deref())?;
+    let want = |prefix: &str| names.iter().any(|n| n.starts_with(prefix));
     let config = pipeline_config(args.max_k);
     let sampling = SamplingConfig { max_k: args.max_k };
-    let hybrid = config.features;
+    // The paper's features (statistics, Eq. 7-14) at 32 x 32, and the default preset's descriptor.
+    let statistics = FeatureConfig::default();
     let time = FeatureConfig {
         domain: Domain::Time,
-        ..hybrid
+        ..statistics
     };
-    let size = hybrid.size.unwrap_or(SampleSize::square(32));
+    let preset = config.features;
+    let size = statistics.size.unwrap_or(SampleSize::square(32));
     let (left, right) = (&work.left, &work.right);
     let samples = top_down(left.width(), left.height(), &sampling);
     let centre = Rect::new(left.width() / 4, left.height() / 4, left.width() / 2, left.height() / 2);
     let sample32 = resize(left, centre, size)?;
-    let entities = workload::learn_entities(left, workload::LOCATE_ENTITIES, &hybrid)?;
-    let many = workload::many_entities(
-        left,
-        workload::RECOGNITION_ENTITIES,
-        workload::RECOGNITION_NODES,
-        &hybrid,
-    )?;
-    let vector: FeatureVector = extract_sample(left, centre, &hybrid)?;
-    let matcher = StereoMatcher::new(left, right, work.rig.as_ref(), config.matching)?;
-    let window = work.match_window();
     let recognition = RecognitionConfig::default();
+    // Costly set-up only for the stages that need it.
+    let entities = if want("detect") || want(LOCATE) || want("match-voting-detections") {
+        workload::learn_entities(left, workload::LOCATE_ENTITIES, &preset)?
+    } else {
+        Vec::new()
+    };
+    let many = if want("recognition") {
+        workload::many_entities(
+            left,
+            workload::RECOGNITION_ENTITIES,
+            workload::RECOGNITION_NODES,
+            &preset,
+        )?
+    } else {
+        Vec::new()
+    };
+    let vector: FeatureVector = extract_sample(left, centre, &preset)?;
+    let matcher = if want("match") {
+        Some(StereoMatcher::new(left, right, work.rig.as_ref(), config.matching)?)
+    } else {
+        None
+    };
+    let detections = if want("match-voting-detections") || want(LOCATE) {
+        detect(left, &entities, &sampling, &recognition)?
+    } else {
+        Vec::new()
+    };
+    let window = work.match_window();
 
     let features_all = |fc: FeatureConfig| {
         let samples = &samples;
@@ -207,10 +264,14 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
             Ok(())
         }
     };
+    let matcher = matcher.as_ref();
     let match_op = |method: MatchMethod| {
-        let matcher = &matcher;
-        move || matcher.match_with(method, window, None).map(|m| drop(black_box(m)))
+        move || match matcher {
+            Some(m) => m.match_with(method, window, None).map(|m| drop(black_box(m))),
+            None => Ok(()),
+        }
     };
+    let detections = &detections;
     let mut stages = vec![
         Stage::new(FLOOR, "3x3 filter of both images", || {
             black_box(workload::floor(left, right));
@@ -220,12 +281,16 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
             black_box(top_down(left.width(), left.height(), &sampling));
             Ok(())
         }),
-        Stage::new("features-time-32", "time features of one 32x32 sample", || {
-            extract_native(&sample32, Domain::Time).map(|f| drop(black_box(f)))
-        }),
-        Stage::new("features-hybrid-32", "hybrid features of one 32x32 sample", || {
-            extract_native(&sample32, Domain::Hybrid).map(|f| drop(black_box(f)))
-        }),
+        Stage::new(
+            "features-time-32",
+            "time features (Eq. 2-11) of one 32x32 sample",
+            || extract_native(&sample32, Domain::Time).map(|f| drop(black_box(f))),
+        ),
+        Stage::new(
+            "features-hybrid-32",
+            "hybrid features (Eq. 2-14) of one 32x32 sample",
+            || extract_native(&sample32, Domain::Hybrid).map(|f| drop(black_box(f))),
+        ),
         Stage::new("resize-32", "resize one quarter-image sample to 32x32", || {
             resize(left, centre, size).map(|f| drop(black_box(f)))
         }),
@@ -237,7 +302,12 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
         Stage::new(
             "features-hybrid-all",
             "resize + hybrid features of every sample",
-            features_all(hybrid),
+            features_all(statistics),
+        ),
+        Stage::new(
+            "features-preset-all",
+            "resize + the default preset's descriptor, every sample",
+            features_all(preset),
         ),
         Stage::new(
             "recognition-100x10",
@@ -249,7 +319,7 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
         ),
         Stage::new(
             "detect",
-            "sampling + hybrid features + recognition, 10 entities",
+            "sampling + preset features + recognition, 10 entities",
             || detect(left, &entities, &sampling, &recognition).map(|d| drop(black_box(d))),
         ),
         Stage::new("prepare", "StereoMatcher::new: both images' tables", || {
@@ -275,25 +345,24 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
             "64x64 window, 64 disparities (default matcher)",
             match_op(MatchMethod::Voting),
         ),
+        Stage::new(
+            "match-voting-detections",
+            "voting on every detection of the locate stage",
+            move || {
+                for d in detections {
+                    if let Some(m) = matcher {
+                        black_box(m.match_with(MatchMethod::Voting, d.sample.rect, None)?);
+                    }
+                }
+                Ok(())
+            },
+        ),
         Stage::new(LOCATE, "full pipeline: detect, match every detection, 3D", || {
             locate(left, right, work.rig.as_ref(), &entities, &config).map(|l| drop(black_box(l)))
         }),
     ];
-    if let Some(list) = &args.stages {
-        let wanted: Vec<&str> = list.split(',').map(str::trim).collect();
-        if let Some(bad) = wanted.iter().find(|w| !stages.iter().any(|s| s.name == **w)) {
-            let names: Vec<&str> = stages.iter().map(|s| s.name).collect();
-            anyhow::bail!("unknown stage '{bad}': expected some of {}", names.join(", "));
-        }
-        stages.retain(|s| s.name == FLOOR || wanted.contains(&s.name));
-    }
-
-    // Counted only when timed: one locate is as long as all the other set-up.
-    let detections = if stages.iter().any(|s| s.name == LOCATE) {
-        locate(left, right, work.rig.as_ref(), &entities, &config)?.len()
-    } else {
-        0
-    };
+    stages.retain(|s| names.contains(&s.name));
+    let detections = detections.len();
     let bar = progress((stages.len() * args.runs) as u64, args.json);
     let mut timed = Vec::with_capacity(stages.len());
     for stage in &stages {

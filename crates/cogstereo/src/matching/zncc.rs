@@ -2,44 +2,63 @@
 //! of OpenCV's `matchTemplate` with `TM_CCOEFF_NORMED`.
 
 use crate::Rect;
+use std::sync::OnceLock;
 
 /// Below this template or window variance (grey levels squared) the correlation is undefined and
 /// taken as 0, as OpenCV does for flat windows.
 const FLAT_VARIANCE: f64 = 1e-9;
 
-/// Grey levels of one image with row prefix sums for O(1) window means and variances.
+/// Grey levels of one image with summed-area tables for O(1) window means and variances.
+///
+/// The tables (two `f64` per pixel, 5.9 MB for a 741 x 500 image) are built on the first window
+/// asked for: a matcher that never runs ZNCC (voting, unless no vote survives) never pays for them.
 pub struct GreyIntegral {
     width: usize,
+    height: usize,
     grey: Vec<f32>,
-    /// (w+1) x (h+1) sums of g and g^2.
-    sum: Vec<f64>,
-    sum2: Vec<f64>,
+    /// `(w+1) x (h+1)` sums of g and g^2, interleaved.
+    sums: OnceLock<Vec<f64>>,
 }
 
 impl GreyIntegral {
     pub fn new(grey: Vec<f32>, width: usize, height: usize) -> Self {
-        let stride = width + 1;
-        let mut sum = vec![0.0; stride * (height + 1)];
-        let mut sum2 = vec![0.0; stride * (height + 1)];
-        for y in 0..height {
-            let (mut r, mut r2) = (0.0, 0.0);
-            for x in 0..width {
-                let g = f64::from(grey[y * width + x]);
-                r += g;
-                r2 += g * g;
-                sum[(y + 1) * stride + x + 1] = sum[y * stride + x + 1] + r;
-                sum2[(y + 1) * stride + x + 1] = sum2[y * stride + x + 1] + r2;
-            }
+        Self {
+            width,
+            height,
+            grey,
+            sums: OnceLock::new(),
         }
-        Self { width, grey, sum, sum2 }
+    }
+
+    /// The tables: row by row, the previous row's sums plus this row's running sums.
+    fn tables(&self) -> &[f64] {
+        self.sums.get_or_init(|| {
+            let stride = 2 * (self.width + 1);
+            let mut t = Vec::with_capacity(stride * (self.height + 1));
+            t.resize(stride, 0.0);
+            for (y, row) in self.grey.chunks_exact(self.width).enumerate() {
+                t.extend_from_slice(&[0.0, 0.0]);
+                let (mut r, mut r2) = (0.0, 0.0);
+                for (x, &g) in row.iter().enumerate() {
+                    let g = f64::from(g);
+                    r += g;
+                    r2 += g * g;
+                    let above = y * stride + 2 * (x + 1);
+                    let (s, s2) = (t[above] + r, t[above + 1] + r2);
+                    t.extend_from_slice(&[s, s2]);
+                }
+            }
+            t
+        })
     }
 
     fn window_sums(&self, r: Rect) -> (f64, f64) {
-        let s = self.width + 1;
-        let at = |t: &[f64], x: usize, y: usize| t[y * s + x];
-        let f =
-            |t: &[f64]| at(t, r.right(), r.bottom()) - at(t, r.x, r.bottom()) - at(t, r.right(), r.y) + at(t, r.x, r.y);
-        (f(&self.sum), f(&self.sum2))
+        let (t, s) = (self.tables(), 2 * (self.width + 1));
+        let f = |k: usize| {
+            let at = |x: usize, y: usize| t[y * s + 2 * x + k];
+            at(r.right(), r.bottom()) - at(r.x, r.bottom()) - at(r.right(), r.y) + at(r.x, r.y)
+        };
+        (f(0), f(1))
     }
 
     pub fn grey(&self) -> &[f32] {
