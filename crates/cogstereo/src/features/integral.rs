@@ -21,12 +21,16 @@ const SUMS: usize = 6;
 /// contiguous runs.
 const CELL: usize = SUMS * MATRICES_PER_DOMAIN;
 
+/// Bands of at most this many pixels (64 x 64, 1.2 MB of tables) are tabled at once, without
+/// the copy that building later needs.
+pub const EAGER_PIXELS: usize = 64 * 64;
+
 /// Summed-area tables of the six time-domain matrices of one image, over a band of rows.
 ///
-/// The tables hold 36 `f64` sums per pixel: 107 MB for a 741 x 500 image. They are built on the
-/// first window asked for, from a copy of the band's matrices (24 bytes per pixel), so that a
-/// [`crate::matching::ScanImage`] whose matcher never scans windows this way (voting, ZNCC) never
-/// pays for them.
+/// The tables hold 36 `f64` sums per pixel: 107 MB for a 741 x 500 image. Above [`EAGER_PIXELS`]
+/// they are built on the first window asked for, from a copy of the band's matrices (24 bytes per
+/// pixel), so that a [`crate::matching::ScanImage`] whose matcher never scans windows this way
+/// (voting, ZNCC) never pays for them; a small image (a sample) gets its tables at once.
 #[derive(Debug, Clone)]
 pub struct TimeIntegrals {
     width: usize,
@@ -53,23 +57,33 @@ impl TimeIntegrals {
     /// [`time_matrices`]), for callers that need the matrices themselves too.
     pub fn from_matrices(mats: &[Vec<f32>; MATRICES_PER_DOMAIN], w: usize, h: usize, band: Range<usize>) -> Self {
         let band = band.start.min(h)..band.end.min(h).max(band.start.min(h));
-        let mut rows = Vec::with_capacity(MATRICES_PER_DOMAIN * band.len() * w);
-        for mat in mats {
-            rows.extend_from_slice(&mat[band.start * w..band.end * w]);
+        let planes: [&[f32]; MATRICES_PER_DOMAIN] = std::array::from_fn(|m| &mats[m][band.start * w..band.end * w]);
+        if band.len() * w <= EAGER_PIXELS {
+            let data = OnceLock::from(build_tables(&planes, w, band.clone()));
+            return Self {
+                width: w,
+                height: h,
+                band,
+                rows: Vec::new(),
+                data,
+            };
         }
         Self {
             width: w,
             height: h,
             band,
-            rows,
+            rows: planes.concat(),
             data: OnceLock::new(),
         }
     }
 
     /// The tables, built on first use.
     fn tables(&self) -> &[f64] {
-        self.data
-            .get_or_init(|| build_tables(&self.rows, self.width, self.band.clone()))
+        self.data.get_or_init(|| {
+            let plane = self.band.len() * self.width;
+            let planes: [&[f32]; MATRICES_PER_DOMAIN] = std::array::from_fn(|m| &self.rows[m * plane..(m + 1) * plane]);
+            build_tables(&planes, self.width, self.band.clone())
+        })
     }
 
     pub fn width(&self) -> usize {
@@ -136,12 +150,12 @@ impl TimeIntegrals {
 }
 
 crate::avx2_dispatch! {
-    /// The summed-area tables of the band's rows `rows` (`[matrix][row][x]`, `w` wide): a
+    /// The summed-area tables of the band's rows of the six matrices (`planes[m]`: `[row][x]`,
+    /// `w` wide): a
     /// `(rows + 1) x (w + 1)` grid of [`CELL`] sums each. Each table row is built in a reused
     /// buffer and appended: nothing is zeroed but the first row and column.
-    fn build_tables(rows: &[f32], w: usize, band: Range<usize>) -> Vec<f64> {
+    fn build_tables(planes: &[&[f32]; MATRICES_PER_DOMAIN], w: usize, band: Range<usize>) -> Vec<f64> {
         let stride = (w + 1) * CELL;
-        let plane = band.len() * w;
         let mut data = Vec::with_capacity((band.len() + 1) * stride);
         data.resize(stride, 0.0);
         let mut cur = vec![0.0f64; stride];
@@ -151,7 +165,7 @@ crate::avx2_dispatch! {
         let mut terms = vec![0.0f64; CELL];
         let mut acc = vec![0.0f64; CELL];
         for (by, y) in band.enumerate() {
-            for (m, mat_row) in rows.chunks_exact(plane).map(|p| &p[by * w..(by + 1) * w]).enumerate() {
+            for (m, mat_row) in planes.iter().map(|p| &p[by * w..(by + 1) * w]).enumerate() {
                 for (x, v) in mat_row.iter().enumerate() {
                     values[x * MATRICES_PER_DOMAIN + m] = f64::from(*v);
                 }

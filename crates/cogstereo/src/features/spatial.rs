@@ -18,6 +18,16 @@ pub fn reflect101(i: isize, n: usize) -> usize {
     if n == 1 {
         return 0;
     }
+    // Inside, or one step outside (every 3x3 filter asks): no division.
+    if (0..n as isize).contains(&i) {
+        return i as usize;
+    }
+    if i == -1 {
+        return 1;
+    }
+    if i == n as isize {
+        return n - 2;
+    }
     let n = n as isize;
     let period = 2 * (n - 1);
     let mut i = i.rem_euclid(period);
@@ -29,7 +39,7 @@ pub fn reflect101(i: isize, n: usize) -> usize {
 
 /// One row correlated with a 3-tap kernel, reflect-101 at both ends. The interior is one loop over
 /// three shifted slices, which the compiler vectorises.
-#[inline]
+#[inline(always)]
 fn row_pass(row: &[f32], k: [f32; 3], out: &mut [f32]) {
     let w = row.len();
     if w == 1 {
@@ -49,7 +59,7 @@ fn row_pass(row: &[f32], k: [f32; 3], out: &mut [f32]) {
 }
 
 /// Three rows combined with a 3-tap kernel: the column pass of a separable filter.
-#[inline]
+#[inline(always)]
 fn column_pass(up: &[f32], mid: &[f32], down: &[f32], k: [f32; 3], out: &mut [f32]) {
     for (((o, a), b), c) in out.iter_mut().zip(up).zip(mid).zip(down) {
         *o = k[0] * a + k[1] * b + k[2] * c;
@@ -75,6 +85,8 @@ impl RowRing {
     }
 
     /// The slots holding the row passes of source rows `up`, `y`, `down` (reflect-101 around `y`).
+    /// Inlined into the filters so that it is compiled for AVX2 with them.
+    #[inline(always)]
     fn slots(&mut self, src: &[f32], width: usize, height: usize, y: usize) -> [usize; 3] {
         let want = [
             reflect101(y as isize - 1, height),
@@ -101,16 +113,18 @@ impl RowRing {
     }
 }
 
-/// Correlates a row-major plane with a separable 3-tap kernel (`kx` along rows, `ky` along
-/// columns), reflect-101 at the borders.
-pub fn separable3(src: &[f32], width: usize, height: usize, kx: [f32; 3], ky: [f32; 3]) -> Vec<f32> {
-    let mut out = vec![0.0f32; width * height];
-    let mut ring = RowRing::new(width, kx);
-    for (y, dst) in out.chunks_exact_mut(width).enumerate() {
-        let [a, b, c] = ring.slots(src, width, height, y);
-        column_pass(&ring.rows[a], &ring.rows[b], &ring.rows[c], ky, dst);
+crate::avx2_dispatch! {
+    /// Correlates a row-major plane with a separable 3-tap kernel (`kx` along rows, `ky` along
+    /// columns), reflect-101 at the borders.
+    pub fn separable3(src: &[f32], width: usize, height: usize, kx: [f32; 3], ky: [f32; 3]) -> Vec<f32> {
+        let mut out = vec![0.0f32; width * height];
+        let mut ring = RowRing::new(width, kx);
+        for (y, dst) in out.chunks_exact_mut(width).enumerate() {
+            let [a, b, c] = ring.slots(src, width, height, y);
+            column_pass(&ring.rows[a], &ring.rows[b], &ring.rows[c], ky, dst);
+        }
+        out
     }
-    out
 }
 
 /// Eq. 2: 3x3 Gaussian `/16` of one channel.
@@ -118,24 +132,26 @@ pub fn smooth(src: &[f32], width: usize, height: usize) -> Vec<f32> {
     separable3(src, width, height, SMOOTH_TAP, SMOOTH_TAP)
 }
 
-/// Eq. 4-6: L2 norm of the two Sobel responses of a (smoothed) channel. Both responses stream
-/// through the plane together, one row at a time, and are never stored whole.
-pub fn sobel_magnitude(src: &[f32], width: usize, height: usize) -> Vec<f32> {
-    // C_h differentiates across rows, C_v across columns.
-    let mut out = vec![0.0f32; width * height];
-    let mut h_ring = RowRing::new(width, SOBEL_SMOOTH);
-    let mut v_ring = RowRing::new(width, SOBEL_DIFF);
-    let mut gv = vec![0.0f32; width];
-    for (y, dst) in out.chunks_exact_mut(width).enumerate() {
-        let [a, b, c] = h_ring.slots(src, width, height, y);
-        column_pass(&h_ring.rows[a], &h_ring.rows[b], &h_ring.rows[c], SOBEL_DIFF, dst);
-        let [a, b, c] = v_ring.slots(src, width, height, y);
-        column_pass(&v_ring.rows[a], &v_ring.rows[b], &v_ring.rows[c], SOBEL_SMOOTH, &mut gv);
-        for (h, v) in dst.iter_mut().zip(&gv) {
-            *h = (*h * *h + v * v).sqrt();
+crate::avx2_dispatch! {
+    /// Eq. 4-6: L2 norm of the two Sobel responses of a (smoothed) channel. Both responses stream
+    /// through the plane together, one row at a time, and are never stored whole.
+    pub fn sobel_magnitude(src: &[f32], width: usize, height: usize) -> Vec<f32> {
+        // C_h differentiates across rows, C_v across columns.
+        let mut out = vec![0.0f32; width * height];
+        let mut h_ring = RowRing::new(width, SOBEL_SMOOTH);
+        let mut v_ring = RowRing::new(width, SOBEL_DIFF);
+        let mut gv = vec![0.0f32; width];
+        for (y, dst) in out.chunks_exact_mut(width).enumerate() {
+            let [a, b, c] = h_ring.slots(src, width, height, y);
+            column_pass(&h_ring.rows[a], &h_ring.rows[b], &h_ring.rows[c], SOBEL_DIFF, dst);
+            let [a, b, c] = v_ring.slots(src, width, height, y);
+            column_pass(&v_ring.rows[a], &v_ring.rows[b], &v_ring.rows[c], SOBEL_SMOOTH, &mut gv);
+            for (h, v) in dst.iter_mut().zip(&gv) {
+                *h = (*h * *h + v * v).sqrt();
+            }
         }
+        out
     }
-    out
 }
 
 /// The six time-domain matrices `[R0, G0, B0, R1, G1, B1]` (Eq. 3 and 6) of an image.
