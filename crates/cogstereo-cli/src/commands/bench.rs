@@ -13,7 +13,7 @@ mod workload;
 
 use crate::output;
 use anyhow::Context;
-use cogstereo::features::{extract_native, extract_sample, Domain, FeatureConfig, FeatureVector};
+use cogstereo::features::{extract_native, extract_sample, Domain, FeatureConfig};
 use cogstereo::matching::{MatchMethod, StereoMatcher};
 use cogstereo::pipeline::{locate, PipelineConfig, Preset};
 use cogstereo::recognition::{detect, recognize, RecognitionConfig};
@@ -174,7 +174,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 }
 
 /// Every stage's name, in the order of the table.
-const STAGES: [&str; 17] = [
+const STAGES: [&str; 18] = [
     FLOOR,
     "sampling",
     "features-time-32",
@@ -184,6 +184,7 @@ const STAGES: [&str; 17] = [
     "features-hybrid-all",
     "features-preset-all",
     "recognition-100x10",
+    "recognition-100x10-preset",
     "detect",
     "prepare",
     "match-forward",
@@ -232,17 +233,21 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
     } else {
         Vec::new()
     };
-    let many = if want("recognition") {
-        workload::many_entities(
-            left,
-            workload::RECOGNITION_ENTITIES,
-            workload::RECOGNITION_NODES,
-            &preset,
-        )?
-    } else {
-        Vec::new()
+    // The knowledge base of the recognition stages: the paper's 48 statistics and the preset's.
+    let knowledge = |fc: &FeatureConfig| -> cogstereo::Result<_> {
+        let many = workload::many_entities(left, workload::RECOGNITION_ENTITIES, workload::RECOGNITION_NODES, fc)?;
+        Ok((many, extract_sample(left, centre, fc)?))
     };
-    let vector: FeatureVector = extract_sample(left, centre, &preset)?;
+    let (many, vector) = if want("recognition-100x10") {
+        knowledge(&statistics)?
+    } else {
+        Default::default()
+    };
+    let (many_preset, vector_preset) = if want("recognition-100x10-preset") {
+        knowledge(&preset)?
+    } else {
+        Default::default()
+    };
     let matcher = if want("match") {
         Some(StereoMatcher::new(left, right, work.rig.as_ref(), config.matching)?)
     } else {
@@ -311,9 +316,17 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
         ),
         Stage::new(
             "recognition-100x10",
-            "one vector against 100 entities x 10 nodes",
+            "one 48-value vector against 100 entities x 10 nodes",
             || {
                 black_box(recognize(&many, &vector, &recognition));
+                Ok(())
+            },
+        ),
+        Stage::new(
+            "recognition-100x10-preset",
+            "the same with the preset's descriptor",
+            || {
+                black_box(recognize(&many_preset, &vector_preset, &recognition));
                 Ok(())
             },
         ),
