@@ -268,26 +268,28 @@ crate::avx2_dispatch! {
             let (first, w) = ty.get(o);
             let row = |j: usize| (rect.y + first + j) * width + rect.x;
             // Each output is the weighted sum of its rows in tap order, RESIZE_LANES columns at a
-            // time in registers.
-            let mut chunks = dst.chunks_exact_mut(RESIZE_LANES);
-            for (c, out) in chunks.by_ref().enumerate() {
-                let x = c * RESIZE_LANES;
-                // A fixed width keeps the accumulators in registers.
+            // time in registers. The last block ends at the row's end and may overlap the one
+            // before: the overlapped columns get the same values again.
+            let block = |x: usize| {
                 let mut acc = [0.0f32; RESIZE_LANES];
                 for (j, wj) in w.iter().enumerate() {
-                    let s = &src[row(j) + x..row(j) + x + RESIZE_LANES];
-                    for (a, s) in acc.iter_mut().zip(s) {
+                    for (a, s) in acc.iter_mut().zip(&src[row(j) + x..row(j) + x + RESIZE_LANES]) {
                         *a += wj * s;
                     }
                 }
-                out.copy_from_slice(&acc);
-            }
-            let tail = chunks.into_remainder();
-            let x = rect.w - tail.len();
-            tail.fill(0.0);
-            for (j, wj) in w.iter().enumerate() {
-                for (a, s) in tail.iter_mut().zip(&src[row(j) + x..row(j) + rect.w]) {
-                    *a += wj * s;
+                acc
+            };
+            if rect.w >= RESIZE_LANES {
+                let starts = (0..rect.w - RESIZE_LANES).step_by(RESIZE_LANES).chain([rect.w - RESIZE_LANES]);
+                for x in starts {
+                    dst[x..x + RESIZE_LANES].copy_from_slice(&block(x));
+                }
+            } else {
+                dst.fill(0.0);
+                for (j, wj) in w.iter().enumerate() {
+                    for (a, s) in dst.iter_mut().zip(&src[row(j)..row(j) + rect.w]) {
+                        *a += wj * s;
+                    }
                 }
             }
         }
