@@ -237,6 +237,26 @@ mod tests {
         (a - b).abs() / a.abs().max(b.abs()).max(1.0)
     }
 
+    /// Relative error of every feature of a window. A spread (std, sigma_u, sigma_v) is the root of
+    /// a difference of sums, so it is compared squared, relative to the second moment it came
+    /// from: a 1 x 1 window's std is sqrt(rounding) ~ 1e-5 by the tables and 0 directly, while its
+    /// variance error, 1e-11 against a mean of ~100 squared, is far below 1e-6.
+    fn feature_errors(fast: &[f64], direct: &[f64], r: Rect) -> Vec<f64> {
+        let size2 = (r.w * r.w + r.h * r.h) as f64;
+        (0..fast.len())
+            .map(|i| {
+                let (a, b) = (fast[i], direct[i]);
+                match i % STATS_PER_MATRIX {
+                    0 => rel_err(a, b),
+                    k => {
+                        let scale = if k == 1 { direct[i - 1] * direct[i - 1] } else { size2 };
+                        (a * a - b * b).abs() / (a * a).max(b * b).max(scale).max(1.0)
+                    }
+                }
+            })
+            .collect()
+    }
+
     #[test]
     fn fast_path_equals_direct_on_a_fixed_window() {
         let img = noise_image(53, 37, 7);
@@ -244,8 +264,8 @@ mod tests {
         let r = Rect::new(11, 5, 23, 19);
         let fast = sat.window_features(r).unwrap();
         let direct = window_features_direct(&img, r).unwrap();
-        for (a, b) in fast.iter().zip(&direct) {
-            assert!(rel_err(*a, *b) < 1e-6, "{a} vs {b}");
+        for (i, e) in feature_errors(&fast, &direct, r).iter().enumerate() {
+            assert!(*e < 1e-6, "F{}: {} vs {}", i + 1, fast[i], direct[i]);
         }
     }
 
@@ -264,15 +284,15 @@ mod tests {
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig::with_cases(48))]
+        #![proptest_config(ProptestConfig::with_cases(256))]
         #[test]
         fn fast_path_equals_direct(seed in 0u64..1000, x in 0usize..30, y in 0usize..20, w in 1usize..30, h in 1usize..20) {
             let img = noise_image(61, 41, seed);
             let r = Rect::new(x, y, w, h);
             let fast = TimeIntegrals::new(&img).window_features(r).unwrap();
             let direct = window_features_direct(&img, r).unwrap();
-            for (a, b) in fast.iter().zip(&direct) {
-                prop_assert!(rel_err(*a, *b) < 1e-6, "{} vs {}", a, b);
+            for (i, e) in feature_errors(&fast, &direct, r).iter().enumerate() {
+                prop_assert!(*e < 1e-6, "F{}: {} vs {}", i + 1, fast[i], direct[i]);
             }
         }
     }
