@@ -339,26 +339,6 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
             StereoMatcher::new(left, right, work.rig.as_ref(), config.matching).map(|m| drop(black_box(m)))
         }),
         Stage::new(
-            "match-forward",
-            "64x64 window, 64 disparities",
-            match_op(MatchMethod::Forward),
-        ),
-        Stage::new(
-            "match-inverse",
-            "64x64 window, 64 disparities, 2x2 sub-samples",
-            match_op(MatchMethod::Inverse),
-        ),
-        Stage::new(
-            "match-zncc",
-            "64x64 window, 64 disparities, grey ZNCC",
-            match_op(MatchMethod::Zncc),
-        ),
-        Stage::new(
-            "match-voting",
-            "64x64 window, 64 disparities (default matcher)",
-            match_op(MatchMethod::Voting),
-        ),
-        Stage::new(
             "match-voting-detections",
             "voting on every detection of the locate stage",
             move || {
@@ -374,6 +354,30 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
             locate(left, right, work.rig.as_ref(), &entities, &config).map(|l| drop(black_box(l)))
         }),
     ];
+    // The matching methods on the 64 x 64 window, inserted before the detections' voting.
+    let windowed = [
+        ("match-forward", "64x64 window, 64 disparities", MatchMethod::Forward),
+        (
+            "match-inverse",
+            "64x64 window, 64 disparities, 2x2 sub-samples",
+            MatchMethod::Inverse,
+        ),
+        (
+            "match-zncc",
+            "64x64 window, 64 disparities, grey ZNCC",
+            MatchMethod::Zncc,
+        ),
+        (
+            "match-voting",
+            "64x64 window, 64 disparities (default matcher)",
+            MatchMethod::Voting,
+        ),
+    ];
+    let at = stages.len() - 2;
+    stages.splice(
+        at..at,
+        windowed.map(|(name, what, method)| Stage::new(name, what, match_op(method))),
+    );
     stages.retain(|s| names.contains(&s.name));
     let detections = detections.len();
     let bar = progress((stages.len() * args.runs) as u64, args.json);

@@ -592,6 +592,12 @@ fn vote_in(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<VoteResult> 
             votes.extend(s.row_votes[a..b].iter().flatten());
         }
     }
+    summarise(votes, survived, total, cfg)
+}
+
+/// The window's answer from its pixels' votes: the median, the share of the `total` pixels whose
+/// vote lies within `support_px` of it, and the share (`survived` of them) that voted.
+fn summarise(mut votes: Vec<f64>, survived: usize, total: usize, cfg: &VotingConfig) -> Option<VoteResult> {
     if votes.is_empty() {
         return None;
     }
@@ -890,20 +896,7 @@ mod reference {
             }
             votes.extend(row[a..b].iter().flatten());
         }
-        if votes.is_empty() {
-            return None;
-        }
-        votes.sort_by(f64::total_cmp);
-        let disparity = votes[votes.len() / 2];
-        let near = votes
-            .iter()
-            .filter(|v| (*v - disparity).abs() <= cfg.support_px)
-            .count();
-        Some(VoteResult {
-            disparity,
-            support: near as f64 / total as f64,
-            survived: survived as f64 / total as f64,
-        })
+        super::summarise(votes, survived, total, cfg)
     }
 }
 

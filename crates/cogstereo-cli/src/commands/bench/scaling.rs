@@ -41,6 +41,10 @@ struct Series {
     points: Vec<(f64, f64)>,
 }
 
+fn series(name: &'static str, points: Vec<(f64, f64)>) -> Series {
+    Series { name, points }
+}
+
 /// A plot and its table: what x is, the series, and whether x is on a log scale.
 struct Figure {
     file: &'static str,
@@ -89,18 +93,9 @@ fn max_k_figure(work: &Workload, runs: usize, bar: &ProgressBar) -> anyhow::Resu
         x_label: "max_k",
         log_x: false,
         series: vec![
-            Series {
-                name: "detect",
-                points: det,
-            },
-            Series {
-                name: "locate",
-                points: loc,
-            },
-            Series {
-                name: "samples (count, not ms)",
-                points: count,
-            },
+            series("detect", det),
+            series("locate", loc),
+            series("samples (count, not ms)", count),
         ],
     })
 }
@@ -137,20 +132,7 @@ fn size_figure(work: &Workload, runs: usize, bar: &ProgressBar) -> anyhow::Resul
         title: "Time against image size (10 entities learnt at each size)",
         x_label: "side, times Motorcycle's 741x500",
         log_x: false,
-        series: vec![
-            Series {
-                name: "detect",
-                points: det,
-            },
-            Series {
-                name: "prepare",
-                points: prep,
-            },
-            Series {
-                name: "locate",
-                points: loc,
-            },
-        ],
+        series: vec![series("detect", det), series("prepare", prep), series("locate", loc)],
     })
 }
 
@@ -187,16 +169,7 @@ fn entities_figure(work: &Workload, runs: usize, bar: &ProgressBar) -> anyhow::R
         title: "Time against learnt entities (one node each, max_k 28)",
         x_label: "entities",
         log_x: true,
-        series: vec![
-            Series {
-                name: "detect",
-                points: det,
-            },
-            Series {
-                name: "recognize one vector",
-                points: one,
-            },
-        ],
+        series: vec![series("detect", det), series("recognize one vector", one)],
     })
 }
 
@@ -233,20 +206,7 @@ fn threads_figure(work: &Workload, runs: usize, bar: &ProgressBar) -> anyhow::Re
         title: "Time against rayon threads (10 entities, max_k 28)",
         x_label: "threads",
         log_x: false,
-        series: vec![
-            Series {
-                name: "detect",
-                points: det,
-            },
-            Series {
-                name: "prepare",
-                points: prep,
-            },
-            Series {
-                name: "locate",
-                points: loc,
-            },
-        ],
+        series: vec![series("detect", det), series("prepare", prep), series("locate", loc)],
     })
 }
 
