@@ -137,6 +137,11 @@ fn time_op(
     Ok((ms, reps))
 }
 
+/// Keeps the optimiser from dropping the work whose result this is.
+fn consume<T>(value: T) {
+    black_box(value);
+}
+
 /// A progress bar on stderr, hidden when stderr is not a terminal or JSON is printed.
 fn progress(total: u64, json: bool) -> ProgressBar {
     if json || !std::io::stderr().is_terminal() {
@@ -272,7 +277,7 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
     let matcher = matcher.as_ref();
     let match_op = |method: MatchMethod| {
         move || match matcher {
-            Some(m) => m.match_with(method, window, None).map(|m| drop(black_box(m))),
+            Some(m) => m.match_with(method, window, None).map(consume),
             None => Ok(()),
         }
     };
@@ -289,15 +294,15 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
         Stage::new(
             "features-time-32",
             "time features (Eq. 2-11) of one 32x32 sample",
-            || extract_native(&sample32, Domain::Time).map(|f| drop(black_box(f))),
+            || extract_native(&sample32, Domain::Time).map(consume),
         ),
         Stage::new(
             "features-hybrid-32",
             "hybrid features (Eq. 2-14) of one 32x32 sample",
-            || extract_native(&sample32, Domain::Hybrid).map(|f| drop(black_box(f))),
+            || extract_native(&sample32, Domain::Hybrid).map(consume),
         ),
         Stage::new("resize-32", "resize one quarter-image sample to 32x32", || {
-            resize(left, centre, size).map(|f| drop(black_box(f)))
+            resize(left, centre, size).map(consume)
         }),
         Stage::new(
             "features-time-all",
@@ -333,10 +338,10 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
         Stage::new(
             "detect",
             "sampling + preset features + recognition, 10 entities",
-            || detect(left, &entities, &sampling, &recognition).map(|d| drop(black_box(d))),
+            || detect(left, &entities, &sampling, &recognition).map(consume),
         ),
         Stage::new("prepare", "StereoMatcher::new: both images' tables", || {
-            StereoMatcher::new(left, right, work.rig.as_ref(), config.matching).map(|m| drop(black_box(m)))
+            StereoMatcher::new(left, right, work.rig.as_ref(), config.matching).map(consume)
         }),
         Stage::new(
             "match-voting-detections",
@@ -351,7 +356,7 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
             },
         ),
         Stage::new(LOCATE, "full pipeline: detect, match every detection, 3D", || {
-            locate(left, right, work.rig.as_ref(), &entities, &config).map(|l| drop(black_box(l)))
+            locate(left, right, work.rig.as_ref(), &entities, &config).map(consume)
         }),
     ];
     // The matching methods on the 64 x 64 window, inserted before the detections' voting.

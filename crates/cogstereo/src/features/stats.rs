@@ -175,11 +175,11 @@ mod tests {
         let s = matrix_stats(&[0.0f32, 1.0, 2.0, 3.0], 2, 2, |u| u as f64, |v| v as f64);
         assert!((s.mean - 1.5).abs() < 1e-12);
         assert!((s.std - 1.25f64.sqrt()).abs() < 1e-12);
-        let uc = 4.0 / 6.0;
-        let su = ((1.0 + 3.0) / 6.0 - uc * uc as f64).sqrt();
+        let uc: f64 = 4.0 / 6.0;
+        let su = ((1.0 + 3.0) / 6.0 - uc * uc).sqrt();
         assert!((s.sigma_u - su).abs() < 1e-12);
-        let vc = 5.0 / 6.0;
-        let sv = ((2.0 + 3.0) / 6.0 - vc * vc as f64).sqrt();
+        let vc: f64 = 5.0 / 6.0;
+        let sv = ((2.0 + 3.0) / 6.0 - vc * vc).sqrt();
         assert!((s.sigma_v - sv).abs() < 1e-12);
     }
 }

@@ -3,7 +3,7 @@
 //! Each series is a markdown table (printed, and written to `DIR/scaling.md`) and a PNG.
 
 use super::workload::{self, Workload};
-use super::{pipeline_config, time_op};
+use super::{consume, pipeline_config, time_op};
 use anyhow::Context;
 use cogstereo::features::{extract_sample, FeatureConfig};
 use cogstereo::matching::StereoMatcher;
@@ -14,7 +14,6 @@ use cogstereo::Rect;
 use indicatif::ProgressBar;
 use plotters::prelude::*;
 use std::fmt::Write as _;
-use std::hint::black_box;
 use std::path::Path;
 
 /// The max_k series, 1 to 40.
@@ -154,10 +153,11 @@ fn entities_figure(work: &Workload, runs: usize, bar: &ProgressBar) -> anyhow::R
         bar.set_message(format!("{n} entities"));
         let cognizers = &all[..n.min(all.len())];
         let x = n as f64;
-        one.push((
-            x,
-            median(&|| Ok(drop(black_box(recognize(cognizers, &vector, &rc)))), runs)?,
-        ));
+        let recognise_one = || {
+            consume(recognize(cognizers, &vector, &rc));
+            Ok(())
+        };
+        one.push((x, median(&recognise_one, runs)?));
         det.push((
             x,
             median(&|| detect(&work.left, cognizers, &config.sampling, &rc).map(drop), runs)?,
