@@ -16,6 +16,9 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
+/// Pause between two tries of the switch to WAL mode while another process holds the file.
+const WAL_RETRY_MS: u64 = 10;
+
 /// A knowledge base file: the learnt entities, their sessions, nodes and samples.
 ///
 /// Durability: the file is in WAL mode with `synchronous = FULL`, and every change (a learn, an
@@ -76,10 +79,23 @@ impl KnowledgeBase {
             kb.check_integrity()?;
             kb.check_identity()?;
         }
-        let mode: String = kb
-            .conn
-            .pragma_update_and_check(None, "journal_mode", "WAL", |r| r.get(0))
-            .map_err(kb.err("switch to WAL mode"))?;
+        // SQLite answers BUSY at once (no busy handler) when another process holds the new file
+        // while it switches journal mode: retry for as long as the busy timeout.
+        let started = std::time::Instant::now();
+        let mode: String = loop {
+            match kb
+                .conn
+                .pragma_update_and_check(None, "journal_mode", "WAL", |r| r.get(0))
+            {
+                Err(rusqlite::Error::SqliteFailure(e, _))
+                    if e.code == rusqlite::ErrorCode::DatabaseBusy
+                        && started.elapsed() < Duration::from_millis(BUSY_TIMEOUT_MS) =>
+                {
+                    std::thread::sleep(Duration::from_millis(WAL_RETRY_MS));
+                }
+                other => break other.map_err(kb.err("switch to WAL mode"))?,
+            }
+        };
         if !mode.eq_ignore_ascii_case("wal") {
             return Err(StoreError::Sqlite {
                 path: kb.path.clone(),
