@@ -7,8 +7,6 @@
 //!    left image, matches it in the right and locates it in 3D.
 //! 3. The answer is printed next to the ground truth and an annotated PNG is written.
 
-use super::matching::MatchLine;
-use super::recognize::DetectionOut;
 use crate::{output, overlay};
 use anyhow::Context;
 use cogstereo::cognition::Cognizer;
@@ -67,14 +65,6 @@ struct Verdict {
 }
 
 #[derive(Serialize)]
-struct DetectionLine {
-    #[serde(flatten)]
-    detection: DetectionOut,
-    #[serde(rename = "match")]
-    matched: MatchLine,
-}
-
-#[derive(Serialize)]
 struct Output {
     entity: ObjectKind,
     seed: u64,
@@ -82,7 +72,7 @@ struct Output {
     training_samples: usize,
     truth: Truth,
     /// Sorted by decreasing possibility.
-    detections: Vec<DetectionLine>,
+    detections: Vec<super::locate::Located>,
     /// Index in `detections` of the answer (see [`answer`]).
     answer: Option<usize>,
     verdict: Verdict,
@@ -135,16 +125,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         size: [scene.left.width(), scene.left.height()],
         training_samples: samples.len(),
         truth,
-        detections: found
-            .iter()
-            .map(|l| DetectionLine {
-                detection: DetectionOut::from(&l.detection),
-                matched: MatchLine {
-                    matched: l.matched.clone(),
-                    point: l.point,
-                },
-            })
-            .collect(),
+        detections: found.iter().map(super::locate::Located::from).collect(),
         answer: best.and_then(|b| found.iter().position(|l| std::ptr::eq(l, b))),
         verdict,
         overlay: args.out.display().to_string(),

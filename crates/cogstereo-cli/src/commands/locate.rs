@@ -36,12 +36,25 @@ pub struct Args {
     json: bool,
 }
 
+/// A located detection as the CLI prints it (also `demo`'s).
 #[derive(Serialize)]
-struct Located {
+pub struct Located {
     #[serde(flatten)]
-    detection: DetectionOut,
+    pub detection: DetectionOut,
     #[serde(rename = "match")]
-    matched: MatchLine,
+    pub matched: MatchLine,
+}
+
+impl From<&cogstereo::pipeline::Located> for Located {
+    fn from(l: &cogstereo::pipeline::Located) -> Self {
+        Self {
+            detection: DetectionOut::from(&l.detection),
+            matched: MatchLine {
+                matched: l.matched.clone(),
+                point: l.point,
+            },
+        }
+    }
 }
 
 #[derive(Serialize)]
@@ -63,16 +76,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         config.matching.max_disparity = args.max_disparity;
     }
     let found = locate(&left, &right, rig.as_ref(), &cognizers, &config)?;
-    let out: Vec<Located> = found
-        .iter()
-        .map(|l| Located {
-            detection: DetectionOut::from(&l.detection),
-            matched: MatchLine {
-                matched: l.matched.clone(),
-                point: l.point,
-            },
-        })
-        .collect();
+    let out: Vec<Located> = found.iter().map(Located::from).collect();
     if args.json {
         output::json_line(&Output {
             left: &args.left.display().to_string(),
