@@ -4,7 +4,7 @@
 mod common;
 
 use cogstereo::features::{extract_sample, FeatureConfig};
-use cogstereo::recognition::{detect, recognize, RecognitionConfig};
+use cogstereo::recognition::{detect, recognize, RecognitionConfig, Recognizer};
 use cogstereo::sampling::SamplingConfig;
 use cogstereo::Rect;
 use common::floor_ratio::{bench_floor, criterion, load, print_ratios};
@@ -36,7 +36,24 @@ fn main() {
         g.bench_function(BenchmarkId::new("nodes-x10", n), |b| {
             b.iter(|| recognize(black_box(cognizers), &vector, &config))
         });
+        // Prepared once, as `detect` does for a scene's samples.
+        let recognizer = match Recognizer::new(cognizers, &config) {
+            Ok(r) => r,
+            Err(e) => panic!("recognizer: {e}"),
+        };
+        g.bench_function(BenchmarkId::new("prepared-nodes-x10", n), |b| {
+            b.iter(|| recognizer.best(black_box(&vector)))
+        });
     }
+    // The worst case: with p_min 0 no node can be skipped, every distance is summed in full.
+    let no_floor = RecognitionConfig { p_min: 0.0, ..config };
+    let recognizer = match Recognizer::new(&many, &no_floor) {
+        Ok(r) => r,
+        Err(e) => panic!("recognizer: {e}"),
+    };
+    g.bench_function("prepared-nodes-x10-p-min-0/100", |b| {
+        b.iter(|| recognizer.best(black_box(&vector)))
+    });
     g.finish();
 
     let entities = match workload::learn_entities(left, workload::LOCATE_ENTITIES, &fc) {
@@ -53,8 +70,14 @@ fn main() {
     c.final_summary();
     let mut ids: Vec<String> = ENTITY_COUNTS
         .iter()
-        .map(|n| format!("recognize/nodes-x10/{n}"))
+        .flat_map(|n| {
+            [
+                format!("recognize/nodes-x10/{n}"),
+                format!("recognize/prepared-nodes-x10/{n}"),
+            ]
+        })
         .collect();
+    ids.push("recognize/prepared-nodes-x10-p-min-0/100".into());
     ids.push("detect/k28-10-entities".into());
     print_ratios(&ids);
 }

@@ -1,7 +1,7 @@
 //! Recognition with the possibility function (section 9, Eq. 18-19).
 
 use crate::cognition::{Cognizer, Node};
-use crate::features::{extract_sample, FeatureConfig, FeatureVector};
+use crate::features::{extract_sample, squared_distance_within, FeatureConfig, FeatureVector};
 use crate::image::ColorImage;
 use crate::sampling::{top_down, Sample, SamplingConfig};
 use crate::Result;
@@ -43,6 +43,11 @@ impl Default for RecognitionConfig {
     }
 }
 
+/// A node is skipped once its partial distance is this much (relative) beyond the distance at
+/// which its possibility falls to p_min: far enough that rounding in `exp` cannot lift a skipped
+/// node back to p_min.
+const SKIP_MARGIN: f64 = 1e-9;
+
 /// Eq. 18: possibility that `f` belongs to the entity according to node i.
 pub fn node_possibility(node: &Node, f: &FeatureVector) -> Possibility {
     Possibility(node_log_possibility(node, f).exp())
@@ -51,7 +56,41 @@ pub fn node_possibility(node: &Node, f: &FeatureVector) -> Possibility {
 /// The exponent of Eq. 18, `-|F - c|^2 / (2 sigma^2)`: it ranks nodes even where the possibility
 /// itself underflows to 0 (far vectors, narrow nodes).
 pub fn node_log_possibility(node: &Node, f: &FeatureVector) -> f64 {
-    -node.centre.distance_sq(f) / (2.0 * node.sigma * node.sigma)
+    log_possibility(node.centre.distance_sq(f), node.sigma)
+}
+
+/// The exponent of Eq. 18 from the squared distance.
+#[inline]
+fn log_possibility(distance_sq: f64, sigma: f64) -> f64 {
+    -distance_sq / (2.0 * sigma * sigma)
+}
+
+/// `2 ln(1 / p_min) (1 + SKIP_MARGIN)`: a node of spread sigma gives less than p_min beyond the
+/// squared distance `sigma^2` times this (Eq. 18 solved for |F - c|^2); infinite when p_min is 0.
+fn skip_factor(p_min: f64) -> f64 {
+    if p_min > 0.0 {
+        2.0 * (-p_min.ln()).max(0.0) * (1.0 + SKIP_MARGIN)
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// The highest exponent of Eq. 18 among nodes `(centre, sigma)` that give `f` at least p_min
+/// (`skip` from [`skip_factor`]), or `None` when none does. Nodes below p_min cannot change Eq. 19's
+/// floored max, so each one is dropped as soon as its partial distance shows it
+/// ([`squared_distance_within`]).
+fn best_log_possibility<'n>(nodes: impl Iterator<Item = (&'n [f64], f64)>, f: &[f64], skip: f64) -> Option<f64> {
+    nodes
+        .filter_map(|(centre, sigma)| {
+            squared_distance_within(centre, f, skip * sigma * sigma).map(|d2| log_possibility(d2, sigma))
+        })
+        .max_by(f64::total_cmp)
+}
+
+/// Eq. 19 from the best exponent: exp is monotone, so one exp of the best node equals the max of
+/// every node's exp.
+fn floored(best: Option<f64>, p_min: f64) -> Possibility {
+    Possibility(best.map_or(0.0, f64::exp).max(p_min))
 }
 
 /// The label whose best node gives `f` the highest possibility, however low (the decision "even
@@ -70,12 +109,8 @@ pub fn best_label<'a>(cognizers: &'a [Cognizer], f: &FeatureVector) -> Option<&'
 
 /// Eq. 19: P = max(p_min, max_i p_i). (The paper calls it Soft-Max; it is a floored max, note 3.)
 pub fn cognizer_possibility(cognizer: &Cognizer, f: &FeatureVector, p_min: f64) -> Possibility {
-    let best = cognizer
-        .nodes
-        .iter()
-        .map(|n| node_possibility(n, f).0)
-        .fold(0.0, f64::max);
-    Possibility(best.max(p_min))
+    let nodes = cognizer.nodes.iter().map(|n| (n.centre.as_slice(), n.sigma));
+    floored(best_log_possibility(nodes, f.as_slice(), skip_factor(p_min)), p_min)
 }
 
 /// The answer for one feature vector.
@@ -88,28 +123,111 @@ pub struct Recognition {
     pub scores: BTreeMap<String, Possibility>,
 }
 
-/// Recognises one feature vector against every cognizer; the highest P wins.
-pub fn recognize(cognizers: &[Cognizer], f: &FeatureVector, config: &RecognitionConfig) -> Recognition {
-    let mut scores = BTreeMap::new();
-    let mut best: Option<(&str, Possibility)> = None;
-    for c in cognizers {
-        let p = cognizer_possibility(c, f, config.p_min);
-        scores.insert(c.label.clone(), p);
+/// The winner of Eq. 19 over `scores` (one P per cognizer): the first highest P, if it exceeds p_min.
+fn winner(scores: impl Iterator<Item = Possibility>, p_min: f64) -> Option<(usize, Possibility)> {
+    let mut best: Option<(usize, Possibility)> = None;
+    for (i, p) in scores.enumerate() {
         if best.is_none_or(|(_, bp)| p.0 > bp.0) {
-            best = Some((&c.label, p));
+            best = Some((i, p));
         }
     }
-    match best {
-        Some((label, p)) if p.0 > config.p_min => Recognition {
-            label: Some(label.to_string()),
-            possibility: p,
-            scores,
-        },
-        _ => Recognition {
-            label: None,
-            possibility: Possibility(config.p_min),
-            scores,
-        },
+    best.filter(|(_, p)| p.0 > p_min)
+}
+
+/// The [`Recognition`] from one P per cognizer.
+fn recognition_of(cognizers: &[Cognizer], scores: &[Possibility], p_min: f64) -> Recognition {
+    let best = winner(scores.iter().copied(), p_min);
+    Recognition {
+        label: best.map(|(i, _)| cognizers[i].label.clone()),
+        possibility: best.map_or(Possibility(p_min), |(_, p)| p),
+        scores: cognizers
+            .iter()
+            .map(|c| c.label.clone())
+            .zip(scores.iter().copied())
+            .collect(),
+    }
+}
+
+/// Recognises one feature vector against every cognizer; the highest P wins.
+pub fn recognize(cognizers: &[Cognizer], f: &FeatureVector, config: &RecognitionConfig) -> Recognition {
+    let scores: Vec<Possibility> = cognizers
+        .iter()
+        .map(|c| cognizer_possibility(c, f, config.p_min))
+        .collect();
+    recognition_of(cognizers, &scores, config.p_min)
+}
+
+/// Recognition against a fixed set of cognizers, prepared once for many feature vectors (a
+/// scene's samples, a video's frames): every node's centre in one row-major matrix, with its
+/// spread and the distance at which it falls below p_min. It gives the same P as [`recognize`].
+#[derive(Debug, Clone)]
+pub struct Recognizer<'a> {
+    cognizers: &'a [Cognizer],
+    p_min: f64,
+    skip: f64,
+    dim: usize,
+    centres: Vec<f64>,
+    sigmas: Vec<f64>,
+    /// The nodes of cognizer i are `nodes[i]` (rows of `centres`).
+    nodes: Vec<std::ops::Range<usize>>,
+}
+
+impl<'a> Recognizer<'a> {
+    /// Packs the nodes; every node must have one length (one feature configuration).
+    pub fn new(cognizers: &'a [Cognizer], config: &RecognitionConfig) -> Result<Self> {
+        let dim = cognizers
+            .iter()
+            .flat_map(|c| &c.nodes)
+            .next()
+            .map_or(0, |n| n.centre.len());
+        let (mut centres, mut sigmas, mut nodes) = (Vec::new(), Vec::new(), Vec::with_capacity(cognizers.len()));
+        for c in cognizers {
+            let first = sigmas.len();
+            for n in &c.nodes {
+                n.centre.check_len(dim)?;
+                centres.extend_from_slice(n.centre.as_slice());
+                sigmas.push(n.sigma);
+            }
+            nodes.push(first..sigmas.len());
+        }
+        Ok(Self {
+            cognizers,
+            p_min: config.p_min,
+            skip: skip_factor(config.p_min),
+            dim,
+            centres,
+            sigmas,
+            nodes,
+        })
+    }
+
+    /// Eq. 19 for cognizer `i`.
+    fn possibility_of(&self, i: usize, f: &[f64]) -> Possibility {
+        let rows = self.nodes[i].clone();
+        let centres = self.centres[rows.start * self.dim..rows.end * self.dim].chunks_exact(self.dim.max(1));
+        let best = best_log_possibility(centres.zip(self.sigmas[rows].iter().copied()), f, self.skip);
+        floored(best, self.p_min)
+    }
+
+    /// The most possible cognizer (its index) and its P, when P exceeds p_min; the decision of
+    /// [`recognize`] without the table of every P.
+    pub fn best(&self, f: &FeatureVector) -> Result<Option<(usize, Possibility)>> {
+        f.check_len(self.dim)?;
+        let scores = (0..self.cognizers.len()).map(|i| self.possibility_of(i, f.as_slice()));
+        Ok(winner(scores, self.p_min))
+    }
+
+    /// [`recognize`] with the prepared nodes.
+    pub fn recognize(&self, f: &FeatureVector) -> Result<Recognition> {
+        f.check_len(self.dim)?;
+        let scores: Vec<Possibility> = (0..self.cognizers.len())
+            .map(|i| self.possibility_of(i, f.as_slice()))
+            .collect();
+        Ok(recognition_of(self.cognizers, &scores, self.p_min))
+    }
+
+    pub fn cognizers(&self) -> &'a [Cognizer] {
+        self.cognizers
     }
 }
 
@@ -141,14 +259,14 @@ pub fn detect(
     let mut found = Vec::new();
     for fc in configs {
         let group: Vec<Cognizer> = cognizers.iter().filter(|c| c.features == fc).cloned().collect();
+        let recognizer = Recognizer::new(&group, config)?;
         let hits: Result<Vec<Option<Detection>>> = samples
             .par_iter()
             .map(|s| {
                 let f = extract_sample(img, s.rect, &fc)?;
-                let r = recognize(&group, &f, config);
-                Ok(r.label.map(|label| Detection {
-                    label,
-                    possibility: r.possibility,
+                Ok(recognizer.best(&f)?.map(|(i, possibility)| Detection {
+                    label: group[i].label.clone(),
+                    possibility,
                     sample: *s,
                 }))
             })
@@ -239,6 +357,72 @@ mod tests {
         assert_eq!(r.scores.len(), 2);
         let r = recognize(&[a, b], &fv(&[50.0, 50.0]), &cfg);
         assert_eq!(r.label, None);
+    }
+
+    #[test]
+    fn the_prepared_recognizer_gives_the_same_p_as_recognize() {
+        use proptest::prelude::*;
+        let centre = || proptest::collection::vec(-5.0f64..5.0, 20);
+        let entity = proptest::collection::vec((centre(), 0.05f64..3.0), 1..6);
+        let mut runner = proptest::test_runner::TestRunner::default();
+        runner
+            .run(
+                &(proptest::collection::vec(entity, 1..8), centre(), 0.0f64..0.9),
+                |(entities, f, p_min)| {
+                    let cognizers: Vec<Cognizer> = entities
+                        .iter()
+                        .enumerate()
+                        .map(|(i, nodes)| {
+                            let mut c = Cognizer::new(format!("e{i}"), FeatureConfig::default());
+                            c.nodes = nodes
+                                .iter()
+                                .map(|(centre, sigma)| Node {
+                                    centre: fv(centre),
+                                    sigma: *sigma,
+                                    samples: 1,
+                                    cosine_spread: 0.0,
+                                })
+                                .collect();
+                            c
+                        })
+                        .collect();
+                    let f = fv(&f);
+                    let config = RecognitionConfig {
+                        p_min,
+                        ..RecognitionConfig::default()
+                    };
+                    // Eq. 18-19 node by node, with no skipping.
+                    let plain: Vec<f64> = cognizers
+                        .iter()
+                        .map(|c| c.nodes.iter().map(|n| node_possibility(n, &f).0).fold(p_min, f64::max))
+                        .collect();
+                    let r = recognize(&cognizers, &f, &config);
+                    let prepared = Recognizer::new(&cognizers, &config).unwrap();
+                    prop_assert_eq!(&prepared.recognize(&f).unwrap(), &r);
+                    for (c, p) in cognizers.iter().zip(&plain) {
+                        prop_assert_eq!(r.scores[&c.label].0, *p);
+                    }
+                    let best = prepared.best(&f).unwrap();
+                    prop_assert_eq!(best.map(|(i, _)| cognizers[i].label.clone()), r.label.clone());
+                    if let Some((_, p)) = best {
+                        prop_assert_eq!(p, r.possibility);
+                    }
+                    Ok(())
+                },
+            )
+            .unwrap();
+    }
+
+    #[test]
+    fn a_recognizer_refuses_nodes_or_vectors_of_another_length() {
+        let a = cognizer("a", &[&[&[0.0, 0.0], &[2.0, 0.0]]]);
+        let b = cognizer("b", &[&[&[1.0, 0.0, 3.0]]]);
+        let config = RecognitionConfig::default();
+        assert!(Recognizer::new(&[a.clone(), b], &config).is_err());
+        let cs = [a];
+        let r = Recognizer::new(&cs, &config).unwrap();
+        assert!(r.best(&fv(&[1.0, 0.0, 0.0])).is_err());
+        assert_eq!(r.best(&fv(&[1.0, 0.0])).unwrap().map(|(i, _)| i), Some(0));
     }
 
     #[test]

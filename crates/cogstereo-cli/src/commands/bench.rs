@@ -16,7 +16,7 @@ use anyhow::Context;
 use cogstereo::features::{extract_native, extract_sample, Domain, FeatureConfig};
 use cogstereo::matching::{MatchMethod, StereoMatcher};
 use cogstereo::pipeline::{locate, PipelineConfig, Preset};
-use cogstereo::recognition::{detect, recognize, RecognitionConfig};
+use cogstereo::recognition::{detect, RecognitionConfig, Recognizer};
 use cogstereo::sampling::{resize, top_down, SampleSize, SamplingConfig, DEFAULT_MAX_K};
 use cogstereo::Rect;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -253,6 +253,10 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
     } else {
         Default::default()
     };
+    let (recognizer, recognizer_preset) = (
+        Recognizer::new(&many, &recognition)?,
+        Recognizer::new(&many_preset, &recognition)?,
+    );
     let matcher = if want("match") {
         Some(StereoMatcher::new(left, right, work.rig.as_ref(), config.matching)?)
     } else {
@@ -321,9 +325,9 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
         ),
         Stage::new(
             "recognition-100x10",
-            "one 48-value vector against 100 entities x 10 nodes",
+            "one 48-value vector against 100 entities x 10 nodes (prepared)",
             || {
-                black_box(recognize(&many, &vector, &recognition));
+                black_box(recognizer.best(&vector)?);
                 Ok(())
             },
         ),
@@ -331,7 +335,7 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
             "recognition-100x10-preset",
             "the same with the preset's descriptor",
             || {
-                black_box(recognize(&many_preset, &vector_preset, &recognition));
+                black_box(recognizer_preset.best(&vector_preset)?);
                 Ok(())
             },
         ),

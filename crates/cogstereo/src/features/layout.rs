@@ -16,13 +16,12 @@
 //! the sample's mean gradient energy. The norm of Eq. 6 discards that direction, and few-shot digits
 //! showed it matters (1-NN accuracy 90.4% without, 92.7% with, on 20 draws of 10 shots).
 
-use super::integral::TimeIntegrals;
 use super::spatial::{separable3, smooth, SOBEL_DIFF, SOBEL_SMOOTH};
-use super::stats::MatrixStats;
+use super::stats::{region_moments, MatrixStats, Moments};
 use super::{MATRICES_PER_DOMAIN, STATS_PER_MATRIX};
 use crate::image::{ColorImage, CHANNELS};
 use crate::sampling::Grid;
-use crate::Result;
+use crate::{Rect, Result};
 
 /// Cells per side of the default layout (4 x 4 = 16 cells).
 pub const DEFAULT_LAYOUT_GRID: usize = 4;
@@ -59,17 +58,47 @@ fn normalised(cell: MatrixStats, sample: MatrixStats, w: usize, h: usize) -> [f6
 
 /// The layout descriptor of an image taken as one sample: for each cell of a `grid` x `grid`
 /// grid (row by row) and each of the six time-domain matrices, the normalised
-/// `[mean, std, sigma_u, sigma_v]`.
+/// `[mean, std, sigma_u, sigma_v]`; then each channel's per-cell structure tensor.
+///
+/// Each filter runs once: the Sobel responses give both the magnitudes of Eq. 6 and the tensor,
+/// and the whole sample's moments are the sum of its cells' (the grid partitions it).
 pub fn layout_features(img: &ColorImage, grid: usize) -> Result<Vec<f64>> {
+    let (w, h) = (img.width(), img.height());
     let g = Grid {
-        dv: grid.min(img.height()).max(1),
-        dh: grid.min(img.width()).max(1),
+        dv: grid.min(h).max(1),
+        dh: grid.min(w).max(1),
     };
-    let sat = TimeIntegrals::new(img);
-    let whole = sat.window_moments(img.rect())?.map(|m| m.stats());
+    let cells: Vec<Rect> = g.cells(img.rect()).map(|(_, r)| r).collect();
+    let smoothed: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| smooth(img.plane(c), w, h));
+    // C_h and C_v of Eq. 4-5 per channel.
+    let responses: [(Vec<f32>, Vec<f32>); CHANNELS] = std::array::from_fn(|c| {
+        (
+            separable3(&smoothed[c], w, h, SOBEL_SMOOTH, SOBEL_DIFF),
+            separable3(&smoothed[c], w, h, SOBEL_DIFF, SOBEL_SMOOTH),
+        )
+    });
+    let magnitudes: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| {
+        let (gh, gv) = &responses[c];
+        gh.iter().zip(gv).map(|(a, b)| (a * a + b * b).sqrt()).collect()
+    });
+    let [r0, g0, b0] = &smoothed;
+    let [r1, g1, b1] = &magnitudes;
+    let matrices: [&[f32]; MATRICES_PER_DOMAIN] = [r0, g0, b0, r1, g1, b1];
+
+    let coord = |i: usize| i as f64;
+    let per_cell: Vec<[Moments; MATRICES_PER_DOMAIN]> = cells
+        .iter()
+        .map(|&cell| std::array::from_fn(|m| region_moments(matrices[m], w, cell, coord, coord)))
+        .collect();
+    let whole: [MatrixStats; MATRICES_PER_DOMAIN] = std::array::from_fn(|m| {
+        let mut total = Moments::default();
+        for (cell, moments) in cells.iter().zip(&per_cell) {
+            total.merge(&moments[m].offset(cell.x as f64, cell.y as f64));
+        }
+        total.stats()
+    });
     let mut out = Vec::with_capacity(layout_len(grid));
-    for (_, cell) in g.cells(img.rect()) {
-        let moments = sat.window_moments(cell)?;
+    for (cell, moments) in cells.iter().zip(&per_cell) {
         for (m, mo) in moments.iter().enumerate() {
             out.extend(
                 normalised(mo.stats(), whole[m], cell.w, cell.h)
@@ -78,34 +107,32 @@ pub fn layout_features(img: &ColorImage, grid: usize) -> Result<Vec<f64>> {
             );
         }
     }
-    orientation(img, g, &mut out);
+    for (gh, gv) in &responses {
+        orientation(gh, gv, w, &cells, &mut out);
+    }
     // A grid clipped by a tiny image still yields a vector of the configured length.
     out.resize(layout_len(grid), 0.0);
     Ok(out)
 }
 
-/// Appends each channel's per-cell structure tensor, normalised by the sample's gradient energy.
-fn orientation(img: &ColorImage, g: Grid, out: &mut Vec<f64>) {
-    let (w, h) = (img.width(), img.height());
-    for c in 0..CHANNELS {
-        let sm = smooth(img.plane(c), w, h);
-        let gh = separable3(&sm, w, h, SOBEL_SMOOTH, SOBEL_DIFF);
-        let gv = separable3(&sm, w, h, SOBEL_DIFF, SOBEL_SMOOTH);
-        let energy = gh.iter().zip(&gv).map(|(a, b)| f64::from(a * a + b * b)).sum::<f64>() / (w * h) as f64;
-        // One grey level of gradient energy: a flat sample gives zeros.
-        let scale = ORIENTATION_WEIGHT / (energy + STD_EPS);
-        for (_, cell) in g.cells(img.rect()) {
-            let mut t = [0.0f64; TENSOR_LEN];
-            for y in cell.y..cell.bottom() {
-                for x in cell.x..cell.right() {
-                    let (a, b) = (f64::from(gh[y * w + x]), f64::from(gv[y * w + x]));
-                    t[0] += a * a;
-                    t[1] += b * b;
-                    t[2] += a * b;
-                }
+/// Appends one channel's per-cell structure tensor from its Sobel responses, normalised by the
+/// sample's gradient energy.
+fn orientation(gh: &[f32], gv: &[f32], w: usize, cells: &[Rect], out: &mut Vec<f64>) {
+    let energy = gh.iter().zip(gv).map(|(a, b)| f64::from(a * a + b * b)).sum::<f64>() / gh.len().max(1) as f64;
+    // One grey level of gradient energy: a flat sample gives zeros.
+    let scale = ORIENTATION_WEIGHT / (energy + STD_EPS);
+    for cell in cells {
+        let mut t = [0.0f64; TENSOR_LEN];
+        for y in cell.y..cell.bottom() {
+            let row = y * w + cell.x..y * w + cell.right();
+            for (&a, &b) in gh[row.clone()].iter().zip(&gv[row]) {
+                let (a, b) = (f64::from(a), f64::from(b));
+                t[0] += a * a;
+                t[1] += b * b;
+                t[2] += a * b;
             }
-            out.extend(t.map(|v| v / cell.area() as f64 * scale));
         }
+        out.extend(t.map(|v| v / cell.area() as f64 * scale));
     }
 }
 
@@ -126,6 +153,46 @@ mod tests {
         for (i, (x, y)) in fa.iter().zip(&fb).enumerate() {
             // Only STD_EPS breaks the invariance.
             assert!((x - y).abs() < 0.05 * x.abs().max(1.0), "{i}: {x} vs {y}");
+        }
+    }
+
+    /// The first implementation: the cell statistics from summed-area tables of the sample.
+    fn by_summed_area_tables(img: &ColorImage, grid: usize) -> Vec<f64> {
+        use crate::features::integral::TimeIntegrals;
+        let g = Grid { dv: grid, dh: grid };
+        let sat = TimeIntegrals::new(img);
+        let whole = sat.window_moments(img.rect()).unwrap().map(|m| m.stats());
+        let mut out = Vec::new();
+        for (_, cell) in g.cells(img.rect()) {
+            for (m, mo) in sat.window_moments(cell).unwrap().iter().enumerate() {
+                out.extend(
+                    normalised(mo.stats(), whole[m], cell.w, cell.h)
+                        .iter()
+                        .map(|v| v * MATRIX_WEIGHTS[m]),
+                );
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn direct_cell_sums_equal_the_summed_area_tables() {
+        let (w, h) = (32, 32);
+        let plane = |k: f32| -> Vec<f32> {
+            (0..w * h)
+                .map(|i| 128.0 + 100.0 * ((i % w) as f32 / (2.0 + k)).sin() * ((i / w) as f32 / (3.0 + k)).cos())
+                .collect()
+        };
+        let img = ColorImage::from_planes(w, h, [plane(0.0), plane(1.3), plane(2.1)]).unwrap();
+        for grid in [1, 3, 4] {
+            let direct = layout_features(&img, grid).unwrap();
+            let tables = by_summed_area_tables(&img, grid);
+            for (i, (a, b)) in tables.iter().zip(&direct).enumerate() {
+                assert!(
+                    (a - b).abs() <= 1e-9 * a.abs().max(1.0),
+                    "grid {grid}, value {i}: {a} vs {b}"
+                );
+            }
         }
     }
 

@@ -171,9 +171,9 @@ impl FeatureVector {
         &self.0
     }
 
-    /// Squared Euclidean distance, the quadratic form of Eq. 17 and 18.
+    /// Squared Euclidean distance, the quadratic form of Eq. 17 and 18 (see [`squared_distance`]).
     pub fn distance_sq(&self, other: &FeatureVector) -> f64 {
-        self.0.iter().zip(&other.0).map(|(a, b)| (a - b) * (a - b)).sum()
+        squared_distance(&self.0, &other.0)
     }
 
     /// Cosine similarity, Eq. 20. Zero vectors give 0.
@@ -191,6 +191,62 @@ impl FeatureVector {
         }
         Ok(())
     }
+}
+
+/// Partial sums of [`squared_distance_within`]: four f64 lanes, one AVX2 register.
+const DISTANCE_LANES: usize = 4;
+/// Values summed between two checks of the limit in [`squared_distance_within`].
+const DISTANCE_CHECK_EVERY: usize = 16;
+
+/// Squared Euclidean distance of two slices (over the shorter length), the quadratic form of
+/// Eq. 17 and 18. Every caller (learning, conflicts, recognition) sums in this one order.
+pub fn squared_distance(a: &[f64], b: &[f64]) -> f64 {
+    squared_distance_within(a, b, f64::INFINITY).unwrap_or(f64::INFINITY)
+}
+
+/// [`squared_distance`], or `None` as soon as a partial sum exceeds `limit`. The terms are
+/// non-negative, so the partial sums only grow: `None` means the whole sum exceeds `limit` too,
+/// and a returned value is the very sum [`squared_distance`] gives. Recognition uses it to stop
+/// on a node whose possibility is already below p_min after a few values.
+#[inline]
+pub fn squared_distance_within(a: &[f64], b: &[f64], limit: f64) -> Option<f64> {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; DISTANCE_LANES];
+    let total = |acc: &[f64; DISTANCE_LANES]| (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    let mut ac = a.chunks_exact(DISTANCE_CHECK_EVERY);
+    let mut bc = b.chunks_exact(DISTANCE_CHECK_EVERY);
+    for (ablock, bblock) in ac.by_ref().zip(bc.by_ref()) {
+        for (x, y) in ablock
+            .chunks_exact(DISTANCE_LANES)
+            .zip(bblock.chunks_exact(DISTANCE_LANES))
+        {
+            for l in 0..DISTANCE_LANES {
+                let d = x[l] - y[l];
+                acc[l] += d * d;
+            }
+        }
+        if total(&acc) > limit {
+            return None;
+        }
+    }
+    let (ar, br) = (ac.remainder(), bc.remainder());
+    let mut ar4 = ar.chunks_exact(DISTANCE_LANES);
+    let mut br4 = br.chunks_exact(DISTANCE_LANES);
+    for (x, y) in ar4.by_ref().zip(br4.by_ref()) {
+        for l in 0..DISTANCE_LANES {
+            let d = x[l] - y[l];
+            acc[l] += d * d;
+        }
+    }
+    let tail: f64 = ar4
+        .remainder()
+        .iter()
+        .zip(br4.remainder())
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum();
+    let d2 = total(&acc) + tail;
+    (d2 <= limit).then_some(d2)
 }
 
 /// Cosine similarity of two slices (Eq. 20); 0 when either is the zero vector.
@@ -252,4 +308,27 @@ pub fn extract_native(img: &ColorImage, domain: Domain) -> Result<FeatureVector>
         out.extend_from_slice(&frequency::frequency_features(img));
     }
     FeatureVector::new(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn a_distance_within_a_limit_is_the_distance_or_exceeds_it(
+            pairs in proptest::collection::vec((-100.0f64..100.0, -100.0f64..100.0), 0..80),
+            limit in 0.0f64..50_000.0,
+        ) {
+            let (a, b): (Vec<f64>, Vec<f64>) = pairs.into_iter().unzip();
+            let full = squared_distance(&a, &b);
+            let plain: f64 = a.iter().zip(&b).map(|(x, y)| (x - y) * (x - y)).sum();
+            prop_assert!((full - plain).abs() <= 1e-12 * plain.max(1.0));
+            match squared_distance_within(&a, &b, limit) {
+                Some(d2) => prop_assert_eq!(d2, full),
+                None => prop_assert!(full > limit),
+            }
+        }
+    }
 }

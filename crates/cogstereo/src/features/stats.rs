@@ -1,5 +1,6 @@
 //! The four statistics of Eq. 7-10 on one matrix, shared by both domains.
 
+use crate::Rect;
 use serde::{Deserialize, Serialize};
 
 /// `[mean, std, sigma_u, sigma_v]` of one matrix (Eq. 11).
@@ -48,6 +49,31 @@ impl Moments {
         self.svv += value * v * v;
     }
 
+    /// The same values' moments in coordinates moved by `(du, dv)` (u' = u + du, v' = v + dv):
+    /// what lets the moments of a grid's cells, each in its own coordinates, add up to the whole's.
+    pub fn offset(&self, du: f64, dv: f64) -> Self {
+        Self {
+            n: self.n,
+            s: self.s,
+            s2: self.s2,
+            su: self.su + du * self.s,
+            suu: self.suu + 2.0 * du * self.su + du * du * self.s,
+            sv: self.sv + dv * self.s,
+            svv: self.svv + 2.0 * dv * self.sv + dv * dv * self.s,
+        }
+    }
+
+    /// Accumulates the moments of disjoint values in the same coordinates.
+    pub fn merge(&mut self, other: &Moments) {
+        self.n += other.n;
+        self.s += other.s;
+        self.s2 += other.s2;
+        self.su += other.su;
+        self.suu += other.suu;
+        self.sv += other.sv;
+        self.svv += other.svv;
+    }
+
     /// Eq. 7-10. A matrix that sums to zero has no centroid: its spreads are 0, never NaN.
     pub fn stats(&self) -> MatrixStats {
         if self.n <= 0.0 {
@@ -87,6 +113,9 @@ struct RowSums {
     suu: f64,
 }
 
+/// Coordinates of up to this many columns stay on the stack in [`region_moments`].
+const STACK_COLUMNS: usize = 64;
+
 /// Statistics of a row-major `width` x `height` matrix of non-negative values, with column and row
 /// coordinates given by `coord_u(col)` and `coord_v(row)`.
 pub fn matrix_stats<T: Copy + Into<f64>>(
@@ -96,7 +125,31 @@ pub fn matrix_stats<T: Copy + Into<f64>>(
     coord_u: impl Fn(usize) -> f64,
     coord_v: impl Fn(usize) -> f64,
 ) -> MatrixStats {
-    let us: Vec<f64> = (0..width).map(coord_u).collect();
+    region_moments(values, width, Rect::new(0, 0, width, height), coord_u, coord_v).stats()
+}
+
+/// The [`Moments`] of the `rect` part of a row-major matrix `stride` values wide, with coordinates
+/// `coord_u(col)` and `coord_v(row)` counted from the region's corner. The caller keeps `rect`
+/// inside the matrix.
+pub fn region_moments<T: Copy + Into<f64>>(
+    values: &[T],
+    stride: usize,
+    rect: Rect,
+    coord_u: impl Fn(usize) -> f64,
+    coord_v: impl Fn(usize) -> f64,
+) -> Moments {
+    let (width, height) = (rect.w, rect.h);
+    let mut stack = [0.0f64; STACK_COLUMNS];
+    let heap: Vec<f64>;
+    let us: &[f64] = if width <= STACK_COLUMNS {
+        for (u, c) in stack.iter_mut().take(width).enumerate() {
+            *c = coord_u(u);
+        }
+        &stack[..width]
+    } else {
+        heap = (0..width).map(coord_u).collect();
+        &heap
+    };
     let mut m = Moments::default();
     // Sums per row first: fewer multiplications and better rounding; then the rows in order.
     let add_row = |m: &mut Moments, row: usize, r: &RowSums| {
@@ -109,15 +162,16 @@ pub fn matrix_stats<T: Copy + Into<f64>>(
         m.sv += r.s * v;
         m.svv += r.s * v * v;
     };
+    let line = |y: usize| {
+        let start = (rect.y + y) * stride + rect.x;
+        &values[start..start + width]
+    };
     let mut row = 0;
     while row < height {
         let n = ROWS_AT_ONCE.min(height - row);
         let mut r = [RowSums::default(); ROWS_AT_ONCE];
-        let block = &values[row * width..(row + n) * width];
         if n == ROWS_AT_ONCE {
-            let (a, rest) = block.split_at(width);
-            let (b, rest) = rest.split_at(width);
-            let (c, d) = rest.split_at(width);
+            let (a, b, c, d) = (line(row), line(row + 1), line(row + 2), line(row + 3));
             for (x, &u) in us.iter().enumerate() {
                 for (acc, val) in r.iter_mut().zip([a[x], b[x], c[x], d[x]]) {
                     let val: f64 = val.into();
@@ -128,8 +182,8 @@ pub fn matrix_stats<T: Copy + Into<f64>>(
                 }
             }
         } else {
-            for (acc, vals) in r.iter_mut().zip(block.chunks_exact(width)) {
-                for (&u, &val) in us.iter().zip(vals) {
+            for (i, acc) in r.iter_mut().take(n).enumerate() {
+                for (&u, &val) in us.iter().zip(line(row + i)) {
                     let val: f64 = val.into();
                     acc.s += val;
                     acc.s2 += val * val;
@@ -143,7 +197,7 @@ pub fn matrix_stats<T: Copy + Into<f64>>(
         }
         row += n;
     }
-    m.stats()
+    m
 }
 
 #[cfg(test)]
@@ -161,6 +215,24 @@ mod tests {
         let expected = (((n * n - 1) as f64) / 12.0).sqrt();
         assert!((s.sigma_u - expected).abs() < 1e-12);
         assert!((s.sigma_v - expected).abs() < 1e-12);
+    }
+
+    #[test]
+    fn cells_moments_offset_and_merged_equal_the_whole() {
+        let (w, h) = (11, 9);
+        let values: Vec<f32> = (0..w * h).map(|i| ((i * 37) % 23) as f32 + 0.5).collect();
+        let coord = |i: usize| i as f64;
+        let whole = region_moments(&values, w, Rect::new(0, 0, w, h), coord, coord);
+        let mut merged = Moments::default();
+        for r in [Rect::new(0, 0, 4, 9), Rect::new(4, 0, 7, 5), Rect::new(4, 5, 7, 4)] {
+            let local = region_moments(&values, w, r, coord, coord);
+            merged.merge(&local.offset(r.x as f64, r.y as f64));
+        }
+        let (a, b) = (whole.stats().to_array(), merged.stats().to_array());
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x - y).abs() < 1e-12 * x.abs().max(1.0), "{a:?} vs {b:?}");
+        }
+        assert_eq!(whole.n, merged.n);
     }
 
     #[test]
