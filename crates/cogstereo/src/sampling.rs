@@ -115,7 +115,7 @@ impl Default for SamplingConfig {
 /// Every ordered factorisation `dv x dh = k`, in increasing dv: k = 4 gives 1x4, 2x2, 4x1.
 pub fn grids(k: usize) -> Vec<Grid> {
     (1..=k)
-        .filter(|dv| k % dv == 0)
+        .filter(|dv| k.is_multiple_of(*dv))
         .map(|dv| Grid { dv, dh: k / dv })
         .collect()
 }

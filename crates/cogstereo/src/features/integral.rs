@@ -29,8 +29,9 @@ pub const EAGER_PIXELS: usize = 64 * 64;
 ///
 /// The tables hold 36 `f64` sums per pixel: 107 MB for a 741 x 500 image. Above [`EAGER_PIXELS`]
 /// they are built on the first window asked for, from a copy of the band's matrices (24 bytes per
-/// pixel), so that a [`crate::matching::ScanImage`] whose matcher never scans windows this way
-/// (voting, ZNCC) never pays for them; a small image (a sample) gets its tables at once.
+/// pixel), so that a caller that never scans windows this way never pays for them; a small image
+/// (a sample) gets its tables at once. A caller that keeps the matrices anyway, such as
+/// [`crate::matching::ScanImage`], defers [`TimeIntegrals::build`] instead and skips the copy.
 #[derive(Debug, Clone)]
 pub struct TimeIntegrals {
     width: usize,
@@ -56,24 +57,32 @@ impl TimeIntegrals {
     /// Tables over rows `band` of six already computed `w` x `h` matrices (see
     /// [`time_matrices`]), for callers that need the matrices themselves too.
     pub fn from_matrices(mats: &[Vec<f32>; MATRICES_PER_DOMAIN], w: usize, h: usize, band: Range<usize>) -> Self {
-        let band = band.start.min(h)..band.end.min(h).max(band.start.min(h));
-        let planes: [&[f32]; MATRICES_PER_DOMAIN] = std::array::from_fn(|m| &mats[m][band.start * w..band.end * w]);
+        let band = clamp_band(band, h);
         if band.len() * w <= EAGER_PIXELS {
-            let data = OnceLock::from(build_tables(&planes, w, band.clone()));
-            return Self {
-                width: w,
-                height: h,
-                band,
-                rows: Vec::new(),
-                data,
-            };
+            return Self::build(mats, w, h, band);
         }
+        let planes: [&[f32]; MATRICES_PER_DOMAIN] = std::array::from_fn(|m| &mats[m][band.start * w..band.end * w]);
         Self {
             width: w,
             height: h,
             band,
             rows: planes.concat(),
             data: OnceLock::new(),
+        }
+    }
+
+    /// Tables over rows `band` of six already computed matrices, built now from the matrices in
+    /// place, for a caller that keeps the matrices and defers the call itself (no copy of the
+    /// band's rows). Equal to [`TimeIntegrals::from_matrices`].
+    pub fn build(mats: &[Vec<f32>; MATRICES_PER_DOMAIN], w: usize, h: usize, band: Range<usize>) -> Self {
+        let band = clamp_band(band, h);
+        let planes: [&[f32]; MATRICES_PER_DOMAIN] = std::array::from_fn(|m| &mats[m][band.start * w..band.end * w]);
+        Self {
+            width: w,
+            height: h,
+            band: band.clone(),
+            rows: Vec::new(),
+            data: OnceLock::from(build_tables(&planes, w, band)),
         }
     }
 
@@ -118,13 +127,18 @@ impl TimeIntegrals {
         );
         let (c0, c1) = (rect.x * CELL, rect.right() * CELL);
         let d = self.tables();
+        // The four corners' cells are contiguous runs: all 36 box sums in one loop that
+        // vectorises, each still ((a - b) - c) + e.
+        let corner = |at: usize| d.get(at..at + CELL).unwrap_or_default();
+        let (a, b, c, e) = (corner(r1 + c1), corner(r0 + c1), corner(r1 + c0), corner(r0 + c0));
+        let mut sums = [0.0f64; CELL];
+        for ((((out, a), b), c), e) in sums.iter_mut().zip(a).zip(b).zip(c).zip(e) {
+            *out = a - b - c + e;
+        }
         let n = rect.area() as f64;
         let (x0, y0) = (rect.x as f64, rect.y as f64);
         Ok(std::array::from_fn(|m| {
-            let sum = |k: usize| {
-                let o = k * MATRICES_PER_DOMAIN + m;
-                d[r1 + c1 + o] - d[r0 + c1 + o] - d[r1 + c0 + o] + d[r0 + c0 + o]
-            };
+            let sum = |k: usize| sums[k * MATRICES_PER_DOMAIN + m];
             let (s, s2, sx, sxx, sy, syy) = (sum(0), sum(1), sum(2), sum(3), sum(4), sum(5));
             Moments {
                 n,
@@ -147,6 +161,11 @@ impl TimeIntegrals {
         }
         Ok(out)
     }
+}
+
+/// `band` cut to the rows `0..h` of the image (empty where it lies below).
+fn clamp_band(band: Range<usize>, h: usize) -> Range<usize> {
+    band.start.min(h)..band.end.min(h).max(band.start.min(h))
 }
 
 crate::avx2_dispatch! {

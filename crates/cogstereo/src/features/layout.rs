@@ -16,7 +16,7 @@
 //! the sample's mean gradient energy. The norm of Eq. 6 discards that direction, and few-shot digits
 //! showed it matters (1-NN accuracy 90.4% without, 92.7% with, on 20 draws of 10 shots).
 
-use super::spatial::{separable3, smooth, SOBEL_DIFF, SOBEL_SMOOTH};
+use super::spatial::{magnitude, smooth, sobel_responses};
 use super::stats::{region_moments, MatrixStats, Moments};
 use super::{MATRICES_PER_DOMAIN, STATS_PER_MATRIX};
 use crate::image::{ColorImage, CHANNELS};
@@ -71,16 +71,8 @@ pub fn layout_features(img: &ColorImage, grid: usize) -> Result<Vec<f64>> {
     let cells: Vec<Rect> = g.cells(img.rect()).map(|(_, r)| r).collect();
     let smoothed: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| smooth(img.plane(c), w, h));
     // C_h and C_v of Eq. 4-5 per channel.
-    let responses: [(Vec<f32>, Vec<f32>); CHANNELS] = std::array::from_fn(|c| {
-        (
-            separable3(&smoothed[c], w, h, SOBEL_SMOOTH, SOBEL_DIFF),
-            separable3(&smoothed[c], w, h, SOBEL_DIFF, SOBEL_SMOOTH),
-        )
-    });
-    let magnitudes: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| {
-        let (gh, gv) = &responses[c];
-        gh.iter().zip(gv).map(|(a, b)| (a * a + b * b).sqrt()).collect()
-    });
+    let responses: [(Vec<f32>, Vec<f32>); CHANNELS] = std::array::from_fn(|c| sobel_responses(&smoothed[c], w, h));
+    let magnitudes: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| magnitude(&responses[c].0, &responses[c].1));
     let [r0, g0, b0] = &smoothed;
     let [r1, g1, b1] = &magnitudes;
     let matrices: [&[f32]; MATRICES_PER_DOMAIN] = [r0, g0, b0, r1, g1, b1];

@@ -46,6 +46,11 @@ impl Domain {
         }
     }
 
+    /// Never: every domain has values.
+    pub const fn is_empty(self) -> bool {
+        false
+    }
+
     pub const fn has_time(self) -> bool {
         matches!(self, Domain::Time | Domain::Hybrid)
     }
@@ -129,6 +134,13 @@ impl FeatureConfig {
                 layout::layout_len(grid) + if self.domain.has_frequency() { DOMAIN_LEN } else { 0 }
             }
         }
+    }
+}
+
+impl FeatureConfig {
+    /// Whether the vectors would have no values (a layout of grid 0 without frequencies).
+    pub const fn is_empty(&self) -> bool {
+        self.len() == 0
     }
 }
 

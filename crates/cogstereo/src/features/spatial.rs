@@ -113,10 +113,24 @@ impl RowRing {
     }
 }
 
+/// Planes of at most this many pixels (a standard 32 x 32 sample has 1,024) are filtered whole,
+/// in two passes over the flat plane ([`separable3_flat`]); larger ones stream through a ring of
+/// rows ([`separable3_rows`]), which keeps the working set in cache.
+const FLAT_FILTER_PIXELS: usize = 64 * 64;
+
+/// Correlates a row-major plane with a separable 3-tap kernel (`kx` along rows, `ky` along
+/// columns), reflect-101 at the borders. Both paths give bit-identical values.
+pub fn separable3(src: &[f32], width: usize, height: usize, kx: [f32; 3], ky: [f32; 3]) -> Vec<f32> {
+    if width * height <= FLAT_FILTER_PIXELS && width >= 2 && height >= 2 {
+        separable3_flat(src, width, height, kx, ky)
+    } else {
+        separable3_rows(src, width, height, kx, ky)
+    }
+}
+
 crate::avx2_dispatch! {
-    /// Correlates a row-major plane with a separable 3-tap kernel (`kx` along rows, `ky` along
-    /// columns), reflect-101 at the borders.
-    pub fn separable3(src: &[f32], width: usize, height: usize, kx: [f32; 3], ky: [f32; 3]) -> Vec<f32> {
+    /// [`separable3`] streaming through a ring of row passes.
+    fn separable3_rows(src: &[f32], width: usize, height: usize, kx: [f32; 3], ky: [f32; 3]) -> Vec<f32> {
         let mut out = vec![0.0f32; width * height];
         let mut ring = RowRing::new(width, kx);
         for (y, dst) in out.chunks_exact_mut(width).enumerate() {
@@ -127,15 +141,65 @@ crate::avx2_dispatch! {
     }
 }
 
+crate::avx2_dispatch! {
+    /// [`separable3`] of a small plane (at least 2 x 2): the row pass as one loop over the flat
+    /// plane, its first and last column of each row redone with the reflected neighbour; then the
+    /// column pass as one loop over three planes shifted by a row, the first and last rows redone.
+    /// A 32-pixel row is too short for per-row loops to fill the vector lanes. Each value is the
+    /// same expression as in [`row_pass`] and [`column_pass`].
+    fn separable3_flat(src: &[f32], width: usize, height: usize, kx: [f32; 3], ky: [f32; 3]) -> Vec<f32> {
+        let (w, n) = (width, width * height);
+        let mut rows = vec![0.0f32; n];
+        column_pass(&src[..n - 2], &src[1..n - 1], &src[2..n], kx, &mut rows[1..n - 1]);
+        for (y, r) in rows.chunks_exact_mut(w).enumerate() {
+            let s = &src[y * w..(y + 1) * w];
+            r[0] = kx[0] * s[1] + kx[1] * s[0] + kx[2] * s[1];
+            r[w - 1] = kx[0] * s[w - 2] + kx[1] * s[w - 1] + kx[2] * s[w - 2];
+        }
+        let mut out = vec![0.0f32; n];
+        column_pass(&rows[..n - 2 * w], &rows[w..n - w], &rows[2 * w..], ky, &mut out[w..n - w]);
+        // Row -1 is row 1 and row h is row h - 2 (reflect-101).
+        column_pass(&rows[w..2 * w], &rows[..w], &rows[w..2 * w], ky, &mut out[..w]);
+        let last = (height - 1) * w;
+        column_pass(&rows[last - w..last], &rows[last..], &rows[last - w..last], ky, &mut out[last..]);
+        out
+    }
+}
+
 /// Eq. 2: 3x3 Gaussian `/16` of one channel.
 pub fn smooth(src: &[f32], width: usize, height: usize) -> Vec<f32> {
     separable3(src, width, height, SMOOTH_TAP, SMOOTH_TAP)
 }
 
+/// Eq. 4-6: L2 norm of the two Sobel responses of a (smoothed) channel.
+pub fn sobel_magnitude(src: &[f32], width: usize, height: usize) -> Vec<f32> {
+    if width * height <= FLAT_FILTER_PIXELS && width >= 2 && height >= 2 {
+        let (gh, gv) = sobel_responses(src, width, height);
+        magnitude(&gh, &gv)
+    } else {
+        sobel_magnitude_rows(src, width, height)
+    }
+}
+
+/// C_h and C_v of Eq. 4-5 (C_h differentiates across rows, C_v across columns).
+pub fn sobel_responses(src: &[f32], width: usize, height: usize) -> (Vec<f32>, Vec<f32>) {
+    (
+        separable3(src, width, height, SOBEL_SMOOTH, SOBEL_DIFF),
+        separable3(src, width, height, SOBEL_DIFF, SOBEL_SMOOTH),
+    )
+}
+
 crate::avx2_dispatch! {
-    /// Eq. 4-6: L2 norm of the two Sobel responses of a (smoothed) channel. Both responses stream
-    /// through the plane together, one row at a time, and are never stored whole.
-    pub fn sobel_magnitude(src: &[f32], width: usize, height: usize) -> Vec<f32> {
+    /// Eq. 6 on two whole responses.
+    pub fn magnitude(gh: &[f32], gv: &[f32]) -> Vec<f32> {
+        gh.iter().zip(gv).map(|(h, v)| (h * h + v * v).sqrt()).collect()
+    }
+}
+
+crate::avx2_dispatch! {
+    /// [`sobel_magnitude`] of a large plane: both responses stream through the plane together,
+    /// one row at a time, and are never stored whole.
+    fn sobel_magnitude_rows(src: &[f32], width: usize, height: usize) -> Vec<f32> {
         // C_h differentiates across rows, C_v across columns.
         let mut out = vec![0.0f32; width * height];
         let mut h_ring = RowRing::new(width, SOBEL_SMOOTH);
@@ -206,6 +270,19 @@ mod tests {
             assert!(f[m * 4].abs() < 1e-6, "gradient mean {}", f[m * 4]);
             // A zero matrix has no centroid: spreads are 0, not NaN.
             assert_eq!(f[m * 4 + 2], 0.0);
+        }
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn flat_and_streaming_filters_are_bit_identical(w in 2usize..40, h in 2usize..40, seed in 0u32..1000) {
+            let src: Vec<f32> = (0..w * h)
+                .map(|i| ((i as u32).wrapping_mul(2_654_435_761).wrapping_add(seed) % 256) as f32)
+                .collect();
+            for (kx, ky) in [(SMOOTH_TAP, SMOOTH_TAP), (SOBEL_SMOOTH, SOBEL_DIFF), (SOBEL_DIFF, SOBEL_SMOOTH)] {
+                proptest::prop_assert_eq!(separable3_flat(&src, w, h, kx, ky), separable3_rows(&src, w, h, kx, ky));
+            }
+            proptest::prop_assert_eq!(sobel_magnitude(&src, w, h), sobel_magnitude_rows(&src, w, h));
         }
     }
 

@@ -104,13 +104,13 @@ impl Moments {
 /// result is the same as one row at a time, but the four rows' additions do not wait on each other.
 const ROWS_AT_ONCE: usize = 4;
 
-/// Sums of one row: I, I^2, I*u, I*u^2.
+/// Sums of [`ROWS_AT_ONCE`] rows side by side: I, I^2, I*u, I*u^2.
 #[derive(Clone, Copy, Default)]
-struct RowSums {
-    s: f64,
-    s2: f64,
-    su: f64,
-    suu: f64,
+pub struct RowSums {
+    s: [f64; ROWS_AT_ONCE],
+    s2: [f64; ROWS_AT_ONCE],
+    su: [f64; ROWS_AT_ONCE],
+    suu: [f64; ROWS_AT_ONCE],
 }
 
 /// Coordinates of up to this many columns stay on the stack in [`region_moments`].
@@ -118,7 +118,7 @@ const STACK_COLUMNS: usize = 64;
 
 /// Statistics of a row-major `width` x `height` matrix of non-negative values, with column and row
 /// coordinates given by `coord_u(col)` and `coord_v(row)`.
-pub fn matrix_stats<T: Copy + Into<f64>>(
+pub fn matrix_stats<T: MomentValue>(
     values: &[T],
     width: usize,
     height: usize,
@@ -131,7 +131,7 @@ pub fn matrix_stats<T: Copy + Into<f64>>(
 /// The [`Moments`] of the `rect` part of a row-major matrix `stride` values wide, with coordinates
 /// `coord_u(col)` and `coord_v(row)` counted from the region's corner. The caller keeps `rect`
 /// inside the matrix.
-pub fn region_moments<T: Copy + Into<f64>>(
+pub fn region_moments<T: MomentValue>(
     values: &[T],
     stride: usize,
     rect: Rect,
@@ -152,52 +152,96 @@ pub fn region_moments<T: Copy + Into<f64>>(
     };
     let mut m = Moments::default();
     // Sums per row first: fewer multiplications and better rounding; then the rows in order.
-    let add_row = |m: &mut Moments, row: usize, r: &RowSums| {
-        let v = coord_v(row);
-        m.n += width as f64;
-        m.s += r.s;
-        m.s2 += r.s2;
-        m.su += r.su;
-        m.suu += r.suu;
-        m.sv += r.s * v;
-        m.svv += r.s * v * v;
-    };
-    let line = |y: usize| {
-        let start = (rect.y + y) * stride + rect.x;
-        &values[start..start + width]
-    };
     let mut row = 0;
     while row < height {
         let n = ROWS_AT_ONCE.min(height - row);
-        let mut r = [RowSums::default(); ROWS_AT_ONCE];
-        if n == ROWS_AT_ONCE {
-            let (a, b, c, d) = (line(row), line(row + 1), line(row + 2), line(row + 3));
-            for (x, &u) in us.iter().enumerate() {
-                for (acc, val) in r.iter_mut().zip([a[x], b[x], c[x], d[x]]) {
-                    let val: f64 = val.into();
-                    acc.s += val;
-                    acc.s2 += val * val;
-                    acc.su += val * u;
-                    acc.suu += val * u * u;
-                }
-            }
-        } else {
-            for (i, acc) in r.iter_mut().take(n).enumerate() {
-                for (&u, &val) in us.iter().zip(line(row + i)) {
-                    let val: f64 = val.into();
-                    acc.s += val;
-                    acc.s2 += val * val;
-                    acc.su += val * u;
-                    acc.suu += val * u * u;
-                }
-            }
-        }
-        for (i, acc) in r.iter().take(n).enumerate() {
-            add_row(&mut m, row + i, acc);
+        let r = T::row_sums(values, stride, Rect::new(rect.x, rect.y + row, width, n), us);
+        for (i, (&s, s2, su, suu)) in
+            r.s.iter()
+                .zip(r.s2)
+                .zip(r.su)
+                .zip(r.suu)
+                .map(|(((a, b), c), d)| (a, b, c, d))
+                .take(n)
+                .enumerate()
+        {
+            let v = coord_v(row + i);
+            m.n += width as f64;
+            m.s += s;
+            m.s2 += s2;
+            m.su += su;
+            m.suu += suu;
+            m.sv += s * v;
+            m.svv += s * v * v;
         }
         row += n;
     }
     m
+}
+
+/// Values whose moments [`region_moments`] takes: the time matrices' `f32`, the spectra's `f64`.
+pub trait MomentValue: Copy + Into<f64> {
+    /// The sums of up to [`ROWS_AT_ONCE`] rows (`rect.h`) of a matrix `stride` wide, with column
+    /// coordinates `us`.
+    fn row_sums(values: &[Self], stride: usize, rect: Rect, us: &[f64]) -> RowSums;
+}
+
+/// The sums of one to [`ROWS_AT_ONCE`] rows, each field one register of the rows side by side;
+/// each row's sums run over its columns in order, as a row alone would.
+#[inline(always)]
+fn row_sums_body<T: Copy + Into<f64>>(values: &[T], stride: usize, rect: Rect, us: &[f64]) -> RowSums {
+    let mut r = RowSums::default();
+    let line = |y: usize| {
+        let start = (rect.y + y) * stride + rect.x;
+        &values[start..start + rect.w]
+    };
+    if rect.h == ROWS_AT_ONCE {
+        let (a, b, c, d) = (line(0), line(1), line(2), line(3));
+        for (x, &u) in us.iter().enumerate() {
+            let vals: [f64; ROWS_AT_ONCE] = [a[x].into(), b[x].into(), c[x].into(), d[x].into()];
+            for (i, val) in vals.into_iter().enumerate() {
+                r.s[i] += val;
+                r.s2[i] += val * val;
+                r.su[i] += val * u;
+                r.suu[i] += val * u * u;
+            }
+        }
+    } else {
+        for i in 0..rect.h.min(ROWS_AT_ONCE) {
+            for (&u, &val) in us.iter().zip(line(i)) {
+                let val: f64 = val.into();
+                r.s[i] += val;
+                r.s2[i] += val * val;
+                r.su[i] += val * u;
+                r.suu[i] += val * u * u;
+            }
+        }
+    }
+    r
+}
+
+crate::avx2_dispatch! {
+    fn row_sums_f32(values: &[f32], stride: usize, rect: Rect, us: &[f64]) -> RowSums {
+        row_sums_body(values, stride, rect, us)
+    }
+}
+
+crate::avx2_dispatch! {
+    fn row_sums_f64(values: &[f64], stride: usize, rect: Rect, us: &[f64]) -> RowSums {
+        row_sums_body(values, stride, rect, us)
+    }
+}
+
+impl MomentValue for f32 {
+    fn row_sums(values: &[Self], stride: usize, rect: Rect, us: &[f64]) -> RowSums {
+        row_sums_f32(values, stride, rect, us)
+    }
+}
+
+impl MomentValue for f64 {
+    fn row_sums(values: &[Self], stride: usize, rect: Rect, us: &[f64]) -> RowSums {
+        row_sums_f64(values, stride, rect, us)
+    }
 }
 
 #[cfg(test)]
