@@ -151,7 +151,14 @@ pub fn locate(
     config: &PipelineConfig,
 ) -> Result<Vec<Located>> {
     left.check_same_size(right)?;
-    let detections = detect(left, cognizers, &config.sampling, &config.recognition)?;
+    let rectified = rig.is_none_or(|r| r.is_rectified());
+    // The matcher's tables do not depend on the detections: with two threads they are built
+    // while the samples are recognised.
+    let (detections, matcher) = rayon::join(
+        || detect(left, cognizers, &config.sampling, &config.recognition),
+        || rectified.then(|| StereoMatcher::new(left, right, rig, config.matching)),
+    );
+    let detections = detections?;
     if let Some(r) = rig.filter(|r| !r.is_rectified()) {
         // A raw pair: scan each detection's epipolar line l' = F x (note 9).
         let matcher = EpipolarMatcher::new(left, right, r, config.matching, EpipolarMatchConfig::default())?;
@@ -168,7 +175,10 @@ pub fn locate(
             })
             .collect();
     }
-    let matcher = StereoMatcher::new(left, right, rig, config.matching)?;
+    let matcher = match matcher {
+        Some(m) => m?,
+        None => StereoMatcher::new(left, right, rig, config.matching)?,
+    };
     detections
         .into_par_iter()
         .map(|d| {

@@ -1,11 +1,10 @@
 //! Recognition with the possibility function (section 9, Eq. 18-19).
 
 use crate::cognition::{Cognizer, Node};
-use crate::features::{extract_sample, squared_distance_within, FeatureConfig, FeatureVector};
+use crate::features::{extract_each, squared_distance_within, FeatureConfig, FeatureVector};
 use crate::image::ColorImage;
 use crate::sampling::{top_down, Sample, SamplingConfig};
-use crate::Result;
-use rayon::prelude::*;
+use crate::{Rect, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -249,6 +248,7 @@ pub fn detect(
     config: &RecognitionConfig,
 ) -> Result<Vec<Detection>> {
     let samples = top_down(img.width(), img.height(), sampling);
+    let rects: Vec<Rect> = samples.iter().map(|s| s.rect).collect();
     // Cognizers learnt with different feature configurations each need their own vectors.
     let mut configs: Vec<FeatureConfig> = Vec::new();
     for c in cognizers {
@@ -260,18 +260,14 @@ pub fn detect(
     for fc in configs {
         let group: Vec<Cognizer> = cognizers.iter().filter(|c| c.features == fc).cloned().collect();
         let recognizer = Recognizer::new(&group, config)?;
-        let hits: Result<Vec<Option<Detection>>> = samples
-            .par_iter()
-            .map(|s| {
-                let f = extract_sample(img, s.rect, &fc)?;
-                Ok(recognizer.best(&f)?.map(|(i, possibility)| Detection {
-                    label: group[i].label.clone(),
-                    possibility,
-                    sample: *s,
-                }))
-            })
-            .collect();
-        found.extend(hits?.into_iter().flatten());
+        let hits = extract_each(img, &rects, &fc, |s, f| {
+            Ok(recognizer.best(&f)?.map(|(i, possibility)| Detection {
+                label: group[i].label.clone(),
+                possibility,
+                sample: samples[s],
+            }))
+        })?;
+        found.extend(hits.into_iter().flatten());
     }
     Ok(suppress_overlaps(found, config.nms_iou))
 }

@@ -260,10 +260,11 @@ fn dot(w: &[f32], s: &[f32]) -> f32 {
 }
 
 crate::avx2_dispatch! {
-    /// One plane of [`resize`]: the source rows combined into `rows` (`v` rows of `rect.w`),
-    /// then each of those rows into `u` outputs of `out` (row-major).
-    fn resize_plane(src: &[f32], width: usize, rect: Rect, tx: &Taps, ty: &Taps, rows: &mut [f32], out: &mut [f32]) -> () {
-        let u = tx.first.len();
+    /// The row pass of [`resize`] on one plane: the source rows of `rect` combined into `rows`
+    /// (`ty`'s outputs, `rect.w` wide each). Each column's value is its own weighted sum in tap
+    /// order, whatever the rectangle's width: a band of rows combined once over the whole width
+    /// gives every cell of the band the values it would get alone.
+    fn resize_rows(src: &[f32], width: usize, rect: Rect, ty: &Taps, rows: &mut [f32]) -> () {
         for (o, dst) in rows.chunks_exact_mut(rect.w).enumerate() {
             let (first, w) = ty.get(o);
             let row = |j: usize| (rect.y + first + j) * width + rect.x;
@@ -293,10 +294,18 @@ crate::avx2_dispatch! {
                 }
             }
         }
-        for (row, dst) in rows.chunks_exact(rect.w).zip(out.chunks_exact_mut(u)) {
+    }
+}
+
+crate::avx2_dispatch! {
+    /// The column pass of [`resize`]: columns `x0..` of each combined row (`stride` wide) into `u`
+    /// outputs of `out` (row-major), by short dot products.
+    fn resize_columns(rows: &[f32], stride: usize, x0: usize, tx: &Taps, out: &mut [f32]) -> () {
+        let u = tx.first.len();
+        for (row, dst) in rows.chunks_exact(stride).zip(out.chunks_exact_mut(u)) {
             for (i, d) in dst.iter_mut().enumerate() {
                 let (first, w) = tx.get(i);
-                *d = dot(w, &row[first..first + w.len()]);
+                *d = dot(w, &row[x0 + first..x0 + first + w.len()]);
             }
         }
     }
@@ -311,12 +320,7 @@ crate::avx2_dispatch! {
 /// levels on Motorcycle).
 pub fn resize(img: &ColorImage, rect: Rect, size: SampleSize) -> Result<ColorImage> {
     rect.check_inside(img.width(), img.height())?;
-    if size.u == 0 || size.v == 0 {
-        return Err(crate::Error::InvalidParameter {
-            name: "sample size",
-            reason: format!("{}x{} is empty", size.u, size.v),
-        });
-    }
+    check_size(size)?;
     let tx = Taps::new(rect.w, size.u);
     let ty = Taps::new(rect.h, size.v);
     let planes: [Vec<f32>; CHANNELS] = RESIZE_ROWS.with(|rows| {
@@ -325,11 +329,77 @@ pub fn resize(img: &ColorImage, rect: Rect, size: SampleSize) -> Result<ColorIma
         rows.resize(size.v * rect.w, 0.0);
         std::array::from_fn(|c| {
             let mut out = vec![0.0f32; size.u * size.v];
-            resize_plane(img.plane(c), img.width(), rect, &tx, &ty, rows, &mut out);
+            resize_rows(img.plane(c), img.width(), rect, &ty, rows);
+            resize_columns(rows, rect.w, 0, &tx, &mut out);
             out
         })
     });
     ColorImage::from_planes(size.u, size.v, planes)
+}
+
+/// [`resize`] of every rectangle of `rects` to `size`, each handed to `f` with its index; the
+/// results in the order of `rects`. Rectangles with the same rows (top-down sampling's cells of
+/// one grid row, and of every grid with as many rows) share one row pass over their columns, so
+/// that the image is read once per band of rows instead of once per grid: bit-identical to
+/// [`resize`] one by one. Bands run in parallel (rayon).
+pub fn resize_each<R: Send>(
+    img: &ColorImage,
+    rects: &[Rect],
+    size: SampleSize,
+    f: impl Fn(usize, ColorImage) -> Result<R> + Sync,
+) -> Result<Vec<R>> {
+    use rayon::prelude::*;
+    check_size(size)?;
+    let mut bands: std::collections::BTreeMap<(usize, usize), Vec<usize>> = std::collections::BTreeMap::new();
+    for (i, r) in rects.iter().enumerate() {
+        r.check_inside(img.width(), img.height())?;
+        bands.entry((r.y, r.h)).or_default().push(i);
+    }
+    let bands: Vec<((usize, usize), Vec<usize>)> = bands.into_iter().collect();
+    let done: Vec<Vec<(usize, R)>> = bands
+        .par_iter()
+        .map(|&((y, h), ref members)| {
+            // The columns the band's rectangles cover.
+            let x0 = members.iter().map(|&i| rects[i].x).min().unwrap_or(0);
+            let x1 = members.iter().map(|&i| rects[i].right()).max().unwrap_or(x0);
+            let band = Rect::new(x0, y, x1 - x0, h);
+            let ty = Taps::new(h, size.v);
+            let rows: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| {
+                let mut rows = vec![0.0f32; size.v * band.w];
+                resize_rows(img.plane(c), img.width(), band, &ty, &mut rows);
+                rows
+            });
+            members
+                .iter()
+                .map(|&i| {
+                    let r = rects[i];
+                    let tx = Taps::new(r.w, size.u);
+                    let planes: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| {
+                        let mut out = vec![0.0f32; size.u * size.v];
+                        resize_columns(&rows[c], band.w, r.x - x0, &tx, &mut out);
+                        out
+                    });
+                    Ok((i, f(i, ColorImage::from_planes(size.u, size.v, planes)?)?))
+                })
+                .collect()
+        })
+        .collect::<Result<_>>()?;
+    let mut slots: Vec<Option<R>> = std::iter::repeat_with(|| None).take(rects.len()).collect();
+    for (i, r) in done.into_iter().flatten() {
+        slots[i] = Some(r);
+    }
+    Ok(slots.into_iter().flatten().collect())
+}
+
+/// Errors unless `size` has pixels.
+fn check_size(size: SampleSize) -> Result<()> {
+    if size.u == 0 || size.v == 0 {
+        return Err(crate::Error::InvalidParameter {
+            name: "sample size",
+            reason: format!("{}x{} is empty", size.u, size.v),
+        });
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -374,6 +444,36 @@ mod tests {
                 prop_assert!(out.plane(c).iter().all(|x| (x - val).abs() < 1e-3));
             }
         }
+    }
+
+    #[test]
+    fn resizing_each_sample_of_a_band_at_once_is_bit_identical() {
+        let (w, h) = (97, 61);
+        let plane = |k: usize| -> Vec<f32> {
+            (0..w * h)
+                .map(|i| ((i % w) * (7 + k) + (i / w) * (13 + 2 * k) + (i * i) % (31 + k)) as f32 % 256.0)
+                .collect()
+        };
+        let img = ColorImage::from_planes(w, h, [plane(0), plane(1), plane(2)]).unwrap();
+        let mut rects: Vec<Rect> = top_down(w, h, &SamplingConfig { max_k: 12 })
+            .iter()
+            .map(|s| s.rect)
+            .collect();
+        rects.extend([
+            Rect::new(5, 7, 9, 40),
+            Rect::new(60, 7, 30, 40),
+            Rect::new(96, 60, 1, 1),
+        ]);
+        for size in [SampleSize::square(32), SampleSize { u: 8, v: 20 }] {
+            let batch = resize_each(&img, &rects, size, |i, out| Ok((i, out))).unwrap();
+            assert_eq!(batch.len(), rects.len());
+            for (k, (i, out)) in batch.iter().enumerate() {
+                assert_eq!(*i, k, "results come in the order of the rectangles");
+                assert_eq!(out, &resize(&img, rects[k], size).unwrap(), "{}", rects[k]);
+            }
+        }
+        let outside = [Rect::new(90, 0, 10, 10)];
+        assert!(resize_each(&img, &outside, SampleSize::square(4), |_, _| Ok(())).is_err());
     }
 
     #[test]

@@ -13,7 +13,7 @@ mod workload;
 
 use crate::output;
 use anyhow::Context;
-use cogstereo::features::{extract_native, extract_sample, Domain, FeatureConfig};
+use cogstereo::features::{extract_each, extract_native, extract_sample, Domain, FeatureConfig};
 use cogstereo::matching::{MatchMethod, StereoMatcher};
 use cogstereo::pipeline::{locate, PipelineConfig, Preset};
 use cogstereo::recognition::{detect, RecognitionConfig, Recognizer};
@@ -272,10 +272,13 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
     let features_all = |fc: FeatureConfig| {
         let samples = &samples;
         move || -> cogstereo::Result<()> {
-            for s in samples {
-                black_box(extract_sample(left, s.rect, &fc)?);
-            }
-            Ok(())
+            // As `detect` does: the samples of one band of rows share their resize's row pass.
+            let rects: Vec<Rect> = samples.iter().map(|s| s.rect).collect();
+            extract_each(left, &rects, &fc, |_, f| {
+                black_box(f);
+                Ok(())
+            })
+            .map(consume)
         }
     };
     let matcher = matcher.as_ref();

@@ -107,9 +107,10 @@ pub fn layout_features(img: &ColorImage, grid: usize) -> Result<Vec<f64>> {
     Ok(out)
 }
 
+crate::avx2_dispatch! {
 /// Appends one channel's per-cell structure tensor from its Sobel responses, normalised by the
 /// sample's gradient energy.
-fn orientation(gh: &[f32], gv: &[f32], w: usize, cells: &[Rect], out: &mut Vec<f64>) {
+fn orientation(gh: &[f32], gv: &[f32], w: usize, cells: &[Rect], out: &mut Vec<f64>) -> () {
     let energy = gh.iter().zip(gv).map(|(a, b)| f64::from(a * a + b * b)).sum::<f64>() / gh.len().max(1) as f64;
     // One grey level of gradient energy: a flat sample gives zeros.
     let scale = ORIENTATION_WEIGHT / (energy + STD_EPS);
@@ -126,6 +127,7 @@ fn orientation(gh: &[f32], gv: &[f32], w: usize, cells: &[Rect], out: &mut Vec<f
         }
         out.extend(t.map(|v| v / cell.area() as f64 * scale));
     }
+}
 }
 
 #[cfg(test)]

@@ -12,7 +12,7 @@ pub mod spatial;
 pub mod stats;
 
 use crate::image::ColorImage;
-use crate::sampling::{resize, SampleSize};
+use crate::sampling::{resize, resize_each, SampleSize};
 use crate::{Error, Rect, Result};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -292,6 +292,27 @@ pub fn extract_sample(img: &ColorImage, rect: Rect, config: &FeatureConfig) -> R
     match config.size {
         Some(size) => describe(&resize(img, rect, size)?, config),
         None => describe(&img.crop(rect)?, config),
+    }
+}
+
+/// [`extract_sample`] of every rectangle of `rects`, each vector handed to `f` with its index; the
+/// results in the order of `rects`. The resizes share their row passes ([`resize_each`]): what
+/// scene recognition does for every top-down sample. Runs in parallel (rayon).
+pub fn extract_each<R: Send>(
+    img: &ColorImage,
+    rects: &[Rect],
+    config: &FeatureConfig,
+    f: impl Fn(usize, FeatureVector) -> Result<R> + Sync,
+) -> Result<Vec<R>> {
+    match config.size {
+        Some(size) => resize_each(img, rects, size, |i, sample| f(i, describe(&sample, config)?)),
+        None => {
+            use rayon::prelude::*;
+            (0..rects.len())
+                .into_par_iter()
+                .map(|i| f(i, extract_sample(img, rects[i], config)?))
+                .collect()
+        }
     }
 }
 
