@@ -8,7 +8,7 @@ use anyhow::Context;
 use cogstereo::features::{extract_sample, FeatureConfig};
 use cogstereo::matching::StereoMatcher;
 use cogstereo::pipeline::locate;
-use cogstereo::recognition::{detect, recognize, RecognitionConfig};
+use cogstereo::recognition::{detect, RecognitionConfig, Recognizer};
 use cogstereo::sampling::{top_down, SamplingConfig};
 use cogstereo::Rect;
 use indicatif::ProgressBar;
@@ -153,8 +153,10 @@ fn entities_figure(work: &Workload, runs: usize, bar: &ProgressBar) -> anyhow::R
         bar.set_message(format!("{n} entities"));
         let cognizers = &all[..n.min(all.len())];
         let x = n as f64;
+        // Prepared once, as `detect` prepares its cognizers for a scene's samples.
+        let recognizer = Recognizer::new(cognizers, &rc)?;
         let recognise_one = || {
-            consume(recognize(cognizers, &vector, &rc));
+            consume(recognizer.best(&vector)?);
             Ok(())
         };
         one.push((x, median(&recognise_one, runs)?));
