@@ -476,6 +476,52 @@ mod tests {
         assert!(resize_each(&img, &outside, SampleSize::square(4), |_, _| Ok(())).is_err());
     }
 
+    /// Each output as the 2D weighted sum of its source pixels, in f64.
+    fn resize_reference(img: &ColorImage, rect: Rect, size: SampleSize) -> [Vec<f64>; CHANNELS] {
+        let (tx, ty) = (Taps::new(rect.w, size.u), Taps::new(rect.h, size.v));
+        std::array::from_fn(|c| {
+            let mut out = Vec::new();
+            for i in 0..size.v {
+                let (fy, wy) = ty.get(i);
+                for j in 0..size.u {
+                    let (fx, wx) = tx.get(j);
+                    let mut sum = 0.0f64;
+                    for (a, &wa) in wy.iter().enumerate() {
+                        for (b, &wb) in wx.iter().enumerate() {
+                            let p = (rect.y + fy + a) * img.width() + rect.x + fx + b;
+                            sum += f64::from(wa) * f64::from(wb) * f64::from(img.plane(c)[p]);
+                        }
+                    }
+                    out.push(sum);
+                }
+            }
+            out
+        })
+    }
+
+    #[test]
+    fn resize_is_the_weighted_sum_of_its_pixels() {
+        let (w, h) = (97, 61);
+        let plane = |k: usize| -> Vec<f32> {
+            (0..w * h)
+                .map(|i| ((i % w) * (7 + k) + (i / w) * (13 + 2 * k) + (i * i) % (31 + k)) as f32 % 256.0)
+                .collect()
+        };
+        let img = ColorImage::from_planes(w, h, [plane(0), plane(1), plane(2)]).unwrap();
+        for (rect, size) in [
+            (img.rect(), SampleSize::square(32)),
+            (Rect::new(3, 4, 50, 9), SampleSize::square(32)),
+            (Rect::new(60, 0, 7, 61), SampleSize { u: 16, v: 8 }),
+        ] {
+            let (fast, exact) = (resize(&img, rect, size).unwrap(), resize_reference(&img, rect, size));
+            for c in 0..CHANNELS {
+                for (a, b) in fast.plane(c).iter().zip(&exact[c]) {
+                    assert!((f64::from(*a) - b).abs() < 2e-4, "{rect}: {a} vs {b}");
+                }
+            }
+        }
+    }
+
     #[test]
     fn area_shrink_averages_blocks() {
         let grey: Vec<f32> = vec![0.0, 2.0, 4.0, 6.0, 1.0, 3.0, 5.0, 7.0];
