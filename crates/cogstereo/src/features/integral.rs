@@ -302,6 +302,22 @@ mod tests {
         assert!(full.window_features(Rect::new(30, 0, 11, 5)).is_err());
     }
 
+    #[test]
+    fn tables_built_in_place_equal_the_lazy_copy_bit_for_bit() {
+        // Above EAGER_PIXELS, so that from_matrices takes the lazy path with its copy of the rows.
+        let img = noise_image(90, 60, 11);
+        let mats = time_matrices(&img);
+        for band in [0..60, 12..47] {
+            let lazy = TimeIntegrals::from_matrices(&mats, 90, 60, band.clone());
+            let built = TimeIntegrals::build(&mats, 90, 60, band.clone());
+            assert_eq!(built.band(), lazy.band());
+            for r in [Rect::new(0, band.start, 90, 13), Rect::new(37, band.start + 5, 21, 30)] {
+                let (a, b) = (lazy.window_features(r).unwrap(), built.window_features(r).unwrap());
+                assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "{r}");
+            }
+        }
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(256))]
         #[test]

@@ -6,20 +6,22 @@
 //! the frequency domain, by resizing each candidate to a standard size before the DFT.
 
 pub mod epipolar;
+mod inverse;
 pub mod voting;
 pub mod zncc;
 
 use crate::features::integral::TimeIntegrals;
 use crate::features::spatial::time_matrices;
 use crate::features::MATRICES_PER_DOMAIN;
-use crate::features::{cosine, frequency, Domain, FeatureVector};
+use crate::features::{frequency, Domain, FeatureVector};
 use crate::geometry::StereoRig;
 use crate::image::ColorImage;
 use crate::recognition::Possibility;
-use crate::sampling::{resize, Grid, SampleSize};
+use crate::sampling::{resize, SampleSize};
 use crate::{Error, Point3, Rect, Result};
 use serde::{Deserialize, Serialize};
 use std::fmt;
+use std::sync::OnceLock;
 use voting::VotingConfig;
 use zncc::GreyIntegral;
 
@@ -164,24 +166,38 @@ pub struct Match {
     pub agree: Option<bool>,
 }
 
-/// One image prepared for scanning: its time-domain tables and grey integral.
+/// One image prepared for scanning: its six time matrices, and its summed-area tables and grey
+/// integral built on first use, so that a matcher that only votes (which reads the matrices)
+/// never pays for them.
 pub struct ScanImage<'a> {
     img: &'a ColorImage,
     matrices: [Vec<f32>; MATRICES_PER_DOMAIN],
-    sat: TimeIntegrals,
-    grey: GreyIntegral,
+    sat: OnceLock<TimeIntegrals>,
+    grey: OnceLock<GreyIntegral>,
 }
 
 impl<'a> ScanImage<'a> {
     pub fn new(img: &'a ColorImage) -> Self {
-        let matrices = time_matrices(img);
-        let sat = TimeIntegrals::from_matrices(&matrices, img.width(), img.height(), 0..img.height());
         Self {
             img,
-            matrices,
-            sat,
-            grey: GreyIntegral::new(img.grey(), img.width(), img.height()),
+            matrices: time_matrices(img),
+            sat: OnceLock::new(),
+            grey: OnceLock::new(),
         }
+    }
+
+    /// The summed-area tables of the matrices, over the whole image.
+    fn sat(&self) -> &TimeIntegrals {
+        self.sat.get_or_init(|| {
+            let (w, h) = (self.img.width(), self.img.height());
+            TimeIntegrals::build(&self.matrices, w, h, 0..h)
+        })
+    }
+
+    /// The grey levels and their integral, for the ZNCC baseline.
+    fn grey(&self) -> &GreyIntegral {
+        self.grey
+            .get_or_init(|| GreyIntegral::new(self.img.grey(), self.img.width(), self.img.height()))
     }
 
     pub fn image(&self) -> &ColorImage {
@@ -192,14 +208,25 @@ impl<'a> ScanImage<'a> {
     /// frequency-domain after resizing to `frequency_size`.
     pub fn features(&self, rect: Rect, domain: Domain, frequency_size: SampleSize) -> Result<FeatureVector> {
         let mut v = Vec::with_capacity(domain.len());
+        self.features_into(rect, domain, frequency_size, &mut v)?;
+        Ok(FeatureVector(v))
+    }
+
+    /// [`ScanImage::features`] appended to `out`, without a vector of its own per window;
+    /// non-finite values are refused as [`FeatureVector::new`] does.
+    fn features_into(&self, rect: Rect, domain: Domain, frequency_size: SampleSize, out: &mut Vec<f64>) -> Result<()> {
+        let start = out.len();
         if domain.has_time() {
-            v.extend_from_slice(&self.sat.window_features(rect)?);
+            out.extend_from_slice(&self.sat().window_features(rect)?);
         }
         if domain.has_frequency() {
             let sample = resize(self.img, rect, frequency_size)?;
-            v.extend_from_slice(&frequency::frequency_features(&sample));
+            out.extend_from_slice(&frequency::frequency_features(&sample));
         }
-        FeatureVector::new(v)
+        match out[start..].iter().position(|v| !v.is_finite()) {
+            Some(index) => Err(Error::NonFiniteFeature { index }),
+            None => Ok(()),
+        }
     }
 }
 
@@ -337,58 +364,13 @@ impl<'a> StereoMatcher<'a> {
     /// of sub-samples; each sub-sample slides over the left sample and keeps its best possibility;
     /// the candidate scores the mean. The best candidate *maximises* the score (note 2).
     fn inverse(&self, rect: Rect, session_sigma0: Option<f64>) -> Result<Match> {
-        let c = &self.config;
-        let g = c.inverse_grid.min(rect.w).min(rect.h);
-        let grid = Grid { dv: g, dh: g };
-        let local = Rect::new(0, 0, rect.w, rect.h);
-        // Left sub-windows depend only on the sub-sample size: compute each size's features once,
-        // with their offsets inside the left sample.
-        let mut left_sets: Vec<((usize, usize), Vec<((usize, usize), FeatureVector)>)> = Vec::new();
-        for (_, sub) in grid.cells(local) {
-            let size = (sub.w, sub.h);
-            if left_sets.iter().any(|(s, _)| *s == size) {
-                continue;
-            }
-            let mut set = Vec::new();
-            for oy in (0..=rect.h - sub.h).step_by(c.inverse_stride) {
-                for ox in (0..=rect.w - sub.w).step_by(c.inverse_stride) {
-                    let r = Rect::new(rect.x + ox, rect.y + oy, sub.w, sub.h);
-                    set.push(((ox, oy), self.left.features(r, c.domain, c.frequency_size)?));
-                }
-            }
-            left_sets.push((size, set));
-        }
-        // For every candidate and sub-sample: the best (smallest) distance inside the left sample,
-        // and how far from the sub-sample's own place it was found.
-        let mut best_dists: Vec<Vec<f64>> = Vec::new();
-        let mut displacement: Vec<f64> = Vec::new();
-        for (_, cand) in self.candidates(rect) {
-            let mut per_sub = Vec::with_capacity(g * g);
-            let mut moved = 0.0;
-            for (_, sub) in grid.cells(local) {
-                let r = Rect::new(cand.x + sub.x, cand.y + sub.y, sub.w, sub.h);
-                let fe = self.right.features(r, c.domain, c.frequency_size)?;
-                let set = &left_sets
-                    .iter()
-                    .find(|(s, _)| *s == (sub.w, sub.h))
-                    .ok_or_else(|| Error::InvalidParameter {
-                        name: "inverse matching",
-                        reason: "sub-sample size not prepared".into(),
-                    })?
-                    .1;
-                let (mut dmin, mut at) = (f64::INFINITY, (sub.x, sub.y));
-                for (off, fl) in set {
-                    let d = 1.0 - cosine(&fl.0, &fe.0);
-                    if d < dmin {
-                        (dmin, at) = (d, *off);
-                    }
-                }
-                per_sub.push(dmin);
-                moved += (at.0 as f64 - sub.x as f64).abs() + (at.1 as f64 - sub.y as f64).abs();
-            }
-            best_dists.push(per_sub);
-            displacement.push(moved);
-        }
+        Ok(self.inverse_decision(rect, &inverse::scan(self, rect)?, session_sigma0))
+    }
+
+    /// Inverse steps 7-9 on a finished search: Eq. 21 per sub-sample, the candidate's mean, the
+    /// best candidate.
+    fn inverse_decision(&self, rect: Rect, scan: &inverse::InverseScan, session_sigma0: Option<f64>) -> Match {
+        let (best_dists, displacement) = (&scan.best, &scan.displacement);
         let all: Vec<f64> = best_dists.iter().flatten().copied().collect();
         let sigma0 = self.sigma0(session_sigma0, &all);
         let scores: Vec<f64> = best_dists
@@ -402,7 +384,7 @@ impl<'a> StereoMatcher<'a> {
             .min_by(|&a, &b| displacement[a].total_cmp(&displacement[b]))
             .unwrap_or(0);
         let best = scores.get(best_d).copied().unwrap_or(0.0);
-        Ok(self.finish(rect, best_d, Possibility(best), MatchMethod::Inverse))
+        self.finish(rect, best_d, Possibility(best), MatchMethod::Inverse)
     }
 
     /// Forward and inverse side by side (rayon). Decision rule: the process with the higher
@@ -430,7 +412,7 @@ impl<'a> StereoMatcher<'a> {
     fn zncc(&self, rect: Rect) -> Match {
         let scores: Vec<f64> = self
             .candidates(rect)
-            .map(|(_, cand)| zncc::zncc(&self.left.grey, rect, &self.right.grey, cand))
+            .map(|(_, cand)| zncc::zncc(self.left.grey(), rect, self.right.grey(), cand))
             .collect();
         let (best_d, best) = argmax(&scores);
         self.finish(rect, best_d, Possibility(best.max(0.0)), MatchMethod::Zncc)
@@ -506,6 +488,8 @@ fn argmax(v: &[f64]) -> (usize, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::features::cosine;
+    use crate::sampling::Grid;
 
     /// A textured left image and its right view shifted by `d` pixels.
     fn shifted_pair(w: usize, h: usize, d: usize) -> (ColorImage, ColorImage) {
@@ -545,6 +529,115 @@ mod tests {
         let c = m.match_with(MatchMethod::Combined, rect, None).unwrap();
         assert_eq!(c.agree, Some(true));
         assert!(c.winner.is_some());
+    }
+
+    /// The inverse search pair by pair, as section 10 states it: the reference of the packed,
+    /// shared search of [`inverse::scan`].
+    fn reference_scan(m: &StereoMatcher, rect: Rect) -> inverse::InverseScan {
+        let c = &m.config;
+        let g = c.inverse_grid.min(rect.w).min(rect.h);
+        let grid = Grid { dv: g, dh: g };
+        let local = Rect::new(0, 0, rect.w, rect.h);
+        let mut out = inverse::InverseScan {
+            best: Vec::new(),
+            displacement: Vec::new(),
+        };
+        for (_, cand) in m.candidates(rect) {
+            let (mut per_sub, mut moved) = (Vec::new(), 0.0);
+            for (_, sub) in grid.cells(local) {
+                let r = Rect::new(cand.x + sub.x, cand.y + sub.y, sub.w, sub.h);
+                let fe = m.right.features(r, c.domain, c.frequency_size).unwrap();
+                let (mut dmin, mut at) = (f64::INFINITY, (sub.x, sub.y));
+                for oy in (0..=rect.h - sub.h).step_by(c.inverse_stride) {
+                    for ox in (0..=rect.w - sub.w).step_by(c.inverse_stride) {
+                        let l = Rect::new(rect.x + ox, rect.y + oy, sub.w, sub.h);
+                        let fl = m.left.features(l, c.domain, c.frequency_size).unwrap();
+                        let d = 1.0 - cosine(&fl.0, &fe.0);
+                        if d < dmin {
+                            (dmin, at) = (d, (ox, oy));
+                        }
+                    }
+                }
+                per_sub.push(dmin);
+                moved += (at.0 as f64 - sub.x as f64).abs() + (at.1 as f64 - sub.y as f64).abs();
+            }
+            out.best.push(per_sub);
+            out.displacement.push(moved);
+        }
+        out
+    }
+
+    /// The fast inverse search against [`reference_scan`] on `rects`: the same positions, the
+    /// same distances up to summation order (< 1e-12), and the same decision.
+    fn check_inverse_against_reference(l: &ColorImage, r: &ColorImage, cfg: MatchConfig, rects: &[Rect]) {
+        let m = StereoMatcher::new(l, r, None, cfg).unwrap();
+        for &rect in rects {
+            let fast = inverse::scan(&m, rect).unwrap();
+            let slow = reference_scan(&m, rect);
+            assert_eq!(fast.displacement, slow.displacement, "{rect}");
+            assert_eq!(fast.best.len(), slow.best.len(), "{rect}");
+            for (f, s) in fast.best.iter().flatten().zip(slow.best.iter().flatten()) {
+                assert!((f - s).abs() < 1e-12, "{rect}: {f} vs {s}");
+            }
+            for session in [None, Some(0.05)] {
+                let got = m.match_with(MatchMethod::Inverse, rect, session).unwrap();
+                assert_eq!(got, m.inverse_decision(rect, &slow, session), "{rect}");
+            }
+        }
+    }
+
+    #[test]
+    fn inverse_search_equals_the_pairwise_reference() {
+        let (l, r) = shifted_pair(150, 80, 7);
+        let rects = [
+            Rect::new(70, 6, 32, 32),
+            // Odd sides: sub-samples of two sizes.
+            Rect::new(45, 20, 27, 23),
+            // Near the left border: fewer candidates than the range.
+            Rect::new(6, 40, 20, 16),
+        ];
+        let cfg = MatchConfig {
+            max_disparity: Some(40),
+            sigma0: Sigma0::Auto,
+            ..MatchConfig::default()
+        };
+        check_inverse_against_reference(&l, &r, cfg, &rects);
+        let coarse = MatchConfig {
+            inverse_grid: 3,
+            inverse_stride: 3,
+            ..cfg
+        };
+        check_inverse_against_reference(&l, &r, coarse, &rects);
+        let hybrid = MatchConfig {
+            domain: Domain::Hybrid,
+            inverse_stride: 4,
+            max_disparity: Some(12),
+            ..cfg
+        };
+        check_inverse_against_reference(&l, &r, hybrid, &rects[1..]);
+    }
+
+    #[test]
+    fn inverse_search_equals_the_pairwise_reference_on_a_synthetic_scene() {
+        let scene = crate::synthetic::generate(&crate::synthetic::SceneConfig {
+            width: 200,
+            height: 120,
+            ..Default::default()
+        })
+        .unwrap();
+        let cfg = MatchConfig {
+            max_disparity: Some(48),
+            sigma0: Sigma0::Fixed(PAPER_SIGMA0),
+            ..MatchConfig::default()
+        };
+        let mut rects: Vec<Rect> = scene.objects.iter().map(|o| o.rect_left).collect();
+        rects.push(Rect::new(100, 40, 40, 40));
+        let rects: Vec<Rect> = rects
+            .into_iter()
+            .filter(|r| r.w >= 4 && r.h >= 4 && r.w <= 48 && r.h <= 48 && r.right() <= 200 && r.bottom() <= 120)
+            .collect();
+        assert!(!rects.is_empty());
+        check_inverse_against_reference(&scene.left, &scene.right, cfg, &rects);
     }
 
     #[test]
