@@ -514,8 +514,8 @@ mod tests {
             (Rect::new(60, 0, 7, 61), SampleSize { u: 16, v: 8 }),
         ] {
             let (fast, exact) = (resize(&img, rect, size).unwrap(), resize_reference(&img, rect, size));
-            for c in 0..CHANNELS {
-                for (a, b) in fast.plane(c).iter().zip(&exact[c]) {
+            for (c, exact) in exact.iter().enumerate() {
+                for (a, b) in fast.plane(c).iter().zip(exact) {
                     assert!((f64::from(*a) - b).abs() < 2e-4, "{rect}: {a} vs {b}");
                 }
             }
