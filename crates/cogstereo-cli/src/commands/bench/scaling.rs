@@ -247,10 +247,20 @@ fn table(f: &Figure) -> String {
     out
 }
 
-/// A number with as many decimals as it needs (at most three).
+/// A number with as many decimals as it needs: at most three, or four significant digits below 1
+/// (microsecond timings in ms).
 fn trim(v: f64) -> String {
-    let s = format!("{v:.3}");
-    s.trim_end_matches('0').trim_end_matches('.').to_string()
+    let s = if v != 0.0 && v.abs() < 1.0 {
+        let decimals = (3.0 - v.abs().log10().floor()) as usize;
+        format!("{v:.decimals$}")
+    } else {
+        format!("{v:.3}")
+    };
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
 }
 
 /// Draws the figure's timing series (not counts) as lines, ms on a log axis.
@@ -329,4 +339,18 @@ pub fn run(work: &Workload, runs: usize, threads: usize, dir: &Path, bar: &Progr
     std::fs::write(&path, &md).with_context(|| format!("cannot write {}", path.display()))?;
     print!("{md}");
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::trim;
+
+    #[test]
+    fn table_numbers_keep_microseconds() {
+        assert_eq!(trim(0.0271), "0.0271");
+        assert_eq!(trim(0.5), "0.5");
+        assert_eq!(trim(12.3456), "12.346");
+        assert_eq!(trim(1000.0), "1000");
+        assert_eq!(trim(0.0), "0");
+    }
 }
