@@ -446,15 +446,20 @@ mod tests {
         }
     }
 
-    #[test]
-    fn resizing_each_sample_of_a_band_at_once_is_bit_identical() {
-        let (w, h) = (97, 61);
+    /// A test image with values over the whole 8-bit range, different per channel.
+    fn texture(w: usize, h: usize) -> ColorImage {
         let plane = |k: usize| -> Vec<f32> {
             (0..w * h)
                 .map(|i| ((i % w) * (7 + k) + (i / w) * (13 + 2 * k) + (i * i) % (31 + k)) as f32 % 256.0)
                 .collect()
         };
-        let img = ColorImage::from_planes(w, h, [plane(0), plane(1), plane(2)]).unwrap();
+        ColorImage::from_planes(w, h, [plane(0), plane(1), plane(2)]).unwrap()
+    }
+
+    #[test]
+    fn resizing_each_sample_of_a_band_at_once_is_bit_identical() {
+        let img = texture(97, 61);
+        let (w, h) = (img.width(), img.height());
         let mut rects: Vec<Rect> = top_down(w, h, &SamplingConfig { max_k: 12 })
             .iter()
             .map(|s| s.rect)
@@ -501,13 +506,7 @@ mod tests {
 
     #[test]
     fn resize_is_the_weighted_sum_of_its_pixels() {
-        let (w, h) = (97, 61);
-        let plane = |k: usize| -> Vec<f32> {
-            (0..w * h)
-                .map(|i| ((i % w) * (7 + k) + (i / w) * (13 + 2 * k) + (i * i) % (31 + k)) as f32 % 256.0)
-                .collect()
-        };
-        let img = ColorImage::from_planes(w, h, [plane(0), plane(1), plane(2)]).unwrap();
+        let img = texture(97, 61);
         for (rect, size) in [
             (img.rect(), SampleSize::square(32)),
             (Rect::new(3, 4, 50, 9), SampleSize::square(32)),
