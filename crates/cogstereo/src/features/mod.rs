@@ -229,36 +229,32 @@ pub fn squared_distance_within(a: &[f64], b: &[f64], limit: f64) -> Option<f64> 
     let mut ac = a.chunks_exact(DISTANCE_CHECK_EVERY);
     let mut bc = b.chunks_exact(DISTANCE_CHECK_EVERY);
     for (ablock, bblock) in ac.by_ref().zip(bc.by_ref()) {
-        for (x, y) in ablock
-            .chunks_exact(DISTANCE_LANES)
-            .zip(bblock.chunks_exact(DISTANCE_LANES))
-        {
-            for l in 0..DISTANCE_LANES {
-                let d = x[l] - y[l];
-                acc[l] += d * d;
-            }
-        }
+        accumulate_lanes(&mut acc, ablock, bblock);
         if total(&acc) > limit {
             return None;
         }
     }
     let (ar, br) = (ac.remainder(), bc.remainder());
-    let mut ar4 = ar.chunks_exact(DISTANCE_LANES);
-    let mut br4 = br.chunks_exact(DISTANCE_LANES);
-    for (x, y) in ar4.by_ref().zip(br4.by_ref()) {
+    let whole = ar.len() / DISTANCE_LANES * DISTANCE_LANES;
+    accumulate_lanes(&mut acc, &ar[..whole], &br[..whole]);
+    let tail: f64 = ar[whole..]
+        .iter()
+        .zip(&br[whole..])
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum();
+    let d2 = total(&acc) + tail;
+    (d2 <= limit).then_some(d2)
+}
+
+/// Adds `(x - y)^2` of each group of [`DISTANCE_LANES`] values into the lanes.
+#[inline(always)]
+fn accumulate_lanes(acc: &mut [f64; DISTANCE_LANES], a: &[f64], b: &[f64]) {
+    for (x, y) in a.chunks_exact(DISTANCE_LANES).zip(b.chunks_exact(DISTANCE_LANES)) {
         for l in 0..DISTANCE_LANES {
             let d = x[l] - y[l];
             acc[l] += d * d;
         }
     }
-    let tail: f64 = ar4
-        .remainder()
-        .iter()
-        .zip(br4.remainder())
-        .map(|(x, y)| (x - y) * (x - y))
-        .sum();
-    let d2 = total(&acc) + tail;
-    (d2 <= limit).then_some(d2)
 }
 
 /// Cosine similarity of two slices (Eq. 20); 0 when either is the zero vector.

@@ -156,15 +156,8 @@ pub fn region_moments<T: MomentValue>(
     while row < height {
         let n = ROWS_AT_ONCE.min(height - row);
         let r = T::row_sums(values, stride, Rect::new(rect.x, rect.y + row, width, n), us);
-        for (i, (&s, s2, su, suu)) in
-            r.s.iter()
-                .zip(r.s2)
-                .zip(r.su)
-                .zip(r.suu)
-                .map(|(((a, b), c), d)| (a, b, c, d))
-                .take(n)
-                .enumerate()
-        {
+        for i in 0..n {
+            let (s, s2, su, suu) = (r.s[i], r.s2[i], r.su[i], r.suu[i]);
             let v = coord_v(row + i);
             m.n += width as f64;
             m.s += s;
