@@ -208,17 +208,25 @@ impl<'a> Recognizer<'a> {
         floored(best, self.p_min)
     }
 
+    /// Errors unless `f` has the nodes' length (any length while there are no nodes).
+    fn check(&self, f: &FeatureVector) -> Result<()> {
+        if self.sigmas.is_empty() {
+            return Ok(());
+        }
+        f.check_len(self.dim)
+    }
+
     /// The most possible cognizer (its index) and its P, when P exceeds p_min; the decision of
     /// [`recognize`] without the table of every P.
     pub fn best(&self, f: &FeatureVector) -> Result<Option<(usize, Possibility)>> {
-        f.check_len(self.dim)?;
+        self.check(f)?;
         let scores = (0..self.cognizers.len()).map(|i| self.possibility_of(i, f.as_slice()));
         Ok(winner(scores, self.p_min))
     }
 
     /// [`recognize`] with the prepared nodes.
     pub fn recognize(&self, f: &FeatureVector) -> Result<Recognition> {
-        f.check_len(self.dim)?;
+        self.check(f)?;
         let scores: Vec<Possibility> = (0..self.cognizers.len())
             .map(|i| self.possibility_of(i, f.as_slice()))
             .collect();
@@ -419,6 +427,11 @@ mod tests {
         let r = Recognizer::new(&cs, &config).unwrap();
         assert!(r.best(&fv(&[1.0, 0.0, 0.0])).is_err());
         assert_eq!(r.best(&fv(&[1.0, 0.0])).unwrap().map(|(i, _)| i), Some(0));
+        // Entities without nodes (every session forgotten) recognise nothing, of any length.
+        let empty = [Cognizer::new("gone", FeatureConfig::default())];
+        let r = Recognizer::new(&empty, &config).unwrap();
+        assert_eq!(r.best(&fv(&[1.0, 0.0, 0.0])).unwrap(), None);
+        assert_eq!(r.recognize(&fv(&[1.0])).unwrap().possibility, Possibility(config.p_min));
     }
 
     #[test]
