@@ -239,11 +239,6 @@ const RESIZE_LANES: usize = 16;
 /// Lanes of the dot products of [`resize`]'s column pass.
 const DOT_LANES: usize = 8;
 
-thread_local! {
-    /// The intermediate rows of [`resize`], kept per thread: resizing runs once per sample.
-    static RESIZE_ROWS: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
-}
-
 /// `sum w[k] s[k]`: [`DOT_LANES`] partial sums (added in a fixed tree), then the tail in order.
 #[inline(always)]
 fn dot(w: &[f32], s: &[f32]) -> f32 {
@@ -319,22 +314,11 @@ crate::avx2_dispatch! {
 /// same weighted sum as combining the columns first, added in another order (within 2e-4 grey
 /// levels on Motorcycle).
 pub fn resize(img: &ColorImage, rect: Rect, size: SampleSize) -> Result<ColorImage> {
-    rect.check_inside(img.width(), img.height())?;
-    check_size(size)?;
-    let tx = Taps::new(rect.w, size.u);
-    let ty = Taps::new(rect.h, size.v);
-    let planes: [Vec<f32>; CHANNELS] = RESIZE_ROWS.with(|rows| {
-        let rows = &mut *rows.borrow_mut();
-        rows.clear();
-        rows.resize(size.v * rect.w, 0.0);
-        std::array::from_fn(|c| {
-            let mut out = vec![0.0f32; size.u * size.v];
-            resize_rows(img.plane(c), img.width(), rect, &ty, rows);
-            resize_columns(rows, rect.w, 0, &tx, &mut out);
-            out
-        })
-    });
-    ColorImage::from_planes(size.u, size.v, planes)
+    let mut one = resize_each(img, &[rect], size, |_, sample| Ok(sample))?;
+    one.pop().ok_or_else(|| crate::Error::InvalidParameter {
+        name: "sample",
+        reason: format!("{rect} gave no resized sample"),
+    })
 }
 
 /// [`resize`] of every rectangle of `rects` to `size`, each handed to `f` with its index; the
