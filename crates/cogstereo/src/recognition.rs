@@ -86,6 +86,14 @@ fn best_log_possibility<'n>(nodes: impl Iterator<Item = (&'n [f64], f64)>, f: &[
         .max_by(f64::total_cmp)
 }
 
+/// Relative slack of the norm bound in [`Recognizer`]: some 1e6 times the rounding of a norm.
+const NORM_SLACK: f64 = 1e-10;
+
+/// Euclidean norm.
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
 /// Eq. 19 from the best exponent: exp is monotone, so one exp of the best node equals the max of
 /// every node's exp.
 fn floored(best: Option<f64>, p_min: f64) -> Possibility {
@@ -166,6 +174,8 @@ pub struct Recognizer<'a> {
     skip: f64,
     dim: usize,
     centres: Vec<f64>,
+    /// Each centre's norm, for the bound that passes over far nodes.
+    norms: Vec<f64>,
     sigmas: Vec<f64>,
     /// The nodes of cognizer i are `nodes[i]` (rows of `centres`).
     nodes: Vec<std::ops::Range<usize>>,
@@ -179,12 +189,14 @@ impl<'a> Recognizer<'a> {
             .flat_map(|c| &c.nodes)
             .next()
             .map_or(0, |n| n.centre.len());
-        let (mut centres, mut sigmas, mut nodes) = (Vec::new(), Vec::new(), Vec::with_capacity(cognizers.len()));
+        let (mut centres, mut norms, mut sigmas) = (Vec::new(), Vec::new(), Vec::new());
+        let mut nodes = Vec::with_capacity(cognizers.len());
         for c in cognizers {
             let first = sigmas.len();
             for n in &c.nodes {
                 n.centre.check_len(dim)?;
                 centres.extend_from_slice(n.centre.as_slice());
+                norms.push(norm(n.centre.as_slice()));
                 sigmas.push(n.sigma);
             }
             nodes.push(first..sigmas.len());
@@ -195,17 +207,33 @@ impl<'a> Recognizer<'a> {
             skip: skip_factor(config.p_min),
             dim,
             centres,
+            norms,
             sigmas,
             nodes,
         })
     }
 
-    /// Eq. 19 for cognizer `i`.
-    fn possibility_of(&self, i: usize, f: &[f64]) -> Possibility {
-        let rows = self.nodes[i].clone();
-        let centres = self.centres[rows.start * self.dim..rows.end * self.dim].chunks_exact(self.dim.max(1));
-        let best = best_log_possibility(centres.zip(self.sigmas[rows].iter().copied()), f, self.skip);
-        floored(best, self.p_min)
+    /// Eq. 19 for cognizer `i`, given `|f|`. A node is passed over without reading its centre when
+    /// `(|f| - |c|)^2`, a lower bound of `|f - c|^2` (triangle inequality), already shows it below
+    /// p_min; the bound is loosened by [`NORM_SLACK`] so that rounding cannot pass over a node
+    /// the full distance would keep.
+    fn possibility_of(&self, i: usize, f: &[f64], f_norm: f64) -> Possibility {
+        let dim = self.dim;
+        let nodes = self.nodes[i]
+            .clone()
+            .filter(|&r| {
+                let (norm, sigma) = (self.norms[r], self.sigmas[r]);
+                let gap = (f_norm - norm).abs() - NORM_SLACK * (f_norm + norm);
+                gap <= 0.0 || gap * gap <= self.skip * sigma * sigma
+            })
+            .map(|r| (&self.centres[r * dim..(r + 1) * dim], self.sigmas[r]));
+        floored(best_log_possibility(nodes, f, self.skip), self.p_min)
+    }
+
+    /// Every cognizer's P (Eq. 19).
+    fn possibilities<'s>(&'s self, f: &'s FeatureVector) -> impl Iterator<Item = Possibility> + 's {
+        let f_norm = norm(f.as_slice());
+        (0..self.cognizers.len()).map(move |i| self.possibility_of(i, f.as_slice(), f_norm))
     }
 
     /// Errors unless `f` has the nodes' length (any length while there are no nodes).
@@ -220,16 +248,13 @@ impl<'a> Recognizer<'a> {
     /// [`recognize`] without the table of every P.
     pub fn best(&self, f: &FeatureVector) -> Result<Option<(usize, Possibility)>> {
         self.check(f)?;
-        let scores = (0..self.cognizers.len()).map(|i| self.possibility_of(i, f.as_slice()));
-        Ok(winner(scores, self.p_min))
+        Ok(winner(self.possibilities(f), self.p_min))
     }
 
     /// [`recognize`] with the prepared nodes.
     pub fn recognize(&self, f: &FeatureVector) -> Result<Recognition> {
         self.check(f)?;
-        let scores: Vec<Possibility> = (0..self.cognizers.len())
-            .map(|i| self.possibility_of(i, f.as_slice()))
-            .collect();
+        let scores: Vec<Possibility> = self.possibilities(f).collect();
         Ok(recognition_of(self.cognizers, &scores, self.p_min))
     }
 
@@ -303,7 +328,7 @@ pub fn suppress_overlaps(mut dets: Vec<Detection>, iou: f64) -> Vec<Detection> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cognition::CognitionConfig;
+    use crate::cognition::{CognitionConfig, P_HALF_SIGMAS};
 
     fn fv(v: &[f64]) -> FeatureVector {
         FeatureVector::new(v.to_vec()).unwrap()
@@ -415,6 +440,28 @@ mod tests {
                 },
             )
             .unwrap();
+    }
+
+    #[test]
+    fn the_norm_bound_keeps_a_node_at_the_edge_of_its_field() {
+        // f on the ray of the centre: |f - c| = |f| - |c|, the bound is tight.
+        let node = Node {
+            centre: fv(&[3.0, 4.0]),
+            sigma: 1.0,
+            samples: 1,
+            cosine_spread: 0.0,
+        };
+        let mut c = Cognizer::new("a", FeatureConfig::default());
+        c.nodes.push(node.clone());
+        let cs = [c];
+        let config = RecognitionConfig::default();
+        let r = Recognizer::new(&cs, &config).unwrap();
+        for t in [P_HALF_SIGMAS - 1e-9, P_HALF_SIGMAS + 1e-9, 0.5, 3.0] {
+            let f = fv(&[3.0 * (1.0 + t / 5.0), 4.0 * (1.0 + t / 5.0)]);
+            let plain = node_possibility(&node, &f).0.max(config.p_min);
+            assert_eq!(r.recognize(&f).unwrap().scores["a"].0, plain, "t = {t}");
+            assert_eq!(r.best(&f).unwrap().is_some(), plain > config.p_min, "t = {t}");
+        }
     }
 
     #[test]
