@@ -340,39 +340,65 @@ pub fn resize_each<R: Send>(
         bands.entry((r.y, r.h)).or_default().push(i);
     }
     let bands: Vec<((usize, usize), Vec<usize>)> = bands.into_iter().collect();
-    let done: Vec<Vec<(usize, R)>> = bands
-        .par_iter()
-        .map(|&((y, h), ref members)| {
-            // The columns the band's rectangles cover.
-            let x0 = members.iter().map(|&i| rects[i].x).min().unwrap_or(0);
-            let x1 = members.iter().map(|&i| rects[i].right()).max().unwrap_or(x0);
-            let band = Rect::new(x0, y, x1 - x0, h);
-            let ty = Taps::new(h, size.v);
-            let rows: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| {
-                let mut rows = vec![0.0f32; size.v * band.w];
-                resize_rows(img.plane(c), img.width(), band, &ty, &mut rows);
-                rows
-            });
-            members
-                .iter()
-                .map(|&i| {
-                    let r = rects[i];
-                    let tx = Taps::new(r.w, size.u);
-                    let planes: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| {
-                        let mut out = vec![0.0f32; size.u * size.v];
-                        resize_columns(&rows[c], band.w, r.x - x0, &tx, &mut out);
-                        out
-                    });
-                    Ok((i, f(i, ColorImage::from_planes(size.u, size.v, planes)?)?))
-                })
-                .collect()
-        })
-        .collect::<Result<_>>()?;
+    let one_band =
+        |&((y, h), ref members): &((usize, usize), Vec<usize>)| resize_band(img, rects, y, h, members, size, &f);
+    // A single band (one resize) stays on the calling thread.
+    let done: Vec<Vec<(usize, R)>> = if bands.len() == 1 {
+        bands.iter().map(one_band).collect::<Result<_>>()?
+    } else {
+        bands.par_iter().map(one_band).collect::<Result<_>>()?
+    };
     let mut slots: Vec<Option<R>> = std::iter::repeat_with(|| None).take(rects.len()).collect();
     for (i, r) in done.into_iter().flatten() {
         slots[i] = Some(r);
     }
     Ok(slots.into_iter().flatten().collect())
+}
+
+thread_local! {
+    /// The combined rows of [`resize_band`], kept per thread: bands come one after another.
+    static RESIZE_ROWS: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// One band of rows (`y`, `h`) of [`resize_each`]: its rows combined once over the columns its
+/// `members` (indices into `rects`) cover, then each member's columns; `f` gets each member.
+fn resize_band<R>(
+    img: &ColorImage,
+    rects: &[Rect],
+    y: usize,
+    h: usize,
+    members: &[usize],
+    size: SampleSize,
+    f: &impl Fn(usize, ColorImage) -> Result<R>,
+) -> Result<Vec<(usize, R)>> {
+    let x0 = members.iter().map(|&i| rects[i].x).min().unwrap_or(0);
+    let x1 = members.iter().map(|&i| rects[i].right()).max().unwrap_or(x0);
+    let band = Rect::new(x0, y, x1 - x0, h);
+    let ty = Taps::new(h, size.v);
+    let n = size.v * band.w;
+    // Taken out of the thread's slot, so that an `f` that resizes too gets its own buffer.
+    let mut rows = RESIZE_ROWS.with(|r| std::mem::take(&mut *r.borrow_mut()));
+    if rows.len() < CHANNELS * n {
+        rows.resize(CHANNELS * n, 0.0);
+    }
+    for (c, plane_rows) in rows.chunks_exact_mut(n).take(CHANNELS).enumerate() {
+        resize_rows(img.plane(c), img.width(), band, &ty, plane_rows);
+    }
+    let done = members
+        .iter()
+        .map(|&i| {
+            let r = rects[i];
+            let tx = Taps::new(r.w, size.u);
+            let planes: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| {
+                let mut out = vec![0.0f32; size.u * size.v];
+                resize_columns(&rows[c * n..(c + 1) * n], band.w, r.x - x0, &tx, &mut out);
+                out
+            });
+            Ok((i, f(i, ColorImage::from_planes(size.u, size.v, planes)?)?))
+        })
+        .collect();
+    RESIZE_ROWS.with(|r| *r.borrow_mut() = rows);
+    done
 }
 
 /// Errors unless `size` has pixels.
