@@ -257,10 +257,6 @@ impl<'a> Recognizer<'a> {
         let scores: Vec<Possibility> = self.possibilities(f).collect();
         Ok(recognition_of(self.cognizers, &scores, self.p_min))
     }
-
-    pub fn cognizers(&self) -> &'a [Cognizer] {
-        self.cognizers
-    }
 }
 
 /// A recognised sample of a scene.

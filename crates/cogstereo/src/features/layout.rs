@@ -108,26 +108,26 @@ pub fn layout_features(img: &ColorImage, grid: usize) -> Result<Vec<f64>> {
 }
 
 crate::avx2_dispatch! {
-/// Appends one channel's per-cell structure tensor from its Sobel responses, normalised by the
-/// sample's gradient energy.
-fn orientation(gh: &[f32], gv: &[f32], w: usize, cells: &[Rect], out: &mut Vec<f64>) -> () {
-    let energy = gh.iter().zip(gv).map(|(a, b)| f64::from(a * a + b * b)).sum::<f64>() / gh.len().max(1) as f64;
-    // One grey level of gradient energy: a flat sample gives zeros.
-    let scale = ORIENTATION_WEIGHT / (energy + STD_EPS);
-    for cell in cells {
-        let mut t = [0.0f64; TENSOR_LEN];
-        for y in cell.y..cell.bottom() {
-            let row = y * w + cell.x..y * w + cell.right();
-            for (&a, &b) in gh[row.clone()].iter().zip(&gv[row]) {
-                let (a, b) = (f64::from(a), f64::from(b));
-                t[0] += a * a;
-                t[1] += b * b;
-                t[2] += a * b;
+    /// Appends one channel's per-cell structure tensor from its Sobel responses, normalised by the
+    /// sample's gradient energy.
+    fn orientation(gh: &[f32], gv: &[f32], w: usize, cells: &[Rect], out: &mut Vec<f64>) -> () {
+        let energy = gh.iter().zip(gv).map(|(a, b)| f64::from(a * a + b * b)).sum::<f64>() / gh.len().max(1) as f64;
+        // One grey level of gradient energy: a flat sample gives zeros.
+        let scale = ORIENTATION_WEIGHT / (energy + STD_EPS);
+        for cell in cells {
+            let mut t = [0.0f64; TENSOR_LEN];
+            for y in cell.y..cell.bottom() {
+                let row = y * w + cell.x..y * w + cell.right();
+                for (&a, &b) in gh[row.clone()].iter().zip(&gv[row]) {
+                    let (a, b) = (f64::from(a), f64::from(b));
+                    t[0] += a * a;
+                    t[1] += b * b;
+                    t[2] += a * b;
+                }
             }
+            out.extend(t.map(|v| v / cell.area() as f64 * scale));
         }
-        out.extend(t.map(|v| v / cell.area() as f64 * scale));
     }
-}
 }
 
 #[cfg(test)]

@@ -213,29 +213,25 @@ fn row_sums_body<T: Copy + Into<f64>>(values: &[T], stride: usize, rect: Rect, u
     r
 }
 
-crate::avx2_dispatch! {
-    fn row_sums_f32(values: &[f32], stride: usize, rect: Rect, us: &[f64]) -> RowSums {
-        row_sums_body(values, stride, rect, us)
-    }
+/// [`MomentValue`] for `$t`, its row sums compiled for AVX2 where the CPU has it.
+macro_rules! moment_value {
+    ($t:ty, $kernel:ident) => {
+        crate::avx2_dispatch! {
+            fn $kernel(values: &[$t], stride: usize, rect: Rect, us: &[f64]) -> RowSums {
+                row_sums_body(values, stride, rect, us)
+            }
+        }
+
+        impl MomentValue for $t {
+            fn row_sums(values: &[Self], stride: usize, rect: Rect, us: &[f64]) -> RowSums {
+                $kernel(values, stride, rect, us)
+            }
+        }
+    };
 }
 
-crate::avx2_dispatch! {
-    fn row_sums_f64(values: &[f64], stride: usize, rect: Rect, us: &[f64]) -> RowSums {
-        row_sums_body(values, stride, rect, us)
-    }
-}
-
-impl MomentValue for f32 {
-    fn row_sums(values: &[Self], stride: usize, rect: Rect, us: &[f64]) -> RowSums {
-        row_sums_f32(values, stride, rect, us)
-    }
-}
-
-impl MomentValue for f64 {
-    fn row_sums(values: &[Self], stride: usize, rect: Rect, us: &[f64]) -> RowSums {
-        row_sums_f64(values, stride, rect, us)
-    }
-}
+moment_value!(f32, row_sums_f32);
+moment_value!(f64, row_sums_f64);
 
 #[cfg(test)]
 mod tests {
