@@ -248,6 +248,8 @@ mod tests {
                 method: MatchMethod::Forward,
                 winner: None,
                 agree: None,
+                at_range_edge: false,
+                margin: None,
             },
             point: None,
         }

@@ -10,8 +10,8 @@ use crate::features::{Descriptor, Domain, FeatureConfig, DEFAULT_SAMPLE_SIZE};
 pub const DEFAULT_SIGMA_FLOOR: f64 = 0.1;
 use crate::geometry::StereoRig;
 use crate::image::ColorImage;
-use crate::matching::epipolar::{EpipolarMatchConfig, EpipolarMatcher};
-use crate::matching::{Match, MatchConfig, MatchMethod, Sigma0, StereoMatcher, PAPER_SIGMA0};
+use crate::matching::rig::RigMatcher;
+use crate::matching::{Match, MatchConfig, MatchMethod, Sigma0, PAPER_SIGMA0};
 use crate::recognition::{detect, Detection, RecognitionConfig, DEFAULT_P_MIN};
 use crate::sampling::SamplingConfig;
 use crate::{Error, Point3, Result};
@@ -151,43 +151,21 @@ pub fn locate(
     config: &PipelineConfig,
 ) -> Result<Vec<Located>> {
     left.check_same_size(right)?;
-    let rectified = rig.is_none_or(|r| r.is_rectified());
     // The matcher's tables do not depend on the detections: with two threads they are built
-    // while the samples are recognised.
+    // (a raw pair rectified first) while the samples are recognised.
     let (detections, matcher) = rayon::join(
         || detect(left, cognizers, &config.sampling, &config.recognition),
-        || rectified.then(|| StereoMatcher::new(left, right, rig, config.matching)),
+        || RigMatcher::new(left, right, rig, config.matching),
     );
-    let detections = detections?;
-    if let Some(r) = rig.filter(|r| !r.is_rectified()) {
-        // A raw pair: scan each detection's epipolar line l' = F x (note 9).
-        let matcher = EpipolarMatcher::new(left, right, r, config.matching, EpipolarMatchConfig::default())?;
-        return detections
-            .into_par_iter()
-            .map(|d| {
-                let m = matcher.match_window(d.sample.rect, None)?;
-                let point = m.point.map(|t| t.point);
-                Ok(Located {
-                    detection: d,
-                    matched: m.into_match(),
-                    point,
-                })
-            })
-            .collect();
-    }
-    let matcher = match matcher {
-        Some(m) => m?,
-        None => StereoMatcher::new(left, right, rig, config.matching)?,
-    };
+    let (detections, matcher) = (detections?, matcher?);
     detections
         .into_par_iter()
         .map(|d| {
-            let matched = matcher.match_window(d.sample.rect, None)?;
-            let point = rig.and_then(|r| StereoMatcher::point(r, &matched).ok());
+            let m = matcher.match_window(d.sample.rect, None)?;
             Ok(Located {
                 detection: d,
-                matched,
-                point,
+                matched: m.matched,
+                point: m.point,
             })
         })
         .collect()

@@ -1,10 +1,11 @@
 //! `cogstereo locate`: the full pipeline on a stereo pair.
 
-use super::matching::MatchLine;
+use super::matching;
 use super::recognize::DetectionOut;
 use crate::{inputs, output, overlay};
 use anyhow::Context;
-use cogstereo::matching::DEFAULT_MAX_DISPARITY;
+use cogstereo::matching::range;
+use cogstereo::matching::rig::RigMatch;
 use cogstereo::pipeline::locate;
 use serde::Serialize;
 use std::path::PathBuf;
@@ -23,7 +24,7 @@ pub struct Args {
     /// Largest k of the top-down sampling.
     #[arg(long)]
     max_k: Option<usize>,
-    /// Largest disparity scanned.
+    /// Largest disparity scanned (default: from the calibration, as `match` takes it).
     #[arg(long)]
     max_disparity: Option<usize>,
     #[arg(long, default_value = "default")]
@@ -42,16 +43,18 @@ pub struct Located {
     #[serde(flatten)]
     pub detection: DetectionOut,
     #[serde(rename = "match")]
-    pub matched: MatchLine,
+    pub matched: RigMatch,
 }
 
 impl From<&cogstereo::pipeline::Located> for Located {
     fn from(l: &cogstereo::pipeline::Located) -> Self {
         Self {
             detection: DetectionOut::from(&l.detection),
-            matched: MatchLine {
+            matched: RigMatch {
                 matched: l.matched.clone(),
+                rectified_rect: None,
                 point: l.point,
+                depth_sigma: None,
             },
         }
     }
@@ -86,15 +89,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else {
         println!("{} detection(s)", out.len());
         for l in &out {
-            println!("  {}\n    {}", l.detection.text(), l.matched.text());
+            println!("  {}\n    {}", l.detection.text(), matching::text(&l.matched));
         }
     }
     if let Some(path) = &args.overlay {
-        let max_d = config
-            .matching
-            .max_disparity
-            .or(rig.as_ref().and_then(|r| r.ndisp))
-            .unwrap_or(DEFAULT_MAX_DISPARITY);
+        let (max_d, _) = range::max_disparity(&config.matching, rig.as_ref(), left.width());
         overlay::draw_overlay(&left, &right, &found, max_d)
             .save(path)
             .with_context(|| format!("cannot write overlay {}", path.display()))?;

@@ -2,10 +2,9 @@
 
 use crate::{inputs, output};
 use anyhow::Context;
-use cogstereo::matching::epipolar::{EpipolarMatchConfig, EpipolarMatcher};
-use cogstereo::matching::{Match, MatchMethod, StereoMatcher};
-use cogstereo::{Point3, Rect};
-use serde::Serialize;
+use cogstereo::matching::rig::{RigMatch, RigMatcher};
+use cogstereo::matching::MatchMethod;
+use cogstereo::Rect;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -16,9 +15,14 @@ pub struct Args {
     right: PathBuf,
     #[command(flatten)]
     calib: inputs::CalibArgs,
-    /// Largest disparity scanned (default: the calibration's ndisp, else 64).
+    /// Largest disparity scanned (default: from --min-depth, else the calibration's ndisp, else
+    /// the disparity of a point 0.2 m away as far as the image width allows; 64 without a
+    /// calibration).
     #[arg(long)]
     max_disparity: Option<usize>,
+    /// Nearest depth scanned, in metres (sets the range from the calibration).
+    #[arg(long)]
+    min_depth: Option<f64>,
     /// forward, inverse, combined or zncc (default: the preset's).
     #[arg(long)]
     method: Option<MatchMethod>,
@@ -36,31 +40,28 @@ pub struct Args {
     json: bool,
 }
 
-/// One line of output: the match and its 3D point.
-#[derive(Serialize)]
-pub struct MatchLine {
-    #[serde(flatten)]
-    pub matched: Match,
-    pub point: Option<Point3>,
-}
-
-impl MatchLine {
-    /// Human-readable form.
-    pub fn text(&self) -> String {
-        let m = &self.matched;
-        let point = self.point.map_or("no 3D point".into(), |p| {
-            format!("X={:.1} Y={:.1} Z={:.1}", p.x, p.y, p.z)
-        });
-        format!(
-            "{} -> {} disparity {:.2} possibility {:.3} {} ({}), {point}",
-            m.rect,
-            m.match_rect,
-            m.disparity,
-            m.possibility.0,
-            if m.accepted { "accepted" } else { "rejected" },
-            m.method
-        )
-    }
+/// The text form of one match.
+pub fn text(line: &RigMatch) -> String {
+    let m = &line.matched;
+    let point = match (line.point, line.depth_sigma) {
+        (Some(p), Some(s)) => format!("X={:.3} Y={:.3} Z={:.3} (+-{s:.3})", p.x, p.y, p.z),
+        (Some(p), None) => format!("X={:.3} Y={:.3} Z={:.3}", p.x, p.y, p.z),
+        _ => "no 3D point".into(),
+    };
+    format!(
+        "{} -> {} disparity {:.2} possibility {:.3} {}{} ({}), {point}",
+        m.rect,
+        m.match_rect,
+        m.disparity,
+        m.possibility.0,
+        if m.accepted { "accepted" } else { "rejected" },
+        if m.at_range_edge {
+            " at the edge of the range"
+        } else {
+            ""
+        },
+        m.method
+    )
 }
 
 fn read_rects(path: &PathBuf) -> anyhow::Result<Vec<Rect>> {
@@ -78,53 +79,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.max_disparity.is_some() {
         config.matching.max_disparity = args.max_disparity;
     }
+    if let Some(z) = args.min_depth {
+        anyhow::ensure!(
+            z.is_finite() && z > 0.0,
+            "--min-depth {z} must be a positive number of metres"
+        );
+        config.matching.min_depth = Some(z);
+    }
     let rects = match (&args.rect, &args.rects) {
         (Some(r), _) => vec![*r],
         (None, Some(path)) => read_rects(path)?,
         (None, None) => anyhow::bail!("give --rect x,y,w,h or --rects FILE.json"),
     };
-    if let Some(r) = rig.as_ref().filter(|r| !r.is_rectified()) {
-        // A raw pair: each window is scanned along its epipolar line l' = F x.
-        let epipolar = EpipolarMatchConfig {
-            keep_scan: args.json,
-            ..EpipolarMatchConfig::default()
-        };
-        let matcher = EpipolarMatcher::new(&left, &right, r, config.matching, epipolar)?;
-        for rect in rects {
-            let m = matcher
-                .match_window(rect, None)
-                .with_context(|| format!("left window {rect}"))?;
-            if args.json {
-                output::json_line(&m)?;
-            } else {
-                let point = m.point.map_or("no 3D point".into(), |t| {
-                    format!(
-                        "X={:.3} Y={:.3} Z={:.3} (+-{:.3})",
-                        t.point.x, t.point.y, t.point.z, t.depth_sigma
-                    )
-                });
-                println!(
-                    "{rect} -> right ({:.1}, {:.1}) on the epipolar line, possibility {:.3} {}, {point}",
-                    m.best.right.x,
-                    m.best.right.y,
-                    m.possibility.0,
-                    if m.accepted { "accepted" } else { "rejected" }
-                );
-            }
-        }
-        return Ok(());
-    }
-    let matcher = StereoMatcher::new(&left, &right, rig.as_ref(), config.matching)?;
+    // A raw pair is rectified first and matched as a rectified one; points come back in the
+    // raw left camera's frame.
+    let matcher = RigMatcher::new(&left, &right, rig.as_ref(), config.matching)?;
     for rect in rects {
-        let matched = matcher
+        let line = matcher
             .match_window(rect, None)
             .with_context(|| format!("left window {rect}"))?;
-        let point = rig.as_ref().and_then(|r| StereoMatcher::point(r, &matched).ok());
-        let line = MatchLine { matched, point };
         if args.json {
             output::json_line(&line)?;
         } else {
-            println!("{}", line.text());
+            println!("{}", text(&line));
         }
     }
     Ok(())

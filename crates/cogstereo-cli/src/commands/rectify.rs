@@ -7,6 +7,7 @@ use cogstereo::geometry::{
     read_calibration_with, read_ros_pair, stereo_rectify, write_middlebury, CalibrationOptions, KittiPair,
     Rectification, RectifyConfig, StereoRig,
 };
+use cogstereo::matching::{range, MatchConfig};
 use serde::Serialize;
 use std::path::PathBuf;
 
@@ -41,10 +42,12 @@ pub struct Args {
     /// KITTI R_rect and P_rect) instead of computing Bouguet's.
     #[arg(long)]
     stored: bool,
-    /// ndisp to write into calib.txt (default: from --min-depth, else the calibration's).
+    /// ndisp to write into calib.txt (default: from --min-depth, else the calibration's, else
+    /// from a nearest depth of 0.2 m).
     #[arg(long, conflicts_with = "min_depth")]
     ndisp: Option<usize>,
-    /// Nearest depth of interest, in the calibration's units: sets ndisp = ceil(f B / Z - doffs).
+    /// Nearest depth of interest, in metres: sets ndisp = ceil(f B / Z - doffs), as far as the
+    /// image width allows.
     #[arg(long)]
     min_depth: Option<f64>,
 }
@@ -102,14 +105,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         stereo_rectify(&rig, &config)?
     };
     let r = &mut rect.rectified_rig;
-    if let Some(n) = args.ndisp {
-        r.ndisp = Some(n);
-    } else if let Some(z) = args.min_depth {
+    if let Some(z) = args.min_depth {
         if !(z.is_finite() && z > 0.0) {
-            bail!("--min-depth {z} must be positive");
+            bail!("--min-depth {z} must be a positive number of metres");
         }
-        r.ndisp = Some((r.left.fx() * r.baseline() / z - r.doffs()).ceil().max(1.0) as usize);
     }
+    // The range `match` would scan on this rig, written down so that it scans the same.
+    let matching = MatchConfig {
+        max_disparity: args.ndisp,
+        min_depth: args.min_depth,
+        ..MatchConfig::default()
+    };
+    r.ndisp = Some(range::max_disparity(&matching, Some(r), r.width).0.max(1));
     let pair = rect.rectify_pair(&left, &right)?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let summary = Summary {

@@ -35,6 +35,7 @@ enum Format {
     OpenCvExtrinsics,
     OpenCvBoth,
     Ros,
+    Euroc,
 }
 
 fn detect(path: &Path) -> Result<Format> {
@@ -47,6 +48,9 @@ fn detect(path: &Path) -> Result<Format> {
         return Ok(Format::Kitti);
     }
     let doc = yaml::parse(&text).map_err(|reason| calibration_error(path, reason))?;
+    if super::euroc::is_euroc_sensor(&doc) {
+        return Ok(Format::Euroc);
+    }
     let intrinsics = doc.contains("M1") && doc.contains("M2");
     let extrinsics = doc.contains("R") && doc.contains("T");
     Ok(match (intrinsics, extrinsics) {
@@ -59,7 +63,7 @@ fn detect(path: &Path) -> Result<Format> {
             return Err(calibration_error(
                 path,
                 format!(
-                    "unknown calibration format: no 'cam0=' (Middlebury), 'K_00:' (KITTI), 'M1'/'R' (OpenCV) or 'camera_matrix' (ROS); keys found: {}",
+                    "unknown calibration format: no 'cam0=' (Middlebury), 'K_00:' (KITTI), 'M1'/'R' (OpenCV), 'camera_matrix' (ROS) or 'T_BS' (EuRoC sensor.yaml); keys found: {}",
                     keys.join(", ")
                 ),
             ));
@@ -69,7 +73,7 @@ fn detect(path: &Path) -> Result<Format> {
 
 /// Reads a calibration in any supported format: one Middlebury or KITTI file, OpenCV's
 /// intrinsics + extrinsics pair (either order, or both in one file), or ROS's left + right
-/// `camera_info` files (left first).
+/// `camera_info` files (left first), or EuRoC's cam0 + cam1 `sensor.yaml` (left first).
 pub fn read_calibration_with(paths: &[PathBuf], options: &CalibrationOptions) -> Result<StereoRig> {
     let formats = paths.iter().map(|p| detect(p)).collect::<Result<Vec<_>>>()?;
     match (paths, formats.as_slice()) {
@@ -79,6 +83,11 @@ pub fn read_calibration_with(paths: &[PathBuf], options: &CalibrationOptions) ->
         ([i, e], [Format::OpenCvIntrinsics, Format::OpenCvExtrinsics]) => read_opencv(i, e),
         ([e, i], [Format::OpenCvExtrinsics, Format::OpenCvIntrinsics]) => read_opencv(i, e),
         ([l, r], [Format::Ros, Format::Ros]) => read_ros_pair(l, r),
+        ([l, r], [Format::Euroc, Format::Euroc]) => super::euroc::read_euroc_pair(l, r),
+        ([p], [Format::Euroc]) => Err(calibration_error(
+            p,
+            "an EuRoC sensor.yaml describes one camera: give cam0's and cam1's (left first)".into(),
+        )),
         ([p], [Format::Ros]) => Err(calibration_error(
             p,
             "a ROS camera_info file describes one camera: give the left and the right file".into(),

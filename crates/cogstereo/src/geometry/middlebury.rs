@@ -15,7 +15,7 @@ pub fn read_middlebury(path: impl AsRef<Path>) -> Result<StereoRig> {
 
 /// The Middlebury `calib.txt` text of a rectified rig (as [`StereoRig::rectified`] builds it):
 /// `cam0`, `cam1`, `doffs`, `baseline` (in the rig's units), `width`, `height` and, where known,
-/// `ndisp`. Errors for an unrectified rig: rectify it first ([`stereo_rectify`](super::stereo_rectify)).
+/// `ndisp` with `vmin`/`vmax`. Errors for an unrectified rig: rectify it first ([`stereo_rectify`](super::stereo_rectify)).
 pub fn format_middlebury(rig: &StereoRig) -> Result<String> {
     const FOCAL_TOL: f64 = 1e-9;
     let horizontal = rig.translation.x < 0.0;
@@ -46,7 +46,9 @@ pub fn format_middlebury(rig: &StereoRig) -> Result<String> {
         rig.height
     );
     if let Some(n) = rig.ndisp {
-        text.push_str(&format!("ndisp={n}\n"));
+        // Middlebury's vmin/vmax bound the disparities for display; here they are the range the
+        // matcher scans, from infinity to the nearest depth.
+        text.push_str(&format!("ndisp={n}\nvmin=0\nvmax={n}\n"));
     }
     Ok(text)
 }

@@ -10,6 +10,7 @@
 pub mod calibration;
 pub mod distortion;
 pub mod epipolar;
+pub mod euroc;
 pub mod kitti;
 pub mod middlebury;
 pub mod opencv;
@@ -24,6 +25,7 @@ pub mod yaml;
 pub use calibration::{read_calibration, read_calibration_with, CalibrationOptions};
 pub use distortion::{Distortion, UndistortConfig};
 pub use epipolar::{epipolar_scan, EpipolarLine, EpipolarScan, EpipolarScanConfig, ScanPoint, ScanRange};
+pub use euroc::read_euroc_pair;
 pub use kitti::{parse_kitti, read_kitti, KittiPair};
 pub use middlebury::{format_middlebury, parse_middlebury, read_middlebury, write_middlebury};
 pub use opencv::read_opencv;

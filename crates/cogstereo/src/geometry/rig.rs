@@ -6,6 +6,10 @@ use crate::{Error, Point3, Result};
 use nalgebra::{Matrix3, Matrix3x4, Vector3};
 use serde::{Deserialize, Serialize};
 
+/// A baseline of at least this many calibration units is taken to be in millimetres
+/// ([`StereoRig::units_per_metre`]).
+pub const MILLIMETRE_BASELINE: f64 = 10.0;
+
 /// One pinhole camera: intrinsic matrix K and lens distortion.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Camera {
@@ -213,6 +217,18 @@ impl StereoRig {
             && self.right.distortion.is_zero()
             && (self.left.fy() - self.right.fy()).abs() < TOL
             && (self.left.cy() - self.right.cy()).abs() < TOL
+    }
+
+    /// Calibration units per metre, guessed from the baseline: Middlebury's `calib.txt` is in
+    /// millimetres (baselines 100-600), the other formats in metres (baselines of a few
+    /// centimetres to a metre). No stereo head has a baseline of [`MILLIMETRE_BASELINE`] metres.
+    pub fn units_per_metre(&self) -> f64 {
+        const MM_PER_M: f64 = 1000.0;
+        if self.baseline() >= MILLIMETRE_BASELINE {
+            MM_PER_M
+        } else {
+            1.0
+        }
     }
 
     /// Distance between the optical centres.

@@ -68,6 +68,8 @@ impl EpipolarMatch {
             method: super::MatchMethod::Forward,
             winner: None,
             agree: None,
+            at_range_edge: false,
+            margin: None,
         }
     }
 }

@@ -7,6 +7,8 @@
 
 pub mod epipolar;
 mod inverse;
+pub mod range;
+pub mod rig;
 pub mod voting;
 pub mod zncc;
 
@@ -20,6 +22,7 @@ use crate::recognition::Possibility;
 use crate::sampling::{resize, SampleSize};
 use crate::{Error, Point3, Rect, Result};
 use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
 use std::fmt;
 use std::sync::OnceLock;
 use voting::VotingConfig;
@@ -116,8 +119,13 @@ pub struct MatchConfig {
     pub domain: Domain,
     /// Size that windows are resized to before their DFT.
     pub frequency_size: SampleSize,
-    /// Largest disparity scanned; `None` takes the calibration's ndisp, else [`DEFAULT_MAX_DISPARITY`].
+    /// Largest disparity scanned; `None`: from `min_depth`, the calibration's ndisp or the
+    /// rig's geometry ([`range::max_disparity`]).
     pub max_disparity: Option<usize>,
+    /// Nearest depth scanned, in metres; `None`: the calibration's ndisp, else
+    /// [`range::DEFAULT_MIN_DEPTH_M`].
+    #[serde(default)]
+    pub min_depth: Option<f64>,
     pub sigma0: Sigma0,
     /// Acceptance threshold on the possibility.
     pub accept: f64,
@@ -136,6 +144,7 @@ impl Default for MatchConfig {
             domain: Domain::Time,
             frequency_size: DEFAULT_FREQUENCY_SIZE,
             max_disparity: None,
+            min_depth: None,
             sigma0: Sigma0::Auto,
             accept: DEFAULT_ACCEPT,
             inverse_grid: DEFAULT_INVERSE_GRID,
@@ -164,13 +173,32 @@ pub struct Match {
     /// Combined matching: whether forward and inverse agree within [`AGREE_PX`].
     #[serde(skip_serializing_if = "Option::is_none")]
     pub agree: Option<bool>,
+    /// The best disparity lies at the far end of the range scanned ([`range::at_far_edge`]):
+    /// the true match may lie beyond it, so the match is not accepted.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub at_range_edge: bool,
+    /// Voting: the margin of the best peak of the evidence over the best other peak at least a
+    /// pattern period away ([`ambiguity`]); small on repetitive patterns.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub margin: Option<f64>,
+}
+
+impl Match {
+    /// Flags a match whose disparity lies at the far end of the `scanned` range: not accepted.
+    fn flag_range_edge(mut self, scanned: usize) -> Self {
+        if range::at_far_edge(self.disparity, scanned) {
+            self.at_range_edge = true;
+            self.accepted = false;
+        }
+        self
+    }
 }
 
 /// One image prepared for scanning: its six time matrices, and its summed-area tables and grey
 /// integral built on first use, so that a matcher that only votes (which reads the matrices)
 /// never pays for them.
 pub struct ScanImage<'a> {
-    img: &'a ColorImage,
+    img: Cow<'a, ColorImage>,
     matrices: [Vec<f32>; MATRICES_PER_DOMAIN],
     sat: OnceLock<TimeIntegrals>,
     grey: OnceLock<GreyIntegral>,
@@ -178,9 +206,18 @@ pub struct ScanImage<'a> {
 
 impl<'a> ScanImage<'a> {
     pub fn new(img: &'a ColorImage) -> Self {
+        Self::from_cow(Cow::Borrowed(img))
+    }
+
+    /// An image the scan owns (a pair rectified on the fly).
+    pub fn owned(img: ColorImage) -> ScanImage<'static> {
+        ScanImage::from_cow(Cow::Owned(img))
+    }
+
+    fn from_cow(img: Cow<'a, ColorImage>) -> Self {
         Self {
+            matrices: time_matrices(&img),
             img,
-            matrices: time_matrices(img),
             sat: OnceLock::new(),
             grey: OnceLock::new(),
         }
@@ -201,7 +238,7 @@ impl<'a> ScanImage<'a> {
     }
 
     pub fn image(&self) -> &ColorImage {
-        self.img
+        &self.img
     }
 
     /// Feature vector of a window in `domain`: time-domain at native resolution via the tables,
@@ -220,7 +257,7 @@ impl<'a> ScanImage<'a> {
             out.extend_from_slice(&self.sat().window_features(rect)?);
         }
         if domain.has_frequency() {
-            let sample = resize(self.img, rect, frequency_size)?;
+            let sample = resize(&self.img, rect, frequency_size)?;
             out.extend_from_slice(&frequency::frequency_features(&sample));
         }
         match out[start..].iter().position(|v| !v.is_finite()) {
@@ -270,7 +307,26 @@ impl<'a> StereoMatcher<'a> {
         rig: Option<&StereoRig>,
         config: MatchConfig,
     ) -> Result<Self> {
-        left.check_same_size(right)?;
+        Self::from_scans(ScanImage::new(left), ScanImage::new(right), rig, config)
+    }
+
+    /// [`StereoMatcher::new`] on images the matcher owns (a raw pair rectified on the fly).
+    pub fn owned(
+        left: ColorImage,
+        right: ColorImage,
+        rig: Option<&StereoRig>,
+        config: MatchConfig,
+    ) -> Result<StereoMatcher<'static>> {
+        StereoMatcher::from_scans(ScanImage::owned(left), ScanImage::owned(right), rig, config)
+    }
+
+    fn from_scans(
+        left: ScanImage<'a>,
+        right: ScanImage<'a>,
+        rig: Option<&StereoRig>,
+        config: MatchConfig,
+    ) -> Result<Self> {
+        left.image().check_same_size(right.image())?;
         if let Some(r) = rig {
             if !r.is_rectified() {
                 return Err(Error::InvalidParameter {
@@ -285,13 +341,10 @@ impl<'a> StereoMatcher<'a> {
                 reason: "grid and stride must be at least 1".into(),
             });
         }
-        let max_disparity = config
-            .max_disparity
-            .or_else(|| rig.and_then(|r| r.ndisp))
-            .unwrap_or(DEFAULT_MAX_DISPARITY);
+        let (max_disparity, _) = range::max_disparity(&config, rig, left.image().width());
         Ok(Self {
-            left: ScanImage::new(left),
-            right: ScanImage::new(right),
+            left,
+            right,
             config,
             max_disparity,
         })
@@ -318,15 +371,17 @@ impl<'a> StereoMatcher<'a> {
     }
 
     /// Matches one left window with `method`.
+    /// A best disparity at the far end of the range is flagged and not accepted.
     pub fn match_with(&self, method: MatchMethod, rect: Rect, session_sigma0: Option<f64>) -> Result<Match> {
         rect.check_inside(self.left.img.width(), self.left.img.height())?;
-        match method {
-            MatchMethod::Forward => self.forward(rect, session_sigma0),
-            MatchMethod::Inverse => self.inverse(rect, session_sigma0),
-            MatchMethod::Combined => self.combined(rect, session_sigma0),
-            MatchMethod::Zncc => Ok(self.zncc(rect)),
-            MatchMethod::Voting => Ok(self.voting(rect)),
-        }
+        let m = match method {
+            MatchMethod::Forward => self.forward(rect, session_sigma0)?,
+            MatchMethod::Inverse => self.inverse(rect, session_sigma0)?,
+            MatchMethod::Combined => self.combined(rect, session_sigma0)?,
+            MatchMethod::Zncc => self.zncc(rect),
+            MatchMethod::Voting => self.voting(rect),
+        };
+        Ok(m.flag_range_edge(self.max_disparity.min(rect.x)))
     }
 
     fn sigma0(&self, session: Option<f64>, scan: &[f64]) -> f64 {
@@ -343,6 +398,8 @@ impl<'a> StereoMatcher<'a> {
             method,
             winner: None,
             agree: None,
+            at_range_edge: false,
+            margin: None,
         }
     }
 
@@ -450,6 +507,8 @@ impl<'a> StereoMatcher<'a> {
                     method: MatchMethod::Voting,
                     winner: None,
                     agree: None,
+                    at_range_edge: false,
+                    margin: None,
                 }
             }
             None => {
@@ -462,10 +521,16 @@ impl<'a> StereoMatcher<'a> {
         }
     }
 
-    /// The 3D point of a match's window centre, when the rig is known.
+    /// The 3D point of a match's window centre (OpenCV's pixel-centre convention, that of the
+    /// calibration's principal point), when the rig is known.
     pub fn point(rig: &StereoRig, m: &Match) -> Result<Point3> {
-        let (cx, cy) = m.rect.centre();
-        rig.point(cx, cy, m.disparity)
+        let c = crate::geometry::Point2::centre_of(m.rect);
+        rig.point(c.x, c.y, m.disparity)
+    }
+
+    /// The left image scanned.
+    pub fn left(&self) -> &ColorImage {
+        self.left.image()
     }
 }
 

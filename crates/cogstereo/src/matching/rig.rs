@@ -1,0 +1,247 @@
+//! One matcher for raw and rectified pairs (issue 19). A raw pair is rectified first, with the
+//! rig's Bouguet rectification ([`stereo_rectify`], the one `cogstereo rectify` computes) and
+//! remap tables built once per rig ([`Rectifier`]); each raw window is then matched exactly as
+//! a rectified one, on the rectified images, and its 3D point is turned back into the raw left
+//! camera's frame. Matching `rectify`'s output and matching the raw pair thus give the same point,
+//! up to the rounding of the rectified images to 8 bits and of the window to whole pixels.
+
+use super::{Match, MatchConfig, StereoMatcher};
+use crate::geometry::{
+    remap, stereo_rectify, Point2, Rectification, RectifyConfig, RemapTable, Side, StereoRig, TriangulationConfig,
+    UndistortConfig,
+};
+use crate::{ColorImage, Error, Point3, Rect, Result};
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// A raw rig's rectification and its two remap tables, for images of one size: built once,
+/// shared by every pair of the rig (an `Arc` across threads and frames).
+#[derive(Debug, Clone)]
+pub struct Rectifier {
+    rectification: Rectification,
+    left_map: RemapTable,
+    right_map: RemapTable,
+    /// (P2[:, :3] R2)^-1: a rectified right pixel back to the right camera's ray.
+    right_unproject: Matrix3<f64>,
+}
+
+impl Rectifier {
+    /// Bouguet's rectification of `rig` for `width` x `height` images (`config` as `cogstereo
+    /// rectify` takes it: alpha 0 by default, so only pixels seen in both images remain).
+    pub fn new(rig: &StereoRig, width: usize, height: usize, config: &RectifyConfig) -> Result<Self> {
+        let rig = rig.clone().with_image_size(width, height)?;
+        Self::from_rectification(stereo_rectify(&rig, config)?)
+    }
+
+    /// The tables of a given rectification.
+    pub fn from_rectification(rectification: Rectification) -> Result<Self> {
+        let right_unproject = (rectification.p2.fixed_view::<3, 3>(0, 0) * rectification.r2)
+            .try_inverse()
+            .ok_or_else(|| Error::Degenerate("the right rectifying projection is singular".into()))?;
+        Ok(Self {
+            left_map: rectification.map(Side::Left)?,
+            right_map: rectification.map(Side::Right)?,
+            rectification,
+            right_unproject,
+        })
+    }
+
+    pub fn rectification(&self) -> &Rectification {
+        &self.rectification
+    }
+
+    /// Both raw images undistorted and rectified with the cached tables.
+    pub fn rectify_pair(&self, left: &ColorImage, right: &ColorImage) -> Result<(ColorImage, ColorImage)> {
+        left.check_same_size(right)?;
+        let raw = &self.rectification.rig;
+        if (left.width(), left.height()) != (raw.width, raw.height) {
+            return Err(Error::InvalidParameter {
+                name: "image size",
+                reason: format!(
+                    "the rectification is for {}x{} images but these are {}x{}",
+                    raw.width,
+                    raw.height,
+                    left.width(),
+                    left.height()
+                ),
+            });
+        }
+        Ok((remap(left, &self.left_map)?, remap(right, &self.right_map)?))
+    }
+
+    /// Where a raw left pixel lies in the rectified left image.
+    pub fn rectified_left(&self, raw: Point2) -> Option<Point2> {
+        self.rectification
+            .rectify_point(Side::Left, raw, &UndistortConfig::default())
+    }
+
+    /// The raw right pixel of a rectified right pixel (one entry of the right remap table).
+    pub fn raw_right(&self, rectified: Point2) -> Option<Point2> {
+        let n = Point2::from_homogeneous(&(self.right_unproject * rectified.homogeneous()))?;
+        Some(self.rectification.rig.right.distort_normalised(n))
+    }
+
+    /// A point of the rectified left camera's frame in the raw left camera's frame: R1^T X.
+    pub fn to_raw_frame(&self, p: Point3) -> Point3 {
+        let v = self.rectification.r1.transpose() * Vector3::new(p.x, p.y, p.z);
+        Point3 { x: v.x, y: v.y, z: v.z }
+    }
+}
+
+/// One window matched on a calibrated (or uncalibrated) pair: the same shape for raw and
+/// rectified input.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RigMatch {
+    /// `rect` is the window as given; on a raw pair `match_rect` is the right window in the raw
+    /// right image, centred on the raw pixel of the rectified match, and `disparity` the
+    /// rectified disparity.
+    #[serde(flatten)]
+    pub matched: Match,
+    /// The window actually matched in the rectified left image (raw input only).
+    pub rectified_rect: Option<Rect>,
+    /// The window centre in 3D, in the (raw) left camera's frame and the calibration's units;
+    /// `None` without a calibration or without a finite depth.
+    pub point: Option<Point3>,
+    /// The depth uncertainty for half a pixel of disparity: Z^2 / (f B) * 0.5.
+    pub depth_sigma: Option<f64>,
+}
+
+/// The rectified side of a [`RigMatcher`]: the matcher, its rectified rig, and for a raw pair the
+/// rectifier that produced its images.
+pub struct RigMatcher<'a> {
+    matcher: StereoMatcher<'a>,
+    rig: Option<StereoRig>,
+    rectifier: Option<Arc<Rectifier>>,
+}
+
+impl<'a> RigMatcher<'a> {
+    /// Prepares a pair: a raw rig's pair is rectified first (a fresh [`Rectifier`] with the
+    /// default [`RectifyConfig`]); a rectified rig's, or an uncalibrated pair, is used as it is.
+    pub fn new(
+        left: &'a ColorImage,
+        right: &'a ColorImage,
+        rig: Option<&StereoRig>,
+        config: MatchConfig,
+    ) -> Result<Self> {
+        match rig.filter(|r| !r.is_rectified()) {
+            Some(raw) => {
+                let rectifier = Rectifier::new(raw, left.width(), left.height(), &RectifyConfig::default())?;
+                RigMatcher::raw(left, right, Arc::new(rectifier), config).map(RigMatcher::widen)
+            }
+            None => Ok(Self {
+                matcher: StereoMatcher::new(left, right, rig, config)?,
+                rig: rig.cloned(),
+                rectifier: None,
+            }),
+        }
+    }
+
+    /// A raw pair, rectified with a rectifier built before (for many pairs of one rig).
+    pub fn raw(
+        left: &ColorImage,
+        right: &ColorImage,
+        rectifier: Arc<Rectifier>,
+        config: MatchConfig,
+    ) -> Result<RigMatcher<'static>> {
+        let (l, r) = rectifier.rectify_pair(left, right)?;
+        let rig = rectifier.rectification.rectified_rig.clone();
+        Ok(RigMatcher {
+            matcher: StereoMatcher::owned(l, r, Some(&rig), config)?,
+            rig: Some(rig),
+            rectifier: Some(rectifier),
+        })
+    }
+
+    /// A matcher that owns its images serves any lifetime.
+    fn widen(m: RigMatcher<'static>) -> Self {
+        RigMatcher {
+            matcher: m.matcher,
+            rig: m.rig,
+            rectifier: m.rectifier,
+        }
+    }
+
+    /// The matcher on the (rectified) images.
+    pub fn matcher(&self) -> &StereoMatcher<'a> {
+        &self.matcher
+    }
+
+    /// The rectifier of a raw pair.
+    pub fn rectifier(&self) -> Option<&Rectifier> {
+        self.rectifier.as_deref()
+    }
+
+    /// Matches one left window (raw image coordinates for a raw pair) with the configured method.
+    pub fn match_window(&self, rect: Rect, session_sigma0: Option<f64>) -> Result<RigMatch> {
+        let Some(rectifier) = self.rectifier.as_deref() else {
+            let matched = self.matcher.match_window(rect, session_sigma0)?;
+            let (point, depth_sigma) = self.point(Point2::centre_of(rect), matched.disparity);
+            return Ok(RigMatch {
+                matched,
+                rectified_rect: None,
+                point,
+                depth_sigma,
+            });
+        };
+        let centre = rectifier
+            .rectified_left(Point2::centre_of(rect))
+            .ok_or_else(|| outside(rect))?;
+        let inner = self.rectified_window(rect, centre)?;
+        let mut matched = self.matcher.match_window(inner, session_sigma0)?;
+        let (point, depth_sigma) = self.point(centre, matched.disparity);
+        let right = rectifier
+            .raw_right(Point2::new(centre.x - matched.disparity, centre.y))
+            .ok_or_else(|| outside(rect))?;
+        matched.rect = rect;
+        matched.match_rect = Rect {
+            x: (right.x - (rect.w as f64 - 1.0) / 2.0).round().max(0.0) as usize,
+            y: (right.y - (rect.h as f64 - 1.0) / 2.0).round().max(0.0) as usize,
+            ..rect
+        };
+        Ok(RigMatch {
+            matched,
+            rectified_rect: Some(inner),
+            point: point.map(|p| rectifier.to_raw_frame(p)),
+            depth_sigma,
+        })
+    }
+
+    /// The window of `rect`'s size centred (to the pixel) on `centre` in the rectified left
+    /// image, moved inside it where it overhangs; an error when its centre is outside.
+    fn rectified_window(&self, rect: Rect, centre: Point2) -> Result<Rect> {
+        let img = self.matcher.left();
+        let (w, h) = (img.width(), img.height());
+        let inside = (0.0..w as f64).contains(&centre.x) && (0.0..h as f64).contains(&centre.y);
+        if !inside || rect.w > w || rect.h > h {
+            return Err(outside(rect));
+        }
+        let corner = |c: f64, size: usize, limit: usize| {
+            ((c - (size as f64 - 1.0) / 2.0).round().max(0.0) as usize).min(limit - size)
+        };
+        Ok(Rect {
+            x: corner(centre.x, rect.w, w),
+            y: corner(centre.y, rect.h, h),
+            ..rect
+        })
+    }
+
+    /// The point at rectified left pixel `at` with disparity `d`, and its depth uncertainty.
+    fn point(&self, at: Point2, d: f64) -> (Option<Point3>, Option<f64>) {
+        let Some(rig) = self.rig.as_ref() else {
+            return (None, None);
+        };
+        let sigma = TriangulationConfig::default().disparity_sigma;
+        (rig.point(at.x, at.y, d).ok(), rig.depth_uncertainty(d, sigma).ok())
+    }
+}
+
+/// The error of a raw window that the rectified view does not show.
+fn outside(rect: Rect) -> Error {
+    Error::InvalidParameter {
+        name: "window",
+        reason: format!(
+            "{rect} lies outside the rectified view of the pair (the rectification keeps only pixels both cameras see)"
+        ),
+    }
+}
