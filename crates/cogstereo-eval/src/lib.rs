@@ -9,7 +9,8 @@
 //! - [`metrics`]: bad-t rates, errors, "explained" share, ROC AUC with midranks;
 //! - [`stereo`]: the method table and the stereo evaluation;
 //! - [`recognition`]: closed-set and one-class recognition with baselines on the same draws;
-//! - [`report`]: markdown tables.
+//! - [`report`]: markdown tables;
+//! - [`rig`]: 3D on real raw rigs (chessboard and EuRoC folders).
 
 pub mod dataset;
 pub mod error;
@@ -17,6 +18,7 @@ pub mod metrics;
 pub mod pfm;
 pub mod recognition;
 pub mod report;
+pub mod rig;
 pub mod stereo;
 pub mod windows;
 

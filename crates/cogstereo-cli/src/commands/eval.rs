@@ -8,7 +8,7 @@ use cogstereo_eval::dataset::{GroundTruthSource, LabelledSet, StereoDataset};
 use cogstereo_eval::recognition::{self, RecognitionEvalConfig, DEFAULT_DRAWS, DEFAULT_SHOTS, RECOGNITION_METHODS};
 use cogstereo_eval::stereo::{self, STEREO_METHODS};
 use cogstereo_eval::windows::{limit_windows, load_windows, save_windows, WindowProtocol};
-use cogstereo_eval::{report, Progress};
+use cogstereo_eval::{report, rig, Progress};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -20,6 +20,9 @@ pub enum EvalCommand {
     Stereo(StereoArgs),
     /// Recognition on a folder with one sub-folder of images per label.
     Recognition(RecognitionArgs),
+    /// 3D on a real raw rig: board windows matched on the raw pairs and on their rectified form
+    /// (OpenCV's chessboard folder, or an EuRoC folder with board_truth.json).
+    Rig(RigArgs),
     /// List the stereo and recognition methods and their configurations.
     Methods,
 }
@@ -56,6 +59,31 @@ pub struct StereoArgs {
     /// Evaluate a deterministic, evenly spread subset of this many windows.
     #[arg(long)]
     limit: Option<usize>,
+}
+
+#[derive(clap::Args)]
+pub struct RigArgs {
+    /// The dataset folder.
+    #[arg(long)]
+    dataset: PathBuf,
+    /// Preset whose matching configuration is used.
+    #[arg(long, default_value = "default")]
+    preset: String,
+    /// Largest disparity scanned (default: from the geometry, as `match` takes it).
+    #[arg(long)]
+    max_disparity: Option<usize>,
+    /// Nearest depth scanned, in metres.
+    #[arg(long)]
+    min_depth: Option<f64>,
+    /// Only this path: raw or rectified (default: both).
+    #[arg(long)]
+    path: Option<String>,
+    /// Print the results (with every window's outcome) as JSON instead of markdown.
+    #[arg(long)]
+    json: bool,
+    /// Also write the markdown report to this file.
+    #[arg(long)]
+    report: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -211,9 +239,42 @@ fn run_recognition(args: RecognitionArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn run_rig(args: RigArgs) -> anyhow::Result<()> {
+    let start = Instant::now();
+    let ds = rig::RigDataset::open(&args.dataset)?;
+    let mut config = crate::inputs::preset(&args.preset)?.1.matching;
+    config.max_disparity = args.max_disparity;
+    if let Some(z) = args.min_depth {
+        anyhow::ensure!(
+            z.is_finite() && z > 0.0,
+            "--min-depth {z} must be a positive number of metres"
+        );
+        config.min_depth = Some(z);
+    }
+    let paths = match args.path.as_deref() {
+        None => vec![rig::RigPath::Raw, rig::RigPath::Rectified],
+        Some("raw") => vec![rig::RigPath::Raw],
+        Some("rectified") => vec![rig::RigPath::Rectified],
+        Some(other) => anyhow::bail!("--path {other}: expected raw or rectified"),
+    };
+    let rows = paths
+        .into_iter()
+        .map(|p| rig::evaluate(&ds, p, &config))
+        .collect::<Result<Vec<_>, _>>()?;
+    emit(&rows, &rig::table(&ds.name, &rows), args.json, args.report.as_deref())?;
+    eprintln!(
+        "evaluated {} windows of {} pairs in {:.1} s",
+        ds.windows.len(),
+        ds.pairs.len(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
 pub fn run(cmd: EvalCommand) -> anyhow::Result<()> {
     match cmd {
         EvalCommand::Stereo(a) => run_stereo(a),
+        EvalCommand::Rig(a) => run_rig(a),
         EvalCommand::Recognition(a) => run_recognition(a),
         EvalCommand::Methods => {
             println!("stereo (eval stereo --methods):");

@@ -1,0 +1,419 @@
+//! 3D on real rigs (issue 19): windows on a calibration board seen by a raw stereo rig, matched
+//! on the raw pair and on its rectified form, scored by the depth of the window centre against
+//! the board's own triangulation.
+//!
+//! Two folder layouts:
+//! - **chessboard** (OpenCV's `stereo_calib` sample): `intrinsics.yml`, `extrinsics.yml`,
+//!   `leftNN.jpg` / `rightNN.jpg`, `corners.json` (the corners of every image). Four 48 x 48
+//!   windows per pair, centred on the board's four outermost inner corners; the truth is their
+//!   triangulation from the left and right corners with the calibration.
+//! - **EuRoC** (ASL layout): `mav0/cam{0,1}/sensor.yaml`, `mav0/cam{0,1}/data/*.png`,
+//!   `board_truth.json` (per frame the board's centre triangulated by OpenCV, in the raw cam0
+//!   frame). The data gives no corners, only that centre, and the board is tilted (its corners'
+//!   depths span 2.21-2.35 m, +-3 % of the centre's), so a window anywhere but on the centre has
+//!   no truth to 3 %. One 32 x 32 window per frame, centred on the centre's projection into the
+//!   raw left image, in 50 frames spread evenly over the sequence; the truth is the centre.
+
+use crate::{EvalError, Result};
+use cogstereo::geometry::{
+    read_calibration, triangulate, Point2, RectifyConfig, StereoRig, TriangulationConfig, TriangulationMethod,
+};
+use cogstereo::matching::rig::{Rectifier, RigMatch, RigMatcher};
+use cogstereo::matching::{range, MatchConfig};
+use cogstereo::{ColorImage, Point3, Rect};
+use nalgebra::Vector3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// A depth within this share of the truth is right.
+pub const DEPTH_TOLERANCE: f64 = 0.03;
+/// Chessboard windows: side in pixels.
+pub const CHESSBOARD_WINDOW: usize = 48;
+/// EuRoC windows: side in pixels.
+pub const EUROC_WINDOW: usize = 32;
+/// EuRoC: frames evaluated, spread evenly over the sequence.
+pub const EUROC_FRAMES: usize = 50;
+
+/// One query: a window of the raw left image of pair `pair`, and the true 3D point of its
+/// centre in the raw left camera's frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RigWindow {
+    pub pair: usize,
+    pub rect: Rect,
+    /// The raw left pixel the window is centred on.
+    pub centre: Point2,
+    pub truth: Point3,
+}
+
+/// A raw stereo rig, its image pairs and the query windows.
+#[derive(Debug, Clone)]
+pub struct RigDataset {
+    pub name: String,
+    pub rig: StereoRig,
+    /// (left, right) image files.
+    pub pairs: Vec<(PathBuf, PathBuf)>,
+    pub windows: Vec<RigWindow>,
+}
+
+fn read_json(path: &Path) -> Result<serde_json::Value> {
+    let text = std::fs::read_to_string(path).map_err(|e| EvalError::Io {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    serde_json::from_str(&text).map_err(|e| EvalError::GroundTruth {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })
+}
+
+fn bad(path: &Path, reason: impl Into<String>) -> EvalError {
+    EvalError::GroundTruth {
+        path: path.to_path_buf(),
+        reason: reason.into(),
+    }
+}
+
+/// The window of side `size` centred (OpenCV's pixel-centre convention) on `c`, if it fits.
+fn window_at(c: Point2, size: usize, width: usize, height: usize) -> Option<Rect> {
+    let half = (size as f64 - 1.0) / 2.0;
+    let (x, y) = ((c.x - half).round(), (c.y - half).round());
+    let fits = x >= 0.0 && y >= 0.0 && x as usize + size <= width && y as usize + size <= height;
+    fits.then(|| Rect::new(x as usize, y as usize, size, size))
+}
+
+impl RigDataset {
+    /// Reads a folder of either layout (see the module docs).
+    pub fn open(dir: &Path) -> Result<Self> {
+        if dir.join("corners.json").is_file() {
+            Self::chessboard(dir)
+        } else if dir.join("board_truth.json").is_file() {
+            Self::euroc(dir)
+        } else {
+            Err(EvalError::MissingFile {
+                path: dir.join("corners.json"),
+                what: "rig ground truth (corners.json of the chessboard layout, or board_truth.json of EuRoC's)",
+            })
+        }
+    }
+
+    fn chessboard(dir: &Path) -> Result<Self> {
+        let rig = read_calibration(&[dir.join("intrinsics.yml"), dir.join("extrinsics.yml")])?;
+        let path = dir.join("corners.json");
+        let doc = read_json(&path)?;
+        let corners = doc["corners"]
+            .as_object()
+            .ok_or_else(|| bad(&path, "no 'corners' object"))?;
+        let (cols, rows) = match doc["pattern_inner_corners"].as_array().map(Vec::as_slice) {
+            Some([c, r]) => (c.as_u64().unwrap_or(0) as usize, r.as_u64().unwrap_or(0) as usize),
+            _ => return Err(bad(&path, "no 'pattern_inner_corners' [cols, rows]")),
+        };
+        let points = |name: &str| -> Result<Vec<Point2>> {
+            let list = corners[name]
+                .as_array()
+                .ok_or_else(|| bad(&path, format!("no corners of {name}")))?;
+            list.iter()
+                .map(|p| match (p[0].as_f64(), p[1].as_f64()) {
+                    (Some(x), Some(y)) => Ok(Point2::new(x, y)),
+                    _ => Err(bad(&path, format!("{name}: a corner is not [x, y]"))),
+                })
+                .collect()
+        };
+        let mut lefts: Vec<&String> = corners.keys().filter(|k| k.starts_with("left")).collect();
+        lefts.sort();
+        let (mut pairs, mut windows) = (Vec::new(), Vec::new());
+        let tri = TriangulationConfig {
+            method: TriangulationMethod::Dlt,
+            ..TriangulationConfig::default()
+        };
+        for left in lefts {
+            let right = left.replacen("left", "right", 1);
+            let (l, r) = (points(left)?, points(&right)?);
+            if l.len() != cols * rows || r.len() != l.len() {
+                return Err(bad(
+                    &path,
+                    format!("{left}/{right}: expected {} corners each", cols * rows),
+                ));
+            }
+            let first = ColorImage::open(dir.join(left))?;
+            let rig = rig.clone().with_image_size(first.width(), first.height())?;
+            let pair = pairs.len();
+            // The four outermost inner corners.
+            for i in [0, cols - 1, cols * (rows - 1), cols * rows - 1] {
+                let truth = triangulate(&rig, l[i], r[i], &tri)?.point;
+                if let Some(rect) = window_at(l[i], CHESSBOARD_WINDOW, rig.width, rig.height) {
+                    windows.push(RigWindow {
+                        pair,
+                        rect,
+                        centre: l[i],
+                        truth,
+                    });
+                }
+            }
+            pairs.push((dir.join(left), dir.join(&right)));
+        }
+        Ok(Self {
+            name: "chessboard".into(),
+            rig,
+            pairs,
+            windows,
+        })
+    }
+
+    fn euroc(dir: &Path) -> Result<Self> {
+        let cam = |i: usize| dir.join(format!("mav0/cam{i}"));
+        let rig = read_calibration(&[cam(0).join("sensor.yaml"), cam(1).join("sensor.yaml")])?;
+        let path = dir.join("board_truth.json");
+        let doc = read_json(&path)?;
+        let frames = doc["frames"].as_array().ok_or_else(|| bad(&path, "no 'frames' list"))?;
+        if frames.is_empty() {
+            return Err(bad(&path, "no frames"));
+        }
+        let count = EUROC_FRAMES.min(frames.len());
+        let (mut pairs, mut windows) = (Vec::new(), Vec::new());
+        for k in 0..count {
+            let f = &frames[k * frames.len() / count];
+            let name = f["frame"]
+                .as_str()
+                .ok_or_else(|| bad(&path, "a frame without 'frame'"))?;
+            let c: Vec<f64> = f["centre_m"]
+                .as_array()
+                .map(|a| a.iter().filter_map(serde_json::Value::as_f64).collect())
+                .unwrap_or_default();
+            let [x, y, z] = <[f64; 3]>::try_from(c.as_slice())
+                .map_err(|_| bad(&path, format!("{name}: 'centre_m' is not [x, y, z]")))?;
+            let centre = rig
+                .left
+                .project(&Vector3::new(x, y, z))
+                .ok_or_else(|| bad(&path, format!("{name}: the centre is behind the camera")))?;
+            let pair = pairs.len();
+            if let Some(rect) = window_at(centre, EUROC_WINDOW, rig.width, rig.height) {
+                windows.push(RigWindow {
+                    pair,
+                    rect,
+                    centre,
+                    truth: Point3 { x, y, z },
+                });
+            }
+            pairs.push((cam(0).join("data").join(name), cam(1).join("data").join(name)));
+        }
+        Ok(Self {
+            name: "euroc".into(),
+            rig,
+            pairs,
+            windows,
+        })
+    }
+}
+
+/// How a window was matched.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RigPath {
+    /// `match` on the raw pair with its calibration.
+    Raw,
+    /// `rectify` (images written as 8-bit PNG), then `match` on its output, the window centred
+    /// on the rectified position of the same pixel.
+    Rectified,
+}
+
+/// One window's outcome.
+#[derive(Debug, Clone, Serialize)]
+pub struct RigOutcome {
+    pub pair: usize,
+    pub rect: Rect,
+    pub truth_z: f64,
+    /// `None`: no point (or the window fell outside the rectified view).
+    pub z: Option<f64>,
+    pub accepted: bool,
+    pub possibility: f64,
+    pub disparity: Option<f64>,
+    pub right: bool,
+}
+
+/// The table row of one path.
+#[derive(Debug, Clone, Serialize)]
+pub struct RigSummary {
+    pub path: RigPath,
+    pub windows: usize,
+    /// Windows whose Z is within [`DEPTH_TOLERANCE`] of the truth, in %.
+    pub within: f64,
+    /// Windows with a wrong (or no) Z that were accepted.
+    pub wrong_accepted: usize,
+    /// Windows accepted, in %.
+    pub accepted: f64,
+    /// Right windows that were accepted, in % of the right ones.
+    pub right_accepted: f64,
+    /// Median |Z - Z_true| / Z_true, in %.
+    pub median_error: f64,
+    /// The disparity range scanned (the rectified rig's, from the geometry unless given).
+    pub max_disparity: usize,
+    pub outcomes: Vec<RigOutcome>,
+}
+
+fn outcome(w: &RigWindow, truth_z: f64, m: Option<&RigMatch>) -> RigOutcome {
+    let z = m.and_then(|m| m.point).map(|p| p.z);
+    RigOutcome {
+        pair: w.pair,
+        rect: w.rect,
+        truth_z,
+        z,
+        accepted: m.is_some_and(|m| m.matched.accepted),
+        possibility: m.map_or(0.0, |m| m.matched.possibility.0),
+        disparity: m.map(|m| m.matched.disparity),
+        right: z.is_some_and(|z| (z - truth_z).abs() <= DEPTH_TOLERANCE * truth_z),
+    }
+}
+
+/// Rounds a rectified image to 8 bits, as `rectify` writes it to PNG.
+fn quantised(img: ColorImage) -> Result<ColorImage> {
+    let planes = img
+        .planes()
+        .clone()
+        .map(|p| p.into_iter().map(|v| v.round().clamp(0.0, 255.0)).collect());
+    Ok(ColorImage::from_planes(img.width(), img.height(), planes)?)
+}
+
+/// Matches every window of `ds` on one path with `config`.
+pub fn evaluate(ds: &RigDataset, path: RigPath, config: &MatchConfig) -> Result<RigSummary> {
+    let first = ColorImage::open(&ds.pairs[0].0)?;
+    let rectifier = Arc::new(Rectifier::new(
+        &ds.rig,
+        first.width(),
+        first.height(),
+        &RectifyConfig::default(),
+    )?);
+    let rect = rectifier.rectification();
+    // The rectified rig as `rectify` writes it: with the range `match` would scan.
+    let mut rectified_rig = rect.rectified_rig.clone();
+    rectified_rig.ndisp = Some(range::max_disparity(config, Some(&rectified_rig), rectified_rig.width).0);
+    let max_disparity = rectified_rig.ndisp.unwrap_or(0);
+    let outcomes: Vec<Vec<RigOutcome>> = ds
+        .pairs
+        .par_iter()
+        .enumerate()
+        .map(|(i, (lp, rp))| -> Result<Vec<RigOutcome>> {
+            let (left, right) = (ColorImage::open(lp)?, ColorImage::open(rp)?);
+            let windows = ds.windows.iter().filter(|w| w.pair == i);
+            match path {
+                RigPath::Raw => {
+                    let m = RigMatcher::raw(&left, &right, rectifier.clone(), *config)?;
+                    Ok(windows
+                        .map(|w| outcome(w, w.truth.z, m.match_window(w.rect, None).ok().as_ref()))
+                        .collect())
+                }
+                RigPath::Rectified => {
+                    let (l, r) = rectifier.rectify_pair(&left, &right)?;
+                    let (l, r) = (quantised(l)?, quantised(r)?);
+                    let m = RigMatcher::new(&l, &r, Some(&rectified_rig), *config)?;
+                    Ok(windows
+                        .map(|w| {
+                            let t = rect.r1 * Vector3::new(w.truth.x, w.truth.y, w.truth.z);
+                            let c = rectifier.rectified_left(w.centre);
+                            let found = c
+                                .and_then(|c| window_at(c, w.rect.w, l.width(), l.height()))
+                                .and_then(|r| m.match_window(r, None).ok());
+                            outcome(w, t.z, found.as_ref())
+                        })
+                        .collect())
+                }
+            }
+        })
+        .collect::<Result<_>>()?;
+    Ok(summarise(path, max_disparity, outcomes.into_iter().flatten().collect()))
+}
+
+fn summarise(path: RigPath, max_disparity: usize, outcomes: Vec<RigOutcome>) -> RigSummary {
+    let n = outcomes.len().max(1) as f64;
+    let right = outcomes.iter().filter(|o| o.right).count();
+    let accepted = outcomes.iter().filter(|o| o.accepted).count();
+    let right_accepted = outcomes.iter().filter(|o| o.right && o.accepted).count();
+    let mut errors: Vec<f64> = outcomes
+        .iter()
+        .map(|o| o.z.map_or(f64::INFINITY, |z| (z - o.truth_z).abs() / o.truth_z))
+        .collect();
+    errors.sort_by(f64::total_cmp);
+    RigSummary {
+        path,
+        windows: outcomes.len(),
+        within: 100.0 * right as f64 / n,
+        wrong_accepted: outcomes.iter().filter(|o| !o.right && o.accepted).count(),
+        accepted: 100.0 * accepted as f64 / n,
+        right_accepted: 100.0 * right_accepted as f64 / right.max(1) as f64,
+        median_error: errors.get(errors.len() / 2).map_or(f64::NAN, |e| 100.0 * e),
+        max_disparity,
+        outcomes,
+    }
+}
+
+/// The markdown table of some summaries.
+pub fn table(dataset: &str, rows: &[RigSummary]) -> String {
+    let mut out = String::from(
+        "| dataset | path | windows | range (px) | Z within 3 % | wrong but accepted | accepted % | right and accepted % | median Z error % |\n|---|---|---:|---:|---:|---:|---:|---:|---:|\n",
+    );
+    for r in rows {
+        out.push_str(&format!(
+            "| {dataset} | {} | {} | 0..{} | {:.1} % | {} | {:.1} | {:.1} | {:.2} |\n",
+            match r.path {
+                RigPath::Raw => "raw pair",
+                RigPath::Rectified => "rectify, then match",
+            },
+            r.windows,
+            r.max_disparity,
+            r.within,
+            r.wrong_accepted,
+            r.accepted,
+            r.right_accepted,
+            r.median_error
+        ));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn windows_are_centred_on_the_pixel_and_must_fit() {
+        assert_eq!(
+            window_at(Point2::new(23.5, 23.5), 48, 100, 100),
+            Some(Rect::new(0, 0, 48, 48))
+        );
+        assert_eq!(
+            window_at(Point2::new(30.2, 40.0), 4, 100, 100),
+            Some(Rect::new(29, 39, 4, 4))
+        );
+        assert_eq!(window_at(Point2::new(10.0, 50.0), 48, 100, 100), None);
+        assert_eq!(window_at(Point2::new(90.0, 50.0), 48, 100, 100), None);
+    }
+
+    #[test]
+    fn the_summary_counts_wrong_accepted_windows() {
+        let o = |z: Option<f64>, accepted| RigOutcome {
+            pair: 0,
+            rect: Rect::new(0, 0, 1, 1),
+            truth_z: 1.0,
+            z,
+            accepted,
+            possibility: 0.0,
+            disparity: None,
+            right: z.is_some_and(|z: f64| (z - 1.0).abs() <= DEPTH_TOLERANCE),
+        };
+        let s = summarise(
+            RigPath::Raw,
+            10,
+            vec![
+                o(Some(1.01), true),
+                o(Some(1.5), true),
+                o(None, false),
+                o(Some(0.99), false),
+            ],
+        );
+        assert_eq!(s.within, 50.0);
+        assert_eq!(s.wrong_accepted, 1);
+        assert_eq!(s.accepted, 50.0);
+        assert_eq!(s.right_accepted, 50.0);
+    }
+}
