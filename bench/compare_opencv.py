@@ -33,6 +33,10 @@ moved right until all 64 disparities fit), then runs ``cogstereo bench --json`` 
 folder, and prints each of our stages beside the OpenCV figure it compares with and their ratio
 (``--runs``, ``--threads``; ``--json`` prints it all as JSON). OpenCV runs on one thread
 (``cv2.setNumThreads``) unless ``--threads`` says otherwise, like ours.
+``--rig`` (issue 19), with a chessboard or EuRoC folder as ``--dataset`` and no windows file:
+OpenCV's NCC and SGBM median on the windows of ``cogstereo eval rig``, rebuilt from the data with
+OpenCV alone, scored by the depth of the window centre; ``--ours`` adds ``cogstereo eval rig``'s
+rows (see ``bench/rig_opencv.py``).
 """
 
 import argparse
@@ -330,9 +334,14 @@ def main():
     ap.add_argument("--timing", action="store_true", help="time OpenCV and `cogstereo bench` instead (issue 7)")
     ap.add_argument("--runs", type=int, default=TIMING_RUNS, help="--timing: timed runs per measurement")
     ap.add_argument("--threads", type=int, default=1, help="--timing: threads for OpenCV and ours")
+    ap.add_argument("--rig", action="store_true", help="3D on a raw rig (chessboard or EuRoC folder, issue 19): see bench/rig_opencv.py")
     args = ap.parse_args()
     if args.timing:
         return run_timing(args)
+    if args.rig:
+        import rig_opencv
+
+        return rig_opencv.main(args, SGBM_PARAMS, SGBM_FIXED_POINT)
     if not args.windows:
         ap.error("--windows is required (except with --timing)")
 

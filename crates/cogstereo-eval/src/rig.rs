@@ -229,6 +229,8 @@ pub struct RigOutcome {
     pub accepted: bool,
     pub possibility: f64,
     pub disparity: Option<f64>,
+    /// The matcher's ambiguity margin, where it measures one.
+    pub margin: Option<f64>,
     pub right: bool,
 }
 
@@ -262,6 +264,7 @@ fn outcome(w: &RigWindow, truth_z: f64, m: Option<&RigMatch>) -> RigOutcome {
         accepted: m.is_some_and(|m| m.matched.accepted),
         possibility: m.map_or(0.0, |m| m.matched.possibility.0),
         disparity: m.map(|m| m.matched.disparity),
+        margin: m.and_then(|m| m.matched.margin),
         right: z.is_some_and(|z| (z - truth_z).abs() <= DEPTH_TOLERANCE * truth_z),
     }
 }
@@ -399,6 +402,7 @@ mod tests {
             accepted,
             possibility: 0.0,
             disparity: None,
+            margin: None,
             right: z.is_some_and(|z: f64| (z - 1.0).abs() <= DEPTH_TOLERANCE),
         };
         let s = summarise(

@@ -5,6 +5,7 @@
 //! the summed-area tables of [`crate::features::integral`] (time domain, native resolution) and, for
 //! the frequency domain, by resizing each candidate to a standard size before the DFT.
 
+pub mod ambiguity;
 pub mod epipolar;
 mod inverse;
 pub mod range;
@@ -475,6 +476,16 @@ impl<'a> StereoMatcher<'a> {
         self.finish(rect, best_d, Possibility(best.max(0.0)), MatchMethod::Zncc)
     }
 
+    /// The window's grey ZNCC at disparities `0..=max_d`; `-inf` where the candidate would leave
+    /// the right image.
+    fn zncc_curve(&self, rect: Rect, max_d: usize) -> Vec<f64> {
+        let mut curve = vec![f64::NEG_INFINITY; max_d + 1];
+        for (d, cand) in self.candidates(rect).take(max_d + 1) {
+            curve[d] = zncc::zncc(self.left.grey(), rect, self.right.grey(), cand);
+        }
+        curve
+    }
+
     /// Voting matching; the possibility is the share of the window's pixels that support the
     /// median vote. With no surviving vote the ZNCC baseline answers, with possibility 0.
     fn voting(&self, rect: Rect) -> Match {
@@ -490,11 +501,35 @@ impl<'a> StereoMatcher<'a> {
             &self.config.voting,
         ) {
             Some(v) => {
-                let d = v.disparity.clamp(0.0, rect.x as f64);
+                let (d, support, margin) = match &self.config.voting.window {
+                    Some(cfg) => {
+                        let curve = self.zncc_curve(rect, max_d);
+                        let e = ambiguity::decide(
+                            &v.votes,
+                            v.disparity,
+                            v.total,
+                            v.survived,
+                            &curve,
+                            self.config.voting.support_px,
+                            cfg,
+                        );
+                        if std::env::var("XCURVE").ok() == Some(format!("{},{}", rect.x, rect.y)) {
+                            eprintln!("CURVE {:?}", curve.iter().map(|v| (v * 100.0).round() as i64).collect::<Vec<_>>());
+                        }
+                        if std::env::var("XDBG").is_ok() {
+                            let cm = curve.get(v.disparity.round() as usize).copied().unwrap_or(0.0);
+                            let cp = curve.get(e.disparity.round() as usize).copied().unwrap_or(0.0);
+                            eprintln!("XDBG {} {} {} {} {} {:.2} {:.3} {:.3} {:.3} {:.3} {:.3} {:.3}", rect.x, rect.y, rect.w, rect.h, max_d, v.disparity, v.support, cm, e.disparity, e.support, cp, v.survived);
+                        }
+                        (e.disparity, e.possibility(cfg), Some(e.margin))
+                    }
+                    None => (v.disparity, v.support, None),
+                };
+                let d = d.clamp(0.0, rect.x as f64);
                 // A window near the left border cannot be scanned over the whole range: a median
                 // at the cut means the match may lie outside the right image.
                 let cut = rect.x < self.max_disparity && d >= rect.x as f64 - BORDER_CUT_PX;
-                let p = Possibility(if cut { 0.0 } else { v.support });
+                let p = Possibility(if cut { 0.0 } else { support });
                 Match {
                     rect,
                     match_rect: Rect {
@@ -508,7 +543,7 @@ impl<'a> StereoMatcher<'a> {
                     winner: None,
                     agree: None,
                     at_range_edge: false,
-                    margin: None,
+                    margin,
                 }
             }
             None => {

@@ -37,6 +37,10 @@ pub struct VotingConfig {
     pub support_px: f64,
     /// Fill pixels without a surviving vote from their row neighbours (see [`fill_row`]).
     pub fill: bool,
+    /// Combine the votes with the window's ZNCC curve and measure the ambiguity
+    /// ([`super::ambiguity`]); `None`: the votes alone, their median and its support.
+    #[serde(default)]
+    pub window: Option<super::ambiguity::AmbiguityConfig>,
 }
 
 impl Default for VotingConfig {
@@ -49,12 +53,20 @@ impl Default for VotingConfig {
             min_variance: DEFAULT_MIN_VARIANCE,
             support_px: DEFAULT_SUPPORT_PX,
             fill: true,
+            window: match std::env::var("XAMB").ok() {
+                Some(v) if v == "off" => None,
+                Some(v) => {
+                    let f: Vec<f64> = v.split(',').map(|x| x.parse().unwrap_or(0.0)).collect();
+                    Some(super::ambiguity::AmbiguityConfig { window_weight: f[0], full_margin: f[1], lobe_noise: f[2], sure_zncc: f[3], switch_gain: f[4], minority: f[5] })
+                }
+                None => Some(super::ambiguity::AmbiguityConfig::default()),
+            },
         }
     }
 }
 
 /// What the votes of one window say.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct VoteResult {
     /// Median of the surviving votes (sub-pixel).
     pub disparity: f64,
@@ -62,6 +74,10 @@ pub struct VoteResult {
     pub support: f64,
     /// Share of the window's pixels whose vote survived.
     pub survived: f64,
+    /// Every vote counted (surviving or filled), sorted.
+    pub votes: Vec<f64>,
+    /// The window's pixel count: a share of votes is a count over it.
+    pub total: usize,
 }
 
 /// Marks a disparity without a score: a sub-sample leaving the image, or a textureless one.
@@ -611,6 +627,8 @@ fn summarise(mut votes: Vec<f64>, survived: usize, total: usize, cfg: &VotingCon
         disparity,
         support: near as f64 / total as f64,
         survived: survived as f64 / total as f64,
+        votes,
+        total,
     })
 }
 
