@@ -75,6 +75,18 @@ fn bad(path: &Path, reason: impl Into<String>) -> EvalError {
     }
 }
 
+/// The window of side `size` centred on `c`, moved inside a `width` x `height` image where it
+/// overhangs (as the raw path places its rectified window); `None` when `c` is outside.
+fn window_inside(c: Point2, size: usize, width: usize, height: usize) -> Option<Rect> {
+    let inside = (0.0..width as f64).contains(&c.x) && (0.0..height as f64).contains(&c.y);
+    if !inside || size > width || size > height {
+        return None;
+    }
+    let half = (size as f64 - 1.0) / 2.0;
+    let corner = |v: f64, limit: usize| ((v - half).round().max(0.0) as usize).min(limit - size);
+    Some(Rect::new(corner(c.x, width), corner(c.y, height), size, size))
+}
+
 /// The window of side `size` centred (OpenCV's pixel-centre convention) on `c`, if it fits.
 fn window_at(c: Point2, size: usize, width: usize, height: usize) -> Option<Rect> {
     let half = (size as f64 - 1.0) / 2.0;
@@ -315,7 +327,7 @@ pub fn evaluate(ds: &RigDataset, path: RigPath, config: &MatchConfig) -> Result<
                             let t = rect.r1 * Vector3::new(w.truth.x, w.truth.y, w.truth.z);
                             let c = rectifier.rectified_left(w.centre);
                             let found = c
-                                .and_then(|c| window_at(c, w.rect.w, l.width(), l.height()))
+                                .and_then(|c| window_inside(c, w.rect.w, l.width(), l.height()))
                                 .and_then(|r| m.match_window(r, None).ok());
                             outcome(w, t.z, found.as_ref())
                         })
@@ -390,6 +402,11 @@ mod tests {
         );
         assert_eq!(window_at(Point2::new(10.0, 50.0), 48, 100, 100), None);
         assert_eq!(window_at(Point2::new(90.0, 50.0), 48, 100, 100), None);
+        assert_eq!(
+            window_inside(Point2::new(90.0, 50.0), 48, 100, 100),
+            Some(Rect::new(52, 26, 48, 48))
+        );
+        assert_eq!(window_inside(Point2::new(100.5, 50.0), 48, 100, 100), None);
     }
 
     #[test]

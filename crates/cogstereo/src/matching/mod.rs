@@ -486,8 +486,9 @@ impl<'a> StereoMatcher<'a> {
         curve
     }
 
-    /// Voting matching; the possibility is the share of the window's pixels that support the
-    /// median vote. With no surviving vote the ZNCC baseline answers, with possibility 0.
+    /// Voting matching, with the window's ZNCC curve where the votes are a minority
+    /// ([`ambiguity`]); the possibility is the share of the window's pixels that support the
+    /// answer, scaled down by a small ambiguity margin. With no surviving vote the ZNCC baseline answers, with possibility 0.
     fn voting(&self, rect: Rect) -> Match {
         let (w, h) = (self.left.img.width(), self.left.img.height());
         let max_d = self.max_disparity.min(rect.x + rect.w - 1);
@@ -503,25 +504,15 @@ impl<'a> StereoMatcher<'a> {
             Some(v) => {
                 let (d, support, margin) = match &self.config.voting.window {
                     Some(cfg) => {
-                        let curve = self.zncc_curve(rect, max_d);
-                        let e = ambiguity::decide(
-                            &v.votes,
-                            v.disparity,
-                            v.total,
-                            v.survived,
-                            &curve,
-                            self.config.voting.support_px,
-                            cfg,
-                        );
-                        if std::env::var("XCURVE").ok() == Some(format!("{},{}", rect.x, rect.y)) {
-                            eprintln!("CURVE {:?}", curve.iter().map(|v| (v * 100.0).round() as i64).collect::<Vec<_>>());
-                        }
-                        if std::env::var("XDBG").is_ok() {
-                            let cm = curve.get(v.disparity.round() as usize).copied().unwrap_or(0.0);
-                            let cp = curve.get(e.disparity.round() as usize).copied().unwrap_or(0.0);
-                            eprintln!("XDBG {} {} {} {} {} {:.2} {:.3} {:.3} {:.3} {:.3} {:.3} {:.3}", rect.x, rect.y, rect.w, rect.h, max_d, v.disparity, v.support, cm, e.disparity, e.support, cp, v.survived);
-                        }
-                        (e.disparity, e.possibility(cfg), Some(e.margin))
+                        let votes = ambiguity::Votes {
+                            sorted: &v.votes,
+                            median: v.disparity,
+                            total: v.total,
+                            survived: v.survived,
+                            support_px: self.config.voting.support_px,
+                        };
+                        let e = ambiguity::decide(&votes, &self.zncc_curve(rect, max_d), cfg);
+                        (e.disparity, e.possibility(cfg), e.margin)
                     }
                     None => (v.disparity, v.support, None),
                 };

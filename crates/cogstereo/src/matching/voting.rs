@@ -53,14 +53,7 @@ impl Default for VotingConfig {
             min_variance: DEFAULT_MIN_VARIANCE,
             support_px: DEFAULT_SUPPORT_PX,
             fill: true,
-            window: match std::env::var("XAMB").ok() {
-                Some(v) if v == "off" => None,
-                Some(v) => {
-                    let f: Vec<f64> = v.split(',').map(|x| x.parse().unwrap_or(0.0)).collect();
-                    Some(super::ambiguity::AmbiguityConfig { window_weight: f[0], full_margin: f[1], lobe_noise: f[2], sure_zncc: f[3], switch_gain: f[4], minority: f[5] })
-                }
-                None => Some(super::ambiguity::AmbiguityConfig::default()),
-            },
+            window: Some(super::ambiguity::AmbiguityConfig::default()),
         }
     }
 }
