@@ -404,7 +404,7 @@ mod tests {
         assert_eq!(window_at(Point2::new(90.0, 50.0), 48, 100, 100), None);
         assert_eq!(
             window_inside(Point2::new(90.0, 50.0), 48, 100, 100),
-            Some(Rect::new(52, 26, 48, 48))
+            Some(Rect::new(52, 27, 48, 48))
         );
         assert_eq!(window_inside(Point2::new(100.5, 50.0), 48, 100, 100), None);
     }

@@ -78,6 +78,9 @@ pub struct RigArgs {
     /// Only this path: raw or rectified (default: both).
     #[arg(long)]
     path: Option<String>,
+    /// Ablation: the votes alone, without the window's ZNCC evidence and ambiguity margin.
+    #[arg(long)]
+    votes_only: bool,
     /// Print the results (with every window's outcome) as JSON instead of markdown.
     #[arg(long)]
     json: bool,
@@ -244,6 +247,9 @@ fn run_rig(args: RigArgs) -> anyhow::Result<()> {
     let ds = rig::RigDataset::open(&args.dataset)?;
     let mut config = crate::inputs::preset(&args.preset)?.1.matching;
     config.max_disparity = args.max_disparity;
+    if args.votes_only {
+        config.voting.window = None;
+    }
     if let Some(z) = args.min_depth {
         anyhow::ensure!(
             z.is_finite() && z > 0.0,

@@ -134,11 +134,24 @@ pub fn lobe(curve: &[f64], p: usize, noise: f64) -> (usize, usize) {
     (walk(&|i| i.checked_sub(1)), walk(&|i| (i + 1 < n).then_some(i + 1)))
 }
 
-/// The answer's ZNCC margin: the best of the curve inside the lobe around `d` over the best
-/// local maximum outside it; `None` when nothing lies outside.
+/// The answer's ZNCC margin: the top of the curve's peak that `d` lies on over the best local
+/// maximum outside that peak's lobe; `None` when nothing lies outside.
 fn window_margin(curve: &[f64], d: f64, noise: f64) -> Option<f64> {
     let last = curve.len().checked_sub(1)?;
-    let (a, b) = lobe(curve, (d.round().max(0.0) as usize).min(last), noise);
+    // Up to the top of the peak the answer lies on, then down its sides.
+    let mut p = (d.round().max(0.0) as usize).min(last);
+    loop {
+        let left = if p > 0 { curve[p - 1] } else { f64::NEG_INFINITY };
+        let right = if p < last { curve[p + 1] } else { f64::NEG_INFINITY };
+        if left > curve[p] && left >= right {
+            p -= 1;
+        } else if right > curve[p] {
+            p += 1;
+        } else {
+            break;
+        }
+    }
+    let (a, b) = lobe(curve, p, noise);
     let finite_max = |it: &mut dyn Iterator<Item = f64>| it.filter(|v| v.is_finite()).reduce(f64::max);
     let top = finite_max(&mut curve[a..=b].iter().copied())?;
     let rival = finite_max(

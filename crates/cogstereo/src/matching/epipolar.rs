@@ -166,13 +166,13 @@ impl<'a> EpipolarMatcher<'a> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::geometry::{Camera, Distortion, UndistortConfig};
     use nalgebra::{Rotation3, Vector3};
 
     /// A turned rig with lens distortion, looking at a textured plane Z = 2 (metres).
-    fn scene() -> (StereoRig, ColorImage, ColorImage) {
+    pub(crate) fn scene() -> (StereoRig, ColorImage, ColorImage) {
         const W: usize = 160;
         const H: usize = 120;
         const Z: f64 = 2.0;

@@ -672,7 +672,10 @@ mod tests {
             }
             for session in [None, Some(0.05)] {
                 let got = m.match_with(MatchMethod::Inverse, rect, session).unwrap();
-                assert_eq!(got, m.inverse_decision(rect, &slow, session), "{rect}");
+                let want = m
+                    .inverse_decision(rect, &slow, session)
+                    .flag_range_edge(m.max_disparity.min(rect.x));
+                assert_eq!(got, want, "{rect}");
             }
         }
     }

@@ -127,7 +127,7 @@ impl<'a> RigMatcher<'a> {
         match rig.filter(|r| !r.is_rectified()) {
             Some(raw) => {
                 let rectifier = Rectifier::new(raw, left.width(), left.height(), &RectifyConfig::default())?;
-                RigMatcher::raw(left, right, Arc::new(rectifier), config).map(RigMatcher::widen)
+                RigMatcher::raw(left, right, Arc::new(rectifier), config)
             }
             None => Ok(Self {
                 matcher: StereoMatcher::new(left, right, rig, config)?,
@@ -151,15 +151,6 @@ impl<'a> RigMatcher<'a> {
             rig: Some(rig),
             rectifier: Some(rectifier),
         })
-    }
-
-    /// A matcher that owns its images serves any lifetime.
-    fn widen(m: RigMatcher<'static>) -> Self {
-        RigMatcher {
-            matcher: m.matcher,
-            rig: m.rig,
-            rectifier: m.rectifier,
-        }
     }
 
     /// The matcher on the (rectified) images.
@@ -243,5 +234,51 @@ fn outside(rect: Rect) -> Error {
         reason: format!(
             "{rect} lies outside the rectified view of the pair (the rectification keeps only pixels both cameras see)"
         ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::matching::epipolar::tests::scene;
+
+    #[test]
+    fn a_raw_pair_is_matched_on_its_rectified_form_and_located_in_the_raw_frame() {
+        // A turned, distorted rig looking at the plane Z = 2.
+        let (rig, left, right) = scene();
+        let m = RigMatcher::new(&left, &right, Some(&rig), MatchConfig::default()).unwrap();
+        assert!(m.rectifier().is_some());
+        let found = m.match_window(Rect::new(60, 45, 25, 25), None).unwrap();
+        let p = found.point.unwrap();
+        let sigma = found.depth_sigma.unwrap();
+        assert!((p.z - 2.0).abs() < 3.0 * sigma, "{found:?}");
+        // The point lies on the ray of the raw window's centre.
+        let ray = rig
+            .left
+            .undistort_pixel(Point2::centre_of(found.matched.rect), &UndistortConfig::default());
+        assert!(
+            (p.x / p.z - ray.x).abs() < 1e-3 && (p.y / p.z - ray.y).abs() < 1e-3,
+            "{p:?} vs {ray:?}"
+        );
+        assert!(found.rectified_rect.is_some());
+        // The right window is in raw right coordinates: the plane's point projects inside it.
+        let truth = rig
+            .right
+            .project(&(rig.rotation * (ray.homogeneous() * 2.0) + rig.translation))
+            .unwrap();
+        let c = Point2::centre_of(found.matched.match_rect);
+        assert!(c.distance(truth) < 1.5, "{c:?} vs {truth:?}");
+    }
+
+    #[test]
+    fn a_rectified_or_uncalibrated_pair_is_matched_as_it_is() {
+        let (_, left, right) = scene();
+        let m = RigMatcher::new(&left, &right, None, MatchConfig::default()).unwrap();
+        assert!(m.rectifier().is_none());
+        let found = m.match_window(Rect::new(60, 45, 25, 25), None).unwrap();
+        assert_eq!(
+            (found.point, found.depth_sigma, found.rectified_rect),
+            (None, None, None)
+        );
     }
 }

@@ -1,0 +1,78 @@
+//! 3D on real rigs (issue 19), on OpenCV's chessboard rig (13 raw pairs, 52 board windows) and on
+//! EuRoC's raw pairs (50 windows on the board's centre): the protocol of `cogstereo eval rig`.
+//! The floors are the measured results on the committed code (docs/EVALUATION.md, "3D on real
+//! rigs"), so a change that loses a window fails here.
+
+use cogstereo::matching::MatchConfig;
+use cogstereo_eval::rig::{evaluate, RigDataset, RigPath, RigSummary};
+
+fn run(name: &str, path: RigPath) -> Option<RigSummary> {
+    let dir = cogstereo_testdata::dataset(name)?;
+    let ds = RigDataset::open(&dir).unwrap();
+    Some(evaluate(&ds, path, &MatchConfig::default()).unwrap())
+}
+
+/// Chessboard: 49 of 52 windows within 3 % (OpenCV's NCC on the same windows misses the same
+/// three: a corner whose whole window matches 3.5 % off the corner's own disparity, one whose
+/// right view correlates at 0.57 at best, and one whose window sees only the repeating squares),
+/// and none of the misses accepted.
+fn check_chessboard(s: &RigSummary) {
+    assert_eq!(s.windows, 52);
+    assert!(s.within >= 94.0, "{:.1} % within 3 %", s.within);
+    assert_eq!(
+        s.wrong_accepted,
+        0,
+        "{:?}",
+        s.outcomes.iter().filter(|o| o.accepted && !o.right).collect::<Vec<_>>()
+    );
+    // The range comes from the geometry (0.2 m on this rig), not the 64 px default.
+    assert!(s.max_disparity > 200, "{}", s.max_disparity);
+}
+
+#[test]
+#[ignore = "needs ../shared; run by .ci/run"]
+fn chessboard_raw_pairs_give_trusted_depths() {
+    if let Some(s) = run("opencv-stereo-chessboard", RigPath::Raw) {
+        check_chessboard(&s);
+    }
+}
+
+#[test]
+#[ignore = "needs ../shared; run by .ci/run"]
+fn chessboard_rectified_pairs_give_trusted_depths() {
+    if let Some(s) = run("opencv-stereo-chessboard", RigPath::Rectified) {
+        check_chessboard(&s);
+    }
+}
+
+#[test]
+#[ignore = "needs ../shared; run by .ci/run"]
+fn raw_and_rectified_paths_agree() {
+    let (Some(raw), Some(rect)) = (
+        run("opencv-stereo-chessboard", RigPath::Raw),
+        run("opencv-stereo-chessboard", RigPath::Rectified),
+    ) else {
+        return;
+    };
+    // The same disparity to within a pixel (the rectified path reads 8-bit images), on every
+    // window both answer with a depth near the truth.
+    let mut compared = 0;
+    for (a, b) in raw.outcomes.iter().zip(&rect.outcomes) {
+        assert_eq!((a.pair, a.rect), (b.pair, b.rect));
+        if let (Some(da), Some(db), true, true) = (a.disparity, b.disparity, a.right, b.right) {
+            assert!((da - db).abs() < 1.0, "{a:?} vs {b:?}");
+            compared += 1;
+        }
+    }
+    assert!(compared >= 48, "{compared}");
+}
+
+#[test]
+#[ignore = "needs ../shared; run by .ci/run"]
+fn euroc_raw_pairs_give_trusted_depths() {
+    if let Some(s) = run("euroc-micro", RigPath::Raw) {
+        assert_eq!(s.windows, 50);
+        assert!(s.within >= 95.0, "{:.1} % within 3 %", s.within);
+        assert_eq!(s.wrong_accepted, 0);
+    }
+}
