@@ -341,7 +341,7 @@ def main():
     if args.rig:
         import rig_opencv
 
-        return rig_opencv.main(args, SGBM_PARAMS, SGBM_FIXED_POINT)
+        return rig_opencv.main(args, SGBM_PARAMS, SGBM_FIXED_POINT, emit)
     if not args.windows:
         ap.error("--windows is required (except with --timing)")
 
@@ -380,6 +380,11 @@ def main():
         f"{result['dataset']}: {len(windows)} windows, {sum(w['edge'] for w in windows)} edge, "
         f"disparities 0..={max_d}, OpenCV {cv2.__version__}\n\n" + table(result)
     )
+    emit(args, result, md)
+
+
+def emit(args, result, md):
+    """Prints the result as JSON (--json) or markdown, and writes the markdown to --report."""
     if args.json:
         print(json.dumps(result))
     else:

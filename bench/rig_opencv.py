@@ -136,7 +136,7 @@ def run_ours(cogstereo, dataset):
     return json.loads(out.stdout)
 
 
-def main(args, sgbm_params, fixed_point):
+def main(args, sgbm_params, fixed_point, emit):
     result = {"dataset": os.path.basename(os.path.normpath(args.dataset)), "opencv": cv2.__version__}
     result.update(evaluate(args.dataset, sgbm_params, fixed_point))
     rows = []
@@ -151,10 +151,4 @@ def main(args, sgbm_params, fixed_point):
         "| method | Z within 3 % | wrong but accepted |\n|---|---:|---:|\n"
         + "".join(f"| {m} | {w:.1f} % | {'' if a is None else a} |\n" for m, w, a in rows)
     )
-    if args.json:
-        print(json.dumps(result))
-    else:
-        print(md, end="")
-    if args.report:
-        with open(args.report, "w") as f:
-            f.write(md)
+    emit(args, result, md)

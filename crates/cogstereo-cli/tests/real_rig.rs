@@ -24,33 +24,11 @@ fn raw_and_rectified_match_give_the_same_point() {
         serde_json::from_slice(&o.stdout).unwrap()
     };
     let (left, right) = (p("left01.jpg"), p("right01.jpg"));
-    let summary = json(&[
-        "rectify",
-        "--left",
-        &left,
-        "--right",
-        &right,
-        "--calib",
-        &calib[0],
-        "--calib",
-        &calib[1],
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let raw = json(&[
-        "match",
-        "--left",
-        &left,
-        "--right",
-        &right,
-        "--calib",
-        &calib[0],
-        "--calib",
-        &calib[1],
-        "--rect",
-        "250,200,48,48",
-        "--json",
-    ]);
+    let pair = [
+        "--left", &left, "--right", &right, "--calib", &calib[0], "--calib", &calib[1],
+    ];
+    let summary = json(&[&["rectify", "--out", out.to_str().unwrap()], &pair[..]].concat());
+    let raw = json(&[&["match", "--rect", "250,200,48,48", "--json"], &pair[..]].concat());
     let r = raw["rectified_rect"].as_array().unwrap();
     let rect = format!("{},{},48,48", r[0], r[1]);
     let s = |f: &str| out.join(f).to_str().unwrap().to_string();

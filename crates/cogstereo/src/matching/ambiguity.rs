@@ -8,24 +8,26 @@
 //!
 //! - **Which evidence decides.** Where the votes of at least [`DEFAULT_MINORITY`] of the window's
 //!   pixels survive, they are the finer measure and their median stands: on a slanted or partly
-//!   occluded window the window's ZNCC peak is off (Motorcycle: taking it there raised bad-2 from
-//!   10.6 % to 13.4 %). Where fewer survive, the votes are a minority view and the window's peak
+//!   occluded window the window's ZNCC peak is off (Motorcycle: taking it on every window raised
+//!   bad-2 from 10.6 % to 13.4 %; with this gate it stays 10.6 %). Where fewer survive, the votes are a minority view and the window's peak
 //!   overrules their median when it reaches [`DEFAULT_SURE_ZNCC`] and beats the ZNCC at the
 //!   median by [`DEFAULT_SWITCH_GAIN`]; the votes near that peak then give its sub-pixel value.
 //! - **Ambiguity.** On such a window the margin is the ZNCC of the answer's peak over the best
 //!   other peak of the curve at least a pattern period away: outside the answer's lobe, which
-//!   reaches down to the curve's first minimum on either side (a periodic pattern's next peak
-//!   lies one period away; a random texture's curve has a narrow lobe and a low rest). A margin
+//!   reaches from the answer down to the curve's first minimum on either side (a periodic
+//!   pattern's next peak lies one period away; a random texture's curve has a narrow lobe and a
+//!   low rest). An answer on the slope of the window's peak rather than its top has that peak as
+//!   a rival: votes and window disagree, and the margin is small. A margin
 //!   below [`DEFAULT_FULL_MARGIN`] scales the possibility down in proportion: a small margin
 //!   gives a low possibility and the match is not accepted. On dense-vote windows the margin is
 //!   not applied: Motorcycle's multi-depth windows have other ZNCC peaks as high as the right
-//!   one, and the margin there cut the possibility AUC from 0.882 to 0.81.
+//!   one, and the margin on every window cut the possibility AUC from 0.882 to about 0.81.
 
 use serde::{Deserialize, Serialize};
 
 /// Votes survive the left-right check in fewer than this share of the window's pixels: they are
-/// a minority view of the window (uniform patches, repeated edges). On Motorcycle at least 79 %
-/// of every evaluated window's pixels vote; on the chessboard at most 70 %.
+/// a minority view of the window (uniform patches, repeated edges). On Motorcycle 1052 of the
+/// 1175 evaluated windows have at least this share voting; on the chessboard none (at most 70 %).
 pub const DEFAULT_MINORITY: f64 = 0.75;
 /// The window's ZNCC peak overrules a minority of votes only from this correlation up.
 pub const DEFAULT_SURE_ZNCC: f64 = 0.9;
@@ -134,24 +136,14 @@ pub fn lobe(curve: &[f64], p: usize, noise: f64) -> (usize, usize) {
     (walk(&|i| i.checked_sub(1)), walk(&|i| (i + 1 < n).then_some(i + 1)))
 }
 
-/// The answer's ZNCC margin: the top of the curve's peak that `d` lies on over the best local
-/// maximum outside that peak's lobe; `None` when nothing lies outside.
+/// The answer's ZNCC margin: the best of the curve in the lobe around `d` over the best local
+/// maximum outside it; `None` when nothing lies outside.
 fn window_margin(curve: &[f64], d: f64, noise: f64) -> Option<f64> {
     let last = curve.len().checked_sub(1)?;
-    // Up to the top of the peak the answer lies on, then down its sides.
-    let mut p = (d.round().max(0.0) as usize).min(last);
-    loop {
-        let left = if p > 0 { curve[p - 1] } else { f64::NEG_INFINITY };
-        let right = if p < last { curve[p + 1] } else { f64::NEG_INFINITY };
-        if left > curve[p] && left >= right {
-            p -= 1;
-        } else if right > curve[p] {
-            p += 1;
-        } else {
-            break;
-        }
-    }
-    let (a, b) = lobe(curve, p, noise);
+    // The lobe walked from the answer itself: when the answer lies on the slope of a peak of
+    // the window's curve rather than on its top, that peak is a rival (votes and window
+    // disagree) and the margin is small.
+    let (a, b) = lobe(curve, (d.round().max(0.0) as usize).min(last), noise);
     let finite_max = |it: &mut dyn Iterator<Item = f64>| it.filter(|v| v.is_finite()).reduce(f64::max);
     let top = finite_max(&mut curve[a..=b].iter().copied())?;
     let rival = finite_max(
@@ -238,13 +230,13 @@ mod tests {
 
     #[test]
     fn the_window_overrules_a_minority_of_votes() {
-        // Sparse votes, most at 100 (a wrong period), some at 61; the window clearly at 60.
-        let v: Vec<f64> = (0..20).map(|_| 61.0).chain((0..60).map(|_| 100.0)).collect();
+        // Sparse votes, most at 100 (a wrong period), some at 60; the window clearly at 60.
+        let v: Vec<f64> = (0..20).map(|_| 60.0).chain((0..60).map(|_| 100.0)).collect();
         let mut c = periodic(200, 60.0, 40.0, 0.3);
         c[60] = 0.95;
         let cfg = AmbiguityConfig::default();
         let e = decide(&votes(&v, 100.0, 0.3), &c, &cfg);
-        assert_eq!(e.disparity, 61.0);
+        assert_eq!(e.disparity, 60.0);
         assert!((e.margin.unwrap() - 0.65).abs() < 1e-9, "{e:?}");
         assert!((e.possibility(&cfg) - 0.05).abs() < 1e-9, "{e:?}");
         // Dense votes decide alone.

@@ -300,8 +300,9 @@ pub struct StereoMatcher<'a> {
 }
 
 impl<'a> StereoMatcher<'a> {
-    /// Prepares a pair. `rig` supplies ndisp when the config gives no range; an unrectified rig is
-    /// refused (rectify the pair first: `cogstereo rectify`).
+    /// Prepares a pair. The range is [`range::max_disparity`]'s (the config's, else from the rig);
+    /// an unrectified rig is refused (rectify the pair first: `cogstereo rectify`, or match with
+    /// [`rig::RigMatcher`], which does).
     pub fn new(
         left: &'a ColorImage,
         right: &'a ColorImage,
