@@ -84,6 +84,7 @@ impl Preset {
                     method: MatchMethod::Forward,
                     domain: Domain::Time,
                     sigma0: Sigma0::Fixed(PAPER_SIGMA0),
+                    reject_range_edge: false,
                     ..MatchConfig::default()
                 },
             },

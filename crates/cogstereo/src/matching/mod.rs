@@ -49,6 +49,11 @@ const TIE_EPS: f64 = 1e-9;
 /// Forward and inverse "agree" when their disparities differ by at most this (px).
 pub const AGREE_PX: f64 = 1.0;
 
+/// `true`, for serde defaults.
+const fn yes() -> bool {
+    true
+}
+
 /// Which matching process to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -127,6 +132,10 @@ pub struct MatchConfig {
     /// [`range::DEFAULT_MIN_DEPTH_M`].
     #[serde(default)]
     pub min_depth: Option<f64>,
+    /// Flag a best disparity at the far end of the range and refuse to accept it
+    /// ([`range::at_far_edge`]); off in the paper preset, which accepts on the possibility alone.
+    #[serde(default = "yes")]
+    pub reject_range_edge: bool,
     pub sigma0: Sigma0,
     /// Acceptance threshold on the possibility.
     pub accept: f64,
@@ -146,6 +155,7 @@ impl Default for MatchConfig {
             frequency_size: DEFAULT_FREQUENCY_SIZE,
             max_disparity: None,
             min_depth: None,
+            reject_range_edge: true,
             sigma0: Sigma0::Auto,
             accept: DEFAULT_ACCEPT,
             inverse_grid: DEFAULT_INVERSE_GRID,
@@ -383,7 +393,11 @@ impl<'a> StereoMatcher<'a> {
             MatchMethod::Zncc => self.zncc(rect),
             MatchMethod::Voting => self.voting(rect),
         };
-        Ok(m.flag_range_edge(self.max_disparity.min(rect.x)))
+        Ok(if self.config.reject_range_edge {
+            m.flag_range_edge(self.max_disparity.min(rect.x))
+        } else {
+            m
+        })
     }
 
     fn sigma0(&self, session: Option<f64>, scan: &[f64]) -> f64 {
