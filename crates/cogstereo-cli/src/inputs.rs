@@ -75,6 +75,11 @@ pub fn cognizers(kb: &Path) -> Result<Vec<Cognizer>> {
             let target = if s.negative { &mut neg } else { &mut pos };
             let c = target.get_or_insert_with(|| Cognizer::new(&entity.label, s.features));
             let vectors: Vec<FeatureVector> = s.samples.iter().map(|x| x.sample.features.clone()).collect();
+            if !s.negative {
+                for crop in s.samples.iter().filter_map(|x| x.sample.crop) {
+                    c.add_extent(crop.extent());
+                }
+            }
             if vectors.is_empty() {
                 c.nodes.push(s.node.clone());
             } else {

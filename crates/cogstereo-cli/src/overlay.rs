@@ -45,9 +45,10 @@ pub fn draw_overlay(left: &ColorImage, right: &ColorImage, items: &[Located], ma
     image::imageops::replace(&mut out, &r, i64::from(offset), 0);
     let canvas = Canvas { offset };
     for (i, item) in items.iter().enumerate() {
-        if i == 0 {
+        // The grid of the first detection, when it is a top-down sample.
+        if let Some(sample) = item.detection.sample.filter(|_| i == 0) {
             let whole = Rect::new(0, 0, l.width() as usize, l.height() as usize);
-            for (_, cell) in item.detection.sample.grid.cells(whole) {
+            for (_, cell) in sample.grid.cells(whole) {
                 outline(&mut out, cell, 0, PALETTE[0], 1, GRID_ALPHA);
             }
         }
@@ -63,7 +64,7 @@ struct Canvas {
 
 impl Canvas {
     fn item(&self, out: &mut RgbImage, item: &Located, colour: Rgb<u8>, max_disparity: usize) {
-        let rect = item.detection.sample.rect;
+        let rect = item.detection.rect;
         let m = &item.matched;
         let band_x = rect.x.saturating_sub(max_disparity);
         let band = Rect::new(band_x, rect.y, rect.right() - band_x, rect.h);
@@ -232,12 +233,14 @@ mod tests {
             detection: Detection {
                 label: "red-buoy".into(),
                 possibility: Possibility(0.9),
-                sample: Sample {
+                rect,
+                sample: Some(Sample {
                     k: 4,
                     grid: Grid { dv: 2, dh: 2 },
                     cell: Cell { row: 1, col: 1 },
                     rect,
-                },
+                }),
+                turn: Default::default(),
             },
             matched: Match {
                 rect,

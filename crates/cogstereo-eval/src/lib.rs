@@ -8,10 +8,12 @@
 //! - [`windows`]: the query-window protocol and its JSON form;
 //! - [`metrics`]: bad-t rates, errors, "explained" share, ROC AUC with midranks;
 //! - [`stereo`]: the method table and the stereo evaluation;
+//! - [`detection`]: an entity taught from one box, found again in the frames of a sequence;
 //! - [`recognition`]: closed-set and one-class recognition with baselines on the same draws;
 //! - [`report`]: markdown tables.
 
 pub mod dataset;
+pub mod detection;
 pub mod error;
 pub mod metrics;
 pub mod pfm;

@@ -87,11 +87,18 @@ impl WindowProtocol {
     /// Step 1: the candidate rectangles over a `width` x `height` image, grids first.
     pub fn candidates(&self, width: usize, height: usize) -> Vec<Rect> {
         let max_w = width / self.max_width_divisor.max(1);
-        let mut out: Vec<Rect> = top_down(width, height, &SamplingConfig { max_k: self.max_k })
-            .into_iter()
-            .map(|s| s.rect)
-            .filter(|r| r.w <= max_w)
-            .collect();
+        let mut out: Vec<Rect> = top_down(
+            width,
+            height,
+            &SamplingConfig {
+                max_k: self.max_k,
+                ..SamplingConfig::default()
+            },
+        )
+        .into_iter()
+        .map(|s| s.rect)
+        .filter(|r| r.w <= max_w)
+        .collect();
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         let side = |rng: &mut ChaCha8Rng, limit: usize| -> Option<usize> {
             let hi = self.random_side_max.min(limit);

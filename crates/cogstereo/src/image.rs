@@ -153,6 +153,110 @@ impl ColorImage {
         })
     }
 
+    /// The image turned by `turn` (an exact permutation of its pixels).
+    pub fn turned(&self, turn: QuarterTurn) -> Self {
+        let (w, h) = (self.width, self.height);
+        let (ow, oh) = match turn {
+            QuarterTurn::None | QuarterTurn::Half => (w, h),
+            QuarterTurn::Clockwise | QuarterTurn::Anticlockwise => (h, w),
+        };
+        let planes = std::array::from_fn(|c| {
+            let src = &self.planes[c];
+            let mut out = Vec::with_capacity(w * h);
+            for y in 0..oh {
+                for x in 0..ow {
+                    let (sx, sy) = turn.source(x, y, w, h);
+                    out.push(src[sy * w + sx]);
+                }
+            }
+            out
+        });
+        Self {
+            width: ow,
+            height: oh,
+            planes,
+        }
+    }
+
+    /// The pixels of `rect` turned by `angle` radians (anticlockwise on screen) about its centre,
+    /// sampled bilinearly; points that fall outside the image take the nearest edge pixel.
+    pub fn rotated_crop(&self, rect: Rect, angle: f64) -> Result<Self> {
+        rect.check_inside(self.width, self.height)?;
+        let (cx, cy) = rect.centre();
+        let (sin, cos) = angle.sin_cos();
+        let planes = std::array::from_fn(|c| {
+            let mut out = Vec::with_capacity(rect.area());
+            for y in 0..rect.h {
+                for x in 0..rect.w {
+                    // Pixel centres about the rect's centre, turned back into the source.
+                    let (dx, dy) = (rect.x as f64 + x as f64 + 0.5 - cx, rect.y as f64 + y as f64 + 0.5 - cy);
+                    let sx = cx + cos * dx + sin * dy - 0.5;
+                    let sy = cy - sin * dx + cos * dy - 0.5;
+                    out.push(self.bilinear(c, sx, sy));
+                }
+            }
+            out
+        });
+        Ok(Self {
+            width: rect.w,
+            height: rect.h,
+            planes,
+        })
+    }
+
+    /// A `w` x `h` image whose corners (top-left, top-right, bottom-right, bottom-left) sample the
+    /// points `quad` of this image (continuous pixel coordinates), the inside bilinearly between
+    /// them: the view of a patch turned away from the camera. Points outside take the nearest edge.
+    pub fn quad_crop(&self, quad: [[f64; 2]; 4], w: usize, h: usize) -> Result<Self> {
+        if w == 0 || h == 0 || quad.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(Error::InvalidParameter {
+                name: "quad crop",
+                reason: format!("{w}x{h} from {quad:?}"),
+            });
+        }
+        let [tl, tr, br, bl] = quad;
+        let planes = std::array::from_fn(|c| {
+            let mut out = Vec::with_capacity(w * h);
+            for y in 0..h {
+                let v = (y as f64 + 0.5) / h as f64;
+                for x in 0..w {
+                    let u = (x as f64 + 0.5) / w as f64;
+                    let at =
+                        |k: usize| (1.0 - v) * ((1.0 - u) * tl[k] + u * tr[k]) + v * ((1.0 - u) * bl[k] + u * br[k]);
+                    out.push(self.bilinear(c, at(0) - 0.5, at(1) - 0.5));
+                }
+            }
+            out
+        });
+        Ok(Self {
+            width: w,
+            height: h,
+            planes,
+        })
+    }
+
+    /// Channel `c` at continuous pixel coordinates (pixel centres at integers), clamped to the edge.
+    fn bilinear(&self, c: usize, x: f64, y: f64) -> f32 {
+        let max_x = (self.width - 1) as f64;
+        let max_y = (self.height - 1) as f64;
+        let (x, y) = (x.clamp(0.0, max_x), y.clamp(0.0, max_y));
+        let (x0, y0) = (x.floor() as usize, y.floor() as usize);
+        let (x1, y1) = ((x0 + 1).min(self.width - 1), (y0 + 1).min(self.height - 1));
+        let (fx, fy) = ((x - x0 as f64) as f32, (y - y0 as f64) as f32);
+        let top = self.get(c, x0, y0) * (1.0 - fx) + self.get(c, x1, y0) * fx;
+        let bottom = self.get(c, x0, y1) * (1.0 - fx) + self.get(c, x1, y1) * fx;
+        top * (1.0 - fy) + bottom * fy
+    }
+
+    /// Every value multiplied by `gain` and clamped to 0..255, as a brighter or darker exposure.
+    pub fn with_gain(&self, gain: f32) -> Self {
+        Self {
+            width: self.width,
+            height: self.height,
+            planes: std::array::from_fn(|c| self.planes[c].iter().map(|v| (v * gain).clamp(0.0, 255.0)).collect()),
+        }
+    }
+
     /// Grey levels with OpenCV's weights ([`LUMA_WEIGHTS`]).
     pub fn grey(&self) -> Vec<f32> {
         let [r, g, b] = &self.planes;
@@ -177,9 +281,88 @@ impl ColorImage {
     }
 }
 
+/// A turn of an image by a multiple of 90 degrees (on screen).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum QuarterTurn {
+    #[default]
+    None,
+    Clockwise,
+    Half,
+    Anticlockwise,
+}
+
+impl QuarterTurn {
+    pub const ALL: [QuarterTurn; 4] = [
+        QuarterTurn::None,
+        QuarterTurn::Clockwise,
+        QuarterTurn::Half,
+        QuarterTurn::Anticlockwise,
+    ];
+
+    /// Whether the turn swaps width and height.
+    pub const fn transposes(self) -> bool {
+        matches!(self, QuarterTurn::Clockwise | QuarterTurn::Anticlockwise)
+    }
+
+    /// The turn in degrees, anticlockwise positive.
+    pub const fn degrees(self) -> i32 {
+        match self {
+            QuarterTurn::None => 0,
+            QuarterTurn::Clockwise => -90,
+            QuarterTurn::Half => 180,
+            QuarterTurn::Anticlockwise => 90,
+        }
+    }
+
+    /// The source pixel of output pixel `(x, y)` when a `w` x `h` image is turned.
+    #[inline]
+    pub const fn source(self, x: usize, y: usize, w: usize, h: usize) -> (usize, usize) {
+        match self {
+            QuarterTurn::None => (x, y),
+            QuarterTurn::Clockwise => (y, h - 1 - x),
+            QuarterTurn::Half => (w - 1 - x, h - 1 - y),
+            QuarterTurn::Anticlockwise => (w - 1 - y, x),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn quarter_turns_move_the_corners() {
+        // 3 x 2: 0 1 2 / 3 4 5.
+        let img = ColorImage::from_grey(3, 2, (0..6).map(|v| v as f32).collect()).unwrap();
+        assert_eq!(
+            img.turned(QuarterTurn::Clockwise).plane(0),
+            &[3.0, 0.0, 4.0, 1.0, 5.0, 2.0]
+        );
+        assert_eq!(
+            img.turned(QuarterTurn::Anticlockwise).plane(0),
+            &[2.0, 5.0, 1.0, 4.0, 0.0, 3.0]
+        );
+        assert_eq!(img.turned(QuarterTurn::Half).plane(0), &[5.0, 4.0, 3.0, 2.0, 1.0, 0.0]);
+        let back = img.turned(QuarterTurn::Clockwise).turned(QuarterTurn::Anticlockwise);
+        assert_eq!(back, img);
+    }
+
+    #[test]
+    fn a_rotated_crop_of_no_angle_is_the_crop() {
+        let img = ColorImage::from_grey(5, 4, (0..20).map(|v| v as f32 * 3.0).collect()).unwrap();
+        let r = Rect::new(1, 1, 3, 2);
+        let a = img.rotated_crop(r, 0.0).unwrap();
+        let b = img.crop(r).unwrap();
+        for (x, y) in a.plane(0).iter().zip(b.plane(0)) {
+            assert!((x - y).abs() < 1e-4, "{x} vs {y}");
+        }
+        // A half turn of a centred crop is the crop turned.
+        let h = img.rotated_crop(r, std::f64::consts::PI).unwrap();
+        for (x, y) in h.plane(0).iter().zip(b.turned(QuarterTurn::Half).plane(0)) {
+            assert!((x - y).abs() < 1e-3, "{x} vs {y}");
+        }
+    }
 
     #[test]
     fn crop_takes_the_window() {

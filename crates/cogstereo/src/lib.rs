@@ -31,4 +31,4 @@ pub mod synthetic;
 
 pub use crate::error::{Error, Result};
 pub use crate::image::ColorImage;
-pub use crate::types::{Point3, Rect};
+pub use crate::types::{Extent, Point3, Rect};

@@ -13,7 +13,7 @@ use crate::image::ColorImage;
 use crate::matching::epipolar::{EpipolarMatchConfig, EpipolarMatcher};
 use crate::matching::{Match, MatchConfig, MatchMethod, Sigma0, StereoMatcher, PAPER_SIGMA0};
 use crate::recognition::{detect, Detection, RecognitionConfig, DEFAULT_P_MIN};
-use crate::sampling::SamplingConfig;
+use crate::sampling::{SamplingConfig, SamplingMode};
 use crate::{Error, Point3, Result};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -89,7 +89,11 @@ impl Preset {
             },
             // Each setting and its reason: docs/EVALUATION.md, "The default preset".
             Preset::Default => PipelineConfig {
-                sampling: SamplingConfig::default(),
+                // A scan at the taught sizes finds an entity anywhere (issue 11).
+                sampling: SamplingConfig {
+                    mode: SamplingMode::Scan,
+                    ..SamplingConfig::default()
+                },
                 // The paper's statistics on a 4 x 4 sub-grid with gradient orientation, normalised
                 // per sample, plus the log-compressed frequency statistics (both domains kept).
                 features: FeatureConfig {
@@ -165,7 +169,7 @@ pub fn locate(
         return detections
             .into_par_iter()
             .map(|d| {
-                let m = matcher.match_window(d.sample.rect, None)?;
+                let m = matcher.match_window(d.rect, None)?;
                 let point = m.point.map(|t| t.point);
                 Ok(Located {
                     detection: d,
@@ -182,7 +186,7 @@ pub fn locate(
     detections
         .into_par_iter()
         .map(|d| {
-            let matched = matcher.match_window(d.sample.rect, None)?;
+            let matched = matcher.match_window(d.rect, None)?;
             let point = rig.and_then(|r| StereoMatcher::point(r, &matched).ok());
             Ok(Located {
                 detection: d,

@@ -99,16 +99,115 @@ pub struct Sample {
     pub rect: Rect,
 }
 
+/// Where recognition looks for entities.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SamplingMode {
+    /// The paper's top-down samples S_1 .. S_max_k (section 5): an entity is found when it fills
+    /// a cell of some grid.
+    #[default]
+    TopDown,
+    /// A scan of the whole image at the sizes each entity was taught at
+    /// ([`crate::recognition::scan`]), with the top-down samples as a first look.
+    Scan,
+}
+
+impl SamplingMode {
+    pub const fn name(self) -> &'static str {
+        match self {
+            SamplingMode::TopDown => "top-down",
+            SamplingMode::Scan => "scan",
+        }
+    }
+}
+
+impl std::str::FromStr for SamplingMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "top-down" => Ok(SamplingMode::TopDown),
+            "scan" => Ok(SamplingMode::Scan),
+            _ => Err(format!("unknown sampling '{s}': expected top-down or scan")),
+        }
+    }
+}
+
+/// How a scan looks for an entity ([`SamplingMode::Scan`], [`crate::recognition::scan`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ScanConfig {
+    /// The smallest window, in percent of a taught size.
+    pub min_scale_pct: u32,
+    /// The largest window, in percent of a taught size.
+    pub max_scale_pct: u32,
+    /// Window sizes per doubling (geometric steps of 2^(1/n)).
+    pub scales_per_octave: u32,
+    /// Windows step by 1/`stride_div` of their shorter side.
+    pub stride_div: u32,
+    /// Windows per entity that the cheap stage hands to the full descriptor.
+    pub candidates: usize,
+    /// Of those, how many are refined locally (position, size, aspect).
+    pub refined: usize,
+    /// Rounds of the local refinement.
+    pub refine_rounds: usize,
+    /// Also look for the entity turned by a quarter or a half (a board held sideways).
+    pub quarter_turns: bool,
+}
+
+/// 0.5x to 2x a taught size, the range issue 11 asks for.
+pub const DEFAULT_SCAN: ScanConfig = ScanConfig {
+    min_scale_pct: 50,
+    max_scale_pct: 200,
+    scales_per_octave: 3,
+    stride_div: 6,
+    candidates: 16,
+    refined: 4,
+    refine_rounds: 4,
+    quarter_turns: true,
+};
+
+impl Default for ScanConfig {
+    fn default() -> Self {
+        DEFAULT_SCAN
+    }
+}
+
+impl ScanConfig {
+    /// The window scales, smallest first.
+    pub fn scales(&self) -> Vec<f64> {
+        let (lo, hi) = (
+            f64::from(self.min_scale_pct) / 100.0,
+            f64::from(self.max_scale_pct) / 100.0,
+        );
+        let step = 2f64.powf(1.0 / f64::from(self.scales_per_octave.max(1)));
+        let mut out = Vec::new();
+        let mut s = lo;
+        while s <= hi * (1.0 + 1e-9) && lo > 0.0 {
+            out.push(s);
+            s *= step;
+        }
+        out
+    }
+}
+
 /// Parameters of the sampling stage.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct SamplingConfig {
     /// The largest k; every k in 1..=max_k is sampled.
     pub max_k: usize,
+    /// Top-down samples only (the paper) or a scan at the taught sizes.
+    #[serde(default)]
+    pub mode: SamplingMode,
+    #[serde(default)]
+    pub scan: ScanConfig,
 }
 
 impl Default for SamplingConfig {
     fn default() -> Self {
-        Self { max_k: DEFAULT_MAX_K }
+        Self {
+            max_k: DEFAULT_MAX_K,
+            mode: SamplingMode::TopDown,
+            scan: DEFAULT_SCAN,
+        }
     }
 }
 
@@ -470,10 +569,17 @@ mod tests {
     fn resizing_each_sample_of_a_band_at_once_is_bit_identical() {
         let img = texture(97, 61);
         let (w, h) = (img.width(), img.height());
-        let mut rects: Vec<Rect> = top_down(w, h, &SamplingConfig { max_k: 12 })
-            .iter()
-            .map(|s| s.rect)
-            .collect();
+        let mut rects: Vec<Rect> = top_down(
+            w,
+            h,
+            &SamplingConfig {
+                max_k: 12,
+                ..SamplingConfig::default()
+            },
+        )
+        .iter()
+        .map(|s| s.rect)
+        .collect();
         rects.extend([
             Rect::new(5, 7, 9, 40),
             Rect::new(60, 7, 30, 40),

@@ -115,6 +115,44 @@ impl std::str::FromStr for Rect {
     }
 }
 
+/// The width and height of a box in pixels, without its position: the size an entity was taught at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(from = "[usize; 2]", into = "[usize; 2]")]
+pub struct Extent {
+    pub w: usize,
+    pub h: usize,
+}
+
+impl Extent {
+    pub const fn new(w: usize, h: usize) -> Self {
+        Self { w, h }
+    }
+
+    /// The same box turned by a quarter: width and height swapped.
+    pub const fn transposed(self) -> Self {
+        Self { w: self.h, h: self.w }
+    }
+}
+
+impl From<[usize; 2]> for Extent {
+    fn from(a: [usize; 2]) -> Self {
+        Extent::new(a[0], a[1])
+    }
+}
+
+impl From<Extent> for [usize; 2] {
+    fn from(e: Extent) -> Self {
+        [e.w, e.h]
+    }
+}
+
+impl Rect {
+    /// The rectangle's size.
+    pub const fn extent(&self) -> Extent {
+        Extent::new(self.w, self.h)
+    }
+}
+
 /// A 3D point in the left camera's frame, in the calibration's units.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(from = "[f64; 3]", into = "[f64; 3]")]

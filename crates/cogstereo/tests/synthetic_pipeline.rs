@@ -60,9 +60,9 @@ fn red_buoy_is_recognised_matched_and_located() {
         // Measured: the most possible detection holds the buoy on every seed (P 0.81-0.94), and no
         // detection is another label (there is only one cognizer).
         assert!(
-            holds(top.detection.sample.rect, truth),
+            holds(top.detection.rect, truth),
             "seed {seed}: top detection {} misses the buoy at {}",
-            top.detection.sample.rect,
+            top.detection.rect,
             truth.rect_left
         );
         let error = |l: &Located| (l.matched.disparity - truth.disparity).abs();
@@ -71,13 +71,13 @@ fn red_buoy_is_recognised_matched_and_located() {
         // step 9), else the most possible one.
         let answer = found.iter().find(|l| l.matched.accepted).unwrap_or(top);
         assert!(
-            holds(answer.detection.sample.rect, truth),
+            holds(answer.detection.rect, truth),
             "seed {seed}: answer misses the buoy"
         );
         let point = answer.point.unwrap_or_else(|| panic!("seed {seed}: no 3D point"));
         eprintln!(
             "seed {seed}: top {} error {:+.2} px (P {:.2}); answer error {:+.2} px, Z {:.2} m vs {:.2} m",
-            top.detection.sample.rect,
+            top.detection.rect,
             top.matched.disparity - truth.disparity,
             top.matched.possibility.0,
             answer.matched.disparity - truth.disparity,

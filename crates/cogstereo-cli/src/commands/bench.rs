@@ -218,7 +218,10 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
     let names = wanted(args.stages.as_deref())?;
     let want = |prefix: &str| names.iter().any(|n| n.starts_with(prefix));
     let config = pipeline_config(args.max_k);
-    let sampling = SamplingConfig { max_k: args.max_k };
+    let sampling = SamplingConfig {
+        max_k: args.max_k,
+        ..SamplingConfig::default()
+    };
     // The paper's features (statistics, Eq. 7-14) at 32 x 32, and the default preset's descriptor.
     let statistics = FeatureConfig::default();
     let time = FeatureConfig {
@@ -356,7 +359,7 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
             move || {
                 for d in detections {
                     if let Some(m) = matcher {
-                        black_box(m.match_with(MatchMethod::Voting, d.sample.rect, None)?);
+                        black_box(m.match_with(MatchMethod::Voting, d.rect, None)?);
                     }
                 }
                 Ok(())

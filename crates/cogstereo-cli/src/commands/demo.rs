@@ -161,7 +161,7 @@ fn truth(scene: &Scene, object: &SceneObject) -> Truth {
 fn verdict(best: Option<&Located>, truth: &Truth) -> Verdict {
     let (cx, cy) = truth.rect.centre();
     let recognised = best.is_some_and(|l| {
-        let r = l.detection.sample.rect;
+        let r = l.detection.rect;
         (r.x as f64..r.right() as f64).contains(&cx) && (r.y as f64..r.bottom() as f64).contains(&cy)
     });
     let disparity_error = best.map(|l| l.matched.disparity - truth.disparity);
@@ -209,16 +209,17 @@ fn print_text(out: &Output, best: Option<&Located>, detections: usize) {
         return;
     };
     let d = &best.detection;
+    let place = match d.sample {
+        Some(s) => format!(
+            "sample {} (k = {}, grid {}x{}, cell row {} col {})",
+            d.rect, s.k, s.grid.dv, s.grid.dh, s.cell.row, s.cell.col
+        ),
+        None => format!("box {}", d.rect),
+    };
     println!(
-        "recognised: {} with possibility {:.3} in sample {} (k = {}, grid {}x{}, cell row {} col {}), {}",
+        "recognised: {} with possibility {:.3} in {place}, {}",
         d.label,
         d.possibility.0,
-        d.sample.rect,
-        d.sample.k,
-        d.sample.grid.dv,
-        d.sample.grid.dh,
-        d.sample.cell.row,
-        d.sample.cell.col,
         rank(out.answer, detections)
     );
     let m = &best.matched;

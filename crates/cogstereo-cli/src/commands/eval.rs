@@ -5,6 +5,7 @@ use crate::output;
 use anyhow::Context;
 use cogstereo::pipeline::Preset;
 use cogstereo_eval::dataset::{GroundTruthSource, LabelledSet, StereoDataset};
+use cogstereo_eval::detection;
 use cogstereo_eval::recognition::{self, RecognitionEvalConfig, DEFAULT_DRAWS, DEFAULT_SHOTS, RECOGNITION_METHODS};
 use cogstereo_eval::stereo::{self, STEREO_METHODS};
 use cogstereo_eval::windows::{limit_windows, load_windows, save_windows, WindowProtocol};
@@ -20,6 +21,9 @@ pub enum EvalCommand {
     Stereo(StereoArgs),
     /// Recognition on a folder with one sub-folder of images per label.
     Recognition(RecognitionArgs),
+    /// Detection on a sequence with truth boxes (EuRoC board_truth.json or the OpenCV chessboard's
+    /// corners.json): taught from one box on the first frame, searched in the others.
+    Detection(DetectionArgs),
     /// List the stereo and recognition methods and their configurations.
     Methods,
 }
@@ -88,6 +92,23 @@ pub struct RecognitionArgs {
     #[arg(long)]
     methods: Option<String>,
     /// Print the results as JSON instead of markdown.
+    #[arg(long)]
+    json: bool,
+    /// Also write the markdown report to this file.
+    #[arg(long)]
+    report: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+pub struct DetectionArgs {
+    /// The sequence folder (euroc-micro or opencv-stereo-chessboard layout).
+    #[arg(long)]
+    dataset: PathBuf,
+    /// Comma-separated methods: default (scan), top-down (the default descriptor on top-down
+    /// samples), paper.
+    #[arg(long, default_value = "default,top-down,paper")]
+    methods: String,
+    /// Print the results as JSON (with every frame) instead of markdown.
     #[arg(long)]
     json: bool,
     /// Also write the markdown report to this file.
@@ -211,10 +232,26 @@ fn run_recognition(args: RecognitionArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn run_detection(args: DetectionArgs) -> anyhow::Result<()> {
+    let start = Instant::now();
+    let seq = detection::DetectionSequence::open(&args.dataset)?;
+    let methods: Vec<&str> = args.methods.split(',').map(str::trim).collect();
+    let rep = detection::evaluate(&seq, &methods)?;
+    emit(&rep, &detection::markdown(&rep), args.json, args.report.as_deref())?;
+    eprintln!(
+        "evaluated {} frames x {} methods in {:.1} s",
+        seq.frames.len() - 1,
+        methods.len(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
 pub fn run(cmd: EvalCommand) -> anyhow::Result<()> {
     match cmd {
         EvalCommand::Stereo(a) => run_stereo(a),
         EvalCommand::Recognition(a) => run_recognition(a),
+        EvalCommand::Detection(a) => run_detection(a),
         EvalCommand::Methods => {
             println!("stereo (eval stereo --methods):");
             for m in STEREO_METHODS {

@@ -3,9 +3,9 @@
 
 use crate::output;
 use anyhow::{Context, Result};
-use cogstereo::cognition::Node;
+use cogstereo::cognition::{one_box, Node};
 use cogstereo::features::{extract_sample, FeatureConfig, FeatureVector};
-use cogstereo::pipeline::Preset;
+use cogstereo::pipeline::{PipelineConfig, Preset};
 use cogstereo::{ColorImage, Rect};
 use cogstereo_store::{content_hash, validate_label, KnowledgeBase, NewSession, SampleProvenance};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -53,6 +53,13 @@ pub struct Args {
     images: Vec<PathBuf>,
 }
 
+/// The counter-example session a one-box learn made from the same image.
+#[derive(Serialize)]
+struct CounterSession {
+    session: cogstereo_store::SessionId,
+    samples: usize,
+}
+
 /// What `learn` prints.
 #[derive(Serialize)]
 struct Learnt<'a> {
@@ -67,6 +74,9 @@ struct Learnt<'a> {
     dimension: usize,
     /// Sessions of this kind (positive or counter-example) the label now has.
     sessions: usize,
+    /// One box taught: the counter-examples found elsewhere in its image, if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    counter_examples: Option<CounterSession>,
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -78,6 +88,12 @@ pub fn run(args: Args) -> Result<()> {
     let mut kb = KnowledgeBase::open(&args.kb)?;
     // Refuse before the costly part.
     kb.check_features(&features)?;
+
+    let config = preset.config();
+    if let ([path], [Some(rect)], Preset::Default, false) = (&images[..], &crops[..], preset, args.negative) {
+        // One box on one image: the default session makes its samples from it (issue 11).
+        return learn_one_box(&args, &mut kb, path, *rect, &config);
+    }
 
     let bar = progress(images.len() as u64, args.json);
     let samples = images
@@ -105,18 +121,33 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(notes) = &args.notes {
         kb.set_notes(&args.label, notes)?;
     }
+    report(&args, &kb, &session, id, None)
+}
+
+/// Prints what one learn did: the session, and the counter-example session made with it.
+fn report(
+    args: &Args,
+    kb: &KnowledgeBase,
+    session: &NewSession,
+    id: cogstereo_store::SessionId,
+    counter: Option<(cogstereo_store::SessionId, usize)>,
+) -> Result<()> {
     let entity = kb.entity(&args.label)?;
     let out = Learnt {
         kb: &args.kb,
         label: &args.label,
         session: id,
         negative: args.negative,
-        preset: preset.name(),
+        preset: &session.preset,
         samples: session.samples.len(),
         sigma: session.node.sigma,
         cosine_spread: session.node.cosine_spread,
         dimension: session.node.centre.len(),
         sessions: entity.sessions.iter().filter(|s| s.negative == args.negative).count(),
+        counter_examples: counter.map(|(id, n)| CounterSession {
+            session: id,
+            samples: n,
+        }),
     };
     if args.json {
         output::json_line(&out)
@@ -137,6 +168,12 @@ pub fn run(args: Args) -> Result<()> {
             out.label,
             out.sessions
         );
+        if let Some(c) = &out.counter_examples {
+            println!(
+                "learnt counter-example session {} of '{}': {} box(es) elsewhere in the image that looked like it",
+                c.session, out.label, c.samples
+            );
+        }
         Ok(())
     }
 }
@@ -171,19 +208,83 @@ fn pair_crops(crops: &[Rect], images: usize) -> Result<Vec<Option<Rect>>> {
     }
 }
 
-/// Reads one image, hashes its bytes and takes the features of its sample.
-fn sample(path: &Path, crop: Option<Rect>, features: &FeatureConfig) -> Result<SampleProvenance> {
+/// One box on one image: the samples made from it as one session, and what a scan of the same
+/// image finds elsewhere as a counter-example session. Each is one transaction.
+fn learn_one_box(args: &Args, kb: &mut KnowledgeBase, path: &Path, rect: Rect, config: &PipelineConfig) -> Result<()> {
+    let (img, hash) = read_image(path)?;
+    let taught = one_box::teach(&img, rect, &args.label, config)
+        .with_context(|| format!("crop {rect} of {}", path.display()))?;
+    let provenance = |rect: Rect, what: String, features: FeatureVector| SampleProvenance {
+        source: format!("{} ({what})", path.display()),
+        crop: Some(rect),
+        content_hash: hash.clone(),
+        features,
+    };
+    let samples: Vec<SampleProvenance> = taught
+        .made
+        .iter()
+        .map(|m| provenance(m.rect, format!("made: {}", m.variation), m.features.clone()))
+        .collect();
+    let vectors = taught.vectors();
+    let counter = &taught.counter;
+    let session = NewSession {
+        label: args.label.clone(),
+        preset: Preset::Default.name().to_string(),
+        features: config.features,
+        node: Node::from_session(&args.label, &vectors, &config.cognition)?,
+        negative: false,
+        samples,
+    };
+    let id = kb.learn_session_observed(&session, &mut test_pause()?)?;
+    let counter_id = if counter.is_empty() {
+        None
+    } else {
+        let negative = NewSession {
+            node: Node::from_session(&args.label, &taught.counter_vectors(), &config.cognition)?,
+            negative: true,
+            samples: counter
+                .iter()
+                .map(|c| {
+                    let turn = match c.turn.degrees() {
+                        0 => String::new(),
+                        d => format!(", turned {d:+} deg"),
+                    };
+                    provenance(
+                        c.rect,
+                        format!("counter-example: found elsewhere{turn}"),
+                        c.features.clone(),
+                    )
+                })
+                .collect(),
+            ..session.clone()
+        };
+        Some((kb.learn_session(&negative)?, counter.len()))
+    };
+    if let Some(notes) = &args.notes {
+        kb.set_notes(&args.label, notes)?;
+    }
+    report(args, kb, &session, id, counter_id)
+}
+
+/// Reads and decodes one image; also the SHA-256 of its bytes.
+fn read_image(path: &Path) -> Result<(ColorImage, String)> {
     let bytes = std::fs::read(path).with_context(|| format!("cannot read image {}", path.display()))?;
     let decoded =
         ::image::load_from_memory(&bytes).with_context(|| format!("cannot decode image {}", path.display()))?;
     let img = ColorImage::from_dynamic(&decoded).with_context(|| format!("image {}", path.display()))?;
+    Ok((img, content_hash(&bytes)))
+}
+
+/// Reads one image, hashes its bytes and takes the features of its sample.
+fn sample(path: &Path, crop: Option<Rect>, features: &FeatureConfig) -> Result<SampleProvenance> {
+    let (img, hash) = read_image(path)?;
     let rect = crop.unwrap_or_else(|| img.rect());
     let vector =
         extract_sample(&img, rect, features).with_context(|| format!("sample {rect} of {}", path.display()))?;
     Ok(SampleProvenance {
         source: path.display().to_string(),
         crop,
-        content_hash: content_hash(&bytes),
+        content_hash: hash,
         features: vector,
     })
 }

@@ -30,15 +30,18 @@ pub struct Args {
     images: Vec<PathBuf>,
 }
 
-/// A detection as the CLI prints it.
+/// A detection as the CLI prints it: `k`, `grid` and `cell` only for a top-down sample.
 #[derive(Serialize)]
 pub struct DetectionOut {
     pub label: String,
     pub possibility: Possibility,
-    pub k: usize,
-    pub grid: Grid,
-    pub cell: Cell,
     pub rect: Rect,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub k: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub grid: Option<Grid>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cell: Option<Cell>,
 }
 
 impl From<&Detection> for DetectionOut {
@@ -46,20 +49,21 @@ impl From<&Detection> for DetectionOut {
         Self {
             label: d.label.clone(),
             possibility: d.possibility,
-            k: d.sample.k,
-            grid: d.sample.grid,
-            cell: d.sample.cell,
-            rect: d.sample.rect,
+            rect: d.rect,
+            k: d.sample.map(|s| s.k),
+            grid: d.sample.map(|s| s.grid),
+            cell: d.sample.map(|s| s.cell),
         }
     }
 }
 
 impl DetectionOut {
     pub fn text(&self) -> String {
-        format!(
-            "{} P={:.3} k={} grid {}x{} cell ({}, {}) {}",
-            self.label, self.possibility.0, self.k, self.grid.dv, self.grid.dh, self.cell.row, self.cell.col, self.rect
-        )
+        let mut line = format!("{} P={:.3} {}", self.label, self.possibility.0, self.rect);
+        if let (Some(k), Some(g), Some(c)) = (self.k, self.grid, self.cell) {
+            line.push_str(&format!(" (k={k} grid {}x{} cell ({}, {}))", g.dv, g.dh, c.row, c.col));
+        }
+        line
     }
 }
 

@@ -167,10 +167,17 @@ pub fn floor(left: &ColorImage, right: &ColorImage) -> f32 {
 
 /// `count` samples of `img` spread evenly over the top-down samples with k in [`ENTITY_K`].
 pub fn entity_samples(img: &ColorImage, count: usize) -> Vec<Sample> {
-    let all: Vec<Sample> = top_down(img.width(), img.height(), &SamplingConfig { max_k: *ENTITY_K.end() })
-        .into_iter()
-        .filter(|s| ENTITY_K.contains(&s.k))
-        .collect();
+    let all: Vec<Sample> = top_down(
+        img.width(),
+        img.height(),
+        &SamplingConfig {
+            max_k: *ENTITY_K.end(),
+            ..SamplingConfig::default()
+        },
+    )
+    .into_iter()
+    .filter(|s| ENTITY_K.contains(&s.k))
+    .collect();
     if all.is_empty() || count == 0 {
         return Vec::new();
     }

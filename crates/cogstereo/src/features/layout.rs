@@ -27,7 +27,7 @@ use crate::{Rect, Result};
 pub const DEFAULT_LAYOUT_GRID: usize = 4;
 /// Added to a sample's std before dividing by it: a flat sample (std 0) gives zeros, not NaN.
 /// In grey levels, well below the noise of an 8-bit camera.
-const STD_EPS: f64 = 1.0;
+pub(crate) const STD_EPS: f64 = 1.0;
 
 /// Weights of the four statistics after normalisation. Measured on digits and LFW faces (1-NN over
 /// 20 draws): the cell means carry most of the information, the std half as much; the spreads,
@@ -105,6 +105,32 @@ pub fn layout_features(img: &ColorImage, grid: usize) -> Result<Vec<f64>> {
     // A grid clipped by a tiny image still yields a vector of the configured length.
     out.resize(layout_len(grid), 0.0);
     Ok(out)
+}
+
+/// Values per cell of [`coarse_cells`]: normalised grey mean, grey std and gradient mean.
+pub const COARSE_PER_CELL: usize = 3;
+
+/// The coarse part of a layout descriptor, per cell (row by row): the normalised mean and std of
+/// the smoothed channels and the normalised mean of their gradient magnitude, each averaged over
+/// the three channels and with its weight divided out. This is what a scan's cheap stage can
+/// compute from summed-area tables of a grey image ([`crate::recognition::scan`]); `None` when
+/// `v` is not a layout descriptor of `grid`.
+pub fn coarse_cells(v: &[f64], grid: usize) -> Option<Vec<[f64; COARSE_PER_CELL]>> {
+    let per_cell = MATRICES_PER_DOMAIN * STATS_PER_MATRIX;
+    if grid == 0 || v.len() < layout_len(grid) {
+        return None;
+    }
+    let at = |cell: usize, m: usize, stat: usize| {
+        v[cell * per_cell + m * STATS_PER_MATRIX + stat] / (STAT_WEIGHTS[stat] * MATRIX_WEIGHTS[m])
+    };
+    let mean3 = |cell: usize, first: usize, stat: usize| {
+        (0..CHANNELS).map(|c| at(cell, first + c, stat)).sum::<f64>() / CHANNELS as f64
+    };
+    Some(
+        (0..grid * grid)
+            .map(|cell| [mean3(cell, 0, 0), mean3(cell, 0, 1), mean3(cell, CHANNELS, 0)])
+            .collect(),
+    )
 }
 
 crate::avx2_dispatch! {

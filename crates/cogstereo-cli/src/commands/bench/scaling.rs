@@ -181,6 +181,7 @@ fn threads_figure(work: &Workload, runs: usize, bar: &ProgressBar) -> anyhow::Re
     let entities = workload::learn_entities(&work.left, workload::LOCATE_ENTITIES, &config.features)?;
     let sampling = SamplingConfig {
         max_k: config.sampling.max_k,
+        ..SamplingConfig::default()
     };
     let (mut det, mut prep, mut loc) = (Vec::new(), Vec::new(), Vec::new());
     for t in THREADS {

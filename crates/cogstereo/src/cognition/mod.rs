@@ -5,8 +5,10 @@
 //! radius 3 sigma_i. Learning is incremental: a new session adds a node and leaves the others
 //! untouched.
 
+pub mod one_box;
+
 use crate::features::{FeatureConfig, FeatureVector};
-use crate::{Error, Result};
+use crate::{Error, Extent, Result};
 use serde::{Deserialize, Serialize};
 
 /// The paper has no floor (note 5): this one only keeps Eq. 18 from dividing by zero when a session
@@ -28,6 +30,9 @@ pub const DEFAULT_FIELD_SCALE: f64 = 1.05;
 /// 7 points of few-shot digit accuracy (81% against 88.6%, 6 draws), since a node's field is
 /// sized for the session as a whole.
 pub const DUPLICATE_P: f64 = 0.99;
+
+/// Two taught sizes within this ratio on both sides count as one ([`Cognizer::add_extent`]).
+pub const EXTENT_TOLERANCE: f64 = 1.25;
 
 /// How a training session becomes nodes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -175,6 +180,11 @@ pub struct Cognizer {
     pub features: FeatureConfig,
     /// One node per training session, in the order learnt.
     pub nodes: Vec<Node>,
+    /// The box sizes the entity was taught at (one per distinct sample crop): a scan looks for
+    /// it around these sizes. Empty when unknown (whole images taught), then only the top-down
+    /// samples see it.
+    #[serde(default)]
+    pub extents: Vec<Extent>,
 }
 
 impl Cognizer {
@@ -183,6 +193,7 @@ impl Cognizer {
             label: label.into(),
             features,
             nodes: Vec::new(),
+            extents: Vec::new(),
         }
     }
 
@@ -205,6 +216,19 @@ impl Cognizer {
             }
         }
         self.nodes.last().ok_or_else(|| Error::EmptySession(self.label.clone()))
+    }
+
+    /// Records that the entity was taught at `extent`, unless a size within [`EXTENT_TOLERANCE`]
+    /// of it (both sides) is already known: a scan covers 0.5x to 2x each size, so near sizes
+    /// would only repeat its windows.
+    pub fn add_extent(&mut self, extent: Extent) {
+        let near = |a: usize, b: usize| {
+            let (a, b) = (a as f64, b as f64);
+            a.max(b) <= EXTENT_TOLERANCE * a.min(b)
+        };
+        if extent.w > 0 && extent.h > 0 && !self.extents.iter().any(|e| near(e.w, extent.w) && near(e.h, extent.h)) {
+            self.extents.push(extent);
+        }
     }
 
     /// Errors unless `config` is the configuration this cognizer was learnt with.

@@ -1,9 +1,11 @@
 //! Recognition with the possibility function (section 9, Eq. 18-19).
 
+pub mod scan;
+
 use crate::cognition::{Cognizer, Node};
-use crate::features::{extract_each, squared_distance_within, FeatureConfig, FeatureVector};
-use crate::image::ColorImage;
-use crate::sampling::{top_down, Sample, SamplingConfig};
+use crate::features::{extract_each, squared_distance, squared_distance_within, FeatureConfig, FeatureVector};
+use crate::image::{ColorImage, QuarterTurn};
+use crate::sampling::{top_down, Sample, SamplingConfig, SamplingMode};
 use crate::{Rect, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -251,6 +253,25 @@ impl<'a> Recognizer<'a> {
         Ok(winner(self.possibilities(f), self.p_min))
     }
 
+    /// The cognizer whose nearest node gives `f` the highest exponent of Eq. 18, and that exponent,
+    /// however low (no node is skipped): it ranks windows even below p_min, as a scan's
+    /// refinement needs. `None` without nodes.
+    pub fn best_exponent(&self, f: &FeatureVector) -> Result<Option<(usize, f64)>> {
+        self.check(f)?;
+        let dim = self.dim;
+        let mut best: Option<(usize, f64)> = None;
+        for (i, range) in self.nodes.iter().enumerate() {
+            for r in range.clone() {
+                let d2 = squared_distance(&self.centres[r * dim..(r + 1) * dim], f.as_slice());
+                let e = log_possibility(d2, self.sigmas[r]);
+                if best.is_none_or(|(_, b)| e > b) {
+                    best = Some((i, e));
+                }
+            }
+        }
+        Ok(best)
+    }
+
     /// [`recognize`] with the prepared nodes.
     pub fn recognize(&self, f: &FeatureVector) -> Result<Recognition> {
         self.check(f)?;
@@ -259,18 +280,39 @@ impl<'a> Recognizer<'a> {
     }
 }
 
-/// A recognised sample of a scene.
+/// An entity found in a scene: where, how possible, and for a top-down sample which one.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Detection {
     pub label: String,
     pub possibility: Possibility,
-    pub sample: Sample,
+    /// The found box in the image's pixels.
+    pub rect: Rect,
+    /// The top-down sample (k, grid, cell) the box is, when it is one; `None` for a scanned box.
+    pub sample: Option<Sample>,
+    /// How the entity is turned in the box, relative to how it was taught.
+    #[serde(default)]
+    pub turn: QuarterTurn,
 }
 
-/// Scene recognition: top-down sampling up to `sampling.max_k`, keeping every sample whose best P
+/// Scene recognition as `sampling.mode` says: the paper's top-down samples
+/// ([`detect_top_down`]) or a scan at the taught sizes ([`scan::detect_scan`]). Detections come
+/// sorted by decreasing P.
+pub fn detect(
+    img: &ColorImage,
+    cognizers: &[Cognizer],
+    sampling: &SamplingConfig,
+    config: &RecognitionConfig,
+) -> Result<Vec<Detection>> {
+    match sampling.mode {
+        SamplingMode::TopDown => detect_top_down(img, cognizers, sampling, config),
+        SamplingMode::Scan => scan::detect_scan(img, cognizers, sampling, config),
+    }
+}
+
+/// Scene recognition by top-down sampling up to `sampling.max_k`, keeping every sample whose best P
 /// exceeds p_min; then, per label, of two samples with IoU above `nms_iou` the higher P is kept.
 /// Detections come sorted by decreasing P.
-pub fn detect(
+pub fn detect_top_down(
     img: &ColorImage,
     cognizers: &[Cognizer],
     sampling: &SamplingConfig,
@@ -293,7 +335,9 @@ pub fn detect(
             Ok(recognizer.best(&f)?.map(|(i, possibility)| Detection {
                 label: group[i].label.clone(),
                 possibility,
-                sample: samples[s],
+                rect: samples[s].rect,
+                sample: Some(samples[s]),
+                turn: QuarterTurn::None,
             }))
         })?;
         found.extend(hits.into_iter().flatten());
@@ -302,18 +346,38 @@ pub fn detect(
 }
 
 /// Per label, greedy non-maximum suppression by IoU (note 8).
-pub fn suppress_overlaps(mut dets: Vec<Detection>, iou: f64) -> Vec<Detection> {
+pub fn suppress_overlaps(dets: Vec<Detection>, iou: f64) -> Vec<Detection> {
+    suppress(dets, iou, f64::INFINITY)
+}
+
+/// Of two boxes this much inside one another (their intersection over the smaller one's area), a
+/// scan keeps the more possible: a scan sees parts of an entity, and a repetitive one (a
+/// checkerboard) shifted by a period, as the entity again.
+pub const DEFAULT_CONTAINMENT: f64 = 0.6;
+
+/// The share of the smaller box's area that two boxes share.
+pub fn containment(a: &Rect, b: &Rect) -> f64 {
+    let (w, h) = (
+        a.right().min(b.right()).saturating_sub(a.x.max(b.x)),
+        a.bottom().min(b.bottom()).saturating_sub(a.y.max(b.y)),
+    );
+    (w * h) as f64 / a.area().min(b.area()).max(1) as f64
+}
+
+/// Per label, greedy non-maximum suppression: a box is dropped when a more possible one of its
+/// label overlaps it by more than `iou`, or holds more than `contained` of the smaller's area.
+pub fn suppress(mut dets: Vec<Detection>, iou: f64, contained: f64) -> Vec<Detection> {
     dets.sort_by(|a, b| {
         b.possibility
             .0
             .total_cmp(&a.possibility.0)
-            .then(a.sample.k.cmp(&b.sample.k))
+            .then(a.sample.map(|s| s.k).cmp(&b.sample.map(|s| s.k)))
     });
     let mut kept: Vec<Detection> = Vec::new();
     for d in dets {
         let overlaps = kept
             .iter()
-            .any(|k| k.label == d.label && k.sample.rect.iou(&d.sample.rect) > iou);
+            .any(|k| k.label == d.label && (k.rect.iou(&d.rect) > iou || containment(&k.rect, &d.rect) > contained));
         if !overlaps {
             kept.push(d);
         }
@@ -484,12 +548,14 @@ mod tests {
         let mk = |label: &str, p: f64, rect: Rect| Detection {
             label: label.into(),
             possibility: Possibility(p),
-            sample: Sample {
+            rect,
+            sample: Some(Sample {
                 k: 1,
                 grid: Grid { dv: 1, dh: 1 },
                 cell: Cell { row: 0, col: 0 },
                 rect,
-            },
+            }),
+            turn: QuarterTurn::None,
         };
         let dets = vec![
             mk("a", 0.7, Rect::new(0, 0, 10, 10)),

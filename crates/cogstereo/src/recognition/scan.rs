@@ -1,0 +1,585 @@
+//! Detection by scanning: a taught entity is found anywhere in the image, at 0.5x to 2x the sizes
+//! it was taught at, and turned by quarters when [`ScanConfig::quarter_turns`] asks.
+//!
+//! The top-down samples of section 5 see an entity only when it fills a cell of some grid. A scan
+//! looks at every window instead, as a cascade, cheapest first:
+//! 1. **Cheap stage.** Every window of every size (each taught size times each scale, taught and
+//!    turned aspect), stepping by 1/`stride_div` of its shorter side, gets the coarse part of the
+//!    default descriptor from summed-area tables of the grey image: per cell of the layout grid,
+//!    the normalised mean and std of the smoothed grey level and the normalised mean of its
+//!    gradient magnitude (the time-domain statistics of Eq. 7-8, O(1) per cell). Each node's own
+//!    coarse values are read from its layout centre ([`coarse_cells`]), so nothing new is stored.
+//!    Windows are ranked by their distance to the nearest node.
+//! 2. **Full descriptor.** The best `candidates` windows of each entity (near-duplicates
+//!    suppressed) are cut out, turned back upright, and recognised with Eq. 18-19.
+//! 3. **Refinement.** The best `refined` of them climb on the possibility: position, size and
+//!    aspect move in steps that halve when nothing improves.
+//! 4. **Suppression.** Of overlapping boxes of one label the most possible is kept (note 8).
+//!
+//! Entities without a taught size (whole images taught) are looked for in the top-down samples,
+//! as under the paper preset.
+
+use super::{containment, suppress, Detection, Possibility, RecognitionConfig, Recognizer, DEFAULT_CONTAINMENT};
+use crate::cognition::Cognizer;
+use crate::features::layout::{coarse_cells, COARSE_PER_CELL, STD_EPS};
+use crate::features::spatial::{smooth, sobel_magnitude};
+use crate::features::{extract, squared_distance_within, Descriptor, FeatureConfig};
+use crate::image::{ColorImage, QuarterTurn};
+use crate::sampling::{resize, SamplingConfig, ScanConfig};
+use crate::{Extent, Rect, Result};
+use rayon::prelude::*;
+
+/// The smallest window side a scan looks at, in pixels (as the smallest crop `learn` takes).
+pub const MIN_WINDOW: usize = 8;
+/// Weights of the coarse values (grey mean, grey std, gradient mean), as the layout weighs them
+/// against each other (mean 1, std 0.5; gradients a quarter per channel, here one grey channel).
+const COARSE_WEIGHTS: [f64; COARSE_PER_CELL] = [1.0, 0.5, 0.5];
+/// Nodes of one entity compared in the cheap stage: the most spread-out ones (farthest-point
+/// order), since the nodes of one box's session lie close together.
+const COARSE_PROTOTYPES: usize = 3;
+/// The cheap stage keeps this many windows per candidate before near-duplicates are suppressed.
+const KEEP_PER_CANDIDATE: usize = 12;
+/// Candidates overlapping a better one by more than this IoU are near-duplicates.
+const CANDIDATE_IOU: f64 = 0.5;
+/// A candidate is refined only from this possibility up: below it the window is not the entity.
+const REFINE_FROM_P: f64 = 0.2;
+/// The first refinement step, as a share of the window's side; it halves when nothing improves.
+const REFINE_STEP: f64 = 1.0 / 12.0;
+
+/// Summed-area tables of one image's smoothed grey level `g` and its gradient magnitude `m`
+/// (Eq. 2 and 6 on the grey image): `[sum g, sum g^2, sum m, sum m^2]` per corner.
+pub struct GreyTables {
+    width: usize,
+    height: usize,
+    sums: Vec<[f64; 4]>,
+}
+
+impl GreyTables {
+    pub fn new(img: &ColorImage) -> Self {
+        let (w, h) = (img.width(), img.height());
+        let grey = smooth(&img.grey(), w, h);
+        let grad = sobel_magnitude(&grey, w, h);
+        let stride = w + 1;
+        let mut sums = vec![[0.0f64; 4]; stride * (h + 1)];
+        for y in 0..h {
+            let mut row = [0.0f64; 4];
+            for x in 0..w {
+                let (g, m) = (f64::from(grey[y * w + x]), f64::from(grad[y * w + x]));
+                row[0] += g;
+                row[1] += g * g;
+                row[2] += m;
+                row[3] += m * m;
+                let above = sums[y * stride + x + 1];
+                sums[(y + 1) * stride + x + 1] = std::array::from_fn(|k| above[k] + row[k]);
+            }
+        }
+        Self {
+            width: w,
+            height: h,
+            sums,
+        }
+    }
+
+    /// The coarse values of window `r` on the cell layout `cells` (of its size), weighted, into
+    /// `out`: the cheap stage's descriptor.
+    #[inline]
+    fn coarse(&self, r: Rect, cells: &CellLayout, out: &mut [f64]) {
+        let g = cells.grid;
+        let mut corners = [[[0.0f64; 4]; MAX_GRID + 1]; MAX_GRID + 1];
+        for (j, row) in corners.iter_mut().enumerate().take(g + 1) {
+            let base = (r.y + cells.dy[j]) * (self.width + 1) + r.x;
+            for (i, c) in row.iter_mut().enumerate().take(g + 1) {
+                *c = self.sums[base + cells.dx[i]];
+            }
+        }
+        let block = |j0: usize, i0: usize, j1: usize, i1: usize| -> [f64; 4] {
+            std::array::from_fn(|k| corners[j1][i1][k] - corners[j0][i1][k] - corners[j1][i0][k] + corners[j0][i0][k])
+        };
+        let whole = block(0, 0, g, g);
+        let mean = whole[0] * cells.inv_area;
+        let std = (whole[1] * cells.inv_area - mean * mean).max(0.0).sqrt();
+        let gmean = whole[2] * cells.inv_area;
+        let gstd = (whole[3] * cells.inv_area - gmean * gmean).max(0.0).sqrt();
+        let (scale, gscale) = (1.0 / (std + STD_EPS), 1.0 / (gstd + STD_EPS));
+        for j in 0..g {
+            for i in 0..g {
+                let s = block(j, i, j + 1, i + 1);
+                let inv = cells.inv_n[j * g + i];
+                let cm = s[0] * inv;
+                let cs = (s[1] * inv - cm * cm).max(0.0).sqrt();
+                let o = &mut out[(j * g + i) * COARSE_PER_CELL..][..COARSE_PER_CELL];
+                o[0] = (cm - mean) * scale * COARSE_WEIGHTS[0];
+                o[1] = cs * scale * COARSE_WEIGHTS[1];
+                o[2] = (s[2] * inv - gmean) * gscale * COARSE_WEIGHTS[2];
+            }
+        }
+    }
+}
+
+/// The largest layout grid the cheap stage handles; finer layouts are looked for top-down.
+const MAX_GRID: usize = 4;
+
+/// Where the cells of every window of one size lie, relative to the window (as
+/// [`crate::sampling::Grid`] bounds them), with their reciprocal pixel counts.
+struct CellLayout {
+    grid: usize,
+    dx: [usize; MAX_GRID + 1],
+    dy: [usize; MAX_GRID + 1],
+    inv_n: [f64; MAX_GRID * MAX_GRID],
+    inv_area: f64,
+}
+
+impl CellLayout {
+    fn new(e: Extent, grid: usize) -> Self {
+        let g = grid.clamp(1, MAX_GRID);
+        let dx: [usize; MAX_GRID + 1] = std::array::from_fn(|i| i.min(g) * e.w / g);
+        let dy: [usize; MAX_GRID + 1] = std::array::from_fn(|j| j.min(g) * e.h / g);
+        let mut inv_n = [0.0; MAX_GRID * MAX_GRID];
+        for j in 0..g {
+            for i in 0..g {
+                inv_n[j * g + i] = 1.0 / ((dx[i + 1] - dx[i]) * (dy[j + 1] - dy[j])).max(1) as f64;
+            }
+        }
+        Self {
+            grid: g,
+            dx,
+            dy,
+            inv_n,
+            inv_area: 1.0 / e.w.saturating_mul(e.h).max(1) as f64,
+        }
+    }
+}
+
+/// One window of a scan: where, and which turn brings it upright.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Window {
+    rect: Rect,
+    turn: QuarterTurn,
+}
+
+/// A window with its cheap-stage distance (smaller is better).
+#[derive(Debug, Clone, Copy)]
+struct Ranked {
+    window: Window,
+    distance: f64,
+}
+
+/// The coarse prototypes of one entity, in window cell order for each turn: a window turned by
+/// `turn` is upright, so its cell (r, c) holds the upright sample's cell that `turn` moves there.
+struct Prototypes {
+    grid: usize,
+    by_turn: Vec<(QuarterTurn, Vec<Vec<f64>>)>,
+}
+
+impl Prototypes {
+    fn new(cognizer: &Cognizer, grid: usize, turns: &[QuarterTurn]) -> Option<Self> {
+        let coarse: Vec<Vec<f64>> = cognizer
+            .nodes
+            .iter()
+            .filter_map(|n| coarse_cells(n.centre.as_slice(), grid))
+            .map(|cells| {
+                cells
+                    .iter()
+                    .flat_map(|c| (0..COARSE_PER_CELL).map(move |k| c[k] * COARSE_WEIGHTS[k]))
+                    .collect()
+            })
+            .collect();
+        let chosen = farthest_points(&coarse, COARSE_PROTOTYPES);
+        if chosen.is_empty() {
+            return None;
+        }
+        let by_turn = turns
+            .iter()
+            .map(|&turn| {
+                let permuted = chosen
+                    .iter()
+                    .map(|&i| {
+                        let mut out = vec![0.0; coarse[i].len()];
+                        for row in 0..grid {
+                            for col in 0..grid {
+                                // Upright cell (row, col) comes from window cell `source`.
+                                let (sc, sr) = turn.source(col, row, grid, grid);
+                                let (from, to) =
+                                    ((row * grid + col) * COARSE_PER_CELL, (sr * grid + sc) * COARSE_PER_CELL);
+                                out[to..to + COARSE_PER_CELL].copy_from_slice(&coarse[i][from..from + COARSE_PER_CELL]);
+                            }
+                        }
+                        out
+                    })
+                    .collect();
+                (turn, permuted)
+            })
+            .collect();
+        Some(Self { grid, by_turn })
+    }
+
+    /// The nearest prototype's squared distance for each turn in `turns`, with the best turn.
+    fn nearest(&self, v: &[f64], turns: &[QuarterTurn]) -> Option<(QuarterTurn, f64)> {
+        let mut best: Option<(QuarterTurn, f64)> = None;
+        for (turn, protos) in self.by_turn.iter().filter(|(t, _)| turns.contains(t)) {
+            for p in protos {
+                let limit = best.map_or(f64::INFINITY, |b| b.1);
+                if let Some(d) = squared_distance_within(p, v, limit) {
+                    if best.is_none_or(|b| d < b.1) {
+                        best = Some((*turn, d));
+                    }
+                }
+            }
+        }
+        best
+    }
+}
+
+/// Up to `k` indices of `points`, the first, then each the farthest from those chosen.
+fn farthest_points(points: &[Vec<f64>], k: usize) -> Vec<usize> {
+    let mut chosen: Vec<usize> = Vec::new();
+    if points.is_empty() || k == 0 {
+        return chosen;
+    }
+    chosen.push(0);
+    let mut nearest: Vec<f64> = points
+        .iter()
+        .map(|p| crate::features::squared_distance(p, &points[0]))
+        .collect();
+    while chosen.len() < k.min(points.len()) {
+        let Some((i, &d)) = nearest.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)) else {
+            break;
+        };
+        if d <= 0.0 {
+            break;
+        }
+        chosen.push(i);
+        for (n, p) in nearest.iter_mut().zip(points) {
+            *n = n.min(crate::features::squared_distance(p, &points[i]));
+        }
+    }
+    chosen
+}
+
+/// The window sizes to scan for extents `extents`, each with the turns that bring it upright.
+fn window_sizes(
+    extents: &[Extent],
+    config: &ScanConfig,
+    width: usize,
+    height: usize,
+) -> Vec<(Extent, Vec<QuarterTurn>)> {
+    let mut out: Vec<(Extent, Vec<QuarterTurn>)> = Vec::new();
+    let mut push = |e: Extent, turn: QuarterTurn| {
+        if e.w < MIN_WINDOW || e.h < MIN_WINDOW || e.w > width || e.h > height {
+            return;
+        }
+        match out.iter_mut().find(|(x, _)| *x == e) {
+            Some((_, turns)) if !turns.contains(&turn) => turns.push(turn),
+            Some(_) => {}
+            None => out.push((e, vec![turn])),
+        }
+    };
+    for e in extents {
+        for s in config.scales() {
+            let scaled = Extent::new((e.w as f64 * s).round() as usize, (e.h as f64 * s).round() as usize);
+            push(scaled, QuarterTurn::None);
+            if config.quarter_turns {
+                push(scaled, QuarterTurn::Half);
+                push(scaled.transposed(), QuarterTurn::Clockwise);
+                push(scaled.transposed(), QuarterTurn::Anticlockwise);
+            }
+        }
+    }
+    out
+}
+
+/// Step 1: the cheap stage for one entity: the best windows, near-duplicates suppressed.
+fn cheap_candidates(tables: &GreyTables, protos: &Prototypes, extents: &[Extent], config: &ScanConfig) -> Vec<Window> {
+    let sizes = window_sizes(extents, config, tables.width, tables.height);
+    let keep = config.candidates * KEEP_PER_CANDIDATE;
+    let grid = protos.grid;
+    let mut ranked: Vec<Ranked> = sizes
+        .par_iter()
+        .flat_map_iter(|(e, turns)| {
+            let step = (e.w.min(e.h) / config.stride_div.max(1) as usize).max(1);
+            let cells = CellLayout::new(*e, grid);
+            let mut v = vec![0.0; grid * grid * COARSE_PER_CELL];
+            let mut best: Vec<Ranked> = Vec::new();
+            for y in (0..=tables.height - e.h).step_by(step) {
+                for x in (0..=tables.width - e.w).step_by(step) {
+                    let rect = Rect::new(x, y, e.w, e.h);
+                    tables.coarse(rect, &cells, &mut v);
+                    if let Some((turn, distance)) = protos.nearest(&v, turns) {
+                        best.push(Ranked {
+                            window: Window { rect, turn },
+                            distance,
+                        });
+                    }
+                }
+                if best.len() > 4 * keep {
+                    keep_best(&mut best, keep);
+                }
+            }
+            keep_best(&mut best, keep);
+            best
+        })
+        .collect();
+    keep_best(&mut ranked, keep);
+    ranked.sort_by(|a, b| a.distance.total_cmp(&b.distance));
+    let mut out: Vec<Window> = Vec::new();
+    for r in ranked {
+        if out.len() >= config.candidates {
+            break;
+        }
+        if !out.iter().any(|w| w.rect.iou(&r.window.rect) > CANDIDATE_IOU) {
+            out.push(r.window);
+        }
+    }
+    out
+}
+
+/// Keeps the `k` smallest distances (in no order).
+fn keep_best(v: &mut Vec<Ranked>, k: usize) {
+    if v.len() > k {
+        v.select_nth_unstable_by(k, |a, b| a.distance.total_cmp(&b.distance));
+        v.truncate(k);
+    }
+}
+
+/// A window recognised with the full descriptor: the best cognizer and its exponent of Eq. 18.
+#[derive(Debug, Clone, Copy)]
+struct Scored {
+    window: Window,
+    cognizer: usize,
+    exponent: f64,
+}
+
+/// The full descriptor of a window, turned upright, recognised by every cognizer of the group.
+fn score(img: &ColorImage, window: Window, fc: &FeatureConfig, recognizer: &Recognizer) -> Result<Option<Scored>> {
+    // Resized first, then turned: the same pixels as turning the crop when U = V, and cheaper.
+    let f = match fc.size {
+        Some(size) => extract(&resize(img, window.rect, size)?.turned(window.turn), fc)?,
+        None => extract(&img.crop(window.rect)?.turned(window.turn), fc)?,
+    };
+    Ok(recognizer.best_exponent(&f)?.map(|(cognizer, exponent)| Scored {
+        window,
+        cognizer,
+        exponent,
+    }))
+}
+
+/// Step 3: hill-climbing on the exponent of the cognizer that recognised the window.
+fn refine(
+    img: &ColorImage,
+    start: Scored,
+    fc: &FeatureConfig,
+    recognizer: &Recognizer,
+    rounds: usize,
+) -> Result<Scored> {
+    let (w, h) = (img.width(), img.height());
+    let mut best = start;
+    let mut step = REFINE_STEP;
+    for _ in 0..rounds {
+        let r = best.window.rect;
+        let (dx, dy) = (
+            ((r.w as f64 * step).round() as isize).max(1),
+            ((r.h as f64 * step).round() as isize).max(1),
+        );
+        let moves: [(isize, isize, isize, isize); 10] = [
+            (-dx, 0, 0, 0),
+            (dx, 0, 0, 0),
+            (0, -dy, 0, 0),
+            (0, dy, 0, 0),
+            (-dx, -dy, 2 * dx, 2 * dy),
+            (dx, dy, -2 * dx, -2 * dy),
+            (-dx, 0, 2 * dx, 0),
+            (dx, 0, -2 * dx, 0),
+            (0, -dy, 0, 2 * dy),
+            (0, dy, 0, -2 * dy),
+        ];
+        let mut improved = false;
+        for (mx, my, mw, mh) in moves {
+            let (x, y) = (r.x as isize + mx, r.y as isize + my);
+            let (nw, nh) = (r.w as isize + mw, r.h as isize + mh);
+            if x < 0 || y < 0 || nw < MIN_WINDOW as isize || nh < MIN_WINDOW as isize {
+                continue;
+            }
+            let rect = Rect::new(x as usize, y as usize, nw as usize, nh as usize);
+            if !rect.fits(w, h) {
+                continue;
+            }
+            let window = Window { rect, ..best.window };
+            if let Some(s) = score(img, window, fc, recognizer)? {
+                if s.cognizer == best.cognizer && s.exponent > best.exponent {
+                    best = s;
+                    improved = true;
+                }
+            }
+        }
+        if !improved {
+            step /= 2.0;
+            if (r.w as f64 * step) < 0.5 && (r.h as f64 * step) < 0.5 {
+                break;
+            }
+        }
+    }
+    Ok(best)
+}
+
+/// Scene recognition by scanning (see the module documentation); the detections sorted by
+/// decreasing P. An image smaller than every taught size gives no detection.
+pub fn detect_scan(
+    img: &ColorImage,
+    cognizers: &[Cognizer],
+    sampling: &SamplingConfig,
+    config: &RecognitionConfig,
+) -> Result<Vec<Detection>> {
+    let scan = &sampling.scan;
+    let (scanned, rest): (Vec<&Cognizer>, Vec<&Cognizer>) = cognizers
+        .iter()
+        .partition(|c| !c.extents.is_empty() && matches!(c.features.descriptor, Descriptor::Layout { .. }));
+    let mut found = Vec::new();
+    if !rest.is_empty() {
+        let rest: Vec<Cognizer> = rest.into_iter().cloned().collect();
+        found.extend(super::detect_top_down(img, &rest, sampling, config)?);
+    }
+    if scanned.is_empty() {
+        return Ok(suppress(found, config.nms_iou, DEFAULT_CONTAINMENT));
+    }
+    let tables = GreyTables::new(img);
+    let turns: Vec<QuarterTurn> = if scan.quarter_turns {
+        QuarterTurn::ALL.to_vec()
+    } else {
+        vec![QuarterTurn::None]
+    };
+    let mut configs: Vec<FeatureConfig> = Vec::new();
+    for c in &scanned {
+        if !configs.contains(&c.features) {
+            configs.push(c.features);
+        }
+    }
+    for fc in configs {
+        let Descriptor::Layout { grid } = fc.descriptor else {
+            continue;
+        };
+        if grid > MAX_GRID {
+            let group: Vec<Cognizer> = scanned
+                .iter()
+                .filter(|c| c.features == fc)
+                .map(|c| (*c).clone())
+                .collect();
+            found.extend(super::detect_top_down(img, &group, sampling, config)?);
+            continue;
+        }
+        let group: Vec<Cognizer> = scanned
+            .iter()
+            .filter(|c| c.features == fc)
+            .map(|c| (*c).clone())
+            .collect();
+        let recognizer = Recognizer::new(&group, config)?;
+        let windows: Vec<Window> = group
+            .iter()
+            .filter_map(|c| Prototypes::new(c, grid, &turns).map(|p| (c, p)))
+            .flat_map(|(c, p)| cheap_candidates(&tables, &p, &c.extents, scan))
+            .collect();
+        let mut windows = windows;
+        if let Ok(r) = std::env::var("TRACE_RECT") {
+            let r: Rect = r.parse().unwrap();
+            for t in QuarterTurn::ALL {
+                windows.push(Window { rect: r, turn: t });
+            }
+        }
+        let mut scored: Vec<Scored> = windows
+            .par_iter()
+            .map(|&w| score(img, w, &fc, &recognizer))
+            .collect::<Result<Vec<_>>>()?
+            .into_iter()
+            .flatten()
+            .filter(|s| s.exponent.exp() > REFINE_FROM_P)
+            .collect();
+        scored.sort_by(|a, b| b.exponent.total_cmp(&a.exponent));
+        if std::env::var_os("TRACE_SCAN").is_some() {
+            for w in &windows {
+                eprintln!("cand {:?} {:?}", w.rect, w.turn);
+            }
+            for s in &scored {
+                eprintln!(
+                    "scored {:?} {:?} P={:.3}",
+                    s.window.rect,
+                    s.window.turn,
+                    s.exponent.exp()
+                );
+            }
+        }
+        let mut starts: Vec<Scored> = Vec::new();
+        for s in scored {
+            let per_label = starts.iter().filter(|x| x.cognizer == s.cognizer).count();
+            let dup = starts
+                .iter()
+                .any(|x| x.cognizer == s.cognizer && containment(&x.window.rect, &s.window.rect) > DEFAULT_CONTAINMENT);
+            if per_label < scan.refined && !dup {
+                starts.push(s);
+            }
+        }
+        let refined: Vec<Scored> = starts
+            .par_iter()
+            .map(|&s| refine(img, s, &fc, &recognizer, scan.refine_rounds))
+            .collect::<Result<Vec<_>>>()?;
+        found.extend(refined.into_iter().filter_map(|s| {
+            let p = s.exponent.exp();
+            (p > config.p_min).then(|| Detection {
+                label: group[s.cognizer].label.clone(),
+                possibility: Possibility(p),
+                rect: s.window.rect,
+                sample: None,
+                turn: s.window.turn,
+            })
+        }));
+    }
+    Ok(suppress(found, config.nms_iou, DEFAULT_CONTAINMENT))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::features::extract_sample;
+
+    #[test]
+    fn coarse_values_of_a_window_follow_its_layout_descriptor() {
+        // A smooth pattern: the layout's cells on the 32 x 32 resize and the native cells agree.
+        let (w, h) = (96, 64);
+        let grey: Vec<f32> = (0..w * h)
+            .map(|i| {
+                let (x, y) = ((i % w) as f32, (i / w) as f32);
+                100.0 + 60.0 * (x / 11.0).sin() * (y / 9.0).cos() + 0.5 * x
+            })
+            .collect();
+        let img = ColorImage::from_grey(w, h, grey).unwrap();
+        let rect = Rect::new(16, 8, 64, 48);
+        let fc = FeatureConfig {
+            descriptor: Descriptor::Layout { grid: 4 },
+            ..FeatureConfig::default()
+        };
+        let layout = extract_sample(&img, rect, &fc).unwrap();
+        let from_layout: Vec<f64> = coarse_cells(layout.as_slice(), 4)
+            .unwrap()
+            .iter()
+            .flat_map(|c| (0..COARSE_PER_CELL).map(move |k| c[k] * COARSE_WEIGHTS[k]))
+            .collect();
+        let mut native = vec![0.0; 16 * COARSE_PER_CELL];
+        GreyTables::new(&img).coarse(rect, &CellLayout::new(rect.extent(), 4), &mut native);
+        // Means agree closely; the std and gradient columns only roughly (other resolution).
+        for (i, (a, b)) in from_layout.iter().zip(&native).enumerate() {
+            let tol = if i % COARSE_PER_CELL == 0 { 0.1 } else { 0.35 };
+            assert!((a - b).abs() < tol, "value {i}: layout {a} vs native {b}");
+        }
+    }
+
+    #[test]
+    fn window_sizes_cover_the_scale_range_and_turns() {
+        let sizes = window_sizes(&[Extent::new(40, 20)], &ScanConfig::default(), 640, 480);
+        let widths: Vec<usize> = sizes.iter().map(|(e, _)| e.w).collect();
+        assert!(widths.contains(&20) && widths.contains(&80), "{widths:?}");
+        // The turned aspect is there, with the quarter turns.
+        let turned = sizes.iter().find(|(e, _)| *e == Extent::new(20, 40)).unwrap();
+        assert!(turned.1.contains(&QuarterTurn::Clockwise));
+        // Too small or too large windows are left out.
+        let tiny = window_sizes(&[Extent::new(10, 10)], &ScanConfig::default(), 15, 15);
+        assert!(tiny.iter().all(|(e, _)| e.w >= MIN_WINDOW && e.w <= 15));
+    }
+}
