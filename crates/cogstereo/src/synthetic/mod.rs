@@ -13,18 +13,33 @@
 //! between them, and a mooring post in front of the green buoy that hides part of it in the right
 //! view only (the partial view that inverse matching is meant for, Fig. 3).
 
+//!
+//! [`sequence`] animates the same world over time: stereo sequences whose objects, camera and an
+//! occluder move, with per-frame truth and stable object ids.
+
+mod camera;
+mod layout;
 mod render;
+pub mod sequence;
+mod training;
 
 use crate::geometry::StereoRig;
-use crate::image::{ColorImage, CHANNELS};
-use crate::sampling::{top_down, SamplingConfig};
+use crate::image::ColorImage;
 use crate::{Error, Rect, Result};
+use camera::{expose, render, View};
+use layout::{layout, Placed};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
-use render::{Billboard, Paint, Rgb, Shape, Symbol, Water, World};
+use render::{Billboard, Eye, Water, World};
 use serde::{Deserialize, Serialize};
 use std::fmt;
+
+pub use sequence::{
+    DepthPath, Entity, Frames, Occluder, Sequence, SequenceConfig, SequenceFrame, TrackId, TrackTruth, Visibility,
+};
+pub use training::{
+    training_crops, CropStyle, TrainingConfig, DEFAULT_TRAINING_ILLUMINATION, DEFAULT_TRAINING_SAMPLES,
+};
 
 /// The default frame: small, so that tests and the demo run in a fraction of a second.
 pub const DEFAULT_WIDTH: usize = 320;
@@ -49,9 +64,9 @@ const BUOY_DIAMETER_M: f64 = 0.9;
 const BUOY_FLOAT: f64 = 0.6;
 const RED_BUOY_DEPTH_M: [f64; 2] = [4.5, 6.5];
 const GREEN_BUOY_DEPTH_M: [f64; 2] = [5.0, 8.0];
-const RED: Rgb = [205.0, 32.0, 28.0];
-const GREEN: Rgb = [28.0, 165.0, 62.0];
-const BLUE: Rgb = [30.0, 70.0, 200.0];
+const RED: render::Rgb = [205.0, 32.0, 28.0];
+const GREEN: render::Rgb = [28.0, 165.0, 62.0];
+const BLUE: render::Rgb = [30.0, 70.0, 200.0];
 /// Dock: a backboard with three 1 m placards, 2 m apart, 1.1 to 2.1 m above the water.
 const DOCK_DEPTH_M: [f64; 2] = [12.0, 16.0];
 const DOCK_WIDTH_M: f64 = 6.2;
@@ -261,7 +276,8 @@ impl Scene {
     }
 }
 
-/// The cameras of a scene: focal length, principal point, baseline.
+/// The cameras of a scene: focal length, principal point, image size, and where the left camera
+/// is (the right one is [`BASELINE_M`] to its right).
 #[derive(Debug, Clone, Copy)]
 struct Geometry {
     focal: f64,
@@ -269,6 +285,8 @@ struct Geometry {
     cy: f64,
     width: usize,
     height: usize,
+    /// The left camera's position in the world frame; the origin for a single scene.
+    eye: Eye,
 }
 
 impl Geometry {
@@ -279,6 +297,7 @@ impl Geometry {
             cy: config.height as f64 / 2.0,
             width: config.width,
             height: config.height,
+            eye: Eye::ORIGIN,
         }
     }
 
@@ -290,23 +309,46 @@ impl Geometry {
 
     /// World x (m) at depth z of left-image column u.
     fn world_x(&self, u: f64, z: f64) -> f64 {
-        (u - self.cx) * z / self.focal
+        (u - self.cx) * z / self.focal + self.eye.x
     }
 
     /// Left-image column of world x at depth z.
     fn column(&self, x: f64, z: f64) -> f64 {
-        self.focal * x / z + self.cx
+        self.focal * (x - self.eye.x) / z + self.cx
+    }
+
+    /// Left-image row of world y at depth z.
+    fn row(&self, y: f64, z: f64) -> f64 {
+        self.focal * (y - self.eye.y) / z + self.cy
+    }
+
+    /// The centre of projection of the camera `offset_x` to the right of the left camera (0 for
+    /// the left camera, [`BASELINE_M`] for the right).
+    fn camera(&self, offset_x: f64) -> Eye {
+        Eye {
+            x: self.eye.x + offset_x,
+            y: self.eye.y,
+        }
+    }
+
+    /// Horizontal slope of the ray through image column `u` (continuous).
+    fn slope_x(&self, u: f64) -> f64 {
+        (u - self.cx) / self.focal
+    }
+
+    /// Vertical slope (down) of the ray through image row `v` (continuous).
+    fn slope_y(&self, v: f64) -> f64 {
+        (v - self.cy) / self.focal
     }
 
     /// Left-image box `[u0, v0, u1, v1]` of world bounds at depth z, cut at the water line.
     fn project(&self, bounds: [f64; 4], z: f64) -> [f64; 4] {
         let [x0, y0, x1, y1] = bounds;
-        let v = |y: f64| self.focal * y / z + self.cy;
         [
             self.column(x0, z),
-            v(y0),
+            self.row(y0, z),
             self.column(x1, z),
-            v(y1.min(CAMERA_HEIGHT_M)),
+            self.row(y1.min(CAMERA_HEIGHT_M), z),
         ]
     }
 }
@@ -317,281 +359,6 @@ fn pixel_rect(b: [f64; 4], width: usize, height: usize) -> Rect {
     let (x0, y0) = (clip(b[0].floor(), width), clip(b[1].floor(), height));
     let (x1, y1) = (clip(b[2].ceil(), width), clip(b[3].ceil(), height));
     Rect::new(x0, y0, x1.saturating_sub(x0), y1.saturating_sub(y0))
-}
-
-/// One object before rendering.
-struct Placed {
-    kind: ObjectKind,
-    z: f64,
-    disparity: f64,
-    shape: Shape,
-    paint: Paint,
-}
-
-/// Whether two left-image boxes `[u0, v0, u1, v1]`, each moved left by its disparity in the right
-/// image, stay `CLEARANCE_PX` apart in both views.
-fn apart(a: [f64; 4], da: f64, b: [f64; 4], db: f64) -> bool {
-    let clear = |s0: f64, e0: f64, s1: f64, e1: f64| e0 + CLEARANCE_PX <= s1 || e1 + CLEARANCE_PX <= s0;
-    let rows = clear(a[1], a[3], b[1], b[3]);
-    rows || (clear(a[0], a[2], b[0], b[2]) && clear(a[0] - da, a[2] - da, b[0] - db, b[2] - db))
-}
-
-/// Positions and depths of every object, from the layout's random numbers.
-struct Layout<'a> {
-    geom: Geometry,
-    rng: &'a mut ChaCha8Rng,
-    placed: Vec<Placed>,
-}
-
-impl Layout<'_> {
-    fn depth(&mut self, range: [f64; 2]) -> (f64, f64) {
-        let z = self.rng.random_range(range[0]..range[1]);
-        self.geom.snap(z)
-    }
-
-    /// A left-image centre column for an object `width_px` wide at disparity d, such that it is
-    /// inside both views.
-    fn column(&mut self, width_px: f64, d: f64) -> Result<f64> {
-        let lo = width_px / 2.0 + d + CLEARANCE_PX;
-        let hi = self.geom.width as f64 - width_px / 2.0 - CLEARANCE_PX;
-        if lo >= hi {
-            return Err(Error::Degenerate(format!(
-                "no room for a {width_px:.0} px object at disparity {d} in a {} px wide scene",
-                self.geom.width
-            )));
-        }
-        Ok(self.rng.random_range(lo..hi))
-    }
-
-    fn push(&mut self, kind: ObjectKind, (z, disparity): (f64, f64), shape: Shape, paint: Paint) {
-        self.placed.push(Placed {
-            kind,
-            z,
-            disparity,
-            shape,
-            paint,
-        });
-    }
-
-    fn bounds_of(&self, i: usize) -> [f64; 4] {
-        let p = &self.placed[i];
-        self.geom.project(p.shape.bounds(), p.z)
-    }
-
-    /// A buoy at a random depth in `range` and a random column where it keeps clear of every
-    /// object nearer than the dock.
-    fn buoy(&mut self, kind: ObjectKind, range: [f64; 2], colour: Rgb, avoid: &[usize]) -> Result<usize> {
-        let r = BUOY_DIAMETER_M / 2.0;
-        let y = CAMERA_HEIGHT_M - BUOY_FLOAT * r;
-        for _ in 0..PLACEMENT_TRIES {
-            let (z, d) = self.depth(range);
-            let u = self.column(BUOY_DIAMETER_M * self.geom.focal / z, d)?;
-            let shape = Shape::Disc {
-                x: self.geom.world_x(u, z),
-                y,
-                r,
-            };
-            let b = self.geom.project(shape.bounds(), z);
-            if avoid
-                .iter()
-                .all(|&i| apart(b, d, self.bounds_of(i), self.placed[i].disparity))
-            {
-                self.push(kind, (z, d), shape, Paint::Buoy { colour });
-                return Ok(self.placed.len() - 1);
-            }
-        }
-        Err(Error::Degenerate(format!(
-            "found no free place for the {kind} in a {}x{} scene",
-            self.geom.width, self.geom.height
-        )))
-    }
-
-    /// The dock's backboard and its three placards (in a random order), all at one depth.
-    fn dock(&mut self) -> Result<()> {
-        let (z, d) = self.depth(DOCK_DEPTH_M);
-        let u = self.column(DOCK_WIDTH_M * self.geom.focal / z, d)?;
-        let x = self.geom.world_x(u, z);
-        let mut symbols = [
-            (ObjectKind::Triangle, Symbol::Triangle, RED),
-            (ObjectKind::Cross, Symbol::Cross, GREEN),
-            (ObjectKind::Circle, Symbol::Circle, BLUE),
-        ];
-        // Fisher-Yates with the layout's numbers.
-        for i in (1..symbols.len()).rev() {
-            symbols.swap(i, self.rng.random_range(0..=i));
-        }
-        // Placards first: at equal depth the first surface in the list is the one seen.
-        let half = PLACARD_SIDE_M / 2.0;
-        let cy = CAMERA_HEIGHT_M - PLACARD_CENTRE_M;
-        for (i, (kind, symbol, colour)) in symbols.into_iter().enumerate() {
-            let px = x + (i as f64 - 1.0) * PLACARD_SPACING_M;
-            let shape = Shape::Box {
-                x0: px - half,
-                y0: cy - half,
-                x1: px + half,
-                y1: cy + half,
-            };
-            self.push(kind, (z, d), shape, Paint::Placard { symbol, colour });
-        }
-        let half_width = DOCK_WIDTH_M / 2.0;
-        let board = Shape::Box {
-            x0: x - half_width,
-            y0: CAMERA_HEIGHT_M - DOCK_TOP_M,
-            x1: x + half_width,
-            y1: CAMERA_HEIGHT_M + SUBMERGED_M,
-        };
-        self.push(ObjectKind::Dock, (z, d), board, Paint::Dock);
-        Ok(())
-    }
-
-    /// A post just right of the green buoy in the left view, near enough to the cameras that in
-    /// the right view it covers [`HIDDEN_SHARE`] of the buoy.
-    fn post(&mut self, buoy: usize) -> Result<usize> {
-        let [_, _, u1, _] = self.bounds_of(buoy);
-        let d_buoy = self.placed[buoy].disparity;
-        let buoy_px = u1 - self.bounds_of(buoy)[0];
-        let d = d_buoy + (HIDDEN_SHARE * buoy_px).ceil() + OCCLUSION_GAP_PX;
-        let z = self.geom.focal * BASELINE_M / d;
-        let x0 = self.geom.world_x(u1 + OCCLUSION_GAP_PX, z);
-        let shape = Shape::Box {
-            x0,
-            y0: CAMERA_HEIGHT_M - POST_TOP_M,
-            x1: x0 + POST_WIDTH_M,
-            y1: CAMERA_HEIGHT_M + SUBMERGED_M,
-        };
-        let right_edge = self.geom.column(x0 + POST_WIDTH_M, z);
-        if right_edge + CLEARANCE_PX > self.geom.width as f64 {
-            return Err(Error::Degenerate("the occluding post would leave the image".into()));
-        }
-        self.push(ObjectKind::Post, (z, d), shape, Paint::Post);
-        Ok(self.placed.len() - 1)
-    }
-}
-
-/// Lays out the objects: the dock behind, the green buoy (and its post), then the red buoy clear
-/// of both. Tries again from the next random numbers when the post would leave the image.
-fn layout(geom: Geometry, config: &SceneConfig, rng: &mut ChaCha8Rng) -> Result<Vec<Placed>> {
-    let mut last = None;
-    for _ in 0..PLACEMENT_TRIES {
-        let mut l = Layout {
-            geom,
-            rng: &mut *rng,
-            placed: Vec::new(),
-        };
-        l.dock()?;
-        let green = l.buoy(ObjectKind::GreenBuoy, GREEN_BUOY_DEPTH_M, GREEN, &[])?;
-        let mut avoid = vec![green];
-        if config.occlusion {
-            match l.post(green) {
-                Ok(post) => avoid.push(post),
-                Err(e) => {
-                    last = Some(e);
-                    continue;
-                }
-            }
-        }
-        match l.buoy(ObjectKind::RedBuoy, RED_BUOY_DEPTH_M, RED, &avoid) {
-            Ok(_) => return Ok(l.placed),
-            Err(e) => last = Some(e),
-        }
-    }
-    Err(last.unwrap_or_else(|| Error::Degenerate("no layout found".into())))
-}
-
-/// One rendered view: colours (before the camera response), centre-ray depth and object.
-struct View {
-    planes: [Vec<f32>; CHANNELS],
-    depth: Vec<f64>,
-    object: Vec<Option<usize>>,
-}
-
-/// One rendered row: the colours and, per pixel, the centre ray's depth and object.
-type Row = (Vec<Rgb>, Vec<(f64, Option<usize>)>);
-
-/// Renders the view of the camera at (origin_x, 0, 0): each pixel averages `ss` x `ss` rays; the
-/// depth and object are those of the ray through the pixel centre.
-fn render(world: &World, geom: &Geometry, origin_x: f64, ss: usize) -> View {
-    let (w, h) = (geom.width, geom.height);
-    let rows: Vec<Row> = (0..h)
-        .into_par_iter()
-        .map(|y| {
-            let mut colours = Vec::with_capacity(w);
-            let mut centres = Vec::with_capacity(w);
-            for x in 0..w {
-                let mut acc = [0.0f32; CHANNELS];
-                for sy in 0..ss {
-                    for sx in 0..ss {
-                        let u = x as f64 + (sx as f64 + 0.5) / ss as f64;
-                        let v = y as f64 + (sy as f64 + 0.5) / ss as f64;
-                        let hit = world.trace(origin_x, (u - geom.cx) / geom.focal, (v - geom.cy) / geom.focal);
-                        for (a, c) in acc.iter_mut().zip(hit.colour) {
-                            *a += c;
-                        }
-                    }
-                }
-                let n = (ss * ss) as f32;
-                colours.push(acc.map(|a| a / n));
-                let (u, v) = (x as f64 + 0.5, y as f64 + 0.5);
-                let centre = world.trace(origin_x, (u - geom.cx) / geom.focal, (v - geom.cy) / geom.focal);
-                centres.push((centre.depth, centre.object));
-            }
-            (colours, centres)
-        })
-        .collect();
-    let mut view = View {
-        planes: std::array::from_fn(|_| Vec::with_capacity(w * h)),
-        depth: Vec::with_capacity(w * h),
-        object: Vec::with_capacity(w * h),
-    };
-    for (colours, centres) in rows {
-        for c in colours {
-            for (p, v) in view.planes.iter_mut().zip(c) {
-                p.push(v);
-            }
-        }
-        for (d, o) in centres {
-            view.depth.push(d);
-            view.object.push(o);
-        }
-    }
-    view
-}
-
-/// One standard normal number (Box-Muller).
-fn gaussian(rng: &mut ChaCha8Rng) -> f32 {
-    let u1: f64 = rng.random_range(f64::MIN_POSITIVE..1.0);
-    let u2: f64 = rng.random();
-    ((-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()) as f32
-}
-
-/// The camera's response: `gain * illumination * radiance + bias`, sensor noise, clipping to
-/// 0..255 and (optionally) rounding.
-fn expose(
-    planes: [Vec<f32>; CHANNELS],
-    gain: f32,
-    bias: f32,
-    config: &SceneConfig,
-    rng: &mut ChaCha8Rng,
-    geom: &Geometry,
-) -> Result<ColorImage> {
-    let planes = planes.map(|p| {
-        p.into_iter()
-            .map(|v| {
-                let noise = if config.noise_sigma > 0.0 {
-                    config.noise_sigma * gaussian(rng)
-                } else {
-                    0.0
-                };
-                let v = (gain * config.illumination * v + bias + noise).clamp(0.0, 255.0);
-                if config.quantize {
-                    v.round()
-                } else {
-                    v
-                }
-            })
-            .collect()
-    });
-    ColorImage::from_planes(geom.width, geom.height, planes)
 }
 
 /// A laid-out world, ready to be rendered from either camera.
@@ -608,6 +375,16 @@ impl Staged {
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
         let placed = layout(geom, config, &mut rng)?;
         let swells: [[f64; 2]; 3] = std::array::from_fn(|_| [rng.random(), rng.random()]);
+        Ok(Self::assemble(
+            geom,
+            placed,
+            Water::new(swells, config.seed),
+            config.seed,
+        ))
+    }
+
+    /// The world of `placed` objects over `water`, seen from `geom`'s eye.
+    fn assemble(geom: Geometry, placed: Vec<Placed>, water: Water, seed: u64) -> Self {
         let mut billboards: Vec<Billboard> = placed
             .iter()
             .enumerate()
@@ -622,11 +399,11 @@ impl Staged {
         billboards.sort_by(|a, b| a.z.total_cmp(&b.z));
         let world = World {
             billboards,
-            water: Water::new(swells, config.seed),
+            water,
             camera_height: CAMERA_HEIGHT_M,
-            seed: config.seed,
+            seed,
         };
-        Ok(Self { geom, placed, world })
+        Self { geom, placed, world }
     }
 
     /// The object's box in the left image.
@@ -653,6 +430,12 @@ fn noise_stream(config: &SceneConfig) -> ChaCha8Rng {
 /// Generates one scene. Deterministic: the same config gives the same bytes.
 pub fn generate(config: &SceneConfig) -> Result<Scene> {
     let staged = Staged::new(config)?;
+    shoot(&staged, config, &mut noise_stream(config))
+}
+
+/// Renders a staged world from both cameras, exposes both pictures with `noise` (left first) and
+/// works out the per-pixel and per-object truth.
+fn shoot(staged: &Staged, config: &SceneConfig, noise: &mut ChaCha8Rng) -> Result<Scene> {
     let (geom, world) = (staged.geom, &staged.world);
     let mut left = render(world, &geom, 0.0, config.supersampling);
     let right = render(world, &geom, BASELINE_M, config.supersampling);
@@ -671,16 +454,8 @@ pub fn generate(config: &SceneConfig) -> Result<Scene> {
         .collect();
 
     let left_object = std::mem::take(&mut left.object);
-    let mut noise = noise_stream(config);
-    let left_img = staged.left_image(left, config, &mut noise)?;
-    let right_img = expose(
-        right.planes,
-        config.right_gain,
-        config.right_bias,
-        config,
-        &mut noise,
-        &geom,
-    )?;
+    let left_img = staged.left_image(left, config, noise)?;
+    let right_img = expose(right.planes, config.right_gain, config.right_bias, config, noise, &geom)?;
 
     let objects = staged
         .placed
@@ -688,7 +463,7 @@ pub fn generate(config: &SceneConfig) -> Result<Scene> {
         .enumerate()
         .map(|(i, p)| {
             let rect_left = staged.rect_left(p);
-            let shift = (p.disparity as usize).min(rect_left.x);
+            let shift = (p.disparity.round() as usize).min(rect_left.x);
             let rect_right = Rect {
                 x: rect_left.x - shift,
                 ..rect_left
@@ -724,126 +499,11 @@ pub fn generate(config: &SceneConfig) -> Result<Scene> {
     })
 }
 
-/// Which window of a training image becomes the training sample.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum CropStyle {
-    /// The top-down sample (section 5, Eq. 1) that best covers the object (highest IoU with its
-    /// box): the kind of window recognition will judge in a new scene, background included. This
-    /// is how the paper's ten training samples per entity are read here (section 11): samples of
-    /// training images, labelled. Measured better than hand crops (see the synthetic pipeline
-    /// test): recognition compares whole grid cells, not tight boxes.
-    TopDown(SamplingConfig),
-    /// The object's box with this share of its width and height added on each side: a person's
-    /// hand crop.
-    Margin(f64),
-}
-
-impl Default for CropStyle {
-    fn default() -> Self {
-        CropStyle::TopDown(SamplingConfig::default())
-    }
-}
-
-impl CropStyle {
-    /// The training window of `object` in a `width` x `height` image.
-    fn window(&self, object: Rect, width: usize, height: usize) -> Result<Rect> {
-        match *self {
-            CropStyle::TopDown(sampling) => top_down(width, height, &sampling)
-                .into_iter()
-                .map(|s| s.rect)
-                .filter(|r| r.iou(&object) > 0.0)
-                .max_by(|a, b| a.iou(&object).total_cmp(&b.iou(&object)))
-                .ok_or_else(|| Error::InvalidParameter {
-                    name: "crop style",
-                    reason: format!("no top-down sample up to k = {} overlaps {object}", sampling.max_k),
-                }),
-            CropStyle::Margin(m) if m >= 0.0 && m.is_finite() => {
-                let (mx, my) = (m * object.w as f64, m * object.h as f64);
-                let b = [
-                    object.x as f64 - mx,
-                    object.y as f64 - my,
-                    object.right() as f64 + mx,
-                    object.bottom() as f64 + my,
-                ];
-                Ok(pixel_rect(b, width, height))
-            }
-            CropStyle::Margin(m) => Err(Error::InvalidParameter {
-                name: "crop margin",
-                reason: format!("{m} must be finite and not negative"),
-            }),
-        }
-    }
-}
-
-/// How training samples of an entity are drawn.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct TrainingConfig {
-    /// The paper trains each entity on ten samples (section 11).
-    pub samples: usize,
-    /// Seeds the training scenes; they are mixed so they never coincide with a small test seed.
-    pub seed: u64,
-    pub crop: CropStyle,
-    /// Scene brightness is drawn uniformly from this range for each sample.
-    pub illumination: [f32; 2],
-    /// Everything else about the training scenes (size, noise).
-    pub scene: SceneConfig,
-}
-
-/// The paper's ten samples per entity.
-pub const DEFAULT_TRAINING_SAMPLES: usize = 10;
-/// +-20 % light: morning to noon.
-pub const DEFAULT_TRAINING_ILLUMINATION: [f32; 2] = [0.8, 1.2];
-/// Mixed into training seeds (SplitMix64's increment) to keep them apart from test seeds.
-const TRAINING_SEED_MIX: u64 = 0x9E37_79B9_7F4A_7C15;
-
-impl Default for TrainingConfig {
-    fn default() -> Self {
-        Self {
-            samples: DEFAULT_TRAINING_SAMPLES,
-            seed: 0,
-            crop: CropStyle::default(),
-            illumination: DEFAULT_TRAINING_ILLUMINATION,
-            scene: SceneConfig::default(),
-        }
-    }
-}
-
-/// Training samples of one entity, cut (see [`CropStyle`]) out of the left image of `samples`
-/// scenes with their own seeds, so that position, depth (hence scale), background, waves, noise
-/// and light all vary.
-pub fn training_crops(kind: ObjectKind, config: &TrainingConfig) -> Result<Vec<ColorImage>> {
-    let [lo, hi] = config.illumination;
-    if !(lo > 0.0 && lo <= hi && hi.is_finite()) {
-        return Err(Error::InvalidParameter {
-            name: "training illumination",
-            reason: format!("{lo}..{hi} must be positive and ordered"),
-        });
-    }
-    let mut light = ChaCha8Rng::seed_from_u64(config.seed ^ TRAINING_SEED_MIX);
-    (0..config.samples as u64)
-        .map(|i| {
-            let seed = config.seed.wrapping_add(i + 1).wrapping_mul(TRAINING_SEED_MIX);
-            let illumination = if hi > lo { light.random_range(lo..hi) } else { lo };
-            let scene = generate(&SceneConfig {
-                seed,
-                illumination,
-                ..config.scene
-            })?;
-            let obj = scene
-                .object(kind)
-                .ok_or_else(|| Error::UnknownLabel(kind.label().to_string()))?;
-            let window = config
-                .crop
-                .window(obj.rect_left, scene.left.width(), scene.left.height())?;
-            scene.left.crop(window)
-        })
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::image::CHANNELS;
+    use camera::render;
 
     fn ideal(seed: u64) -> Scene {
         generate(
@@ -999,36 +659,6 @@ mod tests {
     }
 
     #[test]
-    fn training_crops_vary_and_hold_the_entity() {
-        for crop in [CropStyle::default(), CropStyle::Margin(0.25)] {
-            let crops = training_crops(
-                ObjectKind::RedBuoy,
-                &TrainingConfig {
-                    crop,
-                    ..TrainingConfig::default()
-                },
-            )
-            .unwrap();
-            assert_eq!(crops.len(), DEFAULT_TRAINING_SAMPLES);
-            let sizes: std::collections::BTreeSet<(usize, usize)> =
-                crops.iter().map(|c| (c.width(), c.height())).collect();
-            assert!(sizes.len() > 2, "{crop:?}: the window should vary: {sizes:?}");
-            for c in &crops {
-                // At least a tenth of every sample is buoy red.
-                let red = (0..c.width() * c.height())
-                    .filter(|i| c.plane(0)[*i] > c.plane(1)[*i] + 80.0)
-                    .count();
-                assert!(
-                    red * 10 > c.width() * c.height(),
-                    "{crop:?}: {red} red pixels of {}x{}",
-                    c.width(),
-                    c.height()
-                );
-            }
-        }
-    }
-
-    #[test]
     fn the_left_view_alone_is_the_scene_s_left_image() {
         let config = SceneConfig {
             seed: 5,
@@ -1059,15 +689,5 @@ mod tests {
             ..SceneConfig::default()
         })
         .is_err());
-        let bad = TrainingConfig {
-            illumination: [1.2, 0.8],
-            ..TrainingConfig::default()
-        };
-        assert!(training_crops(ObjectKind::Cross, &bad).is_err());
-        let bad = TrainingConfig {
-            crop: CropStyle::Margin(-1.0),
-            ..TrainingConfig::default()
-        };
-        assert!(training_crops(ObjectKind::Cross, &bad).is_err());
     }
 }

@@ -28,6 +28,8 @@ const HAZE_M: f64 = 60.0;
 /// Wave lengths (m) of the three swells and of the fine chop.
 const SWELLS_M: [f64; 3] = [3.1, 1.4, 0.65];
 const CHOP_M: f64 = 0.22;
+/// Standard gravity (m/s^2): deep-water swells of wave number k run at angular speed sqrt(g k).
+const GRAVITY_M_S2: f64 = 9.81;
 
 const PLACARD_WHITE: Rgb = [236.0, 236.0, 230.0];
 const PLACARD_BORDER: Rgb = [30.0, 30.0, 30.0];
@@ -80,7 +82,7 @@ pub(super) enum Shape {
 }
 
 impl Shape {
-    fn contains(&self, px: f64, py: f64) -> bool {
+    pub(super) fn contains(&self, px: f64, py: f64) -> bool {
         match *self {
             Shape::Disc { x, y, r } => (px - x).powi(2) + (py - y).powi(2) <= r * r,
             Shape::Box { x0, y0, x1, y1 } => (x0..x1).contains(&px) && (y0..y1).contains(&py),
@@ -92,6 +94,23 @@ impl Shape {
         match *self {
             Shape::Disc { x, y, r } => [x - r, y - r, x + r, y + r],
             Shape::Box { x0, y0, x1, y1 } => [x0, y0, x1, y1],
+        }
+    }
+
+    /// The same outline moved by (dx, dy) metres.
+    pub(super) fn moved(&self, dx: f64, dy: f64) -> Self {
+        match *self {
+            Shape::Disc { x, y, r } => Shape::Disc {
+                x: x + dx,
+                y: y + dy,
+                r,
+            },
+            Shape::Box { x0, y0, x1, y1 } => Shape::Box {
+                x0: x0 + dx,
+                y0: y0 + dy,
+                x1: x1 + dx,
+                y1: y1 + dy,
+            },
         }
     }
 }
@@ -186,6 +205,18 @@ impl Water {
         Self { swells, seed }
     }
 
+    /// The same water `seconds` later: each swell has run on at its deep-water speed.
+    pub(super) fn advanced(&self, seconds: f64) -> Self {
+        let swells = self.swells.map(|([kx, kz], phase)| {
+            let omega = (GRAVITY_M_S2 * kx.hypot(kz)).sqrt();
+            ([kx, kz], phase - omega * seconds)
+        });
+        Self {
+            swells,
+            seed: self.seed,
+        }
+    }
+
     /// Wave height in about -1..1 at world (x, z).
     fn height(&self, x: f64, z: f64) -> f32 {
         let swell: f64 = self
@@ -229,7 +260,20 @@ pub(super) struct Hit {
     pub object: Option<usize>,
 }
 
-/// The whole world: billboards sorted by depth, water at `camera_height` below the cameras.
+/// Where a camera's centre of projection is, in the world frame (m, y down). The world frame is the
+/// left camera's at rest; a single scene's left camera stays at [`Eye::ORIGIN`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Eye {
+    pub x: f64,
+    pub y: f64,
+}
+
+impl Eye {
+    pub(super) const ORIGIN: Eye = Eye { x: 0.0, y: 0.0 };
+}
+
+/// The whole world: billboards sorted by depth, water at `camera_height` below the cameras' rest
+/// position.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct World {
     pub billboards: Vec<Billboard>,
@@ -239,15 +283,16 @@ pub(super) struct World {
 }
 
 impl World {
-    /// Casts the ray from (origin_x, 0, 0) with direction (dx, dy, 1): nearest surface first.
-    pub(super) fn trace(&self, origin_x: f64, dx: f64, dy: f64) -> Hit {
+    /// Casts the ray from (origin.x, origin.y, 0) with direction (dx, dy, 1): nearest surface
+    /// first.
+    pub(super) fn trace(&self, origin: Eye, dx: f64, dy: f64) -> Hit {
         let water_z = if dy > 0.0 {
-            self.camera_height / dy
+            (self.camera_height - origin.y) / dy
         } else {
             f64::INFINITY
         };
         for b in self.billboards.iter().take_while(|b| b.z < water_z) {
-            let (px, py) = (origin_x + b.z * dx, b.z * dy);
+            let (px, py) = (origin.x + b.z * dx, origin.y + b.z * dy);
             if b.shape.contains(px, py) {
                 return Hit {
                     colour: b.colour(px, py, self.seed),
@@ -257,7 +302,7 @@ impl World {
             }
         }
         if water_z.is_finite() {
-            let x = origin_x + water_z * dx;
+            let x = origin.x + water_z * dx;
             return Hit {
                 colour: self.water.colour(x, water_z),
                 depth: water_z,
