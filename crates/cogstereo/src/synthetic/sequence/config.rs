@@ -44,7 +44,8 @@ pub struct Entity {
 /// A wide post that passes in front of one entity in the left view, then uncovers it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Occluder {
-    /// Index in [`SequenceConfig::cast`] of the entity it passes in front of.
+    /// Index in [`SequenceConfig::cast`] of the entity it passes in front of (for the dock, its
+    /// first placard).
     pub target: usize,
     /// The frame at which it is centred on the target.
     pub frame: usize,

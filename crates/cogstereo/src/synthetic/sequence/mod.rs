@@ -6,7 +6,8 @@
 //! Each entity of [`SequenceConfig::cast`] is laid out from the seed, then, when
 //! [`SequenceConfig::object_motion`] is on:
 //! - buoys bob up and down ([`BOB_AMPLITUDE_M`], a seeded period and phase) and drift sideways
-//!   at a seeded constant speed (up to [`MAX_DRIFT_M_S`]);
+//!   at a seeded constant speed (up to [`MAX_DRIFT_M_S`], and slower in long sequences, so that
+//!   no buoy drifts more than [`MAX_DRIFT_TOTAL_M`]);
 //! - every entity moves from its first-frame depth to its last-frame depth ([`DepthPath`]) at a
 //!   constant speed: approaching (its image grows as 1 / depth) or receding. The dock and posts do
 //!   not bob or drift.
@@ -72,6 +73,8 @@ pub const BOB_AMPLITUDE_M: f64 = 0.06;
 const BOB_PERIOD_S: [f64; 2] = [2.0, 3.5];
 /// Fastest sideways drift of a buoy (m/s); each buoy's speed and direction are drawn.
 pub const MAX_DRIFT_M_S: f64 = 0.12;
+/// Farthest a buoy drifts over a whole sequence (m): a 10,000-frame stream stays in view.
+pub const MAX_DRIFT_TOTAL_M: f64 = 1.5;
 /// The moving rig: half the sideways sway and of the heave (m), and their periods (s).
 pub const SWAY_AMPLITUDE_M: f64 = 0.25;
 const SWAY_PERIOD_S: f64 = 7.0;
@@ -371,6 +374,12 @@ impl Sequence {
     fn place(&self, i: usize, rng: &mut ChaCha8Rng) -> Result<Actor> {
         let entity = self.config.cast[i];
         let z0 = entity.depth.first_m;
+        let duration_s = (self.config.frames - 1) as f64 / self.config.fps;
+        let max_drift = if duration_s > 0.0 {
+            MAX_DRIFT_M_S.min(MAX_DRIFT_TOTAL_M / duration_s)
+        } else {
+            MAX_DRIFT_M_S
+        };
         for _ in 0..PLACEMENT_TRIES {
             let u = rng.random_range(0.0..self.geom.width as f64);
             let x = self.geom.world_x(u, z0);
@@ -378,7 +387,7 @@ impl Sequence {
                 Some(colour) => {
                     let path = Path {
                         depth: entity.depth,
-                        drift_m_s: rng.random_range(-MAX_DRIFT_M_S..MAX_DRIFT_M_S),
+                        drift_m_s: rng.random_range(-max_drift..max_drift),
                         bob_amplitude_m: BOB_AMPLITUDE_M,
                         bob_period_s: rng.random_range(BOB_PERIOD_S[0]..BOB_PERIOD_S[1]),
                         bob_phase: rng.random_range(0.0..TAU),

@@ -205,6 +205,20 @@ fn frames_come_lazily_in_order() {
     assert_eq!(frames[1].truth.len(), frames[1].scene.objects.len());
     assert_eq!((&seq).into_iter().len(), 3);
     assert!(seq.frame(3).is_err());
+    // A long stream is laid out as quickly and keeps its objects in view.
+    let long = Sequence::new(SequenceConfig {
+        frames: 10_000,
+        ..small(SequenceConfig::harbour())
+    })
+    .unwrap();
+    for index in [0, 5_000, 9_999] {
+        let truth = long.truth(index).unwrap();
+        assert!(
+            truth[..truth.len() - 1].iter().all(|t| t.in_image == 1.0),
+            "frame {index}"
+        );
+    }
+    assert_eq!(long.frame(9_999).unwrap().index, 9_999);
 }
 
 #[test]
