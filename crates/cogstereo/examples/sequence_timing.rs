@@ -1,8 +1,9 @@
-//! Render time per frame of the synthetic sequence presets.
+//! Render time per frame of the synthetic sequence presets, next to a single scene's
+//! (`generate`) at the same size and settings as the baseline.
 //!
 //! `cargo run --release -p cogstereo --example sequence_timing -- [frames]`
 
-use cogstereo::synthetic::{Sequence, SequenceConfig};
+use cogstereo::synthetic::{generate, SceneConfig, Sequence, SequenceConfig};
 use std::time::Instant;
 
 /// Frames rendered per preset and size unless given.
@@ -15,6 +16,19 @@ fn main() -> cogstereo::Result<()> {
         .nth(1)
         .and_then(|a| a.parse().ok())
         .unwrap_or(DEFAULT_FRAMES);
+    for [width, height] in SIZES {
+        let start = Instant::now();
+        for seed in 0..frames as u64 {
+            generate(&SceneConfig {
+                width,
+                height,
+                seed,
+                ..SceneConfig::default()
+            })?;
+        }
+        let ms = start.elapsed().as_secs_f64() * 1e3 / frames as f64;
+        println!("{:15} {width}x{height}: {ms:7.1} ms per scene", "generate");
+    }
     let presets = [
         ("drifting_buoys", SequenceConfig::drifting_buoys()),
         ("harbour", SequenceConfig::harbour()),
