@@ -4,6 +4,7 @@
     bench/setup.sh                                   # once: bench/.venv with numpy + OpenCV
     target/release/cogstereo eval stereo --dataset DIR --export-windows windows.json
     bench/.venv/bin/python bench/compare_opencv.py --dataset DIR --windows windows.json --ours
+    bench/.venv/bin/python bench/compare_opencv.py --detection --dataset /work/shared/data/euroc-micro --ours
 
 Methods (same disparity range as ours: 0..=max disparity, from --max-disparity or calib.txt's
 ndisp, else 64):
@@ -33,6 +34,30 @@ moved right until all 64 disparities fit), then runs ``cogstereo bench --json`` 
 folder, and prints each of our stages beside the OpenCV figure it compares with and their ratio
 (``--runs``, ``--threads``; ``--json`` prints it all as JSON). OpenCV runs on one thread
 (``cv2.setNumThreads``) unless ``--threads`` says otherwise, like ours.
+
+``--detection`` (issue 11; code in ``bench/detection_opencv.py``) evaluates detection on a sequence
+instead, with no windows file, like ``cogstereo eval detection --dataset DIR``: an entity is taught
+from ONE box on the first frame and searched for in every other frame. The sequence is told by the
+folder's contents: ``euroc-board`` (EuRoC ``mav0/cam0/data.csv`` + ``board_truth.json``; truth = each
+frame's ``bbox``) or ``opencv-chessboard`` (``left*.jpg`` + ``corners.json``; truth = the bounding box
+of the image's corners). The teach box is the first frame's truth box rounded to whole pixels.
+
+- ``opencv-tm-multiscale``: the grey (``IMREAD_GRAYSCALE``) teach box of the teach frame as a template,
+  resized (``INTER_AREA`` down, ``INTER_LINEAR`` up; built once at teach time) to 15 scales
+  2^(k/7), k = -7..7 (0.5x to 2.0x, ratio 1.104, 1.0 included; scales where the template exceeds the
+  frame are skipped); ``cv2.matchTemplate(frame, template, TM_CCOEFF_NORMED)`` at each; the best score
+  over all scales and positions gives the one box per frame (its possibility: the score clamped to
+  [0, 1]). Timed per frame without and with ``cv2.imread``.
+
+Metrics: ``found_pct`` (% of evaluated frames whose best box has IoU >= 0.5 with the truth),
+``false_per_frame`` (mean number of returned boxes per frame with IoU < 0.5: OpenCV's one box when it
+misses), ``mean_iou`` of the best box (0 where none), ms per frame median and p95 (NumPy's linear
+percentile). ``--ours`` runs ``cogstereo eval detection --dataset DIR --json`` and checks that it
+taught on the same frame and box and evaluated the same frames; ``--ours-json FILE`` reads a saved
+run; both print one table with our methods and OpenCV's row (``--json``: the combined result in our
+JSON shape, OpenCV as one more entry of ``methods``, plus ``opencv`` with the version and scales).
+``--per-frame`` adds a table of every frame's truth and boxes; ``--overlay DIR`` writes one PNG per
+evaluated frame (truth green, OpenCV red, ours blue); ``--threads`` sets OpenCV's threads (1).
 """
 
 import argparse
@@ -316,25 +341,42 @@ def run_timing(args):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--dataset", required=True, help="Middlebury 2014 folder (im0.png, im1.png, disp0.pfm)")
-    ap.add_argument("--windows", help="windows JSON from `cogstereo eval stereo --export-windows` (not with --timing)")
+    ap.add_argument(
+        "--dataset", required=True, help="Middlebury 2014 folder (im0.png, im1.png, disp0.pfm); a sequence with --detection"
+    )
+    ap.add_argument(
+        "--windows", help="windows JSON from `cogstereo eval stereo --export-windows` (not with --timing, --detection)"
+    )
     ap.add_argument("--max-disparity", type=int, help="default: calib.txt's ndisp, else 64")
     ap.add_argument("--gt-png", help="ground truth PNG instead of disp0.pfm (disparity = value / --gt-scale)")
     ap.add_argument("--gt-scale", type=float, default=1.0)
-    ap.add_argument("--ours", action="store_true", help="also run cogstereo eval stereo on the same windows")
-    ap.add_argument("--ours-json", help="instead of --ours: a saved `cogstereo eval stereo --windows W --json` output")
+    ap.add_argument(
+        "--ours", action="store_true", help="also run cogstereo eval stereo on the same windows (eval detection with --detection)"
+    )
+    ap.add_argument(
+        "--ours-json", help="instead of --ours: a saved `cogstereo eval stereo --windows W --json` (eval detection) output"
+    )
     ap.add_argument("--cogstereo", default=DEFAULT_COGSTEREO, help="the cogstereo binary (default: release build)")
     ap.add_argument("--methods", default="all", help="our methods for --ours (comma-separated)")
     ap.add_argument("--json", action="store_true", help="print JSON instead of a markdown table")
     ap.add_argument("--report", help="also write the markdown table to this file")
     ap.add_argument("--timing", action="store_true", help="time OpenCV and `cogstereo bench` instead (issue 7)")
     ap.add_argument("--runs", type=int, default=TIMING_RUNS, help="--timing: timed runs per measurement")
-    ap.add_argument("--threads", type=int, default=1, help="--timing: threads for OpenCV and ours")
+    ap.add_argument("--threads", type=int, default=1, help="--timing, --detection: threads for OpenCV (and ours, --timing)")
+    ap.add_argument("--detection", action="store_true", help="detection on a sequence instead (issue 11)")
+    ap.add_argument("--per-frame", action="store_true", help="--detection: also print a table of every frame's boxes")
+    ap.add_argument("--overlay", help="--detection: write one PNG per frame here (truth green, OpenCV red, ours blue)")
     args = ap.parse_args()
+    if args.timing and args.detection:
+        ap.error("--timing and --detection are separate modes")
     if args.timing:
         return run_timing(args)
+    if args.detection:
+        import detection_opencv
+
+        return detection_opencv.main(args)
     if not args.windows:
-        ap.error("--windows is required (except with --timing)")
+        ap.error("--windows is required (except with --timing, --detection)")
 
     max_d = args.max_disparity or calib_ndisp(args.dataset) or DEFAULT_MAX_DISPARITY
     windows = json.load(open(args.windows))
