@@ -20,6 +20,7 @@ use cogstereo::features::extract_sample;
 use cogstereo::pipeline::{PipelineConfig, Preset};
 use cogstereo::recognition::detect;
 use cogstereo::sampling::SamplingMode;
+use cogstereo::synthetic::{DepthPath, ObjectKind, Sequence, SequenceConfig};
 use cogstereo::{ColorImage, Rect};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -231,6 +232,20 @@ impl DetectionSequence {
         Self::new(name.to_string(), "synthetic", frames)
     }
 
+    /// Every `step`-th frame of a synthetic sequence, with the box of its first object of `kind`
+    /// as the truth; frames where it shows no pixel are left out.
+    pub fn synthetic(name: &str, sequence: &Sequence, kind: ObjectKind, step: usize) -> Result<Self> {
+        let mut frames = Vec::new();
+        for i in (0..sequence.len()).step_by(step.max(1)) {
+            let frame = sequence.frame(i)?;
+            let Some(rect) = frame.truth.iter().find(|t| t.kind == kind).and_then(|t| t.rect_left) else {
+                continue;
+            };
+            frames.push((format!("frame {i}"), frame.scene.left, TruthBox::from(rect)));
+        }
+        Self::from_images(name, frames)
+    }
+
     fn new(dataset: String, sequence: &str, frames: Vec<TruthFrame>) -> Result<Self> {
         if frames.len() < 2 {
             return Err(EvalError::InvalidParameter {
@@ -301,6 +316,35 @@ pub struct DetectionReport {
     pub sequence: String,
     pub teach: Teach,
     pub methods: Vec<MethodResult>,
+}
+
+/// The synthetic sequences' frame size: a VGA camera's, where a buoy at 16 m is some 30 px wide.
+pub const SYNTHETIC_SIZE: (usize, usize) = (640, 480);
+
+/// The synthetic sequences of `eval detection --synthetic`, with the kind of entity taught: `drifting-buoys`, a red buoy approaching from 16 to 8 m (its box doubles, the most a
+/// scan from the first frame's size covers), and `harbour`, the green buoy that a post passes in
+/// front of, on a swaying rig.
+pub fn synthetic_preset(name: &str) -> Result<(SequenceConfig, ObjectKind)> {
+    match name {
+        "drifting-buoys" => {
+            let mut c = SequenceConfig::drifting_buoys();
+            (c.width, c.height) = SYNTHETIC_SIZE;
+            c.cast[0].depth = DepthPath {
+                first_m: 16.0,
+                last_m: 8.0,
+            };
+            Ok((c, ObjectKind::RedBuoy))
+        }
+        "harbour" => {
+            let mut c = SequenceConfig::harbour();
+            (c.width, c.height) = SYNTHETIC_SIZE;
+            Ok((c, ObjectKind::GreenBuoy))
+        }
+        _ => Err(EvalError::UnknownMethod {
+            name: name.to_string(),
+            known: "drifting-buoys, harbour".to_string(),
+        }),
+    }
 }
 
 /// The pipeline configuration of a method name.

@@ -158,7 +158,7 @@ pub const DEFAULT_SCAN: ScanConfig = ScanConfig {
     min_scale_pct: 50,
     max_scale_pct: 200,
     scales_per_octave: 3,
-    stride_div: 6,
+    stride_div: 5,
     candidates: 16,
     refined: 4,
     refine_rounds: 4,

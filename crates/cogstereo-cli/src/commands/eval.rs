@@ -102,8 +102,15 @@ pub struct RecognitionArgs {
 #[derive(clap::Args)]
 pub struct DetectionArgs {
     /// The sequence folder (euroc-micro or opencv-stereo-chessboard layout).
-    #[arg(long)]
-    dataset: PathBuf,
+    #[arg(long, required_unless_present = "synthetic")]
+    dataset: Option<PathBuf>,
+    /// A synthetic sequence instead: drifting-buoys (a red buoy approaching from 16 to 8 m,
+    /// doubling in size) or harbour (the green buoy, a post passing in front of it).
+    #[arg(long, conflicts_with = "dataset")]
+    synthetic: Option<String>,
+    /// Synthetic sequences: every this-many-th frame.
+    #[arg(long, default_value_t = 5)]
+    step: usize,
     /// Comma-separated methods: default (scan), top-down (the default descriptor on top-down
     /// samples), paper.
     #[arg(long, default_value = "default,top-down,paper")]
@@ -234,7 +241,15 @@ fn run_recognition(args: RecognitionArgs) -> anyhow::Result<()> {
 
 fn run_detection(args: DetectionArgs) -> anyhow::Result<()> {
     let start = Instant::now();
-    let seq = detection::DetectionSequence::open(&args.dataset)?;
+    let seq = match (&args.dataset, args.synthetic.as_deref()) {
+        (Some(dir), _) => detection::DetectionSequence::open(dir)?,
+        (None, Some(name)) => {
+            let (config, kind) = detection::synthetic_preset(name)?;
+            let sequence = cogstereo::synthetic::Sequence::new(config)?;
+            detection::DetectionSequence::synthetic(name, &sequence, kind, args.step)?
+        }
+        (None, None) => anyhow::bail!("give --dataset DIR or --synthetic NAME"),
+    };
     let methods: Vec<&str> = args.methods.split(',').map(str::trim).collect();
     let rep = detection::evaluate(&seq, &methods)?;
     emit(&rep, &detection::markdown(&rep), args.json, args.report.as_deref())?;

@@ -22,7 +22,7 @@ use std::fmt;
 /// The smallest box side that can be taught, in pixels (a 4 x 4 layout needs 2 px per cell).
 pub const MIN_BOX_SIDE: usize = 8;
 /// Shifts of the made samples, as a share of the box's side.
-pub const SHIFT: f64 = 0.1;
+pub const SHIFT: f64 = 0.05;
 /// Scales of the made samples about the box's centre.
 pub const SCALES: [f64; 2] = [0.87, 1.15];
 /// Stretches of the made samples: the width times this and the height divided by it, as an

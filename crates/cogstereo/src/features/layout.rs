@@ -107,15 +107,13 @@ pub fn layout_features(img: &ColorImage, grid: usize) -> Result<Vec<f64>> {
     Ok(out)
 }
 
-/// Values per cell of [`coarse_cells`]: normalised grey mean, grey std and gradient mean.
-pub const COARSE_PER_CELL: usize = 3;
-
-/// The coarse part of a layout descriptor, per cell (row by row): the normalised mean and std of
-/// the smoothed channels and the normalised mean of their gradient magnitude, each averaged over
-/// the three channels and with its weight divided out. This is what a scan's cheap stage can
-/// compute from summed-area tables of a grey image ([`crate::recognition::scan`]); `None` when
-/// `v` is not a layout descriptor of `grid`.
-pub fn coarse_cells(v: &[f64], grid: usize) -> Option<Vec<[f64; COARSE_PER_CELL]>> {
+/// The coarse part of a layout descriptor, per cell (row by row): the normalised mean of each
+/// smoothed channel (`colour`) or their average (grey), then the normalised std of the channels
+/// and the normalised mean of their gradient magnitude, each averaged over the channels, with their
+/// weights divided out: `CHANNELS + 2` or 3 values a cell. This is what a scan's cheap stage can
+/// compute from summed-area tables ([`crate::recognition::scan`]); `None` when `v` is not a
+/// layout descriptor of `grid`.
+pub fn coarse_cells(v: &[f64], grid: usize, colour: bool) -> Option<Vec<f64>> {
     let per_cell = MATRICES_PER_DOMAIN * STATS_PER_MATRIX;
     if grid == 0 || v.len() < layout_len(grid) {
         return None;
@@ -126,11 +124,17 @@ pub fn coarse_cells(v: &[f64], grid: usize) -> Option<Vec<[f64; COARSE_PER_CELL]
     let mean3 = |cell: usize, first: usize, stat: usize| {
         (0..CHANNELS).map(|c| at(cell, first + c, stat)).sum::<f64>() / CHANNELS as f64
     };
-    Some(
-        (0..grid * grid)
-            .map(|cell| [mean3(cell, 0, 0), mean3(cell, 0, 1), mean3(cell, CHANNELS, 0)])
-            .collect(),
-    )
+    let mut out = Vec::new();
+    for cell in 0..grid * grid {
+        if colour {
+            out.extend((0..CHANNELS).map(|c| at(cell, c, 0)));
+        } else {
+            out.push(mean3(cell, 0, 0));
+        }
+        out.push(mean3(cell, 0, 1));
+        out.push(mean3(cell, CHANNELS, 0));
+    }
+    Some(out)
 }
 
 crate::avx2_dispatch! {

@@ -353,7 +353,7 @@ pub fn suppress_overlaps(dets: Vec<Detection>, iou: f64) -> Vec<Detection> {
 /// Of two boxes this much inside one another (their intersection over the smaller one's area), a
 /// scan keeps the more possible: a scan sees parts of an entity, and a repetitive one (a
 /// checkerboard) shifted by a period, as the entity again.
-pub const DEFAULT_CONTAINMENT: f64 = 0.6;
+pub const DEFAULT_CONTAINMENT: f64 = 0.4;
 
 /// The share of the smaller box's area that two boxes share.
 pub fn containment(a: &Rect, b: &Rect) -> f64 {

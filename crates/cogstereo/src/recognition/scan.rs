@@ -21,22 +21,23 @@
 
 use super::{containment, suppress, Detection, Possibility, RecognitionConfig, Recognizer, DEFAULT_CONTAINMENT};
 use crate::cognition::Cognizer;
-use crate::features::layout::{coarse_cells, COARSE_PER_CELL, STD_EPS};
+use crate::features::layout::{coarse_cells, STD_EPS};
 use crate::features::spatial::{smooth, sobel_magnitude};
 use crate::features::{extract, squared_distance_within, Descriptor, FeatureConfig};
-use crate::image::{ColorImage, QuarterTurn};
+use crate::image::{ColorImage, QuarterTurn, CHANNELS};
 use crate::sampling::{resize, SamplingConfig, ScanConfig};
 use crate::{Extent, Rect, Result};
 use rayon::prelude::*;
 
 /// The smallest window side a scan looks at, in pixels (as the smallest crop `learn` takes).
 pub const MIN_WINDOW: usize = 8;
-/// Weights of the coarse values (grey mean, grey std, gradient mean), as the layout weighs them
-/// against each other (mean 1, std 0.5; gradients a quarter per channel, here one grey channel).
-const COARSE_WEIGHTS: [f64; COARSE_PER_CELL] = [1.0, 0.5, 0.5];
+/// Weights of the coarse values (each channel's mean, the std, the gradient mean), as the layout
+/// weighs them against each other (mean 1, std 0.5; gradients a quarter per channel, here one
+/// grey gradient).
+const COARSE_WEIGHTS: [f64; 3] = [1.0, 0.5, 0.5];
 /// Nodes of one entity compared in the cheap stage: the most spread-out ones (farthest-point
 /// order), since the nodes of one box's session lie close together.
-const COARSE_PROTOTYPES: usize = 3;
+const COARSE_PROTOTYPES: usize = 2;
 /// The cheap stage keeps this many windows per candidate before near-duplicates are suppressed.
 const KEEP_PER_CANDIDATE: usize = 12;
 /// Candidates overlapping a better one by more than this IoU are near-duplicates.
@@ -46,29 +47,45 @@ const REFINE_FROM_P: f64 = 0.2;
 /// The first refinement step, as a share of the window's side; it halves when nothing improves.
 const REFINE_STEP: f64 = 1.0 / 12.0;
 
-/// Summed-area tables of one image's smoothed grey level `g` and its gradient magnitude `m`
-/// (Eq. 2 and 6 on the grey image): `[sum g, sum g^2, sum m, sum m^2]` per corner.
-pub struct GreyTables {
+/// Summed-area tables of the cheap stage: for each of `C` smoothed channels (Eq. 2) its sum and
+/// sum of squares, then the sum and sum of squares of the grey level's gradient magnitude
+/// (Eq. 6), `K = 2 C + 2` values per corner. A grey image (R = G = B) needs one channel.
+struct Tables<const K: usize> {
     width: usize,
     height: usize,
-    sums: Vec<[f64; 4]>,
+    sums: Vec<[f64; K]>,
 }
 
-impl GreyTables {
-    pub fn new(img: &ColorImage) -> Self {
+impl<const K: usize> Tables<K> {
+    const CHANNELS: usize = (K - 2) / 2;
+
+    fn new(img: &ColorImage) -> Self {
         let (w, h) = (img.width(), img.height());
-        let grey = smooth(&img.grey(), w, h);
+        let channels: Vec<Vec<f32>> = if Self::CHANNELS == 1 {
+            vec![smooth(&img.grey(), w, h)]
+        } else {
+            (0..Self::CHANNELS).map(|c| smooth(img.plane(c), w, h)).collect()
+        };
+        let grey = if Self::CHANNELS == 1 {
+            channels[0].clone()
+        } else {
+            smooth(&img.grey(), w, h)
+        };
         let grad = sobel_magnitude(&grey, w, h);
         let stride = w + 1;
-        let mut sums = vec![[0.0f64; 4]; stride * (h + 1)];
+        let mut sums = vec![[0.0f64; K]; stride * (h + 1)];
         for y in 0..h {
-            let mut row = [0.0f64; 4];
+            let mut row = [0.0f64; K];
             for x in 0..w {
-                let (g, m) = (f64::from(grey[y * w + x]), f64::from(grad[y * w + x]));
-                row[0] += g;
-                row[1] += g * g;
-                row[2] += m;
-                row[3] += m * m;
+                let i = y * w + x;
+                for (c, plane) in channels.iter().enumerate() {
+                    let v = f64::from(plane[i]);
+                    row[2 * c] += v;
+                    row[2 * c + 1] += v * v;
+                }
+                let m = f64::from(grad[i]);
+                row[K - 2] += m;
+                row[K - 1] += m * m;
                 let above = sums[y * stride + x + 1];
                 sums[(y + 1) * stride + x + 1] = std::array::from_fn(|k| above[k] + row[k]);
             }
@@ -81,37 +98,86 @@ impl GreyTables {
     }
 
     /// The coarse values of window `r` on the cell layout `cells` (of its size), weighted, into
-    /// `out`: the cheap stage's descriptor.
+    /// `out` (`C + 2` a cell, as [`coarse_cells`] orders them): the cheap stage's descriptor.
     #[inline]
     fn coarse(&self, r: Rect, cells: &CellLayout, out: &mut [f64]) {
         let g = cells.grid;
-        let mut corners = [[[0.0f64; 4]; MAX_GRID + 1]; MAX_GRID + 1];
+        let c_n = Self::CHANNELS;
+        let mut corners = [[[0.0f64; K]; MAX_GRID + 1]; MAX_GRID + 1];
         for (j, row) in corners.iter_mut().enumerate().take(g + 1) {
             let base = (r.y + cells.dy[j]) * (self.width + 1) + r.x;
             for (i, c) in row.iter_mut().enumerate().take(g + 1) {
                 *c = self.sums[base + cells.dx[i]];
             }
         }
-        let block = |j0: usize, i0: usize, j1: usize, i1: usize| -> [f64; 4] {
+        let block = |j0: usize, i0: usize, j1: usize, i1: usize| -> [f64; K] {
             std::array::from_fn(|k| corners[j1][i1][k] - corners[j0][i1][k] - corners[j1][i0][k] + corners[j0][i0][k])
         };
+        let moments = |sum: f64, sq: f64, inv: f64| {
+            let mean = sum * inv;
+            (mean, (sq * inv - mean * mean).max(0.0).sqrt())
+        };
         let whole = block(0, 0, g, g);
-        let mean = whole[0] * cells.inv_area;
-        let std = (whole[1] * cells.inv_area - mean * mean).max(0.0).sqrt();
-        let gmean = whole[2] * cells.inv_area;
-        let gstd = (whole[3] * cells.inv_area - gmean * gmean).max(0.0).sqrt();
-        let (scale, gscale) = (1.0 / (std + STD_EPS), 1.0 / (gstd + STD_EPS));
+        let mut means = [0.0f64; 3];
+        let mut scales = [0.0f64; 3];
+        for c in 0..c_n {
+            let (m, s) = moments(whole[2 * c], whole[2 * c + 1], cells.inv_area);
+            means[c] = m;
+            scales[c] = 1.0 / (s + STD_EPS);
+        }
+        let (gmean, gstd) = moments(whole[K - 2], whole[K - 1], cells.inv_area);
+        let gscale = 1.0 / (gstd + STD_EPS);
+        let per_cell = c_n + 2;
         for j in 0..g {
             for i in 0..g {
                 let s = block(j, i, j + 1, i + 1);
                 let inv = cells.inv_n[j * g + i];
-                let cm = s[0] * inv;
-                let cs = (s[1] * inv - cm * cm).max(0.0).sqrt();
-                let o = &mut out[(j * g + i) * COARSE_PER_CELL..][..COARSE_PER_CELL];
-                o[0] = (cm - mean) * scale * COARSE_WEIGHTS[0];
-                o[1] = cs * scale * COARSE_WEIGHTS[1];
-                o[2] = (s[2] * inv - gmean) * gscale * COARSE_WEIGHTS[2];
+                let o = &mut out[(j * g + i) * per_cell..][..per_cell];
+                let mut spread = 0.0;
+                for c in 0..c_n {
+                    let (cm, cs) = moments(s[2 * c], s[2 * c + 1], inv);
+                    o[c] = (cm - means[c]) * scales[c] * COARSE_WEIGHTS[0];
+                    spread += cs * scales[c];
+                }
+                o[c_n] = spread / c_n as f64 * COARSE_WEIGHTS[1];
+                o[c_n + 1] = (s[K - 2] * inv - gmean) * gscale * COARSE_WEIGHTS[2];
             }
+        }
+    }
+}
+
+/// The cheap stage's tables of one image: one channel for a grey image, three for a colour one.
+enum CoarseTables {
+    Grey(Tables<4>),
+    Colour(Tables<8>),
+}
+
+impl CoarseTables {
+    fn new(img: &ColorImage) -> Self {
+        let grey = img.plane(0) == img.plane(1) && img.plane(1) == img.plane(2);
+        if grey {
+            CoarseTables::Grey(Tables::new(img))
+        } else {
+            CoarseTables::Colour(Tables::new(img))
+        }
+    }
+
+    fn is_colour(&self) -> bool {
+        matches!(self, CoarseTables::Colour(_))
+    }
+
+    fn size(&self) -> (usize, usize) {
+        match self {
+            CoarseTables::Grey(t) => (t.width, t.height),
+            CoarseTables::Colour(t) => (t.width, t.height),
+        }
+    }
+
+    #[inline]
+    fn coarse(&self, r: Rect, cells: &CellLayout, out: &mut [f64]) {
+        match self {
+            CoarseTables::Grey(t) => t.coarse(r, cells, out),
+            CoarseTables::Colour(t) => t.coarse(r, cells, out),
         }
     }
 }
@@ -168,21 +234,20 @@ struct Ranked {
 /// `turn` is upright, so its cell (r, c) holds the upright sample's cell that `turn` moves there.
 struct Prototypes {
     grid: usize,
+    per_cell: usize,
     by_turn: Vec<(QuarterTurn, Vec<Vec<f64>>)>,
 }
 
 impl Prototypes {
-    fn new(cognizer: &Cognizer, grid: usize, turns: &[QuarterTurn]) -> Option<Self> {
+    fn new(cognizer: &Cognizer, grid: usize, colour: bool, turns: &[QuarterTurn]) -> Option<Self> {
+        let per_cell = if colour { CHANNELS + 2 } else { 3 };
+        // Each channel's mean, then the std and the gradient, with their weights.
+        let weight = |k: usize| COARSE_WEIGHTS[(k + 3).saturating_sub(per_cell).min(2)];
         let coarse: Vec<Vec<f64>> = cognizer
             .nodes
             .iter()
-            .filter_map(|n| coarse_cells(n.centre.as_slice(), grid))
-            .map(|cells| {
-                cells
-                    .iter()
-                    .flat_map(|c| (0..COARSE_PER_CELL).map(move |k| c[k] * COARSE_WEIGHTS[k]))
-                    .collect()
-            })
+            .filter_map(|n| coarse_cells(n.centre.as_slice(), grid, colour))
+            .map(|v| v.iter().enumerate().map(|(i, x)| x * weight(i % per_cell)).collect())
             .collect();
         let chosen = farthest_points(&coarse, COARSE_PROTOTYPES);
         if chosen.is_empty() {
@@ -199,9 +264,8 @@ impl Prototypes {
                             for col in 0..grid {
                                 // Upright cell (row, col) comes from window cell `source`.
                                 let (sc, sr) = turn.source(col, row, grid, grid);
-                                let (from, to) =
-                                    ((row * grid + col) * COARSE_PER_CELL, (sr * grid + sc) * COARSE_PER_CELL);
-                                out[to..to + COARSE_PER_CELL].copy_from_slice(&coarse[i][from..from + COARSE_PER_CELL]);
+                                let (from, to) = ((row * grid + col) * per_cell, (sr * grid + sc) * per_cell);
+                                out[to..to + per_cell].copy_from_slice(&coarse[i][from..from + per_cell]);
                             }
                         }
                         out
@@ -210,7 +274,11 @@ impl Prototypes {
                 (turn, permuted)
             })
             .collect();
-        Some(Self { grid, by_turn })
+        Some(Self {
+            grid,
+            per_cell,
+            by_turn,
+        })
     }
 
     /// The nearest prototype's squared distance for each turn in `turns`, with the best turn.
@@ -289,19 +357,29 @@ fn window_sizes(
 }
 
 /// Step 1: the cheap stage for one entity: the best windows, near-duplicates suppressed.
-fn cheap_candidates(tables: &GreyTables, protos: &Prototypes, extents: &[Extent], config: &ScanConfig) -> Vec<Window> {
-    let sizes = window_sizes(extents, config, tables.width, tables.height);
-    let keep = config.candidates * KEEP_PER_CANDIDATE;
+fn cheap_candidates(
+    tables: &CoarseTables,
+    protos: &Prototypes,
+    extents: &[Extent],
+    config: &ScanConfig,
+) -> Vec<Window> {
+    let (width, height) = tables.size();
+    let sizes = window_sizes(extents, config, width, height);
+    let cands = std::env::var("CANDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(config.candidates);
+    let keep = cands * KEEP_PER_CANDIDATE;
     let grid = protos.grid;
     let mut ranked: Vec<Ranked> = sizes
         .par_iter()
         .flat_map_iter(|(e, turns)| {
             let step = (e.w.min(e.h) / config.stride_div.max(1) as usize).max(1);
             let cells = CellLayout::new(*e, grid);
-            let mut v = vec![0.0; grid * grid * COARSE_PER_CELL];
+            let mut v = vec![0.0; grid * grid * protos.per_cell];
             let mut best: Vec<Ranked> = Vec::new();
-            for y in (0..=tables.height - e.h).step_by(step) {
-                for x in (0..=tables.width - e.w).step_by(step) {
+            for y in (0..=height - e.h).step_by(step) {
+                for x in (0..=width - e.w).step_by(step) {
                     let rect = Rect::new(x, y, e.w, e.h);
                     tables.coarse(rect, &cells, &mut v);
                     if let Some((turn, distance)) = protos.nearest(&v, turns) {
@@ -323,7 +401,7 @@ fn cheap_candidates(tables: &GreyTables, protos: &Prototypes, extents: &[Extent]
     ranked.sort_by(|a, b| a.distance.total_cmp(&b.distance));
     let mut out: Vec<Window> = Vec::new();
     for r in ranked {
-        if out.len() >= config.candidates {
+        if out.len() >= cands {
             break;
         }
         if !out.iter().any(|w| w.rect.iou(&r.window.rect) > CANDIDATE_IOU) {
@@ -441,7 +519,7 @@ pub fn detect_scan(
     if scanned.is_empty() {
         return Ok(suppress(found, config.nms_iou, DEFAULT_CONTAINMENT));
     }
-    let tables = GreyTables::new(img);
+    let tables = CoarseTables::new(img);
     let turns: Vec<QuarterTurn> = if scan.quarter_turns {
         QuarterTurn::ALL.to_vec()
     } else {
@@ -474,7 +552,7 @@ pub fn detect_scan(
         let recognizer = Recognizer::new(&group, config)?;
         let windows: Vec<Window> = group
             .iter()
-            .filter_map(|c| Prototypes::new(c, grid, &turns).map(|p| (c, p)))
+            .filter_map(|c| Prototypes::new(c, grid, tables.is_colour(), &turns).map(|p| (c, p)))
             .flat_map(|(c, p)| cheap_candidates(&tables, &p, &c.extents, scan))
             .collect();
         let mut windows = windows;
@@ -556,16 +634,27 @@ mod tests {
             ..FeatureConfig::default()
         };
         let layout = extract_sample(&img, rect, &fc).unwrap();
-        let from_layout: Vec<f64> = coarse_cells(layout.as_slice(), 4)
-            .unwrap()
-            .iter()
-            .flat_map(|c| (0..COARSE_PER_CELL).map(move |k| c[k] * COARSE_WEIGHTS[k]))
-            .collect();
-        let mut native = vec![0.0; 16 * COARSE_PER_CELL];
-        GreyTables::new(&img).coarse(rect, &CellLayout::new(rect.extent(), 4), &mut native);
+        let protos = Prototypes::new(
+            &Cognizer {
+                nodes: vec![crate::cognition::Node {
+                    centre: layout,
+                    sigma: 1.0,
+                    samples: 1,
+                    cosine_spread: 0.0,
+                }],
+                ..Cognizer::new("a", fc)
+            },
+            4,
+            false,
+            &[QuarterTurn::None],
+        )
+        .unwrap();
+        let from_layout = &protos.by_turn[0].1[0];
+        let mut native = vec![0.0; 16 * 3];
+        Tables::<4>::new(&img).coarse(rect, &CellLayout::new(rect.extent(), 4), &mut native);
         // Means agree closely; the std and gradient columns only roughly (other resolution).
         for (i, (a, b)) in from_layout.iter().zip(&native).enumerate() {
-            let tol = if i % COARSE_PER_CELL == 0 { 0.1 } else { 0.35 };
+            let tol = if i % 3 == 0 { 0.1 } else { 0.35 };
             assert!((a - b).abs() < tol, "value {i}: layout {a} vs native {b}");
         }
     }
