@@ -5,6 +5,7 @@ use cogstereo::cognition::{resolve_conflicts, CognitionConfig, Cognizer};
 use cogstereo::features::FeatureVector;
 use cogstereo::geometry::{read_calibration_with, read_ros_pair, CalibrationOptions, KittiPair, StereoRig};
 use cogstereo::pipeline::{PipelineConfig, Preset};
+use cogstereo::sampling::SamplingMode;
 use cogstereo::ColorImage;
 use std::path::{Path, PathBuf};
 
@@ -51,6 +52,30 @@ pub fn calibration(args: &CalibArgs) -> Result<Option<StereoRig>> {
         kitti: args.kitti_cameras.unwrap_or_default(),
     };
     Ok(Some(read_calibration_with(&args.calib, &options)?))
+}
+
+/// Where recognition looks, shared by `recognize` and `locate`.
+#[derive(clap::Args, Debug, Default)]
+pub struct SamplingArgs {
+    /// Largest k of the top-down sampling.
+    #[arg(long)]
+    pub max_k: Option<usize>,
+    /// Where to look: scan (the whole image at the taught sizes, 0.5x to 2x; the default
+    /// preset's) or top-down (the paper's samples S_1..S_max_k; the paper preset's).
+    #[arg(long, value_name = "top-down|scan")]
+    pub sampling: Option<SamplingMode>,
+}
+
+impl SamplingArgs {
+    /// Sets what was given on `config`.
+    pub fn apply(&self, config: &mut PipelineConfig) {
+        if let Some(k) = self.max_k {
+            config.sampling.max_k = k;
+        }
+        if let Some(mode) = self.sampling {
+            config.sampling.mode = mode;
+        }
+    }
 }
 
 /// The pipeline configuration of a preset name.

@@ -278,6 +278,9 @@ fn read_image(path: &Path) -> Result<(ColorImage, String)> {
 /// Reads one image, hashes its bytes and takes the features of its sample.
 fn sample(path: &Path, crop: Option<Rect>, features: &FeatureConfig) -> Result<SampleProvenance> {
     let (img, hash) = read_image(path)?;
+    if let Some(rect) = crop {
+        one_box::check_box(&img, rect).with_context(|| format!("crop of {}", path.display()))?;
+    }
     let rect = crop.unwrap_or_else(|| img.rect());
     let vector =
         extract_sample(&img, rect, features).with_context(|| format!("sample {rect} of {}", path.display()))?;

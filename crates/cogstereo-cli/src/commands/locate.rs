@@ -20,9 +20,8 @@ pub struct Args {
     right: PathBuf,
     #[command(flatten)]
     calib: inputs::CalibArgs,
-    /// Largest k of the top-down sampling.
-    #[arg(long)]
-    max_k: Option<usize>,
+    #[command(flatten)]
+    sampling: inputs::SamplingArgs,
     /// Largest disparity scanned.
     #[arg(long)]
     max_disparity: Option<usize>,
@@ -69,9 +68,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let rig = inputs::calibration(&args.calib)?;
     let cognizers = inputs::cognizers(&args.kb)?;
     let (_, mut config) = inputs::preset(&args.preset)?;
-    if let Some(k) = args.max_k {
-        config.sampling.max_k = k;
-    }
+    args.sampling.apply(&mut config);
     if args.max_disparity.is_some() {
         config.matching.max_disparity = args.max_disparity;
     }

@@ -17,9 +17,8 @@ pub struct Args {
     /// Take each image as one sample instead of sampling it top-down.
     #[arg(long)]
     whole: bool,
-    /// Largest k of the top-down sampling.
-    #[arg(long)]
-    max_k: Option<usize>,
+    #[command(flatten)]
+    sampling: inputs::SamplingArgs,
     /// Preset whose recognition parameters (p_min) are used.
     #[arg(long, default_value = "default")]
     preset: String,
@@ -84,9 +83,7 @@ struct SceneLine<'a> {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let cognizers = inputs::cognizers(&args.kb)?;
     let (_, mut config) = inputs::preset(&args.preset)?;
-    if let Some(k) = args.max_k {
-        config.sampling.max_k = k;
-    }
+    args.sampling.apply(&mut config);
     for path in &args.images {
         let img = inputs::image(path)?;
         let name = path.display().to_string();

@@ -365,11 +365,7 @@ fn cheap_candidates(
 ) -> Vec<Window> {
     let (width, height) = tables.size();
     let sizes = window_sizes(extents, config, width, height);
-    let cands = std::env::var("CANDS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(config.candidates);
-    let keep = cands * KEEP_PER_CANDIDATE;
+    let keep = config.candidates * KEEP_PER_CANDIDATE;
     let grid = protos.grid;
     let mut ranked: Vec<Ranked> = sizes
         .par_iter()
@@ -401,7 +397,7 @@ fn cheap_candidates(
     ranked.sort_by(|a, b| a.distance.total_cmp(&b.distance));
     let mut out: Vec<Window> = Vec::new();
     for r in ranked {
-        if out.len() >= cands {
+        if out.len() >= config.candidates {
             break;
         }
         if !out.iter().any(|w| w.rect.iou(&r.window.rect) > CANDIDATE_IOU) {
@@ -535,33 +531,21 @@ pub fn detect_scan(
         let Descriptor::Layout { grid } = fc.descriptor else {
             continue;
         };
-        if grid > MAX_GRID {
-            let group: Vec<Cognizer> = scanned
-                .iter()
-                .filter(|c| c.features == fc)
-                .map(|c| (*c).clone())
-                .collect();
-            found.extend(super::detect_top_down(img, &group, sampling, config)?);
-            continue;
-        }
         let group: Vec<Cognizer> = scanned
             .iter()
             .filter(|c| c.features == fc)
             .map(|c| (*c).clone())
             .collect();
+        if grid > MAX_GRID {
+            found.extend(super::detect_top_down(img, &group, sampling, config)?);
+            continue;
+        }
         let recognizer = Recognizer::new(&group, config)?;
         let windows: Vec<Window> = group
             .iter()
             .filter_map(|c| Prototypes::new(c, grid, tables.is_colour(), &turns).map(|p| (c, p)))
             .flat_map(|(c, p)| cheap_candidates(&tables, &p, &c.extents, scan))
             .collect();
-        let mut windows = windows;
-        if let Ok(r) = std::env::var("TRACE_RECT") {
-            let r: Rect = r.parse().unwrap();
-            for t in QuarterTurn::ALL {
-                windows.push(Window { rect: r, turn: t });
-            }
-        }
         let mut scored: Vec<Scored> = windows
             .par_iter()
             .map(|&w| score(img, w, &fc, &recognizer))
@@ -571,19 +555,6 @@ pub fn detect_scan(
             .filter(|s| s.exponent.exp() > REFINE_FROM_P)
             .collect();
         scored.sort_by(|a, b| b.exponent.total_cmp(&a.exponent));
-        if std::env::var_os("TRACE_SCAN").is_some() {
-            for w in &windows {
-                eprintln!("cand {:?} {:?}", w.rect, w.turn);
-            }
-            for s in &scored {
-                eprintln!(
-                    "scored {:?} {:?} P={:.3}",
-                    s.window.rect,
-                    s.window.turn,
-                    s.exponent.exp()
-                );
-            }
-        }
         let mut starts: Vec<Scored> = Vec::new();
         for s in scored {
             let per_label = starts.iter().filter(|x| x.cognizer == s.cognizer).count();
