@@ -14,11 +14,15 @@ fn demo_finds_the_buoy_within_tolerance_and_writes_the_picture() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["entity"], "red-buoy");
-    assert_eq!(v["training_samples"], 10);
+    // Taught from one box on another scene, where the buoy is elsewhere.
+    assert!(v["training_samples"].as_u64().unwrap() >= 10, "{v}");
+    let taught: cogstereo::Rect = serde_json::from_value(v["taught"]["rect"].clone()).unwrap();
+    let truth: cogstereo::Rect = serde_json::from_value(v["truth"]["rect"].clone()).unwrap();
+    assert!(taught.iou(&truth) < 0.5, "taught {taught}, found at {truth}");
     let verdict = &v["verdict"];
     assert_eq!(verdict["recognised"], true, "{v}");
     assert_eq!(verdict["success"], true, "{v}");
-    // Measured on the default seed: -0.30 px (disparity 36.70 against 37), Z 4.90 m against 4.86 m.
+    // Measured on the default seed: +0.01 px (disparity 37.01 against 37), Z 4.86 m against 4.86 m.
     let error = verdict["disparity_error"].as_f64().unwrap();
     assert!(error.abs() <= 1.0, "disparity error {error}");
     let answer = v["answer"].as_u64().unwrap() as usize;

@@ -1,21 +1,19 @@
 //! `cogstereo demo`: the whole job on a synthetic maritime scene, with no data and no arguments.
 //!
-//! 1. Ten training samples of an entity (default: the red buoy) are cut out of ten synthetic
-//!    scenes of their own (other positions, depths, waves, noise and light) and learnt as one
-//!    training session of an RCE cognizer (section 8), in memory.
-//! 2. A test scene is generated with exact ground truth; the pipeline recognises the entity in its
-//!    left image, matches it in the right and locates it in 3D.
+//! 1. One box is drawn around an entity (default: the red buoy) in the left image of a teaching
+//!    scene of its own (another position, depth, waves and noise), as a user would; the session
+//!    makes its samples from that box, and a scan of the same image its counter-examples
+//!    (`cognition::one_box`), in memory.
+//! 2. A test scene is generated with exact ground truth; the pipeline scans its left image for
+//!    the entity, matches the box found in the right and locates it in 3D.
 //! 3. The answer is printed next to the ground truth and an annotated PNG is written.
 
 use crate::{output, overlay};
 use anyhow::Context;
-use cogstereo::cognition::Cognizer;
-use cogstereo::features::extract_sample;
+use cogstereo::cognition::{one_box, resolve_conflicts};
 use cogstereo::matching::StereoMatcher;
 use cogstereo::pipeline::{locate, Located, Preset};
-use cogstereo::synthetic::{
-    generate, training_crops, CropStyle, ObjectKind, Scene, SceneConfig, SceneObject, TrainingConfig,
-};
+use cogstereo::synthetic::{generate, ObjectKind, Scene, SceneConfig, SceneObject};
 use cogstereo::{Point3, Rect};
 use serde::Serialize;
 use std::path::PathBuf;
@@ -39,6 +37,17 @@ pub struct Args {
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
+}
+
+/// The teaching scene's seed is the test scene's plus this: another layout.
+pub const TEACH_SEED_OFFSET: u64 = 1;
+
+/// Where the entity was taught: one box in the left image of another scene.
+#[derive(Serialize)]
+struct Taught {
+    seed: u64,
+    rect: Rect,
+    counter_examples: usize,
 }
 
 /// The ground truth of the entity in the test scene.
@@ -69,7 +78,9 @@ struct Output {
     entity: ObjectKind,
     seed: u64,
     size: [usize; 2],
+    /// Samples the session made from the one box.
     training_samples: usize,
+    taught: Taught,
     truth: Truth,
     /// Sorted by decreasing possibility.
     detections: Vec<super::locate::Located>,
@@ -83,17 +94,25 @@ struct Output {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let start = Instant::now();
     let config = Preset::Default.config();
-    let training = TrainingConfig {
-        crop: CropStyle::TopDown(config.sampling),
-        ..TrainingConfig::default()
-    };
-    let samples = training_crops(args.entity, &training).context("drawing the training samples")?;
-    let vectors = samples
-        .iter()
-        .map(|s| extract_sample(s, s.rect(), &config.features))
-        .collect::<Result<Vec<_>, _>>()?;
-    let mut cognizer = Cognizer::new(args.entity.label(), config.features);
-    cognizer.learn_session(&vectors, &config.cognition)?;
+    let teach_seed = args.seed.wrapping_add(TEACH_SEED_OFFSET);
+    let teaching = generate(&SceneConfig {
+        seed: teach_seed,
+        ..SceneConfig::default()
+    })
+    .context("generating the teaching scene")?;
+    let taught_box = teaching
+        .object(args.entity)
+        .with_context(|| format!("the teaching scene has no {}", args.entity))?
+        .rect_left;
+    let taught = one_box::teach(&teaching.left, taught_box, args.entity.label(), &config)
+        .with_context(|| format!("teaching from box {taught_box}"))?;
+    let (positive, negative) = taught.cognizers(&config.features, &config.cognition)?;
+    let mut cognizers = vec![positive];
+    resolve_conflicts(
+        &mut cognizers,
+        &negative.into_iter().collect::<Vec<_>>(),
+        &config.cognition,
+    );
 
     let scene = generate(&SceneConfig {
         seed: args.seed,
@@ -103,7 +122,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let object = scene
         .object(args.entity)
         .with_context(|| format!("the test scene has no {}", args.entity))?;
-    let found = locate(&scene.left, &scene.right, Some(&scene.rig), &[cognizer], &config)?;
+    let found = locate(&scene.left, &scene.right, Some(&scene.rig), &cognizers, &config)?;
 
     let max_disparity =
         StereoMatcher::new(&scene.left, &scene.right, Some(&scene.rig), config.matching)?.max_disparity();
@@ -123,7 +142,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         entity: args.entity,
         seed: args.seed,
         size: [scene.left.width(), scene.left.height()],
-        training_samples: samples.len(),
+        training_samples: taught.made.len(),
+        taught: Taught {
+            seed: teach_seed,
+            rect: taught_box,
+            counter_examples: taught.counter.len(),
+        },
         truth,
         detections: found.iter().map(super::locate::Located::from).collect(),
         answer: best.and_then(|b| found.iter().position(|l| std::ptr::eq(l, b))),
@@ -193,8 +217,15 @@ fn point_text(p: Option<Point3>) -> String {
 fn print_text(out: &Output, best: Option<&Located>, detections: usize) {
     let t = &out.truth;
     println!(
-        "synthetic maritime scene {}x{}, seed {}: learnt '{}' from {} samples of other scenes",
-        out.size[0], out.size[1], out.seed, out.entity, out.training_samples
+        "synthetic maritime scene {}x{}, seed {}: learnt '{}' from one box {} on scene seed {} ({} samples made from it, {} counter-examples)",
+        out.size[0],
+        out.size[1],
+        out.seed,
+        out.entity,
+        out.taught.rect,
+        out.taught.seed,
+        out.training_samples,
+        out.taught.counter_examples
     );
     println!(
         "truth:      {} at {}, disparity {:.0} px, {}",

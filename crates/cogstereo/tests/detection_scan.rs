@@ -1,0 +1,87 @@
+//! Detection by scanning on a synthetic sequence with exact truth (issue 11): a red buoy taught
+//! from one box on the first frame is found in later frames while it approaches and doubles in
+//! size; nothing is found where there is no buoy, and an image smaller than the taught box gives
+//! no detection and no error.
+
+use cogstereo::cognition::{one_box, resolve_conflicts};
+use cogstereo::pipeline::Preset;
+use cogstereo::recognition::detect;
+use cogstereo::synthetic::{DepthPath, ObjectKind, Sequence, SequenceConfig};
+use cogstereo::{ColorImage, Rect};
+
+/// A small, quick sequence: the red buoy approaches from 16 to 8 m, its box doubles.
+fn sequence() -> Sequence {
+    let mut c = SequenceConfig::drifting_buoys();
+    (c.width, c.height, c.supersampling, c.frames) = (480, 360, 1, 41);
+    c.cast[0].depth = DepthPath {
+        first_m: 16.0,
+        last_m: 8.0,
+    };
+    Sequence::new(c).unwrap()
+}
+
+fn buoy_box(seq: &Sequence, i: usize) -> (ColorImage, Rect) {
+    let f = seq.frame(i).unwrap();
+    let rect = f
+        .truth
+        .iter()
+        .find(|t| t.kind == ObjectKind::RedBuoy)
+        .and_then(|t| t.rect_left)
+        .unwrap();
+    (f.scene.left, rect)
+}
+
+#[test]
+fn a_buoy_taught_from_one_box_is_found_as_it_approaches() {
+    let config = Preset::Default.config();
+    let seq = sequence();
+    let (first, rect) = buoy_box(&seq, 0);
+    let taught = one_box::teach(&first, rect, "red-buoy", &config).unwrap();
+    assert!(taught.made.len() >= 10, "{} samples made", taught.made.len());
+    let (positive, negative) = taught.cognizers(&config.features, &config.cognition).unwrap();
+    let mut cognizers = vec![positive];
+    resolve_conflicts(
+        &mut cognizers,
+        &negative.into_iter().collect::<Vec<_>>(),
+        &config.cognition,
+    );
+
+    let mut found = 0;
+    let frames = [10, 20, 30, 40];
+    for i in frames {
+        let (img, truth) = buoy_box(&seq, i);
+        let dets = detect(&img, &cognizers, &config.sampling, &config.recognition).unwrap();
+        let best = dets.iter().find(|d| d.label == "red-buoy");
+        let iou = best.map_or(0.0, |d| d.rect.iou(&truth));
+        eprintln!(
+            "frame {i}: truth {truth}, best {:?}, IoU {iou:.2}",
+            best.map(|d| d.rect)
+        );
+        // A scanned box is no top-down sample.
+        assert!(best.is_none_or(|d| d.sample.is_none()));
+        if iou >= 0.5 {
+            found += 1;
+        }
+        // No second box of the buoy elsewhere.
+        assert!(
+            dets.iter().filter(|d| d.rect.iou(&truth) < 0.5).count() <= 1,
+            "frame {i}: {dets:?}"
+        );
+    }
+    assert!(found >= 3, "found in {found} of {} frames", frames.len());
+    // The last frame's box is about twice the taught one.
+    let (_, last) = buoy_box(&seq, 40);
+    assert!(last.area() as f64 >= 2.5 * rect.area() as f64, "{rect} -> {last}");
+
+    // Where there is no buoy there is no detection: the sky and the water above the horizon.
+    let (img, _) = buoy_box(&seq, 20);
+    let sky = img.crop(Rect::new(0, 0, img.width(), img.height() / 3)).unwrap();
+    assert!(detect(&sky, &cognizers, &config.sampling, &config.recognition)
+        .unwrap()
+        .is_empty());
+    // An image smaller than half the taught box: nothing to scan, no error.
+    let tiny = img.crop(Rect::new(0, 0, rect.w / 2 - 1, rect.h / 2 - 1)).unwrap();
+    assert!(detect(&tiny, &cognizers, &config.sampling, &config.recognition)
+        .unwrap()
+        .is_empty());
+}
