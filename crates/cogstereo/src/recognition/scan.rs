@@ -281,12 +281,13 @@ impl Prototypes {
         })
     }
 
-    /// The nearest prototype's squared distance for each turn in `turns`, with the best turn.
-    fn nearest(&self, v: &[f64], turns: &[QuarterTurn]) -> Option<(QuarterTurn, f64)> {
+    /// The nearest prototype's squared distance over the turns in `turns`, with its turn, when
+    /// it is at most `limit`.
+    fn nearest(&self, v: &[f64], turns: &[QuarterTurn], limit: f64) -> Option<(QuarterTurn, f64)> {
         let mut best: Option<(QuarterTurn, f64)> = None;
         for (turn, protos) in self.by_turn.iter().filter(|(t, _)| turns.contains(t)) {
             for p in protos {
-                let limit = best.map_or(f64::INFINITY, |b| b.1);
+                let limit = best.map_or(limit, |b| b.1);
                 if let Some(d) = squared_distance_within(p, v, limit) {
                     if best.is_none_or(|b| d < b.1) {
                         best = Some((*turn, d));
@@ -374,11 +375,14 @@ fn cheap_candidates(
             let cells = CellLayout::new(*e, grid);
             let mut v = vec![0.0; grid * grid * protos.per_cell];
             let mut best: Vec<Ranked> = Vec::new();
+            // Once `keep` windows are kept, a window farther than all of them cannot enter, and
+            // its distance stops as soon as a partial sum shows it.
+            let mut limit = f64::INFINITY;
             for y in (0..=height - e.h).step_by(step) {
                 for x in (0..=width - e.w).step_by(step) {
                     let rect = Rect::new(x, y, e.w, e.h);
                     tables.coarse(rect, &cells, &mut v);
-                    if let Some((turn, distance)) = protos.nearest(&v, turns) {
+                    if let Some((turn, distance)) = protos.nearest(&v, turns, limit) {
                         best.push(Ranked {
                             window: Window { rect, turn },
                             distance,
@@ -387,6 +391,7 @@ fn cheap_candidates(
                 }
                 if best.len() > 4 * keep {
                     keep_best(&mut best, keep);
+                    limit = best.iter().map(|r| r.distance).fold(0.0, f64::max);
                 }
             }
             keep_best(&mut best, keep);
