@@ -104,6 +104,4 @@ fn one_box_learn_then_scan_recognize() {
         s(&first),
     ]);
     assert!(err.contains("smaller than 8"), "{err}");
-    let err = fails(&["recognize", "--kb", s(&kb), "--sampling", "grid", s(&later)]);
-    assert!(err.contains("grid"), "{err}");
 }

@@ -41,6 +41,9 @@ pub struct DetectionOut {
     pub grid: Option<Grid>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cell: Option<Cell>,
+    /// Degrees (anticlockwise) the entity is turned from how it was taught, when it is.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub turned: Option<i32>,
 }
 
 impl From<&Detection> for DetectionOut {
@@ -52,6 +55,7 @@ impl From<&Detection> for DetectionOut {
             k: d.sample.map(|s| s.k),
             grid: d.sample.map(|s| s.grid),
             cell: d.sample.map(|s| s.cell),
+            turned: Some(d.turn.degrees()).filter(|&t| t != 0),
         }
     }
 }
@@ -59,6 +63,9 @@ impl From<&Detection> for DetectionOut {
 impl DetectionOut {
     pub fn text(&self) -> String {
         let mut line = format!("{} P={:.3} {}", self.label, self.possibility.0, self.rect);
+        if let Some(t) = self.turned {
+            line.push_str(&format!(" turned {t:+} deg"));
+        }
         if let (Some(k), Some(g), Some(c)) = (self.k, self.grid, self.cell) {
             line.push_str(&format!(" (k={k} grid {}x{} cell ({}, {}))", g.dv, g.dh, c.row, c.col));
         }
