@@ -256,22 +256,13 @@ impl Prototypes {
         let by_turn = turns
             .iter()
             .map(|&turn| {
-                let permuted = chosen
-                    .iter()
-                    .map(|&i| {
-                        let mut out = vec![0.0; coarse[i].len()];
-                        for row in 0..grid {
-                            for col in 0..grid {
-                                // Upright cell (row, col) comes from window cell `source`.
-                                let (sc, sr) = turn.source(col, row, grid, grid);
-                                let (from, to) = ((row * grid + col) * per_cell, (sr * grid + sc) * per_cell);
-                                out[to..to + per_cell].copy_from_slice(&coarse[i][from..from + per_cell]);
-                            }
-                        }
-                        out
-                    })
-                    .collect();
-                (turn, permuted)
+                (
+                    turn,
+                    chosen
+                        .iter()
+                        .map(|&i| in_window_order(&coarse[i], grid, per_cell, turn))
+                        .collect(),
+                )
             })
             .collect();
         Some(Self {
@@ -297,6 +288,21 @@ impl Prototypes {
         }
         best
     }
+}
+
+/// The coarse values `upright` of an upright sample (`per_cell` a cell on a `grid` x `grid`
+/// grid), in the cell order of a window that `turn` brings upright: the upright cell (row, col)
+/// comes from the window's cell that [`QuarterTurn::source`] names.
+fn in_window_order(upright: &[f64], grid: usize, per_cell: usize, turn: QuarterTurn) -> Vec<f64> {
+    let mut out = vec![0.0; upright.len()];
+    for row in 0..grid {
+        for col in 0..grid {
+            let (sc, sr) = turn.source(col, row, grid, grid);
+            let (from, to) = ((row * grid + col) * per_cell, (sr * grid + sc) * per_cell);
+            out[to..to + per_cell].copy_from_slice(&upright[from..from + per_cell]);
+        }
+    }
+    out
 }
 
 /// Up to `k` indices of `points`, the first, then each the farthest from those chosen.
@@ -632,6 +638,38 @@ mod tests {
         for (i, (a, b)) in from_layout.iter().zip(&native).enumerate() {
             let tol = if i % 3 == 0 { 0.1 } else { 0.35 };
             assert!((a - b).abs() < tol, "value {i}: layout {a} vs native {b}");
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(24))]
+        /// A window's coarse values, put in upright order, equal those of the window turned
+        /// upright: the cheap stage compares a turned window with its upright prototypes right.
+        #[test]
+        fn turned_windows_match_their_upright_cells(
+            cells_w in 2usize..6, cells_h in 2usize..6, seed in 0u64..1000, colour in proptest::bool::ANY,
+        ) {
+            let (w, h) = (4 * cells_w, 4 * cells_h);
+            let noise = |i: usize, k: u64| ((i as u64 * 2654435761 + seed * 97 + k * 31) % 251) as f32;
+            let plane = |k: u64| (0..w * h).map(|i| noise(i, k)).collect::<Vec<f32>>();
+            let img = if colour {
+                ColorImage::from_planes(w, h, [plane(0), plane(1), plane(2)]).unwrap()
+            } else {
+                ColorImage::from_grey(w, h, plane(0)).unwrap()
+            };
+            for turn in QuarterTurn::ALL {
+                let upright = img.turned(turn);
+                let (a, b) = (CoarseTables::new(&img), CoarseTables::new(&upright));
+                let per_cell = if a.is_colour() { CHANNELS + 2 } else { 3 };
+                let mut window = vec![0.0; 16 * per_cell];
+                let mut turned = vec![0.0; 16 * per_cell];
+                a.coarse(img.rect(), &CellLayout::new(img.rect().extent(), 4), &mut window);
+                b.coarse(upright.rect(), &CellLayout::new(upright.rect().extent(), 4), &mut turned);
+                let expected = in_window_order(&turned, 4, per_cell, turn);
+                for (i, (x, y)) in window.iter().zip(&expected).enumerate() {
+                    proptest::prop_assert!((x - y).abs() < 1e-6, "{turn:?} value {i}: {x} vs {y}");
+                }
+            }
         }
     }
 
