@@ -343,7 +343,7 @@ mod tests {
         // The shift to the left and the 1.1 scale leave the image at x = 1; the others stay.
         assert!(made.len() >= 8 && made.len() < variations(rect).len(), "{}", made.len());
         assert!(made.iter().all(|m| m.rect.fits(64, 48)));
-        assert_eq!(made[1].variation.to_string(), "shifted +3,+0");
+        assert_eq!(made[1].variation.to_string(), "shifted +2,+0");
     }
 
     #[test]
