@@ -38,6 +38,9 @@ pub const TURNS_DEG: [f64; 4] = [-24.0, -12.0, 12.0, 24.0];
 /// A scanned box is a counter-example when it shares less than this share of its own area, or
 /// of the taught box's, with the taught box.
 pub const ELSEWHERE_OVERLAP: f64 = 0.25;
+/// A box found elsewhere as possible as this is another instance of the entity (two buoys in one
+/// frame), not a counter-example.
+pub const INSTANCE_P: f64 = 0.9;
 /// At most this many counter-examples are taken from one image (the most possible first).
 pub const MAX_COUNTER_EXAMPLES: usize = 16;
 
@@ -298,7 +301,8 @@ pub fn teach(img: &ColorImage, rect: Rect, label: &str, config: &PipelineConfig)
 }
 
 /// Counter-examples from the teaching image: what a scan with the new session's nodes finds
-/// elsewhere than the taught box (the most possible first, at most [`MAX_COUNTER_EXAMPLES`]).
+/// elsewhere than the taught box, less possible than [`INSTANCE_P`] (the most possible first, at
+/// most [`MAX_COUNTER_EXAMPLES`]).
 fn counter_examples(
     img: &ColorImage,
     taught: &TaughtBox,
@@ -316,7 +320,7 @@ fn counter_examples(
     let found = detect_scan(img, std::slice::from_ref(&cognizer), &sampling, recognition)?;
     found
         .into_iter()
-        .filter(|d| elsewhere(d.rect, rect))
+        .filter(|d| elsewhere(d.rect, rect) && d.possibility.0 < INSTANCE_P)
         .take(MAX_COUNTER_EXAMPLES)
         .map(|d| {
             let upright = img.crop(d.rect)?.turned(d.turn);
@@ -353,6 +357,44 @@ mod tests {
         assert!(err.contains("35"), "{err}");
         let err = check_box(&img, Rect::new(0, 0, 7, 20)).unwrap_err().to_string();
         assert!(err.contains("smaller than 8"), "{err}");
+    }
+
+    /// A textured patch: hash noise, so that it repeats nowhere else by chance.
+    fn patch(img: &mut ColorImage, x0: usize, y0: usize, w: usize, h: usize, seed: u32) {
+        for c in 0..3 {
+            for y in y0..y0 + h {
+                for x in x0..x0 + w {
+                    let v = ((x - x0) as u32 * 7 + (y - y0) as u32 * 13 + seed).wrapping_mul(2654435761) >> 24;
+                    let width = img.width();
+                    img.plane_mut(c)[y * width + x] = if v > 127 { 230.0 } else { 20.0 };
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_second_instance_is_no_counter_example() {
+        let mut img = ColorImage::filled(160, 80, [120.0; 3]);
+        patch(&mut img, 10, 20, 32, 32, 1);
+        patch(&mut img, 100, 30, 32, 32, 1);
+        let config = crate::pipeline::Preset::Default.config();
+        let taught = teach(&img, Rect::new(10, 20, 32, 32), "patch", &config).unwrap();
+        assert!(taught.made.len() >= 10);
+        assert!(
+            taught
+                .counter
+                .iter()
+                .all(|c| c.rect.iou(&Rect::new(100, 30, 32, 32)) < 0.3),
+            "{:?}",
+            taught.counter.iter().map(|c| c.rect).collect::<Vec<_>>()
+        );
+        // And it is found there.
+        let (positive, _) = taught.cognizers(&config.features, &config.cognition).unwrap();
+        let found = detect_scan(&img, &[positive], &config.sampling, &config.recognition).unwrap();
+        assert!(
+            found.iter().any(|d| d.rect.iou(&Rect::new(100, 30, 32, 32)) >= 0.5),
+            "{found:?}"
+        );
     }
 
     #[test]
