@@ -82,26 +82,9 @@ fn one_box_learn_then_scan_recognize() {
     );
 
     // A crop that leaves the image, or under 8 px, is refused by name.
-    let err = fails(&[
-        "learn",
-        "--kb",
-        s(&kb),
-        "--label",
-        "x",
-        "--crop",
-        "470,10,20,20",
-        s(&first),
-    ]);
+    let refused = |crop: &str| fails(&["learn", "--kb", s(&kb), "--label", "x", "--crop", crop, s(&first)]);
+    let err = refused("470,10,20,20");
     assert!(err.contains("470") && err.contains("outside"), "{err}");
-    let err = fails(&[
-        "learn",
-        "--kb",
-        s(&kb),
-        "--label",
-        "x",
-        "--crop",
-        "10,10,7,20",
-        s(&first),
-    ]);
+    let err = refused("10,10,7,20");
     assert!(err.contains("smaller than 8"), "{err}");
 }
