@@ -5,6 +5,7 @@ use cogstereo::cognition::{resolve_conflicts, CognitionConfig, Cognizer};
 use cogstereo::features::FeatureVector;
 use cogstereo::geometry::{read_calibration_with, read_ros_pair, CalibrationOptions, KittiPair, StereoRig};
 use cogstereo::pipeline::{PipelineConfig, Preset};
+use cogstereo::sampling::SamplingMode;
 use cogstereo::ColorImage;
 use std::path::{Path, PathBuf};
 
@@ -53,6 +54,30 @@ pub fn calibration(args: &CalibArgs) -> Result<Option<StereoRig>> {
     Ok(Some(read_calibration_with(&args.calib, &options)?))
 }
 
+/// Where recognition looks, shared by `recognize` and `locate`.
+#[derive(clap::Args, Debug, Default)]
+pub struct SamplingArgs {
+    /// Largest k of the top-down sampling.
+    #[arg(long)]
+    pub max_k: Option<usize>,
+    /// Where to look: scan (the whole image at the taught sizes, 0.5x to 2x; the default
+    /// preset's) or top-down (the paper's samples S_1..S_max_k; the paper preset's).
+    #[arg(long, value_name = "top-down|scan")]
+    pub sampling: Option<SamplingMode>,
+}
+
+impl SamplingArgs {
+    /// Sets what was given on `config`.
+    pub fn apply(&self, config: &mut PipelineConfig) {
+        if let Some(k) = self.max_k {
+            config.sampling.max_k = k;
+        }
+        if let Some(mode) = self.sampling {
+            config.sampling.mode = mode;
+        }
+    }
+}
+
 /// The pipeline configuration of a preset name.
 pub fn preset(name: &str) -> Result<(Preset, PipelineConfig)> {
     let p = Preset::from_name(name)?;
@@ -75,6 +100,11 @@ pub fn cognizers(kb: &Path) -> Result<Vec<Cognizer>> {
             let target = if s.negative { &mut neg } else { &mut pos };
             let c = target.get_or_insert_with(|| Cognizer::new(&entity.label, s.features));
             let vectors: Vec<FeatureVector> = s.samples.iter().map(|x| x.sample.features.clone()).collect();
+            if !s.negative {
+                for crop in s.samples.iter().filter_map(|x| x.sample.crop) {
+                    c.add_extent(crop.extent());
+                }
+            }
             if vectors.is_empty() {
                 c.nodes.push(s.node.clone());
             } else {

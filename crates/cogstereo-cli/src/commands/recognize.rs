@@ -17,9 +17,8 @@ pub struct Args {
     /// Take each image as one sample instead of sampling it top-down.
     #[arg(long)]
     whole: bool,
-    /// Largest k of the top-down sampling.
-    #[arg(long)]
-    max_k: Option<usize>,
+    #[command(flatten)]
+    sampling: inputs::SamplingArgs,
     /// Preset whose recognition parameters (p_min) are used.
     #[arg(long, default_value = "default")]
     preset: String,
@@ -30,15 +29,21 @@ pub struct Args {
     images: Vec<PathBuf>,
 }
 
-/// A detection as the CLI prints it.
+/// A detection as the CLI prints it: `k`, `grid` and `cell` only for a top-down sample.
 #[derive(Serialize)]
 pub struct DetectionOut {
     pub label: String,
     pub possibility: Possibility,
-    pub k: usize,
-    pub grid: Grid,
-    pub cell: Cell,
     pub rect: Rect,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub k: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub grid: Option<Grid>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cell: Option<Cell>,
+    /// Degrees (anticlockwise) the entity is turned from how it was taught, when it is.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub turned: Option<i32>,
 }
 
 impl From<&Detection> for DetectionOut {
@@ -46,20 +51,25 @@ impl From<&Detection> for DetectionOut {
         Self {
             label: d.label.clone(),
             possibility: d.possibility,
-            k: d.sample.k,
-            grid: d.sample.grid,
-            cell: d.sample.cell,
-            rect: d.sample.rect,
+            rect: d.rect,
+            k: d.sample.map(|s| s.k),
+            grid: d.sample.map(|s| s.grid),
+            cell: d.sample.map(|s| s.cell),
+            turned: Some(d.turn.degrees()).filter(|&t| t != 0),
         }
     }
 }
 
 impl DetectionOut {
     pub fn text(&self) -> String {
-        format!(
-            "{} P={:.3} k={} grid {}x{} cell ({}, {}) {}",
-            self.label, self.possibility.0, self.k, self.grid.dv, self.grid.dh, self.cell.row, self.cell.col, self.rect
-        )
+        let mut line = format!("{} P={:.3} {}", self.label, self.possibility.0, self.rect);
+        if let Some(t) = self.turned {
+            line.push_str(&format!(" turned {t:+} deg"));
+        }
+        if let (Some(k), Some(g), Some(c)) = (self.k, self.grid, self.cell) {
+            line.push_str(&format!(" (k={k} grid {}x{} cell ({}, {}))", g.dv, g.dh, c.row, c.col));
+        }
+        line
     }
 }
 
@@ -80,9 +90,7 @@ struct SceneLine<'a> {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let cognizers = inputs::cognizers(&args.kb)?;
     let (_, mut config) = inputs::preset(&args.preset)?;
-    if let Some(k) = args.max_k {
-        config.sampling.max_k = k;
-    }
+    args.sampling.apply(&mut config);
     for path in &args.images {
         let img = inputs::image(path)?;
         let name = path.display().to_string();
