@@ -158,7 +158,7 @@ struct ChessboardCorners {
     corners: std::collections::BTreeMap<String, Vec<[f64; 2]>>,
 }
 
-fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+pub(crate) fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
     let text = std::fs::read_to_string(path).map_err(|e| EvalError::Io {
         path: path.to_path_buf(),
         reason: e.to_string(),

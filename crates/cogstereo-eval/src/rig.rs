@@ -57,15 +57,9 @@ pub struct RigDataset {
     pub windows: Vec<RigWindow>,
 }
 
+/// A JSON file of the dataset (the reader of [`crate::detection`], which reads the same files).
 fn read_json(path: &Path) -> Result<serde_json::Value> {
-    let text = std::fs::read_to_string(path).map_err(|e| EvalError::Io {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
-    })?;
-    serde_json::from_str(&text).map_err(|e| EvalError::GroundTruth {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
-    })
+    crate::detection::read_json(path)
 }
 
 fn bad(path: &Path, reason: impl Into<String>) -> EvalError {
