@@ -5,16 +5,18 @@
 //! looks at every window instead, as a cascade, cheapest first:
 //! 1. **Cheap stage.** Every window of every size (each taught size times each scale, taught and
 //!    turned aspect), stepping by 1/`stride_div` of its shorter side, gets the coarse part of the
-//!    default descriptor from summed-area tables of the grey image: per cell of the layout grid,
-//!    the normalised mean and std of the smoothed grey level and the normalised mean of its
-//!    gradient magnitude (the time-domain statistics of Eq. 7-8, O(1) per cell). Each node's own
+//!    default descriptor from summed-area tables: per cell of the layout grid, the normalised
+//!    mean of each smoothed channel (one for a grey image, three for a colour one: a red buoy on
+//!    blue water is only seen per channel), their normalised std and the normalised mean of the
+//!    grey gradient magnitude (the time-domain statistics of Eq. 7-8, O(1) per cell). Each node's own
 //!    coarse values are read from its layout centre ([`coarse_cells`]), so nothing new is stored.
 //!    Windows are ranked by their distance to the nearest node.
 //! 2. **Full descriptor.** The best `candidates` windows of each entity (near-duplicates
 //!    suppressed) are cut out, turned back upright, and recognised with Eq. 18-19.
 //! 3. **Refinement.** The best `refined` of them climb on the possibility: position, size and
 //!    aspect move in steps that halve when nothing improves.
-//! 4. **Suppression.** Of overlapping boxes of one label the most possible is kept (note 8).
+//! 4. **Suppression.** Of overlapping boxes of one label the most possible is kept (note 8), and
+//!    of nested ones too ([`DEFAULT_CONTAINMENT`]): a scan sees parts of an entity as the entity.
 //!
 //! Entities without a taught size (whole images taught) are looked for in the top-down samples,
 //! as under the paper preset.
