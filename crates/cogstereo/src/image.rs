@@ -55,6 +55,13 @@ impl ColorImage {
 
     /// Converts a decoded `image` crate image. Grey, 16-bit and alpha images are brought to RGB 0..255.
     pub fn from_dynamic(img: &::image::DynamicImage) -> Result<Self> {
+        // 8-bit grey (a machine-vision camera's frames) straight to R = G = B: the same values as
+        // through `to_rgb8`, without its per-pixel colour conversion.
+        if let ::image::DynamicImage::ImageLuma8(grey) = img {
+            let (w, h) = (grey.width() as usize, grey.height() as usize);
+            let plane: Vec<f32> = grey.as_raw().iter().map(|&v| f32::from(v)).collect();
+            return Self::from_planes(w, h, [plane.clone(), plane.clone(), plane]);
+        }
         let rgb = img.to_rgb8();
         let (w, h) = (rgb.width() as usize, rgb.height() as usize);
         let mut planes: [Vec<f32>; CHANNELS] = std::array::from_fn(|_| Vec::with_capacity(w * h));
@@ -372,6 +379,15 @@ mod tests {
         assert_eq!(c.plane(0), &[5.0, 6.0, 9.0, 10.0]);
         assert!(img.crop(Rect::new(3, 0, 2, 1)).is_err());
         assert!(img.crop(Rect::new(0, 0, 0, 1)).is_err());
+    }
+
+    #[test]
+    fn grey_frames_convert_as_through_rgb() {
+        let grey = ::image::GrayImage::from_fn(7, 5, |x, y| ::image::Luma([(x * 37 + y * 11) as u8]));
+        let img = ::image::DynamicImage::ImageLuma8(grey);
+        let direct = ColorImage::from_dynamic(&img).unwrap();
+        let via_rgb = ColorImage::from_dynamic(&::image::DynamicImage::ImageRgb8(img.to_rgb8())).unwrap();
+        assert_eq!(direct, via_rgb);
     }
 
     #[test]

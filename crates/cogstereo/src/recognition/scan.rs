@@ -75,9 +75,12 @@ impl<const K: usize> Tables<K> {
         };
         let grad = sobel_magnitude(&grey, w, h);
         let stride = w + 1;
-        let mut sums = vec![[0.0f64; K]; stride * (h + 1)];
+        // Row by row, each written once (no zeroed buffer first): row 0 and column 0 are zero.
+        let mut sums: Vec<[f64; K]> = Vec::with_capacity(stride * (h + 1));
+        sums.resize(stride, [0.0; K]);
         for y in 0..h {
             let mut row = [0.0f64; K];
+            sums.push([0.0; K]);
             for x in 0..w {
                 let i = y * w + x;
                 for (c, plane) in channels.iter().enumerate() {
@@ -89,7 +92,7 @@ impl<const K: usize> Tables<K> {
                 row[K - 2] += m;
                 row[K - 1] += m * m;
                 let above = sums[y * stride + x + 1];
-                sums[(y + 1) * stride + x + 1] = std::array::from_fn(|k| above[k] + row[k]);
+                sums.push(std::array::from_fn(|k| above[k] + row[k]));
             }
         }
         Self {
