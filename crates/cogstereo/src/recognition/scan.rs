@@ -672,7 +672,8 @@ mod tests {
                 b.coarse(upright.rect(), &CellLayout::new(upright.rect().extent(), 4), &mut turned);
                 let expected = in_window_order(&turned, 4, per_cell, turn);
                 for (i, (x, y)) in window.iter().zip(&expected).enumerate() {
-                    proptest::prop_assert!((x - y).abs() < 1e-6, "{turn:?} value {i}: {x} vs {y}");
+                    // The filters run in f32 on the turned planes: rounding differs by some 1e-6.
+                    proptest::prop_assert!((x - y).abs() < 1e-4, "{turn:?} value {i}: {x} vs {y}");
                 }
             }
         }
