@@ -13,7 +13,7 @@ use crate::cognition::{CognitionConfig, Cognizer};
 use crate::features::{extract, FeatureConfig, FeatureVector};
 use crate::image::{ColorImage, QuarterTurn};
 use crate::pipeline::PipelineConfig;
-use crate::recognition::{scan::detect_scan, RecognitionConfig};
+use crate::recognition::{containment, scan::detect_scan, RecognitionConfig};
 use crate::sampling::{SamplingConfig, SamplingMode};
 use crate::{Rect, Result};
 use serde::{Deserialize, Serialize};
@@ -227,12 +227,7 @@ pub fn samples_from_box(img: &ColorImage, rect: Rect, features: &FeatureConfig) 
 /// Whether `found` lies elsewhere than `taught`: they share less than [`ELSEWHERE_OVERLAP`] of
 /// either's area.
 fn elsewhere(found: Rect, taught: Rect) -> bool {
-    let x0 = found.x.max(taught.x);
-    let y0 = found.y.max(taught.y);
-    let x1 = found.right().min(taught.right());
-    let y1 = found.bottom().min(taught.bottom());
-    let inter = if x1 > x0 && y1 > y0 { (x1 - x0) * (y1 - y0) } else { 0 };
-    (inter as f64) < ELSEWHERE_OVERLAP * found.area().min(taught.area()) as f64
+    containment(&found, &taught) < ELSEWHERE_OVERLAP
 }
 
 /// What one taught box gives: the made samples (one session) and the counter-examples found
