@@ -4,6 +4,7 @@ use anyhow::{Context, Result};
 use cogstereo::cognition::{resolve_conflicts, CognitionConfig, Cognizer};
 use cogstereo::features::FeatureVector;
 use cogstereo::geometry::{read_calibration_with, read_ros_pair, CalibrationOptions, KittiPair, StereoRig};
+use cogstereo::matching::{MatchConfig, MemoryBudget};
 use cogstereo::pipeline::{PipelineConfig, Preset};
 use cogstereo::sampling::SamplingMode;
 use cogstereo::ColorImage;
@@ -52,6 +53,24 @@ pub fn calibration(args: &CalibArgs) -> Result<Option<StereoRig>> {
         kitti: args.kitti_cameras.unwrap_or_default(),
     };
     Ok(Some(read_calibration_with(&args.calib, &options)?))
+}
+
+/// The memory of forward and inverse matching, shared by `match` and `locate`.
+#[derive(clap::Args, Debug, Default)]
+pub struct TableArgs {
+    /// Most memory (MiB) the summed-area tables of forward and inverse matching may take per
+    /// image; a window that needs more is refused (default: 128).
+    #[arg(long, value_name = "MIB")]
+    pub table_budget: Option<usize>,
+}
+
+impl TableArgs {
+    /// Sets what was given on `config`.
+    pub fn apply(&self, config: &mut MatchConfig) {
+        if let Some(mib) = self.table_budget {
+            config.tables.budget = MemoryBudget::from_mib(mib);
+        }
+    }
 }
 
 /// Where recognition looks, shared by `recognize` and `locate`.

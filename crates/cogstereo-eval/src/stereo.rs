@@ -12,6 +12,7 @@ use cogstereo::features::Domain;
 use cogstereo::matching::voting::VotingConfig;
 use cogstereo::matching::{MatchConfig, MatchMethod, StereoMatcher};
 use cogstereo::pipeline::Preset;
+use cogstereo::Rect;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::time::Instant;
@@ -231,6 +232,9 @@ pub fn run_method(
         ..config
     };
     let matcher = StereoMatcher::new(&dataset.left, &dataset.right, dataset.rig.as_ref(), config)?;
+    // The windows' summed-area tables are built once, before the windows are timed.
+    let rects: Vec<Rect> = windows.iter().map(|w| w.rect).collect();
+    matcher.prepare_windows(&rects)?;
     windows
         .par_iter()
         .map(|w| {

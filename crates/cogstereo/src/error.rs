@@ -55,6 +55,26 @@ pub enum Error {
 
     #[error("degenerate geometry: {0}")]
     Degenerate(String),
+
+    #[error(
+        "{what} would take {} MiB, over the memory budget of {} MiB per image: raise it \
+         (MatchConfig::tables.budget, --table-budget MIB) or scan smaller windows",
+        mib(*.needed),
+        mib(*.budget)
+    )]
+    MemoryBudget {
+        /// What was asked for.
+        what: String,
+        /// Bytes it would take.
+        needed: usize,
+        /// Bytes allowed.
+        budget: usize,
+    },
+}
+
+/// Bytes as mebibytes with one decimal, for messages.
+fn mib(bytes: usize) -> String {
+    format!("{:.1}", bytes as f64 / (1u64 << 20) as f64)
 }
 
 /// Result with the core library's [`Error`].

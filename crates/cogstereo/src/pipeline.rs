@@ -14,7 +14,7 @@ use crate::matching::rig::RigMatcher;
 use crate::matching::{Match, MatchConfig, MatchMethod, Sigma0, PAPER_SIGMA0};
 use crate::recognition::{detect, Detection, RecognitionConfig, DEFAULT_P_MIN};
 use crate::sampling::{SamplingConfig, SamplingMode};
-use crate::{Error, Point3, Result};
+use crate::{Error, Point3, Rect, Result};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -163,6 +163,8 @@ pub fn locate(
         || RigMatcher::new(left, right, rig, config.matching),
     );
     let (detections, matcher) = (detections?, matcher?);
+    let windows: Vec<Rect> = detections.iter().map(|d| d.rect).collect();
+    matcher.prepare_windows(&windows)?;
     detections
         .into_par_iter()
         .map(|d| {

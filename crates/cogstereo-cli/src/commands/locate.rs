@@ -23,6 +23,8 @@ pub struct Args {
     calib: inputs::CalibArgs,
     #[command(flatten)]
     sampling: inputs::SamplingArgs,
+    #[command(flatten)]
+    tables: inputs::TableArgs,
     /// Largest disparity scanned (default: from the calibration, as `match` takes it).
     #[arg(long)]
     max_disparity: Option<usize>,
@@ -75,6 +77,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.max_disparity.is_some() {
         config.matching.max_disparity = args.max_disparity;
     }
+    args.tables.apply(&mut config.matching);
     let found = locate(&left, &right, rig.as_ref(), &cognizers, &config)?;
     let out: Vec<Located> = found.iter().map(Located::from).collect();
     if args.json {

@@ -15,6 +15,8 @@ pub struct Args {
     right: PathBuf,
     #[command(flatten)]
     calib: inputs::CalibArgs,
+    #[command(flatten)]
+    tables: inputs::TableArgs,
     /// Largest disparity scanned (default: from --min-depth, else the calibration's ndisp, else
     /// the disparity of a point 0.2 m away as far as the image width allows; 64 without a
     /// calibration).
@@ -79,6 +81,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.max_disparity.is_some() {
         config.matching.max_disparity = args.max_disparity;
     }
+    args.tables.apply(&mut config.matching);
     if let Some(z) = args.min_depth {
         anyhow::ensure!(
             z.is_finite() && z > 0.0,
@@ -94,6 +97,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     // A raw pair is rectified first and matched as a rectified one; points come back in the
     // raw left camera's frame.
     let matcher = RigMatcher::new(&left, &right, rig.as_ref(), config.matching)?;
+    matcher.prepare_windows(&rects)?;
     for rect in rects {
         let line = matcher
             .match_window(rect, None)

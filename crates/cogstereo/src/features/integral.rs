@@ -5,6 +5,13 @@
 //! features of any axis-aligned window then cost O(1). The moments about the window's origin follow
 //! from the global ones: with u = x - x0, `sum I u = sum I x - x0 sum I` and
 //! `sum I u^2 = sum I x^2 - 2 x0 sum I x + x0^2 sum I`. Scanning along an epipolar line uses this path.
+//!
+//! A window reads only the four table cells at its corners. The tables of a whole image hold 36
+//! `f64` per pixel (107 MB for Motorcycle's 741 x 500, 8.6 GB at 12 MP), so a scan keeps only the
+//! cells where its windows' edges lie ([`TableRegion`]): the table rows and columns of those
+//! edges. Each kept cell is the whole image's cell, summed in the same order from the image's
+//! origin (the rows above and the columns left of the region are passed through, not kept), so a
+//! window's features do not depend on which cells were kept: bit for bit.
 
 use super::spatial::time_matrices;
 use super::stats::Moments;
@@ -12,7 +19,6 @@ use super::{DOMAIN_LEN, MATRICES_PER_DOMAIN, STATS_PER_MATRIX};
 use crate::image::ColorImage;
 use crate::{Error, Rect, Result};
 use std::ops::Range;
-use std::sync::OnceLock;
 
 /// Sums kept per matrix and cell: I, I^2, I*x, I*x^2, I*y, I*y^2.
 const SUMS: usize = 6;
@@ -20,79 +26,200 @@ const SUMS: usize = 6;
 /// matrices is one short vector when the tables are built), interleaved so that a window reads four
 /// contiguous runs.
 const CELL: usize = SUMS * MATRICES_PER_DOMAIN;
+/// Bytes of one table cell.
+pub const CELL_BYTES: usize = CELL * std::mem::size_of::<f64>();
+/// Marks a table row or column that is not kept.
+const NOT_KEPT: usize = usize::MAX;
 
-/// Bands of at most this many pixels (64 x 64, 1.2 MB of tables) are tabled at once, without
-/// the copy that building later needs.
-pub const EAGER_PIXELS: usize = 64 * 64;
+/// Which cells of a `width` x `height` image's summed-area tables to keep: the table rows and
+/// columns where the edges of the windows to be read lie. A window `x..x+w`, `y..y+h` reads
+/// table rows `y` and `y+h` and table columns `x` and `x+w` (tables are one larger than the
+/// image each way).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TableRegion {
+    /// Table rows `0..=height`.
+    rows: Vec<bool>,
+    /// Table columns `0..=width`.
+    cols: Vec<bool>,
+}
 
-/// Summed-area tables of the six time-domain matrices of one image, over a band of rows.
-///
-/// The tables hold 36 `f64` sums per pixel: 107 MB for a 741 x 500 image. Above [`EAGER_PIXELS`]
-/// they are built on the first window asked for, from a copy of the band's matrices (24 bytes per
-/// pixel), so that a caller that never scans windows this way never pays for them; a small image
-/// (a sample) gets its tables at once. A caller that keeps the matrices anyway, such as
-/// [`crate::matching::ScanImage`], defers [`TimeIntegrals::build`] instead and skips the copy.
+impl TableRegion {
+    /// No cell of the tables of a `width` x `height` image.
+    pub fn empty(width: usize, height: usize) -> Self {
+        Self {
+            rows: vec![false; height + 1],
+            cols: vec![false; width + 1],
+        }
+    }
+
+    /// Every cell: the tables of the whole image.
+    pub fn whole(width: usize, height: usize) -> Self {
+        Self {
+            rows: vec![true; height + 1],
+            cols: vec![true; width + 1],
+        }
+    }
+
+    /// The cells that windows `rects` read.
+    pub fn of_rects(width: usize, height: usize, rects: impl IntoIterator<Item = Rect>) -> Self {
+        let mut region = Self::empty(width, height);
+        for r in rects {
+            region.add_rect(r);
+        }
+        region
+    }
+
+    /// Keeps the cells that window `r` reads (edges outside the image are ignored: such a window
+    /// is refused when it is read).
+    pub fn add_rect(&mut self, r: Rect) {
+        self.add_row(r.y);
+        self.add_row(r.bottom());
+        self.add_col(r.x);
+        self.add_col(r.right());
+    }
+
+    /// Keeps table row `y`.
+    pub fn add_row(&mut self, y: usize) {
+        if let Some(k) = self.rows.get_mut(y) {
+            *k = true;
+        }
+    }
+
+    /// Keeps table column `x`.
+    pub fn add_col(&mut self, x: usize) {
+        if let Some(k) = self.cols.get_mut(x) {
+            *k = true;
+        }
+    }
+
+    /// Keeps the cells of `other` too (a region of an image of the same size).
+    pub fn merge(&mut self, other: &TableRegion) {
+        for (a, b) in self.rows.iter_mut().zip(&other.rows) {
+            *a |= b;
+        }
+        for (a, b) in self.cols.iter_mut().zip(&other.cols) {
+            *a |= b;
+        }
+    }
+
+    /// The image's size: `(width, height)`.
+    pub fn image_size(&self) -> (usize, usize) {
+        (self.cols.len() - 1, self.rows.len() - 1)
+    }
+
+    /// Table cells kept: rows kept x columns kept.
+    pub fn cells(&self) -> usize {
+        kept(&self.rows).len() * kept(&self.cols).len()
+    }
+
+    /// Bytes the kept cells take.
+    pub fn bytes(&self) -> usize {
+        self.cells().saturating_mul(CELL_BYTES)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.cells() == 0
+    }
+}
+
+/// The indices whose flag is set, in order.
+fn kept(flags: &[bool]) -> Vec<usize> {
+    flags.iter().enumerate().filter(|(_, k)| **k).map(|(i, _)| i).collect()
+}
+
+/// For each index of `flags`, its place among the kept ones, or [`NOT_KEPT`].
+fn slots(flags: &[bool]) -> Vec<usize> {
+    let mut next = 0;
+    flags
+        .iter()
+        .map(|&k| {
+            if k {
+                next += 1;
+                next - 1
+            } else {
+                NOT_KEPT
+            }
+        })
+        .collect()
+}
+
+/// Summed-area tables of the six time-domain matrices of one image, at the cells of a
+/// [`TableRegion`] (all of them for [`TimeIntegrals::new`]).
 #[derive(Debug, Clone)]
 pub struct TimeIntegrals {
     width: usize,
     height: usize,
-    band: Range<usize>,
-    /// The band's rows of the six matrices, `[matrix][row - band.start][x]`.
-    rows: Vec<f32>,
-    data: OnceLock<Vec<f64>>,
+    /// Per table row / column, its place among the kept ones, or [`NOT_KEPT`].
+    row_slot: Vec<usize>,
+    col_slot: Vec<usize>,
+    /// Values per kept row: kept columns x [`CELL`].
+    stride: usize,
+    /// `[kept row][kept column][CELL]`.
+    data: Vec<f64>,
 }
 
 impl TimeIntegrals {
     /// Tables over the whole image.
     pub fn new(img: &ColorImage) -> Self {
-        Self::with_band(img, 0..img.height())
+        let (w, h) = (img.width(), img.height());
+        Self::from_parts(&time_matrices(img), w, h, &TableRegion::whole(w, h))
     }
 
-    /// Tables over rows `band` only: windows must then lie inside the band. The filters still see
-    /// the whole image, so results equal those of [`TimeIntegrals::new`].
+    /// Tables over table rows `band.start..=band.end` (windows inside rows `band`), every
+    /// column. The filters still see the whole image, so results equal those of
+    /// [`TimeIntegrals::new`].
     pub fn with_band(img: &ColorImage, band: Range<usize>) -> Self {
-        Self::from_matrices(&time_matrices(img), img.width(), img.height(), band)
+        let (w, h) = (img.width(), img.height());
+        let mut region = TableRegion::empty(w, h);
+        for y in band.start..=band.end {
+            region.add_row(y);
+        }
+        for x in 0..=w {
+            region.add_col(x);
+        }
+        Self::from_parts(&time_matrices(img), w, h, &region)
     }
 
-    /// Tables over rows `band` of six already computed `w` x `h` matrices (see
-    /// [`time_matrices`]), for callers that need the matrices themselves too.
-    pub fn from_matrices(mats: &[Vec<f32>; MATRICES_PER_DOMAIN], w: usize, h: usize, band: Range<usize>) -> Self {
-        let band = clamp_band(band, h);
-        if band.len() * w <= EAGER_PIXELS {
-            return Self::build(mats, w, h, band);
+    /// The cells `region` keeps of the tables of six already computed `w` x `h` matrices (see
+    /// [`time_matrices`]): equal, cell for cell and bit for bit, to those of the whole tables.
+    pub fn build(mats: &[Vec<f32>; MATRICES_PER_DOMAIN], w: usize, h: usize, region: &TableRegion) -> Result<Self> {
+        if region.image_size() != (w, h) || mats.iter().any(|m| m.len() != w * h) {
+            return Err(Error::InvalidParameter {
+                name: "summed-area tables",
+                reason: format!(
+                    "a region of a {}x{} image asked of {w}x{h} matrices",
+                    region.image_size().0,
+                    region.image_size().1
+                ),
+            });
         }
-        let planes: [&[f32]; MATRICES_PER_DOMAIN] = std::array::from_fn(|m| &mats[m][band.start * w..band.end * w]);
+        Ok(Self::from_parts(mats, w, h, region))
+    }
+
+    /// Tables of a `w` x `h` image that keep no cell: every window is refused.
+    pub fn none(w: usize, h: usize) -> Self {
         Self {
             width: w,
             height: h,
-            band,
-            rows: planes.concat(),
-            data: OnceLock::new(),
+            row_slot: vec![NOT_KEPT; h + 1],
+            col_slot: vec![NOT_KEPT; w + 1],
+            stride: 0,
+            data: Vec::new(),
         }
     }
 
-    /// Tables over rows `band` of six already computed matrices, built now from the matrices in
-    /// place, for a caller that keeps the matrices and defers the call itself (no copy of the
-    /// band's rows). Equal to [`TimeIntegrals::from_matrices`].
-    pub fn build(mats: &[Vec<f32>; MATRICES_PER_DOMAIN], w: usize, h: usize, band: Range<usize>) -> Self {
-        let band = clamp_band(band, h);
-        let planes: [&[f32]; MATRICES_PER_DOMAIN] = std::array::from_fn(|m| &mats[m][band.start * w..band.end * w]);
+    /// [`TimeIntegrals::build`] on sizes known to agree.
+    fn from_parts(mats: &[Vec<f32>; MATRICES_PER_DOMAIN], w: usize, h: usize, region: &TableRegion) -> Self {
+        let planes: [&[f32]; MATRICES_PER_DOMAIN] = std::array::from_fn(|m| mats[m].as_slice());
+        let cols = kept(&region.cols);
         Self {
             width: w,
             height: h,
-            band: band.clone(),
-            rows: Vec::new(),
-            data: OnceLock::from(build_tables(&planes, w, band)),
+            row_slot: slots(&region.rows),
+            col_slot: slots(&region.cols),
+            stride: cols.len() * CELL,
+            data: stream_tables(&planes, w, &kept(&region.rows), &cols),
         }
-    }
-
-    /// The tables, built on first use.
-    fn tables(&self) -> &[f64] {
-        self.data.get_or_init(|| {
-            let plane = self.band.len() * self.width;
-            let planes: [&[f32]; MATRICES_PER_DOMAIN] = std::array::from_fn(|m| &self.rows[m * plane..(m + 1) * plane]);
-            build_tables(&planes, self.width, self.band.clone())
-        })
     }
 
     pub fn width(&self) -> usize {
@@ -103,30 +230,37 @@ impl TimeIntegrals {
         self.height
     }
 
-    /// The rows the tables cover.
-    pub fn band(&self) -> Range<usize> {
-        self.band.clone()
+    /// Bytes the tables take.
+    pub fn bytes(&self) -> usize {
+        self.data.len() * std::mem::size_of::<f64>()
+    }
+
+    /// Whether every cell of `region` is kept here.
+    pub fn covers(&self, region: &TableRegion) -> bool {
+        let within = |want: &[bool], slot: &[usize]| {
+            want.len() == slot.len() && want.iter().zip(slot).all(|(w, s)| !w || *s != NOT_KEPT)
+        };
+        within(&region.rows, &self.row_slot) && within(&region.cols, &self.col_slot)
     }
 
     /// Raw window sums of the six matrices, in window coordinates (u = x - rect.x, v = y - rect.y).
     pub fn window_moments(&self, rect: Rect) -> Result<[Moments; MATRICES_PER_DOMAIN]> {
         rect.check_inside(self.width, self.height)?;
-        if rect.y < self.band.start || rect.bottom() > self.band.end {
+        let slot = |s: &[usize], i: usize| s.get(i).copied().filter(|&k| k != NOT_KEPT);
+        let corners = (
+            slot(&self.row_slot, rect.y),
+            slot(&self.row_slot, rect.bottom()),
+            slot(&self.col_slot, rect.x),
+            slot(&self.col_slot, rect.right()),
+        );
+        let (Some(r0), Some(r1), Some(c0), Some(c1)) = corners else {
             return Err(Error::InvalidParameter {
                 name: "window",
-                reason: format!(
-                    "{rect} leaves the rows {}..{} that the summed-area tables cover",
-                    self.band.start, self.band.end
-                ),
+                reason: format!("the summed-area tables were not kept at the edges of {rect}"),
             });
-        }
-        let stride = (self.width + 1) * CELL;
-        let (r0, r1) = (
-            (rect.y - self.band.start) * stride,
-            (rect.bottom() - self.band.start) * stride,
-        );
-        let (c0, c1) = (rect.x * CELL, rect.right() * CELL);
-        let d = self.tables();
+        };
+        let (r0, r1, c0, c1) = (r0 * self.stride, r1 * self.stride, c0 * CELL, c1 * CELL);
+        let d = &self.data;
         // The four corners' cells are contiguous runs: all 36 box sums in one loop that
         // vectorises, each still ((a - b) - c) + e.
         let corner = |at: usize| d.get(at..at + CELL).unwrap_or_default();
@@ -163,35 +297,43 @@ impl TimeIntegrals {
     }
 }
 
-/// `band` cut to the rows `0..h` of the image (empty where it lies below).
-fn clamp_band(band: Range<usize>, h: usize) -> Range<usize> {
-    band.start.min(h)..band.end.min(h).max(band.start.min(h))
-}
-
 crate::avx2_dispatch! {
-    /// The summed-area tables of the band's rows of the six matrices (`planes[m]`: `[row][x]`,
-    /// `w` wide): a
-    /// `(rows + 1) x (w + 1)` grid of [`CELL`] sums each. Each table row is built in a reused
-    /// buffer and appended: nothing is zeroed but the first row and column.
-    fn build_tables(planes: &[&[f32]; MATRICES_PER_DOMAIN], w: usize, band: Range<usize>) -> Vec<f64> {
-        let stride = (w + 1) * CELL;
-        let mut data = Vec::with_capacity((band.len() + 1) * stride);
-        data.resize(stride, 0.0);
-        let mut cur = vec![0.0f64; stride];
+    /// The cells at table rows `rows` and columns `cols` (both ascending) of the summed-area
+    /// tables of six `w`-wide matrices (`planes[m]`: `[row][x]`), `[row][column][CELL]`.
+    ///
+    /// Table cell (y, x) is the sum of the running row sums at column x of image rows `0..y`:
+    /// row by row, each kept column adds the row's running sum to its own. Rows above the last
+    /// kept one and columns right of the last kept one are never read; the others pass through
+    /// and only the kept cells are stored, so each kept cell gets the whole table's additions in
+    /// the whole table's order.
+    fn stream_tables(planes: &[&[f32]; MATRICES_PER_DOMAIN], w: usize, rows: &[usize], cols: &[usize]) -> Vec<f64> {
+        let kept = cols.len() * CELL;
+        let mut data = Vec::with_capacity(rows.len() * kept);
+        let (Some(&last_row), Some(&last_col)) = (rows.last(), cols.last()) else {
+            return data;
+        };
+        // The kept columns' cells at the current table row; table row 0 is all zeros.
+        let mut cells = vec![0.0f64; kept];
+        let mut next_row = rows.iter().peekable();
+        while next_row.next_if_eq(&&0).is_some() {
+            data.extend_from_slice(&cells);
+        }
+        // Column 0 of the tables is all zeros: nothing is ever added to it.
+        let first_col = usize::from(cols.first() == Some(&0));
         // The six matrices' values of one row, pixel by pixel; one pixel's 36 terms; the row's
         // running sums. Slices, not arrays: the loops over 36 values then vectorise.
-        let mut values = vec![0.0f64; w * MATRICES_PER_DOMAIN];
+        let mut values = vec![0.0f64; last_col * MATRICES_PER_DOMAIN];
         let mut terms = vec![0.0f64; CELL];
         let mut acc = vec![0.0f64; CELL];
-        for (by, y) in band.enumerate() {
-            for (m, mat_row) in planes.iter().map(|p| &p[by * w..(by + 1) * w]).enumerate() {
+        for y in 0..last_row {
+            for (m, mat_row) in planes.iter().map(|p| &p[y * w..y * w + last_col]).enumerate() {
                 for (x, v) in mat_row.iter().enumerate() {
                     values[x * MATRICES_PER_DOMAIN + m] = f64::from(*v);
                 }
             }
             acc.fill(0.0);
             let yf = y as f64;
-            let prev = &data[by * stride..(by + 1) * stride];
+            let mut next_col = first_col;
             for (x, i) in values.chunks_exact(MATRICES_PER_DOMAIN).enumerate() {
                 let xf = x as f64;
                 let t = &mut terms[..];
@@ -207,12 +349,17 @@ crate::avx2_dispatch! {
                 for (a, t) in acc.iter_mut().zip(t.iter()) {
                     *a += t;
                 }
-                let base = (x + 1) * CELL;
-                for ((c, p), a) in cur[base..base + CELL].iter_mut().zip(&prev[base..base + CELL]).zip(&acc) {
-                    *c = p + a;
+                if cols.get(next_col) == Some(&(x + 1)) {
+                    let at = next_col * CELL;
+                    for (c, a) in cells[at..at + CELL].iter_mut().zip(&acc) {
+                        *c += a;
+                    }
+                    next_col += 1;
                 }
             }
-            data.extend_from_slice(&cur);
+            while next_row.next_if_eq(&&(y + 1)).is_some() {
+                data.extend_from_slice(&cells);
+            }
         }
         data
     }
@@ -256,6 +403,18 @@ mod tests {
         (a - b).abs() / a.abs().max(b.abs()).max(1.0)
     }
 
+    fn same_bits(a: &[f64], b: &[f64]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+    }
+
+    /// The window's raw sums as one list, to compare bit for bit.
+    fn moment_values(t: &TimeIntegrals, r: Rect) -> Result<Vec<f64>> {
+        Ok(t.window_moments(r)?
+            .iter()
+            .flat_map(|m| [m.n, m.s, m.s2, m.su, m.suu, m.sv, m.svv])
+            .collect())
+    }
+
     /// Relative error of every feature of a window. A spread (std, sigma_u, sigma_v) is the root of
     /// a difference of sums, so it is compared squared, relative to the second moment it came
     /// from: a 1 x 1 window's std is sqrt(rounding) ~ 1e-5 by the tables and 0 directly, while its
@@ -276,6 +435,45 @@ mod tests {
             .collect()
     }
 
+    /// The whole tables as they were built before regions (commit 60796b9), kept as the
+    /// reference: each table row is the row above plus the row's running sums.
+    fn previous_whole_tables(mats: &[Vec<f32>; MATRICES_PER_DOMAIN], w: usize, h: usize) -> Vec<f64> {
+        let stride = (w + 1) * CELL;
+        let mut data = vec![0.0; stride];
+        let mut cur = vec![0.0f64; stride];
+        for y in 0..h {
+            let mut acc = [0.0f64; CELL];
+            let yf = y as f64;
+            for x in 0..w {
+                let xf = x as f64;
+                let m6 = MATRICES_PER_DOMAIN;
+                for (m, mat) in mats.iter().enumerate() {
+                    let i = f64::from(mat[y * w + x]);
+                    let t = [i, i * i, i * xf, i * xf * xf, i * yf, i * yf * yf];
+                    for (k, t) in t.iter().enumerate() {
+                        acc[k * m6 + m] += t;
+                    }
+                }
+                let base = (x + 1) * CELL;
+                for (k, a) in acc.iter().enumerate() {
+                    cur[base + k] = data[y * stride + base + k] + a;
+                }
+            }
+            data.extend_from_slice(&cur);
+        }
+        data
+    }
+
+    #[test]
+    fn whole_tables_equal_the_previous_build_bit_for_bit() {
+        let img = noise_image(67, 29, 5);
+        let mats = time_matrices(&img);
+        let whole = TimeIntegrals::new(&img);
+        assert!(same_bits(&whole.data, &previous_whole_tables(&mats, 67, 29)));
+        assert_eq!(whole.bytes(), 68 * 30 * CELL_BYTES);
+        assert_eq!(TableRegion::whole(67, 29).bytes(), whole.bytes());
+    }
+
     #[test]
     fn fast_path_equals_direct_on_a_fixed_window() {
         let img = noise_image(53, 37, 7);
@@ -289,33 +487,34 @@ mod tests {
     }
 
     #[test]
-    fn band_gives_the_same_features_and_rejects_windows_outside_it() {
+    fn band_equals_the_whole_tables_and_rejects_windows_outside_it() {
         let img = noise_image(40, 30, 3);
         let full = TimeIntegrals::new(&img);
         let band = TimeIntegrals::with_band(&img, 8..20);
         let r = Rect::new(4, 9, 17, 10);
-        let (a, b) = (full.window_features(r).unwrap(), band.window_features(r).unwrap());
-        for (x, y) in a.iter().zip(&b) {
-            assert!(rel_err(*x, *y) < 1e-9, "{x} vs {y}");
-        }
+        assert!(same_bits(
+            &moment_values(&full, r).unwrap(),
+            &moment_values(&band, r).unwrap()
+        ));
         assert!(band.window_features(Rect::new(0, 0, 5, 5)).is_err());
         assert!(full.window_features(Rect::new(30, 0, 11, 5)).is_err());
+        assert!(band.covers(&TableRegion::of_rects(40, 30, [r])));
+        assert!(!band.covers(&TableRegion::of_rects(40, 30, [Rect::new(0, 0, 5, 5)])));
     }
 
     #[test]
-    fn tables_built_in_place_equal_the_lazy_copy_bit_for_bit() {
-        // Above EAGER_PIXELS, so that from_matrices takes the lazy path with its copy of the rows.
-        let img = noise_image(90, 60, 11);
-        let mats = time_matrices(&img);
-        for band in [0..60, 12..47] {
-            let lazy = TimeIntegrals::from_matrices(&mats, 90, 60, band.clone());
-            let built = TimeIntegrals::build(&mats, 90, 60, band.clone());
-            assert_eq!(built.band(), lazy.band());
-            for r in [Rect::new(0, band.start, 90, 13), Rect::new(37, band.start + 5, 21, 30)] {
-                let (a, b) = (lazy.window_features(r).unwrap(), built.window_features(r).unwrap());
-                assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "{r}");
-            }
-        }
+    fn regions_count_their_cells_and_merge() {
+        let mut a = TableRegion::of_rects(50, 40, [Rect::new(3, 4, 10, 6)]);
+        assert_eq!(a.cells(), 4);
+        assert_eq!(a.bytes(), 4 * CELL_BYTES);
+        // Shares row 10 and column 13 with the first window.
+        a.merge(&TableRegion::of_rects(50, 40, [Rect::new(13, 10, 5, 5)]));
+        assert_eq!(a.cells(), 3 * 3);
+        assert!(TableRegion::empty(50, 40).is_empty());
+        let img = noise_image(50, 40, 1);
+        let t = TimeIntegrals::build(&time_matrices(&img), 50, 40, &a).unwrap();
+        assert_eq!(t.bytes(), a.bytes());
+        assert!(TimeIntegrals::build(&time_matrices(&img), 50, 40, &TableRegion::empty(49, 40)).is_err());
     }
 
     proptest! {
@@ -329,6 +528,38 @@ mod tests {
             for (i, e) in feature_errors(&fast, &direct, r).iter().enumerate() {
                 prop_assert!(*e < 1e-6, "F{}: {} vs {}", i + 1, fast[i], direct[i]);
             }
+        }
+
+        /// The invariant regions rest on: a window read from the cells its region kept gets the
+        /// whole tables' sums bit for bit, whichever other windows share the region; a window
+        /// whose edges were not kept is refused.
+        #[test]
+        fn region_tables_equal_the_whole_ones_bit_for_bit(
+            seed in 0u64..1000,
+            (w, h) in (1usize..45, 1usize..35),
+            windows in proptest::collection::vec((0.0f64..1.0, 0.0f64..1.0, 0.0f64..1.0, 0.0f64..1.0), 1..6),
+        ) {
+            let img = noise_image(w, h, seed);
+            let rects: Vec<Rect> = windows
+                .iter()
+                .map(|&(fx, fy, fw, fh)| {
+                    let (x, y) = ((fx * w as f64) as usize % w, (fy * h as f64) as usize % h);
+                    let (rw, rh) = (1 + (fw * (w - x) as f64) as usize % (w - x), 1 + (fh * (h - y) as f64) as usize % (h - y));
+                    Rect::new(x, y, rw, rh)
+                })
+                .collect();
+            let region = TableRegion::of_rects(w, h, rects.iter().copied());
+            let mats = time_matrices(&img);
+            let part = TimeIntegrals::build(&mats, w, h, &region).unwrap();
+            let whole = TimeIntegrals::new(&img);
+            prop_assert_eq!(part.bytes(), region.bytes());
+            prop_assert!(whole.covers(&region) && part.covers(&region));
+            for r in &rects {
+                prop_assert!(same_bits(&moment_values(&part, *r).unwrap(), &moment_values(&whole, *r).unwrap()), "{}", r);
+            }
+            // The whole image's window is read only where its four corners were kept.
+            let probe = Rect::new(0, 0, w, h);
+            prop_assert_eq!(part.window_moments(probe).is_ok(), part.covers(&TableRegion::of_rects(w, h, [probe])));
         }
     }
 }

@@ -17,7 +17,8 @@
 //! as [`crate::features::cosine`], and the nearest position is the first strict minimum in the
 //! same order: the distances and positions are bit-identical to the pairwise scan.
 
-use super::StereoMatcher;
+use super::{PairTables, StereoMatcher};
+use crate::features::integral::TableRegion;
 use crate::sampling::Grid;
 use crate::{Error, Rect, Result};
 use std::collections::HashMap;
@@ -174,13 +175,59 @@ struct LeftSet {
     right_index: HashMap<Rect, usize>,
 }
 
+/// The sub-sample grid of a scan of `rect`: g x g cells (fewer for a window narrower than g).
+fn grid_of(m: &StereoMatcher<'_>, rect: Rect) -> Grid {
+    let g = m.config.inverse_grid.min(rect.w).min(rect.h);
+    Grid { dv: g, dh: g }
+}
+
+/// The sub-windows of one sub-sample size `(w, h)` that slide over the left sample `rect`, at
+/// the matcher's stride: their offsets `(ox, oy)` in the sample, row by row.
+fn left_offsets(m: &StereoMatcher<'_>, rect: Rect, (w, h): (usize, usize)) -> Vec<(usize, usize)> {
+    let stride = m.config.inverse_stride;
+    let ys = (0..=rect.h - h).step_by(stride);
+    ys.flat_map(|oy| (0..=rect.w - w).step_by(stride).map(move |ox| (ox, oy)))
+        .collect()
+}
+
+/// Every candidate's sub-samples, candidate by candidate (in [`StereoMatcher::candidates`]
+/// order), each as its cell in the sample and its rect in the right image.
+fn right_subsamples<'m>(m: &'m StereoMatcher<'_>, rect: Rect) -> impl Iterator<Item = (Rect, Rect)> + 'm {
+    let local = Rect::new(0, 0, rect.w, rect.h);
+    let cells: Vec<Rect> = grid_of(m, rect).cells(local).map(|(_, sub)| sub).collect();
+    m.candidates(rect).flat_map(move |(_, cand)| {
+        cells
+            .clone()
+            .into_iter()
+            .map(move |sub| (sub, Rect::new(cand.x + sub.x, cand.y + sub.y, sub.w, sub.h)))
+    })
+}
+
+/// The summed-area table cells that [`scan`] reads: the edges of every left sub-window and of
+/// every candidate's sub-samples.
+pub(super) fn regions(m: &StereoMatcher<'_>, rect: Rect) -> (TableRegion, TableRegion) {
+    let domain = m.config.domain;
+    let local = Rect::new(0, 0, rect.w, rect.h);
+    let mut sizes: Vec<(usize, usize)> = grid_of(m, rect).cells(local).map(|(_, s)| (s.w, s.h)).collect();
+    sizes.sort_unstable();
+    sizes.dedup();
+    let left_windows = sizes.into_iter().flat_map(|(w, h)| {
+        left_offsets(m, rect, (w, h))
+            .into_iter()
+            .map(move |(ox, oy)| Rect::new(rect.x + ox, rect.y + oy, w, h))
+    });
+    (
+        m.left.region(domain, left_windows),
+        m.right.region(domain, right_subsamples(m, rect).map(|(_, r)| r)),
+    )
+}
+
 /// The inverse search of `rect` (a window inside the left image) with the matcher's grid,
-/// stride, domain and disparity range.
-pub(super) fn scan(m: &StereoMatcher<'_>, rect: Rect) -> Result<InverseScan> {
+/// stride, domain and disparity range, reading `tables` (which hold [`regions`]).
+pub(super) fn scan(m: &StereoMatcher<'_>, rect: Rect, tables: &PairTables<'_>) -> Result<InverseScan> {
     let c = &m.config;
     let dims = c.domain.len();
-    let g = c.inverse_grid.min(rect.w).min(rect.h);
-    let grid = Grid { dv: g, dh: g };
+    let grid = grid_of(m, rect);
     let local = Rect::new(0, 0, rect.w, rect.h);
     let mut buf = Vec::with_capacity(dims);
     // Left sub-windows depend only on the sub-sample size: each size's features once.
@@ -190,59 +237,55 @@ pub(super) fn scan(m: &StereoMatcher<'_>, rect: Rect) -> Result<InverseScan> {
         if sets.iter().any(|s| s.size == size) {
             continue;
         }
-        let ys: Vec<usize> = (0..=rect.h - sub.h).step_by(c.inverse_stride).collect();
-        let xs: Vec<usize> = (0..=rect.w - sub.w).step_by(c.inverse_stride).collect();
+        let offsets = left_offsets(m, rect, size);
         let mut set = LeftSet {
             size,
-            offsets: Vec::with_capacity(xs.len() * ys.len()),
-            vectors: PackedSet::new(dims, xs.len() * ys.len()),
+            offsets: Vec::with_capacity(offsets.len()),
+            vectors: PackedSet::new(dims, offsets.len()),
             right: Vec::new(),
             right_norms: Vec::new(),
             right_index: HashMap::new(),
         };
-        for &oy in &ys {
-            for &ox in &xs {
-                buf.clear();
-                m.left.features_into(
-                    Rect::new(rect.x + ox, rect.y + oy, sub.w, sub.h),
-                    c.domain,
-                    c.frequency_size,
-                    &mut buf,
-                )?;
-                set.offsets.push((ox, oy));
-                set.vectors.push(&buf);
-            }
+        for (ox, oy) in offsets {
+            buf.clear();
+            m.left.features_into(
+                &tables.left,
+                Rect::new(rect.x + ox, rect.y + oy, sub.w, sub.h),
+                c.domain,
+                c.frequency_size,
+                &mut buf,
+            )?;
+            set.offsets.push((ox, oy));
+            set.vectors.push(&buf);
         }
         set.vectors.seal();
         sets.push(set);
     }
     // Every candidate's sub-samples: which set and which distinct right rect of it.
     let mut slots: Vec<(usize, usize)> = Vec::new();
-    for (_, cand) in m.candidates(rect) {
-        for (_, sub) in grid.cells(local) {
-            let s = sets
-                .iter()
-                .position(|s| s.size == (sub.w, sub.h))
-                .ok_or_else(|| Error::InvalidParameter {
-                    name: "inverse matching",
-                    reason: "sub-sample size not prepared".into(),
-                })?;
-            let set = &mut sets[s];
-            let r = Rect::new(cand.x + sub.x, cand.y + sub.y, sub.w, sub.h);
-            let i = match set.right_index.get(&r) {
-                Some(&i) => i,
-                None => {
-                    buf.clear();
-                    m.right.features_into(r, c.domain, c.frequency_size, &mut buf)?;
-                    set.right.extend_from_slice(&buf);
-                    set.right_norms.push(norm(&buf));
-                    let i = set.right_norms.len() - 1;
-                    set.right_index.insert(r, i);
-                    i
-                }
-            };
-            slots.push((s, i));
-        }
+    for (sub, r) in right_subsamples(m, rect) {
+        let s = sets
+            .iter()
+            .position(|s| s.size == (sub.w, sub.h))
+            .ok_or_else(|| Error::InvalidParameter {
+                name: "inverse matching",
+                reason: "sub-sample size not prepared".into(),
+            })?;
+        let set = &mut sets[s];
+        let i = match set.right_index.get(&r) {
+            Some(&i) => i,
+            None => {
+                buf.clear();
+                m.right
+                    .features_into(&tables.right, r, c.domain, c.frequency_size, &mut buf)?;
+                set.right.extend_from_slice(&buf);
+                set.right_norms.push(norm(&buf));
+                let i = set.right_norms.len() - 1;
+                set.right_index.insert(r, i);
+                i
+            }
+        };
+        slots.push((s, i));
     }
     let nearest_per_set: Vec<Vec<(f64, usize)>> = sets
         .iter()

@@ -10,24 +10,23 @@ pub mod epipolar;
 mod inverse;
 pub mod range;
 pub mod rig;
+mod scan_image;
 pub mod voting;
 pub mod zncc;
 
-use crate::features::integral::TimeIntegrals;
-use crate::features::spatial::time_matrices;
-use crate::features::MATRICES_PER_DOMAIN;
-use crate::features::{frequency, Domain, FeatureVector};
+pub use scan_image::{MemoryBudget, ScanImage, ScanTables, TableConfig, DEFAULT_SHARE_AFTER, DEFAULT_TABLE_BUDGET};
+
+use crate::features::integral::TableRegion;
+use crate::features::Domain;
 use crate::geometry::StereoRig;
 use crate::image::ColorImage;
 use crate::recognition::Possibility;
-use crate::sampling::{resize, SampleSize};
+use crate::sampling::SampleSize;
 use crate::{Error, Point3, Rect, Result};
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
 use std::fmt;
-use std::sync::OnceLock;
 use voting::VotingConfig;
-use zncc::GreyIntegral;
 
 /// The paper's sigma0 of Eq. 21. On a cosine distance in [0, 2] it makes every P >= 0.98 (note 1).
 pub const PAPER_SIGMA0: f64 = 10.0;
@@ -145,6 +144,9 @@ pub struct MatchConfig {
     pub inverse_stride: usize,
     /// Voting matching.
     pub voting: VotingConfig,
+    /// Forward and inverse matching: what each image's summed-area tables may keep.
+    #[serde(default)]
+    pub tables: TableConfig,
 }
 
 impl Default for MatchConfig {
@@ -161,6 +163,7 @@ impl Default for MatchConfig {
             inverse_grid: DEFAULT_INVERSE_GRID,
             inverse_stride: 1,
             voting: VotingConfig::default(),
+            tables: TableConfig::default(),
         }
     }
 }
@@ -205,79 +208,6 @@ impl Match {
     }
 }
 
-/// One image prepared for scanning: its six time matrices, and its summed-area tables and grey
-/// integral built on first use, so that a matcher that only votes (which reads the matrices)
-/// never pays for them.
-pub struct ScanImage<'a> {
-    img: Cow<'a, ColorImage>,
-    matrices: [Vec<f32>; MATRICES_PER_DOMAIN],
-    sat: OnceLock<TimeIntegrals>,
-    grey: OnceLock<GreyIntegral>,
-}
-
-impl<'a> ScanImage<'a> {
-    pub fn new(img: &'a ColorImage) -> Self {
-        Self::from_cow(Cow::Borrowed(img))
-    }
-
-    /// An image the scan owns (a pair rectified on the fly).
-    pub fn owned(img: ColorImage) -> ScanImage<'static> {
-        ScanImage::from_cow(Cow::Owned(img))
-    }
-
-    fn from_cow(img: Cow<'a, ColorImage>) -> Self {
-        Self {
-            matrices: time_matrices(&img),
-            img,
-            sat: OnceLock::new(),
-            grey: OnceLock::new(),
-        }
-    }
-
-    /// The summed-area tables of the matrices, over the whole image.
-    fn sat(&self) -> &TimeIntegrals {
-        self.sat.get_or_init(|| {
-            let (w, h) = (self.img.width(), self.img.height());
-            TimeIntegrals::build(&self.matrices, w, h, 0..h)
-        })
-    }
-
-    /// The grey levels and their integral, for the ZNCC baseline.
-    fn grey(&self) -> &GreyIntegral {
-        self.grey
-            .get_or_init(|| GreyIntegral::new(self.img.grey(), self.img.width(), self.img.height()))
-    }
-
-    pub fn image(&self) -> &ColorImage {
-        &self.img
-    }
-
-    /// Feature vector of a window in `domain`: time-domain at native resolution via the tables,
-    /// frequency-domain after resizing to `frequency_size`.
-    pub fn features(&self, rect: Rect, domain: Domain, frequency_size: SampleSize) -> Result<FeatureVector> {
-        let mut v = Vec::with_capacity(domain.len());
-        self.features_into(rect, domain, frequency_size, &mut v)?;
-        Ok(FeatureVector(v))
-    }
-
-    /// [`ScanImage::features`] appended to `out`, without a vector of its own per window;
-    /// non-finite values are refused as [`FeatureVector::new`] does.
-    fn features_into(&self, rect: Rect, domain: Domain, frequency_size: SampleSize, out: &mut Vec<f64>) -> Result<()> {
-        let start = out.len();
-        if domain.has_time() {
-            out.extend_from_slice(&self.sat().window_features(rect)?);
-        }
-        if domain.has_frequency() {
-            let sample = resize(&self.img, rect, frequency_size)?;
-            out.extend_from_slice(&frequency::frequency_features(&sample));
-        }
-        match out[start..].iter().position(|v| !v.is_finite()) {
-            Some(index) => Err(Error::NonFiniteFeature { index }),
-            None => Ok(()),
-        }
-    }
-}
-
 /// Eq. 21 with the cosine *distance* d = 1 - cos (note 1).
 pub fn match_possibility(distance: f64, sigma0: f64) -> Possibility {
     Possibility((-distance * distance / (2.0 * sigma0 * sigma0)).exp())
@@ -301,6 +231,12 @@ fn resolve_sigma0(sigma0: Sigma0, session: Option<f64>, scan: &[f64]) -> f64 {
     }
 }
 
+/// The summed-area tables one scan reads, of the left and the right image.
+struct PairTables<'s> {
+    left: ScanTables<'s>,
+    right: ScanTables<'s>,
+}
+
 /// A matcher for one rectified stereo pair: both images prepared once, any number of windows.
 pub struct StereoMatcher<'a> {
     left: ScanImage<'a>,
@@ -319,7 +255,8 @@ impl<'a> StereoMatcher<'a> {
         rig: Option<&StereoRig>,
         config: MatchConfig,
     ) -> Result<Self> {
-        Self::from_scans(ScanImage::new(left), ScanImage::new(right), rig, config)
+        let scan = |img: &'a ColorImage| ScanImage::with_config(Cow::Borrowed(img), config.tables);
+        Self::from_scans(scan(left), scan(right), rig, config)
     }
 
     /// [`StereoMatcher::new`] on images the matcher owns (a raw pair rectified on the fly).
@@ -329,7 +266,8 @@ impl<'a> StereoMatcher<'a> {
         rig: Option<&StereoRig>,
         config: MatchConfig,
     ) -> Result<StereoMatcher<'static>> {
-        StereoMatcher::from_scans(ScanImage::owned(left), ScanImage::owned(right), rig, config)
+        let scan = |img: ColorImage| ScanImage::with_config(Cow::Owned(img), config.tables);
+        StereoMatcher::from_scans(scan(left), scan(right), rig, config)
     }
 
     fn from_scans(
@@ -387,9 +325,9 @@ impl<'a> StereoMatcher<'a> {
     pub fn match_with(&self, method: MatchMethod, rect: Rect, session_sigma0: Option<f64>) -> Result<Match> {
         rect.check_inside(self.left.img.width(), self.left.img.height())?;
         let m = match method {
-            MatchMethod::Forward => self.forward(rect, session_sigma0)?,
-            MatchMethod::Inverse => self.inverse(rect, session_sigma0)?,
-            MatchMethod::Combined => self.combined(rect, session_sigma0)?,
+            MatchMethod::Forward => self.forward(rect, session_sigma0, &self.tables(method, rect)?)?,
+            MatchMethod::Inverse => self.inverse(rect, session_sigma0, &self.tables(method, rect)?)?,
+            MatchMethod::Combined => self.combined(rect, session_sigma0, &self.tables(method, rect)?)?,
             MatchMethod::Zncc => self.zncc(rect),
             MatchMethod::Voting => self.voting(rect),
         };
@@ -397,6 +335,62 @@ impl<'a> StereoMatcher<'a> {
             m.flag_range_edge(self.max_disparity.min(rect.x))
         } else {
             m
+        })
+    }
+
+    /// Announces the windows that will be matched with the configured method: when they are
+    /// more than [`TableConfig::share_after`], each image builds the summed-area table cells
+    /// they all read once, within [`TableConfig::budget`], and shares them (see
+    /// [`ScanImage`]). Without it, windows are matched all the same, each reading its own cells
+    /// until the whole tables are shared. Windows outside the image are left to `match_window`
+    /// to refuse.
+    pub fn prepare_windows(&self, rects: &[Rect]) -> Result<()> {
+        let (w, h) = (self.left.img.width(), self.left.img.height());
+        let (mut left, mut right) = (TableRegion::empty(w, h), TableRegion::empty(w, h));
+        for &rect in rects.iter().filter(|r| r.fits(w, h)) {
+            let (l, r) = self.regions(self.config.method, rect);
+            left.merge(&l);
+            right.merge(&r);
+        }
+        self.left.share(&left, rects.len())?;
+        self.right.share(&right, rects.len())
+    }
+
+    /// Bytes of both images' shared summed-area tables (0 before any are shared).
+    pub fn shared_table_bytes(&self) -> usize {
+        self.left.shared_bytes() + self.right.shared_bytes()
+    }
+
+    /// The table cells that matching `rect` with `method` reads, in the left and the right
+    /// image: the window's and its candidates' edges (forward), every sub-window's (inverse).
+    fn regions(&self, method: MatchMethod, rect: Rect) -> (TableRegion, TableRegion) {
+        let domain = self.config.domain;
+        match method {
+            MatchMethod::Forward => (
+                self.left.region(domain, [rect]),
+                self.right.region(domain, self.candidates(rect).map(|(_, c)| c)),
+            ),
+            MatchMethod::Inverse => inverse::regions(self, rect),
+            MatchMethod::Combined => {
+                let (mut left, mut right) = self.regions(MatchMethod::Forward, rect);
+                let (l, r) = self.regions(MatchMethod::Inverse, rect);
+                left.merge(&l);
+                right.merge(&r);
+                (left, right)
+            }
+            MatchMethod::Zncc | MatchMethod::Voting => {
+                let (w, h) = (self.left.img.width(), self.left.img.height());
+                (TableRegion::empty(w, h), TableRegion::empty(w, h))
+            }
+        }
+    }
+
+    /// Both images' tables for matching `rect` with `method`.
+    fn tables(&self, method: MatchMethod, rect: Rect) -> Result<PairTables<'_>> {
+        let (left, right) = self.regions(method, rect);
+        Ok(PairTables {
+            left: self.left.tables(&left, rect)?,
+            right: self.right.tables(&right, rect)?,
         })
     }
 
@@ -420,12 +414,16 @@ impl<'a> StereoMatcher<'a> {
     }
 
     /// Forward process (section 10, steps 1-9).
-    fn forward(&self, rect: Rect, session_sigma0: Option<f64>) -> Result<Match> {
+    fn forward(&self, rect: Rect, session_sigma0: Option<f64>, tables: &PairTables) -> Result<Match> {
         let c = &self.config;
-        let fj = self.left.features(rect, c.domain, c.frequency_size)?;
+        let fj = self
+            .left
+            .features_from(&tables.left, rect, c.domain, c.frequency_size)?;
         let mut dists = Vec::with_capacity(self.max_disparity + 1);
         for (_, cand) in self.candidates(rect) {
-            let fe = self.right.features(cand, c.domain, c.frequency_size)?;
+            let fe = self
+                .right
+                .features_from(&tables.right, cand, c.domain, c.frequency_size)?;
             dists.push(1.0 - fj.cosine(&fe));
         }
         let (best_d, best) = argmin(&dists);
@@ -436,8 +434,8 @@ impl<'a> StereoMatcher<'a> {
     /// Inverse process (section 10, inverse steps 1-9): each candidate is split into a g x g grid
     /// of sub-samples; each sub-sample slides over the left sample and keeps its best possibility;
     /// the candidate scores the mean. The best candidate *maximises* the score (note 2).
-    fn inverse(&self, rect: Rect, session_sigma0: Option<f64>) -> Result<Match> {
-        Ok(self.inverse_decision(rect, &inverse::scan(self, rect)?, session_sigma0))
+    fn inverse(&self, rect: Rect, session_sigma0: Option<f64>, tables: &PairTables) -> Result<Match> {
+        Ok(self.inverse_decision(rect, &inverse::scan(self, rect, tables)?, session_sigma0))
     }
 
     /// Inverse steps 7-9 on a finished search: Eq. 21 per sub-sample, the candidate's mean, the
@@ -463,10 +461,10 @@ impl<'a> StereoMatcher<'a> {
     /// Forward and inverse side by side (rayon). Decision rule: the process with the higher
     /// possibility wins (ties go to forward, the cheaper and sharper one); the output says which
     /// won and whether the two agree within [`AGREE_PX`].
-    fn combined(&self, rect: Rect, session_sigma0: Option<f64>) -> Result<Match> {
+    fn combined(&self, rect: Rect, session_sigma0: Option<f64>, tables: &PairTables) -> Result<Match> {
         let (f, i) = rayon::join(
-            || self.forward(rect, session_sigma0),
-            || self.inverse(rect, session_sigma0),
+            || self.forward(rect, session_sigma0, tables),
+            || self.inverse(rect, session_sigma0, tables),
         );
         let (f, i) = (f?, i?);
         let agree = (f.disparity - i.disparity).abs() <= AGREE_PX;
@@ -678,7 +676,7 @@ mod tests {
     fn check_inverse_against_reference(l: &ColorImage, r: &ColorImage, cfg: MatchConfig, rects: &[Rect]) {
         let m = StereoMatcher::new(l, r, None, cfg).unwrap();
         for &rect in rects {
-            let fast = inverse::scan(&m, rect).unwrap();
+            let fast = inverse::scan(&m, rect, &m.tables(MatchMethod::Inverse, rect).unwrap()).unwrap();
             let slow = reference_scan(&m, rect);
             assert_eq!(fast.displacement, slow.displacement, "{rect}");
             assert_eq!(fast.best.len(), slow.best.len(), "{rect}");

@@ -198,6 +198,23 @@ impl<'a> RigMatcher<'a> {
         })
     }
 
+    /// Announces the (raw, for a raw pair) windows that will be matched, so that their summed-area
+    /// tables are built once and shared ([`StereoMatcher::prepare_windows`]). Windows outside the
+    /// rectified view are left to `match_window` to refuse.
+    pub fn prepare_windows(&self, rects: &[Rect]) -> Result<()> {
+        let Some(rectifier) = self.rectifier.as_deref() else {
+            return self.matcher.prepare_windows(rects);
+        };
+        let inner: Vec<Rect> = rects
+            .iter()
+            .filter_map(|&r| {
+                let centre = rectifier.rectified_left(Point2::centre_of(r))?;
+                self.rectified_window(r, centre).ok()
+            })
+            .collect();
+        self.matcher.prepare_windows(&inner)
+    }
+
     /// The window of `rect`'s size centred (to the pixel) on `centre` in the rectified left
     /// image, moved inside it where it overhangs; an error when its centre is outside.
     fn rectified_window(&self, rect: Rect, centre: Point2) -> Result<Rect> {
