@@ -6,6 +6,7 @@
 //! [`MIN_RUN_MS`] are repeated within a run and reported per operation. The workload (the pair,
 //! the learnt entities, the 64 x 64 window) is the criterion benchmarks' own: `benches/common`.
 
+mod memory;
 mod scaling;
 #[path = "../../../cogstereo/benches/common/workload.rs"]
 #[allow(dead_code)]
@@ -14,7 +15,7 @@ mod workload;
 use crate::output;
 use anyhow::Context;
 use cogstereo::features::{extract_each, extract_native, extract_sample, Domain, FeatureConfig};
-use cogstereo::matching::{MatchMethod, StereoMatcher};
+use cogstereo::matching::{MatchConfig, MatchMethod, StereoMatcher, TableConfig};
 use cogstereo::pipeline::{locate, PipelineConfig, Preset};
 use cogstereo::recognition::{detect, RecognitionConfig, Recognizer};
 use cogstereo::sampling::{resize, top_down, SampleSize, SamplingConfig, DEFAULT_MAX_K};
@@ -60,9 +61,18 @@ pub struct Args {
     #[arg(long)]
     json: bool,
     /// Instead of the table, measure how the cost grows (max_k 1-40, image size 0.25x-2x, 1-1000
-    /// entities, 1-2 threads) and write PNG plots and `scaling.md` into this folder.
+    /// entities, 1-2 threads; peak memory at 0.5x-5.7x) and write PNG plots and `scaling.md` into
+    /// this folder.
     #[arg(long, value_name = "DIR")]
     scaling: Option<PathBuf>,
+    /// With --scaling: only these figures (comma-separated: max_k, image_size, entities, threads,
+    /// memory), their tables written to `scaling-NAMES.md`.
+    #[arg(long, requires = "scaling", value_delimiter = ',')]
+    series: Option<Vec<String>>,
+    /// One point of the memory series, OP@SCALE: run by `--scaling` in a child process, prints
+    /// the peak in MB.
+    #[arg(long, hide = true)]
+    memory_point: Option<String>,
 }
 
 /// The timings of one stage, per operation.
@@ -171,9 +181,26 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         eprintln!("note: {why}");
     }
     let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build()?;
+    if let Some(point) = &args.memory_point {
+        let (op, scale) = memory::parse_point(point)?;
+        println!("{:.3}", pool.install(|| memory::point(&work, &op, scale))?);
+        return Ok(());
+    }
     if let Some(out) = &args.scaling {
         // The threads series builds its own pools; the others run in this one.
-        return pool.install(|| scaling::run(&work, args.runs, args.threads, out, &progress(0, args.json)));
+        let bar = progress(0, args.json);
+        let dataset = args.dataset.as_deref();
+        return pool.install(|| {
+            scaling::run(
+                &work,
+                dataset,
+                args.runs,
+                args.threads,
+                out,
+                args.series.as_deref(),
+                &bar,
+            )
+        });
     }
     pool.install(|| bench(&args, &work))
 }
@@ -260,8 +287,17 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
         Recognizer::new(&many, &recognition)?,
         Recognizer::new(&many_preset, &recognition)?,
     );
+    // One window matched over and over: its tables are shared from the first call on (the whole
+    // tables when they fit the budget), as when many windows are matched.
+    let repeated = MatchConfig {
+        tables: TableConfig {
+            share_after: 0,
+            ..config.matching.tables
+        },
+        ..config.matching
+    };
     let matcher = if want("match") {
-        Some(StereoMatcher::new(left, right, work.rig.as_ref(), config.matching)?)
+        Some(StereoMatcher::new(left, right, work.rig.as_ref(), repeated)?)
     } else {
         None
     };

@@ -1,6 +1,8 @@
 //! `cogstereo bench --scaling DIR`: how the cost grows (issue 7), measured and plotted with
-//! plotters: time against max_k, image size, the number of entities and the number of threads.
-//! Each series is a markdown table (printed, and written to `DIR/scaling.md`) and a PNG.
+//! plotters: time against max_k, image size, the number of entities and the number of threads,
+//! and peak memory against image size (issue 20, [`super::memory`]). Each figure is a markdown
+//! table (printed, and written to `DIR/scaling.md`, or `DIR/scaling-NAMES.md` for `--series`
+//! NAMES) and a PNG.
 
 use super::workload::{self, Workload};
 use super::{consume, pipeline_config, time_op};
@@ -27,31 +29,43 @@ const THREADS: [usize; 2] = [1, 2];
 /// The PNGs' size in pixels.
 const PLOT_SIZE: (u32, u32) = (800, 500);
 /// Colours of the series of one plot, in order.
-const COLOURS: [RGBColor; 4] = [
+const COLOURS: [RGBColor; 6] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
     RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(127, 127, 127),
 ];
 
-/// One measured series: a name and its (x, median ms) points.
-struct Series {
+/// The figures, by the names `--series` takes.
+pub const FIGURES: [&str; 5] = ["max_k", "image_size", "entities", "threads", "memory"];
+
+/// One measured series: a name and its (x, median value) points.
+pub struct Series {
     name: &'static str,
     points: Vec<(f64, f64)>,
 }
 
-fn series(name: &'static str, points: Vec<(f64, f64)>) -> Series {
+pub fn series(name: &'static str, points: Vec<(f64, f64)>) -> Series {
     Series { name, points }
 }
 
-/// A plot and its table: what x is, the series, and whether x is on a log scale.
-struct Figure {
-    file: &'static str,
-    title: &'static str,
-    x_label: &'static str,
-    log_x: bool,
-    series: Vec<Series>,
+/// A plot and its table: what x and y are, the unit of the values (ms, MB), the series, whether x
+/// is on a log scale, and where the legend goes.
+pub struct Figure {
+    pub file: &'static str,
+    pub title: &'static str,
+    pub x_label: &'static str,
+    pub y_label: &'static str,
+    pub unit: &'static str,
+    pub log_x: bool,
+    pub legend: SeriesLabelPosition,
+    pub series: Vec<Series>,
 }
+
+/// The y axis of the timing figures.
+const MEDIAN_MS: &str = "median ms (log)";
 
 /// The median of `runs` timed calls of `op`, in ms.
 fn median(op: &dyn Fn() -> cogstereo::Result<()>, runs: usize) -> anyhow::Result<f64> {
@@ -90,7 +104,10 @@ fn max_k_figure(work: &Workload, runs: usize, bar: &ProgressBar) -> anyhow::Resu
         file: "max_k.png",
         title: "Time against max_k (10 entities)",
         x_label: "max_k",
+        y_label: MEDIAN_MS,
+        unit: "ms",
         log_x: false,
+        legend: SeriesLabelPosition::UpperLeft,
         series: vec![
             series("detect", det),
             series("locate", loc),
@@ -130,7 +147,10 @@ fn size_figure(work: &Workload, runs: usize, bar: &ProgressBar) -> anyhow::Resul
         file: "image_size.png",
         title: "Time against image size (10 entities learnt at each size)",
         x_label: "side, times Motorcycle's 741x500",
+        y_label: MEDIAN_MS,
+        unit: "ms",
         log_x: false,
+        legend: SeriesLabelPosition::UpperLeft,
         series: vec![series("detect", det), series("prepare", prep), series("locate", loc)],
     })
 }
@@ -170,7 +190,10 @@ fn entities_figure(work: &Workload, runs: usize, bar: &ProgressBar) -> anyhow::R
         file: "entities.png",
         title: "Time against learnt entities (one node each, max_k 28)",
         x_label: "entities",
+        y_label: MEDIAN_MS,
+        unit: "ms",
         log_x: true,
+        legend: SeriesLabelPosition::UpperLeft,
         series: vec![series("detect", det), series("recognize one vector", one)],
     })
 }
@@ -208,7 +231,10 @@ fn threads_figure(work: &Workload, runs: usize, bar: &ProgressBar) -> anyhow::Re
         file: "threads.png",
         title: "Time against rayon threads (10 entities, max_k 28)",
         x_label: "threads",
+        y_label: MEDIAN_MS,
+        unit: "ms",
         log_x: false,
+        legend: SeriesLabelPosition::UpperLeft,
         series: vec![series("detect", det), series("prepare", prep), series("locate", loc)],
     })
 }
@@ -224,7 +250,7 @@ fn table(f: &Figure) -> String {
             if s.name.contains("count") {
                 s.name.to_string()
             } else {
-                format!("{} ms", s.name)
+                format!("{} {}", s.name, f.unit)
             }
         );
         rule.push_str("---:|");
@@ -283,11 +309,7 @@ fn plot(f: &Figure, dir: &Path) -> anyhow::Result<()> {
     macro_rules! draw {
         ($chart:expr) => {{
             let mut chart = $chart;
-            chart
-                .configure_mesh()
-                .x_desc(f.x_label)
-                .y_desc("median ms (log)")
-                .draw()?;
+            chart.configure_mesh().x_desc(f.x_label).y_desc(f.y_label).draw()?;
             for (s, colour) in timed.iter().zip(COLOURS.iter().cycle()) {
                 chart
                     .draw_series(LineSeries::new(s.points.iter().copied(), colour.stroke_width(2)))?
@@ -297,7 +319,7 @@ fn plot(f: &Figure, dir: &Path) -> anyhow::Result<()> {
             }
             chart
                 .configure_series_labels()
-                .position(SeriesLabelPosition::UpperLeft)
+                .position(f.legend.clone())
                 .background_style(WHITE.mix(0.8))
                 .border_style(BLACK)
                 .draw()?;
@@ -314,19 +336,44 @@ fn plot(f: &Figure, dir: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Runs the four series, writes the PNGs and `scaling.md` under `dir`, prints the tables.
-pub fn run(work: &Workload, runs: usize, threads: usize, dir: &Path, bar: &ProgressBar) -> anyhow::Result<()> {
+/// Runs the figures `names` (of [`FIGURES`]; all without), writes their PNGs and tables under
+/// `dir` (`scaling.md` for all of them), prints the tables.
+pub fn run(
+    work: &Workload,
+    dataset: Option<&Path>,
+    runs: usize,
+    threads: usize,
+    dir: &Path,
+    names: Option<&[String]>,
+    bar: &ProgressBar,
+) -> anyhow::Result<()> {
+    if let Some(bad) = names.into_iter().flatten().find(|n| !FIGURES.contains(&n.as_str())) {
+        anyhow::bail!("unknown series '{bad}': expected some of {}", FIGURES.join(", "));
+    }
+    let wanted = |name: &str| names.is_none_or(|n| n.iter().any(|m| m == name));
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    bar.set_length((MAX_K.len() + SCALES.len() + ENTITIES.len() + THREADS.len()) as u64);
-    let figures = [
-        max_k_figure(work, runs, bar)?,
-        size_figure(work, runs, bar)?,
-        entities_figure(work, runs, bar)?,
-        threads_figure(work, runs, bar)?,
+    let points = [
+        ("max_k", MAX_K.len()),
+        ("image_size", SCALES.len()),
+        ("entities", ENTITIES.len()),
+        ("threads", THREADS.len()),
+        ("memory", super::memory::SCALES.len()),
     ];
+    bar.set_length(points.iter().filter(|p| wanted(p.0)).map(|p| p.1 as u64).sum());
+    let mut figures = Vec::new();
+    for name in FIGURES.into_iter().filter(|n| wanted(n)) {
+        figures.push(match name {
+            "max_k" => max_k_figure(work, runs, bar)?,
+            "image_size" => size_figure(work, runs, bar)?,
+            "entities" => entities_figure(work, runs, bar)?,
+            "threads" => threads_figure(work, runs, bar)?,
+            _ => super::memory::figure(work, dataset, threads, bar)?,
+        });
+    }
     bar.finish_and_clear();
     let mut md = format!(
-        "{} {}x{}, median of {runs} runs per point, {threads} thread(s) except in the threads series\n\n",
+        "{} {}x{}, median of {runs} runs per point (one run per memory point), {threads} thread(s) except in \
+         the threads series\n\n",
         work.name,
         work.left.width(),
         work.left.height()
@@ -336,7 +383,11 @@ pub fn run(work: &Workload, runs: usize, threads: usize, dir: &Path, bar: &Progr
         md.push_str(&table(f));
         let _ = writeln!(md, "![{}]({})\n", f.title, f.file);
     }
-    let path = dir.join("scaling.md");
+    let file = match names {
+        None => "scaling.md".to_string(),
+        Some(n) => format!("scaling-{}.md", n.join("-")),
+    };
+    let path = dir.join(file);
     std::fs::write(&path, &md).with_context(|| format!("cannot write {}", path.display()))?;
     print!("{md}");
     Ok(())
