@@ -7,7 +7,7 @@
 //! `sum I u^2 = sum I x^2 - 2 x0 sum I x + x0^2 sum I`. Scanning along an epipolar line uses this path.
 //!
 //! A window reads only the four table cells at its corners. The tables of a whole image hold 36
-//! `f64` per pixel (107 MB for Motorcycle's 741 x 500, 8.6 GB at 12 MP), so a scan keeps only the
+//! `f64` per pixel (107 MB for Motorcycle's 741 x 500, 3.5 GB at 12 MP), so a scan keeps only the
 //! cells where its windows' edges lie ([`TableRegion`]): the table rows and columns of those
 //! edges. Each kept cell is the whole image's cell, summed in the same order from the image's
 //! origin (the rows above and the columns left of the region are passed through, not kept), so a

@@ -2,7 +2,7 @@
 //!
 //! Forward and inverse matching read time-domain features of windows from summed-area tables
 //! ([`crate::features::integral`]). The whole tables of an image take 288 bytes per pixel (107 MB
-//! for Motorcycle, 960 MB at 3x its size, 1.7 GB at 12 MP), so they are kept only where they are
+//! for Motorcycle, 961 MB at 3x its size, 3.5 GB at 12 MP), so they are kept only where they are
 //! worth their memory:
 //! - a scan reads the table cells at its windows' edges only ([`TableRegion`]), and builds just
 //!   those for one window (a few rows for a forward scan, the window's rows for an inverse one);
@@ -61,8 +61,8 @@ impl fmt::Display for MemoryBudget {
 
 /// The default budget of one image's tables. Motorcycle's whole tables (107 MB) fit, so scans of
 /// many windows on pairs of that size share them as before; and at 3x Motorcycle (2223 x 1500)
-/// both images' images, matrices (36 bytes per pixel together) and full budgets stay under
-/// 512 MB, at 12 MP under 1 GB, whatever the windows.
+/// the two images, their matrices (36 bytes per pixel each together) and two full budgets stay
+/// under 512 MiB whatever the windows (485 MiB), at 4x (5.9 MP) under 1 GiB.
 pub const DEFAULT_TABLE_BUDGET: MemoryBudget = MemoryBudget::from_mib(128);
 
 /// Tables are shared once more windows than this have been scanned on one image. One window's
