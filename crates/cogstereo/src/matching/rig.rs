@@ -288,6 +288,29 @@ mod tests {
     }
 
     #[test]
+    fn announced_raw_windows_share_their_tables_and_match_the_same() {
+        let (rig, left, right) = scene();
+        let config = MatchConfig {
+            method: crate::matching::MatchMethod::Combined,
+            ..MatchConfig::default()
+        };
+        let windows: Vec<Rect> = (0..6).map(|i| Rect::new(40 + 12 * i, 20 + 9 * i, 21, 17)).collect();
+        let (alone, prepared) = (
+            RigMatcher::new(&left, &right, Some(&rig), config).unwrap(),
+            RigMatcher::new(&left, &right, Some(&rig), config).unwrap(),
+        );
+        prepared.prepare_windows(&windows).unwrap();
+        assert!(prepared.matcher().shared_table_bytes() > 0);
+        for w in windows {
+            assert_eq!(
+                prepared.match_window(w, None).unwrap(),
+                alone.match_window(w, None).unwrap(),
+                "{w}"
+            );
+        }
+    }
+
+    #[test]
     fn a_rectified_or_uncalibrated_pair_is_matched_as_it_is() {
         let (_, left, right) = scene();
         let m = RigMatcher::new(&left, &right, None, MatchConfig::default()).unwrap();

@@ -11,7 +11,8 @@
 //!   [`crate::matching::StereoMatcher::prepare_windows`], else the whole tables;
 //! - whatever is kept, shared or for one window, stays within [`TableConfig::budget`]: a scan
 //!   that would need more is refused with [`Error::MemoryBudget`], and shared tables that would
-//!   exceed it are not built (each window then gets its own cells).
+//!   exceed it are not built (each window then gets its own cells). The budget bounds each set of
+//!   tables: windows matched in parallel hold one set of their own each, besides the shared one.
 //!
 //! The cells are the whole tables' own, summed in the same order: features, distances and
 //! matches do not depend on which path was taken.
