@@ -18,7 +18,9 @@ of its pixel (``undistortPoints`` with R1, P1) and the truth turned into the rec
 - ``opencv-sgbm-median``: the median of a dense ``StereoSGBM`` map (``SGBM_PARAMS`` of
   compare_opencv.py, numDisparities the range rounded up to 16) over the window's valid pixels.
 
-A window is right when |Z - Z_true| <= 3 % of Z_true. OpenCV reports no acceptance, so "wrong
+A window is right when |Z - Z_true| <= 3 % of Z_true. On the chessboard a second truth, the board
+plane, is the corner's point on the least-squares plane of all the pair's triangulated corners,
+along its ray from the left camera (as ``eval rig`` computes it). OpenCV reports no acceptance, so "wrong
 but accepted" is ours only.
 """
 
@@ -74,8 +76,11 @@ def load(dataset):
             ur = cv2.undistortPoints(cr, m2, d2).reshape(-1, 2).T
             x = cv2.triangulatePoints(p_left, p_right, ul, ur)
             x = (x[:3] / x[3]).T
+            centroid = x.mean(axis=0)
+            normal = np.linalg.svd(x - centroid)[2][-1]
             for i in (0, cols - 1, cols * (rows - 1), cols * rows - 1):
-                windows.append((len(pairs), cl[i, 0], x[i]))
+                on_plane = x[i] * (normal @ centroid) / (normal @ x[i])
+                windows.append((len(pairs), cl[i, 0], x[i], on_plane))
             pairs.append((os.path.join(dataset, left), os.path.join(dataset, right)))
         size = cv2.imread(pairs[0][0]).shape[1::-1]
         return (m1, d1, m2, d2, r, t, size), pairs, windows, CHESSBOARD_WINDOW
@@ -89,7 +94,7 @@ def load(dataset):
         f = frames[j * len(frames) // count]
         c = np.array(f["centre_m"], np.float64)
         px, _ = cv2.projectPoints(c.reshape(1, 1, 3), np.zeros(3), np.zeros(3), k0, d0)
-        windows.append((len(pairs), px.reshape(2), c))
+        windows.append((len(pairs), px.reshape(2), c, None))
         pairs.append(tuple(os.path.join(dataset, f"mav0/cam{i}/data", f["frame"]) for i in (0, 1)))
     return (k0, d0, k1, d1, rel[:3, :3].copy(), rel[:3, 3].reshape(3, 1).copy(), size), pairs, windows, EUROC_WINDOW
 
@@ -103,16 +108,18 @@ def evaluate(dataset, sgbm_params, fixed_point):
     num = int(math.ceil(max_d / 16.0) * 16)
     sgbm = cv2.StereoSGBM_create(numDisparities=num, **sgbm_params)
     results = {"opencv-tm-ccoeff-normed": [], "opencv-sgbm-median": []}
+    on_plane = {name: [] for name in results}
     half = (side - 1) / 2.0
     for i, (lp, rp) in enumerate(pairs):
         left = cv2.remap(cv2.imread(lp, cv2.IMREAD_COLOR), *maps[0], cv2.INTER_LINEAR)
         right = cv2.remap(cv2.imread(rp, cv2.IMREAD_COLOR), *maps[1], cv2.INTER_LINEAR)
         lg, rg = cv2.cvtColor(left, cv2.COLOR_BGR2GRAY), cv2.cvtColor(right, cv2.COLOR_BGR2GRAY)
         dense = sgbm.compute(left, right).astype(np.float32) / fixed_point
-        for pair, centre, truth in windows:
+        for pair, centre, truth, plane_truth in windows:
             if pair != i:
                 continue
             z_true = (r1 @ truth)[2]
+            z_plane = None if plane_truth is None else (r1 @ plane_truth)[2]
             c = cv2.undistortPoints(centre.reshape(1, 1, 2), m1, d1, R=r1, P=p1).reshape(2)
             x, y = int(round(c[0] - half)), int(round(c[1] - half))
             inside = 0 <= x and 0 <= y and x + side <= size[0] and y + side <= size[1]
@@ -127,8 +134,12 @@ def evaluate(dataset, sgbm_params, fixed_point):
             for name, d in (("opencv-tm-ccoeff-normed", tm), ("opencv-sgbm-median", sg)):
                 z = f * baseline / d if d and d > 0 else None
                 results[name].append(z is not None and abs(z - z_true) <= DEPTH_TOLERANCE * z_true)
-    rows = {name: 100.0 * sum(v) / max(len(v), 1) for name, v in results.items()}
-    return {"windows": len(windows), "max_disparity": max_d, "sgbm_num_disparities": num, "within_3pct": rows}
+                if z_plane is not None:
+                    on_plane[name].append(z is not None and abs(z - z_plane) <= DEPTH_TOLERANCE * z_plane)
+    share = lambda v: 100.0 * sum(v) / max(len(v), 1)  # noqa: E731
+    rows = {name: share(v) for name, v in results.items()}
+    plane = {name: share(v) for name, v in on_plane.items() if v}
+    return {"windows": len(windows), "max_disparity": max_d, "sgbm_num_disparities": num, "within_3pct": rows, "within_3pct_plane": plane}
 
 
 def run_ours(cogstereo, dataset):
@@ -142,13 +153,15 @@ def main(args, sgbm_params, fixed_point, emit):
     rows = []
     if args.ours:
         for r in run_ours(args.cogstereo, args.dataset):
-            rows.append((f"ours, {r['path']} pair" if r["path"] == "raw" else "ours, rectify then match", r["within"], r["wrong_accepted"]))
+            name = f"ours, {r['path']} pair" if r["path"] == "raw" else "ours, rectify then match"
+            rows.append((name, r["within"], r.get("within_plane"), r["wrong_accepted"]))
     for name, v in result["within_3pct"].items():
-        rows.append((f"{name} (rectified)", v, None))
-    result["rows"] = [{"method": m, "within_3pct": w, "wrong_accepted": a} for m, w, a in rows]
+        rows.append((f"{name} (rectified)", v, result["within_3pct_plane"].get(name), None))
+    result["rows"] = [{"method": m, "within_3pct": w, "within_3pct_plane": p, "wrong_accepted": a} for m, w, p, a in rows]
+    pct = lambda v: "n/a" if v is None else f"{v:.1f} %"  # noqa: E731
     md = (
         f"{result['dataset']}: {result['windows']} windows, disparities 0..{result['max_disparity']}, OpenCV {cv2.__version__}\n\n"
-        "| method | Z within 3 % | wrong but accepted |\n|---|---:|---:|\n"
-        + "".join(f"| {m} | {w:.1f} % | {'' if a is None else a} |\n" for m, w, a in rows)
+        "| method | Z within 3 % | Z within 3 % of the board plane | wrong but accepted |\n|---|---:|---:|---:|\n"
+        + "".join(f"| {m} | {w:.1f} % | {pct(p)} | {'' if a is None else a} |\n" for m, w, p, a in rows)
     )
     emit(args, result, md)

@@ -6,7 +6,11 @@
 //! - **chessboard** (OpenCV's `stereo_calib` sample): `intrinsics.yml`, `extrinsics.yml`,
 //!   `leftNN.jpg` / `rightNN.jpg`, `corners.json` (the corners of every image). Four 48 x 48
 //!   windows per pair, centred on the board's four outermost inner corners; the truth is their
-//!   triangulation from the left and right corners with the calibration.
+//!   triangulation from the left and right corners with the calibration. A second truth, the
+//!   *board plane*, is the same corner's point on the plane fitted to all the pair's triangulated
+//!   corners (along its ray from the left camera): a corner that OpenCV located a few pixels off
+//!   in one image moves its own triangulation, not the plane (left01's corner 45: 2.7 px of
+//!   disparity off the plane through the other 53, whose median residual is 0.14 px).
 //! - **EuRoC** (ASL layout): `mav0/cam{0,1}/sensor.yaml`, `mav0/cam{0,1}/data/*.png`,
 //!   `board_truth.json` (per frame the board's centre triangulated by OpenCV, in the raw cam0
 //!   frame). The data gives no corners, only that centre, and the board is tilted (its corners'
@@ -45,6 +49,8 @@ pub struct RigWindow {
     /// The raw left pixel the window is centred on.
     pub centre: Point2,
     pub truth: Point3,
+    /// The centre's point on the board plane (chessboard layout only; see the module docs).
+    pub plane_truth: Option<Point3>,
 }
 
 /// A raw stereo rig, its image pairs and the query windows.
@@ -145,15 +151,21 @@ impl RigDataset {
             let first = ColorImage::open(dir.join(left))?;
             let rig = rig.clone().with_image_size(first.width(), first.height())?;
             let pair = pairs.len();
+            let points: Vec<Point3> = l
+                .iter()
+                .zip(&r)
+                .map(|(a, b)| Ok(triangulate(&rig, *a, *b, &tri)?.point))
+                .collect::<Result<_>>()?;
+            let plane = Plane::fit(&points);
             // The four outermost inner corners.
             for i in [0, cols - 1, cols * (rows - 1), cols * rows - 1] {
-                let truth = triangulate(&rig, l[i], r[i], &tri)?.point;
                 if let Some(rect) = window_at(l[i], CHESSBOARD_WINDOW, rig.width, rig.height) {
                     windows.push(RigWindow {
                         pair,
                         rect,
                         centre: l[i],
-                        truth,
+                        truth: points[i],
+                        plane_truth: plane.and_then(|p| p.along_ray(points[i])),
                     });
                 }
             }
@@ -200,6 +212,7 @@ impl RigDataset {
                     rect,
                     centre,
                     truth: Point3 { x, y, z },
+                    plane_truth: None,
                 });
             }
             pairs.push((cam(0).join("data").join(name), cam(1).join("data").join(name)));
@@ -209,6 +222,49 @@ impl RigDataset {
             rig,
             pairs,
             windows,
+        })
+    }
+}
+
+/// A plane n . X = k (|n| = 1) through 3D points.
+#[derive(Debug, Clone, Copy)]
+struct Plane {
+    normal: Vector3<f64>,
+    offset: f64,
+}
+
+impl Plane {
+    /// The least-squares plane: through the centroid, normal to the direction of least spread;
+    /// `None` for fewer than 3 points.
+    fn fit(points: &[Point3]) -> Option<Self> {
+        if points.len() < 3 {
+            return None;
+        }
+        let v: Vec<Vector3<f64>> = points.iter().map(|p| Vector3::new(p.x, p.y, p.z)).collect();
+        let c = v.iter().sum::<Vector3<f64>>() / v.len() as f64;
+        let scatter = v
+            .iter()
+            .fold(nalgebra::Matrix3::zeros(), |m, p| m + (p - c) * (p - c).transpose());
+        let eig = scatter.symmetric_eigen();
+        let (min, _) = eig
+            .eigenvalues
+            .iter()
+            .enumerate()
+            .fold((0, f64::INFINITY), |b, (i, &e)| if e < b.1 { (i, e) } else { b });
+        let normal = eig.eigenvectors.column(min).into_owned();
+        Some(Self {
+            normal,
+            offset: normal.dot(&c),
+        })
+    }
+
+    /// Where the ray from the origin (the left camera) through `p` meets the plane.
+    fn along_ray(&self, p: Point3) -> Option<Point3> {
+        let v = Vector3::new(p.x, p.y, p.z);
+        let along = self.normal.dot(&v);
+        (along.abs() > 1e-12).then(|| {
+            let q = v * (self.offset / along);
+            Point3 { x: q.x, y: q.y, z: q.z }
         })
     }
 }
@@ -229,7 +285,11 @@ pub enum RigPath {
 pub struct RigOutcome {
     pub pair: usize,
     pub rect: Rect,
+    /// The window matched in the rectified left image.
+    pub rectified_rect: Option<Rect>,
     pub truth_z: f64,
+    /// The board plane's depth at the centre, in the same frame (chessboard layout only).
+    pub plane_truth_z: Option<f64>,
     /// `None`: no point (or the window fell outside the rectified view).
     pub z: Option<f64>,
     pub accepted: bool,
@@ -238,6 +298,8 @@ pub struct RigOutcome {
     /// The matcher's ambiguity margin, where it measures one.
     pub margin: Option<f64>,
     pub right: bool,
+    /// Right against the board plane.
+    pub right_on_plane: Option<bool>,
 }
 
 /// The table row of one path.
@@ -247,6 +309,8 @@ pub struct RigSummary {
     pub windows: usize,
     /// Windows whose Z is within [`DEPTH_TOLERANCE`] of the truth, in %.
     pub within: f64,
+    /// The same against the board plane, where the layout has one.
+    pub within_plane: Option<f64>,
     /// Windows with a wrong (or no) Z that were accepted.
     pub wrong_accepted: usize,
     /// Windows accepted, in %.
@@ -260,18 +324,22 @@ pub struct RigSummary {
     pub outcomes: Vec<RigOutcome>,
 }
 
-fn outcome(w: &RigWindow, truth_z: f64, m: Option<&RigMatch>) -> RigOutcome {
+fn outcome(w: &RigWindow, truth_z: f64, plane_truth_z: Option<f64>, m: Option<&RigMatch>) -> RigOutcome {
     let z = m.and_then(|m| m.point).map(|p| p.z);
+    let near = |t: f64| z.is_some_and(|z| (z - t).abs() <= DEPTH_TOLERANCE * t);
     RigOutcome {
         pair: w.pair,
         rect: w.rect,
+        rectified_rect: m.map(|m| m.rectified_rect.unwrap_or(m.matched.rect)),
         truth_z,
         z,
         accepted: m.is_some_and(|m| m.matched.accepted),
         possibility: m.map_or(0.0, |m| m.matched.possibility.0),
         disparity: m.map(|m| m.matched.disparity),
         margin: m.and_then(|m| m.matched.margin),
-        right: z.is_some_and(|z| (z - truth_z).abs() <= DEPTH_TOLERANCE * truth_z),
+        right: near(truth_z),
+        plane_truth_z,
+        right_on_plane: plane_truth_z.map(near),
     }
 }
 
@@ -309,7 +377,10 @@ pub fn evaluate(ds: &RigDataset, path: RigPath, config: &MatchConfig) -> Result<
                 RigPath::Raw => {
                     let m = RigMatcher::raw(&left, &right, rectifier.clone(), *config)?;
                     Ok(windows
-                        .map(|w| outcome(w, w.truth.z, m.match_window(w.rect, None).ok().as_ref()))
+                        .map(|w| {
+                            let plane_z = w.plane_truth.map(|p| p.z);
+                            outcome(w, w.truth.z, plane_z, m.match_window(w.rect, None).ok().as_ref())
+                        })
                         .collect())
                 }
                 RigPath::Rectified => {
@@ -318,12 +389,12 @@ pub fn evaluate(ds: &RigDataset, path: RigPath, config: &MatchConfig) -> Result<
                     let m = RigMatcher::new(&l, &r, Some(&rectified_rig), *config)?;
                     Ok(windows
                         .map(|w| {
-                            let t = rect.r1 * Vector3::new(w.truth.x, w.truth.y, w.truth.z);
+                            let turned = |p: Point3| (rect.r1 * Vector3::new(p.x, p.y, p.z)).z;
                             let c = rectifier.rectified_left(w.centre);
                             let found = c
                                 .and_then(|c| window_inside(c, w.rect.w, l.width(), l.height()))
                                 .and_then(|r| m.match_window(r, None).ok());
-                            outcome(w, t.z, found.as_ref())
+                            outcome(w, turned(w.truth), w.plane_truth.map(turned), found.as_ref())
                         })
                         .collect())
                 }
@@ -347,6 +418,11 @@ fn summarise(path: RigPath, max_disparity: usize, outcomes: Vec<RigOutcome>) -> 
         path,
         windows: outcomes.len(),
         within: 100.0 * right as f64 / n,
+        within_plane: outcomes
+            .iter()
+            .map(|o| o.right_on_plane)
+            .collect::<Option<Vec<bool>>>()
+            .map(|r| 100.0 * r.iter().filter(|&&x| x).count() as f64 / n),
         wrong_accepted: outcomes.iter().filter(|o| !o.right && o.accepted).count(),
         accepted: 100.0 * accepted as f64 / n,
         right_accepted: 100.0 * right_accepted as f64 / right.max(1) as f64,
@@ -359,11 +435,11 @@ fn summarise(path: RigPath, max_disparity: usize, outcomes: Vec<RigOutcome>) -> 
 /// The markdown table of some summaries.
 pub fn table(dataset: &str, rows: &[RigSummary]) -> String {
     let mut out = String::from(
-        "| dataset | path | windows | range (px) | Z within 3 % | wrong but accepted | accepted % | right and accepted % | median Z error % |\n|---|---|---:|---:|---:|---:|---:|---:|---:|\n",
+        "| dataset | path | windows | range (px) | Z within 3 % | Z within 3 % of the board plane | wrong but accepted | accepted % | right and accepted % | median Z error % |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for r in rows {
         out.push_str(&format!(
-            "| {dataset} | {} | {} | 0..{} | {:.1} % | {} | {:.1} | {:.1} | {:.2} |\n",
+            "| {dataset} | {} | {} | 0..{} | {:.1} % | {} | {} | {:.1} | {:.1} | {:.2} |\n",
             match r.path {
                 RigPath::Raw => "raw pair",
                 RigPath::Rectified => "rectify, then match",
@@ -371,6 +447,7 @@ pub fn table(dataset: &str, rows: &[RigSummary]) -> String {
             r.windows,
             r.max_disparity,
             r.within,
+            r.within_plane.map_or("n/a".to_string(), |v| format!("{v:.1} %")),
             r.wrong_accepted,
             r.accepted,
             r.right_accepted,
@@ -409,12 +486,15 @@ mod tests {
             pair: 0,
             rect: Rect::new(0, 0, 1, 1),
             truth_z: 1.0,
+            plane_truth_z: None,
+            rectified_rect: None,
             z,
             accepted,
             possibility: 0.0,
             disparity: None,
             margin: None,
             right: z.is_some_and(|z: f64| (z - 1.0).abs() <= DEPTH_TOLERANCE),
+            right_on_plane: None,
         };
         let s = summarise(
             RigPath::Raw,
@@ -430,5 +510,28 @@ mod tests {
         assert_eq!(s.wrong_accepted, 1);
         assert_eq!(s.accepted, 50.0);
         assert_eq!(s.right_accepted, 50.0);
+        assert_eq!(s.within_plane, None);
+    }
+
+    #[test]
+    fn the_plane_truth_lies_on_the_fitted_plane_along_the_ray() {
+        // Points of the plane z = 1 + 0.5 x, one of them pushed off it along its ray.
+        let on = |x: f64, y: f64| Point3 { x, y, z: 1.0 + 0.5 * x };
+        let mut pts: Vec<Point3> = (0..5)
+            .flat_map(|i| (0..4).map(move |j| on(i as f64 * 0.1, j as f64 * 0.1)))
+            .collect();
+        let plane = Plane::fit(&pts).unwrap();
+        let q = on(0.2, 0.1);
+        pts[0] = Point3 {
+            x: q.x * 1.1,
+            y: q.y * 1.1,
+            z: q.z * 1.1,
+        };
+        let back = plane.along_ray(pts[0]).unwrap();
+        assert!(
+            (back.x - q.x).abs() < 1e-9 && (back.y - q.y).abs() < 1e-9 && (back.z - q.z).abs() < 1e-9,
+            "{back:?}"
+        );
+        assert!(Plane::fit(&pts[..2]).is_none());
     }
 }

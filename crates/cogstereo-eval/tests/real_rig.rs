@@ -15,10 +15,13 @@ fn run(name: &str, path: RigPath) -> Option<RigSummary> {
 /// Chessboard: 49 of 52 windows within 3 % (OpenCV's NCC on the same windows misses the same
 /// three: a corner whose whole window matches 3.5 % off the corner's own disparity, one whose
 /// right view correlates at 0.57 at best, and one whose window sees only the repeating squares),
-/// and none of the misses accepted.
+/// and none of the misses accepted. Against the board plane (the first of those corners is
+/// 2.7 px of disparity off the plane through the other 53) 50 of 52.
 fn check_chessboard(s: &RigSummary) {
     assert_eq!(s.windows, 52);
     assert!(s.within >= 94.0, "{:.1} % within 3 %", s.within);
+    let plane = s.within_plane.unwrap_or(0.0);
+    assert!(plane >= 95.0, "{plane:.1} % within 3 % of the board plane");
     assert_eq!(
         s.wrong_accepted,
         0,
