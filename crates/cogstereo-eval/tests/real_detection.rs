@@ -14,9 +14,9 @@ fn euroc_board_is_found_in_nearly_every_frame() {
     let rep = evaluate(&seq, &["default", "top-down"]).unwrap();
     let (default, top_down) = (&rep.methods[0], &rep.methods[1]);
     assert_eq!(rep.teach.rect, cogstereo::Rect::new(627, 186, 52, 69));
-    // Measured 97.9% (92 of 94) with 0.02 false boxes per frame.
+    // Measured 100% (94 of 94) with no false box; the target is 98%.
     assert!(
-        default.found_pct >= 96.0,
+        default.found_pct >= 98.0,
         "found in {:.1}% of frames",
         default.found_pct
     );
@@ -38,8 +38,8 @@ fn opencv_chessboard_is_found_though_it_turns() {
     let seq = DetectionSequence::open(&dir).unwrap();
     assert_eq!(seq.frames.len(), 13);
     let rep = evaluate(&seq, &["default"]).unwrap();
-    // Measured 6 of 12 (OpenCV's multi-scale matchTemplate: 2 of 12).
-    assert!(rep.methods[0].found >= 5, "found in {} of 12", rep.methods[0].found);
+    // Measured 9 of 12, the target (OpenCV's multi-scale matchTemplate: 2 of 12).
+    assert!(rep.methods[0].found >= 9, "found in {} of 12", rep.methods[0].found);
 }
 
 #[test]

@@ -46,6 +46,11 @@ const KEEP_PER_CANDIDATE: usize = 12;
 const CANDIDATE_IOU: f64 = 0.5;
 /// A candidate is refined only from this possibility up: below it the window is not the entity.
 const REFINE_FROM_P: f64 = 0.2;
+/// Of two windows one inside the other, the larger wins unless it is this much less possible
+/// (see [`is_whole_of`]). On the EuRoC board, without it, two frames' best box was a 0.87x part
+/// shifted by a square (P 0.94); with it EuRoC goes from 92 to 94 of 94 frames and the chessboard
+/// sequence from 6 to 9 of 12, at any tolerance from 0.03 to 0.06 (0.01: 7 of 12).
+const PART_TOLERANCE: f64 = 0.05;
 /// The first refinement step, as a share of the window's side; it halves when nothing improves.
 const REFINE_STEP: f64 = 1.0 / 12.0;
 
@@ -453,6 +458,14 @@ fn score(img: &ColorImage, window: Window, fc: &FeatureConfig, recognizer: &Reco
     }))
 }
 
+/// Whether `whole` (possibility `p_whole`) is the whole of which `part` is a part: larger, holding
+/// more than [`DEFAULT_CONTAINMENT`] of it, and less possible by at most [`PART_TOLERANCE`]. A
+/// part of an entity, or a periodic one shifted by a period, resembles the whole about as much
+/// as the whole does, and the whole explains more of the image.
+fn is_whole_of(whole: Rect, p_whole: f64, part: Rect, p_part: f64) -> bool {
+    whole.area() > part.area() && containment(&whole, &part) > DEFAULT_CONTAINMENT && p_whole >= p_part - PART_TOLERANCE
+}
+
 /// Step 3: hill-climbing on the exponent of the cognizer that recognised the window.
 fn refine(
     img: &ColorImage,
@@ -573,6 +586,14 @@ pub fn detect_scan(
         scored.sort_by(|a, b| b.exponent.total_cmp(&a.exponent));
         let mut starts: Vec<Scored> = Vec::new();
         for s in scored {
+            // A larger window holding a start, and nearly as possible, takes its place.
+            if let Some(i) = starts.iter().position(|x| {
+                x.cognizer == s.cognizer
+                    && is_whole_of(s.window.rect, s.exponent.exp(), x.window.rect, x.exponent.exp())
+            }) {
+                starts[i] = s;
+                continue;
+            }
             let per_label = starts.iter().filter(|x| x.cognizer == s.cognizer).count();
             let dup = starts
                 .iter()
@@ -596,6 +617,11 @@ pub fn detect_scan(
             })
         }));
     }
+    let all = found.clone();
+    found.retain(|d| {
+        !all.iter()
+            .any(|e| e.label == d.label && is_whole_of(e.rect, e.possibility.0, d.rect, d.possibility.0))
+    });
     Ok(suppress(found, config.nms_iou, DEFAULT_CONTAINMENT))
 }
 
