@@ -84,6 +84,30 @@ pub fn preset(name: &str) -> Result<(Preset, PipelineConfig)> {
     Ok((p, p.config()))
 }
 
+/// The pipeline options of `locate` and `run`: the preset, where to look, the disparity range.
+#[derive(clap::Args, Debug)]
+pub struct PipelineArgs {
+    #[command(flatten)]
+    pub sampling: SamplingArgs,
+    /// Largest disparity scanned (default: from the calibration, as `match` takes it).
+    #[arg(long)]
+    pub max_disparity: Option<usize>,
+    #[arg(long, default_value = "default")]
+    pub preset: String,
+}
+
+impl PipelineArgs {
+    /// The preset's configuration with the options given.
+    pub fn config(&self) -> Result<PipelineConfig> {
+        let (_, mut config) = preset(&self.preset)?;
+        self.sampling.apply(&mut config);
+        if self.max_disparity.is_some() {
+            config.matching.max_disparity = self.max_disparity;
+        }
+        Ok(config)
+    }
+}
+
 /// The cognizers of a knowledge base, opened read-only (recognition never writes), and ready to
 /// recognise: each session's nodes are rebuilt from its stored sample vectors with the cognition
 /// stage of the preset it was learnt with (one node per session for `paper`, one per sample for

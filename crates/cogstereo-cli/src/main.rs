@@ -42,6 +42,8 @@ enum Command {
     /// Inspect and edit a knowledge base.
     #[command(subcommand)]
     Kb(commands::kb::KbCommand),
+    /// The full pipeline on every frame of a stereo stream, with tracking.
+    Run(commands::run::Args),
     /// Undistort and rectify a stereo pair from its calibration.
     Rectify(commands::rectify::Args),
     /// Time each stage of the pipeline on a dataset.
@@ -60,6 +62,7 @@ fn main() -> ExitCode {
         Command::Demo(a) => commands::demo::run(a),
         Command::Eval(a) => commands::eval::run(a),
         Command::Kb(a) => commands::kb::run(a),
+        Command::Run(a) => commands::run::run(a),
         Command::Rectify(a) => commands::rectify::run(a),
         Command::Bench(a) => commands::bench::run(a),
     };

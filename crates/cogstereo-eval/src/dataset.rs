@@ -17,8 +17,7 @@ pub const GROUND_TRUTH: &str = "disp0.pfm";
 pub const CALIBRATION: &str = "calib.txt";
 /// The pixel value of a ground-truth PNG that means "unknown".
 pub const UNKNOWN_PNG_VALUE: u16 = 0;
-/// File name endings read as images in a labelled folder.
-pub const IMAGE_EXTENSIONS: [&str; 3] = ["png", "jpg", "jpeg"];
+pub use cogstereo::image::{image_files, IMAGE_EXTENSIONS};
 
 /// A dense disparity map of the left image; `None` where there is no ground truth.
 ///
@@ -249,25 +248,6 @@ pub struct LabelledSet {
     pub root: PathBuf,
     /// Labels in name order, each with its images in file-name order.
     pub labels: Vec<LabelImages>,
-}
-
-/// The image files of a folder, sorted by name.
-pub fn image_files(dir: &Path) -> Result<Vec<PathBuf>> {
-    let entries = std::fs::read_dir(dir).map_err(|e| EvalError::Io {
-        path: dir.to_path_buf(),
-        reason: e.to_string(),
-    })?;
-    let mut files: Vec<PathBuf> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.is_file()
-                && p.extension()
-                    .and_then(|e| e.to_str())
-                    .is_some_and(|e| IMAGE_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
-        })
-        .collect();
-    files.sort();
-    Ok(files)
 }
 
 /// Reads every image of a folder; a folder with none is an error.

@@ -15,7 +15,7 @@
 
 use crate::dataset::folder_name;
 use crate::{EvalError, Result};
-use cogstereo::cognition::{one_box, resolve_conflicts, Cognizer};
+use cogstereo::cognition::{one_box, Cognizer};
 use cogstereo::features::extract_sample;
 use cogstereo::pipeline::{PipelineConfig, Preset};
 use cogstereo::recognition::detect;
@@ -375,10 +375,7 @@ pub fn teach(img: &ColorImage, rect: Rect, config: &PipelineConfig) -> Result<(V
         return Ok((vec![c], 1, 0));
     }
     let taught = one_box::teach(img, rect, LABEL, config)?;
-    let (positive, negative) = taught.cognizers(&config.features, &config.cognition)?;
-    let mut positives = vec![positive];
-    let negatives: Vec<Cognizer> = negative.into_iter().collect();
-    resolve_conflicts(&mut positives, &negatives, &config.cognition);
+    let positives = taught.resolved(&config.features, &config.cognition)?;
     Ok((positives, taught.made.len(), taught.counter.len()))
 }
 

@@ -1,7 +1,29 @@
 //! The image type of the pipeline: three planar `f32` channels on a 0..255 scale.
 
 use crate::{Error, Rect, Result};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// The image files a folder is listed for, by extension (the decoders built in: PNG, JPEG).
+pub const IMAGE_EXTENSIONS: [&str; 3] = ["png", "jpg", "jpeg"];
+
+/// The image files of a folder ([`IMAGE_EXTENSIONS`], any case), sorted by name.
+pub fn image_files(dir: &Path) -> Result<Vec<PathBuf>> {
+    let entries = std::fs::read_dir(dir).map_err(|e| Error::Io {
+        path: dir.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.is_file()
+                && p.extension()
+                    .and_then(|e| e.to_str())
+                    .is_some_and(|e| IMAGE_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
+        })
+        .collect();
+    files.sort();
+    Ok(files)
+}
 
 /// Number of colour channels (R, G, B).
 pub const CHANNELS: usize = 3;

@@ -11,7 +11,8 @@
 //! 5. [`matching`]: forward and inverse template matching along the epipolar line (section 10,
 //!    Eq. 20-21);
 //! 6. [`geometry`]: disparity, depth and 3D position from the calibration;
-//! 7. [`pipeline`]: the stages put together, with named presets.
+//! 7. [`pipeline`]: the stages put together, with named presets;
+//! 8. [`tracking`]: entities followed from frame to frame of a stream.
 //!
 //! Where the paper contradicts itself the code follows `READING-NOTES.md` (cited as "note N").
 
@@ -26,6 +27,7 @@ pub mod matching;
 pub mod pipeline;
 pub mod recognition;
 pub mod sampling;
+pub mod tracking;
 
 pub mod synthetic;
 

@@ -3,7 +3,7 @@
 //! size; nothing is found where there is no buoy, and an image smaller than the taught box gives
 //! no detection and no error.
 
-use cogstereo::cognition::{one_box, resolve_conflicts};
+use cogstereo::cognition::one_box;
 use cogstereo::pipeline::Preset;
 use cogstereo::recognition::detect;
 use cogstereo::synthetic::{DepthPath, ObjectKind, Sequence, SequenceConfig};
@@ -38,13 +38,7 @@ fn a_buoy_taught_from_one_box_is_found_as_it_approaches() {
     let (first, rect) = buoy_box(&seq, 0);
     let taught = one_box::teach(&first, rect, "red-buoy", &config).unwrap();
     assert!(taught.made.len() >= 10, "{} samples made", taught.made.len());
-    let (positive, negative) = taught.cognizers(&config.features, &config.cognition).unwrap();
-    let mut cognizers = vec![positive];
-    resolve_conflicts(
-        &mut cognizers,
-        &negative.into_iter().collect::<Vec<_>>(),
-        &config.cognition,
-    );
+    let cognizers = taught.resolved(&config.features, &config.cognition).unwrap();
 
     let mut found = 0;
     let frames = [10, 20, 30, 40];

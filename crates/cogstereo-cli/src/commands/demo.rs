@@ -10,7 +10,7 @@
 
 use crate::{output, overlay};
 use anyhow::Context;
-use cogstereo::cognition::{one_box, resolve_conflicts};
+use cogstereo::cognition::one_box;
 use cogstereo::matching::StereoMatcher;
 use cogstereo::pipeline::{locate, Located, Preset};
 use cogstereo::synthetic::{generate, ObjectKind, Scene, SceneConfig, SceneObject};
@@ -106,13 +106,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .rect_left;
     let taught = one_box::teach(&teaching.left, taught_box, args.entity.label(), &config)
         .with_context(|| format!("teaching from box {taught_box}"))?;
-    let (positive, negative) = taught.cognizers(&config.features, &config.cognition)?;
-    let mut cognizers = vec![positive];
-    resolve_conflicts(
-        &mut cognizers,
-        &negative.into_iter().collect::<Vec<_>>(),
-        &config.cognition,
-    );
+    let cognizers = taught.resolved(&config.features, &config.cognition)?;
 
     let scene = generate(&SceneConfig {
         seed: args.seed,

@@ -22,12 +22,7 @@ pub struct Args {
     #[command(flatten)]
     calib: inputs::CalibArgs,
     #[command(flatten)]
-    sampling: inputs::SamplingArgs,
-    /// Largest disparity scanned (default: from the calibration, as `match` takes it).
-    #[arg(long)]
-    max_disparity: Option<usize>,
-    #[arg(long, default_value = "default")]
-    preset: String,
+    pipeline: inputs::PipelineArgs,
     /// Write an annotated side-by-side PNG.
     #[arg(long)]
     overlay: Option<PathBuf>,
@@ -70,11 +65,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let (left, right) = inputs::pair(&args.left, &args.right)?;
     let rig = inputs::calibration(&args.calib)?;
     let cognizers = inputs::cognizers(&args.kb)?;
-    let (_, mut config) = inputs::preset(&args.preset)?;
-    args.sampling.apply(&mut config);
-    if args.max_disparity.is_some() {
-        config.matching.max_disparity = args.max_disparity;
-    }
+    let config = args.pipeline.config()?;
     let found = locate(&left, &right, rig.as_ref(), &cognizers, &config)?;
     let out: Vec<Located> = found.iter().map(Located::from).collect();
     if args.json {

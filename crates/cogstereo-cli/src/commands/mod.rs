@@ -9,3 +9,4 @@ pub mod locate;
 pub mod matching;
 pub mod recognize;
 pub mod rectify;
+pub mod run;

@@ -272,6 +272,16 @@ impl TaughtBox {
         };
         Ok((positive, negative))
     }
+
+    /// The entity's cognizer, its fields shrunk against the counter-examples
+    /// ([`resolve_conflicts`](super::resolve_conflicts)): ready to recognise, as a knowledge base
+    /// holding these two sessions gives it.
+    pub fn resolved(&self, features: &FeatureConfig, cognition: &CognitionConfig) -> Result<Vec<Cognizer>> {
+        let (positive, negative) = self.cognizers(features, cognition)?;
+        let mut cognizers = vec![positive];
+        super::resolve_conflicts(&mut cognizers, &negative.into_iter().collect::<Vec<_>>(), cognition);
+        Ok(cognizers)
+    }
 }
 
 /// Teaches `label` from one box of one image under the pipeline configuration `config`: the

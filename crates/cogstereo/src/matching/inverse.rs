@@ -176,7 +176,7 @@ struct LeftSet {
 
 /// The inverse search of `rect` (a window inside the left image) with the matcher's grid,
 /// stride, domain and disparity range.
-pub(super) fn scan(m: &StereoMatcher<'_>, rect: Rect) -> Result<InverseScan> {
+pub(super) fn scan(m: &StereoMatcher<'_>, rect: Rect, max_d: usize) -> Result<InverseScan> {
     let c = &m.config;
     let dims = c.domain.len();
     let g = c.inverse_grid.min(rect.w).min(rect.h);
@@ -218,7 +218,7 @@ pub(super) fn scan(m: &StereoMatcher<'_>, rect: Rect) -> Result<InverseScan> {
     }
     // Every candidate's sub-samples: which set and which distinct right rect of it.
     let mut slots: Vec<(usize, usize)> = Vec::new();
-    for (_, cand) in m.candidates(rect) {
+    for (_, cand) in m.candidates_up_to(rect, max_d) {
         for (_, sub) in grid.cells(local) {
             let s = sets
                 .iter()
@@ -253,7 +253,7 @@ pub(super) fn scan(m: &StereoMatcher<'_>, rect: Rect) -> Result<InverseScan> {
         })
         .collect();
     let cells: Vec<Rect> = grid.cells(local).map(|(_, sub)| sub).collect();
-    let candidates = m.candidates(rect).count();
+    let candidates = m.candidates_up_to(rect, max_d).count();
     let mut out = InverseScan {
         best: Vec::with_capacity(candidates),
         displacement: Vec::with_capacity(candidates),

@@ -373,7 +373,12 @@ impl<'a> StereoMatcher<'a> {
     /// The candidate windows of `rect` along its epipolar line: disparities 0..=max that keep the
     /// window inside the right image.
     pub fn candidates(&self, rect: Rect) -> impl Iterator<Item = (usize, Rect)> {
-        (0..=self.max_disparity.min(rect.x)).map(move |d| (d, Rect { x: rect.x - d, ..rect }))
+        self.candidates_up_to(rect, self.max_disparity)
+    }
+
+    /// [`StereoMatcher::candidates`] with disparities `0..=max_d` only.
+    pub fn candidates_up_to(&self, rect: Rect, max_d: usize) -> impl Iterator<Item = (usize, Rect)> {
+        (0..=max_d.min(rect.x)).map(move |d| (d, Rect { x: rect.x - d, ..rect }))
     }
 
     /// Matches one left window with the configured method. `session_sigma0` is the entity's own
@@ -385,16 +390,29 @@ impl<'a> StereoMatcher<'a> {
     /// Matches one left window with `method`.
     /// A best disparity at the far end of the range is flagged and not accepted.
     pub fn match_with(&self, method: MatchMethod, rect: Rect, session_sigma0: Option<f64>) -> Result<Match> {
+        self.match_in(method, rect, session_sigma0, self.max_disparity)
+    }
+
+    /// Matches one left window with the configured method over disparities `0..=max_d` only (at
+    /// most the matcher's range): a tracked entity's narrowed search. A best disparity at the end
+    /// of the narrowed range is flagged [`Match::at_range_edge`] as at the full range's end, so
+    /// that the caller can search the full range instead.
+    pub fn match_window_up_to(&self, rect: Rect, session_sigma0: Option<f64>, max_d: usize) -> Result<Match> {
+        self.match_in(self.config.method, rect, session_sigma0, max_d.min(self.max_disparity))
+    }
+
+    fn match_in(&self, method: MatchMethod, rect: Rect, session_sigma0: Option<f64>, max_d: usize) -> Result<Match> {
         rect.check_inside(self.left.img.width(), self.left.img.height())?;
         let m = match method {
-            MatchMethod::Forward => self.forward(rect, session_sigma0)?,
-            MatchMethod::Inverse => self.inverse(rect, session_sigma0)?,
-            MatchMethod::Combined => self.combined(rect, session_sigma0)?,
-            MatchMethod::Zncc => self.zncc(rect),
-            MatchMethod::Voting => self.voting(rect),
+            MatchMethod::Forward => self.forward(rect, session_sigma0, max_d)?,
+            MatchMethod::Inverse => self.inverse(rect, session_sigma0, max_d)?,
+            MatchMethod::Combined => self.combined(rect, session_sigma0, max_d)?,
+            MatchMethod::Zncc => self.zncc(rect, max_d),
+            MatchMethod::Voting => self.voting(rect, max_d),
         };
-        Ok(if self.config.reject_range_edge {
-            m.flag_range_edge(self.max_disparity.min(rect.x))
+        let narrowed = max_d < self.max_disparity;
+        Ok(if self.config.reject_range_edge || narrowed {
+            m.flag_range_edge(max_d.min(rect.x))
         } else {
             m
         })
@@ -420,11 +438,11 @@ impl<'a> StereoMatcher<'a> {
     }
 
     /// Forward process (section 10, steps 1-9).
-    fn forward(&self, rect: Rect, session_sigma0: Option<f64>) -> Result<Match> {
+    fn forward(&self, rect: Rect, session_sigma0: Option<f64>, max_d: usize) -> Result<Match> {
         let c = &self.config;
         let fj = self.left.features(rect, c.domain, c.frequency_size)?;
-        let mut dists = Vec::with_capacity(self.max_disparity + 1);
-        for (_, cand) in self.candidates(rect) {
+        let mut dists = Vec::with_capacity(max_d + 1);
+        for (_, cand) in self.candidates_up_to(rect, max_d) {
             let fe = self.right.features(cand, c.domain, c.frequency_size)?;
             dists.push(1.0 - fj.cosine(&fe));
         }
@@ -436,8 +454,8 @@ impl<'a> StereoMatcher<'a> {
     /// Inverse process (section 10, inverse steps 1-9): each candidate is split into a g x g grid
     /// of sub-samples; each sub-sample slides over the left sample and keeps its best possibility;
     /// the candidate scores the mean. The best candidate *maximises* the score (note 2).
-    fn inverse(&self, rect: Rect, session_sigma0: Option<f64>) -> Result<Match> {
-        Ok(self.inverse_decision(rect, &inverse::scan(self, rect)?, session_sigma0))
+    fn inverse(&self, rect: Rect, session_sigma0: Option<f64>, max_d: usize) -> Result<Match> {
+        Ok(self.inverse_decision(rect, &inverse::scan(self, rect, max_d)?, session_sigma0))
     }
 
     /// Inverse steps 7-9 on a finished search: Eq. 21 per sub-sample, the candidate's mean, the
@@ -463,10 +481,10 @@ impl<'a> StereoMatcher<'a> {
     /// Forward and inverse side by side (rayon). Decision rule: the process with the higher
     /// possibility wins (ties go to forward, the cheaper and sharper one); the output says which
     /// won and whether the two agree within [`AGREE_PX`].
-    fn combined(&self, rect: Rect, session_sigma0: Option<f64>) -> Result<Match> {
+    fn combined(&self, rect: Rect, session_sigma0: Option<f64>, max_d: usize) -> Result<Match> {
         let (f, i) = rayon::join(
-            || self.forward(rect, session_sigma0),
-            || self.inverse(rect, session_sigma0),
+            || self.forward(rect, session_sigma0, max_d),
+            || self.inverse(rect, session_sigma0, max_d),
         );
         let (f, i) = (f?, i?);
         let agree = (f.disparity - i.disparity).abs() <= AGREE_PX;
@@ -482,9 +500,9 @@ impl<'a> StereoMatcher<'a> {
     }
 
     /// ZNCC baseline; the possibility is the correlation clamped to [0, 1].
-    fn zncc(&self, rect: Rect) -> Match {
+    fn zncc(&self, rect: Rect, max_d: usize) -> Match {
         let scores: Vec<f64> = self
-            .candidates(rect)
+            .candidates_up_to(rect, max_d)
             .map(|(_, cand)| zncc::zncc(self.left.grey(), rect, self.right.grey(), cand))
             .collect();
         let (best_d, best) = argmax(&scores);
@@ -504,9 +522,9 @@ impl<'a> StereoMatcher<'a> {
     /// Voting matching, with the window's ZNCC curve where the votes are a minority
     /// ([`ambiguity`]); the possibility is the share of the window's pixels that support the
     /// answer, scaled down by a small ambiguity margin. With no surviving vote the ZNCC baseline answers, with possibility 0.
-    fn voting(&self, rect: Rect) -> Match {
+    fn voting(&self, rect: Rect, range: usize) -> Match {
         let (w, h) = (self.left.img.width(), self.left.img.height());
-        let max_d = self.max_disparity.min(rect.x + rect.w - 1);
+        let max_d = range.min(rect.x + rect.w - 1);
         match voting::vote(
             &self.left.matrices,
             &self.right.matrices,
@@ -534,7 +552,7 @@ impl<'a> StereoMatcher<'a> {
                 let d = d.clamp(0.0, rect.x as f64);
                 // A window near the left border cannot be scanned over the whole range: a median
                 // at the cut means the match may lie outside the right image.
-                let cut = rect.x < self.max_disparity && d >= rect.x as f64 - BORDER_CUT_PX;
+                let cut = rect.x < range && d >= rect.x as f64 - BORDER_CUT_PX;
                 let p = Possibility(if cut { 0.0 } else { support });
                 Match {
                     rect,
@@ -553,7 +571,7 @@ impl<'a> StereoMatcher<'a> {
                 }
             }
             None => {
-                let mut m = self.zncc(rect);
+                let mut m = self.zncc(rect, range);
                 m.method = MatchMethod::Voting;
                 m.possibility = Possibility(0.0);
                 m.accepted = false;
@@ -678,7 +696,7 @@ mod tests {
     fn check_inverse_against_reference(l: &ColorImage, r: &ColorImage, cfg: MatchConfig, rects: &[Rect]) {
         let m = StereoMatcher::new(l, r, None, cfg).unwrap();
         for &rect in rects {
-            let fast = inverse::scan(&m, rect).unwrap();
+            let fast = inverse::scan(&m, rect, m.max_disparity()).unwrap();
             let slow = reference_scan(&m, rect);
             assert_eq!(fast.displacement, slow.displacement, "{rect}");
             assert_eq!(fast.best.len(), slow.best.len(), "{rect}");

@@ -165,8 +165,22 @@ impl<'a> RigMatcher<'a> {
 
     /// Matches one left window (raw image coordinates for a raw pair) with the configured method.
     pub fn match_window(&self, rect: Rect, session_sigma0: Option<f64>) -> Result<RigMatch> {
+        self.match_in(rect, session_sigma0, None)
+    }
+
+    /// [`RigMatcher::match_window`] over rectified disparities `0..=max_d` only
+    /// ([`StereoMatcher::match_window_up_to`]): a tracked entity's narrowed search.
+    pub fn match_window_up_to(&self, rect: Rect, session_sigma0: Option<f64>, max_d: usize) -> Result<RigMatch> {
+        self.match_in(rect, session_sigma0, Some(max_d))
+    }
+
+    fn match_in(&self, rect: Rect, session_sigma0: Option<f64>, max_d: Option<usize>) -> Result<RigMatch> {
+        let matcher = |r: Rect| match max_d {
+            Some(d) => self.matcher.match_window_up_to(r, session_sigma0, d),
+            None => self.matcher.match_window(r, session_sigma0),
+        };
         let Some(rectifier) = self.rectifier.as_deref() else {
-            let matched = self.matcher.match_window(rect, session_sigma0)?;
+            let matched = matcher(rect)?;
             let (point, depth_sigma) = self.point(Point2::centre_of(rect), matched.disparity);
             return Ok(RigMatch {
                 matched,
@@ -179,7 +193,7 @@ impl<'a> RigMatcher<'a> {
             .rectified_left(Point2::centre_of(rect))
             .ok_or_else(|| outside(rect))?;
         let inner = self.rectified_window(rect, centre)?;
-        let mut matched = self.matcher.match_window(inner, session_sigma0)?;
+        let mut matched = matcher(inner)?;
         let (point, depth_sigma) = self.point(centre, matched.disparity);
         let right = rectifier
             .raw_right(Point2::new(centre.x - matched.disparity, centre.y))

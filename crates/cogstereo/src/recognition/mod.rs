@@ -309,6 +309,29 @@ pub fn detect(
     }
 }
 
+/// [`detect`] inside `region` of the image only, the boxes given in the image's pixels: a
+/// tracked entity's narrowed search. A box inside the region gets the descriptor it gets in the
+/// whole image (each window is normalised on its own; only the cheap stage's smoothing differs,
+/// on the region's outermost pixels), so this finds what a full scan finds there, in the time
+/// the region's area takes.
+pub fn detect_within(
+    img: &ColorImage,
+    region: Rect,
+    cognizers: &[Cognizer],
+    sampling: &SamplingConfig,
+    config: &RecognitionConfig,
+) -> Result<Vec<Detection>> {
+    let mut found = detect(&img.crop(region)?, cognizers, sampling, config)?;
+    for d in &mut found {
+        d.rect.x += region.x;
+        d.rect.y += region.y;
+        if let Some(s) = &mut d.sample {
+            s.rect = d.rect;
+        }
+    }
+    Ok(found)
+}
+
 /// Scene recognition by top-down sampling up to `sampling.max_k`, keeping every sample whose best P
 /// exceeds p_min; then, per label, of two samples with IoU above `nms_iou` the higher P is kept.
 /// Detections come sorted by decreasing P.

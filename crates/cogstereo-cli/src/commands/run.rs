@@ -1,0 +1,154 @@
+//! `cogstereo run`: the full pipeline on every frame of a stereo stream, with tracking.
+
+use crate::{inputs, output};
+use anyhow::Context;
+use cogstereo::tracking::{TrackerConfig, DEFAULT_PATIENCE};
+use cogstereo_stream::runner::{FullScanEvery, DEFAULT_FULL_SCAN_EVERY};
+use cogstereo_stream::{Event, FrameLine, Runner, Source, StreamConfig, Summary};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The knowledge base (SQLite file).
+    #[arg(long)]
+    kb: PathBuf,
+    /// The stream: an EuRoC/ASL folder (holding mav0/, or mav0/ itself), a KITTI raw drive
+    /// (image_02/data, image_03/data), or a folder with left/ and right/.
+    source: PathBuf,
+    #[command(flatten)]
+    calib: inputs::CalibArgs,
+    #[command(flatten)]
+    pipeline: inputs::PipelineArgs,
+    /// Missed frames in a row after which a track ends.
+    #[arg(long, default_value_t = DEFAULT_PATIENCE)]
+    patience: usize,
+    /// Scan the whole image at least every N frames, although the tracks were found where they
+    /// were (1: every frame).
+    #[arg(long, default_value_t = DEFAULT_FULL_SCAN_EVERY)]
+    full_scan_every: usize,
+    /// Stop after the first N frames of the stream.
+    #[arg(long)]
+    max_frames: Option<usize>,
+    /// One JSON line per frame, then the summary.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Serialize)]
+struct SummaryLine<'a> {
+    summary: &'a Summary,
+}
+
+/// One frame as a line of text.
+fn text(line: &FrameLine) -> String {
+    let time = line.time.map(|t| format!(" t={t:.2}s")).unwrap_or_default();
+    let mut out = format!("frame {}{time}: {} detection(s)", line.frame, line.detections.len());
+    for d in &line.detections {
+        out.push_str(&format!(
+            "\n  #{} {} P={:.2} {}",
+            d.track.0, d.label, d.possibility.0, d.rect
+        ));
+        if let Some(disp) = d.disparity {
+            out.push_str(&format!(" d={disp:.1}{}", if d.accepted { "" } else { " (rejected)" }));
+        }
+        if let Some(p) = d.point {
+            out.push_str(&format!(" X={:.3} Y={:.3} Z={:.3}", p.x, p.y, p.z));
+        }
+    }
+    out
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let calibration = inputs::calibration(&args.calib)?;
+    let mut source = Source::open(&args.source, calibration)?;
+    if let Some(n) = args.max_frames {
+        source.frames.truncate(n);
+    }
+    let cognizers = inputs::cognizers(&args.kb)?;
+    let config = StreamConfig {
+        pipeline: args.pipeline.config()?,
+        tracker: TrackerConfig {
+            patience: args.patience,
+            ..TrackerConfig::default()
+        },
+        full_scan_every: FullScanEvery(args.full_scan_every),
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&stop);
+    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)).context("cannot catch Ctrl-C")?;
+    let mut runner = Runner::new(&cognizers, source.rig.clone(), config);
+    let bar = if args.json {
+        ProgressBar::hidden()
+    } else {
+        eprintln!(
+            "{} {}: {} frames{}",
+            source.kind,
+            source.root.display(),
+            source.frames.len(),
+            if source.rig.is_some() {
+                ""
+            } else {
+                ", no calibration (no 3D)"
+            }
+        );
+        let bar = ProgressBar::new(source.frames.len() as u64);
+        if let Ok(style) = ProgressStyle::with_template("{bar:40} {pos}/{len} frames {msg}") {
+            bar.set_style(style);
+        }
+        bar
+    };
+    let mut failed: Option<anyhow::Error> = None;
+    let summary = cogstereo_stream::run(&source, &mut runner, &stop, |event| {
+        bar.inc(1);
+        if failed.is_some() {
+            return;
+        }
+        let printed = match (event, args.json) {
+            (Event::Frame(line), true) => output::json_line(line),
+            (Event::Frame(line), false) => {
+                bar.suspend(|| println!("{}", text(line)));
+                Ok(())
+            }
+            (Event::Skipped(s), false) => {
+                bar.suspend(|| println!("frame {}: skipped: {}", s.frame, s.reason));
+                Ok(())
+            }
+            (Event::Skipped(_), true) => Ok(()),
+        };
+        // A closed pipe (`| head`) stops the stream.
+        if let Err(e) = printed {
+            failed = Some(e);
+            stop.store(true, Ordering::Relaxed);
+        }
+    });
+    bar.finish_and_clear();
+    if let Some(e) = failed {
+        return Err(e);
+    }
+    if args.json {
+        output::json_line(&SummaryLine { summary: &summary })?;
+    } else {
+        println!(
+            "{} of {} frames processed{}, {} skipped, {} track(s); {:.1} ms per frame (median), {:.1} (p95)",
+            summary.processed,
+            summary.frames,
+            if summary.stopped { " (stopped)" } else { "" },
+            summary.skipped.len(),
+            summary.tracks,
+            summary.ms_per_frame.median,
+            summary.ms_per_frame.p95
+        );
+    }
+    if summary.processed == 0 && !summary.stopped {
+        anyhow::bail!(
+            "no frame of {} could be read (first reason: {})",
+            args.source.display(),
+            summary.skipped.first().map_or("none", |s| s.reason.as_str())
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,26 @@
+//! The one error type of the stream crate.
+
+use std::path::PathBuf;
+
+/// What stops a stream before its first frame. A bad *frame* is not an error: it is skipped
+/// with its [`crate::SkipReason`] and the stream goes on.
+#[derive(Debug, thiserror::Error)]
+pub enum StreamError {
+    #[error("{path}: not a stereo source: {reason}")]
+    NotASource { path: PathBuf, reason: String },
+
+    #[error("cannot read {path}: {reason}")]
+    Io { path: PathBuf, reason: String },
+
+    #[error("{path} is a raw stereo source but has no calibration: {hint}")]
+    NoCalibration { path: PathBuf, hint: String },
+
+    #[error("{path}: no frames")]
+    Empty { path: PathBuf },
+
+    #[error(transparent)]
+    Core(#[from] cogstereo::Error),
+}
+
+/// Result with the stream crate's [`StreamError`].
+pub type Result<T, E = StreamError> = std::result::Result<T, E>;

@@ -1,0 +1,17 @@
+//! # cogstereo-stream
+//!
+//! cogstereo on stereo *streams* (issue 12): [`source`] lists the frames of an EuRoC/ASL folder,
+//! a KITTI raw drive or a folder of left/right pairs and finds the calibration; [`runner`] runs
+//! detection, matching and 3D on every frame, with the tracks of [`cogstereo::tracking`]
+//! narrowing the search; [`stream`] drives a runner over a source, skipping bad frames with
+//! their reason, and sums up. `cogstereo run` is the command line over it.
+
+pub mod error;
+pub mod runner;
+pub mod source;
+pub mod stream;
+
+pub use error::{Result, StreamError};
+pub use runner::{FrameReport, Runner, StreamConfig, TrackedDetection};
+pub use source::{FrameEntry, SkipReason, Source, SourceKind};
+pub use stream::{run, Event, FrameLine, Skipped, Summary};

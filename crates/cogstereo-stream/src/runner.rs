@@ -1,0 +1,232 @@
+//! The pipeline on every frame of a stream: detection (narrowed to where the tracks were, with
+//! a full scan when that finds nothing), matching on the pair rectified with maps computed once
+//! per stream, 3D, and the tracker.
+
+use cogstereo::cognition::Cognizer;
+use cogstereo::geometry::{RectifyConfig, StereoRig};
+use cogstereo::matching::rig::{Rectifier, RigMatch, RigMatcher};
+use cogstereo::pipeline::PipelineConfig;
+use cogstereo::recognition::{detect, detect_within, suppress, Detection, Possibility, DEFAULT_CONTAINMENT};
+use cogstereo::tracking::{Observation, SearchRegion, TrackId, Tracker, TrackerConfig};
+use cogstereo::{ColorImage, Error, Point3, Rect, Result};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::sync::Arc;
+
+/// A full scan runs at least every this many frames, to find entities that no track follows
+/// yet (a second buoy of a tracked label coming into view).
+pub const DEFAULT_FULL_SCAN_EVERY: usize = 10;
+
+/// The stream's parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StreamConfig {
+    pub pipeline: PipelineConfig,
+    pub tracker: TrackerConfig,
+    /// See [`DEFAULT_FULL_SCAN_EVERY`]; 0 or 1: a full scan on every frame.
+    pub full_scan_every: FullScanEvery,
+}
+
+/// How often a full scan runs although the tracks were found where they were.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FullScanEvery(pub usize);
+
+impl Default for FullScanEvery {
+    fn default() -> Self {
+        Self(DEFAULT_FULL_SCAN_EVERY)
+    }
+}
+
+/// One detection of a frame, tracked, matched and located.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TrackedDetection {
+    pub track: TrackId,
+    pub label: String,
+    /// In the left image as the source delivers it (raw pixels for a raw source).
+    pub rect: Rect,
+    pub possibility: Possibility,
+    /// The rectified disparity; `None` when the window could not be matched (outside the
+    /// rectified view).
+    pub disparity: Option<f64>,
+    pub match_possibility: Option<Possibility>,
+    pub accepted: bool,
+    /// `[X, Y, Z]` in the raw left camera's optical frame, in the calibration's units.
+    pub point: Option<Point3>,
+}
+
+/// What one frame gave.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct FrameReport {
+    pub detections: Vec<TrackedDetection>,
+    /// Whether the whole image was scanned (else only the tracks' regions).
+    pub full_scan: bool,
+}
+
+/// The per-frame pipeline of one stream, with its tracks.
+pub struct Runner<'c> {
+    cognizers: &'c [Cognizer],
+    rig: Option<StereoRig>,
+    config: StreamConfig,
+    /// The frame size of the stream, from its first frame.
+    size: Option<(usize, usize)>,
+    /// A raw rig's rectification, built for the first frame's size and kept.
+    rectifier: Option<Arc<Rectifier>>,
+    tracker: Tracker,
+    since_full: usize,
+}
+
+/// A detection and the disparity range its track narrows matching to.
+struct Found {
+    detection: Detection,
+    max_disparity: Option<usize>,
+}
+
+impl<'c> Runner<'c> {
+    pub fn new(cognizers: &'c [Cognizer], rig: Option<StereoRig>, config: StreamConfig) -> Self {
+        Self {
+            cognizers,
+            rig,
+            tracker: Tracker::new(config.tracker),
+            config,
+            size: None,
+            rectifier: None,
+            since_full: 0,
+        }
+    }
+
+    pub fn tracker(&self) -> &Tracker {
+        &self.tracker
+    }
+
+    /// The stream's frame size and rectification: set by the first frame; a later frame of
+    /// another size is refused (the maps are for one size).
+    fn prepare(&mut self, left: &ColorImage) -> Result<()> {
+        let size = (left.width(), left.height());
+        match self.size {
+            Some(s) if s != size => Err(Error::InvalidParameter {
+                name: "frame size",
+                reason: format!(
+                    "the stream's frames are {}x{} but this one is {}x{}",
+                    s.0, s.1, size.0, size.1
+                ),
+            }),
+            Some(_) => Ok(()),
+            None => {
+                if let Some(raw) = self.rig.as_ref().filter(|r| !r.is_rectified()) {
+                    let r = Rectifier::new(raw, size.0, size.1, &RectifyConfig::default())?;
+                    self.rectifier = Some(Arc::new(r));
+                }
+                self.size = Some(size);
+                Ok(())
+            }
+        }
+    }
+
+    fn matcher<'a>(&self, left: &'a ColorImage, right: &'a ColorImage) -> Result<RigMatcher<'a>> {
+        let config = self.config.pipeline.matching;
+        match &self.rectifier {
+            Some(r) => RigMatcher::raw(left, right, Arc::clone(r), config),
+            None => RigMatcher::new(left, right, self.rig.as_ref(), config),
+        }
+    }
+
+    /// Detection: each track's region first; the whole image too when a region shows nothing,
+    /// a label has no track, or a full scan is due.
+    fn find(&self, left: &ColorImage, regions: &[SearchRegion]) -> Result<(Vec<Found>, bool)> {
+        let (sampling, recognition) = (&self.config.pipeline.sampling, &self.config.pipeline.recognition);
+        let narrowed: Vec<(usize, Vec<Detection>)> = regions
+            .par_iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let found = detect_within(left, r.rect, self.cognizers, sampling, recognition)?;
+                Ok((i, found.into_iter().filter(|d| d.label == r.label).collect()))
+            })
+            .collect::<Result<_>>()?;
+        let lost = narrowed.iter().any(|(_, d)| d.is_empty());
+        let untracked = self
+            .cognizers
+            .iter()
+            .any(|c| !regions.iter().any(|r| r.label == c.label));
+        let full = regions.is_empty() || lost || untracked;
+        let mut all: Vec<Detection> = narrowed.iter().flat_map(|(_, d)| d.iter().cloned()).collect();
+        if full {
+            all.extend(detect(left, self.cognizers, sampling, recognition)?);
+        }
+        let kept = suppress(all, recognition.nms_iou, DEFAULT_CONTAINMENT);
+        let found = kept
+            .into_iter()
+            .map(|detection| {
+                let max_disparity = narrowed
+                    .iter()
+                    .find(|(_, ds)| {
+                        ds.iter()
+                            .any(|d| d.rect == detection.rect && d.label == detection.label)
+                    })
+                    .and_then(|(i, _)| regions[*i].max_disparity);
+                Found {
+                    detection,
+                    max_disparity,
+                }
+            })
+            .collect();
+        Ok((found, full))
+    }
+
+    /// Matches a detection over its track's narrowed range, and over the full range when that
+    /// is not accepted (the entity moved nearer than the range reaches, or the match failed);
+    /// `None` when the window cannot be matched at all.
+    fn locate(matcher: &RigMatcher<'_>, found: &Found) -> Option<RigMatch> {
+        let rect = found.detection.rect;
+        if let Some(d) = found.max_disparity {
+            if let Ok(m) = matcher.match_window_up_to(rect, None, d) {
+                if m.matched.accepted {
+                    return Some(m);
+                }
+            }
+        }
+        matcher.match_window(rect, None).ok()
+    }
+
+    /// The whole pipeline on one frame. An error leaves the tracks as they were: the caller
+    /// skips the frame.
+    pub fn process(&mut self, left: &ColorImage, right: &ColorImage) -> Result<FrameReport> {
+        left.check_same_size(right)?;
+        self.prepare(left)?;
+        let due = self.since_full + 1 >= self.config.full_scan_every.0;
+        let regions = if due {
+            Vec::new()
+        } else {
+            self.tracker.search_regions(left.width(), left.height())
+        };
+        // The matcher's tables do not depend on the detections: built while detecting.
+        let (found, matcher) = rayon::join(|| self.find(left, &regions), || self.matcher(left, right));
+        let ((found, full_scan), matcher) = (found?, matcher?);
+        let matches: Vec<Option<RigMatch>> = found.par_iter().map(|f| Self::locate(&matcher, f)).collect();
+        let observations: Vec<Observation> = found
+            .iter()
+            .zip(&matches)
+            .map(|(f, m)| Observation {
+                label: f.detection.label.clone(),
+                rect: f.detection.rect,
+                disparity: m.as_ref().filter(|m| m.matched.accepted).map(|m| m.matched.disparity),
+            })
+            .collect();
+        let ids = self.tracker.update(&observations);
+        self.since_full = if full_scan { 0 } else { self.since_full + 1 };
+        let detections = found
+            .into_iter()
+            .zip(matches)
+            .zip(ids)
+            .map(|((f, m), track)| TrackedDetection {
+                track,
+                label: f.detection.label,
+                rect: f.detection.rect,
+                possibility: f.detection.possibility,
+                disparity: m.as_ref().map(|m| m.matched.disparity),
+                match_possibility: m.as_ref().map(|m| m.matched.possibility),
+                accepted: m.as_ref().is_some_and(|m| m.matched.accepted),
+                point: m.and_then(|m| m.point),
+            })
+            .collect();
+        Ok(FrameReport { detections, full_scan })
+    }
+}

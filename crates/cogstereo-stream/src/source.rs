@@ -1,0 +1,425 @@
+//! Frame sources, recognised from what they hold (issue 12):
+//!
+//! | folder holds | source | frames | calibration |
+//! |---|---|---|---|
+//! | `mav0/` (or is `mav0/`) | EuRoC / ASL | `cam0/data.csv` and `cam1/data.csv`, paired by timestamp | `cam0/sensor.yaml` + `cam1/sensor.yaml` |
+//! | `image_02/data/` and `image_03/data/` | KITTI raw drive | paired by file name; `image_02/timestamps.txt` | `calib_cam_to_cam.txt` in the drive folder or its parent (cameras 02-03) |
+//! | `left/` and `right/` | a plain pair folder | pairs in name order | given by the caller (else none: no 3D) |
+//!
+//! A calibration the caller gives replaces the source's own. Listing a source never reads an
+//! image; each frame is read when it is asked for ([`Source::load`]), so a bad frame (a row
+//! without its file, a corrupt file, sizes that differ, a timestamp that goes backwards) is
+//! skipped with its [`SkipReason`] and the stream goes on.
+
+use crate::error::{Result, StreamError};
+use cogstereo::geometry::{read_euroc_pair, read_kitti, KittiPair, StereoRig};
+use cogstereo::image::image_files;
+use cogstereo::ColorImage;
+use serde::Serialize;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// Nanoseconds per second (EuRoC timestamps are in ns).
+const NS_PER_S: f64 = 1e9;
+
+/// What kind of source a folder is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SourceKind {
+    Euroc,
+    KittiRaw,
+    LeftRight,
+}
+
+impl fmt::Display for SourceKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            SourceKind::Euroc => "EuRoC/ASL",
+            SourceKind::KittiRaw => "KITTI raw",
+            SourceKind::LeftRight => "left/right folder",
+        })
+    }
+}
+
+/// Why a frame was skipped.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SkipReason {
+    /// A listed file is not there.
+    MissingFile(PathBuf),
+    /// The left frame has no right frame (none at its timestamp, or fewer right files).
+    NoPartner(String),
+    /// A timestamp at or before the previous frame's.
+    TimeBackwards { previous_ns: i64, this_ns: i64 },
+    /// A row of a frame list that cannot be read.
+    BadRow { file: PathBuf, line: usize, reason: String },
+    /// An image that cannot be decoded.
+    Unreadable(String),
+    /// Left and right differ in size, or the frame differs from the stream's size.
+    SizeMismatch(String),
+    /// The pipeline refused the frame.
+    Failed(String),
+}
+
+impl fmt::Display for SkipReason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SkipReason::MissingFile(p) => write!(f, "missing file {}", p.display()),
+            SkipReason::NoPartner(why) => write!(f, "no right frame: {why}"),
+            SkipReason::TimeBackwards { previous_ns, this_ns } => write!(
+                f,
+                "timestamp {this_ns} ns is not after the previous frame's {previous_ns} ns"
+            ),
+            SkipReason::BadRow { file, line, reason } => write!(f, "{} line {line}: {reason}", file.display()),
+            SkipReason::Unreadable(why) => write!(f, "unreadable image: {why}"),
+            SkipReason::SizeMismatch(why) => write!(f, "size mismatch: {why}"),
+            SkipReason::Failed(why) => write!(f, "{why}"),
+        }
+    }
+}
+
+/// One listed frame: its files and time, or why it cannot be used.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameEntry {
+    /// Position in the stream, from 0.
+    pub index: usize,
+    /// Seconds since the stream's first frame, where the source has timestamps.
+    pub time: Option<f64>,
+    pub left: PathBuf,
+    pub right: PathBuf,
+    /// Known at listing time: the frame is skipped.
+    pub problem: Option<SkipReason>,
+}
+
+/// A stereo source: its frames, listed, and its calibration.
+#[derive(Debug, Clone)]
+pub struct Source {
+    pub kind: SourceKind,
+    pub root: PathBuf,
+    pub frames: Vec<FrameEntry>,
+    pub rig: Option<StereoRig>,
+}
+
+impl Source {
+    /// Recognises and lists the source at `path`; `calibration`, when given, replaces the
+    /// source's own. A source that needs a calibration and has none is an error.
+    pub fn open(path: &Path, calibration: Option<StereoRig>) -> Result<Self> {
+        let (kind, root) = recognise(path)?;
+        let frames = match kind {
+            SourceKind::Euroc => euroc_frames(&root)?,
+            SourceKind::KittiRaw => {
+                let times = kitti_times(&root.join("image_02/timestamps.txt"));
+                pair_by_name(
+                    &root.join("image_02/data"),
+                    &root.join("image_03/data"),
+                    times.as_deref(),
+                )?
+            }
+            SourceKind::LeftRight => pair_in_order(&root.join("left"), &root.join("right"))?,
+        };
+        if frames.is_empty() {
+            return Err(StreamError::Empty { path: root });
+        }
+        let rig = match calibration {
+            Some(rig) => Some(rig),
+            None => own_calibration(kind, &root)?,
+        };
+        Ok(Self {
+            kind,
+            root,
+            frames,
+            rig,
+        })
+    }
+
+    /// Reads both images of a frame; a frame that cannot be used gives its reason.
+    pub fn load(&self, entry: &FrameEntry) -> std::result::Result<(ColorImage, ColorImage), SkipReason> {
+        if let Some(p) = &entry.problem {
+            return Err(p.clone());
+        }
+        let read = |p: &Path| ColorImage::open(p).map_err(|e| SkipReason::Unreadable(e.to_string()));
+        let (left, right) = (read(&entry.left)?, read(&entry.right)?);
+        left.check_same_size(&right)
+            .map_err(|e| SkipReason::SizeMismatch(e.to_string()))?;
+        Ok((left, right))
+    }
+}
+
+/// The kind of source `path` is, and the folder its layout starts from.
+fn recognise(path: &Path) -> Result<(SourceKind, PathBuf)> {
+    if !path.is_dir() {
+        return Err(StreamError::NotASource {
+            path: path.into(),
+            reason: "not a folder (give an EuRoC/ASL folder, a KITTI drive, or a folder with left/ and right/)".into(),
+        });
+    }
+    if path.join("mav0").is_dir() {
+        return Ok((SourceKind::Euroc, path.join("mav0")));
+    }
+    if path.join("cam0/data.csv").is_file() {
+        return Ok((SourceKind::Euroc, path.into()));
+    }
+    if path.join("image_02/data").is_dir() {
+        return Ok((SourceKind::KittiRaw, path.into()));
+    }
+    if path.join("left").is_dir() && path.join("right").is_dir() {
+        return Ok((SourceKind::LeftRight, path.into()));
+    }
+    Err(StreamError::NotASource {
+        path: path.into(),
+        reason: "expected mav0/ (EuRoC/ASL), image_02/data and image_03/data (KITTI raw), or left/ and right/".into(),
+    })
+}
+
+/// The calibration a source ships: EuRoC's two `sensor.yaml`, KITTI's `calib_cam_to_cam.txt`.
+fn own_calibration(kind: SourceKind, root: &Path) -> Result<Option<StereoRig>> {
+    match kind {
+        SourceKind::Euroc => {
+            let (l, r) = (root.join("cam0/sensor.yaml"), root.join("cam1/sensor.yaml"));
+            if !l.is_file() || !r.is_file() {
+                return Err(StreamError::NoCalibration {
+                    path: root.into(),
+                    hint: "cam0/sensor.yaml and cam1/sensor.yaml are missing: give --calib".into(),
+                });
+            }
+            Ok(Some(read_euroc_pair(l, r)?))
+        }
+        SourceKind::KittiRaw => {
+            const NAME: &str = "calib_cam_to_cam.txt";
+            let found = [root.join(NAME), root.join("..").join(NAME)]
+                .into_iter()
+                .find(|p| p.is_file());
+            match found {
+                Some(p) => Ok(Some(read_kitti(p, KittiPair::Colour)?)),
+                None => Err(StreamError::NoCalibration {
+                    path: root.into(),
+                    hint: format!("no {NAME} in the drive folder or its parent: give --calib"),
+                }),
+            }
+        }
+        SourceKind::LeftRight => Ok(None),
+    }
+}
+
+/// Left and right files paired in name order; the longer side's extra files have no partner.
+fn pair_in_order(left: &Path, right: &Path) -> Result<Vec<FrameEntry>> {
+    let (l, r) = (image_files(left)?, image_files(right)?);
+    Ok(l.iter()
+        .enumerate()
+        .map(|(index, lp)| FrameEntry {
+            index,
+            time: None,
+            left: lp.clone(),
+            right: r.get(index).cloned().unwrap_or_default(),
+            problem: (index >= r.len())
+                .then(|| SkipReason::NoPartner(format!("{} has only {} images", right.display(), r.len()))),
+        })
+        .collect())
+}
+
+/// Left and right files paired by file name (KITTI's `0000000000.png`).
+fn pair_by_name(left: &Path, right: &Path, times: Option<&[f64]>) -> Result<Vec<FrameEntry>> {
+    let l = image_files(left)?;
+    Ok(l.iter()
+        .enumerate()
+        .map(|(index, lp)| {
+            let rp = right.join(lp.file_name().unwrap_or_default());
+            FrameEntry {
+                index,
+                time: times.and_then(|t| t.get(index).copied()),
+                left: lp.clone(),
+                problem: (!rp.is_file()).then(|| SkipReason::MissingFile(rp.clone())),
+                right: rp,
+            }
+        })
+        .collect())
+}
+
+/// KITTI raw `timestamps.txt` (`YYYY-MM-DD HH:MM:SS.fffffffff` a line) as seconds since the
+/// first line; `None` when it is missing or a line does not parse.
+fn kitti_times(path: &Path) -> Option<Vec<f64>> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let secs: Vec<f64> = text
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            let clock = l.trim().split(' ').nth(1)?;
+            let mut parts = clock.split(':');
+            let (h, m, s) = (parts.next()?, parts.next()?, parts.next()?);
+            Some(h.parse::<f64>().ok()? * 3600.0 + m.parse::<f64>().ok()? * 60.0 + s.parse::<f64>().ok()?)
+        })
+        .collect::<Option<_>>()?;
+    let first = *secs.first()?;
+    Some(secs.iter().map(|s| s - first).collect())
+}
+
+/// One row of an EuRoC `data.csv`, `timestamp_ns,filename`, or why it cannot be read.
+type CsvRow = std::result::Result<(i64, String), String>;
+
+/// Parses one row of an EuRoC `data.csv`.
+fn euroc_row(line: &str) -> CsvRow {
+    let (t, name) = line
+        .split_once(',')
+        .ok_or_else(|| format!("expected 'timestamp,filename', got '{line}'"))?;
+    let t = t
+        .trim()
+        .parse::<i64>()
+        .map_err(|_| format!("'{}' is not a timestamp in ns", t.trim()))?;
+    Ok((t, name.trim().to_string()))
+}
+
+/// The rows of one camera's `data.csv`, comments and blank lines left out: per row its line
+/// number and the row or why it cannot be read.
+fn euroc_rows(csv: &Path) -> Result<Vec<(usize, CsvRow)>> {
+    let text = std::fs::read_to_string(csv).map_err(|e| StreamError::Io {
+        path: csv.into(),
+        reason: e.to_string(),
+    })?;
+    Ok(text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'))
+        .map(|(n, l)| (n + 1, euroc_row(l)))
+        .collect())
+}
+
+/// EuRoC frames: cam0's rows in file order, each paired with cam1's row of the same timestamp.
+fn euroc_frames(mav0: &Path) -> Result<Vec<FrameEntry>> {
+    let (lcsv, rcsv) = (mav0.join("cam0/data.csv"), mav0.join("cam1/data.csv"));
+    let right: std::collections::HashMap<i64, String> =
+        euroc_rows(&rcsv)?.into_iter().filter_map(|(_, r)| r.ok()).collect();
+    let mut frames = Vec::new();
+    let (mut first, mut previous): (Option<i64>, Option<i64>) = (None, None);
+    for (index, (line, row)) in euroc_rows(&lcsv)?.into_iter().enumerate() {
+        let (t, name) = match row {
+            Ok(r) => r,
+            Err(reason) => {
+                frames.push(FrameEntry {
+                    index,
+                    time: None,
+                    left: PathBuf::new(),
+                    right: PathBuf::new(),
+                    problem: Some(SkipReason::BadRow {
+                        file: lcsv.clone(),
+                        line,
+                        reason,
+                    }),
+                });
+                continue;
+            }
+        };
+        let t0 = *first.get_or_insert(t);
+        let left = mav0.join("cam0/data").join(&name);
+        let right_name = right.get(&t);
+        let right_path = right_name.map(|n| mav0.join("cam1/data").join(n)).unwrap_or_default();
+        let problem = match previous {
+            Some(p) if t <= p => Some(SkipReason::TimeBackwards {
+                previous_ns: p,
+                this_ns: t,
+            }),
+            _ if !left.is_file() => Some(SkipReason::MissingFile(left.clone())),
+            _ if right_name.is_none() => Some(SkipReason::NoPartner(format!(
+                "{} has no row at {t} ns",
+                rcsv.display()
+            ))),
+            _ if !right_path.is_file() => Some(SkipReason::MissingFile(right_path.clone())),
+            _ => None,
+        };
+        if !matches!(problem, Some(SkipReason::TimeBackwards { .. })) {
+            previous = Some(t);
+        }
+        frames.push(FrameEntry {
+            index,
+            time: Some((t - t0) as f64 / NS_PER_S),
+            left,
+            right: right_path,
+            problem,
+        });
+    }
+    Ok(frames)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn touch(p: &Path) {
+        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+        std::fs::write(p, b"x").unwrap();
+    }
+
+    #[test]
+    fn euroc_rows_are_paired_by_timestamp_and_bad_rows_are_kept_with_their_reason() {
+        let dir = tempfile::tempdir().unwrap();
+        let mav0 = dir.path().join("mav0");
+        for (cam, rows) in [
+            ("cam0", "#timestamp [ns],filename\n100,100.png\n150,150.png\n120,120.png\nabc,x.png\n200,200.png\n250,250.png\n"),
+            ("cam1", "#timestamp [ns],filename\n100,100.png\n150,150.png\n120,120.png\n200,200.png\n"),
+        ] {
+            std::fs::create_dir_all(mav0.join(cam).join("data")).unwrap();
+            std::fs::write(mav0.join(cam).join("data.csv"), rows).unwrap();
+        }
+        for t in [100, 150, 120, 250] {
+            touch(&mav0.join(format!("cam0/data/{t}.png")));
+            touch(&mav0.join(format!("cam1/data/{t}.png")));
+        }
+        touch(&mav0.join("cam0/data/200.png"));
+        let (kind, root) = recognise(dir.path()).unwrap();
+        assert_eq!((kind, root.clone()), (SourceKind::Euroc, mav0.clone()));
+        assert_eq!(recognise(&mav0).unwrap().0, SourceKind::Euroc);
+        let frames = euroc_frames(&root).unwrap();
+        assert_eq!(frames.len(), 6);
+        assert_eq!(frames[0].problem, None);
+        assert_eq!(frames[1].time, Some(50.0 / NS_PER_S));
+        assert!(matches!(
+            frames[2].problem,
+            Some(SkipReason::TimeBackwards {
+                previous_ns: 150,
+                this_ns: 120
+            })
+        ));
+        assert!(matches!(frames[3].problem, Some(SkipReason::BadRow { line: 5, .. })));
+        // cam1 has the row but not the file; 250 has the file but no row.
+        assert!(matches!(&frames[4].problem, Some(SkipReason::MissingFile(p)) if p.ends_with("cam1/data/200.png")));
+        assert!(matches!(frames[5].problem, Some(SkipReason::NoPartner(_))));
+        // Without the sensor.yaml files the raw source is one clear error.
+        let e = Source::open(dir.path(), None).unwrap_err();
+        assert!(matches!(e, StreamError::NoCalibration { .. }), "{e}");
+        assert!(e.to_string().contains("sensor.yaml"), "{e}");
+    }
+
+    #[test]
+    fn a_left_right_folder_pairs_in_name_order() {
+        let dir = tempfile::tempdir().unwrap();
+        for n in ["b.png", "a.png", "c.jpg", "notes.txt"] {
+            touch(&dir.path().join("left").join(n));
+        }
+        for n in ["1.png", "2.png"] {
+            touch(&dir.path().join("right").join(n));
+        }
+        let s = Source::open(dir.path(), None).unwrap();
+        assert_eq!(s.kind, SourceKind::LeftRight);
+        let names: Vec<_> = s
+            .frames
+            .iter()
+            .map(|f| f.left.file_name().unwrap().to_owned())
+            .collect();
+        assert_eq!(names, ["a.png", "b.png", "c.jpg"]);
+        assert!(s.frames[1].right.ends_with("2.png"));
+        assert!(matches!(s.frames[2].problem, Some(SkipReason::NoPartner(_))));
+        assert!(s.rig.is_none());
+        // The files are not images: loading says so, it does not panic.
+        assert!(matches!(s.load(&s.frames[0]), Err(SkipReason::Unreadable(_))));
+        assert!(Source::open(&dir.path().join("left"), None).is_err());
+    }
+
+    #[test]
+    fn kitti_timestamps_are_seconds_since_the_first() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("timestamps.txt");
+        std::fs::write(&p, "2011-09-26 13:02:25.964389445\n2011-09-26 13:02:26.067700456\n").unwrap();
+        let t = kitti_times(&p).unwrap();
+        assert!((t[1] - 0.103311011).abs() < 1e-6, "{t:?}");
+        std::fs::write(&p, "garbage\n").unwrap();
+        assert_eq!(kitti_times(&p), None);
+    }
+}

@@ -1,0 +1,128 @@
+//! Running a [`Runner`] over a [`Source`]: every frame read, processed and timed, a bad frame
+//! skipped with its reason, and a summary at the end, also when the caller stops early.
+
+use crate::runner::{Runner, TrackedDetection};
+use crate::source::{SkipReason, Source};
+use serde::Serialize;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// The percentile of `ms_per_frame` the summary gives besides the median.
+const TAIL_PERCENTILE: f64 = 95.0;
+
+/// One processed frame, as `cogstereo run --json` prints it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FrameLine {
+    pub frame: usize,
+    /// Seconds since the first frame, where the source has timestamps.
+    pub time: Option<f64>,
+    pub detections: Vec<TrackedDetection>,
+}
+
+/// A frame that was not processed, and why.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Skipped {
+    pub frame: usize,
+    pub reason: String,
+}
+
+/// What happened to one frame.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
+    Frame(FrameLine),
+    Skipped(Skipped),
+}
+
+/// The median and the 95th percentile of the processed frames' times.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct Timing {
+    pub median: f64,
+    pub p95: f64,
+}
+
+/// The stream's totals, the last line of `cogstereo run --json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Frames the source lists.
+    pub frames: usize,
+    pub processed: usize,
+    pub skipped: Vec<Skipped>,
+    /// Reading, detection, matching and tracking of a processed frame, in ms.
+    pub ms_per_frame: Timing,
+    /// Tracks started over the stream.
+    pub tracks: u64,
+    /// Whether the caller stopped the stream before its end.
+    pub stopped: bool,
+}
+
+/// The `p`th percentile (nearest rank) of `values`; 0 when empty.
+pub fn percentile(values: &[f64], p: f64) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return 0.0;
+    }
+    let rank = ((p / 100.0) * v.len() as f64).ceil() as usize;
+    v[rank.clamp(1, v.len()) - 1]
+}
+
+/// Runs every frame of `source` through `runner`, telling `on_event` of each, until the end
+/// or until `stop` is set (checked between frames).
+pub fn run(source: &Source, runner: &mut Runner<'_>, stop: &AtomicBool, mut on_event: impl FnMut(&Event)) -> Summary {
+    let (mut times, mut skipped) = (Vec::new(), Vec::new());
+    let mut stopped = false;
+    for entry in &source.frames {
+        if stop.load(Ordering::Relaxed) {
+            stopped = true;
+            break;
+        }
+        let start = Instant::now();
+        let result = source
+            .load(entry)
+            .and_then(|(l, r)| runner.process(&l, &r).map_err(|e| SkipReason::Failed(e.to_string())));
+        let event = match result {
+            Ok(report) => {
+                times.push(start.elapsed().as_secs_f64() * 1e3);
+                Event::Frame(FrameLine {
+                    frame: entry.index,
+                    time: entry.time,
+                    detections: report.detections,
+                })
+            }
+            Err(reason) => {
+                let s = Skipped {
+                    frame: entry.index,
+                    reason: reason.to_string(),
+                };
+                skipped.push(s.clone());
+                Event::Skipped(s)
+            }
+        };
+        on_event(&event);
+    }
+    Summary {
+        frames: source.frames.len(),
+        processed: times.len(),
+        skipped,
+        ms_per_frame: Timing {
+            median: percentile(&times, 50.0),
+            p95: percentile(&times, TAIL_PERCENTILE),
+        },
+        tracks: runner.tracker().started(),
+        stopped,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_by_nearest_rank() {
+        let v: Vec<f64> = (1..=20).map(f64::from).collect();
+        assert_eq!(percentile(&v, 50.0), 10.0);
+        assert_eq!(percentile(&v, 95.0), 19.0);
+        assert_eq!(percentile(&[], 50.0), 0.0);
+        assert_eq!(percentile(&[3.0], 95.0), 3.0);
+    }
+}
