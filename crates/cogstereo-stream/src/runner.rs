@@ -7,7 +7,7 @@ use cogstereo::geometry::{RectifyConfig, StereoRig};
 use cogstereo::matching::rig::{Rectifier, RigMatch, RigMatcher};
 use cogstereo::pipeline::PipelineConfig;
 use cogstereo::recognition::{detect, detect_within, suppress, Detection, Possibility, DEFAULT_CONTAINMENT};
-use cogstereo::tracking::{Observation, SearchRegion, TrackId, Tracker, TrackerConfig};
+use cogstereo::tracking::{DisparityWindow, Observation, SearchRegion, TrackId, Tracker, TrackerConfig};
 use cogstereo::{ColorImage, Error, Point3, Rect, Result};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -74,10 +74,10 @@ pub struct Runner<'c> {
     since_full: usize,
 }
 
-/// A detection and the disparity range its track narrows matching to.
+/// A detection and the disparities its track expects.
 struct Found {
     detection: Detection,
-    max_disparity: Option<usize>,
+    expected: Option<DisparityWindow>,
 }
 
 impl<'c> Runner<'c> {
@@ -155,30 +155,28 @@ impl<'c> Runner<'c> {
         let found = kept
             .into_iter()
             .map(|detection| {
-                let max_disparity = narrowed
+                let expected = narrowed
                     .iter()
                     .find(|(_, ds)| {
                         ds.iter()
                             .any(|d| d.rect == detection.rect && d.label == detection.label)
                     })
-                    .and_then(|(i, _)| regions[*i].max_disparity);
-                Found {
-                    detection,
-                    max_disparity,
-                }
+                    .and_then(|(i, _)| regions[*i].disparity);
+                Found { detection, expected }
             })
             .collect();
         Ok((found, full))
     }
 
-    /// Matches a detection over its track's narrowed range, and over the full range when that
-    /// is not accepted (the entity moved nearer than the range reaches, or the match failed);
-    /// `None` when the window cannot be matched at all.
+    /// Matches a detection up to the far end of its track's disparity window, and over the full
+    /// range when that match is not accepted or lies outside the window (the entity moved
+    /// nearer than the window reaches, or the narrowed range gave a wrong peak); `None` when
+    /// the window cannot be matched at all.
     fn locate(matcher: &RigMatcher<'_>, found: &Found) -> Option<RigMatch> {
         let rect = found.detection.rect;
-        if let Some(d) = found.max_disparity {
-            if let Ok(m) = matcher.match_window_up_to(rect, None, d) {
-                if m.matched.accepted {
+        if let Some(w) = found.expected {
+            if let Ok(m) = matcher.match_window_up_to(rect, None, w.max_px()) {
+                if m.matched.accepted && w.holds(m.matched.disparity) {
                     return Some(m);
                 }
             }

@@ -15,8 +15,8 @@ const SMALLER_RIGHT: usize = 5;
 
 #[test]
 fn bad_frames_are_skipped_with_their_reason_and_the_stream_goes_on() {
+    // The first frames of the 120: the buoy approaches slowly.
     let seq = Sequence::new(SequenceConfig {
-        frames: FRAMES,
         supersampling: 1,
         ..SequenceConfig::drifting_buoys()
     })

@@ -24,9 +24,11 @@ pub const DEFAULT_PATIENCE: usize = 10;
 pub const DEFAULT_MAX_SHIFT: f64 = 1.0;
 /// The narrowed search region: the last box grown by this share of its size on every side.
 pub const DEFAULT_SEARCH_MARGIN: f64 = 1.0;
-/// The narrowed disparity range ends this many pixels beyond the last disparity, plus
-/// [`DEFAULT_DISPARITY_MARGIN_SHARE`] of it: an entity approaching fast leaves the range, is
-/// flagged at its edge, and is matched over the full range again.
+/// The narrowed disparity range reaches this many pixels either side of the last disparity,
+/// plus [`DEFAULT_DISPARITY_MARGIN_SHARE`] of it. A match outside it, or at its edge, or not
+/// accepted, is matched over the full range again: a range that stops short of the true
+/// disparity can give a confident wrong match inside it (voting on a texture that repeats), so
+/// a narrowed match counts only where it lies in the window around the last one.
 pub const DEFAULT_DISPARITY_MARGIN_PX: f64 = 8.0;
 /// The share of the last disparity added to the narrowed range (see above).
 pub const DEFAULT_DISPARITY_MARGIN_SHARE: f64 = 0.5;
@@ -40,7 +42,7 @@ pub struct TrackerConfig {
     pub max_shift: f64,
     /// The search region around a track's last box, as a share of its size on each side.
     pub search_margin: f64,
-    /// The narrowed disparity range: last disparity plus this many pixels...
+    /// The narrowed disparity range: last disparity plus or minus this many pixels...
     pub disparity_margin_px: f64,
     /// ...plus this share of the last disparity.
     pub disparity_margin_share: f64,
@@ -87,6 +89,35 @@ pub struct Track {
     pub missed: usize,
 }
 
+/// Disparities around a track's last one, in pixels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DisparityWindow {
+    pub min: f64,
+    pub max: f64,
+}
+
+impl DisparityWindow {
+    /// The window of `margin_px + share * |d|` either side of `d` (not below 0).
+    pub fn around(d: f64, margin_px: f64, share: f64) -> Self {
+        let half = margin_px + share * d.abs();
+        Self {
+            min: (d - half).max(0.0),
+            max: d + half,
+        }
+    }
+
+    /// The largest whole disparity to scan.
+    pub fn max_px(&self) -> usize {
+        self.max.max(0.0).ceil() as usize
+    }
+
+    /// Whether `d` lies inside, short of the far end by a pixel or more (a best match at the
+    /// end of a range may lie beyond it).
+    pub fn holds(&self, d: f64) -> bool {
+        d >= self.min && d <= self.max - 1.0
+    }
+}
+
 /// Where a track says to look in the next frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SearchRegion {
@@ -94,8 +125,8 @@ pub struct SearchRegion {
     pub label: String,
     /// The last box grown by the search margin, inside the image.
     pub rect: Rect,
-    /// The largest disparity to scan, when the track has one.
-    pub max_disparity: Option<usize>,
+    /// The disparities to expect, when the track has an accepted one.
+    pub disparity: Option<DisparityWindow>,
 }
 
 /// The tracks of one stream.
@@ -209,9 +240,8 @@ impl Tracker {
                     track: t.id,
                     label: t.label.clone(),
                     rect: grown(t.rect, self.config.search_margin, width, height)?,
-                    max_disparity: t.disparity.map(|d| {
-                        (d + self.config.disparity_margin_px + d.abs() * self.config.disparity_margin_share).ceil()
-                            as usize
+                    disparity: t.disparity.map(|d| {
+                        DisparityWindow::around(d, self.config.disparity_margin_px, self.config.disparity_margin_share)
                     }),
                 })
             })
@@ -283,10 +313,12 @@ mod tests {
         }]);
         let r = &t.search_regions(100, 100)[0];
         assert_eq!(r.rect, Rect::new(0, 40, 45, 30));
-        assert_eq!(r.max_disparity, Some(38));
+        let w = r.disparity.unwrap();
+        assert_eq!((w.min, w.max, w.max_px()), (2.0, 38.0, 38));
+        assert!(w.holds(20.0) && w.holds(2.0) && !w.holds(1.0) && !w.holds(37.5));
         // A sighting without an accepted match keeps the last disparity.
         t.update(&[obs("a", Rect::new(6, 50, 20, 10))]);
-        assert_eq!(t.search_regions(100, 100)[0].max_disparity, Some(38));
+        assert_eq!(t.search_regions(100, 100)[0].disparity, Some(w));
     }
 
     /// The truth boxes of a synthetic sequence as detections, hidden ones left out, in a

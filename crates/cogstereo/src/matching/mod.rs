@@ -396,7 +396,9 @@ impl<'a> StereoMatcher<'a> {
     /// Matches one left window with the configured method over disparities `0..=max_d` only (at
     /// most the matcher's range): a tracked entity's narrowed search. A best disparity at the end
     /// of the narrowed range is flagged [`Match::at_range_edge`] as at the full range's end, so
-    /// that the caller can search the full range instead.
+    /// that the caller can search the full range instead. A range that stops short of the true
+    /// disparity may also give a wrong match well inside it, even an accepted one: the caller
+    /// must check the disparity against what it expects.
     pub fn match_window_up_to(&self, rect: Rect, session_sigma0: Option<f64>, max_d: usize) -> Result<Match> {
         self.match_in(self.config.method, rect, session_sigma0, max_d.min(self.max_disparity))
     }
@@ -653,6 +655,37 @@ mod tests {
         let c = m.match_with(MatchMethod::Combined, rect, None).unwrap();
         assert_eq!(c.agree, Some(true));
         assert!(c.winner.is_some());
+    }
+
+    #[test]
+    fn a_narrowed_range_finds_a_shift_inside_it_and_flags_one_beyond_it() {
+        let (l, r) = shifted_pair(120, 40, 9);
+        let cfg = MatchConfig {
+            max_disparity: Some(40),
+            reject_range_edge: false,
+            ..MatchConfig::default()
+        };
+        let m = StereoMatcher::new(&l, &r, None, cfg).unwrap();
+        let rect = Rect::new(60, 10, 24, 20);
+        for method in MatchMethod::ALL {
+            let full = m.match_with(method, rect, None).unwrap();
+            let narrowed = m.match_in(method, rect, None, 14).unwrap();
+            assert!(
+                (narrowed.disparity - full.disparity).abs() < 0.05,
+                "{method}: {narrowed:?} vs {full:?}"
+            );
+            assert!(!narrowed.at_range_edge, "{method}");
+            // A range that ends on the shift is flagged at its edge, even with the check off.
+            let edge = m.match_in(method, rect, None, 9).unwrap();
+            assert!(edge.at_range_edge && !edge.accepted, "{method}: {edge:?}");
+        }
+        // A range that stops short of the shift can give a confident wrong match inside it (on
+        // this texture voting finds d = 1 with most votes): why the tracker takes a narrowed
+        // match only inside the window around the last disparity.
+        let short = m.match_in(MatchMethod::Voting, rect, None, 5).unwrap();
+        assert!(short.accepted && short.disparity < 5.0, "{short:?}");
+        // The public call never widens the matcher's range.
+        assert!(m.match_window_up_to(rect, None, 1000).unwrap().disparity < 41.0);
     }
 
     /// The inverse search pair by pair, as section 10 states it: the reference of the packed,

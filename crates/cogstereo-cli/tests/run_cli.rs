@@ -1,0 +1,186 @@
+//! `cogstereo run` through the binary (issue 12): the JSON lines and the summary, a corrupt
+//! frame skipped with its reason, a raw source without calibration refused in one line, and
+//! Ctrl-C stopping the stream with the summary still printed.
+
+mod kb_support;
+
+use cogstereo::geometry::write_middlebury;
+use cogstereo::synthetic::{ObjectKind, Sequence, SequenceConfig};
+use kb_support::{bin, fails, ok};
+use serde_json::Value;
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::Stdio;
+
+/// A path as an owned string.
+fn s(p: &Path) -> String {
+    p.to_str().expect("UTF-8 path").to_string()
+}
+
+/// A left/right folder of the first `frames` frames of the drifting buoy, its calib.txt, and a knowledge
+/// base taught from one box on the first frame.
+fn stream(dir: &Path, frames: usize) -> (String, String, String) {
+    // The first frames of the 120: the buoy approaches slowly.
+    let seq = Sequence::new(SequenceConfig {
+        supersampling: 1,
+        ..SequenceConfig::drifting_buoys()
+    })
+    .unwrap();
+    for side in ["left", "right"] {
+        std::fs::create_dir_all(dir.join("stream").join(side)).unwrap();
+    }
+    for i in 0..frames {
+        let f = seq.frame(i).unwrap();
+        f.scene.left.save(dir.join(format!("stream/left/{i:03}.png"))).unwrap();
+        f.scene
+            .right
+            .save(dir.join(format!("stream/right/{i:03}.png")))
+            .unwrap();
+        if i == 0 {
+            write_middlebury(dir.join("calib.txt"), &f.scene.rig).unwrap();
+        }
+    }
+    let first = seq.frame(0).unwrap();
+    let rect = first
+        .truth
+        .iter()
+        .find(|t| t.kind == ObjectKind::RedBuoy)
+        .and_then(|t| t.rect_left)
+        .unwrap();
+    let kb = s(&dir.join("k.db"));
+    let crop = format!("{},{},{},{}", rect.x, rect.y, rect.w, rect.h);
+    ok(&[
+        "learn",
+        "--kb",
+        &kb,
+        "--label",
+        "buoy",
+        "--crop",
+        &crop,
+        &s(&dir.join("stream/left/000.png")),
+    ]);
+    (kb, s(&dir.join("stream")), s(&dir.join("calib.txt")))
+}
+
+#[test]
+fn run_prints_a_line_per_frame_and_a_summary_with_the_skipped_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let (kb, folder, calib) = stream(dir.path(), 4);
+    std::fs::write(dir.path().join("stream/left/002.png"), b"not a png").unwrap();
+    let out = ok(&["run", "--kb", &kb, "--calib", &calib, "--json", &folder]);
+    let lines: Vec<Value> = out.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 4, "{out}");
+    let frames: Vec<u64> = lines[..3].iter().map(|l| l["frame"].as_u64().unwrap()).collect();
+    assert_eq!(frames, [0, 1, 3]);
+    for line in &lines[..3] {
+        assert!(line["time"].is_null(), "a left/right folder has no timestamps");
+        let d = &line["detections"][0];
+        let mut keys: Vec<&str> = d.as_object().unwrap().keys().map(String::as_str).collect();
+        keys.sort();
+        assert_eq!(
+            keys,
+            [
+                "accepted",
+                "disparity",
+                "label",
+                "match_possibility",
+                "point",
+                "possibility",
+                "rect",
+                "track"
+            ]
+        );
+        assert_eq!(d["track"], 1, "{line}");
+        assert_eq!(d["label"], "buoy");
+        assert_eq!(d["point"].as_array().unwrap().len(), 3);
+    }
+    let summary = &lines[3]["summary"];
+    assert_eq!(
+        (summary["frames"].as_u64(), summary["processed"].as_u64()),
+        (Some(4), Some(3))
+    );
+    assert_eq!(summary["skipped"][0]["frame"], 2);
+    assert!(
+        summary["skipped"][0]["reason"].as_str().unwrap().contains("unreadable"),
+        "{summary}"
+    );
+    assert!(summary["ms_per_frame"]["median"].as_f64().unwrap() > 0.0);
+    assert!(summary["ms_per_frame"]["p95"].as_f64().unwrap() >= summary["ms_per_frame"]["median"].as_f64().unwrap());
+    assert_eq!(summary["tracks"], 1);
+    // The text view: a line per frame and the totals.
+    let text = ok(&["run", "--kb", &kb, "--calib", &calib, &folder]);
+    assert!(text.contains("frame 2: skipped: unreadable image"), "{text}");
+    assert!(
+        text.contains("3 of 4 frames processed, 1 skipped, 1 track(s)"),
+        "{text}"
+    );
+}
+
+#[test]
+fn a_raw_source_without_calibration_and_a_non_source_are_one_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let (kb, _, _) = stream(dir.path(), 1);
+    let mav0 = dir.path().join("euroc/mav0");
+    for cam in ["cam0", "cam1"] {
+        std::fs::create_dir_all(mav0.join(cam).join("data")).unwrap();
+        std::fs::write(mav0.join(cam).join("data.csv"), "#timestamp [ns],filename\n1,1.png\n").unwrap();
+    }
+    let e = fails(&["run", "--kb", &kb, &s(&dir.path().join("euroc"))]);
+    assert!(e.contains("no calibration") && e.contains("sensor.yaml"), "{e}");
+    let e = fails(&["run", "--kb", &kb, &s(&dir.path().join("stream/left"))]);
+    assert!(e.contains("not a stereo source"), "{e}");
+    // Every frame unreadable: the summary, then one error line.
+    std::fs::write(mav0.join("cam0/data.csv"), "#timestamp [ns],filename\n1,missing.png\n").unwrap();
+    let calib = s(&dir.path().join("calib.txt"));
+    let out = kb_support::run(&[
+        "run",
+        "--kb",
+        &kb,
+        "--calib",
+        &calib,
+        "--json",
+        &s(&dir.path().join("euroc")),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("no frame of") && stderr.contains("missing file"),
+        "{stderr}"
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("\"summary\""));
+}
+
+#[test]
+fn ctrl_c_stops_the_stream_and_prints_the_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let (kb, folder, calib) = stream(dir.path(), 3);
+    // Many frames: the same three, again and again.
+    for i in 3..200 {
+        for side in ["left", "right"] {
+            let from = dir.path().join(format!("stream/{side}/{:03}.png", i % 3));
+            std::fs::copy(from, dir.path().join(format!("stream/{side}/{i:03}.png"))).unwrap();
+        }
+    }
+    let mut child = bin()
+        .args(["run", "--kb", &kb, "--calib", &calib, "--json", &folder])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let first = lines.next().unwrap().unwrap();
+    assert!(first.contains("\"frame\":0"), "{first}");
+    let killed = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let rest: Vec<String> = lines.map(Result::unwrap).collect();
+    let status = child.wait().unwrap();
+    assert!(status.success(), "{status:?}");
+    let last: Value = serde_json::from_str(rest.last().unwrap()).unwrap();
+    let summary = &last["summary"];
+    assert_eq!(summary["stopped"], true, "{summary}");
+    assert_eq!(summary["frames"], 200);
+    assert!(summary["processed"].as_u64().unwrap() < 200, "{summary}");
+}
