@@ -12,7 +12,7 @@
 //! skipped with its [`SkipReason`] and the stream goes on.
 
 use crate::error::{Result, StreamError};
-use cogstereo::geometry::{read_euroc_pair, read_kitti, KittiPair, StereoRig};
+use cogstereo::geometry::{read_euroc_pair, read_kitti, KittiPair, Rectification, StereoRig};
 use cogstereo::image::image_files;
 use cogstereo::ColorImage;
 use serde::Serialize;
@@ -189,7 +189,7 @@ fn own_calibration(kind: SourceKind, root: &Path) -> Result<Option<StereoRig>> {
                 .into_iter()
                 .find(|p| p.is_file());
             match found {
-                Some(p) => Ok(Some(read_kitti(p, KittiPair::Colour)?)),
+                Some(p) => kitti_rig(root, &p).map(Some),
                 None => Err(StreamError::NoCalibration {
                     path: root.into(),
                     hint: format!("no {NAME} in the drive folder or its parent: give --calib"),
@@ -198,6 +198,23 @@ fn own_calibration(kind: SourceKind, root: &Path) -> Result<Option<StereoRig>> {
         }
         SourceKind::LeftRight => Ok(None),
     }
+}
+
+/// The rig of a KITTI raw drive's images. A `_sync` drive (the usual download) holds images
+/// rectified with `P_rect_02`/`P_rect_03`, so its rig is that rectified one; an `_extract` drive
+/// (or a file without `P_rect`) holds raw images, and its rig is the raw one.
+fn kitti_rig(root: &Path, calib: &Path) -> Result<StereoRig> {
+    const RAW_SUFFIX: &str = "_extract";
+    let raw = read_kitti(calib, KittiPair::Colour)?;
+    let extract = root
+        .canonicalize()
+        .ok()
+        .and_then(|p| p.file_name().map(|n| n.to_string_lossy().ends_with(RAW_SUFFIX)))
+        .unwrap_or(false);
+    if extract || raw.stored_rectification.is_none() {
+        return Ok(raw);
+    }
+    Ok(Rectification::from_stored(&raw)?.rectified_rig)
 }
 
 /// Left and right files paired in name order; the longer side's extra files have no partner.
@@ -410,6 +427,32 @@ mod tests {
         // The files are not images: loading says so, it does not panic.
         assert!(matches!(s.load(&s.frames[0]), Err(SkipReason::Unreadable(_))));
         assert!(Source::open(&dir.path().join("left"), None).is_err());
+    }
+
+    #[test]
+    fn a_kitti_sync_drive_has_the_rectified_rig_and_an_extract_drive_the_raw_one() {
+        let fixture =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../cogstereo/tests/data/calib/kitti-calib_cam_to_cam.txt");
+        let dir = tempfile::tempdir().unwrap();
+        for (drive, rectified) in [
+            ("2011_09_26_drive_0001_sync", true),
+            ("2011_09_26_drive_0001_extract", false),
+        ] {
+            let root = dir.path().join(drive);
+            touch(&root.join("image_02/data/0000000000.png"));
+            touch(&root.join("image_03/data/0000000000.png"));
+            std::fs::copy(&fixture, dir.path().join("calib_cam_to_cam.txt")).unwrap();
+            let s = Source::open(&root, None).unwrap();
+            assert_eq!(s.kind, SourceKind::KittiRaw);
+            let rig = s.rig.unwrap();
+            assert_eq!(rig.is_rectified(), rectified, "{drive}");
+            // Cameras 02-03: about 0.54 m apart.
+            assert!((rig.baseline() - 0.54).abs() < 0.01, "{drive}: {}", rig.baseline());
+        }
+        // No calibration in the drive folder or its parent: one clear error.
+        std::fs::remove_file(dir.path().join("calib_cam_to_cam.txt")).unwrap();
+        let e = Source::open(&dir.path().join("2011_09_26_drive_0001_sync"), None).unwrap_err();
+        assert!(matches!(e, StreamError::NoCalibration { .. }), "{e}");
     }
 
     #[test]
