@@ -1,4 +1,5 @@
-//! Annotated side-by-side pictures of the pipeline's output (`locate --overlay`, `demo`).
+//! Annotated side-by-side pictures of the pipeline's output (`locate --overlay`, `demo`), and
+//! the left frame of a stream with its tracks (`run --overlay-dir`).
 //!
 //! For each located entity the picture shows, on the left image, the recognised sample (and, for
 //! the first entity only, so that the picture stays readable, the dv x dh grid it was taken from); on the right image, the epipolar band that
@@ -8,6 +9,7 @@
 
 use cogstereo::pipeline::Located;
 use cogstereo::{ColorImage, Rect};
+use cogstereo_stream::TrackedDetection;
 use image::{Rgb, RgbImage};
 
 /// Dark gap between the two images (px).
@@ -53,6 +55,27 @@ pub fn draw_overlay(left: &ColorImage, right: &ColorImage, items: &[Located], ma
             }
         }
         canvas.item(&mut out, item, PALETTE[i % PALETTE.len()], max_disparity);
+    }
+    out
+}
+
+/// Draws a stream frame's tracked detections over its left image: each box in its track's
+/// colour (accepted match: the track's colour; rejected or none: red text), with `T<id> label`
+/// above it and `Z=<depth>` when it has a point.
+pub fn draw_tracks(left: &ColorImage, items: &[TrackedDetection]) -> RgbImage {
+    let mut out = left.to_rgb8();
+    for d in items {
+        let colour = PALETTE[(d.track.0 as usize).saturating_sub(1) % PALETTE.len()];
+        outline(&mut out, d.rect, 0, colour, THICK, 1.0);
+        let depth = d.point.map(|p| format!(" Z={:.2}", p.z)).unwrap_or_default();
+        let verdict = if d.accepted { colour } else { REJECTED };
+        text_near(
+            &mut out,
+            &format!("T{} {}{depth}", d.track.0, d.label),
+            d.rect,
+            0,
+            verdict,
+        );
     }
     out
 }
@@ -276,6 +299,33 @@ mod tests {
         assert_eq!(*out.get_pixel(right_x + 62, 20), Rgb([100, 100, 100]));
         // The gap.
         assert_eq!(*out.get_pixel(w as u32 + 1, 5), GAP_COLOUR);
+    }
+
+    #[test]
+    fn tracks_are_drawn_in_their_colour_with_their_id() {
+        use cogstereo::tracking::TrackId;
+        let img = ColorImage::from_grey(120, 80, vec![100.0; 120 * 80]).unwrap();
+        let d = TrackedDetection {
+            track: TrackId(2),
+            label: "buoy".into(),
+            rect: Rect::new(40, 30, 20, 20),
+            possibility: Possibility(0.9),
+            disparity: Some(10.0),
+            match_possibility: Some(Possibility(0.8)),
+            accepted: true,
+            point: Some(cogstereo::Point3 { x: 0.0, y: 0.0, z: 2.5 }),
+        };
+        // At the border too: nothing panics.
+        let edge = TrackedDetection {
+            rect: Rect::new(110, 75, 10, 5),
+            accepted: false,
+            point: None,
+            ..d.clone()
+        };
+        let out = draw_tracks(&img, &[d, edge]);
+        assert_eq!(out.dimensions(), (120, 80));
+        assert_eq!(*out.get_pixel(40, 40), PALETTE[1], "the box's left edge");
+        assert_eq!(*out.get_pixel(50, 40), Rgb([100, 100, 100]), "inside the box");
     }
 
     #[test]

@@ -107,8 +107,24 @@ fn run_prints_a_line_per_frame_and_a_summary_with_the_skipped_frames() {
     assert!(summary["ms_per_frame"]["median"].as_f64().unwrap() > 0.0);
     assert!(summary["ms_per_frame"]["p95"].as_f64().unwrap() >= summary["ms_per_frame"]["median"].as_f64().unwrap());
     assert_eq!(summary["tracks"], 1);
-    // The text view: a line per frame and the totals.
-    let text = ok(&["run", "--kb", &kb, "--calib", &calib, &folder]);
+    // The text view: a line per frame and the totals; an overlay per processed frame.
+    let overlays = s(&dir.path().join("overlays"));
+    let text = ok(&[
+        "run",
+        "--kb",
+        &kb,
+        "--calib",
+        &calib,
+        "--overlay-dir",
+        &overlays,
+        &folder,
+    ]);
+    let mut written: Vec<String> = std::fs::read_dir(&overlays)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    written.sort();
+    assert_eq!(written, ["000000.png", "000001.png", "000003.png"]);
     assert!(text.contains("frame 2: skipped: unreadable image"), "{text}");
     assert!(
         text.contains("3 of 4 frames processed, 1 skipped, 1 track(s)"),

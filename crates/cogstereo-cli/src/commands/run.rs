@@ -1,6 +1,6 @@
 //! `cogstereo run`: the full pipeline on every frame of a stereo stream, with tracking.
 
-use crate::{inputs, output};
+use crate::{inputs, output, overlay};
 use anyhow::Context;
 use cogstereo::tracking::{TrackerConfig, DEFAULT_PATIENCE};
 use cogstereo_stream::runner::{FullScanEvery, DEFAULT_FULL_SCAN_EVERY};
@@ -33,6 +33,10 @@ pub struct Args {
     /// Stop after the first N frames of the stream.
     #[arg(long)]
     max_frames: Option<usize>,
+    /// Write one PNG per processed frame here (`<frame>.png`): the left image with each track's
+    /// box, id, label and Z.
+    #[arg(long)]
+    overlay_dir: Option<PathBuf>,
     /// One JSON line per frame, then the summary.
     #[arg(long)]
     json: bool,
@@ -62,6 +66,19 @@ fn text(line: &FrameLine) -> String {
     out
 }
 
+/// The frame's overlay, `DIR/<frame>.png` (the left image read again: the runner keeps none).
+fn write_overlay(source: &Source, line: &FrameLine, dir: &std::path::Path) -> anyhow::Result<()> {
+    let entry = source
+        .frames
+        .get(line.frame)
+        .with_context(|| format!("frame {} is not in the source", line.frame))?;
+    let left = cogstereo::ColorImage::open(&entry.left)?;
+    let path = dir.join(format!("{:06}.png", line.frame));
+    overlay::draw_tracks(&left, &line.detections)
+        .save(&path)
+        .with_context(|| format!("cannot write overlay {}", path.display()))
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
     let calibration = inputs::calibration(&args.calib)?;
     let mut source = Source::open(&args.source, calibration)?;
@@ -80,6 +97,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let stop = Arc::new(AtomicBool::new(false));
     let flag = Arc::clone(&stop);
     ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)).context("cannot catch Ctrl-C")?;
+    if let Some(dir) = &args.overlay_dir {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
     let mut runner = Runner::new(&cognizers, source.rig.clone(), config);
     let bar = if args.json {
         ProgressBar::hidden()
@@ -106,6 +126,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bar.inc(1);
         if failed.is_some() {
             return;
+        }
+        if let (Event::Frame(line), Some(dir)) = (event, &args.overlay_dir) {
+            if let Err(e) = write_overlay(&source, line, dir) {
+                failed = Some(e);
+                stop.store(true, Ordering::Relaxed);
+                return;
+            }
         }
         let printed = match (event, args.json) {
             (Event::Frame(line), true) => output::json_line(line),
