@@ -190,12 +190,13 @@ fn left_offsets(m: &StereoMatcher<'_>, rect: Rect, (w, h): (usize, usize)) -> Ve
         .collect()
 }
 
-/// Every candidate's sub-samples, candidate by candidate (in [`StereoMatcher::candidates`]
-/// order), each as its cell in the sample and its rect in the right image.
-fn right_subsamples<'m>(m: &'m StereoMatcher<'_>, rect: Rect) -> impl Iterator<Item = (Rect, Rect)> + 'm {
+/// Every candidate's sub-samples at disparities `0..=max_d`, candidate by candidate (in
+/// [`StereoMatcher::candidates_up_to`] order), each as its cell in the sample and its rect in the
+/// right image.
+fn right_subsamples<'m>(m: &'m StereoMatcher<'_>, rect: Rect, max_d: usize) -> impl Iterator<Item = (Rect, Rect)> + 'm {
     let local = Rect::new(0, 0, rect.w, rect.h);
     let cells: Vec<Rect> = grid_of(m, rect).cells(local).map(|(_, sub)| sub).collect();
-    m.candidates(rect).flat_map(move |(_, cand)| {
+    m.candidates_up_to(rect, max_d).flat_map(move |(_, cand)| {
         cells
             .clone()
             .into_iter()
@@ -203,9 +204,9 @@ fn right_subsamples<'m>(m: &'m StereoMatcher<'_>, rect: Rect) -> impl Iterator<I
     })
 }
 
-/// The summed-area table cells that [`scan`] reads: the edges of every left sub-window and of
-/// every candidate's sub-samples.
-pub(super) fn regions(m: &StereoMatcher<'_>, rect: Rect) -> (TableRegion, TableRegion) {
+/// The summed-area table cells that [`scan`] reads over disparities `0..=max_d`: the edges of
+/// every left sub-window and of every candidate's sub-samples.
+pub(super) fn regions(m: &StereoMatcher<'_>, rect: Rect, max_d: usize) -> (TableRegion, TableRegion) {
     let domain = m.config.domain;
     let local = Rect::new(0, 0, rect.w, rect.h);
     let mut sizes: Vec<(usize, usize)> = grid_of(m, rect).cells(local).map(|(_, s)| (s.w, s.h)).collect();
@@ -218,13 +219,13 @@ pub(super) fn regions(m: &StereoMatcher<'_>, rect: Rect) -> (TableRegion, TableR
     });
     (
         m.left.region(domain, left_windows),
-        m.right.region(domain, right_subsamples(m, rect).map(|(_, r)| r)),
+        m.right.region(domain, right_subsamples(m, rect, max_d).map(|(_, r)| r)),
     )
 }
 
 /// The inverse search of `rect` (a window inside the left image) with the matcher's grid,
-/// stride, domain and disparity range, reading `tables` (which hold [`regions`]).
-pub(super) fn scan(m: &StereoMatcher<'_>, rect: Rect, tables: &PairTables<'_>) -> Result<InverseScan> {
+/// stride and domain over disparities `0..=max_d`, reading `tables` (which hold [`regions`]).
+pub(super) fn scan(m: &StereoMatcher<'_>, rect: Rect, max_d: usize, tables: &PairTables<'_>) -> Result<InverseScan> {
     let c = &m.config;
     let dims = c.domain.len();
     let grid = grid_of(m, rect);
@@ -263,7 +264,7 @@ pub(super) fn scan(m: &StereoMatcher<'_>, rect: Rect, tables: &PairTables<'_>) -
     }
     // Every candidate's sub-samples: which set and which distinct right rect of it.
     let mut slots: Vec<(usize, usize)> = Vec::new();
-    for (sub, r) in right_subsamples(m, rect) {
+    for (sub, r) in right_subsamples(m, rect, max_d) {
         let s = sets
             .iter()
             .position(|s| s.size == (sub.w, sub.h))
@@ -296,7 +297,7 @@ pub(super) fn scan(m: &StereoMatcher<'_>, rect: Rect, tables: &PairTables<'_>) -
         })
         .collect();
     let cells: Vec<Rect> = grid.cells(local).map(|(_, sub)| sub).collect();
-    let candidates = m.candidates(rect).count();
+    let candidates = m.candidates_up_to(rect, max_d).count();
     let mut out = InverseScan {
         best: Vec::with_capacity(candidates),
         displacement: Vec::with_capacity(candidates),

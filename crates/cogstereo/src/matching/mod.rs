@@ -311,7 +311,12 @@ impl<'a> StereoMatcher<'a> {
     /// The candidate windows of `rect` along its epipolar line: disparities 0..=max that keep the
     /// window inside the right image.
     pub fn candidates(&self, rect: Rect) -> impl Iterator<Item = (usize, Rect)> {
-        (0..=self.max_disparity.min(rect.x)).map(move |d| (d, Rect { x: rect.x - d, ..rect }))
+        self.candidates_up_to(rect, self.max_disparity)
+    }
+
+    /// [`StereoMatcher::candidates`] with disparities `0..=max_d` only.
+    pub fn candidates_up_to(&self, rect: Rect, max_d: usize) -> impl Iterator<Item = (usize, Rect)> {
+        (0..=max_d.min(rect.x)).map(move |d| (d, Rect { x: rect.x - d, ..rect }))
     }
 
     /// Matches one left window with the configured method. `session_sigma0` is the entity's own
@@ -323,16 +328,31 @@ impl<'a> StereoMatcher<'a> {
     /// Matches one left window with `method`.
     /// A best disparity at the far end of the range is flagged and not accepted.
     pub fn match_with(&self, method: MatchMethod, rect: Rect, session_sigma0: Option<f64>) -> Result<Match> {
+        self.match_in(method, rect, session_sigma0, self.max_disparity)
+    }
+
+    /// Matches one left window with the configured method over disparities `0..=max_d` only (at
+    /// most the matcher's range): a tracked entity's narrowed search. A best disparity at the end
+    /// of the narrowed range is flagged [`Match::at_range_edge`] as at the full range's end, so
+    /// that the caller can search the full range instead. A range that stops short of the true
+    /// disparity may also give a wrong match well inside it, even an accepted one: the caller
+    /// must check the disparity against what it expects.
+    pub fn match_window_up_to(&self, rect: Rect, session_sigma0: Option<f64>, max_d: usize) -> Result<Match> {
+        self.match_in(self.config.method, rect, session_sigma0, max_d.min(self.max_disparity))
+    }
+
+    fn match_in(&self, method: MatchMethod, rect: Rect, session_sigma0: Option<f64>, max_d: usize) -> Result<Match> {
         rect.check_inside(self.left.img.width(), self.left.img.height())?;
         let m = match method {
-            MatchMethod::Forward => self.forward(rect, session_sigma0, &self.tables(method, rect)?)?,
-            MatchMethod::Inverse => self.inverse(rect, session_sigma0, &self.tables(method, rect)?)?,
-            MatchMethod::Combined => self.combined(rect, session_sigma0, &self.tables(method, rect)?)?,
-            MatchMethod::Zncc => self.zncc(rect),
-            MatchMethod::Voting => self.voting(rect),
+            MatchMethod::Forward => self.forward(rect, session_sigma0, max_d, &self.tables(method, rect, max_d)?)?,
+            MatchMethod::Inverse => self.inverse(rect, session_sigma0, max_d, &self.tables(method, rect, max_d)?)?,
+            MatchMethod::Combined => self.combined(rect, session_sigma0, max_d, &self.tables(method, rect, max_d)?)?,
+            MatchMethod::Zncc => self.zncc(rect, max_d),
+            MatchMethod::Voting => self.voting(rect, max_d),
         };
-        Ok(if self.config.reject_range_edge {
-            m.flag_range_edge(self.max_disparity.min(rect.x))
+        let narrowed = max_d < self.max_disparity;
+        Ok(if self.config.reject_range_edge || narrowed {
+            m.flag_range_edge(max_d.min(rect.x))
         } else {
             m
         })
@@ -348,7 +368,7 @@ impl<'a> StereoMatcher<'a> {
         let (w, h) = (self.left.img.width(), self.left.img.height());
         let (mut left, mut right) = (TableRegion::empty(w, h), TableRegion::empty(w, h));
         for &rect in rects.iter().filter(|r| r.fits(w, h)) {
-            let (l, r) = self.regions(self.config.method, rect);
+            let (l, r) = self.regions(self.config.method, rect, self.max_disparity);
             left.merge(&l);
             right.merge(&r);
         }
@@ -361,19 +381,21 @@ impl<'a> StereoMatcher<'a> {
         self.left.shared_bytes() + self.right.shared_bytes()
     }
 
-    /// The table cells that matching `rect` with `method` reads, in the left and the right
-    /// image: the window's and its candidates' edges (forward), every sub-window's (inverse).
-    fn regions(&self, method: MatchMethod, rect: Rect) -> (TableRegion, TableRegion) {
+    /// The table cells that matching `rect` with `method` over disparities `0..=max_d` reads, in
+    /// the left and the right image: the window's and its candidates' edges (forward), every
+    /// sub-window's (inverse).
+    fn regions(&self, method: MatchMethod, rect: Rect, max_d: usize) -> (TableRegion, TableRegion) {
         let domain = self.config.domain;
         match method {
             MatchMethod::Forward => (
                 self.left.region(domain, [rect]),
-                self.right.region(domain, self.candidates(rect).map(|(_, c)| c)),
+                self.right
+                    .region(domain, self.candidates_up_to(rect, max_d).map(|(_, c)| c)),
             ),
-            MatchMethod::Inverse => inverse::regions(self, rect),
+            MatchMethod::Inverse => inverse::regions(self, rect, max_d),
             MatchMethod::Combined => {
-                let (mut left, mut right) = self.regions(MatchMethod::Forward, rect);
-                let (l, r) = self.regions(MatchMethod::Inverse, rect);
+                let (mut left, mut right) = self.regions(MatchMethod::Forward, rect, max_d);
+                let (l, r) = self.regions(MatchMethod::Inverse, rect, max_d);
                 left.merge(&l);
                 right.merge(&r);
                 (left, right)
@@ -385,9 +407,9 @@ impl<'a> StereoMatcher<'a> {
         }
     }
 
-    /// Both images' tables for matching `rect` with `method`.
-    fn tables(&self, method: MatchMethod, rect: Rect) -> Result<PairTables<'_>> {
-        let (left, right) = self.regions(method, rect);
+    /// Both images' tables for matching `rect` with `method` over disparities `0..=max_d`.
+    fn tables(&self, method: MatchMethod, rect: Rect, max_d: usize) -> Result<PairTables<'_>> {
+        let (left, right) = self.regions(method, rect, max_d);
         Ok(PairTables {
             left: self.left.tables(&left, rect)?,
             right: self.right.tables(&right, rect)?,
@@ -414,13 +436,13 @@ impl<'a> StereoMatcher<'a> {
     }
 
     /// Forward process (section 10, steps 1-9).
-    fn forward(&self, rect: Rect, session_sigma0: Option<f64>, tables: &PairTables) -> Result<Match> {
+    fn forward(&self, rect: Rect, session_sigma0: Option<f64>, max_d: usize, tables: &PairTables) -> Result<Match> {
         let c = &self.config;
         let fj = self
             .left
             .features_from(&tables.left, rect, c.domain, c.frequency_size)?;
-        let mut dists = Vec::with_capacity(self.max_disparity + 1);
-        for (_, cand) in self.candidates(rect) {
+        let mut dists = Vec::with_capacity(max_d + 1);
+        for (_, cand) in self.candidates_up_to(rect, max_d) {
             let fe = self
                 .right
                 .features_from(&tables.right, cand, c.domain, c.frequency_size)?;
@@ -434,8 +456,8 @@ impl<'a> StereoMatcher<'a> {
     /// Inverse process (section 10, inverse steps 1-9): each candidate is split into a g x g grid
     /// of sub-samples; each sub-sample slides over the left sample and keeps its best possibility;
     /// the candidate scores the mean. The best candidate *maximises* the score (note 2).
-    fn inverse(&self, rect: Rect, session_sigma0: Option<f64>, tables: &PairTables) -> Result<Match> {
-        Ok(self.inverse_decision(rect, &inverse::scan(self, rect, tables)?, session_sigma0))
+    fn inverse(&self, rect: Rect, session_sigma0: Option<f64>, max_d: usize, tables: &PairTables) -> Result<Match> {
+        Ok(self.inverse_decision(rect, &inverse::scan(self, rect, max_d, tables)?, session_sigma0))
     }
 
     /// Inverse steps 7-9 on a finished search: Eq. 21 per sub-sample, the candidate's mean, the
@@ -461,10 +483,10 @@ impl<'a> StereoMatcher<'a> {
     /// Forward and inverse side by side (rayon). Decision rule: the process with the higher
     /// possibility wins (ties go to forward, the cheaper and sharper one); the output says which
     /// won and whether the two agree within [`AGREE_PX`].
-    fn combined(&self, rect: Rect, session_sigma0: Option<f64>, tables: &PairTables) -> Result<Match> {
+    fn combined(&self, rect: Rect, session_sigma0: Option<f64>, max_d: usize, tables: &PairTables) -> Result<Match> {
         let (f, i) = rayon::join(
-            || self.forward(rect, session_sigma0, tables),
-            || self.inverse(rect, session_sigma0, tables),
+            || self.forward(rect, session_sigma0, max_d, tables),
+            || self.inverse(rect, session_sigma0, max_d, tables),
         );
         let (f, i) = (f?, i?);
         let agree = (f.disparity - i.disparity).abs() <= AGREE_PX;
@@ -480,9 +502,9 @@ impl<'a> StereoMatcher<'a> {
     }
 
     /// ZNCC baseline; the possibility is the correlation clamped to [0, 1].
-    fn zncc(&self, rect: Rect) -> Match {
+    fn zncc(&self, rect: Rect, max_d: usize) -> Match {
         let scores: Vec<f64> = self
-            .candidates(rect)
+            .candidates_up_to(rect, max_d)
             .map(|(_, cand)| zncc::zncc(self.left.grey(), rect, self.right.grey(), cand))
             .collect();
         let (best_d, best) = argmax(&scores);
@@ -502,9 +524,9 @@ impl<'a> StereoMatcher<'a> {
     /// Voting matching, with the window's ZNCC curve where the votes are a minority
     /// ([`ambiguity`]); the possibility is the share of the window's pixels that support the
     /// answer, scaled down by a small ambiguity margin. With no surviving vote the ZNCC baseline answers, with possibility 0.
-    fn voting(&self, rect: Rect) -> Match {
+    fn voting(&self, rect: Rect, range: usize) -> Match {
         let (w, h) = (self.left.img.width(), self.left.img.height());
-        let max_d = self.max_disparity.min(rect.x + rect.w - 1);
+        let max_d = range.min(rect.x + rect.w - 1);
         match voting::vote(
             &self.left.matrices,
             &self.right.matrices,
@@ -532,7 +554,7 @@ impl<'a> StereoMatcher<'a> {
                 let d = d.clamp(0.0, rect.x as f64);
                 // A window near the left border cannot be scanned over the whole range: a median
                 // at the cut means the match may lie outside the right image.
-                let cut = rect.x < self.max_disparity && d >= rect.x as f64 - BORDER_CUT_PX;
+                let cut = rect.x < range && d >= rect.x as f64 - BORDER_CUT_PX;
                 let p = Possibility(if cut { 0.0 } else { support });
                 Match {
                     rect,
@@ -551,7 +573,7 @@ impl<'a> StereoMatcher<'a> {
                 }
             }
             None => {
-                let mut m = self.zncc(rect);
+                let mut m = self.zncc(rect, range);
                 m.method = MatchMethod::Voting;
                 m.possibility = Possibility(0.0);
                 m.accepted = false;
@@ -635,6 +657,37 @@ mod tests {
         assert!(c.winner.is_some());
     }
 
+    #[test]
+    fn a_narrowed_range_finds_a_shift_inside_it_and_flags_one_beyond_it() {
+        let (l, r) = shifted_pair(120, 40, 9);
+        let cfg = MatchConfig {
+            max_disparity: Some(40),
+            reject_range_edge: false,
+            ..MatchConfig::default()
+        };
+        let m = StereoMatcher::new(&l, &r, None, cfg).unwrap();
+        let rect = Rect::new(60, 10, 24, 20);
+        for method in MatchMethod::ALL {
+            let full = m.match_with(method, rect, None).unwrap();
+            let narrowed = m.match_in(method, rect, None, 14).unwrap();
+            assert!(
+                (narrowed.disparity - full.disparity).abs() < 0.05,
+                "{method}: {narrowed:?} vs {full:?}"
+            );
+            assert!(!narrowed.at_range_edge, "{method}");
+            // A range that ends on the shift is flagged at its edge, even with the check off.
+            let edge = m.match_in(method, rect, None, 9).unwrap();
+            assert!(edge.at_range_edge && !edge.accepted, "{method}: {edge:?}");
+        }
+        // A range that stops short of the shift can give a confident wrong match inside it (on
+        // this texture voting finds d = 1 with most votes): why the tracker takes a narrowed
+        // match only inside the window around the last disparity.
+        let short = m.match_in(MatchMethod::Voting, rect, None, 5).unwrap();
+        assert!(short.accepted && short.disparity < 5.0, "{short:?}");
+        // The public call never widens the matcher's range.
+        assert!(m.match_window_up_to(rect, None, 1000).unwrap().disparity < 41.0);
+    }
+
     /// The inverse search pair by pair, as section 10 states it: the reference of the packed,
     /// shared search of [`inverse::scan`].
     fn reference_scan(m: &StereoMatcher, rect: Rect) -> inverse::InverseScan {
@@ -676,7 +729,8 @@ mod tests {
     fn check_inverse_against_reference(l: &ColorImage, r: &ColorImage, cfg: MatchConfig, rects: &[Rect]) {
         let m = StereoMatcher::new(l, r, None, cfg).unwrap();
         for &rect in rects {
-            let fast = inverse::scan(&m, rect, &m.tables(MatchMethod::Inverse, rect).unwrap()).unwrap();
+            let max_d = m.max_disparity();
+            let fast = inverse::scan(&m, rect, max_d, &m.tables(MatchMethod::Inverse, rect, max_d).unwrap()).unwrap();
             let slow = reference_scan(&m, rect);
             assert_eq!(fast.displacement, slow.displacement, "{rect}");
             assert_eq!(fast.best.len(), slow.best.len(), "{rect}");
