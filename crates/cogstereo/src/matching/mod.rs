@@ -14,9 +14,9 @@ mod scan_image;
 pub mod voting;
 pub mod zncc;
 
+use scan_image::PairTables;
 pub use scan_image::{MemoryBudget, ScanImage, ScanTables, TableConfig, DEFAULT_SHARE_AFTER, DEFAULT_TABLE_BUDGET};
 
-use crate::features::integral::TableRegion;
 use crate::features::Domain;
 use crate::geometry::StereoRig;
 use crate::image::ColorImage;
@@ -231,12 +231,6 @@ fn resolve_sigma0(sigma0: Sigma0, session: Option<f64>, scan: &[f64]) -> f64 {
     }
 }
 
-/// The summed-area tables one scan reads, of the left and the right image.
-struct PairTables<'s> {
-    left: ScanTables<'s>,
-    right: ScanTables<'s>,
-}
-
 /// A matcher for one rectified stereo pair: both images prepared once, any number of windows.
 pub struct StereoMatcher<'a> {
     left: ScanImage<'a>,
@@ -355,64 +349,6 @@ impl<'a> StereoMatcher<'a> {
             m.flag_range_edge(max_d.min(rect.x))
         } else {
             m
-        })
-    }
-
-    /// Announces the windows that will be matched with the configured method: when they are
-    /// more than [`TableConfig::share_after`], each image builds the summed-area table cells
-    /// they all read once, within [`TableConfig::budget`], and shares them (see
-    /// [`ScanImage`]). Without it, windows are matched all the same, each reading its own cells
-    /// until the whole tables are shared. Windows outside the image are left to `match_window`
-    /// to refuse.
-    pub fn prepare_windows(&self, rects: &[Rect]) -> Result<()> {
-        let (w, h) = (self.left.img.width(), self.left.img.height());
-        let (mut left, mut right) = (TableRegion::empty(w, h), TableRegion::empty(w, h));
-        for &rect in rects.iter().filter(|r| r.fits(w, h)) {
-            let (l, r) = self.regions(self.config.method, rect, self.max_disparity);
-            left.merge(&l);
-            right.merge(&r);
-        }
-        self.left.share(&left, rects.len())?;
-        self.right.share(&right, rects.len())
-    }
-
-    /// Bytes of both images' shared summed-area tables (0 before any are shared).
-    pub fn shared_table_bytes(&self) -> usize {
-        self.left.shared_bytes() + self.right.shared_bytes()
-    }
-
-    /// The table cells that matching `rect` with `method` over disparities `0..=max_d` reads, in
-    /// the left and the right image: the window's and its candidates' edges (forward), every
-    /// sub-window's (inverse).
-    fn regions(&self, method: MatchMethod, rect: Rect, max_d: usize) -> (TableRegion, TableRegion) {
-        let domain = self.config.domain;
-        match method {
-            MatchMethod::Forward => (
-                self.left.region(domain, [rect]),
-                self.right
-                    .region(domain, self.candidates_up_to(rect, max_d).map(|(_, c)| c)),
-            ),
-            MatchMethod::Inverse => inverse::regions(self, rect, max_d),
-            MatchMethod::Combined => {
-                let (mut left, mut right) = self.regions(MatchMethod::Forward, rect, max_d);
-                let (l, r) = self.regions(MatchMethod::Inverse, rect, max_d);
-                left.merge(&l);
-                right.merge(&r);
-                (left, right)
-            }
-            MatchMethod::Zncc | MatchMethod::Voting => {
-                let (w, h) = (self.left.img.width(), self.left.img.height());
-                (TableRegion::empty(w, h), TableRegion::empty(w, h))
-            }
-        }
-    }
-
-    /// Both images' tables for matching `rect` with `method` over disparities `0..=max_d`.
-    fn tables(&self, method: MatchMethod, rect: Rect, max_d: usize) -> Result<PairTables<'_>> {
-        let (left, right) = self.regions(method, rect, max_d);
-        Ok(PairTables {
-            left: self.left.tables(&left, rect)?,
-            right: self.right.tables(&right, rect)?,
         })
     }
 

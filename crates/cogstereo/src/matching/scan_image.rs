@@ -15,7 +15,8 @@
 //!   tables: windows matched in parallel hold one set of their own each, besides the shared one.
 //!
 //! The cells are the whole tables' own, summed in the same order: features, distances and
-//! matches do not depend on which path was taken.
+//! matches do not depend on which path was taken. The matcher's side (which cells a method's
+//! scan of a window reads, and the windows announced) is at the end of this file.
 
 use crate::features::integral::{TableRegion, TimeIntegrals};
 use crate::features::spatial::time_matrices;
@@ -30,6 +31,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::OnceLock;
 
 use super::zncc::GreyIntegral;
+use super::{inverse, MatchMethod, StereoMatcher};
 
 /// Bytes in a mebibyte.
 const MIB: usize = 1 << 20;
@@ -251,6 +253,73 @@ impl<'a> ScanImage<'a> {
             Some(index) => Err(Error::NonFiniteFeature { index }),
             None => Ok(()),
         }
+    }
+}
+
+/// The summed-area tables one scan reads, of the left and the right image.
+pub(super) struct PairTables<'s> {
+    pub(super) left: ScanTables<'s>,
+    pub(super) right: ScanTables<'s>,
+}
+
+/// The tables of a matcher's two images: what its windows read, and what it shares.
+impl StereoMatcher<'_> {
+    /// Announces the windows that will be matched with the configured method: when they are
+    /// more than [`TableConfig::share_after`], each image builds the summed-area table cells
+    /// they all read once, within [`TableConfig::budget`], and shares them (see
+    /// [`ScanImage`]). Without it, windows are matched all the same, each reading its own cells
+    /// until the whole tables are shared. Windows outside the image are left to `match_window`
+    /// to refuse.
+    pub fn prepare_windows(&self, rects: &[Rect]) -> Result<()> {
+        let (w, h) = (self.left.img.width(), self.left.img.height());
+        let (mut left, mut right) = (TableRegion::empty(w, h), TableRegion::empty(w, h));
+        for &rect in rects.iter().filter(|r| r.fits(w, h)) {
+            let (l, r) = self.regions(self.config.method, rect, self.max_disparity);
+            left.merge(&l);
+            right.merge(&r);
+        }
+        self.left.share(&left, rects.len())?;
+        self.right.share(&right, rects.len())
+    }
+
+    /// Bytes of both images' shared summed-area tables (0 before any are shared).
+    pub fn shared_table_bytes(&self) -> usize {
+        self.left.shared_bytes() + self.right.shared_bytes()
+    }
+
+    /// The table cells that matching `rect` with `method` over disparities `0..=max_d` reads, in
+    /// the left and the right image: the window's and its candidates' edges (forward), every
+    /// sub-window's (inverse).
+    fn regions(&self, method: MatchMethod, rect: Rect, max_d: usize) -> (TableRegion, TableRegion) {
+        let domain = self.config.domain;
+        match method {
+            MatchMethod::Forward => (
+                self.left.region(domain, [rect]),
+                self.right
+                    .region(domain, self.candidates_up_to(rect, max_d).map(|(_, c)| c)),
+            ),
+            MatchMethod::Inverse => inverse::regions(self, rect, max_d),
+            MatchMethod::Combined => {
+                let (mut left, mut right) = self.regions(MatchMethod::Forward, rect, max_d);
+                let (l, r) = self.regions(MatchMethod::Inverse, rect, max_d);
+                left.merge(&l);
+                right.merge(&r);
+                (left, right)
+            }
+            MatchMethod::Zncc | MatchMethod::Voting => {
+                let (w, h) = (self.left.img.width(), self.left.img.height());
+                (TableRegion::empty(w, h), TableRegion::empty(w, h))
+            }
+        }
+    }
+
+    /// Both images' tables for matching `rect` with `method` over disparities `0..=max_d`.
+    pub(super) fn tables(&self, method: MatchMethod, rect: Rect, max_d: usize) -> Result<PairTables<'_>> {
+        let (left, right) = self.regions(method, rect, max_d);
+        Ok(PairTables {
+            left: self.left.tables(&left, rect)?,
+            right: self.right.tables(&right, rect)?,
+        })
     }
 }
 
