@@ -15,6 +15,9 @@ pub enum StreamError {
     #[error("{path} is a raw stereo source but has no calibration: {hint}")]
     NoCalibration { path: PathBuf, hint: String },
 
+    #[error("the `{program}` program is not installed: {hint}")]
+    MissingProgram { program: &'static str, hint: &'static str },
+
     #[error("{path}: no frames")]
     Empty { path: PathBuf },
 

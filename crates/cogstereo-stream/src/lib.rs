@@ -1,7 +1,7 @@
 //! # cogstereo-stream
 //!
 //! cogstereo on stereo *streams* (issue 12): [`source`] lists the frames of an EuRoC/ASL folder,
-//! a KITTI raw drive or a folder of left/right pairs and finds the calibration; [`runner`] runs
+//! a KITTI raw drive, a folder of left/right pairs or a stereo video ([`video`]) and finds the calibration; [`runner`] runs
 //! detection, matching and 3D on every frame, with the tracks of [`cogstereo::tracking`]
 //! narrowing the search; [`stream`] drives a runner over a source, skipping bad frames with
 //! their reason, and sums up. `cogstereo run` is the command line over it.
@@ -10,8 +10,10 @@ pub mod error;
 pub mod runner;
 pub mod source;
 pub mod stream;
+pub mod video;
 
 pub use error::{Result, StreamError};
 pub use runner::{FrameReport, Runner, StreamConfig, TrackedDetection};
 pub use source::{FrameEntry, SkipReason, Source, SourceKind};
 pub use stream::{run, Event, FrameLine, Skipped, Summary};
+pub use video::{Layout, VideoInput};

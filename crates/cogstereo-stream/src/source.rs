@@ -5,6 +5,7 @@
 //! | `mav0/` (or is `mav0/`) | EuRoC / ASL | `cam0/data.csv` and `cam1/data.csv`, paired by timestamp | `cam0/sensor.yaml` + `cam1/sensor.yaml` |
 //! | `image_02/data/` and `image_03/data/` | KITTI raw drive | paired by file name; `image_02/timestamps.txt` | `calib_cam_to_cam.txt` in the drive folder or its parent (cameras 02-03) |
 //! | `left/` and `right/` | a plain pair folder | pairs in name order | given by the caller (else none: no 3D) |
+//! | a video file, or two ([`crate::video`]) | stereo video | decoded in order; time = index / fps | given by the caller (else none: no 3D) |
 //!
 //! A calibration the caller gives replaces the source's own. Listing a source never reads an
 //! image; each frame is read when it is asked for ([`Source::load`]), so a bad frame (a row
@@ -12,12 +13,14 @@
 //! skipped with its [`SkipReason`] and the stream goes on.
 
 use crate::error::{Result, StreamError};
+use crate::video::{self, VideoFrames, VideoInput};
 use cogstereo::geometry::{read_euroc_pair, read_kitti, KittiPair, Rectification, StereoRig};
 use cogstereo::image::image_files;
 use cogstereo::ColorImage;
 use serde::Serialize;
 use std::fmt;
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 
 /// Nanoseconds per second (EuRoC timestamps are in ns).
 const NS_PER_S: f64 = 1e9;
@@ -29,6 +32,7 @@ pub enum SourceKind {
     Euroc,
     KittiRaw,
     LeftRight,
+    Video,
 }
 
 impl fmt::Display for SourceKind {
@@ -37,6 +41,7 @@ impl fmt::Display for SourceKind {
             SourceKind::Euroc => "EuRoC/ASL",
             SourceKind::KittiRaw => "KITTI raw",
             SourceKind::LeftRight => "left/right folder",
+            SourceKind::Video => "stereo video",
         })
     }
 }
@@ -56,6 +61,8 @@ pub enum SkipReason {
     Unreadable(String),
     /// Left and right differ in size, or the frame differs from the stream's size.
     SizeMismatch(String),
+    /// A video's decoder delivered no more frames.
+    VideoEnded(String),
     /// The pipeline refused the frame.
     Failed(String),
 }
@@ -72,6 +79,7 @@ impl fmt::Display for SkipReason {
             SkipReason::BadRow { file, line, reason } => write!(f, "{} line {line}: {reason}", file.display()),
             SkipReason::Unreadable(why) => write!(f, "unreadable image: {why}"),
             SkipReason::SizeMismatch(why) => write!(f, "size mismatch: {why}"),
+            SkipReason::VideoEnded(why) => write!(f, "video ended early: {why}"),
             SkipReason::Failed(why) => write!(f, "{why}"),
         }
     }
@@ -97,6 +105,8 @@ pub struct Source {
     pub root: PathBuf,
     pub frames: Vec<FrameEntry>,
     pub rig: Option<StereoRig>,
+    /// A video source's decoder; its frames are read in order, through `&self`.
+    video: Option<Arc<Mutex<VideoFrames>>>,
 }
 
 impl Source {
@@ -115,6 +125,13 @@ impl Source {
                 )?
             }
             SourceKind::LeftRight => pair_in_order(&root.join("left"), &root.join("right"))?,
+            // `recognise` finds folders; a video is opened by `open_video`.
+            SourceKind::Video => {
+                return Err(StreamError::NotASource {
+                    path: root,
+                    reason: "a video is opened with its layout (Source::open_video)".into(),
+                })
+            }
         };
         if frames.is_empty() {
             return Err(StreamError::Empty { path: root });
@@ -128,6 +145,30 @@ impl Source {
             root,
             frames,
             rig,
+            video: None,
+        })
+    }
+
+    /// Opens a stereo video (see [`crate::video`]); frame `i` is at `i / fps` seconds.
+    /// `calibration` is the rig of the views (none: no 3D).
+    pub fn open_video(input: &VideoInput, calibration: Option<StereoRig>) -> Result<Self> {
+        let opened = video::open(input)?;
+        let root = input.path().to_path_buf();
+        let frames = (0..opened.frames)
+            .map(|index| FrameEntry {
+                index,
+                time: Some(index as f64 / opened.fps),
+                left: root.clone(),
+                right: root.clone(),
+                problem: None,
+            })
+            .collect();
+        Ok(Self {
+            kind: SourceKind::Video,
+            root,
+            frames,
+            rig: calibration,
+            video: Some(Arc::new(Mutex::new(opened.decoder))),
         })
     }
 
@@ -135,6 +176,12 @@ impl Source {
     pub fn load(&self, entry: &FrameEntry) -> std::result::Result<(ColorImage, ColorImage), SkipReason> {
         if let Some(p) = &entry.problem {
             return Err(p.clone());
+        }
+        if let Some(video) = &self.video {
+            let mut frames = video
+                .lock()
+                .map_err(|_| SkipReason::Failed("the video decoder failed on an earlier frame".into()))?;
+            return frames.frame(entry.index);
         }
         let read = |p: &Path| ColorImage::open(p).map_err(|e| SkipReason::Unreadable(e.to_string()));
         let (left, right) = (read(&entry.left)?, read(&entry.right)?);
@@ -146,6 +193,12 @@ impl Source {
 
 /// The kind of source `path` is, and the folder its layout starts from.
 fn recognise(path: &Path) -> Result<(SourceKind, PathBuf)> {
+    if path.is_file() {
+        return Err(StreamError::NotASource {
+            path: path.into(),
+            reason: "a file: for a stereo video give its layout (--layout side-by-side|top-bottom), or --left-video and --right-video".into(),
+        });
+    }
     if !path.is_dir() {
         return Err(StreamError::NotASource {
             path: path.into(),
@@ -196,7 +249,7 @@ fn own_calibration(kind: SourceKind, root: &Path) -> Result<Option<StereoRig>> {
                 }),
             }
         }
-        SourceKind::LeftRight => Ok(None),
+        SourceKind::LeftRight | SourceKind::Video => Ok(None),
     }
 }
 
