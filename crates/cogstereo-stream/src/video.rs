@@ -25,7 +25,7 @@ pub const FFMPEG: &str = "ffmpeg";
 /// The probe program, installed with ffmpeg.
 pub const FFPROBE: &str = "ffprobe";
 /// How to install both, said in the error when one is missing.
-pub const INSTALL_HINT: &str = "install FFmpeg (Debian/Ubuntu: apt-get install ffmpeg)";
+pub const INSTALL_HINT: &str = "it comes with FFmpeg: install ffmpeg (Debian/Ubuntu: apt-get install ffmpeg)";
 /// The last characters of ffmpeg's error output a skip reason quotes.
 const STDERR_TAIL: usize = 300;
 

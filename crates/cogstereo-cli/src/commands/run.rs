@@ -4,7 +4,7 @@ use crate::{inputs, output, overlay};
 use anyhow::Context;
 use cogstereo::tracking::{TrackerConfig, DEFAULT_PATIENCE};
 use cogstereo_stream::runner::{FullScanEvery, DEFAULT_FULL_SCAN_EVERY};
-use cogstereo_stream::{Event, FrameLine, Runner, Source, StreamConfig, Summary};
+use cogstereo_stream::{Event, FrameLine, Layout, Runner, Source, SourceKind, StreamConfig, Summary, VideoInput};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use std::path::PathBuf;
@@ -17,8 +17,19 @@ pub struct Args {
     #[arg(long)]
     kb: PathBuf,
     /// The stream: an EuRoC/ASL folder (holding mav0/, or mav0/ itself), a KITTI raw drive
-    /// (image_02/data, image_03/data), or a folder with left/ and right/.
-    source: PathBuf,
+    /// (image_02/data, image_03/data), a folder with left/ and right/, or a stereo video file
+    /// with --layout.
+    #[arg(required_unless_present = "left_video")]
+    source: Option<PathBuf>,
+    /// How a video file holds the two views (decoded with ffmpeg).
+    #[arg(long, value_enum)]
+    layout: Option<LayoutArg>,
+    /// The left camera's video file (with --right-video), instead of SOURCE.
+    #[arg(long, requires = "right_video", conflicts_with_all = ["source", "layout"])]
+    left_video: Option<PathBuf>,
+    /// The right camera's video file (with --left-video).
+    #[arg(long, requires = "left_video")]
+    right_video: Option<PathBuf>,
     #[command(flatten)]
     calib: inputs::CalibArgs,
     #[command(flatten)]
@@ -40,6 +51,43 @@ pub struct Args {
     /// One JSON line per frame, then the summary.
     #[arg(long)]
     json: bool,
+}
+
+/// `--layout`: how one video file holds both views.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum LayoutArg {
+    SideBySide,
+    TopBottom,
+}
+
+impl From<LayoutArg> for Layout {
+    fn from(l: LayoutArg) -> Self {
+        match l {
+            LayoutArg::SideBySide => Layout::SideBySide,
+            LayoutArg::TopBottom => Layout::TopBottom,
+        }
+    }
+}
+
+/// The source the arguments name: a video (a file with --layout, or --left-video and
+/// --right-video) or a folder.
+fn open_source(args: &Args, calibration: Option<cogstereo::geometry::StereoRig>) -> anyhow::Result<Source> {
+    let video = match (&args.left_video, &args.right_video, &args.source, args.layout) {
+        (Some(left), Some(right), _, _) => Some(VideoInput::Pair {
+            left: left.clone(),
+            right: right.clone(),
+        }),
+        (_, _, Some(path), Some(layout)) => Some(VideoInput::Stacked {
+            path: path.clone(),
+            layout: layout.into(),
+        }),
+        _ => None,
+    };
+    match (video, &args.source) {
+        (Some(input), _) => Ok(Source::open_video(&input, calibration)?),
+        (None, Some(path)) => Ok(Source::open(path, calibration)?),
+        (None, None) => anyhow::bail!("give a SOURCE, or --left-video and --right-video"),
+    }
 }
 
 #[derive(Serialize)]
@@ -81,7 +129,11 @@ fn write_overlay(source: &Source, line: &FrameLine, dir: &std::path::Path) -> an
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let calibration = inputs::calibration(&args.calib)?;
-    let mut source = Source::open(&args.source, calibration)?;
+    let mut source = open_source(&args, calibration)?;
+    if source.kind == SourceKind::Video && args.overlay_dir.is_some() {
+        // The overlay reads the left image again from its file; a video frame has none.
+        anyhow::bail!("--overlay-dir does not work with a video source yet");
+    }
     if let Some(n) = args.max_frames {
         source.frames.truncate(n);
     }
@@ -173,7 +225,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if summary.processed == 0 && !summary.stopped {
         anyhow::bail!(
             "no frame of {} could be read (first reason: {})",
-            args.source.display(),
+            source.root.display(),
             summary.skipped.first().map_or("none", |s| s.reason.as_str())
         );
     }
