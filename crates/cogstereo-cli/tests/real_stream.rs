@@ -1,10 +1,12 @@
 //! `cogstereo run` on the real EuRoC sequence (issue 12), run by `.ci/run` step 2 (`--ignored`):
 //! the board taught from one box on the first left frame is found, under one track id, and
-//! placed in 3D near OpenCV's triangulation of its corners. The bounds are the issue's targets;
-//! the measured numbers are in docs/EVALUATION.md, "Streams".
+//! placed in 3D near OpenCV's triangulation of its corners; and the same frames, encoded at test
+//! time as a side-by-side H.264 MP4, find the board as well. The bounds are the issue's
+//! targets; the measured numbers are in docs/EVALUATION.md, "Streams".
 
 use serde_json::Value;
 use std::collections::HashMap;
+use std::path::Path;
 use std::process::Command;
 
 /// The box `learn` is taught from on the first left frame (the board; `board_truth.json` has
@@ -22,13 +24,8 @@ fn numbers<const N: usize>(v: &Value) -> [f64; N] {
     std::array::from_fn(|i| v[i].as_f64().unwrap())
 }
 
-#[test]
-#[ignore = "real data: run by .ci/run"]
-fn the_euroc_board_keeps_one_track_and_its_place() {
-    let Some(data) = cogstereo_testdata::dataset("euroc-micro") else {
-        return;
-    };
-    let mav0 = data.join("mav0");
+/// cam0's file names in `data.csv` order, and the truth of each by name.
+fn names_and_truth(mav0: &Path, data: &Path) -> (Vec<String>, HashMap<String, Value>) {
     let csv = std::fs::read_to_string(mav0.join("cam0/data.csv")).unwrap();
     let names: Vec<String> = csv
         .lines()
@@ -36,25 +33,27 @@ fn the_euroc_board_keeps_one_track_and_its_place() {
         .map(|l| l.split(',').nth(1).unwrap().trim().to_string())
         .collect();
     let truth: Value = serde_json::from_str(&std::fs::read_to_string(data.join("board_truth.json")).unwrap()).unwrap();
-    let truth: HashMap<String, &Value> = truth["frames"]
+    let truth = truth["frames"]
         .as_array()
         .unwrap()
         .iter()
-        .map(|f| (f["frame"].as_str().unwrap().to_string(), f))
+        .map(|f| (f["frame"].as_str().unwrap().to_string(), f.clone()))
         .collect();
+    (names, truth)
+}
 
-    let dir = tempfile::tempdir().unwrap();
-    let kb = dir.path().join("k.db");
-    let kb = kb.to_str().unwrap();
-    let first = mav0.join("cam0/data").join(&names[0]);
-    let cogstereo = |args: &[&str]| {
-        let o = Command::new(env!("CARGO_BIN_EXE_cogstereo"))
-            .args(args)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
-        String::from_utf8(o.stdout).unwrap()
-    };
+/// Runs the CLI; its standard output.
+fn cogstereo(args: &[&str]) -> String {
+    let o = Command::new(env!("CARGO_BIN_EXE_cogstereo"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8(o.stdout).unwrap()
+}
+
+/// The board taught from [`TAUGHT_BOX`] on `first` into the knowledge base `kb`.
+fn teach(kb: &str, first: &Path) {
     cogstereo(&[
         "learn",
         "--kb",
@@ -65,26 +64,49 @@ fn the_euroc_board_keeps_one_track_and_its_place() {
         TAUGHT_BOX,
         first.to_str().unwrap(),
     ]);
+}
+
+/// The `run --json` lines: the frames and the summary.
+fn frames_and_summary(out: &str) -> (Vec<Value>, Value) {
+    let mut lines: Vec<Value> = out.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let summary = lines.pop().unwrap()["summary"].clone();
+    (lines, summary)
+}
+
+/// A frame's detection of the board: IoU >= 0.5 with the truth box.
+fn board<'a>(frame: &'a Value, names: &[String], truth: &HashMap<String, Value>) -> Option<&'a Value> {
+    let name = &names[frame["frame"].as_u64().unwrap() as usize];
+    let bbox = numbers::<4>(&truth[name]["bbox"]);
+    frame["detections"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|d| iou(numbers::<4>(&d["rect"]), bbox) >= 0.5)
+}
+
+#[test]
+#[ignore = "real data: run by .ci/run"]
+fn the_euroc_board_keeps_one_track_and_its_place() {
+    let Some(data) = cogstereo_testdata::dataset("euroc-micro") else {
+        return;
+    };
+    let mav0 = data.join("mav0");
+    let (names, truth) = names_and_truth(&mav0, &data);
+    let dir = tempfile::tempdir().unwrap();
+    let kb = dir.path().join("k.db");
+    let kb = kb.to_str().unwrap();
+    teach(kb, &mav0.join("cam0/data").join(&names[0]));
     let out = cogstereo(&["run", "--kb", kb, "--json", data.to_str().unwrap()]);
-    let lines: Vec<Value> = out.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
-    let (summary, frames) = lines.split_last().unwrap();
-    let summary = &summary["summary"];
+    let (frames, summary) = frames_and_summary(&out);
     assert_eq!(summary["frames"], 95);
     assert_eq!(summary["processed"], 95, "{summary}");
     assert_eq!(frames.len(), 95);
 
     // Per frame the board's detection (IoU >= 0.5 with the truth box), its track and its point.
     let mut found: Vec<(u64, Option<[f64; 3]>, [f64; 3])> = Vec::new();
-    for f in frames {
-        let name = &names[f["frame"].as_u64().unwrap() as usize];
-        let t = truth[name];
-        let bbox = numbers::<4>(&t["bbox"]);
-        let board = f["detections"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|d| iou(numbers::<4>(&d["rect"]), bbox) >= 0.5);
-        if let Some(d) = board {
+    for f in &frames {
+        let t = &truth[&names[f["frame"].as_u64().unwrap() as usize]];
+        if let Some(d) = board(f, &names, &truth) {
             let point = (!d["point"].is_null()).then(|| numbers::<3>(&d["point"]));
             found.push((d["track"].as_u64().unwrap(), point, numbers::<3>(&t["centre_m"])));
         }
@@ -118,4 +140,73 @@ fn the_euroc_board_keeps_one_track_and_its_place() {
         pct(one_track)
     );
     assert!(pct(near) >= 90.0, "point within 5% in {:.1}% of frames", pct(near));
+}
+
+#[test]
+#[ignore = "real data: run by .ci/run"]
+fn the_euroc_frames_as_a_side_by_side_mp4_find_the_board() {
+    let Some(data) = cogstereo_testdata::dataset("euroc-micro") else {
+        return;
+    };
+    if !cogstereo_testdata::program("ffmpeg", "apt-get install ffmpeg") {
+        return;
+    }
+    let mav0 = data.join("mav0");
+    let (names, truth) = names_and_truth(&mav0, &data);
+    // cam0 and cam1 paired by name, numbered for ffmpeg's image sequence input, side by side.
+    let dir = tempfile::tempdir().unwrap();
+    for side in ["l", "r"] {
+        std::fs::create_dir(dir.path().join(side)).unwrap();
+    }
+    for (i, name) in names.iter().enumerate() {
+        for (cam, side) in [("cam0", "l"), ("cam1", "r")] {
+            let from = mav0.join(cam).join("data").join(name);
+            assert!(from.is_file(), "{} is missing", from.display());
+            std::os::unix::fs::symlink(&from, dir.path().join(side).join(format!("{i:03}.png"))).unwrap();
+        }
+    }
+    let mp4 = dir.path().join("euroc-sbs.mp4");
+    let status = Command::new("ffmpeg")
+        .args(["-y", "-v", "error", "-framerate", "20", "-i"])
+        .arg(dir.path().join("l/%03d.png"))
+        .args(["-framerate", "20", "-i"])
+        .arg(dir.path().join("r/%03d.png"))
+        .args([
+            "-filter_complex",
+            "hstack",
+            "-c:v",
+            "libx264",
+            "-crf",
+            "18",
+            "-pix_fmt",
+            "yuv420p",
+        ])
+        .arg(&mp4)
+        .status()
+        .unwrap();
+    assert!(status.success(), "ffmpeg could not encode the MP4");
+
+    let kb = dir.path().join("k.db");
+    let kb = kb.to_str().unwrap();
+    teach(kb, &mav0.join("cam0/data").join(&names[0]));
+    let (cam0, cam1) = (mav0.join("cam0/sensor.yaml"), mav0.join("cam1/sensor.yaml"));
+    let out = cogstereo(&[
+        "run",
+        "--kb",
+        kb,
+        "--json",
+        "--calib",
+        cam0.to_str().unwrap(),
+        "--calib",
+        cam1.to_str().unwrap(),
+        "--layout",
+        "side-by-side",
+        mp4.to_str().unwrap(),
+    ]);
+    let (frames, summary) = frames_and_summary(&out);
+    assert_eq!(summary["frames"], names.len(), "{summary}");
+    let found = frames.iter().filter(|f| board(f, &names, &truth).is_some()).count();
+    let pct = 100.0 * found as f64 / names.len() as f64;
+    eprintln!("mp4: board found in {found} of {} ({pct:.1}%), {summary}", names.len());
+    assert!(pct >= 90.0, "board found in {pct:.1}% of the MP4's frames");
 }

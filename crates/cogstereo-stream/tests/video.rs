@@ -17,21 +17,9 @@ use std::sync::atomic::AtomicBool;
 const FRAMES: usize = 6;
 const FPS: usize = 10;
 
-/// Whether ffmpeg is installed; absent, the test is skipped with a note, or fails under
-/// `COGSTEREO_REQUIRE_DATA=1`.
+/// Whether ffmpeg is installed (see [`cogstereo_testdata::program`]).
 fn have_ffmpeg() -> bool {
-    let ok = Command::new("ffmpeg")
-        .arg("-version")
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !ok {
-        assert!(
-            std::env::var("COGSTEREO_REQUIRE_DATA").as_deref() != Ok("1"),
-            "ffmpeg is not installed (apt-get install ffmpeg) and COGSTEREO_REQUIRE_DATA=1"
-        );
-        eprintln!("note: ffmpeg is not installed (apt-get install ffmpeg): video test skipped");
-    }
-    ok
+    cogstereo_testdata::program("ffmpeg", "apt-get install ffmpeg")
 }
 
 /// `left/%03d.png` and `right/%03d.png` of `dir`, side by side, encoded with `codec`.

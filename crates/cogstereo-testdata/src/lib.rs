@@ -43,3 +43,21 @@ pub fn reference_dir() -> Option<PathBuf> {
     let d = data_dir()?.join("../reference");
     d.is_dir().then_some(d)
 }
+
+/// Whether the program `name` (such as `ffmpeg`) runs (`name -version`). Missing, a test that
+/// needs it skips with a note (a fresh clone's `cargo test` needs no extra system tools), or
+/// panics under `COGSTEREO_REQUIRE_DATA`, as `.ci/run` installs it. `install` says how.
+pub fn program(name: &str, install: &str) -> bool {
+    let runs = std::process::Command::new(name)
+        .arg("-version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if runs {
+        true
+    } else if std::env::var_os("COGSTEREO_REQUIRE_DATA").is_some() {
+        panic!("{name} is required but not installed: {install}");
+    } else {
+        eprintln!("skipping: {name} is not installed ({install})");
+        false
+    }
+}
