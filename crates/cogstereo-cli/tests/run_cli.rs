@@ -1,6 +1,7 @@
 //! `cogstereo run` through the binary (issue 12): the JSON lines and the summary, a corrupt
-//! frame skipped with its reason, a raw source without calibration refused in one line, and
-//! Ctrl-C stopping the stream with the summary still printed.
+//! frame skipped with its reason, a raw source without calibration and a video without ffmpeg,
+//! without its layout or of odd width refused in one line, and Ctrl-C stopping the stream with the
+//! summary still printed.
 
 mod kb_support;
 
@@ -199,4 +200,32 @@ fn ctrl_c_stops_the_stream_and_prints_the_summary() {
     assert_eq!(summary["stopped"], true, "{summary}");
     assert_eq!(summary["frames"], 200);
     assert!(summary["processed"].as_u64().unwrap() < 200, "{summary}");
+}
+
+#[test]
+fn a_video_without_ffmpeg_without_layout_or_of_odd_width_is_one_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let (kb, _, _) = stream(dir.path(), 1);
+    let video = dir.path().join("stereo.avi");
+    std::fs::write(&video, b"not decoded").unwrap();
+    let args = ["run", "--kb", &kb, "--layout", "side-by-side", &s(&video)];
+    // No ffmpeg on the PATH: the error names the program and how to install it.
+    let empty = tempfile::tempdir().unwrap();
+    let out = bin().env("PATH", empty.path()).args(args).output().unwrap();
+    let e = kb_support::assert_clean_failure(&out, "run without ffmpeg");
+    assert!(e.contains("ffprobe") && e.contains("apt-get install ffmpeg"), "{e}");
+    let e = fails(&["run", "--kb", &kb, &s(&video)]);
+    assert!(e.contains("--layout"), "{e}");
+    if !cogstereo_testdata::program("ffmpeg", "apt-get install ffmpeg") {
+        return;
+    }
+    let status = std::process::Command::new("ffmpeg")
+        .args(["-y", "-v", "error", "-f", "lavfi", "-i", "testsrc=size=321x100:rate=5"])
+        .args(["-frames:v", "3", "-c:v", "mjpeg", "-pix_fmt", "yuvj444p"])
+        .arg(&video)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let e = fails(&args);
+    assert!(e.contains("width 321 is odd"), "{e}");
 }
