@@ -4,15 +4,11 @@
 //! lists the lost frames as skipped. Without ffmpeg the test says so and passes, unless
 //! `COGSTEREO_REQUIRE_DATA=1` (set by `.ci/run`) makes it a failure.
 
-use cogstereo::cognition::{one_box, Cognizer};
-use cogstereo::geometry::StereoRig;
-use cogstereo::pipeline::{PipelineConfig, Preset};
-use cogstereo::synthetic::sequence::{Sequence, SequenceConfig};
-use cogstereo::Rect;
-use cogstereo_stream::{run, Event, FrameLine, Layout, Runner, Source, SourceKind, StreamConfig, Summary, VideoInput};
+mod support;
+
+use cogstereo_stream::{Layout, Source, SourceKind, VideoInput};
 use std::path::Path;
 use std::process::Command;
-use std::sync::atomic::AtomicBool;
 
 const FRAMES: usize = 6;
 const FPS: usize = 10;
@@ -38,76 +34,17 @@ fn encode(dir: &Path, codec: &[&str], out: &Path) {
     assert!(status.success(), "ffmpeg could not encode {}", out.display());
 }
 
-fn run_all(source: &Source, cognizers: &[Cognizer], config: PipelineConfig) -> (Summary, Vec<FrameLine>) {
-    let mut runner = Runner::new(
-        cognizers,
-        source.rig.clone(),
-        StreamConfig {
-            pipeline: config,
-            ..StreamConfig::default()
-        },
-    );
-    let mut lines = Vec::new();
-    let summary = run(source, &mut runner, &AtomicBool::new(false), |e| {
-        if let Event::Frame(line) = e {
-            lines.push(line.clone());
-        }
-    });
-    (summary, lines)
-}
-
-/// Each processed frame finds the buoy where the truth has it, under one track id, with a depth
-/// within 10%.
-fn check_tracked(what: &str, lines: &[FrameLine], truths: &[Rect], depths: &[f64]) {
-    let mut ids = Vec::new();
-    for line in lines {
-        let truth = truths[line.frame];
-        let hit = line.detections.iter().find(|d| d.rect.iou(&truth) >= 0.5);
-        let hit = hit.unwrap_or_else(|| panic!("{what} frame {}: {:?} vs {truth}", line.frame, line.detections));
-        ids.push(hit.track);
-        let (z, depth) = (hit.point.map(|p| p.z), depths[line.frame]);
-        assert!(
-            z.is_some_and(|z| (z - depth).abs() < 0.1 * depth),
-            "{what} frame {}: Z {z:?} vs {depth}",
-            line.frame
-        );
-    }
-    assert!(ids.windows(2).all(|w| w[0] == w[1]), "{what}: {ids:?}");
-}
-
 #[test]
 fn a_side_by_side_video_is_tracked_like_the_folder_of_its_frames() {
     if !have_ffmpeg() {
         return;
     }
-    let seq = Sequence::new(SequenceConfig {
-        supersampling: 1,
-        ..SequenceConfig::drifting_buoys()
-    })
-    .unwrap();
     let dir = tempfile::tempdir().unwrap();
-    for side in ["left", "right"] {
-        std::fs::create_dir(dir.path().join(side)).unwrap();
-    }
-    let (mut truths, mut depths) = (Vec::new(), Vec::new());
-    let first = seq.frame(0).unwrap();
-    for i in 0..FRAMES {
-        let f = seq.frame(i).unwrap();
-        let name = format!("{i:03}.png");
-        f.scene.left.save(dir.path().join("left").join(&name)).unwrap();
-        f.scene.right.save(dir.path().join("right").join(&name)).unwrap();
-        truths.push(f.truth[0].rect_left.unwrap());
-        depths.push(f.truth[0].depth);
-    }
-    let config = Preset::Default.config();
-    let taught = one_box::teach(&first.scene.left, truths[0], &first.truth[0].label, &config).unwrap();
-    let cognizers = taught.resolved(&config.features, &config.cognition).unwrap();
-    let rig: StereoRig = first.scene.rig.clone();
-
-    let folder = Source::open(dir.path(), Some(rig.clone())).unwrap();
-    let (summary, lines) = run_all(&folder, &cognizers, config);
+    let stream = support::buoy_stream(dir.path(), FRAMES);
+    let folder = Source::open(dir.path(), Some(stream.rig.clone())).unwrap();
+    let (summary, lines) = stream.run(&folder);
     assert_eq!(summary.processed, FRAMES, "{summary:?}");
-    check_tracked("folder", &lines, &truths, &depths);
+    stream.check_tracked("folder", &lines);
 
     // 4:4:4 keeps the buoy's colour at full resolution (and allows odd frame sizes).
     let avi = dir.path().join("stereo.avi");
@@ -127,12 +64,12 @@ fn a_side_by_side_video_is_tracked_like_the_folder_of_its_frames() {
             path: video.clone(),
             layout: Layout::SideBySide,
         };
-        let source = Source::open_video(&input, Some(rig.clone())).unwrap();
+        let source = Source::open_video(&input, Some(stream.rig.clone())).unwrap();
         assert_eq!((source.kind, source.frames.len()), (SourceKind::Video, FRAMES));
         assert_eq!(source.frames[2].time, Some(2.0 / FPS as f64));
-        let (summary, lines) = run_all(&source, &cognizers, config);
+        let (summary, lines) = stream.run(&source);
         assert_eq!(summary.processed, FRAMES, "{}: {summary:?}", video.display());
-        check_tracked(&video.display().to_string(), &lines, &truths, &depths);
+        stream.check_tracked(&video.display().to_string(), &lines);
     }
 
     // An AVI cut short decodes its first frames and lists the rest as skipped, with the reason.
@@ -143,8 +80,8 @@ fn a_side_by_side_video_is_tracked_like_the_folder_of_its_frames() {
         path: cut.clone(),
         layout: Layout::SideBySide,
     };
-    let source = Source::open_video(&input, Some(rig)).unwrap();
-    let (summary, lines) = run_all(&source, &cognizers, config);
+    let source = Source::open_video(&input, Some(stream.rig.clone())).unwrap();
+    let (summary, lines) = stream.run(&source);
     assert!(summary.processed >= 1 && summary.processed < FRAMES, "{summary:?}");
     assert_eq!(summary.processed + summary.skipped.len(), summary.frames, "{summary:?}");
     let skipped: Vec<usize> = summary.skipped.iter().map(|s| s.frame).collect();
@@ -162,5 +99,5 @@ fn a_side_by_side_video_is_tracked_like_the_folder_of_its_frames() {
         summary.skipped
     );
     eprintln!("cut.avi: {:?}", summary.skipped);
-    check_tracked("cut.avi", &lines, &truths, &depths);
+    stream.check_tracked("cut.avi", &lines);
 }
