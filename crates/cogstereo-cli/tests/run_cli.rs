@@ -1,7 +1,7 @@
 //! `cogstereo run` through the binary (issue 12): the JSON lines and the summary, a corrupt
 //! frame skipped with its reason, a raw source without calibration and a video without ffmpeg,
-//! without its layout or of odd width refused in one line, and Ctrl-C stopping the stream with the
-//! summary still printed.
+//! without its layout or of odd width refused in one line (and a good one's overlays drawn), and
+//! Ctrl-C stopping the stream with the summary still printed.
 
 mod kb_support;
 
@@ -203,7 +203,7 @@ fn ctrl_c_stops_the_stream_and_prints_the_summary() {
 }
 
 #[test]
-fn a_video_without_ffmpeg_without_layout_or_of_odd_width_is_one_clear_error() {
+fn a_bad_video_is_one_clear_error_and_a_good_one_draws_its_overlays() {
     let dir = tempfile::tempdir().unwrap();
     let (kb, _, _) = stream(dir.path(), 1);
     let video = dir.path().join("stereo.avi");
@@ -228,4 +228,21 @@ fn a_video_without_ffmpeg_without_layout_or_of_odd_width_is_one_clear_error() {
     assert!(status.success());
     let e = fails(&args);
     assert!(e.contains("width 321 is odd"), "{e}");
+    // A good side-by-side video: --overlay-dir draws on the decoded left view.
+    let stream = dir.path().join("stream");
+    let status = std::process::Command::new("ffmpeg")
+        .args(["-y", "-v", "error", "-i"])
+        .arg(stream.join("left/000.png"))
+        .arg("-i")
+        .arg(stream.join("right/000.png"))
+        .args(["-filter_complex", "hstack", "-c:v", "mjpeg", "-pix_fmt", "yuvj444p"])
+        .arg(&video)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let overlays = dir.path().join("overlays");
+    ok(&[&args[..], &["--overlay-dir", &s(&overlays)]].concat());
+    let drawn = cogstereo::ColorImage::open(overlays.join("000000.png")).unwrap();
+    let left = cogstereo::ColorImage::open(stream.join("left/000.png")).unwrap();
+    assert_eq!((drawn.width(), drawn.height()), (left.width(), left.height()));
 }

@@ -3,6 +3,7 @@
 
 use crate::runner::{Runner, TrackedDetection};
 use crate::source::{SkipReason, Source};
+use cogstereo::ColorImage;
 use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -66,9 +67,15 @@ pub fn percentile(values: &[f64], p: f64) -> f64 {
     v[rank.clamp(1, v.len()) - 1]
 }
 
-/// Runs every frame of `source` through `runner`, telling `on_event` of each, until the end
-/// or until `stop` is set (checked between frames).
-pub fn run(source: &Source, runner: &mut Runner<'_>, stop: &AtomicBool, mut on_event: impl FnMut(&Event)) -> Summary {
+/// Runs every frame of `source` through `runner`, telling `on_event` of each (with the left
+/// image of a processed frame, which a video source cannot read again), until the end or until
+/// `stop` is set (checked between frames).
+pub fn run(
+    source: &Source,
+    runner: &mut Runner<'_>,
+    stop: &AtomicBool,
+    mut on_event: impl FnMut(&Event, Option<&ColorImage>),
+) -> Summary {
     let (mut times, mut skipped) = (Vec::new(), Vec::new());
     let mut stopped = false;
     for entry in &source.frames {
@@ -77,17 +84,19 @@ pub fn run(source: &Source, runner: &mut Runner<'_>, stop: &AtomicBool, mut on_e
             break;
         }
         let start = Instant::now();
-        let result = source
-            .load(entry)
-            .and_then(|(l, r)| runner.process(&l, &r).map_err(|e| SkipReason::Failed(e.to_string())));
-        let event = match result {
-            Ok(report) => {
+        let result = source.load(entry).and_then(|(l, r)| {
+            let report = runner.process(&l, &r).map_err(|e| SkipReason::Failed(e.to_string()))?;
+            Ok((report, l))
+        });
+        let (event, left) = match result {
+            Ok((report, left)) => {
                 times.push(start.elapsed().as_secs_f64() * 1e3);
-                Event::Frame(FrameLine {
+                let line = FrameLine {
                     frame: entry.index,
                     time: entry.time,
                     detections: report.detections,
-                })
+                };
+                (Event::Frame(line), Some(left))
             }
             Err(reason) => {
                 let s = Skipped {
@@ -95,10 +104,10 @@ pub fn run(source: &Source, runner: &mut Runner<'_>, stop: &AtomicBool, mut on_e
                     reason: reason.to_string(),
                 };
                 skipped.push(s.clone());
-                Event::Skipped(s)
+                (Event::Skipped(s), None)
             }
         };
-        on_event(&event);
+        on_event(&event, left.as_ref());
     }
     Summary {
         frames: source.frames.len(),

@@ -4,7 +4,7 @@ use crate::{inputs, output, overlay};
 use anyhow::Context;
 use cogstereo::tracking::{TrackerConfig, DEFAULT_PATIENCE};
 use cogstereo_stream::runner::{FullScanEvery, DEFAULT_FULL_SCAN_EVERY};
-use cogstereo_stream::{Event, FrameLine, Layout, Runner, Source, SourceKind, StreamConfig, Summary, VideoInput};
+use cogstereo_stream::{Event, FrameLine, Layout, Runner, Source, StreamConfig, Summary, VideoInput};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use std::path::PathBuf;
@@ -114,15 +114,10 @@ fn text(line: &FrameLine) -> String {
     out
 }
 
-/// The frame's overlay, `DIR/<frame>.png` (the left image read again: the runner keeps none).
-fn write_overlay(source: &Source, line: &FrameLine, dir: &std::path::Path) -> anyhow::Result<()> {
-    let entry = source
-        .frames
-        .get(line.frame)
-        .with_context(|| format!("frame {} is not in the source", line.frame))?;
-    let left = cogstereo::ColorImage::open(&entry.left)?;
+/// The frame's overlay, `DIR/<frame>.png`, on its left image.
+fn write_overlay(left: &cogstereo::ColorImage, line: &FrameLine, dir: &std::path::Path) -> anyhow::Result<()> {
     let path = dir.join(format!("{:06}.png", line.frame));
-    overlay::draw_tracks(&left, &line.detections)
+    overlay::draw_tracks(left, &line.detections)
         .save(&path)
         .with_context(|| format!("cannot write overlay {}", path.display()))
 }
@@ -130,10 +125,6 @@ fn write_overlay(source: &Source, line: &FrameLine, dir: &std::path::Path) -> an
 pub fn run(args: Args) -> anyhow::Result<()> {
     let calibration = inputs::calibration(&args.calib)?;
     let mut source = open_source(&args, calibration)?;
-    if source.kind == SourceKind::Video && args.overlay_dir.is_some() {
-        // The overlay reads the left image again from its file; a video frame has none.
-        anyhow::bail!("--overlay-dir does not work with a video source yet");
-    }
     if let Some(n) = args.max_frames {
         source.frames.truncate(n);
     }
@@ -174,13 +165,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bar
     };
     let mut failed: Option<anyhow::Error> = None;
-    let summary = cogstereo_stream::run(&source, &mut runner, &stop, |event| {
+    let summary = cogstereo_stream::run(&source, &mut runner, &stop, |event, left| {
         bar.inc(1);
         if failed.is_some() {
             return;
         }
-        if let (Event::Frame(line), Some(dir)) = (event, &args.overlay_dir) {
-            if let Err(e) = write_overlay(&source, line, dir) {
+        if let (Event::Frame(line), Some(left), Some(dir)) = (event, left, &args.overlay_dir) {
+            if let Err(e) = write_overlay(left, line, dir) {
                 failed = Some(e);
                 stop.store(true, Ordering::Relaxed);
                 return;

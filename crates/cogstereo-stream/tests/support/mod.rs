@@ -65,7 +65,7 @@ impl BuoyStream {
             },
         );
         let mut lines = Vec::new();
-        let summary = run(source, &mut runner, &AtomicBool::new(false), |e| {
+        let summary = run(source, &mut runner, &AtomicBool::new(false), |e, _| {
             if let Event::Frame(line) = e {
                 lines.push(line.clone());
             }
