@@ -194,7 +194,8 @@ impl Decoder {
             .args(["-v", "error", "-nostdin", "-i"])
             .arg(path)
             // One output frame per decoded frame: no frames dropped or doubled to fit a rate.
-            .args(["-map", "0:v:0", "-fps_mode", "passthrough"])
+            // `-vsync`, not 5.1's `-fps_mode`, so that ffmpeg 4 (Ubuntu 22.04) runs it too.
+            .args(["-map", "0:v:0", "-vsync", "passthrough"])
             .args(["-f", "rawvideo", "-pix_fmt", "rgb24", "-"])
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
