@@ -1,5 +1,6 @@
 //! `cogstereo run` through the binary (issue 12): the JSON lines and the summary, a corrupt
-//! frame skipped with its reason, a raw source without calibration refused in one line, and
+//! frame skipped with its reason, a raw source without calibration and a video without ffmpeg,
+//! without its layout or of odd width refused in one line (and a good one's overlays drawn), and
 //! Ctrl-C stopping the stream with the summary still printed.
 
 mod kb_support;
@@ -199,4 +200,49 @@ fn ctrl_c_stops_the_stream_and_prints_the_summary() {
     assert_eq!(summary["stopped"], true, "{summary}");
     assert_eq!(summary["frames"], 200);
     assert!(summary["processed"].as_u64().unwrap() < 200, "{summary}");
+}
+
+#[test]
+fn a_bad_video_is_one_clear_error_and_a_good_one_draws_its_overlays() {
+    let dir = tempfile::tempdir().unwrap();
+    let (kb, _, _) = stream(dir.path(), 1);
+    let video = dir.path().join("stereo.avi");
+    std::fs::write(&video, b"not decoded").unwrap();
+    let args = ["run", "--kb", &kb, "--layout", "side-by-side", &s(&video)];
+    // No ffmpeg on the PATH: the error names the program and how to install it.
+    let empty = tempfile::tempdir().unwrap();
+    let out = bin().env("PATH", empty.path()).args(args).output().unwrap();
+    let e = kb_support::assert_clean_failure(&out, "run without ffmpeg");
+    assert!(e.contains("ffprobe") && e.contains("apt-get install ffmpeg"), "{e}");
+    let e = fails(&["run", "--kb", &kb, &s(&video)]);
+    assert!(e.contains("--layout"), "{e}");
+    if !cogstereo_testdata::program("ffmpeg", "apt-get install ffmpeg") {
+        return;
+    }
+    let status = std::process::Command::new("ffmpeg")
+        .args(["-y", "-v", "error", "-f", "lavfi", "-i", "testsrc=size=321x100:rate=5"])
+        .args(["-frames:v", "3", "-c:v", "mjpeg", "-pix_fmt", "yuvj444p"])
+        .arg(&video)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let e = fails(&args);
+    assert!(e.contains("width 321 is odd"), "{e}");
+    // A good side-by-side video: --overlay-dir draws on the decoded left view.
+    let stream = dir.path().join("stream");
+    let status = std::process::Command::new("ffmpeg")
+        .args(["-y", "-v", "error", "-i"])
+        .arg(stream.join("left/000.png"))
+        .arg("-i")
+        .arg(stream.join("right/000.png"))
+        .args(["-filter_complex", "hstack", "-c:v", "mjpeg", "-pix_fmt", "yuvj444p"])
+        .arg(&video)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let overlays = dir.path().join("overlays");
+    ok(&[&args[..], &["--overlay-dir", &s(&overlays)]].concat());
+    let drawn = cogstereo::ColorImage::open(overlays.join("000000.png")).unwrap();
+    let left = cogstereo::ColorImage::open(stream.join("left/000.png")).unwrap();
+    assert_eq!((drawn.width(), drawn.height()), (left.width(), left.height()));
 }

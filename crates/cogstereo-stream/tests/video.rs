@@ -1,0 +1,103 @@
+//! A stereo video runs like the folder of its frames: synthetic frames are encoded at test time
+//! by ffmpeg as a side-by-side MJPEG AVI and an H.264 MP4, and the buoy is found and tracked
+//! through both as through the folder. A truncated AVI runs to the end of what decodes and
+//! lists the lost frames as skipped. Without ffmpeg the test says so and passes, unless
+//! `COGSTEREO_REQUIRE_DATA=1` (set by `.ci/run`) makes it a failure.
+
+mod support;
+
+use cogstereo_stream::{Layout, Source, SourceKind, VideoInput};
+use std::path::Path;
+use std::process::Command;
+
+const FRAMES: usize = 6;
+const FPS: usize = 10;
+
+/// Whether ffmpeg is installed (see [`cogstereo_testdata::program`]).
+fn have_ffmpeg() -> bool {
+    cogstereo_testdata::program("ffmpeg", "apt-get install ffmpeg")
+}
+
+/// `left/%03d.png` and `right/%03d.png` of `dir`, side by side, encoded with `codec`.
+fn encode(dir: &Path, codec: &[&str], out: &Path) {
+    let rate = FPS.to_string();
+    let status = Command::new("ffmpeg")
+        .args(["-y", "-v", "error", "-framerate", &rate, "-i"])
+        .arg(dir.join("left/%03d.png"))
+        .args(["-framerate", &rate, "-i"])
+        .arg(dir.join("right/%03d.png"))
+        .args(["-filter_complex", "hstack"])
+        .args(codec)
+        .arg(out)
+        .status()
+        .unwrap();
+    assert!(status.success(), "ffmpeg could not encode {}", out.display());
+}
+
+#[test]
+fn a_side_by_side_video_is_tracked_like_the_folder_of_its_frames() {
+    if !have_ffmpeg() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let stream = support::buoy_stream(dir.path(), FRAMES);
+    let folder = Source::open(dir.path(), Some(stream.rig.clone())).unwrap();
+    let (summary, lines) = stream.run(&folder);
+    assert_eq!(summary.processed, FRAMES, "{summary:?}");
+    stream.check_tracked("folder", &lines);
+
+    // 4:4:4 keeps the buoy's colour at full resolution (and allows odd frame sizes).
+    let avi = dir.path().join("stereo.avi");
+    encode(
+        dir.path(),
+        &["-c:v", "mjpeg", "-q:v", "2", "-pix_fmt", "yuvj444p"],
+        &avi,
+    );
+    let mp4 = dir.path().join("stereo.mp4");
+    encode(
+        dir.path(),
+        &["-c:v", "libx264", "-crf", "18", "-pix_fmt", "yuv444p"],
+        &mp4,
+    );
+    for video in [&avi, &mp4] {
+        let input = VideoInput::Stacked {
+            path: video.clone(),
+            layout: Layout::SideBySide,
+        };
+        let source = Source::open_video(&input, Some(stream.rig.clone())).unwrap();
+        assert_eq!((source.kind, source.frames.len()), (SourceKind::Video, FRAMES));
+        assert_eq!(source.frames[2].time, Some(2.0 / FPS as f64));
+        let (summary, lines) = stream.run(&source);
+        assert_eq!(summary.processed, FRAMES, "{}: {summary:?}", video.display());
+        stream.check_tracked(&video.display().to_string(), &lines);
+    }
+
+    // An AVI cut short decodes its first frames and lists the rest as skipped, with the reason.
+    let bytes = std::fs::read(&avi).unwrap();
+    let cut = dir.path().join("cut.avi");
+    std::fs::write(&cut, &bytes[..bytes.len() * 6 / 10]).unwrap();
+    let input = VideoInput::Stacked {
+        path: cut.clone(),
+        layout: Layout::SideBySide,
+    };
+    let source = Source::open_video(&input, Some(stream.rig.clone())).unwrap();
+    let (summary, lines) = stream.run(&source);
+    assert!(summary.processed >= 1 && summary.processed < FRAMES, "{summary:?}");
+    assert_eq!(summary.processed + summary.skipped.len(), summary.frames, "{summary:?}");
+    let skipped: Vec<usize> = summary.skipped.iter().map(|s| s.frame).collect();
+    assert_eq!(
+        skipped,
+        (summary.processed..summary.frames).collect::<Vec<_>>(),
+        "{summary:?}"
+    );
+    assert!(
+        summary
+            .skipped
+            .iter()
+            .all(|s| s.reason.contains("video ended") || s.reason.contains("partial")),
+        "{:?}",
+        summary.skipped
+    );
+    eprintln!("cut.avi: {:?}", summary.skipped);
+    stream.check_tracked("cut.avi", &lines);
+}
