@@ -1,8 +1,7 @@
 //! Loading what the subcommands take: images, stereo pairs, calibrations, presets.
 
 use anyhow::{Context, Result};
-use cogstereo::cognition::{resolve_conflicts, CognitionConfig, Cognizer};
-use cogstereo::features::FeatureVector;
+use cogstereo::cognition::Cognizer;
 use cogstereo::geometry::{read_calibration_with, read_ros_pair, CalibrationOptions, KittiPair, StereoRig};
 use cogstereo::matching::{MatchConfig, MemoryBudget};
 use cogstereo::pipeline::{PipelineConfig, Preset};
@@ -130,43 +129,8 @@ impl PipelineArgs {
     }
 }
 
-/// The cognizers of a knowledge base, opened read-only (recognition never writes), and ready to
-/// recognise: each session's nodes are rebuilt from its stored sample vectors with the cognition
-/// stage of the preset it was learnt with (one node per session for `paper`, one per sample for
-/// `default`), then every field is shrunk against the other labels and the counter-examples.
+/// The cognizers of a knowledge base, opened read-only (recognition never writes), ready to
+/// recognise ([`cogstereo_store::KnowledgeBase::cognizers`]).
 pub fn cognizers(kb: &Path) -> Result<Vec<Cognizer>> {
-    let store = cogstereo_store::KnowledgeBase::open_read_only(kb)?;
-    let data = store.export()?;
-    let (mut positives, mut negatives) = (Vec::new(), Vec::new());
-    let mut cognition = CognitionConfig::default();
-    for entity in &data.entities {
-        let (mut pos, mut neg): (Option<Cognizer>, Option<Cognizer>) = (None, None);
-        for s in &entity.sessions {
-            cognition = Preset::from_name(&s.preset).map(|p| p.cognition()).unwrap_or_default();
-            let target = if s.negative { &mut neg } else { &mut pos };
-            let c = target.get_or_insert_with(|| Cognizer::new(&entity.label, s.features));
-            let vectors: Vec<FeatureVector> = s.samples.iter().map(|x| x.sample.features.clone()).collect();
-            if !s.negative {
-                for crop in s.samples.iter().filter_map(|x| x.sample.crop) {
-                    c.add_extent(crop.extent());
-                }
-            }
-            if vectors.is_empty() {
-                c.nodes.push(s.node.clone());
-            } else {
-                c.learn_session(&vectors, &cognition)
-                    .with_context(|| format!("{}: session {} of '{}'", kb.display(), s.uid, entity.label))?;
-            }
-        }
-        positives.extend(pos);
-        negatives.extend(neg);
-    }
-    if positives.is_empty() {
-        anyhow::bail!(
-            "knowledge base {} holds no entity: learn one first (cogstereo learn)",
-            kb.display()
-        );
-    }
-    resolve_conflicts(&mut positives, &negatives, &cognition);
-    Ok(positives)
+    Ok(cogstereo_store::KnowledgeBase::open_read_only(kb)?.cognizers()?)
 }

@@ -162,7 +162,7 @@ fn two_processes_learn_into_one_file_at_once() {
         assert!(sa.success() && sb.success(), "round {round}: {sa} {sb}: {errors:?}");
         let store = KnowledgeBase::open_read_only(&kb).unwrap();
         let labels: Vec<(String, usize)> = store
-            .cognizers()
+            .stored_cognizers()
             .unwrap()
             .into_iter()
             .map(|c| (c.label, c.nodes.len()))

@@ -90,7 +90,7 @@ fn load(c: &mut Criterion) {
     g.bench_function("load 1000x10x48 read-only", |b| {
         b.iter(|| {
             let kb = KnowledgeBase::open_read_only(&path).expect("open");
-            let cognizers = kb.cognizers().expect("load");
+            let cognizers = kb.stored_cognizers().expect("load");
             assert_eq!(cognizers.len(), ENTITIES);
             cognizers
         })

@@ -87,6 +87,23 @@ pub enum StoreError {
 
     #[error("cannot merge {path} into itself")]
     SameFile { path: PathBuf },
+
+    #[error("{input}: {error}")]
+    Lesson {
+        input: String,
+        error: Box<cogstereo::Error>,
+    },
+
+    #[error("knowledge base {path} holds no entity: learn one first (cogstereo learn)")]
+    NoEntities { path: PathBuf },
+
+    #[error("{path}: session {uid} of '{label}' cannot be rebuilt: {error}")]
+    Rebuild {
+        path: PathBuf,
+        uid: String,
+        label: String,
+        error: Box<cogstereo::Error>,
+    },
 }
 
 /// What a permission check was trying to do.

@@ -340,13 +340,14 @@ impl KnowledgeBase {
         Ok(id)
     }
 
-    /// One cognizer per label from the positive sessions, labels in order, nodes in the order learnt.
-    pub fn cognizers(&self) -> Result<Vec<Cognizer>, StoreError> {
+    /// One cognizer per label from the positive sessions as stored (one node per session), labels
+    /// in order, nodes in the order learnt. To recognise, use [`KnowledgeBase::cognizers`].
+    pub fn stored_cognizers(&self) -> Result<Vec<Cognizer>, StoreError> {
         self.load_cognizers(false)
     }
 
     /// One cognizer per label from the counter-example sessions ("not this label").
-    pub fn negatives(&self) -> Result<Vec<Cognizer>, StoreError> {
+    pub fn stored_negatives(&self) -> Result<Vec<Cognizer>, StoreError> {
         self.load_cognizers(true)
     }
 

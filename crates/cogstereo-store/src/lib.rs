@@ -16,8 +16,11 @@ mod exchange;
 mod file;
 mod kb;
 mod model;
+mod ready;
+pub mod report;
 mod rows;
 mod schema;
+pub mod teach;
 
 pub use crate::error::{Access, StoreError, BUSY_TIMEOUT_MS};
 pub use crate::exchange::{

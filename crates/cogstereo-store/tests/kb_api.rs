@@ -11,7 +11,7 @@ use common::{filled_kb, session, temp_kb};
 fn sessions_become_cognizers_and_negatives() {
     let (_dir, path) = temp_kb();
     let kb = filled_kb(&path);
-    let cognizers = kb.cognizers().unwrap();
+    let cognizers = kb.stored_cognizers().unwrap();
     assert_eq!(
         cognizers.iter().map(|c| c.label.as_str()).collect::<Vec<_>>(),
         ["buoy", "placard"]
@@ -27,7 +27,7 @@ fn sessions_become_cognizers_and_negatives() {
         cognizers[0].nodes[1],
         session("buoy", 2, 2, FeatureConfig::default()).node
     );
-    let negatives = kb.negatives().unwrap();
+    let negatives = kb.stored_negatives().unwrap();
     assert_eq!(negatives.len(), 1);
     assert_eq!(negatives[0].label, "buoy");
     assert_eq!(negatives[0].nodes[0].samples, 2);
@@ -166,7 +166,7 @@ fn a_read_only_knowledge_base_recognises_but_refuses_writes() {
     drop(filled_kb(&path));
     let mut kb = KnowledgeBase::open_read_only(&path).unwrap();
     assert!(kb.is_read_only());
-    assert_eq!(kb.cognizers().unwrap().len(), 2);
+    assert_eq!(kb.stored_cognizers().unwrap().len(), 2);
     let err = kb
         .learn_session(&session("kayak", 2, 5, FeatureConfig::default()))
         .unwrap_err();
@@ -201,7 +201,7 @@ fn two_writers_in_threads_both_succeed() {
         w.join().unwrap();
     }
     let kb = KnowledgeBase::open_read_only(&path).unwrap();
-    for c in kb.cognizers().unwrap() {
+    for c in kb.stored_cognizers().unwrap() {
         assert_eq!(c.nodes.len() as u64, PER_WRITER, "{}", c.label);
     }
 }

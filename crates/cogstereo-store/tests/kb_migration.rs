@@ -79,10 +79,10 @@ fn a_v1_database_migrates_and_keeps_its_data() {
     let mut kb = KnowledgeBase::open(&path).unwrap();
     assert_eq!(kb.schema_version().unwrap(), SCHEMA_VERSION);
     let learnt = session("buoy", 2, 11, FeatureConfig::default());
-    let cognizers = kb.cognizers().unwrap();
+    let cognizers = kb.stored_cognizers().unwrap();
     assert_eq!(cognizers.len(), 1);
     assert_eq!(cognizers[0].nodes, std::slice::from_ref(&learnt.node));
-    assert!(kb.negatives().unwrap().is_empty());
+    assert!(kb.stored_negatives().unwrap().is_empty());
     let buoy = kb.entity("buoy").unwrap();
     assert_eq!(buoy.notes, "from v1");
     assert_eq!(buoy.created.unix_ms(), V1_CREATED_MS);
@@ -100,7 +100,7 @@ fn a_v1_database_migrates_and_keeps_its_data() {
         .unwrap();
     drop(kb);
     let kb = KnowledgeBase::open_read_only(&path).unwrap();
-    assert_eq!(kb.cognizers().unwrap()[0].nodes.len(), 2);
+    assert_eq!(kb.stored_cognizers().unwrap()[0].nodes.len(), 2);
 }
 
 #[test]

@@ -114,6 +114,16 @@ impl ColorImage {
         })
     }
 
+    /// Decodes an image file's bytes (PNG or JPEG); `name` says where they came from in the error.
+    pub fn decode(bytes: &[u8], name: &str) -> Result<Self> {
+        let reason = |e: String| Error::ImageRead {
+            path: name.into(),
+            reason: e,
+        };
+        let img = ::image::load_from_memory(bytes).map_err(|e| reason(e.to_string()))?;
+        Self::from_dynamic(&img).map_err(|e| reason(e.to_string()))
+    }
+
     /// Converts to 8-bit RGB, rounding and clamping.
     pub fn to_rgb8(&self) -> ::image::RgbImage {
         let mut out = ::image::RgbImage::new(self.width as u32, self.height as u32);

@@ -14,6 +14,8 @@
 //! 7. [`pipeline`]: the stages put together, with named presets;
 //! 8. [`tracking`]: entities followed from frame to frame of a stream.
 //!
+//! [`report`] holds what every front end prints of the results.
+//!
 //! Where the paper contradicts itself the code follows `READING-NOTES.md` (cited as "note N").
 
 pub mod error;
@@ -26,6 +28,7 @@ pub mod geometry;
 pub mod matching;
 pub mod pipeline;
 pub mod recognition;
+pub mod report;
 pub mod sampling;
 pub mod tracking;
 

@@ -83,7 +83,7 @@ struct Output {
     taught: Taught,
     truth: Truth,
     /// Sorted by decreasing possibility.
-    detections: Vec<super::locate::Located>,
+    detections: Vec<cogstereo::report::LocatedReport>,
     /// Index in `detections` of the answer (see [`answer`]).
     answer: Option<usize>,
     verdict: Verdict,
@@ -143,7 +143,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             counter_examples: taught.counter.len(),
         },
         truth,
-        detections: found.iter().map(super::locate::Located::from).collect(),
+        detections: found.iter().map(cogstereo::report::LocatedReport::from).collect(),
         answer: best.and_then(|b| found.iter().position(|l| std::ptr::eq(l, b))),
         verdict,
         overlay: args.out.display().to_string(),

@@ -1,7 +1,7 @@
 //! `cogstereo entities`: the entities of a knowledge base and their nodes.
 
-use crate::commands::kb::EntitySummary;
 use crate::output;
+use cogstereo_store::report::EntitySummary;
 use cogstereo_store::KnowledgeBase;
 use std::path::PathBuf;
 

@@ -3,11 +3,10 @@
 
 use crate::output;
 use anyhow::{Context, Result};
-use cogstereo::cognition::{one_box, Node};
-use cogstereo::features::{extract_sample, FeatureConfig, FeatureVector};
-use cogstereo::pipeline::{PipelineConfig, Preset};
-use cogstereo::{ColorImage, Rect};
-use cogstereo_store::{content_hash, validate_label, KnowledgeBase, NewSession, SampleProvenance};
+use cogstereo::pipeline::Preset;
+use cogstereo::Rect;
+use cogstereo_store::teach::{self, Learnt, Lesson, LessonImage};
+use cogstereo_store::{validate_label, KnowledgeBase};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -53,127 +52,51 @@ pub struct Args {
     images: Vec<PathBuf>,
 }
 
-/// The counter-example session a one-box learn made from the same image.
+/// What `learn --json` prints: the knowledge base, then what the lesson did.
 #[derive(Serialize)]
-struct CounterSession {
-    session: cogstereo_store::SessionId,
-    samples: usize,
-}
-
-/// What `learn` prints.
-#[derive(Serialize)]
-struct Learnt<'a> {
+struct Printed<'a> {
     kb: &'a Path,
-    label: &'a str,
-    session: cogstereo_store::SessionId,
-    negative: bool,
-    preset: &'a str,
-    samples: usize,
-    sigma: f64,
-    cosine_spread: f64,
-    dimension: usize,
-    /// Sessions of this kind (positive or counter-example) the label now has.
-    sessions: usize,
-    /// One box taught: the counter-examples found elsewhere in its image, if any.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    counter_examples: Option<CounterSession>,
+    #[serde(flatten)]
+    learnt: &'a Learnt,
 }
 
 pub fn run(args: Args) -> Result<()> {
     validate_label(&args.label)?;
-    let images = image_list(&args.images, args.dir.as_deref())?;
-    let crops = pair_crops(&args.crops, images.len())?;
+    let paths = image_list(&args.images, args.dir.as_deref())?;
+    let crops = pair_crops(&args.crops, paths.len())?;
     let preset = Preset::from_name(&args.preset)?;
-    let features = preset.features();
     let mut kb = KnowledgeBase::open(&args.kb)?;
     // Refuse before the costly part.
-    kb.check_features(&features)?;
+    kb.check_features(&preset.features())?;
 
-    let config = preset.config();
-    if let ([path], [Some(rect)], Preset::Default, false) = (&images[..], &crops[..], preset, args.negative) {
-        // One box on one image: the default session makes its samples from it (issue 11).
-        return learn_one_box(&args, &mut kb, path, *rect, &config);
-    }
-
-    let bar = progress(images.len() as u64, args.json);
-    let samples = images
+    let bar = progress(paths.len() as u64, args.json);
+    let images = paths
         .par_iter()
         .zip(&crops)
         .map(|(path, crop)| {
-            let s = sample(path, *crop, &features);
+            let img = LessonImage::open(path, *crop);
             bar.inc(1);
-            s
+            img
         })
-        .collect::<Result<Vec<_>>>()?;
+        .collect::<Result<Vec<_>, _>>()?;
     bar.finish_and_clear();
-
-    let vectors: Vec<FeatureVector> = samples.iter().map(|s| s.features.clone()).collect();
-    let node = Node::from_session(&args.label, &vectors, &preset.cognition())?;
-    let session = NewSession {
+    let lesson = Lesson {
         label: args.label.clone(),
-        preset: preset.name().to_string(),
-        features,
-        node,
+        preset,
         negative: args.negative,
-        samples,
+        images,
     };
-    let id = kb.learn_session_observed(&session, &mut test_pause()?)?;
+    let learnt = teach::learn(&mut kb, &lesson, &mut test_pause()?)?;
     if let Some(notes) = &args.notes {
         kb.set_notes(&args.label, notes)?;
     }
-    report(&args, &kb, &session, id, None)
-}
-
-/// Prints what one learn did: the session, and the counter-example session made with it.
-fn report(
-    args: &Args,
-    kb: &KnowledgeBase,
-    session: &NewSession,
-    id: cogstereo_store::SessionId,
-    counter: Option<(cogstereo_store::SessionId, usize)>,
-) -> Result<()> {
-    let entity = kb.entity(&args.label)?;
-    let out = Learnt {
-        kb: &args.kb,
-        label: &args.label,
-        session: id,
-        negative: args.negative,
-        preset: &session.preset,
-        samples: session.samples.len(),
-        sigma: session.node.sigma,
-        cosine_spread: session.node.cosine_spread,
-        dimension: session.node.centre.len(),
-        sessions: entity.sessions.iter().filter(|s| s.negative == args.negative).count(),
-        counter_examples: counter.map(|(id, n)| CounterSession {
-            session: id,
-            samples: n,
-        }),
-    };
     if args.json {
-        output::json_line(&out)
+        output::json_line(&Printed {
+            kb: &args.kb,
+            learnt: &learnt,
+        })
     } else {
-        let kind = if args.negative {
-            "counter-example session"
-        } else {
-            "session"
-        };
-        println!(
-            "learnt {kind} {} of '{}' into {}: {} sample(s), sigma {}, preset {}; '{}' now has {} {kind}(s)",
-            out.session,
-            out.label,
-            out.kb.display(),
-            out.samples,
-            crate::commands::kb::short(out.sigma),
-            out.preset,
-            out.label,
-            out.sessions
-        );
-        if let Some(c) = &out.counter_examples {
-            println!(
-                "learnt counter-example session {} of '{}': {} box(es) elsewhere in the image that looked like it",
-                c.session, out.label, c.samples
-            );
-        }
+        println!("{}", learnt.text(&args.kb));
         Ok(())
     }
 }
@@ -208,100 +131,16 @@ fn pair_crops(crops: &[Rect], images: usize) -> Result<Vec<Option<Rect>>> {
     }
 }
 
-/// One box on one image: the samples made from it as one session, and what a scan of the same
-/// image finds elsewhere as a counter-example session. Each is one transaction.
-fn learn_one_box(args: &Args, kb: &mut KnowledgeBase, path: &Path, rect: Rect, config: &PipelineConfig) -> Result<()> {
-    let (img, hash) = read_image(path)?;
-    let taught = one_box::teach(&img, rect, &args.label, config)
-        .with_context(|| format!("crop {rect} of {}", path.display()))?;
-    let provenance = |rect: Rect, what: String, features: FeatureVector| SampleProvenance {
-        source: format!("{} ({what})", path.display()),
-        crop: Some(rect),
-        content_hash: hash.clone(),
-        features,
-    };
-    let samples: Vec<SampleProvenance> = taught
-        .made
-        .iter()
-        .map(|m| provenance(m.rect, format!("made: {}", m.variation), m.features.clone()))
-        .collect();
-    let vectors = taught.vectors();
-    let counter = &taught.counter;
-    let session = NewSession {
-        label: args.label.clone(),
-        preset: Preset::Default.name().to_string(),
-        features: config.features,
-        node: Node::from_session(&args.label, &vectors, &config.cognition)?,
-        negative: false,
-        samples,
-    };
-    let id = kb.learn_session_observed(&session, &mut test_pause()?)?;
-    let counter_id = if counter.is_empty() {
-        None
-    } else {
-        let negative = NewSession {
-            node: Node::from_session(&args.label, &taught.counter_vectors(), &config.cognition)?,
-            negative: true,
-            samples: counter
-                .iter()
-                .map(|c| {
-                    let turn = match c.turn.degrees() {
-                        0 => String::new(),
-                        d => format!(", turned {d:+} deg"),
-                    };
-                    provenance(
-                        c.rect,
-                        format!("counter-example: found elsewhere{turn}"),
-                        c.features.clone(),
-                    )
-                })
-                .collect(),
-            ..session.clone()
-        };
-        Some((kb.learn_session(&negative)?, counter.len()))
-    };
-    if let Some(notes) = &args.notes {
-        kb.set_notes(&args.label, notes)?;
-    }
-    report(args, kb, &session, id, counter_id)
-}
-
-/// Reads and decodes one image; also the SHA-256 of its bytes.
-fn read_image(path: &Path) -> Result<(ColorImage, String)> {
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read image {}", path.display()))?;
-    let decoded =
-        ::image::load_from_memory(&bytes).with_context(|| format!("cannot decode image {}", path.display()))?;
-    let img = ColorImage::from_dynamic(&decoded).with_context(|| format!("image {}", path.display()))?;
-    Ok((img, content_hash(&bytes)))
-}
-
-/// Reads one image, hashes its bytes and takes the features of its sample.
-fn sample(path: &Path, crop: Option<Rect>, features: &FeatureConfig) -> Result<SampleProvenance> {
-    let (img, hash) = read_image(path)?;
-    if let Some(rect) = crop {
-        one_box::check_box(&img, rect).with_context(|| format!("crop of {}", path.display()))?;
-    }
-    let rect = crop.unwrap_or_else(|| img.rect());
-    let vector =
-        extract_sample(&img, rect, features).with_context(|| format!("sample {rect} of {}", path.display()))?;
-    Ok(SampleProvenance {
-        source: path.display().to_string(),
-        crop,
-        content_hash: hash,
-        features: vector,
-    })
-}
-
 /// A bar on stderr, hidden when stderr is not a terminal or the output is JSON.
 fn progress(len: u64, json: bool) -> ProgressBar {
     if json || !std::io::stderr().is_terminal() {
         return ProgressBar::hidden();
     }
     let bar = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
-    if let Ok(style) = ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} samples") {
+    if let Ok(style) = ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len}") {
         bar.set_style(style.progress_chars("=> "));
     }
-    bar.set_message("features");
+    bar.set_message("images");
     bar
 }
 

@@ -1,12 +1,10 @@
 //! `cogstereo locate`: the full pipeline on a stereo pair.
 
-use super::matching;
-use super::recognize::DetectionOut;
 use crate::{inputs, output, overlay};
 use anyhow::Context;
 use cogstereo::matching::range;
-use cogstereo::matching::rig::RigMatch;
 use cogstereo::pipeline::locate;
+use cogstereo::report::LocatedReport;
 use serde::Serialize;
 use std::path::PathBuf;
 
@@ -31,34 +29,11 @@ pub struct Args {
     json: bool,
 }
 
-/// A located detection as the CLI prints it (also `demo`'s).
-#[derive(Serialize)]
-pub struct Located {
-    #[serde(flatten)]
-    pub detection: DetectionOut,
-    #[serde(rename = "match")]
-    pub matched: RigMatch,
-}
-
-impl From<&cogstereo::pipeline::Located> for Located {
-    fn from(l: &cogstereo::pipeline::Located) -> Self {
-        Self {
-            detection: DetectionOut::from(&l.detection),
-            matched: RigMatch {
-                matched: l.matched.clone(),
-                rectified_rect: None,
-                point: l.point,
-                depth_sigma: None,
-            },
-        }
-    }
-}
-
 #[derive(Serialize)]
 struct Output<'a> {
     left: &'a str,
     right: &'a str,
-    detections: Vec<Located>,
+    detections: Vec<LocatedReport>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -67,7 +42,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let cognizers = inputs::cognizers(&args.kb)?;
     let config = args.pipeline.config()?;
     let found = locate(&left, &right, rig.as_ref(), &cognizers, &config)?;
-    let out: Vec<Located> = found.iter().map(Located::from).collect();
+    let out: Vec<LocatedReport> = found.iter().map(LocatedReport::from).collect();
     if args.json {
         output::json_line(&Output {
             left: &args.left.display().to_string(),
@@ -77,7 +52,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else {
         println!("{} detection(s)", out.len());
         for l in &out {
-            println!("  {}\n    {}", l.detection.text(), matching::text(&l.matched));
+            println!("  {}", l.text());
         }
     }
     if let Some(path) = &args.overlay {

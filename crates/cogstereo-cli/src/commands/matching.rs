@@ -2,7 +2,7 @@
 
 use crate::{inputs, output};
 use anyhow::Context;
-use cogstereo::matching::rig::{RigMatch, RigMatcher};
+use cogstereo::matching::rig::RigMatcher;
 use cogstereo::matching::MatchMethod;
 use cogstereo::Rect;
 use std::path::PathBuf;
@@ -40,30 +40,6 @@ pub struct Args {
     /// Print JSON lines instead of text.
     #[arg(long)]
     json: bool,
-}
-
-/// The text form of one match.
-pub fn text(line: &RigMatch) -> String {
-    let m = &line.matched;
-    let point = match (line.point, line.depth_sigma) {
-        (Some(p), Some(s)) => format!("X={:.3} Y={:.3} Z={:.3} (+-{s:.3})", p.x, p.y, p.z),
-        (Some(p), None) => format!("X={:.3} Y={:.3} Z={:.3}", p.x, p.y, p.z),
-        _ => "no 3D point".into(),
-    };
-    format!(
-        "{} -> {} disparity {:.2} possibility {:.3} {}{} ({}), {point}",
-        m.rect,
-        m.match_rect,
-        m.disparity,
-        m.possibility.0,
-        if m.accepted { "accepted" } else { "rejected" },
-        if m.at_range_edge {
-            " at the edge of the range"
-        } else {
-            ""
-        },
-        m.method
-    )
 }
 
 fn read_rects(path: &PathBuf) -> anyhow::Result<Vec<Rect>> {
@@ -105,7 +81,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         if args.json {
             output::json_line(&line)?;
         } else {
-            println!("{}", text(&line));
+            println!("{}", line.text());
         }
     }
     Ok(())

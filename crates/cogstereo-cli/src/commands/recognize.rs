@@ -2,9 +2,8 @@
 
 use crate::{inputs, output};
 use cogstereo::features::extract;
-use cogstereo::recognition::{detect, recognize, Detection, Possibility};
-use cogstereo::sampling::{Cell, Grid};
-use cogstereo::Rect;
+use cogstereo::recognition::{detect, recognize, Possibility};
+use cogstereo::report::DetectionReport;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -29,50 +28,6 @@ pub struct Args {
     images: Vec<PathBuf>,
 }
 
-/// A detection as the CLI prints it: `k`, `grid` and `cell` only for a top-down sample.
-#[derive(Serialize)]
-pub struct DetectionOut {
-    pub label: String,
-    pub possibility: Possibility,
-    pub rect: Rect,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub k: Option<usize>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub grid: Option<Grid>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub cell: Option<Cell>,
-    /// Degrees (anticlockwise) the entity is turned from how it was taught, when it is.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub turned: Option<i32>,
-}
-
-impl From<&Detection> for DetectionOut {
-    fn from(d: &Detection) -> Self {
-        Self {
-            label: d.label.clone(),
-            possibility: d.possibility,
-            rect: d.rect,
-            k: d.sample.map(|s| s.k),
-            grid: d.sample.map(|s| s.grid),
-            cell: d.sample.map(|s| s.cell),
-            turned: Some(d.turn.degrees()).filter(|&t| t != 0),
-        }
-    }
-}
-
-impl DetectionOut {
-    pub fn text(&self) -> String {
-        let mut line = format!("{} P={:.3} {}", self.label, self.possibility.0, self.rect);
-        if let Some(t) = self.turned {
-            line.push_str(&format!(" turned {t:+} deg"));
-        }
-        if let (Some(k), Some(g), Some(c)) = (self.k, self.grid, self.cell) {
-            line.push_str(&format!(" (k={k} grid {}x{} cell ({}, {}))", g.dv, g.dh, c.row, c.col));
-        }
-        line
-    }
-}
-
 #[derive(Serialize)]
 struct WholeLine<'a> {
     image: &'a str,
@@ -84,7 +39,7 @@ struct WholeLine<'a> {
 #[derive(Serialize)]
 struct SceneLine<'a> {
     image: &'a str,
-    detections: Vec<DetectionOut>,
+    detections: Vec<DetectionReport>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -117,9 +72,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 );
             }
         } else {
-            let dets: Vec<DetectionOut> = detect(&img, &cognizers, &config.sampling, &config.recognition)?
+            let dets: Vec<DetectionReport> = detect(&img, &cognizers, &config.sampling, &config.recognition)?
                 .iter()
-                .map(DetectionOut::from)
+                .map(DetectionReport::from)
                 .collect();
             if args.json {
                 output::json_line(&SceneLine {
