@@ -4,6 +4,7 @@
 //! |---|---|---|---|
 //! | `mav0/` (or is `mav0/`) | EuRoC / ASL | `cam0/data.csv` and `cam1/data.csv`, paired by timestamp | `cam0/sensor.yaml` + `cam1/sensor.yaml` |
 //! | `image_02/data/` and `image_03/data/` | KITTI raw drive | paired by file name; `image_02/timestamps.txt` | `calib_cam_to_cam.txt` in the drive folder or its parent (cameras 02-03) |
+//! | `image_2/` and `image_3/` (or `image_0/` and `image_1/`) | KITTI odometry sequence | paired by file name; `times.txt` | `calib.txt` (P2/P3, or P0/P1) |
 //! | `left/` and `right/` | a plain pair folder | pairs in name order | given by the caller (else none: no 3D) |
 //! | a video file, or two ([`crate::video`]) | stereo video | decoded in order; time = index / fps | given by the caller (else none: no 3D) |
 //!
@@ -14,7 +15,7 @@
 
 use crate::error::{Result, StreamError};
 use crate::video::{self, VideoFrames, VideoInput};
-use cogstereo::geometry::{read_euroc_pair, read_kitti, KittiPair, Rectification, StereoRig};
+use cogstereo::geometry::{read_euroc_pair, read_kitti, read_kitti_odometry, KittiPair, Rectification, StereoRig};
 use cogstereo::image::image_files;
 use cogstereo::ColorImage;
 use serde::Serialize;
@@ -31,6 +32,7 @@ const NS_PER_S: f64 = 1e9;
 pub enum SourceKind {
     Euroc,
     KittiRaw,
+    KittiOdometry,
     LeftRight,
     Video,
 }
@@ -40,6 +42,7 @@ impl fmt::Display for SourceKind {
         f.write_str(match self {
             SourceKind::Euroc => "EuRoC/ASL",
             SourceKind::KittiRaw => "KITTI raw",
+            SourceKind::KittiOdometry => "KITTI odometry",
             SourceKind::LeftRight => "left/right folder",
             SourceKind::Video => "stereo video",
         })
@@ -123,6 +126,11 @@ impl Source {
                     &root.join("image_03/data"),
                     times.as_deref(),
                 )?
+            }
+            SourceKind::KittiOdometry => {
+                let [l, r] = odometry_folders(&root).0;
+                let times = odometry_times(&root.join("times.txt"));
+                pair_by_name(&root.join(l), &root.join(r), times.as_deref())?
             }
             SourceKind::LeftRight => pair_in_order(&root.join("left"), &root.join("right"))?,
             // `recognise` finds folders; a video is opened by `open_video`.
@@ -214,12 +222,18 @@ fn recognise(path: &Path) -> Result<(SourceKind, PathBuf)> {
     if path.join("image_02/data").is_dir() {
         return Ok((SourceKind::KittiRaw, path.into()));
     }
+    if ODOMETRY_FOLDERS
+        .iter()
+        .any(|(dirs, _)| dirs.iter().all(|d| path.join(d).is_dir()))
+    {
+        return Ok((SourceKind::KittiOdometry, path.into()));
+    }
     if path.join("left").is_dir() && path.join("right").is_dir() {
         return Ok((SourceKind::LeftRight, path.into()));
     }
     Err(StreamError::NotASource {
         path: path.into(),
-        reason: "expected mav0/ (EuRoC/ASL), image_02/data and image_03/data (KITTI raw), or left/ and right/".into(),
+        reason: "expected mav0/ (EuRoC/ASL), image_02/data and image_03/data (KITTI raw), image_2/ and image_3/ (KITTI odometry), or left/ and right/".into(),
     })
 }
 
@@ -249,6 +263,16 @@ fn own_calibration(kind: SourceKind, root: &Path) -> Result<Option<StereoRig>> {
                 }),
             }
         }
+        SourceKind::KittiOdometry => {
+            let calib = root.join("calib.txt");
+            if !calib.is_file() {
+                return Err(StreamError::NoCalibration {
+                    path: root.into(),
+                    hint: "no calib.txt in the sequence folder: give --calib".into(),
+                });
+            }
+            Ok(Some(read_kitti_odometry(calib, odometry_folders(root).1)?))
+        }
         SourceKind::LeftRight | SourceKind::Video => Ok(None),
     }
 }
@@ -268,6 +292,30 @@ fn kitti_rig(root: &Path, calib: &Path) -> Result<StereoRig> {
         return Ok(raw);
     }
     Ok(Rectification::from_stored(&raw)?.rectified_rig)
+}
+
+/// A KITTI odometry sequence's image folders, colour first, and the cameras they are.
+const ODOMETRY_FOLDERS: [([&str; 2], KittiPair); 2] = [
+    (["image_2", "image_3"], KittiPair::Colour),
+    (["image_0", "image_1"], KittiPair::Grey),
+];
+
+/// The image folders of the odometry sequence at `root` and their cameras: the colour pair when
+/// it is there, else the grey one.
+fn odometry_folders(root: &Path) -> ([&'static str; 2], KittiPair) {
+    ODOMETRY_FOLDERS
+        .into_iter()
+        .find(|(dirs, _)| dirs.iter().all(|d| root.join(d).is_dir()))
+        .unwrap_or(ODOMETRY_FOLDERS[0])
+}
+
+/// KITTI odometry `times.txt` (seconds, one a line); `None` when missing or a line does not parse.
+fn odometry_times(path: &Path) -> Option<Vec<f64>> {
+    let text = std::fs::read_to_string(path).ok()?;
+    text.lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| l.trim().parse::<f64>().ok().filter(|t| t.is_finite()))
+        .collect()
 }
 
 /// Left and right files paired in name order; the longer side's extra files have no partner.
@@ -506,6 +554,37 @@ mod tests {
         std::fs::remove_file(dir.path().join("calib_cam_to_cam.txt")).unwrap();
         let e = Source::open(&dir.path().join("2011_09_26_drive_0001_sync"), None).unwrap_err();
         assert!(matches!(e, StreamError::NoCalibration { .. }), "{e}");
+    }
+
+    #[test]
+    fn a_kitti_odometry_sequence_is_paired_by_name_with_its_rectified_rig() {
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path().join("00");
+        for n in ["000000.png", "000001.png"] {
+            touch(&root.join("image_2").join(n));
+        }
+        touch(&root.join("image_3/000000.png"));
+        std::fs::write(root.join("times.txt"), "0.000000e+00\n1.036602e-01\n").unwrap();
+        // Without calib.txt: one clear error.
+        let e = Source::open(&root, None).unwrap_err();
+        assert!(e.to_string().contains("calib.txt"), "{e}");
+        let p = |x: f64| format!("7.188560e+02 0 6.071928e+02 {x} 0 7.188560e+02 1.852157e+02 0 0 0 1 0");
+        let calib = format!(
+            "P0: {}\nP1: {}\nP2: {}\nP3: {}\n",
+            p(0.0),
+            p(-386.1448),
+            p(45.38225),
+            p(-337.2877)
+        );
+        std::fs::write(root.join("calib.txt"), calib).unwrap();
+        let s = Source::open(&root, None).unwrap();
+        assert_eq!(s.kind, SourceKind::KittiOdometry);
+        let rig = s.rig.unwrap();
+        assert!(rig.is_rectified());
+        assert!((rig.baseline() - 0.5323).abs() < 1e-3, "{}", rig.baseline());
+        assert_eq!(s.frames.len(), 2);
+        assert_eq!(s.frames[1].time, Some(1.036602e-01));
+        assert!(matches!(&s.frames[1].problem, Some(SkipReason::MissingFile(p)) if p.ends_with("image_3/000001.png")));
     }
 
     #[test]

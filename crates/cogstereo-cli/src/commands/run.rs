@@ -17,8 +17,8 @@ pub struct Args {
     #[arg(long)]
     kb: PathBuf,
     /// The stream: an EuRoC/ASL folder (holding mav0/, or mav0/ itself), a KITTI raw drive
-    /// (image_02/data, image_03/data), a folder with left/ and right/, or a stereo video file
-    /// with --layout.
+    /// (image_02/data, image_03/data), a KITTI odometry sequence (image_2/, image_3/, calib.txt),
+    /// a folder with left/ and right/, or a stereo video file with --layout.
     #[arg(required_unless_present = "left_video")]
     source: Option<PathBuf>,
     /// How a video file holds the two views (decoded with ffmpeg).

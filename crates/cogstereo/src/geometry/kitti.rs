@@ -5,6 +5,11 @@
 //! `R_rect_xx` (3x3, camera xx's frame to the common rectified frame) and `P_rect_xx` (3x4).
 //! Plus `calib_time` and `corner_dist`, ignored.
 //!
+//! KITTI odometry's `calib.txt` (odometry devkit, `readme.txt`) holds the rectified projection
+//! matrices `P0`..`P3` (3x4, `P_x = K [I | t_x]` in camera 0's rectified frame) and `Tr` (velodyne to
+//! camera 0), ignored. Its images are rectified, so its rig is a rectified one
+//! ([`parse_kitti_odometry`]).
+//!
 //! The pair's extrinsics: from X_a = R_a X_00 + T_a and X_b = R_b X_00 + T_b,
 //! X_b = R_b R_a^T X_a + (T_b - R_b R_a^T T_a).
 
@@ -178,9 +183,93 @@ pub fn parse_kitti(text: &str, pair: KittiPair) -> Result<StereoRig, String> {
     Ok(rig)
 }
 
+/// Parses a KITTI odometry `calib.txt` for the chosen pair (P0/P1 grey, P2/P3 colour): the
+/// rectified rig with f = P[0,0], the principal points of both matrices, and the baseline
+/// (P_a[0,3] - P_b[0,3]) / f between the two cameras (P[0,3] = -f B_x for a camera B_x to the
+/// right of camera 0). The images' size is not in the file; it comes from the first frame.
+pub fn parse_kitti_odometry(text: &str, pair: KittiPair) -> Result<StereoRig, String> {
+    let f = Fields::parse(text)?;
+    let [a, b] = pair.suffixes().map(|s| s.trim_start_matches('0').to_string());
+    let key = |x: &str| format!("P{}", if x.is_empty() { "0" } else { x });
+    let (ka, kb) = (key(&a), key(&b));
+    let (pa, pb) = (matrix3x4(&f.get(&ka, 3, 4)?), matrix3x4(&f.get(&kb, 3, 4)?));
+    let focal = pa[(0, 0)];
+    if !(focal > 0.0) || (pa[(1, 1)] - focal).abs() > ODOMETRY_FOCAL_TOLERANCE * focal {
+        return Err(format!(
+            "field '{ka}': {focal} and {} are not one positive focal length",
+            pa[(1, 1)]
+        ));
+    }
+    if (pb[(0, 0)] - focal).abs() > ODOMETRY_FOCAL_TOLERANCE * focal || (pb[(1, 2)] - pa[(1, 2)]).abs() > 0.5 {
+        return Err(format!(
+            "fields '{ka}' and '{kb}': not one rectified pair (focal lengths or rows differ)"
+        ));
+    }
+    let baseline = (pa[(0, 3)] - pb[(0, 3)]) / focal;
+    StereoRig::rectified(focal, pa[(0, 2)], pb[(0, 2)], pa[(1, 2)], baseline, 0, 0, None)
+        .map_err(|e| format!("fields '{ka}' and '{kb}': {e}"))
+}
+
+/// How far (relative) the focal lengths of a rectified pair's P matrices may differ.
+const ODOMETRY_FOCAL_TOLERANCE: f64 = 1e-6;
+
+/// Reads a KITTI odometry `calib.txt` ([`parse_kitti_odometry`]).
+pub fn read_kitti_odometry(path: impl AsRef<Path>, pair: KittiPair) -> Result<StereoRig> {
+    let path = path.as_ref();
+    parse_kitti_odometry(&read_text(path)?, pair).map_err(|r| calibration_error(path, r))
+}
+
 /// Reads a KITTI raw `calib_cam_to_cam.txt`, taking the cameras `pair` names. The error names the
 /// file, the field and the problem.
 pub fn read_kitti(path: impl AsRef<Path>, pair: KittiPair) -> Result<StereoRig> {
     let path = path.as_ref();
     parse_kitti(&read_text(path)?, pair).map_err(|r| calibration_error(path, r))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A `calib.txt` in the odometry devkit's layout; P2/P3 carry the small y and z offsets of the
+    /// colour cameras, as KITTI's files do.
+    const ODOMETRY: &str = "\
+P0: 7.188560e+02 0 6.071928e+02 0 0 7.188560e+02 1.852157e+02 0 0 0 1 0
+P1: 7.188560e+02 0 6.071928e+02 -3.861448e+02 0 7.188560e+02 1.852157e+02 0 0 0 1 0
+P2: 7.188560e+02 0 6.071928e+02 4.538225e+01 0 7.188560e+02 1.852157e+02 -1.130887e-01 0 0 1 3.779761e-03
+P3: 7.188560e+02 0 6.071928e+02 -3.372877e+02 0 7.188560e+02 1.852157e+02 2.369057e+00 0 0 1 4.915215e-03
+Tr: 4.276802e-04 -9.999672e-01 -8.084491e-03 -1.198459e-02 -7.210626e-03 8.081198e-03 -9.999413e-01 -5.403984e-02 9.999738e-01 4.859485e-04 -7.206933e-03 -2.921968e-01
+";
+
+    #[test]
+    fn an_odometry_calib_gives_the_rectified_rig_of_either_pair() {
+        let grey = parse_kitti_odometry(ODOMETRY, KittiPair::Grey).unwrap();
+        assert!(grey.is_rectified());
+        assert!(
+            (grey.baseline() - 386.1448 / 718.856).abs() < 1e-9,
+            "{}",
+            grey.baseline()
+        );
+        let colour = parse_kitti_odometry(ODOMETRY, KittiPair::Colour).unwrap();
+        assert!((colour.baseline() - (45.38225 + 337.2877) / 718.856).abs() < 1e-9);
+        assert_eq!(colour.left.fx(), 718.856);
+        // Z = f B / d: 10 m for the disparity of a point 10 m away.
+        let d = 718.856 * colour.baseline() / 10.0;
+        assert!((colour.depth(d).unwrap() - 10.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_broken_odometry_calib_names_the_field() {
+        let missing = ODOMETRY.replace("P3:", "P9:");
+        let e = parse_kitti_odometry(&missing, KittiPair::Colour).unwrap_err();
+        assert!(e.contains("'P3'"), "{e}");
+        let short = ODOMETRY.replace("P1: 7.188560e+02 0", "P1:");
+        assert!(parse_kitti_odometry(&short, KittiPair::Grey)
+            .unwrap_err()
+            .contains("'P1'"));
+        let left_of = ODOMETRY.replace("-3.861448e+02", "3.861448e+02");
+        assert!(parse_kitti_odometry(&left_of, KittiPair::Grey)
+            .unwrap_err()
+            .contains("baseline"));
+        assert!(parse_kitti_odometry("P0: nan", KittiPair::Grey).is_err());
+    }
 }

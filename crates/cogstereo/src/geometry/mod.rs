@@ -26,7 +26,7 @@ pub use calibration::{read_calibration, read_calibration_with, CalibrationOption
 pub use distortion::{Distortion, UndistortConfig};
 pub use epipolar::{epipolar_scan, EpipolarLine, EpipolarScan, EpipolarScanConfig, ScanPoint, ScanRange};
 pub use euroc::read_euroc_pair;
-pub use kitti::{parse_kitti, read_kitti, KittiPair};
+pub use kitti::{parse_kitti, parse_kitti_odometry, read_kitti, read_kitti_odometry, KittiPair};
 pub use middlebury::{format_middlebury, parse_middlebury, read_middlebury, write_middlebury};
 pub use opencv::read_opencv;
 pub use point::Point2;
