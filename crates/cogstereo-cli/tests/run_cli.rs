@@ -246,3 +246,55 @@ fn a_bad_video_is_one_clear_error_and_a_good_one_draws_its_overlays() {
     let left = cogstereo::ColorImage::open(stream.join("left/000.png")).unwrap();
     assert_eq!((drawn.width(), drawn.height()), (left.width(), left.height()));
 }
+
+#[test]
+fn video_writes_the_overlays_as_an_mp4_that_decodes_to_them() {
+    if !cogstereo_testdata::program("ffmpeg", "apt-get install ffmpeg") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (kb, folder, calib) = stream(dir.path(), 3);
+    let (overlays, mp4) = (dir.path().join("overlays"), dir.path().join("out.mp4"));
+    let base = ["run", "--kb", &kb, "--calib", &calib];
+    let (overlay_arg, video_arg) = (s(&overlays), s(&mp4));
+    ok(&[
+        &base[..],
+        &["--overlay-dir", &overlay_arg, "--video", &video_arg, &folder],
+    ]
+    .concat());
+    let drawn = cogstereo::ColorImage::open(overlays.join("000000.png")).unwrap();
+    let info = cogstereo_stream::video::probe(&mp4).unwrap();
+    assert_eq!(info.frames, 3, "{info:?}");
+    // Padded to even sizes for 4:2:0; a left/right folder has no timestamps: 10 fps.
+    assert_eq!(
+        (info.width, info.height),
+        (drawn.width().next_multiple_of(2), drawn.height().next_multiple_of(2))
+    );
+    assert!((info.fps - 10.0).abs() < 1e-6, "{info:?}");
+    // The first decoded frame is the first overlay, up to the codec's loss.
+    let first = dir.path().join("first.png");
+    let status = std::process::Command::new("ffmpeg")
+        .args(["-y", "-v", "error", "-i"])
+        .arg(&mp4)
+        .args(["-frames:v", "1"])
+        .arg(&first)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let decoded = cogstereo::ColorImage::open(&first).unwrap();
+    let (a, b) = (drawn.grey(), decoded.crop(drawn.rect()).unwrap().grey());
+    let mean_error = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).sum::<f32>() / a.len() as f32;
+    assert!(mean_error < 4.0, "mean grey error {mean_error}");
+    // A video that cannot be written is one clear error naming it.
+    let e = fails(&[
+        "run",
+        "--kb",
+        &kb,
+        "--calib",
+        &calib,
+        "--video",
+        "/nonexistent/dir/out.mp4",
+        &folder,
+    ]);
+    assert!(e.contains("/nonexistent/dir/out.mp4"), "{e}");
+}

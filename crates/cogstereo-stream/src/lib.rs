@@ -4,14 +4,17 @@
 //! a KITTI raw drive, a folder of left/right pairs or a stereo video ([`video`]) and finds the calibration; [`runner`] runs
 //! detection, matching and 3D on every frame, with the tracks of [`cogstereo::tracking`]
 //! narrowing the search; [`stream`] drives a runner over a source, skipping bad frames with
-//! their reason, and sums up. `cogstereo run` is the command line over it.
+//! their reason, and sums up; [`encode`] writes the overlays as a video. `cogstereo run` is the
+//! command line over it.
 
+pub mod encode;
 pub mod error;
 pub mod runner;
 pub mod source;
 pub mod stream;
 pub mod video;
 
+pub use encode::VideoWriter;
 pub use error::{Result, StreamError};
 pub use runner::{FrameReport, Runner, StreamConfig, TrackedDetection};
 pub use source::{FrameEntry, SkipReason, Source, SourceKind};

@@ -180,6 +180,15 @@ impl Source {
         })
     }
 
+    /// Frames per second: the video's, else from the median interval of the timestamps; `None`
+    /// without timestamps.
+    pub fn frame_rate(&self) -> Option<f64> {
+        let times: Vec<f64> = self.frames.iter().filter_map(|f| f.time).collect();
+        let mut steps: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).filter(|d| *d > 0.0).collect();
+        steps.sort_by(f64::total_cmp);
+        steps.get(steps.len() / 2).map(|d| 1.0 / d).filter(|r| r.is_finite())
+    }
+
     /// Reads both images of a frame; a frame that cannot be used gives its reason.
     pub fn load(&self, entry: &FrameEntry) -> std::result::Result<(ColorImage, ColorImage), SkipReason> {
         if let Some(p) = &entry.problem {

@@ -100,7 +100,7 @@ fn parse_rate(text: &str) -> Option<f64> {
 }
 
 /// Starts `program`, saying how to install it when it is not there.
-fn spawn(command: &mut Command, program: &'static str, path: &Path) -> Result<Child> {
+pub(crate) fn spawn(command: &mut Command, program: &'static str, path: &Path) -> Result<Child> {
     command.spawn().map_err(|e| match e.kind() {
         ErrorKind::NotFound => StreamError::MissingProgram {
             program,

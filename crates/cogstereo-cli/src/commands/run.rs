@@ -3,8 +3,9 @@
 use crate::{inputs, output, overlay};
 use anyhow::Context;
 use cogstereo::tracking::{TrackerConfig, DEFAULT_PATIENCE};
+use cogstereo_stream::encode::DEFAULT_FPS;
 use cogstereo_stream::runner::{FullScanEvery, DEFAULT_FULL_SCAN_EVERY};
-use cogstereo_stream::{Event, FrameLine, Layout, Runner, Source, StreamConfig, Summary, VideoInput};
+use cogstereo_stream::{Event, FrameLine, Layout, Runner, Source, StreamConfig, Summary, VideoInput, VideoWriter};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use std::path::PathBuf;
@@ -48,6 +49,10 @@ pub struct Args {
     /// box, id, label and Z.
     #[arg(long)]
     overlay_dir: Option<PathBuf>,
+    /// Write the same overlays as a video (encoded by ffmpeg; the extension picks the container,
+    /// .mp4 is H.264), at the source's frame rate.
+    #[arg(long, value_name = "OUT.mp4")]
+    video: Option<PathBuf>,
     /// One JSON line per frame, then the summary.
     #[arg(long)]
     json: bool,
@@ -114,12 +119,45 @@ fn text(line: &FrameLine) -> String {
     out
 }
 
-/// The frame's overlay, `DIR/<frame>.png`, on its left image.
-fn write_overlay(left: &cogstereo::ColorImage, line: &FrameLine, dir: &std::path::Path) -> anyhow::Result<()> {
-    let path = dir.join(format!("{:06}.png", line.frame));
-    overlay::draw_tracks(left, &line.detections)
-        .save(&path)
-        .with_context(|| format!("cannot write overlay {}", path.display()))
+/// Where the overlays go: a PNG per frame, a video, or both.
+struct Overlays<'a> {
+    dir: Option<&'a std::path::Path>,
+    video: Option<&'a std::path::Path>,
+    fps: f64,
+    writer: Option<VideoWriter>,
+}
+
+impl Overlays<'_> {
+    /// The frame's overlay on its left image: `DIR/<frame>.png`, and the video's next frame.
+    fn write(&mut self, left: &cogstereo::ColorImage, line: &FrameLine) -> anyhow::Result<()> {
+        if self.dir.is_none() && self.video.is_none() {
+            return Ok(());
+        }
+        let drawn = overlay::draw_tracks(left, &line.detections);
+        if let Some(dir) = self.dir {
+            let path = dir.join(format!("{:06}.png", line.frame));
+            drawn
+                .save(&path)
+                .with_context(|| format!("cannot write overlay {}", path.display()))?;
+        }
+        if let Some(path) = self.video {
+            let (w, h) = (drawn.width() as usize, drawn.height() as usize);
+            let writer = match &mut self.writer {
+                Some(w) => w,
+                None => self.writer.insert(VideoWriter::create(path, w, h, self.fps)?),
+            };
+            writer.write(drawn.as_raw(), w, h)?;
+        }
+        Ok(())
+    }
+
+    /// Closes the video, if one was written.
+    fn finish(self) -> anyhow::Result<()> {
+        if let Some(w) = self.writer {
+            w.finish()?;
+        }
+        Ok(())
+    }
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -164,14 +202,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         bar
     };
+    let mut overlays = Overlays {
+        dir: args.overlay_dir.as_deref(),
+        video: args.video.as_deref(),
+        fps: source.frame_rate().unwrap_or(DEFAULT_FPS),
+        writer: None,
+    };
     let mut failed: Option<anyhow::Error> = None;
     let summary = cogstereo_stream::run(&source, &mut runner, &stop, |event, left| {
         bar.inc(1);
         if failed.is_some() {
             return;
         }
-        if let (Event::Frame(line), Some(left), Some(dir)) = (event, left, &args.overlay_dir) {
-            if let Err(e) = write_overlay(left, line, dir) {
+        if let (Event::Frame(line), Some(left)) = (event, left) {
+            if let Err(e) = overlays.write(left, line) {
                 failed = Some(e);
                 stop.store(true, Ordering::Relaxed);
                 return;
@@ -199,6 +243,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(e) = failed {
         return Err(e);
     }
+    overlays.finish()?;
     if args.json {
         output::json_line(&SummaryLine { summary: &summary })?;
     } else {

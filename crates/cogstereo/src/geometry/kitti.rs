@@ -194,7 +194,7 @@ pub fn parse_kitti_odometry(text: &str, pair: KittiPair) -> Result<StereoRig, St
     let (ka, kb) = (key(&a), key(&b));
     let (pa, pb) = (matrix3x4(&f.get(&ka, 3, 4)?), matrix3x4(&f.get(&kb, 3, 4)?));
     let focal = pa[(0, 0)];
-    if !(focal > 0.0) || (pa[(1, 1)] - focal).abs() > ODOMETRY_FOCAL_TOLERANCE * focal {
+    if focal.is_nan() || focal <= 0.0 || (pa[(1, 1)] - focal).abs() > ODOMETRY_FOCAL_TOLERANCE * focal {
         return Err(format!(
             "field '{ka}': {focal} and {} are not one positive focal length",
             pa[(1, 1)]
