@@ -14,6 +14,6 @@ pub mod video;
 
 pub use error::{Result, StreamError};
 pub use runner::{FrameReport, Runner, StreamConfig, TrackedDetection};
-pub use source::{FrameEntry, SkipReason, Source, SourceKind};
+pub use source::{FrameEntry, FrameReader, SkipReason, Source, SourceKind};
 pub use stream::{run, Event, FrameLine, Skipped, Summary};
 pub use video::{Layout, VideoInput};

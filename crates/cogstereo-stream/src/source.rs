@@ -13,7 +13,7 @@
 //! skipped with its [`SkipReason`] and the stream goes on.
 
 use crate::error::{Result, StreamError};
-use crate::video::{self, VideoFrames, VideoInput};
+use crate::video::{self, VideoInput};
 use cogstereo::geometry::{read_euroc_pair, read_kitti, KittiPair, Rectification, StereoRig};
 use cogstereo::image::image_files;
 use cogstereo::ColorImage;
@@ -33,6 +33,8 @@ pub enum SourceKind {
     KittiRaw,
     LeftRight,
     Video,
+    /// A ROS 2 bag (MCAP), read by `cogstereo-ros`.
+    RosBag,
 }
 
 impl fmt::Display for SourceKind {
@@ -42,6 +44,7 @@ impl fmt::Display for SourceKind {
             SourceKind::KittiRaw => "KITTI raw",
             SourceKind::LeftRight => "left/right folder",
             SourceKind::Video => "stereo video",
+            SourceKind::RosBag => "ROS 2 bag",
         })
     }
 }
@@ -98,6 +101,13 @@ pub struct FrameEntry {
     pub problem: Option<SkipReason>,
 }
 
+/// Frames that are not files of their own (a video's decoder, a bag's messages): the source
+/// asks for frame `index` of its list, in order.
+pub trait FrameReader: Send + fmt::Debug {
+    /// Frame `index`'s two views, or why it cannot be used.
+    fn frame(&mut self, index: usize) -> std::result::Result<(ColorImage, ColorImage), SkipReason>;
+}
+
 /// A stereo source: its frames, listed, and its calibration.
 #[derive(Debug, Clone)]
 pub struct Source {
@@ -105,8 +115,8 @@ pub struct Source {
     pub root: PathBuf,
     pub frames: Vec<FrameEntry>,
     pub rig: Option<StereoRig>,
-    /// A video source's decoder; its frames are read in order, through `&self`.
-    video: Option<Arc<Mutex<VideoFrames>>>,
+    /// A video's decoder or a bag's reader; its frames are read in order, through `&self`.
+    reader: Option<Arc<Mutex<dyn FrameReader>>>,
 }
 
 impl Source {
@@ -125,8 +135,8 @@ impl Source {
                 )?
             }
             SourceKind::LeftRight => pair_in_order(&root.join("left"), &root.join("right"))?,
-            // `recognise` finds folders; a video is opened by `open_video`.
-            SourceKind::Video => {
+            // `recognise` finds folders; a video is opened by `open_video`, a bag by its reader.
+            SourceKind::Video | SourceKind::RosBag => {
                 return Err(StreamError::NotASource {
                     path: root,
                     reason: "a video is opened with its layout (Source::open_video)".into(),
@@ -145,7 +155,7 @@ impl Source {
             root,
             frames,
             rig,
-            video: None,
+            reader: None,
         })
     }
 
@@ -168,8 +178,26 @@ impl Source {
             root,
             frames,
             rig: calibration,
-            video: Some(Arc::new(Mutex::new(opened.decoder))),
+            reader: Some(Arc::new(Mutex::new(opened.decoder))),
         })
+    }
+
+    /// A source whose frames `reader` delivers (a ROS 2 bag): `frames` lists them, `rig` is the
+    /// calibration (none: no 3D).
+    pub fn from_reader(
+        kind: SourceKind,
+        root: PathBuf,
+        frames: Vec<FrameEntry>,
+        rig: Option<StereoRig>,
+        reader: impl FrameReader + 'static,
+    ) -> Self {
+        Self {
+            kind,
+            root,
+            frames,
+            rig,
+            reader: Some(Arc::new(Mutex::new(reader))),
+        }
     }
 
     /// Reads both images of a frame; a frame that cannot be used gives its reason.
@@ -177,10 +205,10 @@ impl Source {
         if let Some(p) = &entry.problem {
             return Err(p.clone());
         }
-        if let Some(video) = &self.video {
-            let mut frames = video
+        if let Some(reader) = &self.reader {
+            let mut frames = reader
                 .lock()
-                .map_err(|_| SkipReason::Failed("the video decoder failed on an earlier frame".into()))?;
+                .map_err(|_| SkipReason::Failed("the frame reader failed on an earlier frame".into()))?;
             return frames.frame(entry.index);
         }
         let read = |p: &Path| ColorImage::open(p).map_err(|e| SkipReason::Unreadable(e.to_string()));
@@ -249,7 +277,7 @@ fn own_calibration(kind: SourceKind, root: &Path) -> Result<Option<StereoRig>> {
                 }),
             }
         }
-        SourceKind::LeftRight | SourceKind::Video => Ok(None),
+        SourceKind::LeftRight | SourceKind::Video | SourceKind::RosBag => Ok(None),
     }
 }
 

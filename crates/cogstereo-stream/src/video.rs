@@ -445,6 +445,12 @@ impl VideoFrames {
     }
 }
 
+impl crate::source::FrameReader for VideoFrames {
+    fn frame(&mut self, index: usize) -> std::result::Result<(ColorImage, ColorImage), SkipReason> {
+        VideoFrames::frame(self, index)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -35,6 +35,6 @@ pub use rectify::{
     Side,
 };
 pub use rig::{Camera, StereoRig, StoredRectification};
-pub use ros::{parse_ros_camera, read_ros_pair, RosCamera};
+pub use ros::{parse_ros_camera, read_ros_pair, stereo_from_ros, CameraInfoFields, RosCamera};
 pub use triangulate::{triangulate, TriangulatedPoint, TriangulationConfig, TriangulationMethod};
 pub use warp::{remap, sample_point, sample_window, window_fits, RemapTable};

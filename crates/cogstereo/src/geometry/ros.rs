@@ -13,7 +13,7 @@
 //! **rotation = R_2^T R_1, translation = R_2^T (t_2 - t_1)**, with t_i = K'_i^-1 P_i[:, 3].
 //! Units are the calibration target's (metres for `camera_calibration`).
 
-use super::calibration::{calibration_error, check_rotation, distortion_from, matrix3, matrix3x4, read_yaml};
+use super::calibration::{calibration_error, check_rotation, distortion_from, read_yaml};
 use super::yaml::Mapping;
 use super::{Camera, StereoRig, StoredRectification};
 use crate::Result;
@@ -51,38 +51,89 @@ fn pick<'a>(doc: &Mapping, names: &[&'a str]) -> Result<&'a str, String> {
         .ok_or_else(|| format!("field '{}': missing", names[0]))
 }
 
+/// The fields of one camera's `camera_info`, as a file or a `sensor_msgs/msg/CameraInfo`
+/// message holds them (matrices row-major).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraInfoFields<'a> {
+    pub width: usize,
+    pub height: usize,
+    /// `plumb_bob`, `rational_polynomial` or empty.
+    pub distortion_model: &'a str,
+    pub d: &'a [f64],
+    pub k: &'a [f64; 9],
+    pub r: &'a [f64; 9],
+    pub p: &'a [f64; 12],
+}
+
+/// The names a source gives the fields, for its error messages: `[d, k, r, p]`.
+type FieldNames<'a> = [&'a str; 4];
+
+impl RosCamera {
+    /// Checks and converts one camera's fields; an error names the field (by its message name).
+    pub fn from_fields(f: &CameraInfoFields<'_>) -> Result<Self, String> {
+        Self::checked(f, ["d", "k", "r", "p"])
+    }
+
+    fn checked(f: &CameraInfoFields<'_>, [df, kf, rf, pf]: FieldNames<'_>) -> Result<Self, String> {
+        if !matches!(f.distortion_model, "plumb_bob" | "rational_polynomial" | "") {
+            return Err(format!(
+                "field 'distortion_model': '{}' is not supported (plumb_bob only)",
+                f.distortion_model
+            ));
+        }
+        let camera = Camera {
+            k: Matrix3::from_row_slice(f.k),
+            distortion: distortion_from(df, f.d)?,
+        };
+        camera.check().map_err(|e| format!("field '{kf}': {e}"))?;
+        let rectification = Matrix3::from_row_slice(f.r);
+        check_rotation(rf, &rectification)?;
+        let projection = Matrix3x4::from_row_slice(f.p);
+        if !(projection[(0, 0)] > 0.0 && projection[(1, 1)] > 0.0) {
+            return Err(format!("field '{pf}': fx' and fy' must be positive"));
+        }
+        Ok(RosCamera {
+            camera,
+            rectification,
+            projection,
+            width: f.width,
+            height: f.height,
+        })
+    }
+}
+
+/// A matrix field as a fixed array (its shape checked by [`Mapping::matrix`]).
+fn fixed<const N: usize>(doc: &Mapping, field: &str, shape: (usize, usize)) -> Result<[f64; N], String> {
+    let data = doc.matrix(field, Some(shape))?.data;
+    data.try_into()
+        .map_err(|d: Vec<f64>| format!("field '{field}': {} values, expected {N}", d.len()))
+}
+
 /// Parses one `camera_info` document.
 pub fn parse_ros_camera(doc: &Mapping) -> Result<RosCamera, String> {
     let width = doc.count(pick(doc, &["image_width", "width"])?)?;
     let height = doc.count(pick(doc, &["image_height", "height"])?)?;
     let kf = pick(doc, &["camera_matrix", "K", "k"])?;
-    let k = matrix3(&doc.matrix(kf, Some((3, 3)))?);
-    if let Ok(model) = pick(doc, &["distortion_model", "camera_model"]).and_then(|f| doc.text(f)) {
-        if !matches!(model, "plumb_bob" | "rational_polynomial" | "") {
-            return Err(format!(
-                "field 'distortion_model': '{model}' is not supported (plumb_bob only)"
-            ));
-        }
-    }
+    let k = fixed::<9>(doc, kf, (3, 3))?;
+    let model = pick(doc, &["distortion_model", "camera_model"])
+        .and_then(|f| doc.text(f))
+        .unwrap_or("");
     let df = pick(doc, &["distortion_coefficients", "D", "d"])?;
-    let distortion = distortion_from(df, &doc.matrix(df, None)?.data)?;
-    let camera = Camera { k, distortion };
-    camera.check().map_err(|e| format!("field '{kf}': {e}"))?;
+    let d = doc.matrix(df, None)?.data;
     let rf = pick(doc, &["rectification_matrix", "R", "r"])?;
-    let rectification = matrix3(&doc.matrix(rf, Some((3, 3)))?);
-    check_rotation(rf, &rectification)?;
+    let r = fixed::<9>(doc, rf, (3, 3))?;
     let pf = pick(doc, &["projection_matrix", "P", "p"])?;
-    let projection = matrix3x4(&doc.matrix(pf, Some((3, 4)))?);
-    if !(projection[(0, 0)] > 0.0 && projection[(1, 1)] > 0.0) {
-        return Err(format!("field '{pf}': fx' and fy' must be positive"));
-    }
-    Ok(RosCamera {
-        camera,
-        rectification,
-        projection,
+    let p = fixed::<12>(doc, pf, (3, 4))?;
+    let fields = CameraInfoFields {
         width,
         height,
-    })
+        distortion_model: model,
+        d: &d,
+        k: &k,
+        r: &r,
+        p: &p,
+    };
+    RosCamera::checked(&fields, [df, kf, rf, pf])
 }
 
 /// Reads a ROS stereo calibration: the left and the right camera's `camera_info` files. The
@@ -92,24 +143,26 @@ pub fn read_ros_pair(left: impl AsRef<Path>, right: impl AsRef<Path>) -> Result<
     let (lpath, rpath) = (left.as_ref(), right.as_ref());
     let l = parse_ros_camera(&read_yaml(lpath)?).map_err(|r| calibration_error(lpath, r))?;
     let r = parse_ros_camera(&read_yaml(rpath)?).map_err(|r| calibration_error(rpath, r))?;
+    stereo_from_ros(l, r).map_err(|e| calibration_error(rpath, e))
+}
+
+/// The rig of a left and a right ROS camera (module documentation); an error says what is wrong
+/// (sizes that differ, no baseline).
+pub fn stereo_from_ros(l: RosCamera, r: RosCamera) -> Result<StereoRig, String> {
     if (l.width, l.height) != (r.width, r.height) {
-        return Err(calibration_error(
-            rpath,
-            format!(
-                "field 'image_width'/'image_height': {}x{} differs from the left camera's {}x{}",
-                r.width, r.height, l.width, l.height
-            ),
+        return Err(format!(
+            "field 'image_width'/'image_height': {}x{} differs from the left camera's {}x{}",
+            r.width, r.height, l.width, l.height
         ));
     }
-    let t1 = l.offset().map_err(|e| calibration_error(lpath, e))?;
-    let t2 = r.offset().map_err(|e| calibration_error(rpath, e))?;
+    let t1 = l.offset().map_err(|e| format!("the left camera's {e}"))?;
+    let t2 = r.offset()?;
     let offset = t2 - t1;
     const NO_BASELINE: f64 = 1e-12;
     if offset.norm() < NO_BASELINE {
-        return Err(calibration_error(
-            rpath,
-            "field 'projection_matrix': Tx = Ty = 0 in both files, so they give no baseline; the right camera's P must hold Tx = -fx' * B".into(),
-        ));
+        return Err(
+            "field 'projection_matrix': Tx = Ty = 0 in both cameras, so they give no baseline; the right camera's P must hold Tx = -fx' * B".into(),
+        );
     }
     let r2t = r.rectification.transpose();
     let rig = StereoRig {
@@ -129,6 +182,6 @@ pub fn read_ros_pair(left: impl AsRef<Path>, right: impl AsRef<Path>) -> Result<
             height: l.height,
         }),
     };
-    rig.check().map_err(|e| calibration_error(rpath, e))?;
+    rig.check()?;
     Ok(rig)
 }

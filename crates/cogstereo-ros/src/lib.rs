@@ -1,0 +1,15 @@
+//! # cogstereo-ros
+//!
+//! cogstereo among robots (issue 17): the ROS 2 messages it reads and writes ([`msg`]), in CDR
+//! ([`cdr`]); ROS 2 bags in MCAP as a frame source of `cogstereo-stream` ([`bag`]) and the
+//! detections written back to MCAP ([`output`]); the RIHS01 type hashes of REP 2011 ([`hash`]).
+
+pub mod bag;
+pub mod cdr;
+pub mod error;
+pub mod hash;
+pub mod image;
+pub mod msg;
+pub mod output;
+
+pub use error::{Result, RosError};
