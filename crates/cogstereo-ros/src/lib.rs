@@ -6,10 +6,13 @@
 
 pub mod bag;
 pub mod cdr;
+pub mod convert;
 pub mod error;
 pub mod hash;
 pub mod image;
 pub mod msg;
 pub mod output;
+pub mod queue;
+pub mod rmw;
 
 pub use error::{Result, RosError};

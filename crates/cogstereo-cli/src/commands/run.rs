@@ -2,7 +2,10 @@
 
 use crate::{inputs, output, overlay};
 use anyhow::Context;
+use cogstereo::geometry::StereoRig;
 use cogstereo::tracking::{TrackerConfig, DEFAULT_PATIENCE};
+use cogstereo_ros::msg::{Header, Time};
+use cogstereo_ros::{bag, output::McapOut};
 use cogstereo_stream::runner::{FullScanEvery, DEFAULT_FULL_SCAN_EVERY};
 use cogstereo_stream::{Event, FrameLine, Layout, Runner, Source, StreamConfig, Summary, VideoInput};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -17,8 +20,8 @@ pub struct Args {
     #[arg(long)]
     kb: PathBuf,
     /// The stream: an EuRoC/ASL folder (holding mav0/, or mav0/ itself), a KITTI raw drive
-    /// (image_02/data, image_03/data), a folder with left/ and right/, or a stereo video file
-    /// with --layout.
+    /// (image_02/data, image_03/data), a folder with left/ and right/, a stereo video file
+    /// with --layout, or a ROS 2 bag (BAG.mcap) with --left-topic and --right-topic.
     #[arg(required_unless_present = "left_video")]
     source: Option<PathBuf>,
     /// How a video file holds the two views (decoded with ffmpeg).
@@ -30,6 +33,16 @@ pub struct Args {
     /// The right camera's video file (with --left-video).
     #[arg(long, requires = "left_video")]
     right_video: Option<PathBuf>,
+    /// A bag's left image topic (sensor_msgs/msg/Image or CompressedImage).
+    #[arg(long, requires = "right_topic")]
+    left_topic: Option<String>,
+    /// A bag's right image topic.
+    #[arg(long, requires = "left_topic")]
+    right_topic: Option<String>,
+    /// Write the detections to this MCAP file (vision_msgs Detection2DArray and
+    /// Detection3DArray, foxglove_msgs ImageAnnotations; CDR), for Foxglove or rerun.
+    #[arg(long)]
+    mcap_out: Option<PathBuf>,
     #[command(flatten)]
     calib: inputs::CalibArgs,
     #[command(flatten)]
@@ -69,9 +82,25 @@ impl From<LayoutArg> for Layout {
     }
 }
 
-/// The source the arguments name: a video (a file with --layout, or --left-video and
-/// --right-video) or a folder.
-fn open_source(args: &Args, calibration: Option<cogstereo::geometry::StereoRig>) -> anyhow::Result<Source> {
+/// The source the arguments name: a bag (`.mcap`), a video (a file with --layout, or
+/// --left-video and --right-video) or a folder; for a bag also its left headers.
+fn open_source(args: &Args, calibration: Option<StereoRig>) -> anyhow::Result<(Source, Option<Vec<Header>>)> {
+    if let Some(path) = args.source.as_deref().filter(|p| bag::is_mcap(p)) {
+        let (Some(left), Some(right)) = (&args.left_topic, &args.right_topic) else {
+            anyhow::bail!("{}: a ROS 2 bag needs --left-topic and --right-topic", path.display());
+        };
+        let topics = bag::StereoTopics {
+            left: left.clone(),
+            right: right.clone(),
+        };
+        let opened = bag::open(path, &topics, calibration)?;
+        return Ok((opened.source, Some(opened.headers)));
+    }
+    open_stream(args, calibration).map(|s| (s, None))
+}
+
+/// A video or folder source.
+fn open_stream(args: &Args, calibration: Option<StereoRig>) -> anyhow::Result<Source> {
     let video = match (&args.left_video, &args.right_video, &args.source, args.layout) {
         (Some(left), Some(right), _, _) => Some(VideoInput::Pair {
             left: left.clone(),
@@ -88,6 +117,17 @@ fn open_source(args: &Args, calibration: Option<cogstereo::geometry::StereoRig>)
         (None, Some(path)) => Ok(Source::open(path, calibration)?),
         (None, None) => anyhow::bail!("give a SOURCE, or --left-video and --right-video"),
     }
+}
+
+/// The header of a frame's results: the bag's left header, else the frame's time.
+fn frame_header(bag_headers: Option<&[Header]>, line: &FrameLine) -> Header {
+    const NS_PER_S: f64 = 1e9;
+    bag_headers
+        .and_then(|h| h.get(line.frame).cloned())
+        .unwrap_or_else(|| Header {
+            stamp: Time::from_nanos((line.time.unwrap_or(0.0) * NS_PER_S) as i64),
+            ..Header::default()
+        })
 }
 
 #[derive(Serialize)]
@@ -124,7 +164,7 @@ fn write_overlay(left: &cogstereo::ColorImage, line: &FrameLine, dir: &std::path
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let calibration = inputs::calibration(&args.calib)?;
-    let mut source = open_source(&args, calibration)?;
+    let (mut source, bag_headers) = open_source(&args, calibration)?;
     if let Some(n) = args.max_frames {
         source.frames.truncate(n);
     }
@@ -143,6 +183,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(dir) = &args.overlay_dir {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
+    let mut mcap_out = args.mcap_out.as_deref().map(McapOut::create).transpose()?;
+    let focal = source.rig.as_ref().map(|r| r.left.k[(0, 0)]);
     let mut runner = Runner::new(&cognizers, source.rig.clone(), config);
     let bar = if args.json {
         ProgressBar::hidden()
@@ -177,6 +219,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 return;
             }
         }
+        if let (Event::Frame(line), Some(out)) = (event, mcap_out.as_mut()) {
+            let header = frame_header(bag_headers.as_deref(), line);
+            if let Err(e) = out.write(&header, &line.detections, focal) {
+                failed = Some(e.into());
+                stop.store(true, Ordering::Relaxed);
+                return;
+            }
+        }
         let printed = match (event, args.json) {
             (Event::Frame(line), true) => output::json_line(line),
             (Event::Frame(line), false) => {
@@ -198,6 +248,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     bar.finish_and_clear();
     if let Some(e) = failed {
         return Err(e);
+    }
+    if let Some(out) = mcap_out {
+        out.finish()?;
     }
     if args.json {
         output::json_line(&SummaryLine { summary: &summary })?;
