@@ -69,51 +69,51 @@ pub struct ImageAnnotations {
 
 impl RosMessage for ImageAnnotations {
     const TYPE_NAME: &'static str = "foxglove_msgs/msg/ImageAnnotations";
-    const DEFINITION: &'static str = "foxglove_msgs/msg/CircleAnnotation[] circles
-foxglove_msgs/msg/PointsAnnotation[] points
-foxglove_msgs/msg/TextAnnotation[] texts
+    const DEFINITION: &'static str = "foxglove_msgs/CircleAnnotation[] circles
+foxglove_msgs/PointsAnnotation[] points
+foxglove_msgs/TextAnnotation[] texts
 ================================================================================
-MSG: foxglove_msgs/msg/CircleAnnotation
-builtin_interfaces/msg/Time timestamp
-foxglove_msgs/msg/Point2 position
+MSG: foxglove_msgs/CircleAnnotation
+builtin_interfaces/Time timestamp
+foxglove_msgs/Point2 position
 float64 diameter
 float64 thickness
-foxglove_msgs/msg/Color fill_color
-foxglove_msgs/msg/Color outline_color
+foxglove_msgs/Color fill_color
+foxglove_msgs/Color outline_color
 ================================================================================
-MSG: foxglove_msgs/msg/PointsAnnotation
-builtin_interfaces/msg/Time timestamp
+MSG: foxglove_msgs/PointsAnnotation
+builtin_interfaces/Time timestamp
 uint8 UNKNOWN=0
 uint8 POINTS=1
 uint8 LINE_LOOP=2
 uint8 LINE_STRIP=3
 uint8 LINE_LIST=4
 uint8 type
-foxglove_msgs/msg/Point2[] points
-foxglove_msgs/msg/Color outline_color
-foxglove_msgs/msg/Color[] outline_colors
-foxglove_msgs/msg/Color fill_color
+foxglove_msgs/Point2[] points
+foxglove_msgs/Color outline_color
+foxglove_msgs/Color[] outline_colors
+foxglove_msgs/Color fill_color
 float64 thickness
 ================================================================================
-MSG: foxglove_msgs/msg/TextAnnotation
-builtin_interfaces/msg/Time timestamp
-foxglove_msgs/msg/Point2 position
+MSG: foxglove_msgs/TextAnnotation
+builtin_interfaces/Time timestamp
+foxglove_msgs/Point2 position
 string text
 float64 font_size
-foxglove_msgs/msg/Color text_color
-foxglove_msgs/msg/Color background_color
+foxglove_msgs/Color text_color
+foxglove_msgs/Color background_color
 ================================================================================
-MSG: foxglove_msgs/msg/Point2
+MSG: foxglove_msgs/Point2
 float64 x
 float64 y
 ================================================================================
-MSG: foxglove_msgs/msg/Color
+MSG: foxglove_msgs/Color
 float64 r
 float64 g
 float64 b
 float64 a
 ================================================================================
-MSG: builtin_interfaces/msg/Time
+MSG: builtin_interfaces/Time
 int32 sec
 uint32 nanosec
 ";

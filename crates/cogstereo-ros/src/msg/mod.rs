@@ -17,7 +17,8 @@ use std::fmt;
 pub trait RosMessage: Serialize + DeserializeOwned {
     /// `pkg/msg/Type`.
     const TYPE_NAME: &'static str;
-    /// The `.msg` text, then each type it uses after a `MSG: pkg/msg/Type` separator.
+    /// The `.msg` text, then each type it uses after a `MSG: pkg/Type` line (types named
+    /// `pkg/Type`, as `.msg` files and rosbag2 write them).
     const DEFINITION: &'static str;
 }
 
@@ -62,11 +63,11 @@ pub struct Header {
 macro_rules! header_definitions {
     () => {
         "================================================================================
-MSG: std_msgs/msg/Header
-builtin_interfaces/msg/Time stamp
+MSG: std_msgs/Header
+builtin_interfaces/Time stamp
 string frame_id
 ================================================================================
-MSG: builtin_interfaces/msg/Time
+MSG: builtin_interfaces/Time
 int32 sec
 uint32 nanosec
 "

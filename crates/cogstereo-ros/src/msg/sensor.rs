@@ -19,7 +19,7 @@ pub struct Image {
 impl RosMessage for Image {
     const TYPE_NAME: &'static str = "sensor_msgs/msg/Image";
     const DEFINITION: &'static str = concat!(
-        "std_msgs/msg/Header header
+        "std_msgs/Header header
 uint32 height
 uint32 width
 string encoding
@@ -43,7 +43,7 @@ pub struct CompressedImage {
 impl RosMessage for CompressedImage {
     const TYPE_NAME: &'static str = "sensor_msgs/msg/CompressedImage";
     const DEFINITION: &'static str = concat!(
-        "std_msgs/msg/Header header
+        "std_msgs/Header header
 string format
 uint8[] data
 ",
@@ -81,7 +81,7 @@ pub struct CameraInfo {
 impl RosMessage for CameraInfo {
     const TYPE_NAME: &'static str = "sensor_msgs/msg/CameraInfo";
     const DEFINITION: &'static str = concat!(
-        "std_msgs/msg/Header header
+        "std_msgs/Header header
 uint32 height
 uint32 width
 string distortion_model
@@ -91,11 +91,11 @@ float64[9] r
 float64[12] p
 uint32 binning_x
 uint32 binning_y
-sensor_msgs/msg/RegionOfInterest roi
+sensor_msgs/RegionOfInterest roi
 ",
         header_definitions!(),
         "================================================================================
-MSG: sensor_msgs/msg/RegionOfInterest
+MSG: sensor_msgs/RegionOfInterest
 uint32 x_offset
 uint32 y_offset
 uint32 height

@@ -129,28 +129,28 @@ pub struct Detection3DArray {
 macro_rules! hypothesis_definitions {
     () => {
         "================================================================================
-MSG: vision_msgs/msg/ObjectHypothesisWithPose
-vision_msgs/msg/ObjectHypothesis hypothesis
-geometry_msgs/msg/PoseWithCovariance pose
+MSG: vision_msgs/ObjectHypothesisWithPose
+vision_msgs/ObjectHypothesis hypothesis
+geometry_msgs/PoseWithCovariance pose
 ================================================================================
-MSG: vision_msgs/msg/ObjectHypothesis
+MSG: vision_msgs/ObjectHypothesis
 string class_id
 float64 score
 ================================================================================
-MSG: geometry_msgs/msg/PoseWithCovariance
-geometry_msgs/msg/Pose pose
+MSG: geometry_msgs/PoseWithCovariance
+geometry_msgs/Pose pose
 float64[36] covariance
 ================================================================================
-MSG: geometry_msgs/msg/Pose
-geometry_msgs/msg/Point position
-geometry_msgs/msg/Quaternion orientation
+MSG: geometry_msgs/Pose
+geometry_msgs/Point position
+geometry_msgs/Quaternion orientation
 ================================================================================
-MSG: geometry_msgs/msg/Point
+MSG: geometry_msgs/Point
 float64 x
 float64 y
 float64 z
 ================================================================================
-MSG: geometry_msgs/msg/Quaternion
+MSG: geometry_msgs/Quaternion
 float64 x 0
 float64 y 0
 float64 z 0
@@ -162,25 +162,25 @@ float64 w 1
 impl RosMessage for Detection2DArray {
     const TYPE_NAME: &'static str = "vision_msgs/msg/Detection2DArray";
     const DEFINITION: &'static str = concat!(
-        "std_msgs/msg/Header header
-vision_msgs/msg/Detection2D[] detections
+        "std_msgs/Header header
+vision_msgs/Detection2D[] detections
 ================================================================================
-MSG: vision_msgs/msg/Detection2D
-std_msgs/msg/Header header
-vision_msgs/msg/ObjectHypothesisWithPose[] results
-vision_msgs/msg/BoundingBox2D bbox
+MSG: vision_msgs/Detection2D
+std_msgs/Header header
+vision_msgs/ObjectHypothesisWithPose[] results
+vision_msgs/BoundingBox2D bbox
 string id
 ================================================================================
-MSG: vision_msgs/msg/BoundingBox2D
-vision_msgs/msg/Pose2D center
+MSG: vision_msgs/BoundingBox2D
+vision_msgs/Pose2D center
 float64 size_x
 float64 size_y
 ================================================================================
-MSG: vision_msgs/msg/Pose2D
-vision_msgs/msg/Point2D position
+MSG: vision_msgs/Pose2D
+vision_msgs/Point2D position
 float64 theta
 ================================================================================
-MSG: vision_msgs/msg/Point2D
+MSG: vision_msgs/Point2D
 float64 x
 float64 y
 ",
@@ -192,20 +192,20 @@ float64 y
 impl RosMessage for Detection3DArray {
     const TYPE_NAME: &'static str = "vision_msgs/msg/Detection3DArray";
     const DEFINITION: &'static str = concat!(
-        "std_msgs/msg/Header header
-vision_msgs/msg/Detection3D[] detections
+        "std_msgs/Header header
+vision_msgs/Detection3D[] detections
 ================================================================================
-MSG: vision_msgs/msg/Detection3D
-std_msgs/msg/Header header
-vision_msgs/msg/ObjectHypothesisWithPose[] results
-vision_msgs/msg/BoundingBox3D bbox
+MSG: vision_msgs/Detection3D
+std_msgs/Header header
+vision_msgs/ObjectHypothesisWithPose[] results
+vision_msgs/BoundingBox3D bbox
 string id
 ================================================================================
-MSG: vision_msgs/msg/BoundingBox3D
-geometry_msgs/msg/Pose center
-geometry_msgs/msg/Vector3 size
+MSG: vision_msgs/BoundingBox3D
+geometry_msgs/Pose center
+geometry_msgs/Vector3 size
 ================================================================================
-MSG: geometry_msgs/msg/Vector3
+MSG: geometry_msgs/Vector3
 float64 x
 float64 y
 float64 z
