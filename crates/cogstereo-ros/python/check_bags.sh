@@ -27,7 +27,7 @@ for kind in raw compressed; do
   "$bin" run --kb "$work/k.db" --json --left-topic /cam0/image_raw --right-topic /cam1/image_raw \
     "${calib[@]}" --mcap-out "$work/$kind-out.mcap" "$work/$kind.mcap" > "$work/$kind.jsonl"
   summary=$(tail -n 1 "$work/$kind.jsonl")
-  echo "$summary" | "$py" -c 'import json,sys; s=json.load(sys.stdin)["summary"]; print(f"cogstereo: {s[\"processed\"]} of {s[\"frames\"]} frames, {len(s[\"skipped\"])} skipped, {s[\"tracks\"]} track(s), {s[\"ms_per_frame\"][\"median\"]:.1f} ms median")'
+  echo "$summary" | "$py" -c 'import json,sys; s=json.load(sys.stdin)["summary"]; print("cogstereo: %d of %d frames, %d skipped, %d track(s), %.1f ms median" % (s["processed"], s["frames"], len(s["skipped"]), s["tracks"], s["ms_per_frame"]["median"]))'
   processed=$(echo "$summary" | "$py" -c 'import json,sys; print(json.load(sys.stdin)["summary"]["processed"])')
   [ "$processed" = "$frames" ] || { echo "error: $processed of $frames frames processed" >&2; exit 1; }
   echo "== its --mcap-out, decoded by mcap-ros2-support"
