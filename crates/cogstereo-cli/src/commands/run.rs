@@ -2,7 +2,10 @@
 
 use crate::{inputs, output, overlay};
 use anyhow::Context;
+use cogstereo::geometry::StereoRig;
 use cogstereo::tracking::{TrackerConfig, DEFAULT_PATIENCE};
+use cogstereo_ros::msg::{Header, Time};
+use cogstereo_ros::{bag, output::McapOut};
 use cogstereo_stream::encode::DEFAULT_FPS;
 use cogstereo_stream::runner::{FullScanEvery, DEFAULT_FULL_SCAN_EVERY};
 use cogstereo_stream::{Event, FrameLine, Layout, Runner, Source, StreamConfig, Summary, VideoInput, VideoWriter};
@@ -19,7 +22,8 @@ pub struct Args {
     kb: PathBuf,
     /// The stream: an EuRoC/ASL folder (holding mav0/, or mav0/ itself), a KITTI raw drive
     /// (image_02/data, image_03/data), a KITTI odometry sequence (image_2/, image_3/, calib.txt),
-    /// a folder with left/ and right/, or a stereo video file with --layout.
+    /// a folder with left/ and right/, a stereo video file with --layout, or a ROS 2 bag
+    /// (BAG.mcap) with --left-topic and --right-topic.
     #[arg(required_unless_present = "left_video")]
     source: Option<PathBuf>,
     /// How a video file holds the two views (decoded with ffmpeg).
@@ -31,6 +35,16 @@ pub struct Args {
     /// The right camera's video file (with --left-video).
     #[arg(long, requires = "left_video")]
     right_video: Option<PathBuf>,
+    /// A bag's left image topic (sensor_msgs/msg/Image or CompressedImage).
+    #[arg(long, requires = "right_topic")]
+    left_topic: Option<String>,
+    /// A bag's right image topic.
+    #[arg(long, requires = "left_topic")]
+    right_topic: Option<String>,
+    /// Write the detections to this MCAP file (vision_msgs Detection2DArray and
+    /// Detection3DArray, foxglove_msgs ImageAnnotations; CDR), for Foxglove or rerun.
+    #[arg(long)]
+    mcap_out: Option<PathBuf>,
     #[command(flatten)]
     calib: inputs::CalibArgs,
     #[command(flatten)]
@@ -74,9 +88,25 @@ impl From<LayoutArg> for Layout {
     }
 }
 
-/// The source the arguments name: a video (a file with --layout, or --left-video and
-/// --right-video) or a folder.
-fn open_source(args: &Args, calibration: Option<cogstereo::geometry::StereoRig>) -> anyhow::Result<Source> {
+/// The source the arguments name: a bag (`.mcap`), a video (a file with --layout, or
+/// --left-video and --right-video) or a folder; for a bag also its left headers.
+fn open_source(args: &Args, calibration: Option<StereoRig>) -> anyhow::Result<(Source, Option<Vec<Header>>)> {
+    if let Some(path) = args.source.as_deref().filter(|p| bag::is_mcap(p)) {
+        let (Some(left), Some(right)) = (&args.left_topic, &args.right_topic) else {
+            anyhow::bail!("{}: a ROS 2 bag needs --left-topic and --right-topic", path.display());
+        };
+        let topics = bag::StereoTopics {
+            left: left.clone(),
+            right: right.clone(),
+        };
+        let opened = bag::open(path, &topics, calibration)?;
+        return Ok((opened.source, Some(opened.headers)));
+    }
+    open_stream(args, calibration).map(|s| (s, None))
+}
+
+/// A video or folder source.
+fn open_stream(args: &Args, calibration: Option<StereoRig>) -> anyhow::Result<Source> {
     let video = match (&args.left_video, &args.right_video, &args.source, args.layout) {
         (Some(left), Some(right), _, _) => Some(VideoInput::Pair {
             left: left.clone(),
@@ -93,6 +123,17 @@ fn open_source(args: &Args, calibration: Option<cogstereo::geometry::StereoRig>)
         (None, Some(path)) => Ok(Source::open(path, calibration)?),
         (None, None) => anyhow::bail!("give a SOURCE, or --left-video and --right-video"),
     }
+}
+
+/// The header of a frame's results: the bag's left header, else the frame's time.
+fn frame_header(bag_headers: Option<&[Header]>, line: &FrameLine) -> Header {
+    const NS_PER_S: f64 = 1e9;
+    bag_headers
+        .and_then(|h| h.get(line.frame).cloned())
+        .unwrap_or_else(|| Header {
+            stamp: Time::from_nanos((line.time.unwrap_or(0.0) * NS_PER_S) as i64),
+            ..Header::default()
+        })
 }
 
 #[derive(Serialize)]
@@ -162,7 +203,7 @@ impl Overlays<'_> {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let calibration = inputs::calibration(&args.calib)?;
-    let mut source = open_source(&args, calibration)?;
+    let (mut source, bag_headers) = open_source(&args, calibration)?;
     if let Some(n) = args.max_frames {
         source.frames.truncate(n);
     }
@@ -181,6 +222,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(dir) = &args.overlay_dir {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
+    let mut mcap_out = args.mcap_out.as_deref().map(McapOut::create).transpose()?;
+    let focal = source.rig.as_ref().map(|r| r.left.k[(0, 0)]);
     let mut runner = Runner::new(&cognizers, source.rig.clone(), config);
     let bar = if args.json {
         ProgressBar::hidden()
@@ -221,6 +264,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 return;
             }
         }
+        if let (Event::Frame(line), Some(out)) = (event, mcap_out.as_mut()) {
+            let header = frame_header(bag_headers.as_deref(), line);
+            if let Err(e) = out.write(&header, &line.detections, focal) {
+                failed = Some(e.into());
+                stop.store(true, Ordering::Relaxed);
+                return;
+            }
+        }
         let printed = match (event, args.json) {
             (Event::Frame(line), true) => output::json_line(line),
             (Event::Frame(line), false) => {
@@ -244,6 +295,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         return Err(e);
     }
     overlays.finish()?;
+    if let Some(out) = mcap_out {
+        out.finish()?;
+    }
     if args.json {
         output::json_line(&SummaryLine { summary: &summary })?;
     } else {
