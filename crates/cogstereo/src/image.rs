@@ -80,19 +80,44 @@ impl ColorImage {
         // 8-bit grey (a machine-vision camera's frames) straight to R = G = B: the same values as
         // through `to_rgb8`, without its per-pixel colour conversion.
         if let ::image::DynamicImage::ImageLuma8(grey) = img {
-            let (w, h) = (grey.width() as usize, grey.height() as usize);
-            let plane: Vec<f32> = grey.as_raw().iter().map(|&v| f32::from(v)).collect();
-            return Self::from_planes(w, h, [plane.clone(), plane.clone(), plane]);
+            return Self::from_grey8(grey.width() as usize, grey.height() as usize, grey.as_raw());
         }
         let rgb = img.to_rgb8();
-        let (w, h) = (rgb.width() as usize, rgb.height() as usize);
-        let mut planes: [Vec<f32>; CHANNELS] = std::array::from_fn(|_| Vec::with_capacity(w * h));
-        for px in rgb.pixels() {
-            for (plane, v) in planes.iter_mut().zip(px.0) {
+        Self::from_rgb8(rgb.width() as usize, rgb.height() as usize, rgb.as_raw())
+    }
+
+    /// An image from interleaved 8-bit RGB, row-major (`height x width x 3`, as numpy, PIL and the
+    /// `image` crate hold it), read in place.
+    pub fn from_rgb8(width: usize, height: usize, rgb: &[u8]) -> Result<Self> {
+        let n = width * height;
+        if rgb.len() != n * CHANNELS {
+            return Err(Error::InvalidParameter {
+                name: "image pixels",
+                reason: format!(
+                    "{} bytes given for {width}x{height} RGB, which holds {}",
+                    rgb.len(),
+                    n * CHANNELS
+                ),
+            });
+        }
+        let mut planes: [Vec<f32>; CHANNELS] = std::array::from_fn(|_| Vec::with_capacity(n));
+        for px in rgb.chunks_exact(CHANNELS) {
+            for (plane, &v) in planes.iter_mut().zip(px) {
                 plane.push(f32::from(v));
             }
         }
-        Self::from_planes(w, h, planes)
+        Self::from_planes(width, height, planes)
+    }
+
+    /// A grey image (R = G = B) from 8-bit grey levels, row-major, read in place.
+    pub fn from_grey8(width: usize, height: usize, grey: &[u8]) -> Result<Self> {
+        if grey.len() != width * height {
+            return Err(Error::InvalidParameter {
+                name: "image pixels",
+                reason: format!("{} bytes given for {width}x{height} grey", grey.len()),
+            });
+        }
+        Self::from_grey(width, height, grey.iter().map(|&v| f32::from(v)).collect())
     }
 
     /// Reads an image file (PNG or JPEG). The error names the file and the problem.
@@ -410,6 +435,21 @@ mod tests {
         let direct = ColorImage::from_dynamic(&img).unwrap();
         let via_rgb = ColorImage::from_dynamic(&::image::DynamicImage::ImageRgb8(img.to_rgb8())).unwrap();
         assert_eq!(direct, via_rgb);
+    }
+
+    #[test]
+    fn interleaved_bytes_become_planes() {
+        // 3 x 2 (odd width), pixel i = (i, 10 + i, 20 + i).
+        let rgb: Vec<u8> = (0..6u8).flat_map(|i| [i, 10 + i, 20 + i]).collect();
+        let img = ColorImage::from_rgb8(3, 2, &rgb).unwrap();
+        assert_eq!(img.plane(0), &[0.0, 1.0, 2.0, 3.0, 4.0, 5.0]);
+        assert_eq!(img.plane(2), &[20.0, 21.0, 22.0, 23.0, 24.0, 25.0]);
+        assert_eq!(img.get(1, 2, 1), 15.0);
+        let grey = ColorImage::from_grey8(3, 2, &[0, 1, 2, 3, 4, 5]).unwrap();
+        assert_eq!(grey.plane(1), grey.plane(0));
+        assert!(ColorImage::from_rgb8(3, 2, &rgb[..17]).is_err());
+        assert!(ColorImage::from_grey8(3, 2, &[0; 5]).is_err());
+        assert!(ColorImage::from_rgb8(0, 0, &[]).is_err());
     }
 
     #[test]

@@ -1,0 +1,42 @@
+//! The Rust side of `bench/python_overhead.py`: the hybrid features (Eq. 1-14, 32 x 32) of every
+//! top-down sample of one image, timed run by run in this process, with the library call the
+//! Python binding makes (`extract_each`). Prints one JSON object: the samples' rects (so that
+//! Python computes the very same windows) and the milliseconds of each run.
+//!
+//! `cargo run --release -p cogstereo --example features_all -- IMAGE [MAX_K] [RUNS]`
+
+use cogstereo::features::{extract_each, FeatureConfig};
+use cogstereo::sampling::{top_down, SamplingConfig, DEFAULT_MAX_K};
+use cogstereo::{ColorImage, Rect};
+use std::hint::black_box;
+use std::time::Instant;
+
+/// Runs unless given; max_k is `cogstereo bench`'s (28: 1651 samples on Motorcycle).
+const DEFAULT_RUNS: usize = 11;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut args = std::env::args().skip(1);
+    let path = args.next().ok_or("usage: features_all IMAGE [MAX_K] [RUNS]")?;
+    let max_k = args.next().map(|a| a.parse()).transpose()?.unwrap_or(DEFAULT_MAX_K);
+    let runs: usize = args.next().map(|a| a.parse()).transpose()?.unwrap_or(DEFAULT_RUNS);
+    let img = ColorImage::open(&path)?;
+    let sampling = SamplingConfig {
+        max_k,
+        ..SamplingConfig::default()
+    };
+    let rects: Vec<Rect> = top_down(img.width(), img.height(), &sampling)
+        .iter()
+        .map(|s| s.rect)
+        .collect();
+    let config = FeatureConfig::default();
+    let ms: Vec<f64> = (0..runs)
+        .map(|_| {
+            let start = Instant::now();
+            let rows = extract_each(&img, &rects, &config, |_, f| Ok(f));
+            black_box(rows.map(|r| r.len()))?;
+            Ok(start.elapsed().as_secs_f64() * 1e3)
+        })
+        .collect::<cogstereo::Result<_>>()?;
+    println!("{}", serde_json::json!({ "rects": rects, "ms": ms }));
+    Ok(())
+}
