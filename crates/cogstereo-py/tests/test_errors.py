@@ -1,5 +1,7 @@
 """Bad input raises cogstereo.Error (a ValueError) with the CLI's message; nothing crashes."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -26,7 +28,7 @@ def test_error_is_a_value_error():
     ],
 )
 def test_bad_arrays(array, message):
-    with pytest.raises(ValueError, match="^image: .*" + message) as e:
+    with pytest.raises(ValueError, match="^image: .*" + re.escape(message)) as e:
         cogstereo.features(array)
     assert isinstance(e.value, cogstereo.Error)
 
