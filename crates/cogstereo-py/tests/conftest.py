@@ -109,6 +109,7 @@ def stereo(width: int = 160, height: int = 90, disparity: int = 9, seed: int = 3
     wide = rng.integers(0, 256, (height, width + disparity, 3), dtype=np.uint8)
     # Smooth a little so that windows have structure at several scales.
     wide = ((wide.astype(np.uint16) + np.roll(wide, 1, axis=1) + np.roll(wide, 1, axis=0)) // 3).astype(np.uint8)
-    left = np.ascontiguousarray(wide[:, disparity:])
-    right = np.ascontiguousarray(wide[:, :width])
+    # Left pixel x is right pixel x - disparity.
+    left = np.ascontiguousarray(wide[:, :width])
+    right = np.ascontiguousarray(wide[:, disparity:])
     return left, right
