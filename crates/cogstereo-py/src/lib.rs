@@ -13,7 +13,11 @@ mod array;
 mod calib;
 mod error;
 mod json;
+mod kb;
+mod locate;
 mod matching;
+mod options;
+mod stream;
 
 use crate::array::ImageArg;
 use crate::error::{BindError, Context, Result};
@@ -86,6 +90,10 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(read_image, m)?)?;
     m.add_function(wrap_pyfunction!(features, m)?)?;
     m.add_function(wrap_pyfunction!(matching::match_window, m)?)?;
+    m.add_function(wrap_pyfunction!(locate::locate, m)?)?;
+    m.add_function(wrap_pyfunction!(stream::run, m)?)?;
     m.add_class::<calib::Calibration>()?;
+    m.add_class::<kb::KnowledgeBase>()?;
+    m.add_class::<stream::RunIter>()?;
     Ok(())
 }
