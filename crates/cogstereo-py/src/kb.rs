@@ -57,6 +57,7 @@ impl KnowledgeBase {
     /// like it elsewhere in the image as a counter-example session. `negative` stores the
     /// session as a counter-example ("not this label").
     #[pyo3(signature = (label, images, rects = None, negative = false, *, preset = "default", notes = None))]
+    #[allow(clippy::too_many_arguments)] // the Python keywords
     fn learn(
         &self,
         py: Python<'_>,
