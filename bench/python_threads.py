@@ -22,6 +22,9 @@ import numpy as np
 import cogstereo
 
 THREADS = 4
+# The process's CPU seconds per wall second of each measurement: above 1 only when threads
+# compute at once (a machine busy with other work can lower the speed-up, not this).
+CPU_SHARE: list = []
 
 
 def default_image() -> Path:
@@ -43,10 +46,12 @@ def timed(threads: int, calls: int, work) -> float:
     for t in pool:
         t.start()
     start_gate.wait()
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for t in pool:
         t.join()
-    return time.perf_counter() - start
+    wall = time.perf_counter() - start
+    CPU_SHARE.append((time.process_time() - cpu) / wall)
+    return wall
 
 
 def python_control(n: int = 60_000) -> int:
@@ -59,10 +64,11 @@ def python_control(n: int = 60_000) -> int:
 
 def measure(name: str, work, calls: int, rounds: int) -> dict:
     timed(1, THREADS, work)  # warm-up
-    one, four = [], []
+    one, four, share = [], [], []
     for _ in range(rounds):
         one.append(timed(1, calls, work))
         four.append(timed(THREADS, calls, work))
+        share.append(CPU_SHARE[-1])
     m1, m4 = statistics.median(one), statistics.median(four)
     return {
         "work": name,
@@ -70,6 +76,7 @@ def measure(name: str, work, calls: int, rounds: int) -> dict:
         "one_thread_ms": round(m1 * 1e3, 2),
         "four_threads_ms": round(m4 * 1e3, 2),
         "speedup": round(m1 / m4, 2),
+        "cpu_per_wall_4_threads": round(statistics.median(share), 2),
     }
 
 
@@ -87,9 +94,11 @@ def main() -> None:
         measure("pure-Python control (holds the GIL)", python_control, args.calls, args.rounds),
     ]
     print(f"cogstereo {cogstereo.__version__}, {os.cpu_count()} CPUs, {THREADS} threads vs 1, medians of {args.rounds} rounds")
-    print(f"{'work':52} {'1 thread ms':>12} {'4 threads ms':>13} {'speed-up':>9}")
+    print(f"load average {os.getloadavg()[0]:.1f} (other processes compete for the cores)")
+    print(f"{'work':52} {'1 thread ms':>12} {'4 threads ms':>13} {'speed-up':>9} {'CPU s / wall s':>15}")
     for r in rows:
-        print(f"{r['work']:52} {r['one_thread_ms']:12.2f} {r['four_threads_ms']:13.2f} {r['speedup']:9.2f}")
+        print(f"{r['work']:52} {r['one_thread_ms']:12.2f} {r['four_threads_ms']:13.2f} {r['speedup']:9.2f} "
+              f"{r['cpu_per_wall_4_threads']:15.2f}")
     print(json.dumps(rows))
 
 

@@ -7,5 +7,28 @@ or the dicts of the CLI's ``--json``. Every computation releases the GIL. Every 
 :class:`cogstereo.Error`, a ``ValueError`` with the CLI's message.
 """
 
-from ._native import *  # noqa: F401,F403
-from ._native import __version__, Error  # noqa: F401
+from ._native import (
+    Calibration,
+    Error,
+    KnowledgeBase,
+    Run,
+    __version__,
+    features,
+    locate,
+    match,
+    read_image,
+    run,
+)
+
+__all__ = [
+    "Calibration",
+    "Error",
+    "KnowledgeBase",
+    "Run",
+    "__version__",
+    "features",
+    "locate",
+    "match",
+    "read_image",
+    "run",
+]
