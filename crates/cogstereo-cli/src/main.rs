@@ -48,6 +48,8 @@ enum Command {
     Rectify(commands::rectify::Args),
     /// Time each stage of the pipeline on a dataset.
     Bench(commands::bench::Args),
+    /// The local web UI: watch a source, teach by drawing a box, see why it decided.
+    Serve(commands::serve::Args),
 }
 
 fn main() -> ExitCode {
@@ -65,6 +67,7 @@ fn main() -> ExitCode {
         Command::Run(a) => commands::run::run(a),
         Command::Rectify(a) => commands::rectify::run(a),
         Command::Bench(a) => commands::bench::run(a),
+        Command::Serve(a) => commands::serve::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

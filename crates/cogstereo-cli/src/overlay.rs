@@ -312,6 +312,7 @@ mod tests {
             possibility: Possibility(0.9),
             disparity: Some(10.0),
             match_possibility: Some(Possibility(0.8)),
+            match_rect: Some(Rect::new(30, 30, 20, 20)),
             accepted: true,
             point: Some(cogstereo::Point3 { x: 0.0, y: 0.0, z: 2.5 }),
         };

@@ -11,6 +11,7 @@ use cogstereo::tracking::{DisparityWindow, Observation, SearchRegion, TrackId, T
 use cogstereo::{ColorImage, Error, Point3, Rect, Result};
 use rayon::prelude::*;
 use serde::Serialize;
+use std::borrow::Cow;
 use std::sync::Arc;
 
 /// A full scan runs at least every this many frames, to find entities that no track follows
@@ -48,6 +49,9 @@ pub struct TrackedDetection {
     /// rectified view).
     pub disparity: Option<f64>,
     pub match_possibility: Option<Possibility>,
+    /// The matched window in the right image as the source delivers it (raw pixels for a raw
+    /// source); `None` when the window could not be matched.
+    pub match_rect: Option<Rect>,
     pub accepted: bool,
     /// `[X, Y, Z]` in the raw left camera's optical frame, in the calibration's units.
     pub point: Option<Point3>,
@@ -63,7 +67,8 @@ pub struct FrameReport {
 
 /// The per-frame pipeline of one stream, with its tracks.
 pub struct Runner<'c> {
-    cognizers: &'c [Cognizer],
+    /// Borrowed by `run`; owned by a server whose knowledge base changes while it runs.
+    cognizers: Cow<'c, [Cognizer]>,
     rig: Option<StereoRig>,
     config: StreamConfig,
     /// The frame size of the stream, from its first frame.
@@ -82,6 +87,15 @@ struct Found {
 
 impl<'c> Runner<'c> {
     pub fn new(cognizers: &'c [Cognizer], rig: Option<StereoRig>, config: StreamConfig) -> Self {
+        Self::with(Cow::Borrowed(cognizers), rig, config)
+    }
+
+    /// [`Runner::new`] owning its cognizers.
+    pub fn owned(cognizers: Vec<Cognizer>, rig: Option<StereoRig>, config: StreamConfig) -> Runner<'static> {
+        Runner::with(Cow::Owned(cognizers), rig, config)
+    }
+
+    fn with(cognizers: Cow<'c, [Cognizer]>, rig: Option<StereoRig>, config: StreamConfig) -> Self {
         Self {
             cognizers,
             rig,
@@ -137,7 +151,7 @@ impl<'c> Runner<'c> {
             .par_iter()
             .enumerate()
             .map(|(i, r)| {
-                let found = detect_within(left, r.rect, self.cognizers, sampling, recognition)?;
+                let found = detect_within(left, r.rect, &self.cognizers, sampling, recognition)?;
                 Ok((i, found.into_iter().filter(|d| d.label == r.label).collect()))
             })
             .collect::<Result<_>>()?;
@@ -149,7 +163,7 @@ impl<'c> Runner<'c> {
         let full = regions.is_empty() || lost || untracked;
         let mut all: Vec<Detection> = narrowed.iter().flat_map(|(_, d)| d.iter().cloned()).collect();
         if full {
-            all.extend(detect(left, self.cognizers, sampling, recognition)?);
+            all.extend(detect(left, &self.cognizers, sampling, recognition)?);
         }
         let kept = suppress(all, recognition.nms_iou, DEFAULT_CONTAINMENT);
         let found = kept
@@ -221,6 +235,7 @@ impl<'c> Runner<'c> {
                 possibility: f.detection.possibility,
                 disparity: m.as_ref().map(|m| m.matched.disparity),
                 match_possibility: m.as_ref().map(|m| m.matched.possibility),
+                match_rect: m.as_ref().map(|m| m.matched.match_rect),
                 accepted: m.as_ref().is_some_and(|m| m.matched.accepted),
                 point: m.and_then(|m| m.point),
             })

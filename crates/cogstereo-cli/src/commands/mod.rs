@@ -10,3 +10,4 @@ pub mod matching;
 pub mod recognize;
 pub mod rectify;
 pub mod run;
+pub mod serve;

@@ -16,31 +16,14 @@ pub struct Args {
     /// The knowledge base (SQLite file).
     #[arg(long)]
     kb: PathBuf,
-    /// The stream: an EuRoC/ASL folder (holding mav0/, or mav0/ itself), a KITTI raw drive
-    /// (image_02/data, image_03/data), a folder with left/ and right/, or a stereo video file
-    /// with --layout.
-    #[arg(required_unless_present = "left_video")]
-    source: Option<PathBuf>,
-    /// How a video file holds the two views (decoded with ffmpeg).
-    #[arg(long, value_enum)]
-    layout: Option<LayoutArg>,
-    /// The left camera's video file (with --right-video), instead of SOURCE.
-    #[arg(long, requires = "right_video", conflicts_with_all = ["source", "layout"])]
-    left_video: Option<PathBuf>,
-    /// The right camera's video file (with --left-video).
-    #[arg(long, requires = "left_video")]
-    right_video: Option<PathBuf>,
+    #[command(flatten)]
+    source: SourceArgs,
     #[command(flatten)]
     calib: inputs::CalibArgs,
     #[command(flatten)]
     pipeline: inputs::PipelineArgs,
-    /// Missed frames in a row after which a track ends.
-    #[arg(long, default_value_t = DEFAULT_PATIENCE)]
-    patience: usize,
-    /// Scan the whole image at least every N frames, although the tracks were found where they
-    /// were (1: every frame).
-    #[arg(long, default_value_t = DEFAULT_FULL_SCAN_EVERY)]
-    full_scan_every: usize,
+    #[command(flatten)]
+    tracking: TrackingArgs,
     /// Stop after the first N frames of the stream.
     #[arg(long)]
     max_frames: Option<usize>,
@@ -51,6 +34,50 @@ pub struct Args {
     /// One JSON line per frame, then the summary.
     #[arg(long)]
     json: bool,
+}
+
+/// The stream a command plays (`run`, `serve`).
+#[derive(clap::Args)]
+pub struct SourceArgs {
+    /// The stream: an EuRoC/ASL folder (holding mav0/, or mav0/ itself), a KITTI raw drive
+    /// (image_02/data, image_03/data), a folder with left/ and right/, or a stereo video file
+    /// with --layout.
+    pub source: Option<PathBuf>,
+    /// How a video file holds the two views (decoded with ffmpeg).
+    #[arg(long, value_enum)]
+    layout: Option<LayoutArg>,
+    /// The left camera's video file (with --right-video), instead of SOURCE.
+    #[arg(long, requires = "right_video", conflicts_with_all = ["source", "layout"])]
+    left_video: Option<PathBuf>,
+    /// The right camera's video file (with --left-video).
+    #[arg(long, requires = "left_video")]
+    right_video: Option<PathBuf>,
+}
+
+/// How tracks are kept (`run`, `serve`).
+#[derive(clap::Args)]
+pub struct TrackingArgs {
+    /// Missed frames in a row after which a track ends.
+    #[arg(long, default_value_t = DEFAULT_PATIENCE)]
+    patience: usize,
+    /// Scan the whole image at least every N frames, although the tracks were found where they
+    /// were (1: every frame).
+    #[arg(long, default_value_t = DEFAULT_FULL_SCAN_EVERY)]
+    full_scan_every: usize,
+}
+
+impl TrackingArgs {
+    /// The stream's configuration with `pipeline`.
+    pub fn config(&self, pipeline: cogstereo::pipeline::PipelineConfig) -> StreamConfig {
+        StreamConfig {
+            pipeline,
+            tracker: TrackerConfig {
+                patience: self.patience,
+                ..TrackerConfig::default()
+            },
+            full_scan_every: FullScanEvery(self.full_scan_every),
+        }
+    }
 }
 
 /// `--layout`: how one video file holds both views.
@@ -71,7 +98,7 @@ impl From<LayoutArg> for Layout {
 
 /// The source the arguments name: a video (a file with --layout, or --left-video and
 /// --right-video) or a folder.
-fn open_source(args: &Args, calibration: Option<cogstereo::geometry::StereoRig>) -> anyhow::Result<Source> {
+pub fn open_source(args: &SourceArgs, calibration: Option<cogstereo::geometry::StereoRig>) -> anyhow::Result<Source> {
     let video = match (&args.left_video, &args.right_video, &args.source, args.layout) {
         (Some(left), Some(right), _, _) => Some(VideoInput::Pair {
             left: left.clone(),
@@ -124,19 +151,12 @@ fn write_overlay(left: &cogstereo::ColorImage, line: &FrameLine, dir: &std::path
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let calibration = inputs::calibration(&args.calib)?;
-    let mut source = open_source(&args, calibration)?;
+    let mut source = open_source(&args.source, calibration)?;
     if let Some(n) = args.max_frames {
         source.frames.truncate(n);
     }
     let cognizers = inputs::cognizers(&args.kb)?;
-    let config = StreamConfig {
-        pipeline: args.pipeline.config()?,
-        tracker: TrackerConfig {
-            patience: args.patience,
-            ..TrackerConfig::default()
-        },
-        full_scan_every: FullScanEvery(args.full_scan_every),
-    };
+    let config = args.tracking.config(args.pipeline.config()?);
     let stop = Arc::new(AtomicBool::new(false));
     let flag = Arc::clone(&stop);
     ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)).context("cannot catch Ctrl-C")?;

@@ -7,6 +7,7 @@
 
 pub mod ambiguity;
 pub mod epipolar;
+pub mod explain;
 mod inverse;
 pub mod range;
 pub mod rig;

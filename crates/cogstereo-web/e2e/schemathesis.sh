@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# Schemathesis against the served OpenAPI document: no request it makes may get a 5xx.
+# schemathesis.sh BINARY PAIR_DIR VENV
+set -euo pipefail
+bin=$1 pair=$2 venv=$3
+[ -x "$venv/bin/schemathesis" ] || { python3 -m venv "$venv" && "$venv/bin/pip" install -q "schemathesis==4.32.5"; }
+work=$(mktemp -d)
+"$bin" serve --kb "$work/kb.db" "$pair" --addr 127.0.0.1:0 2> "$work/stderr" &
+server=$!
+trap 'kill -INT $server 2>/dev/null || true; wait $server 2>/dev/null || true; rm -rf "$work"' EXIT
+for _ in $(seq 100); do
+  url=$(sed -n '1s/^listening on //p' "$work/stderr")
+  [ -n "$url" ] && break
+  sleep 0.1
+done
+[ -n "${url:-}" ] || { echo "the server did not start: $(cat "$work/stderr")" >&2; exit 1; }
+"$venv/bin/schemathesis" run "$url/api/openapi.json" --checks not_a_server_error --max-examples 25 --no-color
