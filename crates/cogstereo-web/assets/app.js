@@ -441,7 +441,12 @@ function listen() {
     const e = JSON.parse(m.data);
     if (e.kind === 'frame' && state.playing) showResult(e);
     else if (e.kind === 'player') setPlayer(e);
-    else if (e.kind === 'knowledge') { status(); if ($('page-knowledge').classList.contains('active')) loadKnowledge(); }
+    else if (e.kind === 'knowledge') {
+      // Another tab (or this one) taught or forgot: the frame shown is looked at again.
+      if (!state.playing) gotoFrame(state.frame);
+      loadLabels();
+      if ($('page-knowledge').classList.contains('active')) loadKnowledge();
+    }
   };
 }
 

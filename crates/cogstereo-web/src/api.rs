@@ -76,7 +76,7 @@ pub async fn health() -> Json<Health> {
 #[utoipa::path(get, path = "/api/source", responses((status = 200, body = SourceAnswer)))]
 pub async fn source(State(app): AppState) -> Result<Json<SourceAnswer>> {
     let a = Arc::clone(&app);
-    let (left, _) = blocking(move || a.frames.load(0)).await?;
+    let (left, _) = blocking(move || a.load(0)).await?;
     Ok(Json(SourceAnswer {
         source: app.frames.info(),
         width: left.width(),
@@ -291,7 +291,7 @@ pub async fn frame_png(State(app): AppState, Path(file): Path<String>, Query(q):
         .and_then(|n| n.parse::<usize>().ok())
         .ok_or_else(|| WebError::NotFound(format!("no such frame image '{file}': ask for N.png")))?;
     let png = blocking(move || {
-        let (left, right) = app.frames.load(i)?;
+        let (left, right) = app.load(i)?;
         teach::encode_png(match q.side.unwrap_or_default() {
             Side::Left => &left,
             Side::Right => &right,

@@ -142,7 +142,7 @@ pub fn inspect(app: &App, i: usize, k: usize) -> Result<Inspection> {
         .iter()
         .find(|c| c.label == detection.label)
         .ok_or_else(|| WebError::NotFound(format!("'{}' is no longer in the knowledge base", detection.label)))?;
-    let (left, right) = app.frames.load(i)?;
+    let (left, right) = app.load(i)?;
     let [x, y, w, h] = detection.rect;
     let rect = Rect::new(x, y, w, h);
     let heat = heat_map(cognizer, &left, rect)?;

@@ -25,6 +25,9 @@ pub const DEFAULT_MAX_PIXELS: u64 = 40_000_000;
 const KEPT_RESULTS: usize = 1024;
 /// Images kept in memory for the thumbnails of the samples taught through this server.
 const KEPT_IMAGES: usize = 64;
+/// Decoded frames kept: a video's frames can be decoded only once, in order, and the page asks
+/// for a frame's images after its detections.
+const KEPT_FRAMES: usize = 16;
 /// Live events queued per listener before a slow one misses some.
 const EVENT_QUEUE: usize = 64;
 
@@ -103,6 +106,7 @@ pub struct App {
     pub token_required: bool,
     live: Mutex<Live>,
     images: Mutex<ImageCache>,
+    decoded: Mutex<VecDeque<(usize, ColorImage, ColorImage)>>,
     player: Mutex<Player>,
     /// Wakes the player task.
     pub wake: Notify,
@@ -148,10 +152,25 @@ impl App {
                 undo: Vec::new(),
             }),
             images: Mutex::new(ImageCache::default()),
+            decoded: Mutex::new(VecDeque::new()),
             player: Mutex::new(Player::default()),
             wake: Notify::new(),
             events,
         })
+    }
+
+    /// Frame `i`'s left and right images, from the frames decoded last when it is one of them.
+    pub fn load(&self, i: usize) -> Result<(ColorImage, ColorImage)> {
+        if let Some((_, l, r)) = lock(&self.decoded)?.iter().find(|(j, _, _)| *j == i) {
+            return Ok((l.clone(), r.clone()));
+        }
+        let (l, r) = self.frames.load(i)?;
+        let mut decoded = lock(&self.decoded)?;
+        if decoded.len() >= KEPT_FRAMES {
+            decoded.pop_front();
+        }
+        decoded.push_back((i, l.clone(), r.clone()));
+        Ok((l, r))
     }
 
     fn send(&self, event: Event) {
@@ -175,7 +194,7 @@ impl App {
             return Ok(r.clone());
         }
         let start = Instant::now();
-        let (left, right) = self.frames.load(i)?;
+        let (left, right) = self.load(i)?;
         let report = if live.cognizers.is_empty() {
             cogstereo_stream::FrameReport::default()
         } else {

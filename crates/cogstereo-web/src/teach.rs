@@ -166,7 +166,7 @@ pub fn learn(app: &App, form: LearnForm) -> Result<LearnAnswer> {
         (None, Some(i)) => match app.frames.left_file(i) {
             Some(path) => LessonImage::open(&path, Some(rect))?,
             None => {
-                let (left, _) = app.frames.load(i)?;
+                let (left, _) = app.load(i)?;
                 let name = format!("{} frame {i}", app.frames.info().name);
                 LessonImage::from_image(left, &name, Some(rect))
             }

@@ -48,7 +48,7 @@ pub struct SourceArgs {
     layout: Option<LayoutArg>,
     /// The left camera's video file (with --right-video), instead of SOURCE.
     #[arg(long, requires = "right_video", conflicts_with_all = ["source", "layout"])]
-    left_video: Option<PathBuf>,
+    pub left_video: Option<PathBuf>,
     /// The right camera's video file (with --left-video).
     #[arg(long, requires = "left_video")]
     right_video: Option<PathBuf>,

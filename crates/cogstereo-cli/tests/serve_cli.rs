@@ -1,0 +1,115 @@
+//! `cogstereo serve` through the binary: the first stderr line, the loopback rule and its
+//! refusal, the token with --allow-remote, and a missing source.
+
+mod kb_support;
+
+use kb_support::{bin, fails, s, write_png};
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpStream;
+use std::process::{Child, Stdio};
+
+/// A running `serve`, killed when dropped.
+struct Server {
+    child: Child,
+    url: String,
+    stderr: BufReader<std::process::ChildStderr>,
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn start(args: &[&str]) -> Server {
+    let mut child = bin()
+        .arg("serve")
+        .args(args)
+        .stderr(Stdio::piped())
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let mut first = String::new();
+    stderr.read_line(&mut first).unwrap();
+    let url = first
+        .trim_end()
+        .strip_prefix("listening on ")
+        .unwrap_or_else(|| panic!("first stderr line: {first:?}"))
+        .to_string();
+    Server { child, url, stderr }
+}
+
+/// `GET path` over plain HTTP/1.1: the status code and the body.
+fn get(url: &str, path: &str) -> (u16, String) {
+    let host = url.strip_prefix("http://").unwrap();
+    let mut stream = TcpStream::connect(host).unwrap();
+    write!(stream, "GET {path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n").unwrap();
+    let mut reply = String::new();
+    stream.read_to_string(&mut reply).unwrap();
+    let status = reply.split(' ').nth(1).unwrap().parse().unwrap();
+    let body = reply.split("\r\n\r\n").nth(1).unwrap_or_default().to_string();
+    (status, body)
+}
+
+fn pair(dir: &std::path::Path) -> (String, String) {
+    let (l, r) = (dir.join("l.png"), dir.join("r.png"));
+    write_png(&l, 64, 48, 1);
+    write_png(&r, 64, 48, 2);
+    (s(&l).to_string(), s(&r).to_string())
+}
+
+#[test]
+fn serves_a_pair_on_loopback_and_says_where_first() {
+    let dir = tempfile::tempdir().unwrap();
+    let (l, r) = pair(dir.path());
+    let kb = dir.path().join("k.db");
+    let server = start(&["--kb", s(&kb), "--left", &l, "--right", &r, "--addr", "127.0.0.1:0"]);
+    assert!(server.url.starts_with("http://127.0.0.1:"), "{}", server.url);
+    let (status, body) = get(&server.url, "/api/health");
+    assert_eq!(status, 200);
+    assert!(body.contains(r#"{"status":"ok"}"#), "{body}");
+    assert_eq!(get(&server.url, "/api/frames/0/detections").0, 200);
+    assert_eq!(get(&server.url, "/assets/../../etc/passwd").0, 404);
+    assert!(kb.exists(), "the knowledge base is created");
+}
+
+#[test]
+fn another_address_is_refused_without_allow_remote() {
+    let dir = tempfile::tempdir().unwrap();
+    let (l, r) = pair(dir.path());
+    let kb = dir.path().join("k.db");
+    let err = fails(&["serve", "--kb", s(&kb), "--left", &l, "--right", &r, "--addr", "0.0.0.0:0"]);
+    assert!(err.contains("0.0.0.0:0") && err.contains("not a loopback") && err.contains("--allow-remote"), "{err}");
+    assert!(!kb.exists(), "refused before anything is opened");
+}
+
+#[test]
+fn with_allow_remote_every_request_needs_the_token() {
+    let dir = tempfile::tempdir().unwrap();
+    let (l, r) = pair(dir.path());
+    let kb = dir.path().join("k.db");
+    let mut server = start(&[
+        "--kb", s(&kb), "--left", &l, "--right", &r, "--addr", "0.0.0.0:0", "--allow-remote", "--token", "tok123",
+    ]);
+    let mut second = String::new();
+    server.stderr.read_line(&mut second).unwrap();
+    assert!(second.contains("?token=tok123"), "{second}");
+    let port = server.url.rsplit(':').next().unwrap().to_string();
+    let local = format!("http://127.0.0.1:{port}");
+    assert_eq!(get(&local, "/api/health").0, 401);
+    assert_eq!(get(&local, "/").0, 401);
+    assert_eq!(get(&local, "/api/health?token=nope").0, 401);
+    assert_eq!(get(&local, "/api/health?token=tok123").0, 200);
+}
+
+#[test]
+fn a_missing_source_is_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let kb = dir.path().join("k.db");
+    let err = fails(&["serve", "--kb", s(&kb), "--addr", "127.0.0.1:0"]);
+    assert!(err.contains("give a SOURCE"), "{err}");
+    let err = fails(&["serve", "--kb", s(&kb), s(&dir.path().join("nothing")), "--addr", "127.0.0.1:0"]);
+    assert!(err.contains("nothing"), "{err}");
+}
