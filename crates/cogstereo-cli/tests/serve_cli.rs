@@ -45,7 +45,11 @@ fn start(args: &[&str]) -> Server {
 fn get(url: &str, path: &str) -> (u16, String) {
     let host = url.strip_prefix("http://").unwrap();
     let mut stream = TcpStream::connect(host).unwrap();
-    write!(stream, "GET {path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n").unwrap();
+    write!(
+        stream,
+        "GET {path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"
+    )
+    .unwrap();
     let mut reply = String::new();
     stream.read_to_string(&mut reply).unwrap();
     let status = reply.split(' ').nth(1).unwrap().parse().unwrap();
@@ -53,19 +57,39 @@ fn get(url: &str, path: &str) -> (u16, String) {
     (status, body)
 }
 
-fn pair(dir: &std::path::Path) -> (String, String) {
-    let (l, r) = (dir.join("l.png"), dir.join("r.png"));
+/// A folder with a pair and where the knowledge base goes: `serve --kb KB --left L --right R`
+/// and then `extra`.
+struct Setup {
+    _dir: tempfile::TempDir,
+    kb: std::path::PathBuf,
+    args: Vec<String>,
+}
+
+fn setup(extra: &[&str]) -> Setup {
+    let dir = tempfile::tempdir().unwrap();
+    let (l, r) = (dir.path().join("l.png"), dir.path().join("r.png"));
     write_png(&l, 64, 48, 1);
     write_png(&r, 64, 48, 2);
-    (s(&l).to_string(), s(&r).to_string())
+    let kb = dir.path().join("k.db");
+    let mut args: Vec<String> = ["--kb", s(&kb), "--left", s(&l), "--right", s(&r)]
+        .iter()
+        .map(|a| a.to_string())
+        .collect();
+    args.extend(extra.iter().map(|a| a.to_string()));
+    Setup { _dir: dir, kb, args }
+}
+
+impl Setup {
+    fn args(&self) -> Vec<&str> {
+        self.args.iter().map(String::as_str).collect()
+    }
 }
 
 #[test]
 fn serves_a_pair_on_loopback_and_says_where_first() {
-    let dir = tempfile::tempdir().unwrap();
-    let (l, r) = pair(dir.path());
-    let kb = dir.path().join("k.db");
-    let server = start(&["--kb", s(&kb), "--left", &l, "--right", &r, "--addr", "127.0.0.1:0"]);
+    let setup = setup(&["--addr", "127.0.0.1:0"]);
+    let kb = &setup.kb;
+    let server = start(&setup.args());
     assert!(server.url.starts_with("http://127.0.0.1:"), "{}", server.url);
     let (status, body) = get(&server.url, "/api/health");
     assert_eq!(status, 200);
@@ -77,22 +101,20 @@ fn serves_a_pair_on_loopback_and_says_where_first() {
 
 #[test]
 fn another_address_is_refused_without_allow_remote() {
-    let dir = tempfile::tempdir().unwrap();
-    let (l, r) = pair(dir.path());
-    let kb = dir.path().join("k.db");
-    let err = fails(&["serve", "--kb", s(&kb), "--left", &l, "--right", &r, "--addr", "0.0.0.0:0"]);
-    assert!(err.contains("0.0.0.0:0") && err.contains("not a loopback") && err.contains("--allow-remote"), "{err}");
+    let setup = setup(&["--addr", "0.0.0.0:0"]);
+    let kb = &setup.kb;
+    let err = fails(&[&["serve"], setup.args().as_slice()].concat());
+    assert!(
+        err.contains("0.0.0.0:0") && err.contains("not a loopback") && err.contains("--allow-remote"),
+        "{err}"
+    );
     assert!(!kb.exists(), "refused before anything is opened");
 }
 
 #[test]
 fn with_allow_remote_every_request_needs_the_token() {
-    let dir = tempfile::tempdir().unwrap();
-    let (l, r) = pair(dir.path());
-    let kb = dir.path().join("k.db");
-    let mut server = start(&[
-        "--kb", s(&kb), "--left", &l, "--right", &r, "--addr", "0.0.0.0:0", "--allow-remote", "--token", "tok123",
-    ]);
+    let setup = setup(&["--addr", "0.0.0.0:0", "--allow-remote", "--token", "tok123"]);
+    let mut server = start(&setup.args());
     let mut second = String::new();
     server.stderr.read_line(&mut second).unwrap();
     assert!(second.contains("?token=tok123"), "{second}");
@@ -110,6 +132,13 @@ fn a_missing_source_is_one_line() {
     let kb = dir.path().join("k.db");
     let err = fails(&["serve", "--kb", s(&kb), "--addr", "127.0.0.1:0"]);
     assert!(err.contains("give a SOURCE"), "{err}");
-    let err = fails(&["serve", "--kb", s(&kb), s(&dir.path().join("nothing")), "--addr", "127.0.0.1:0"]);
+    let err = fails(&[
+        "serve",
+        "--kb",
+        s(&kb),
+        s(&dir.path().join("nothing")),
+        "--addr",
+        "127.0.0.1:0",
+    ]);
     assert!(err.contains("nothing"), "{err}");
 }

@@ -371,15 +371,18 @@ async function runInspect() {
 function drawHeat(r) {
   const c = $('heat');
   const ctx = drawImageWithBoxes(c, state.images.left, []);
-  ctx.fillStyle = 'rgba(0,0,0,0.55)'; ctx.fillRect(0, 0, c.width, c.height);
+  ctx.fillStyle = 'rgba(0,0,0,0.6)'; ctx.fillRect(0, 0, c.width, c.height);
   const h = r.heat;
+  // Scaled to the most alike window, so that the shape shows however sure the best one is.
+  const top = Math.max(1e-9, ...h.values);
   for (let row = 0; row < h.rows; row++) for (let col = 0; col < h.cols; col++) {
-    const p = h.values[row * h.cols + col];
-    if (p < 0.02) continue;
-    ctx.fillStyle = `rgba(255, ${Math.round(220 * p)}, 0, ${0.15 + 0.6 * p})`;
+    const p = h.values[row * h.cols + col] / top;
+    if (p < 0.05) continue;
+    ctx.fillStyle = `rgba(255, ${Math.round(60 + 195 * p)}, 0, ${0.25 + 0.7 * p})`;
     ctx.fillRect(col * h.step + h.window[0] / 2 - h.step / 2, row * h.step + h.window[1] / 2 - h.step / 2, h.step, h.step);
   }
   drawBox(ctx, r.detection.rect, '#00e5ff', `${r.detection.label} P=${fmt(r.detection.possibility)}`, Math.max(2, Math.round(c.width / 300)));
+  $('heat-scale').textContent = `Colour scale: the most alike window (possibility ${fmt(top)}) is the brightest yellow; dark means not alike.`;
 }
 
 function plotFrame(ctx, c, xmax, ymax, xlabel, ylabel) {
@@ -416,7 +419,10 @@ function marker(ctx, f, d) {
   if (d == null) return;
   ctx.strokeStyle = '#b3261e'; ctx.setLineDash([5, 4]); ctx.beginPath();
   ctx.moveTo(f.x(d), f.box.t); ctx.lineTo(f.x(d), f.box.b); ctx.stroke(); ctx.setLineDash([]);
-  ctx.fillStyle = '#b3261e'; ctx.fillText(`chosen ${fmt(d, 1)} px`, f.x(d) + 4, f.box.b - 6);
+  ctx.fillStyle = '#b3261e';
+  const text = `chosen ${fmt(d, 1)} px`, w = ctx.measureText(text).width;
+  // Left of the marker when the right side has no room.
+  ctx.fillText(text, f.x(d) + 4 + w > f.box.r ? f.x(d) - 4 - w : f.x(d) + 4, f.box.b - 6);
 }
 
 function drawVotes(r) {

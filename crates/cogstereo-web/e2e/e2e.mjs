@@ -46,7 +46,8 @@ const browser = await chromium.launch({
 });
 let failed = false;
 try {
-  const page = await browser.newPage({ viewport: { width: 1400, height: 1000 } });
+  // The page's Content-Security-Policy forbids eval, which waitForFunction needs.
+  const page = await browser.newPage({ viewport: { width: 1400, height: 1000 }, bypassCSP: true });
   page.setDefaultTimeout(TIMEOUT);
   const errors = [];
   page.on('pageerror', (e) => errors.push(e.message));

@@ -193,40 +193,42 @@ async fn uploads_are_learnt_and_recognised() {
     assert!(iou(&best["rect"], s.buoy) > 0.5, "{best}");
 
     // Bad forms are refused with what is wrong, never a 5xx.
-    let cases: Vec<(Vec<(&str, &str)>, Vec<(&str, &str, &[u8])>, StatusCode)> = vec![
-        (
+    /// The form's text fields, its files, and the status it must get.
+    struct Case<'a>(Vec<(&'a str, &'a str)>, Vec<(&'a str, &'a str, &'a [u8])>, StatusCode);
+    let cases = vec![
+        Case(
             vec![("label", "x"), ("rect", "1,2,3")],
-            vec![("image", "a.png", &png)],
+            vec![("image", "a.png", png.as_slice())],
             StatusCode::BAD_REQUEST,
         ),
-        (
+        Case(
             vec![("label", "x"), ("rect", &rect)],
-            vec![("image", "a.png", b"not an image")],
+            vec![("image", "a.png", b"not an image".as_slice())],
             StatusCode::BAD_REQUEST,
         ),
-        (vec![("label", "x"), ("rect", &rect)], vec![], StatusCode::BAD_REQUEST),
-        (
+        Case(vec![("label", "x"), ("rect", &rect)], vec![], StatusCode::BAD_REQUEST),
+        Case(
             vec![("label", "x"), ("rect", &rect), ("frame", "3")],
             vec![],
             StatusCode::NOT_FOUND,
         ),
-        (
+        Case(
             vec![("label", "x"), ("rect", "470,350,40,40"), ("frame", "0")],
             vec![],
             StatusCode::UNPROCESSABLE_ENTITY,
         ),
-        (
+        Case(
             vec![("label", ""), ("rect", &rect), ("frame", "0")],
             vec![],
             StatusCode::UNPROCESSABLE_ENTITY,
         ),
-        (
+        Case(
             vec![("label", "x"), ("rect", &rect), ("path", "/etc/passwd")],
             vec![],
             StatusCode::BAD_REQUEST,
         ),
     ];
-    for (texts, files, status) in cases {
+    for Case(texts, files, status) in cases {
         let r = post_form(&s.router, "/api/learn", &texts, &files).await;
         assert_eq!(r.status, status, "{texts:?}: {}", String::from_utf8_lossy(&r.bytes));
         assert!(!r.json()["error"].as_str().unwrap().is_empty());

@@ -70,7 +70,7 @@ fn frames(args: &Args) -> anyhow::Result<Frames> {
             let rig = match calibration {
                 Some(rig) => Some(rig),
                 None if calib.is_file() => Some(
-                    cogstereo::geometry::read_calibration(&[calib.clone()])
+                    cogstereo::geometry::read_calibration(std::slice::from_ref(&calib))
                         .with_context(|| format!("calibration {}", calib.display()))?,
                 ),
                 None => None,
