@@ -58,7 +58,7 @@ pub async fn blocking<T: Send + 'static>(f: impl FnOnce() -> Result<T> + Send + 
         control_player,
         events
     ),
-    components(schemas(ErrorBody, Event))
+    components(schemas(ErrorBody, Event, Side))
 )]
 pub struct ApiDoc;
 
