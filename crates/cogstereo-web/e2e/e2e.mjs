@@ -23,10 +23,12 @@ function startServer() {
     let err = '';
     server.stderr.on('data', (chunk) => {
       err += chunk;
+      // The whole first line only: a chunk may end inside it.
+      if (!err.includes('\n')) return;
       const first = err.split('\n')[0];
       const m = /^listening on (http:\/\/\S+)$/.exec(first);
       if (m) resolve({ server, url: m[1] });
-      else if (err.includes('\n')) reject(new Error(`unexpected first stderr line: ${first}`));
+      else reject(new Error(`unexpected first stderr line: ${first}`));
     });
     server.on('exit', (code) => reject(new Error(`server exited (${code}): ${err}`)));
   });
@@ -120,6 +122,9 @@ try {
 } catch (e) {
   failed = true;
   console.error(`e2e failed: ${e.message}`);
+  for (const p of browser.contexts().flatMap((c) => c.pages())) {
+    console.error(`at ${p.url()}: ${(await p.content().catch(() => '')).slice(0, 300)}`);
+  }
 } finally {
   await browser.close();
   server.kill('SIGINT');

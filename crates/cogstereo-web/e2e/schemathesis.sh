@@ -9,7 +9,8 @@ work=$(mktemp -d)
 server=$!
 trap 'kill -INT $server 2>/dev/null || true; wait $server 2>/dev/null || true; rm -rf "$work"' EXIT
 for _ in $(seq 100); do
-  url=$(sed -n '1s/^listening on //p' "$work/stderr")
+  # A whole first line only.
+  [ "$(wc -l < "$work/stderr")" -ge 1 ] && url=$(sed -n '1s/^listening on //p' "$work/stderr")
   [ -n "$url" ] && break
   sleep 0.1
 done
