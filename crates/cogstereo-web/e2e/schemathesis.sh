@@ -7,12 +7,14 @@ bin=$1 pair=$2 venv=$3
 work=$(mktemp -d)
 "$bin" serve --kb "$work/kb.db" "$pair" --addr 127.0.0.1:0 2> "$work/stderr" &
 server=$!
-trap 'kill -INT $server 2>/dev/null || true; wait $server 2>/dev/null || true; rm -rf "$work"' EXIT
+# SIGTERM: a background job of a script ignores SIGINT.
+trap 'kill $server 2>/dev/null || true; wait $server 2>/dev/null || true; rm -rf "$work"' EXIT
+url=""
 for _ in $(seq 100); do
   # A whole first line only.
   [ "$(wc -l < "$work/stderr")" -ge 1 ] && url=$(sed -n '1s/^listening on //p' "$work/stderr")
   [ -n "$url" ] && break
   sleep 0.1
 done
-[ -n "${url:-}" ] || { echo "the server did not start: $(cat "$work/stderr")" >&2; exit 1; }
+[ -n "$url" ] || { echo "the server did not start: $(cat "$work/stderr")" >&2; exit 1; }
 "$venv/bin/schemathesis" run "$url/api/openapi.json" --checks not_a_server_error --max-examples 25 --no-color
