@@ -85,6 +85,7 @@ fn run_prints_a_line_per_frame_and_a_summary_with_the_skipped_frames() {
                 "disparity",
                 "label",
                 "match_possibility",
+                "match_rect",
                 "point",
                 "possibility",
                 "rect",
