@@ -20,27 +20,8 @@ pub struct Args {
     /// The knowledge base (SQLite file).
     #[arg(long)]
     kb: PathBuf,
-    /// The stream: an EuRoC/ASL folder (holding mav0/, or mav0/ itself), a KITTI raw drive
-    /// (image_02/data, image_03/data), a KITTI odometry sequence (image_2/, image_3/, calib.txt),
-    /// a folder with left/ and right/, a stereo video file with --layout, or a ROS 2 bag
-    /// (BAG.mcap) with --left-topic and --right-topic.
-    #[arg(required_unless_present = "left_video")]
-    source: Option<PathBuf>,
-    /// How a video file holds the two views (decoded with ffmpeg).
-    #[arg(long, value_enum)]
-    layout: Option<LayoutArg>,
-    /// The left camera's video file (with --right-video), instead of SOURCE.
-    #[arg(long, requires = "right_video", conflicts_with_all = ["source", "layout"])]
-    left_video: Option<PathBuf>,
-    /// The right camera's video file (with --left-video).
-    #[arg(long, requires = "left_video")]
-    right_video: Option<PathBuf>,
-    /// A bag's left image topic (sensor_msgs/msg/Image or CompressedImage).
-    #[arg(long, requires = "right_topic")]
-    left_topic: Option<String>,
-    /// A bag's right image topic.
-    #[arg(long, requires = "left_topic")]
-    right_topic: Option<String>,
+    #[command(flatten)]
+    source: SourceArgs,
     /// Write the detections to this MCAP file (vision_msgs Detection2DArray and
     /// Detection3DArray, foxglove_msgs ImageAnnotations; CDR), for Foxglove or rerun.
     #[arg(long)]
@@ -49,13 +30,8 @@ pub struct Args {
     calib: inputs::CalibArgs,
     #[command(flatten)]
     pipeline: inputs::PipelineArgs,
-    /// Missed frames in a row after which a track ends.
-    #[arg(long, default_value_t = DEFAULT_PATIENCE)]
-    patience: usize,
-    /// Scan the whole image at least every N frames, although the tracks were found where they
-    /// were (1: every frame).
-    #[arg(long, default_value_t = DEFAULT_FULL_SCAN_EVERY)]
-    full_scan_every: usize,
+    #[command(flatten)]
+    tracking: TrackingArgs,
     /// Stop after the first N frames of the stream.
     #[arg(long)]
     max_frames: Option<usize>,
@@ -70,6 +46,57 @@ pub struct Args {
     /// One JSON line per frame, then the summary.
     #[arg(long)]
     json: bool,
+}
+
+/// The stream a command plays (`run`, `serve`).
+#[derive(clap::Args)]
+pub struct SourceArgs {
+    /// The stream: an EuRoC/ASL folder (holding mav0/, or mav0/ itself), a KITTI raw drive
+    /// (image_02/data, image_03/data), a KITTI odometry sequence (image_2/, image_3/, calib.txt),
+    /// a folder with left/ and right/, a stereo video file with --layout, or a ROS 2 bag
+    /// (BAG.mcap) with --left-topic and --right-topic.
+    pub source: Option<PathBuf>,
+    /// How a video file holds the two views (decoded with ffmpeg).
+    #[arg(long, value_enum)]
+    layout: Option<LayoutArg>,
+    /// The left camera's video file (with --right-video), instead of SOURCE.
+    #[arg(long, requires = "right_video", conflicts_with_all = ["source", "layout"])]
+    pub left_video: Option<PathBuf>,
+    /// The right camera's video file (with --left-video).
+    #[arg(long, requires = "left_video")]
+    right_video: Option<PathBuf>,
+    /// A bag's left image topic (sensor_msgs/msg/Image or CompressedImage).
+    #[arg(long, requires = "right_topic")]
+    left_topic: Option<String>,
+    /// A bag's right image topic.
+    #[arg(long, requires = "left_topic")]
+    right_topic: Option<String>,
+}
+
+/// How tracks are kept (`run`, `serve`).
+#[derive(clap::Args)]
+pub struct TrackingArgs {
+    /// Missed frames in a row after which a track ends.
+    #[arg(long, default_value_t = DEFAULT_PATIENCE)]
+    patience: usize,
+    /// Scan the whole image at least every N frames, although the tracks were found where they
+    /// were (1: every frame).
+    #[arg(long, default_value_t = DEFAULT_FULL_SCAN_EVERY)]
+    full_scan_every: usize,
+}
+
+impl TrackingArgs {
+    /// The stream's configuration with `pipeline`.
+    pub fn config(&self, pipeline: cogstereo::pipeline::PipelineConfig) -> StreamConfig {
+        StreamConfig {
+            pipeline,
+            tracker: TrackerConfig {
+                patience: self.patience,
+                ..TrackerConfig::default()
+            },
+            full_scan_every: FullScanEvery(self.full_scan_every),
+        }
+    }
 }
 
 /// `--layout`: how one video file holds both views.
@@ -88,9 +115,17 @@ impl From<LayoutArg> for Layout {
     }
 }
 
-/// The source the arguments name: a bag (`.mcap`), a video (a file with --layout, or
-/// --left-video and --right-video) or a folder; for a bag also its left headers.
-fn open_source(args: &Args, calibration: Option<StereoRig>) -> anyhow::Result<(Source, Option<Vec<Header>>)> {
+/// The source the arguments name: a video (a file with --layout, or --left-video and
+/// --right-video), a ROS 2 bag (`.mcap`) or a folder.
+pub fn open_source(args: &SourceArgs, calibration: Option<StereoRig>) -> anyhow::Result<Source> {
+    open_source_with_headers(args, calibration).map(|(s, _)| s)
+}
+
+/// [`open_source`], and for a bag also its left images' headers.
+fn open_source_with_headers(
+    args: &SourceArgs,
+    calibration: Option<StereoRig>,
+) -> anyhow::Result<(Source, Option<Vec<Header>>)> {
     if let Some(path) = args.source.as_deref().filter(|p| bag::is_mcap(p)) {
         let (Some(left), Some(right)) = (&args.left_topic, &args.right_topic) else {
             anyhow::bail!("{}: a ROS 2 bag needs --left-topic and --right-topic", path.display());
@@ -106,7 +141,7 @@ fn open_source(args: &Args, calibration: Option<StereoRig>) -> anyhow::Result<(S
 }
 
 /// A video or folder source.
-fn open_stream(args: &Args, calibration: Option<StereoRig>) -> anyhow::Result<Source> {
+fn open_stream(args: &SourceArgs, calibration: Option<StereoRig>) -> anyhow::Result<Source> {
     let video = match (&args.left_video, &args.right_video, &args.source, args.layout) {
         (Some(left), Some(right), _, _) => Some(VideoInput::Pair {
             left: left.clone(),
@@ -203,19 +238,12 @@ impl Overlays<'_> {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let calibration = inputs::calibration(&args.calib)?;
-    let (mut source, bag_headers) = open_source(&args, calibration)?;
+    let (mut source, bag_headers) = open_source_with_headers(&args.source, calibration)?;
     if let Some(n) = args.max_frames {
         source.frames.truncate(n);
     }
     let cognizers = inputs::cognizers(&args.kb)?;
-    let config = StreamConfig {
-        pipeline: args.pipeline.config()?,
-        tracker: TrackerConfig {
-            patience: args.patience,
-            ..TrackerConfig::default()
-        },
-        full_scan_every: FullScanEvery(args.full_scan_every),
-    };
+    let config = args.tracking.config(args.pipeline.config()?);
     let stop = Arc::new(AtomicBool::new(false));
     let flag = Arc::clone(&stop);
     ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)).context("cannot catch Ctrl-C")?;
