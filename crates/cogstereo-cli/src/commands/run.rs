@@ -237,6 +237,17 @@ impl Overlays<'_> {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    if let Some(video) = &args.video {
+        // Refused before the stream starts, not after its first frame.
+        let dir = video.parent().filter(|d| !d.as_os_str().is_empty());
+        if let Some(dir) = dir.filter(|d| !d.is_dir()) {
+            anyhow::bail!(
+                "cannot write video {}: folder {} does not exist",
+                video.display(),
+                dir.display()
+            );
+        }
+    }
     let calibration = inputs::calibration(&args.calib)?;
     let (mut source, bag_headers) = open_source_with_headers(&args.source, calibration)?;
     if let Some(n) = args.max_frames {
