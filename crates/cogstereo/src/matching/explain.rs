@@ -31,18 +31,8 @@ impl StereoMatcher<'_> {
     pub fn explain(&self, rect: Rect, session_sigma0: Option<f64>) -> Result<EpipolarScan> {
         rect.check_inside(self.left.img.width(), self.left.img.height())?;
         let max_d = self.max_disparity.min(rect.x);
-        let c = &self.config;
         let tables = self.tables(MatchMethod::Forward, rect, max_d)?;
-        let fj = self
-            .left
-            .features_from(&tables.left, rect, c.domain, c.frequency_size)?;
-        let mut dists = Vec::with_capacity(max_d + 1);
-        for (_, cand) in self.candidates_up_to(rect, max_d) {
-            let fe = self
-                .right
-                .features_from(&tables.right, cand, c.domain, c.frequency_size)?;
-            dists.push(1.0 - fj.cosine(&fe));
-        }
+        let dists = self.forward_distances(rect, max_d, &tables)?;
         let sigma0 = self.sigma0(session_sigma0, &dists);
         let forward = dists.iter().map(|&d| match_possibility(d, sigma0).0).collect();
         let zncc = self
@@ -61,7 +51,7 @@ impl StereoMatcher<'_> {
             h,
             rect,
             vote_max,
-            &c.voting,
+            &self.config.voting,
         );
         let pixels = result.as_ref().map_or(rect.w * rect.h, |v| v.total);
         for v in result.iter().flat_map(|v| v.votes.iter()) {

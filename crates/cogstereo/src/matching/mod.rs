@@ -374,6 +374,15 @@ impl<'a> StereoMatcher<'a> {
 
     /// Forward process (section 10, steps 1-9).
     fn forward(&self, rect: Rect, session_sigma0: Option<f64>, max_d: usize, tables: &PairTables) -> Result<Match> {
+        let dists = self.forward_distances(rect, max_d, tables)?;
+        let (best_d, best) = argmin(&dists);
+        let p = match_possibility(best, self.sigma0(session_sigma0, &dists));
+        Ok(self.finish(rect, best_d, p, MatchMethod::Forward))
+    }
+
+    /// The forward process's cosine distance 1 - cos(F_j, F_e) of the left window to each
+    /// candidate e = 0..=max_d along the epipolar line (Eq. 20-21 take it).
+    fn forward_distances(&self, rect: Rect, max_d: usize, tables: &PairTables) -> Result<Vec<f64>> {
         let c = &self.config;
         let fj = self
             .left
@@ -385,9 +394,7 @@ impl<'a> StereoMatcher<'a> {
                 .features_from(&tables.right, cand, c.domain, c.frequency_size)?;
             dists.push(1.0 - fj.cosine(&fe));
         }
-        let (best_d, best) = argmin(&dists);
-        let p = match_possibility(best, self.sigma0(session_sigma0, &dists));
-        Ok(self.finish(rect, best_d, p, MatchMethod::Forward))
+        Ok(dists)
     }
 
     /// Inverse process (section 10, inverse steps 1-9): each candidate is split into a g x g grid
