@@ -16,6 +16,9 @@ use std::process::ExitCode;
     about = "Object-level stereovision that learns (Xie, Lai & Fang 2023)"
 )]
 struct Cli {
+    /// Refuse images (and video frames) of more pixels than this, before decoding them.
+    #[arg(long, global = true, value_name = "PIXELS", default_value_t = cogstereo::image::DEFAULT_MAX_PIXELS)]
+    max_pixels: u64,
     #[command(subcommand)]
     command: Command,
 }
@@ -52,6 +55,9 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    cogstereo::image::ImageLimits::set_current(cogstereo::image::ImageLimits {
+        max_pixels: cli.max_pixels,
+    });
     let result = match cli.command {
         Command::Features(a) => commands::features::run(a),
         Command::Learn(a) => commands::learn::run(a),

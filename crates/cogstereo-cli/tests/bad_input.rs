@@ -98,3 +98,17 @@ fn empty_session_unknown_label_and_bad_calibration() {
         "calib.txt",
     );
 }
+
+#[test]
+fn an_image_over_max_pixels_is_refused_naming_the_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = png(dir.path(), "wide.png", 64, 48);
+    let p = p.to_str().unwrap();
+    fails_naming(
+        &["features", "--max-pixels", "3071", p],
+        "over the limit of 3071 pixels",
+    );
+    fails_naming(&["--max-pixels", "3071", "features", p], "--max-pixels");
+    let (ok, err) = cogstereo(&["features", "--max-pixels", "3072", p]);
+    assert!(ok, "{err}");
+}

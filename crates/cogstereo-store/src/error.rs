@@ -82,6 +82,9 @@ pub enum StoreError {
     #[error("{path}: {reason}; nothing was imported")]
     ImportRejected { path: PathBuf, reason: String },
 
+    #[error("{path} has {size} bytes, over the import limit of {limit} bytes (ImportLimits::max_bytes); nothing was imported")]
+    ImportTooLarge { path: PathBuf, size: u64, limit: u64 },
+
     #[error("cannot write the export {path}: {error}")]
     Export { path: PathBuf, error: std::io::Error },
 

@@ -19,6 +19,26 @@ pub const EXPORT_FORMAT: &str = "cogstereo-kb";
 /// The `version` field this build writes and reads.
 pub const EXPORT_VERSION: u32 = 1;
 
+/// The largest export file [`KnowledgeBase::import_file`] reads by default: 256 MiB, some
+/// hundred thousand samples, far more than any taught knowledge base, far less than would
+/// exhaust memory once parsed (a parsed export takes a few times its text).
+pub const DEFAULT_MAX_IMPORT_BYTES: u64 = 256 << 20;
+
+/// What reading an export file may cost.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ImportLimits {
+    /// The most bytes an export file may have; a bigger one is refused before it is parsed.
+    pub max_bytes: u64,
+}
+
+impl Default for ImportLimits {
+    fn default() -> Self {
+        Self {
+            max_bytes: DEFAULT_MAX_IMPORT_BYTES,
+        }
+    }
+}
+
 /// A whole knowledge base as one JSON document.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct KbExport {
@@ -157,6 +177,34 @@ impl KbExport {
     }
 }
 
+/// The text of an export file, at most `limits.max_bytes` of it: the read stops there, so a
+/// special file (`/dev/zero`) or one that grows while read is refused like a big one.
+fn read_export(path: &Path, limits: &ImportLimits) -> Result<String, StoreError> {
+    use std::io::Read;
+    let io = |error| StoreError::Io {
+        path: path.to_path_buf(),
+        error,
+    };
+    let file = std::fs::File::open(path).map_err(io)?;
+    let too_large = |size: u64| StoreError::ImportTooLarge {
+        path: path.to_path_buf(),
+        size,
+        limit: limits.max_bytes,
+    };
+    let size = file.metadata().map_err(io)?.len();
+    if size > limits.max_bytes {
+        return Err(too_large(size));
+    }
+    let mut text = String::new();
+    file.take(limits.max_bytes.saturating_add(1))
+        .read_to_string(&mut text)
+        .map_err(io)?;
+    if text.len() as u64 > limits.max_bytes {
+        return Err(too_large(text.len() as u64));
+    }
+    Ok(text)
+}
+
 impl KnowledgeBase {
     /// The whole knowledge base, vectors included.
     pub fn export(&self) -> Result<KbExport, StoreError> {
@@ -263,12 +311,16 @@ impl KnowledgeBase {
         Ok(())
     }
 
-    /// Reads, checks and imports an export file; a bad file is rejected whole.
+    /// Reads, checks and imports an export file within the default [`ImportLimits`]; a bad file
+    /// is rejected whole.
     pub fn import_file(&mut self, path: &Path) -> Result<ImportReport, StoreError> {
-        let text = std::fs::read_to_string(path).map_err(|error| StoreError::Io {
-            path: path.to_path_buf(),
-            error,
-        })?;
+        self.import_file_within(path, &ImportLimits::default())
+    }
+
+    /// Reads, checks and imports an export file; a file over `limits` is refused before it is
+    /// parsed, and a bad file is rejected whole.
+    pub fn import_file_within(&mut self, path: &Path, limits: &ImportLimits) -> Result<ImportReport, StoreError> {
+        let text = read_export(path, limits)?;
         let data = KbExport::from_json(&text, path)?;
         self.import(&data, path)
     }

@@ -21,7 +21,8 @@ mod schema;
 
 pub use crate::error::{Access, StoreError, BUSY_TIMEOUT_MS};
 pub use crate::exchange::{
-    ExistingFile, ExportEntity, ExportSample, ExportSession, ImportReport, KbExport, EXPORT_FORMAT, EXPORT_VERSION,
+    ExistingFile, ExportEntity, ExportSample, ExportSession, ImportLimits, ImportReport, KbExport,
+    DEFAULT_MAX_IMPORT_BYTES, EXPORT_FORMAT, EXPORT_VERSION,
 };
 pub use crate::kb::{ForgottenSession, KnowledgeBase};
 pub use crate::model::{

@@ -18,6 +18,9 @@ pub enum StreamError {
     #[error("the `{program}` program is not installed: {hint}")]
     MissingProgram { program: &'static str, hint: &'static str },
 
+    #[error("{path} lists {frames} frames, over the limit of {limit} (MAX_VIDEO_FRAMES): cut it into shorter files")]
+    TooManyFrames { path: PathBuf, frames: usize, limit: usize },
+
     #[error("{path}: no frames")]
     Empty { path: PathBuf },
 

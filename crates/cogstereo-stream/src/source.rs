@@ -307,7 +307,12 @@ fn pair_by_name(left: &Path, right: &Path, times: Option<&[f64]>) -> Result<Vec<
 /// KITTI raw `timestamps.txt` (`YYYY-MM-DD HH:MM:SS.fffffffff` a line) as seconds since the
 /// first line; `None` when it is missing or a line does not parse.
 fn kitti_times(path: &Path) -> Option<Vec<f64>> {
-    let text = std::fs::read_to_string(path).ok()?;
+    parse_kitti_times(&std::fs::read_to_string(path).ok()?)
+}
+
+/// The text of a KITTI raw `timestamps.txt` as seconds since the first line; `None` when a line
+/// does not parse.
+pub fn parse_kitti_times(text: &str) -> Option<Vec<f64>> {
     let secs: Vec<f64> = text
         .lines()
         .filter(|l| !l.trim().is_empty())
@@ -323,7 +328,7 @@ fn kitti_times(path: &Path) -> Option<Vec<f64>> {
 }
 
 /// One row of an EuRoC `data.csv`, `timestamp_ns,filename`, or why it cannot be read.
-type CsvRow = std::result::Result<(i64, String), String>;
+pub type CsvRow = std::result::Result<(i64, String), String>;
 
 /// Parses one row of an EuRoC `data.csv`.
 fn euroc_row(line: &str) -> CsvRow {
@@ -337,29 +342,42 @@ fn euroc_row(line: &str) -> CsvRow {
     Ok((t, name.trim().to_string()))
 }
 
-/// The rows of one camera's `data.csv`, comments and blank lines left out: per row its line
-/// number and the row or why it cannot be read.
-fn euroc_rows(csv: &Path) -> Result<Vec<(usize, CsvRow)>> {
-    let text = std::fs::read_to_string(csv).map_err(|e| StreamError::Io {
+/// The text of one camera's `data.csv`.
+fn read_csv(csv: &Path) -> Result<String> {
+    std::fs::read_to_string(csv).map_err(|e| StreamError::Io {
         path: csv.into(),
         reason: e.to_string(),
-    })?;
-    Ok(text
-        .lines()
+    })
+}
+
+/// The rows of one camera's `data.csv` text, comments and blank lines left out: per row its line
+/// number and the row or why it cannot be read.
+pub fn parse_data_csv(text: &str) -> Vec<(usize, CsvRow)> {
+    text.lines()
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'))
         .map(|(n, l)| (n + 1, euroc_row(l)))
-        .collect())
+        .collect()
 }
 
 /// EuRoC frames: cam0's rows in file order, each paired with cam1's row of the same timestamp.
 fn euroc_frames(mav0: &Path) -> Result<Vec<FrameEntry>> {
     let (lcsv, rcsv) = (mav0.join("cam0/data.csv"), mav0.join("cam1/data.csv"));
-    let right: std::collections::HashMap<i64, String> =
-        euroc_rows(&rcsv)?.into_iter().filter_map(|(_, r)| r.ok()).collect();
+    Ok(pair_euroc(mav0, &read_csv(&lcsv)?, &read_csv(&rcsv)?, &|p| p.is_file()))
+}
+
+/// The frames of an EuRoC `mav0` folder from the text of cam0's and cam1's `data.csv`: cam0's
+/// rows in file order, each paired with cam1's row of the same timestamp; `is_file` says
+/// whether an image exists (a missing one is a skipped frame).
+pub fn pair_euroc(mav0: &Path, left_csv: &str, right_csv: &str, is_file: &dyn Fn(&Path) -> bool) -> Vec<FrameEntry> {
+    let (lcsv, rcsv) = (mav0.join("cam0/data.csv"), mav0.join("cam1/data.csv"));
+    let right: std::collections::HashMap<i64, String> = parse_data_csv(right_csv)
+        .into_iter()
+        .filter_map(|(_, r)| r.ok())
+        .collect();
     let mut frames = Vec::new();
     let (mut first, mut previous): (Option<i64>, Option<i64>) = (None, None);
-    for (index, (line, row)) in euroc_rows(&lcsv)?.into_iter().enumerate() {
+    for (index, (line, row)) in parse_data_csv(left_csv).into_iter().enumerate() {
         let (t, name) = match row {
             Ok(r) => r,
             Err(reason) => {
@@ -386,26 +404,28 @@ fn euroc_frames(mav0: &Path) -> Result<Vec<FrameEntry>> {
                 previous_ns: p,
                 this_ns: t,
             }),
-            _ if !left.is_file() => Some(SkipReason::MissingFile(left.clone())),
+            _ if !is_file(&left) => Some(SkipReason::MissingFile(left.clone())),
             _ if right_name.is_none() => Some(SkipReason::NoPartner(format!(
                 "{} has no row at {t} ns",
                 rcsv.display()
             ))),
-            _ if !right_path.is_file() => Some(SkipReason::MissingFile(right_path.clone())),
+            _ if !is_file(&right_path) => Some(SkipReason::MissingFile(right_path.clone())),
             _ => None,
         };
         if !matches!(problem, Some(SkipReason::TimeBackwards { .. })) {
             previous = Some(t);
         }
+        // In i128: two i64 timestamps may differ by more than an i64 holds.
+        let since_first = i128::from(t) - i128::from(t0);
         frames.push(FrameEntry {
             index,
-            time: Some((t - t0) as f64 / NS_PER_S),
+            time: Some(since_first as f64 / NS_PER_S),
             left,
             right: right_path,
             problem,
         });
     }
-    Ok(frames)
+    frames
 }
 
 #[cfg(test)]

@@ -11,7 +11,7 @@
 
 use crate::error::{Result, StreamError};
 use crate::source::SkipReason;
-use cogstereo::image::CHANNELS;
+use cogstereo::image::{ImageLimits, CHANNELS};
 use cogstereo::ColorImage;
 use serde::Deserialize;
 use std::fmt;
@@ -84,8 +84,8 @@ struct Probe {
 
 #[derive(Deserialize)]
 struct ProbeStream {
-    width: Option<usize>,
-    height: Option<usize>,
+    width: Option<u64>,
+    height: Option<u64>,
     avg_frame_rate: Option<String>,
     r_frame_rate: Option<String>,
     nb_frames: Option<String>,
@@ -145,7 +145,22 @@ pub fn probe(path: &Path) -> Result<VideoInfo> {
             String::from_utf8_lossy(&out.stderr).trim()
         )));
     }
-    let probe: Probe = serde_json::from_slice(&out.stdout).map_err(|e| not_video(format!("ffprobe's output: {e}")))?;
+    parse_probe(&out.stdout, path, &ImageLimits::current())
+}
+
+/// The most frames a video may list: a frame is listed before it is read, so a header claiming
+/// billions of frames would otherwise fill memory. 10^6 frames are 9 hours at 30 fps.
+pub const MAX_VIDEO_FRAMES: usize = 1_000_000;
+
+/// Reads `ffprobe -of json`'s output for `path`: the first video stream's size, rate and frame
+/// count. A frame over `limits` (its raw RGB buffer is allocated per frame) or a count over
+/// [`MAX_VIDEO_FRAMES`] is an error naming the limit.
+pub fn parse_probe(json: &[u8], path: &Path, limits: &ImageLimits) -> Result<VideoInfo> {
+    let not_video = |reason: String| StreamError::NotASource {
+        path: path.into(),
+        reason,
+    };
+    let probe: Probe = serde_json::from_slice(json).map_err(|e| not_video(format!("ffprobe's output: {e}")))?;
     let s = probe
         .streams
         .first()
@@ -154,6 +169,7 @@ pub fn probe(path: &Path) -> Result<VideoInfo> {
         (Some(w), Some(h)) if w > 0 && h > 0 => (w, h),
         _ => return Err(not_video("the video stream has no frame size".into())),
     };
+    limits.check(path, width, height)?;
     let fps = [&s.avg_frame_rate, &s.r_frame_rate]
         .into_iter()
         .find_map(|r| r.as_deref().and_then(parse_rate))
@@ -163,9 +179,17 @@ pub fn probe(path: &Path) -> Result<VideoInfo> {
     let frames = count(&s.nb_frames)
         .or_else(|| count(&s.nb_read_packets))
         .ok_or_else(|| not_video("the video stream has no frames".into()))?;
+    if frames > MAX_VIDEO_FRAMES {
+        return Err(StreamError::TooManyFrames {
+            path: path.into(),
+            frames,
+            limit: MAX_VIDEO_FRAMES,
+        });
+    }
+    // Both fit usize: the pixel limit (a u64) holds width x height.
     Ok(VideoInfo {
-        width,
-        height,
+        width: width as usize,
+        height: height as usize,
         fps,
         frames,
     })

@@ -8,6 +8,17 @@ pub enum Error {
     #[error("cannot read image {path}: {reason}")]
     ImageRead { path: PathBuf, reason: String },
 
+    #[error(
+        "image {path} is {width}x{height} pixels, over the limit of {max_pixels} pixels \
+         (ImageLimits::max_pixels, --max-pixels): it was not decoded"
+    )]
+    ImageTooLarge {
+        path: PathBuf,
+        width: u64,
+        height: u64,
+        max_pixels: u64,
+    },
+
     #[error("cannot write image {path}: {reason}")]
     ImageWrite { path: PathBuf, reason: String },
 

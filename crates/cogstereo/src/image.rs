@@ -2,6 +2,7 @@
 
 use crate::{Error, Rect, Result};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// The image files a folder is listed for, by extension (the decoders built in: PNG, JPEG).
 pub const IMAGE_EXTENSIONS: [&str; 3] = ["png", "jpg", "jpeg"];
@@ -95,8 +96,15 @@ impl ColorImage {
         Self::from_planes(w, h, planes)
     }
 
-    /// Reads an image file (PNG or JPEG). The error names the file and the problem.
+    /// Reads an image file (PNG or JPEG) within the process-wide [`ImageLimits::current`]. The
+    /// error names the file and the problem; an image over the limit is refused before decoding.
     pub fn open(path: impl AsRef<Path>) -> Result<Self> {
+        Self::open_with(path, &ImageLimits::current())
+    }
+
+    /// Reads an image file (PNG or JPEG) within `limits`: an image of more than
+    /// [`ImageLimits::max_pixels`] is refused from its header, before anything is decoded.
+    pub fn open_with(path: impl AsRef<Path>, limits: &ImageLimits) -> Result<Self> {
         let path = path.as_ref();
         if !path.exists() {
             return Err(Error::ImageRead {
@@ -104,14 +112,14 @@ impl ColorImage {
                 reason: "no such file".into(),
             });
         }
-        let img = ::image::open(path).map_err(|e| Error::ImageRead {
-            path: path.to_path_buf(),
-            reason: e.to_string(),
-        })?;
-        Self::from_dynamic(&img).map_err(|e| Error::ImageRead {
-            path: path.to_path_buf(),
-            reason: e.to_string(),
-        })
+        let reader = ::image::ImageReader::open(path).map_err(|e| read_error(path, e))?;
+        decode_reader(reader, path, limits)
+    }
+
+    /// Decodes the bytes of an image file (PNG or JPEG, told by its content) within `limits`;
+    /// `path` names the bytes in errors.
+    pub fn decode(bytes: &[u8], path: &Path, limits: &ImageLimits) -> Result<Self> {
+        decode_reader(::image::ImageReader::new(std::io::Cursor::new(bytes)), path, limits)
     }
 
     /// Converts to 8-bit RGB, rounding and clamping.
@@ -310,6 +318,94 @@ impl ColorImage {
     }
 }
 
+/// The most pixels an image may have by default to be decoded: 64 megapixels (a 9248 x 6936
+/// photo), far above any camera frame the pipeline scans, far below what exhausts memory.
+pub const DEFAULT_MAX_PIXELS: u64 = 64 * 1_000_000;
+
+/// Bytes per pixel the decoder may allocate: RGBA at 16 bits per channel, the widest layout the
+/// built-in decoders (PNG, JPEG) produce.
+const DECODER_BYTES_PER_PIXEL: u64 = 8;
+
+/// The process-wide pixel limit [`ColorImage::open`] uses; [`ImageLimits::set_current`] sets it
+/// (the CLI's `--max-pixels`). A global because every image reader of the CLI and of the stream
+/// crate goes through `open`, and threading a limit through each call would change them all.
+static CURRENT_MAX_PIXELS: AtomicU64 = AtomicU64::new(DEFAULT_MAX_PIXELS);
+
+/// What reading one image may cost: images with more pixels are refused before decoding, so a
+/// small file claiming a huge size (a "decompression bomb") cannot exhaust memory.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ImageLimits {
+    /// The most pixels (width x height) an image may have.
+    pub max_pixels: u64,
+}
+
+impl Default for ImageLimits {
+    fn default() -> Self {
+        Self {
+            max_pixels: DEFAULT_MAX_PIXELS,
+        }
+    }
+}
+
+impl ImageLimits {
+    /// The process-wide limits that [`ColorImage::open`] applies.
+    pub fn current() -> Self {
+        Self {
+            max_pixels: CURRENT_MAX_PIXELS.load(Ordering::Relaxed),
+        }
+    }
+
+    /// Sets the process-wide limits for every later [`ColorImage::open`].
+    pub fn set_current(limits: Self) {
+        CURRENT_MAX_PIXELS.store(limits.max_pixels, Ordering::Relaxed);
+    }
+
+    /// Refuses a `width` x `height` image of more than [`Self::max_pixels`]; `path` names it.
+    pub fn check(&self, path: &Path, width: u64, height: u64) -> Result<()> {
+        let pixels = width.saturating_mul(height);
+        if pixels > self.max_pixels {
+            return Err(Error::ImageTooLarge {
+                path: path.to_path_buf(),
+                width,
+                height,
+                max_pixels: self.max_pixels,
+            });
+        }
+        Ok(())
+    }
+
+    /// The `image` crate's limits for a decoder: its allocations bounded by the pixel limit.
+    fn decoder_limits(&self) -> ::image::Limits {
+        let mut limits = ::image::Limits::default();
+        limits.max_alloc = Some(self.max_pixels.saturating_mul(DECODER_BYTES_PER_PIXEL));
+        limits
+    }
+}
+
+fn read_error(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::ImageRead {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    }
+}
+
+/// Guesses the format from the content (else the reader's, from the extension), reads the
+/// header, refuses an image over `limits`, then decodes.
+fn decode_reader<R: std::io::BufRead + std::io::Seek>(
+    reader: ::image::ImageReader<R>,
+    path: &Path,
+    limits: &ImageLimits,
+) -> Result<ColorImage> {
+    use ::image::ImageDecoder;
+    let mut reader = reader.with_guessed_format().map_err(|e| read_error(path, e))?;
+    reader.limits(limits.decoder_limits());
+    let decoder = reader.into_decoder().map_err(|e| read_error(path, e))?;
+    let (width, height) = decoder.dimensions();
+    limits.check(path, u64::from(width), u64::from(height))?;
+    let img = ::image::DynamicImage::from_decoder(decoder).map_err(|e| read_error(path, e))?;
+    ColorImage::from_dynamic(&img).map_err(|e| read_error(path, e))
+}
+
 /// A turn of an image by a multiple of 90 degrees (on screen).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -410,6 +506,58 @@ mod tests {
         let direct = ColorImage::from_dynamic(&img).unwrap();
         let via_rgb = ColorImage::from_dynamic(&::image::DynamicImage::ImageRgb8(img.to_rgb8())).unwrap();
         assert_eq!(direct, via_rgb);
+    }
+
+    /// A PNG of `w` x `h` grey pixels.
+    fn png(w: u32, h: u32) -> Vec<u8> {
+        let mut bytes = Vec::new();
+        ::image::GrayImage::from_pixel(w, h, ::image::Luma([7]))
+            .write_to(&mut std::io::Cursor::new(&mut bytes), ::image::ImageFormat::Png)
+            .unwrap();
+        bytes
+    }
+
+    #[test]
+    fn an_image_over_the_pixel_limit_is_refused_by_name() {
+        let bytes = png(40, 30);
+        let path = Path::new("big.png");
+        let small = ImageLimits { max_pixels: 1199 };
+        let err = ColorImage::decode(&bytes, path, &small).unwrap_err().to_string();
+        assert!(
+            err.contains("big.png") && err.contains("40x30") && err.contains("1199"),
+            "{err}"
+        );
+        assert!(err.contains("--max-pixels"), "{err}");
+        let img = ColorImage::decode(&bytes, path, &ImageLimits { max_pixels: 1200 }).unwrap();
+        assert_eq!((img.width(), img.height(), img.get(0, 39, 29)), (40, 30, 7.0));
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("a.png");
+        std::fs::write(&file, &bytes).unwrap();
+        assert!(ColorImage::open_with(&file, &small).is_err());
+        assert_eq!(ColorImage::open_with(&file, &ImageLimits::default()).unwrap(), img);
+    }
+
+    #[test]
+    fn the_limit_is_checked_from_the_header_before_decoding() {
+        // Cut two bytes into the pixel data: the header (IHDR) is whole, the image is not.
+        let bytes = png(40, 30);
+        let idat = bytes.windows(4).position(|w| w == b"IDAT").unwrap();
+        let header = &bytes[..idat + 6];
+        let path = Path::new("cut.png");
+        let over = ColorImage::decode(header, path, &ImageLimits { max_pixels: 1199 }).unwrap_err();
+        assert!(
+            matches!(
+                over,
+                Error::ImageTooLarge {
+                    width: 40,
+                    height: 30,
+                    ..
+                }
+            ),
+            "{over}"
+        );
+        let within = ColorImage::decode(header, path, &ImageLimits { max_pixels: 1200 }).unwrap_err();
+        assert!(matches!(within, Error::ImageRead { .. }), "{within}");
     }
 
     #[test]

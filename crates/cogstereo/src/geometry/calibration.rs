@@ -170,6 +170,20 @@ pub(crate) fn distortion_from(field: &str, coefficients: &[f64]) -> Result<Disto
     Distortion::from_coefficients(head).ok_or_else(|| format!("field '{field}': expected k1 k2 p1 p2 [k3]"))
 }
 
+/// Checks an image size a calibration gives against the pixel limit of
+/// [`ImageLimits::current`](crate::image::ImageLimits::current): maps and tables are allocated at
+/// that size, so a file claiming a huge one is refused before anything is allocated.
+pub(crate) fn check_image_size(field: &str, width: usize, height: usize) -> Result<(), String> {
+    let max = crate::image::ImageLimits::current().max_pixels;
+    let pixels = (width as u64).saturating_mul(height as u64);
+    if pixels > max {
+        return Err(format!(
+            "field '{field}': {width}x{height} is over the image limit of {max} pixels (ImageLimits::max_pixels, --max-pixels)"
+        ));
+    }
+    Ok(())
+}
+
 /// Checks that `r` is a rotation matrix, naming `field`.
 pub(crate) fn check_rotation(field: &str, r: &Matrix3<f64>) -> Result<(), String> {
     const TOL: f64 = 1e-3;

@@ -7,7 +7,7 @@
 //! T_BS(0) X_0 in the body frame and T_BS(1)^-1 T_BS(0) X_0 in camera 1, so
 //! **[rotation | translation] = T_BS(1)^-1 T_BS(0)**, in metres.
 
-use super::calibration::{calibration_error, check_rotation, distortion_from, read_yaml};
+use super::calibration::{calibration_error, check_image_size, check_rotation, distortion_from, read_yaml};
 use super::yaml::Mapping;
 use super::{Camera, StereoRig};
 use crate::Result;
@@ -69,6 +69,7 @@ pub fn parse_euroc_camera(doc: &Mapping) -> Result<EurocCamera, String> {
         Ok(r) => return Err(format!("field 'resolution': expected [width, height], got {r:?}")),
         Err(_) => (0, 0),
     };
+    check_image_size("resolution", width, height)?;
     Ok(EurocCamera {
         camera,
         body_from_camera,

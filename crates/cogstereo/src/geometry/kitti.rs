@@ -8,7 +8,9 @@
 //! The pair's extrinsics: from X_a = R_a X_00 + T_a and X_b = R_b X_00 + T_b,
 //! X_b = R_b R_a^T X_a + (T_b - R_b R_a^T T_a).
 
-use super::calibration::{calibration_error, check_rotation, distortion_from, matrix3, matrix3x4, read_text, vector3};
+use super::calibration::{
+    calibration_error, check_image_size, check_rotation, distortion_from, matrix3, matrix3x4, read_text, vector3,
+};
 use super::yaml::MatrixField;
 use super::{Camera, StereoRig, StoredRectification};
 use crate::Result;
@@ -102,7 +104,9 @@ impl Fields {
     fn size(&self, key: &str) -> Result<(usize, usize), String> {
         let s = self.get(key, 1, 2)?.data;
         if s[0] >= 1.0 && s[1] >= 1.0 && s[0].fract() == 0.0 && s[1].fract() == 0.0 {
-            Ok((s[0] as usize, s[1] as usize))
+            let (w, h) = (s[0] as usize, s[1] as usize);
+            check_image_size(key, w, h)?;
+            Ok((w, h))
         } else {
             Err(format!("field '{key}': {s:?} is not a positive image size"))
         }

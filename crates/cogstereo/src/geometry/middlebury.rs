@@ -1,7 +1,7 @@
 //! Middlebury 2014 `calib.txt`: `cam0=[f 0 cx0; 0 f cy; 0 0 1]`, `cam1=[...]`, `doffs`, `baseline`,
 //! `width`, `height`, `ndisp` (and optional vmin/vmax/dyavg/dymax, ignored).
 
-use super::calibration::{calibration_error, read_text};
+use super::calibration::{calibration_error, check_image_size, read_text};
 use super::StereoRig;
 use crate::{Error, Result};
 use std::collections::HashMap;
@@ -116,6 +116,7 @@ pub fn parse_middlebury(text: &str) -> Result<StereoRig, String> {
     if !(width >= 1.0 && height >= 1.0) {
         return Err(format!("width and height must be positive, got {width} x {height}"));
     }
+    check_image_size("width", width as usize, height as usize)?;
     StereoRig::rectified(
         cam0[0],
         cam0[2],

@@ -28,13 +28,13 @@ pub use epipolar::{epipolar_scan, EpipolarLine, EpipolarScan, EpipolarScanConfig
 pub use euroc::read_euroc_pair;
 pub use kitti::{parse_kitti, read_kitti, KittiPair};
 pub use middlebury::{format_middlebury, parse_middlebury, read_middlebury, write_middlebury};
-pub use opencv::read_opencv;
+pub use opencv::{parse_opencv, read_opencv};
 pub use point::Point2;
 pub use rectify::{
     init_undistort_rectify_map, stereo_rectify, undistort_rectify_point, Rectification, RectifiedPair, RectifyConfig,
     Side,
 };
 pub use rig::{Camera, StereoRig, StoredRectification};
-pub use ros::{parse_ros_camera, read_ros_pair, RosCamera};
+pub use ros::{parse_ros_camera, read_ros_pair, ros_rig, RosCamera};
 pub use triangulate::{triangulate, TriangulatedPoint, TriangulationConfig, TriangulationMethod};
 pub use warp::{remap, sample_point, sample_window, window_fits, RemapTable};

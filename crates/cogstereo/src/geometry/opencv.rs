@@ -7,7 +7,9 @@
 //! The files carry no image size; optional `image_width`/`image_height` (or `imageSize: [w, h]`)
 //! are read where present, else [`StereoRig::with_image_size`] sets it from the images.
 
-use super::calibration::{calibration_error, check_rotation, distortion_from, matrix3, matrix3x4, read_yaml, vector3};
+use super::calibration::{
+    calibration_error, check_image_size, check_rotation, distortion_from, matrix3, matrix3x4, read_yaml, vector3,
+};
 use super::yaml::Mapping;
 use super::{Camera, StereoRig, StoredRectification};
 use crate::Result;
@@ -22,6 +24,16 @@ pub fn read_opencv(intrinsics: impl AsRef<Path>, extrinsics: impl AsRef<Path>) -
     let edoc = read_yaml(epath)?;
     let intr = parse_intrinsics(&idoc).map_err(|r| calibration_error(ipath, r))?;
     let extr = parse_extrinsics(&edoc).map_err(|r| calibration_error(epath, r))?;
+    opencv_rig(intr, extr).map_err(|r| calibration_error(epath, r))
+}
+
+/// The rig of OpenCV's parsed `intrinsics.yml` and `extrinsics.yml` documents (they may be the
+/// same one); the error names the field.
+pub fn parse_opencv(intrinsics: &Mapping, extrinsics: &Mapping) -> Result<StereoRig, String> {
+    opencv_rig(parse_intrinsics(intrinsics)?, parse_extrinsics(extrinsics)?)
+}
+
+fn opencv_rig(intr: Intrinsics, extr: Extrinsics) -> Result<StereoRig, String> {
     let (width, height) = intr.size.unwrap_or((0, 0));
     let rig = StereoRig {
         left: intr.left,
@@ -36,7 +48,7 @@ pub fn read_opencv(intrinsics: impl AsRef<Path>, extrinsics: impl AsRef<Path>) -
             r
         }),
     };
-    rig.check().map_err(|r| calibration_error(epath, r))?;
+    rig.check()?;
     Ok(rig)
 }
 
@@ -65,17 +77,19 @@ fn camera(doc: &Mapping, m: &str, d: &str) -> Result<Camera, String> {
 }
 
 fn image_size(doc: &Mapping) -> Result<Option<(usize, usize)>, String> {
-    if doc.contains("image_width") || doc.contains("image_height") {
-        return Ok(Some((doc.count("image_width")?, doc.count("image_height")?)));
-    }
-    if doc.contains("imageSize") {
-        let v = doc.numbers("imageSize")?;
-        return match v.as_slice() {
-            [w, h] if *w >= 1.0 && *h >= 1.0 => Ok(Some((*w as usize, *h as usize))),
-            _ => Err("field 'imageSize': expected [width, height]".into()),
-        };
-    }
-    Ok(None)
+    let size = if doc.contains("image_width") || doc.contains("image_height") {
+        ("image_width", doc.count("image_width")?, doc.count("image_height")?)
+    } else if doc.contains("imageSize") {
+        match doc.numbers("imageSize")?.as_slice() {
+            [w, h] if *w >= 1.0 && *h >= 1.0 => ("imageSize", *w as usize, *h as usize),
+            _ => return Err("field 'imageSize': expected [width, height]".into()),
+        }
+    } else {
+        return Ok(None);
+    };
+    let (field, w, h) = size;
+    check_image_size(field, w, h)?;
+    Ok(Some((w, h)))
 }
 
 fn parse_intrinsics(doc: &Mapping) -> Result<Intrinsics, String> {

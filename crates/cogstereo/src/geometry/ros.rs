@@ -13,7 +13,9 @@
 //! **rotation = R_2^T R_1, translation = R_2^T (t_2 - t_1)**, with t_i = K'_i^-1 P_i[:, 3].
 //! Units are the calibration target's (metres for `camera_calibration`).
 
-use super::calibration::{calibration_error, check_rotation, distortion_from, matrix3, matrix3x4, read_yaml};
+use super::calibration::{
+    calibration_error, check_image_size, check_rotation, distortion_from, matrix3, matrix3x4, read_yaml,
+};
 use super::yaml::Mapping;
 use super::{Camera, StereoRig, StoredRectification};
 use crate::Result;
@@ -55,6 +57,7 @@ fn pick<'a>(doc: &Mapping, names: &[&'a str]) -> Result<&'a str, String> {
 pub fn parse_ros_camera(doc: &Mapping) -> Result<RosCamera, String> {
     let width = doc.count(pick(doc, &["image_width", "width"])?)?;
     let height = doc.count(pick(doc, &["image_height", "height"])?)?;
+    check_image_size("image_width", width, height)?;
     let kf = pick(doc, &["camera_matrix", "K", "k"])?;
     let k = matrix3(&doc.matrix(kf, Some((3, 3)))?);
     if let Ok(model) = pick(doc, &["distortion_model", "camera_model"]).and_then(|f| doc.text(f)) {
@@ -92,24 +95,27 @@ pub fn read_ros_pair(left: impl AsRef<Path>, right: impl AsRef<Path>) -> Result<
     let (lpath, rpath) = (left.as_ref(), right.as_ref());
     let l = parse_ros_camera(&read_yaml(lpath)?).map_err(|r| calibration_error(lpath, r))?;
     let r = parse_ros_camera(&read_yaml(rpath)?).map_err(|r| calibration_error(rpath, r))?;
+    let rig = ros_rig(&l, &r).map_err(|e| calibration_error(rpath, e))?;
+    Ok(rig)
+}
+
+/// The stereo rig of a left and a right `camera_info` (see the module docs); the error names
+/// the field.
+pub fn ros_rig(l: &RosCamera, r: &RosCamera) -> Result<StereoRig, String> {
     if (l.width, l.height) != (r.width, r.height) {
-        return Err(calibration_error(
-            rpath,
-            format!(
-                "field 'image_width'/'image_height': {}x{} differs from the left camera's {}x{}",
-                r.width, r.height, l.width, l.height
-            ),
+        return Err(format!(
+            "field 'image_width'/'image_height': {}x{} differs from the left camera's {}x{}",
+            r.width, r.height, l.width, l.height
         ));
     }
-    let t1 = l.offset().map_err(|e| calibration_error(lpath, e))?;
-    let t2 = r.offset().map_err(|e| calibration_error(rpath, e))?;
+    let t1 = l.offset()?;
+    let t2 = r.offset()?;
     let offset = t2 - t1;
     const NO_BASELINE: f64 = 1e-12;
     if offset.norm() < NO_BASELINE {
-        return Err(calibration_error(
-            rpath,
+        return Err(
             "field 'projection_matrix': Tx = Ty = 0 in both files, so they give no baseline; the right camera's P must hold Tx = -fx' * B".into(),
-        ));
+        );
     }
     let r2t = r.rectification.transpose();
     let rig = StereoRig {
@@ -129,6 +135,6 @@ pub fn read_ros_pair(left: impl AsRef<Path>, right: impl AsRef<Path>) -> Result<
             height: l.height,
         }),
     };
-    rig.check().map_err(|e| calibration_error(rpath, e))?;
+    rig.check()?;
     Ok(rig)
 }

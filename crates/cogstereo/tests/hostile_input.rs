@@ -1,0 +1,51 @@
+//! The core's readers of outside input on hostile input (issue 18): the crash inputs the fuzz
+//! targets found (fuzz/, docs/security.md), kept as regressions, and the limits on what a file
+//! may cost. Runs on a fresh clone, without ../shared.
+
+use cogstereo::geometry::{parse_kitti, parse_middlebury, parse_ros_camera, yaml, KittiPair};
+use std::path::{Path, PathBuf};
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/calib")
+        .join(name)
+}
+
+const MOTORCYCLE: &str = "cam0=[994.978 0 311.193; 0 994.978 254.877; 0 0 1]
+cam1=[994.978 0 342.279; 0 994.978 254.877; 0 0 1]
+doffs=31.086
+baseline=193.001
+width=741
+height=500
+ndisp=64
+";
+
+#[test]
+fn a_calibration_claiming_a_huge_image_is_refused_naming_the_limit() {
+    // Remap tables are allocated at the calibration's size: 10^6 x 10^6 would be 10^12 entries.
+    let huge = MOTORCYCLE
+        .replace("width=741", "width=1000000")
+        .replace("height=500", "height=1000000");
+    let e = parse_middlebury(&huge).unwrap_err();
+    assert!(
+        e.contains("'width'") && e.contains("image limit") && e.contains("--max-pixels"),
+        "{e}"
+    );
+    assert!(parse_middlebury(MOTORCYCLE).is_ok());
+
+    let kitti = std::fs::read_to_string(fixture("kitti-calib_cam_to_cam.txt")).unwrap();
+    let line = kitti.lines().find(|l| l.starts_with("S_rect_00:")).unwrap();
+    let e = parse_kitti(
+        &kitti.replace(line, "S_rect_00: 1.000000e+09 1.000000e+09"),
+        KittiPair::Grey,
+    )
+    .unwrap_err();
+    assert!(e.contains("S_rect_00") && e.contains("image limit"), "{e}");
+    assert!(parse_kitti(&kitti, KittiPair::Grey).is_ok());
+
+    let ros = std::fs::read_to_string(fixture("ros-left.yaml")).unwrap();
+    let width = ros.lines().find(|l| l.starts_with("image_width:")).unwrap();
+    let doc = yaml::parse(&ros.replace(width, "image_width: 100000000")).unwrap();
+    let e = parse_ros_camera(&doc).unwrap_err();
+    assert!(e.contains("image_width") && e.contains("image limit"), "{e}");
+}
