@@ -1,4 +1,4 @@
-//! Images (PNG, JPEG): within a 4-megapixel limit a decode succeeds or errs, an image over it
+//! Images (PNG, JPEG): within a 1-megapixel limit a decode succeeds or errs, an image over it
 //! is refused by name, and a decoded image is 8-bit RGB that survives a PNG round trip exactly.
 #![no_main]
 
@@ -7,14 +7,15 @@ use cogstereo::{ColorImage, Error};
 use libfuzzer_sys::fuzz_target;
 use std::path::Path;
 
-/// Small enough that the fuzzer's 2 GiB memory limit never trips, large enough for real frames.
-const FUZZ_MAX_PIXELS: u64 = 4 << 20;
+/// Large enough for the seeds (640 x 480), small enough that one decode, PNG encode and decode
+/// stays well under the 10 s timeout with AddressSanitizer on a loaded machine.
+const FUZZ_MAX_PIXELS: u64 = 1 << 20;
 
 fuzz_target!(|data: &[u8]| {
     let limits = ImageLimits {
         max_pixels: FUZZ_MAX_PIXELS,
     };
-    let img = match ColorImage::decode(data, Path::new("fuzz.img"), &limits) {
+    let img = match ColorImage::decode_with(data, Path::new("fuzz.img"), &limits) {
         Ok(img) => img,
         Err(Error::ImageTooLarge { width, height, .. }) => {
             assert!(width * height > FUZZ_MAX_PIXELS);
@@ -30,6 +31,6 @@ fuzz_target!(|data: &[u8]| {
     img.to_rgb8()
         .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
         .expect("a decoded image encodes as PNG");
-    let back = ColorImage::decode(&png, Path::new("back.png"), &limits).expect("its PNG decodes");
+    let back = ColorImage::decode_with(&png, Path::new("back.png"), &limits).expect("its PNG decodes");
     assert_eq!(back, img);
 });

@@ -156,8 +156,17 @@ pub fn decode_pfm(bytes: &[u8]) -> Result<PfmImage, String> {
         ));
     }
     let little_endian = scale < 0.0;
-    let row_len = width * channels.count();
-    let expected = row_len * height * SAMPLE_BYTES;
+    // Checked: a header may claim a size whose byte count overflows.
+    let row_len = width
+        .checked_mul(channels.count())
+        .filter(|r| r.checked_mul(SAMPLE_BYTES).is_some());
+    let expected = row_len.and_then(|r| r.checked_mul(height)?.checked_mul(SAMPLE_BYTES));
+    let (Some(row_len), Some(expected)) = (row_len, expected) else {
+        return Err(format!(
+            "{width}x{height}x{} samples of {SAMPLE_BYTES} bytes overflow the address space",
+            channels.count()
+        ));
+    };
     let raster = &bytes[raster_start..];
     if raster.len() < expected {
         return Err(format!(

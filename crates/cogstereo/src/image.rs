@@ -118,18 +118,14 @@ impl ColorImage {
 
     /// Decodes the bytes of an image file (PNG or JPEG, told by its content) within `limits`;
     /// `path` names the bytes in errors.
-    pub fn decode(bytes: &[u8], path: &Path, limits: &ImageLimits) -> Result<Self> {
+    pub fn decode_with(bytes: &[u8], path: &Path, limits: &ImageLimits) -> Result<Self> {
         decode_reader(::image::ImageReader::new(std::io::Cursor::new(bytes)), path, limits)
     }
 
-    /// Decodes an image file's bytes (PNG or JPEG); `name` says where they came from in the error.
+    /// Decodes an image file's bytes (PNG or JPEG) within the process-wide
+    /// [`ImageLimits::current`]; `name` says where they came from in the error.
     pub fn decode(bytes: &[u8], name: &str) -> Result<Self> {
-        let reason = |e: String| Error::ImageRead {
-            path: name.into(),
-            reason: e,
-        };
-        let img = ::image::load_from_memory(bytes).map_err(|e| reason(e.to_string()))?;
-        Self::from_dynamic(&img).map_err(|e| reason(e.to_string()))
+        Self::decode_with(bytes, Path::new(name), &ImageLimits::current())
     }
 
     /// Converts to 8-bit RGB, rounding and clamping.
@@ -532,13 +528,13 @@ mod tests {
         let bytes = png(40, 30);
         let path = Path::new("big.png");
         let small = ImageLimits { max_pixels: 1199 };
-        let err = ColorImage::decode(&bytes, path, &small).unwrap_err().to_string();
+        let err = ColorImage::decode_with(&bytes, path, &small).unwrap_err().to_string();
         assert!(
             err.contains("big.png") && err.contains("40x30") && err.contains("1199"),
             "{err}"
         );
         assert!(err.contains("--max-pixels"), "{err}");
-        let img = ColorImage::decode(&bytes, path, &ImageLimits { max_pixels: 1200 }).unwrap();
+        let img = ColorImage::decode_with(&bytes, path, &ImageLimits { max_pixels: 1200 }).unwrap();
         assert_eq!((img.width(), img.height(), img.get(0, 39, 29)), (40, 30, 7.0));
         let dir = tempfile::tempdir().unwrap();
         let file = dir.path().join("a.png");
@@ -554,7 +550,7 @@ mod tests {
         let idat = bytes.windows(4).position(|w| w == b"IDAT").unwrap();
         let header = &bytes[..idat + 6];
         let path = Path::new("cut.png");
-        let over = ColorImage::decode(header, path, &ImageLimits { max_pixels: 1199 }).unwrap_err();
+        let over = ColorImage::decode_with(header, path, &ImageLimits { max_pixels: 1199 }).unwrap_err();
         assert!(
             matches!(
                 over,
@@ -566,7 +562,7 @@ mod tests {
             ),
             "{over}"
         );
-        let within = ColorImage::decode(header, path, &ImageLimits { max_pixels: 1200 }).unwrap_err();
+        let within = ColorImage::decode_with(header, path, &ImageLimits { max_pixels: 1200 }).unwrap_err();
         assert!(matches!(within, Error::ImageRead { .. }), "{within}");
     }
 

@@ -49,3 +49,20 @@ fn a_calibration_claiming_a_huge_image_is_refused_naming_the_limit() {
     let e = parse_ros_camera(&doc).unwrap_err();
     assert!(e.contains("image_width") && e.contains("image limit"), "{e}");
 }
+
+#[test]
+fn deeply_nested_yaml_is_an_error_not_a_stack_overflow() {
+    // Before MAX_NESTING the parser recursed once per level: 100 000 levels overflowed the stack.
+    let depth = 100_000;
+    let flow = format!("M1: {}{}\n", "[".repeat(depth), "]".repeat(depth));
+    let e = yaml::parse(&flow).unwrap_err();
+    assert!(e.contains("line 1") && e.contains("MAX_NESTING"), "{e}");
+    // Block maps nest by indentation: 2 000 levels (2 MB of spaces) are enough to show it.
+    let block: String = (0..2_000).map(|i| format!("{}k{i}:\n", " ".repeat(i))).collect();
+    let e = yaml::parse(&block).unwrap_err();
+    assert!(e.contains("MAX_NESTING"), "{e}");
+    // The nesting real files use still parses.
+    let nested = "a:\n  b:\n    c: {rows: 1, cols: 2, data: [[1, 2], [3]]}\n";
+    assert!(yaml::parse(nested).is_ok());
+    assert!(yaml::parse(&format!("M1: {}{}\n", "[".repeat(30), "]".repeat(30))).is_ok());
+}

@@ -303,8 +303,23 @@ fn split_flow(inner: &str) -> Vec<&str> {
     parts
 }
 
-/// Parses an inline value: a flow sequence, a flow map or a scalar.
-fn parse_inline(value: &str, number: usize) -> Result<Node, String> {
+/// The deepest nesting of maps and lists a document may have. Calibration files nest two or
+/// three levels; the parser recurses once per level, so an unbounded depth would let a file
+/// overflow the stack.
+pub const MAX_NESTING: usize = 32;
+
+fn check_nesting(depth: usize, number: usize) -> Result<(), String> {
+    if depth > MAX_NESTING {
+        return Err(format!(
+            "line {number}: nested deeper than {MAX_NESTING} levels (MAX_NESTING)"
+        ));
+    }
+    Ok(())
+}
+
+/// Parses an inline value: a flow sequence, a flow map or a scalar, `depth` levels down.
+fn parse_inline(value: &str, number: usize, depth: usize) -> Result<Node, String> {
+    check_nesting(depth, number)?;
     let (tag, value) = split_tag(value);
     if let Some(inner) = value.strip_prefix('[') {
         let inner = inner
@@ -312,7 +327,7 @@ fn parse_inline(value: &str, number: usize) -> Result<Node, String> {
             .ok_or_else(|| format!("line {number}: text after the closing ']'"))?;
         let items = split_flow(inner)
             .into_iter()
-            .map(|p| parse_inline(p, number))
+            .map(|p| parse_inline(p, number, depth + 1))
             .collect::<Result<_, _>>()?;
         return Ok(Node::Seq(items));
     }
@@ -327,7 +342,12 @@ fn parse_inline(value: &str, number: usize) -> Result<Node, String> {
         for part in split_flow(inner) {
             let (k, v) =
                 split_key(part).ok_or_else(|| format!("line {number}: expected 'key: value' in '{{{inner}}}'"))?;
-            insert(&mut map, unquote(k).to_string(), parse_inline(v, number)?, number)?;
+            insert(
+                &mut map,
+                unquote(k).to_string(),
+                parse_inline(v, number, depth + 1)?,
+                number,
+            )?;
         }
         return Ok(Node::Map(map));
     }
@@ -348,8 +368,17 @@ fn insert(map: &mut Mapping, key: String, node: Node, number: usize) -> Result<(
     Ok(())
 }
 
-/// Parses the block mapping whose keys sit at `indent`, from `lines[*pos]` on.
-fn parse_block(lines: &[Line], pos: &mut usize, indent: usize, tag: Option<String>) -> Result<Mapping, String> {
+/// Parses the block mapping whose keys sit at `indent`, from `lines[*pos]` on, `depth` levels down.
+fn parse_block(
+    lines: &[Line],
+    pos: &mut usize,
+    indent: usize,
+    tag: Option<String>,
+    depth: usize,
+) -> Result<Mapping, String> {
+    if let Some(line) = lines.get(*pos) {
+        check_nesting(depth, line.number)?;
+    }
     let mut map = Mapping {
         tag,
         entries: Vec::new(),
@@ -368,11 +397,11 @@ fn parse_block(lines: &[Line], pos: &mut usize, indent: usize, tag: Option<Strin
         let (tag, value) = split_tag(&line.rest);
         let node = if value.is_empty() {
             match lines.get(*pos) {
-                Some(next) if next.indent > indent => Node::Map(parse_block(lines, pos, next.indent, tag)?),
+                Some(next) if next.indent > indent => Node::Map(parse_block(lines, pos, next.indent, tag, depth + 1)?),
                 _ => Node::Scalar(String::new()),
             }
         } else {
-            parse_inline(&line.rest, line.number)?
+            parse_inline(&line.rest, line.number, depth + 1)?
         };
         insert(&mut map, line.key.clone(), node, line.number)?;
     }
@@ -384,7 +413,7 @@ pub fn parse(text: &str) -> Result<Mapping, String> {
     let lines = logical_lines(text)?;
     let mut pos = 0;
     let indent = lines.first().map_or(0, |l| l.indent);
-    let map = parse_block(&lines, &mut pos, indent, None)?;
+    let map = parse_block(&lines, &mut pos, indent, None, 0)?;
     if let Some(line) = lines.get(pos) {
         return Err(format!(
             "line {}: '{}' is indented less than the first key",
