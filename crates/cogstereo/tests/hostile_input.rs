@@ -66,3 +66,12 @@ fn deeply_nested_yaml_is_an_error_not_a_stack_overflow() {
     assert!(yaml::parse(nested).is_ok());
     assert!(yaml::parse(&format!("M1: {}{}\n", "[".repeat(30), "]".repeat(30))).is_ok());
 }
+
+#[test]
+fn matrix_rows_times_cols_that_overflow_is_an_error() {
+    // Found by the fuzz target `camera_info` in the smoke run (rows: 34444...4 overflowed
+    // rows * cols in yaml.rs with overflow checks on).
+    let doc = yaml::parse("K:\n  rows: 34444444444444444444\n  cols: 3\n  data: [1, 2, 3]\n").unwrap();
+    let e = doc.matrix("K", Some((3, 3))).unwrap_err();
+    assert!(e.contains("'K.data'"), "{e}");
+}

@@ -113,11 +113,13 @@ impl Mapping {
                     }
                 }
                 let data = map.numbers("data").map_err(sub)?;
-                if data.len() != rows * cols {
+                // Checked: a file may give rows and cols whose product overflows (fuzz: camera_info).
+                let needed = rows.checked_mul(cols);
+                if needed != Some(data.len()) {
                     return Err(format!(
                         "field '{key}.data': {} numbers, but rows x cols = {rows} x {cols} needs {}",
                         data.len(),
-                        rows * cols
+                        needed.map_or("more than memory holds".into(), |n| n.to_string())
                     ));
                 }
                 MatrixField { rows, cols, data }
