@@ -323,6 +323,10 @@ pub fn parse_kitti_times(text: &str) -> Option<Vec<f64>> {
             Some(h.parse::<f64>().ok()? * 3600.0 + m.parse::<f64>().ok()? * 60.0 + s.parse::<f64>().ok()?)
         })
         .collect::<Option<_>>()?;
+    // A field like `25.e643` parses as infinity (fuzz: kitti_timestamps): no usable time.
+    if secs.iter().any(|s| !s.is_finite()) {
+        return None;
+    }
     let first = *secs.first()?;
     Some(secs.iter().map(|s| s - first).collect())
 }

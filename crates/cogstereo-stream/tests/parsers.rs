@@ -66,4 +66,9 @@ fn kitti_timestamps_parse_as_seconds_since_the_first() {
     let text = "2011-09-26 13:02:25.5\n2011-09-26 13:02:26.0\n";
     assert_eq!(parse_kitti_times(text), Some(vec![0.0, 0.5]));
     assert_eq!(parse_kitti_times("2011-09-26 13:02\n"), None);
+    // Found by the fuzz target in the smoke run: an overflowing exponent gave inf and NaN times.
+    assert_eq!(
+        parse_kitti_times("2011-09-26 13:02:25.e64389545\n2011-09-26 13:02:26.0\n"),
+        None
+    );
 }
