@@ -28,7 +28,7 @@ pub use epipolar::{epipolar_scan, EpipolarLine, EpipolarScan, EpipolarScanConfig
 pub use euroc::read_euroc_pair;
 pub use kitti::{parse_kitti, parse_kitti_odometry, read_kitti, read_kitti_odometry, KittiPair};
 pub use middlebury::{format_middlebury, parse_middlebury, read_middlebury, write_middlebury};
-pub use opencv::read_opencv;
+pub use opencv::{parse_opencv, read_opencv};
 pub use point::Point2;
 pub use rectify::{
     init_undistort_rectify_map, stereo_rectify, undistort_rectify_point, Rectification, RectifiedPair, RectifyConfig,

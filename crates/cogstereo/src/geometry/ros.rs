@@ -13,7 +13,7 @@
 //! **rotation = R_2^T R_1, translation = R_2^T (t_2 - t_1)**, with t_i = K'_i^-1 P_i[:, 3].
 //! Units are the calibration target's (metres for `camera_calibration`).
 
-use super::calibration::{calibration_error, check_rotation, distortion_from, read_yaml};
+use super::calibration::{calibration_error, check_image_size, check_rotation, distortion_from, read_yaml};
 use super::yaml::Mapping;
 use super::{Camera, StereoRig, StoredRectification};
 use crate::Result;
@@ -75,6 +75,7 @@ impl RosCamera {
     }
 
     fn checked(f: &CameraInfoFields<'_>, [df, kf, rf, pf]: FieldNames<'_>) -> Result<Self, String> {
+        check_image_size("image_width", f.width, f.height)?;
         if !matches!(f.distortion_model, "plumb_bob" | "rational_polynomial" | "") {
             return Err(format!(
                 "field 'distortion_model': '{}' is not supported (plumb_bob only)",
