@@ -7,7 +7,7 @@ use crate::json;
 use crate::options::PipelineOptions;
 use cogstereo::cognition::Cognizer;
 use cogstereo::pipeline::Preset;
-use cogstereo::recognition::detect;
+use cogstereo::recognition::{detect, recognize_whole, Recognition};
 use cogstereo::report::DetectionReport;
 use cogstereo::Rect;
 use cogstereo_store::report::EntitySummary;
@@ -126,12 +126,15 @@ impl KnowledgeBase {
 
     /// The learnt entities found in `image`: the detections of `cogstereo recognize --json`
     /// (Eq. 18-19; the default preset scans the image at the taught sizes, `sampling="top-down"`
-    /// takes the paper's samples S_1..S_max_k).
-    #[pyo3(signature = (image, *, preset = "default", max_k = None, sampling = None))]
+    /// takes the paper's samples S_1..S_max_k). With `whole=True`, the image is one sample, as
+    /// `recognize --whole --json`: one dict with the winning `label` (`None` for unknown), its
+    /// `possibility` and the `scores` per label.
+    #[pyo3(signature = (image, *, whole = false, preset = "default", max_k = None, sampling = None))]
     fn recognize<'py>(
         &self,
         py: Python<'py>,
         image: &Bound<'py, PyAny>,
+        whole: bool,
         preset: &str,
         max_k: Option<usize>,
         sampling: Option<&str>,
@@ -145,6 +148,13 @@ impl KnowledgeBase {
             ..PipelineOptions::default()
         }
         .config()?;
+        if whole {
+            let found = py.detach(|| -> Result<Recognition> {
+                let cognizers = Self::cognizers_of(&self.path)?;
+                Ok(recognize_whole(&pixels.image()?, &cognizers, &config.recognition)?)
+            })?;
+            return json::to_py(py, &found);
+        }
         let found = py.detach(|| -> Result<Vec<DetectionReport>> {
             let cognizers = Self::cognizers_of(&self.path)?;
             let img = pixels.image()?;

@@ -52,6 +52,19 @@ def test_a_session_learnt_by_the_cli_is_seen_and_used_from_python(tmp_path, cli)
     assert any(d["label"] == "sq" for d in line["detections"])
 
 
+def test_whole_image_recognition_is_the_clis(tmp_path, cli):
+    db = tmp_path / "k.db"
+    kb = cogstereo.KnowledgeBase(db)
+    kb.learn("textured", [scene(seed=s) for s in range(3)], preset="paper")
+    probe = scene(seed=11)
+    path = write_png(tmp_path / "probe.png", probe)
+    (line,) = cli.json_lines("recognize", "--kb", db, "--whole", "--json", path)
+    got = kb.recognize(probe, whole=True)
+    assert set(got) == {"label", "possibility", "scores"}
+    assert got == {k: line[k] for k in ("label", "possibility", "scores")}
+    assert set(got["scores"]) == {"textured"}
+
+
 def test_paper_preset_sessions_of_files_and_arrays(tmp_path, cli):
     imgs = [scene(seed=s) for s in range(3)]
     paths = [write_png(tmp_path / f"{i}.png", im) for i, im in enumerate(imgs)]

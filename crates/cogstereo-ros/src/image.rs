@@ -6,18 +6,14 @@ use crate::cdr;
 use crate::error::{Result, RosError};
 use crate::msg::sensor::{CompressedImage, Image};
 use crate::msg::{Header, RosMessage};
+use cogstereo::image::ImageLimits;
 use cogstereo::ColorImage;
+use std::path::Path;
 
 /// The raw encodings read.
 pub const RAW_ENCODINGS: &str = "mono8, rgb8, bgr8, rgba8, bgra8";
 /// The compressed formats read.
 pub const COMPRESSED_FORMATS: &str = "jpeg, png";
-
-/// The most pixels an image may have (a 16K x 16K frame).
-pub const MAX_PIXELS: u64 = 1 << 28;
-
-/// Bytes a decoder may allocate for one compressed image.
-const MAX_DECODE_BYTES: u64 = 1 << 30;
 
 /// Where the red, green and blue bytes of a pixel sit, and how many bytes it has.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -50,11 +46,8 @@ pub fn raw_to_color(m: &Image) -> Result<ColorImage> {
     if w == 0 || h == 0 {
         return Err(RosError::BadImage(format!("{w}x{h} is empty")));
     }
-    if w * h > MAX_PIXELS {
-        return Err(RosError::BadImage(format!(
-            "{w}x{h} has more than the limit of {MAX_PIXELS} pixels"
-        )));
-    }
+    // The pixel limit of every image the pipeline reads (`--max-pixels`), before allocating.
+    ImageLimits::current().check(Path::new("sensor_msgs/Image"), w, h)?;
     let row = w * layout.bytes as u64;
     if step < row {
         return Err(RosError::BadImage(format!(
@@ -93,16 +86,11 @@ pub fn compressed_to_color(m: &CompressedImage) -> Result<ColorImage> {
             supported: COMPRESSED_FORMATS,
         });
     }
-    let mut reader = ::image::ImageReader::new(std::io::Cursor::new(&m.data.0))
-        .with_guessed_format()
-        .map_err(|e| RosError::BadImage(e.to_string()))?;
-    let mut limits = ::image::Limits::default();
-    limits.max_alloc = Some(MAX_DECODE_BYTES);
-    reader.limits(limits);
-    let decoded = reader
-        .decode()
-        .map_err(|e| RosError::BadImage(format!("cannot decode the {format} data: {e}")))?;
-    Ok(ColorImage::from_dynamic(&decoded)?)
+    // The file decoder of the pipeline, with its pixel limit checked before decoding.
+    Ok(ColorImage::decode(
+        &m.data.0,
+        &format!("sensor_msgs/CompressedImage ({format})"),
+    )?)
 }
 
 /// An image message of either kind, decoded from CDR.
@@ -226,7 +214,27 @@ mod tests {
             data: Seq(vec![0x89, b'P', b'N', b'G', 1, 2, 3]),
             ..CompressedImage::default()
         };
-        assert!(matches!(compressed_to_color(&broken), Err(RosError::BadImage(_))));
+        let e = compressed_to_color(&broken).unwrap_err();
+        assert!(
+            matches!(e, RosError::Core(cogstereo::Error::ImageRead { .. }))
+                && e.to_string().contains("CompressedImage (png)"),
+            "{e}"
+        );
+        // The pipeline's pixel limit holds for compressed images too, before decoding.
+        let mut png = Vec::new();
+        ::image::GrayImage::new(9000, 8000)
+            .write_to(&mut std::io::Cursor::new(&mut png), ::image::ImageFormat::Png)
+            .unwrap();
+        let big = CompressedImage {
+            format: Text("png".into()),
+            data: Seq(png),
+            ..CompressedImage::default()
+        };
+        let e = compressed_to_color(&big).unwrap_err();
+        assert!(
+            matches!(e, RosError::Core(cogstereo::Error::ImageTooLarge { .. })),
+            "{e}"
+        );
     }
 
     #[test]

@@ -101,11 +101,19 @@ impl ColorImage {
                 ),
             });
         }
-        let mut planes: [Vec<f32>; CHANNELS] = std::array::from_fn(|_| Vec::with_capacity(n));
-        for px in rgb.chunks_exact(CHANNELS) {
-            for (plane, &v) in planes.iter_mut().zip(px) {
-                plane.push(f32::from(v));
-            }
+        // One pass, written through zipped iterators: no per-value capacity check, so the loop
+        // vectorises (it runs on every decoded frame and every array from Python).
+        let mut planes: [Vec<f32>; CHANNELS] = std::array::from_fn(|_| vec![0.0; n]);
+        let [r, g, b] = &mut planes;
+        for (((px, r), g), b) in rgb
+            .chunks_exact(CHANNELS)
+            .zip(r.iter_mut())
+            .zip(g.iter_mut())
+            .zip(b.iter_mut())
+        {
+            *r = f32::from(px[0]);
+            *g = f32::from(px[1]);
+            *b = f32::from(px[2]);
         }
         Self::from_planes(width, height, planes)
     }

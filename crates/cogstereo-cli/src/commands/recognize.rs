@@ -1,11 +1,9 @@
 //! `cogstereo recognize`: recognise learnt entities in images (section 9).
 
 use crate::{inputs, output};
-use cogstereo::features::extract;
-use cogstereo::recognition::{detect, recognize, Possibility};
+use cogstereo::recognition::{detect, recognize_whole, Recognition};
 use cogstereo::report::DetectionReport;
 use serde::Serialize;
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -31,9 +29,8 @@ pub struct Args {
 #[derive(Serialize)]
 struct WholeLine<'a> {
     image: &'a str,
-    label: Option<String>,
-    possibility: Possibility,
-    scores: BTreeMap<String, Possibility>,
+    #[serde(flatten)]
+    recognition: Recognition,
 }
 
 #[derive(Serialize)]
@@ -50,19 +47,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let img = inputs::image(path)?;
         let name = path.display().to_string();
         if args.whole {
-            // Every cognizer must share one feature configuration to compare P across labels.
-            let fc = cognizers[0].features;
-            for c in &cognizers {
-                c.check_config(&fc)?;
-            }
-            let f = extract(&img, &fc)?;
-            let r = recognize(&cognizers, &f, &config.recognition);
+            let r = recognize_whole(&img, &cognizers, &config.recognition)?;
             if args.json {
                 output::json_line(&WholeLine {
                     image: &name,
-                    label: r.label,
-                    possibility: r.possibility,
-                    scores: r.scores,
+                    recognition: r,
                 })?;
             } else {
                 println!(

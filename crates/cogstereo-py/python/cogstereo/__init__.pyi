@@ -83,11 +83,13 @@ class KnowledgeBase:
         self,
         image: _Image,
         *,
+        whole: bool = False,
         preset: str = "default",
         max_k: Optional[int] = None,
         sampling: Optional[str] = None,
-    ) -> List[Dict[str, Any]]:
-        """The detections of ``cogstereo recognize --json`` (Eq. 18-19)."""
+    ) -> Union[List[Dict[str, Any]], Dict[str, Any]]:
+        """The detections of ``cogstereo recognize --json`` (Eq. 18-19); with ``whole=True`` the
+        image as one sample, as ``recognize --whole --json``: ``{"label", "possibility", "scores"}``."""
     def forget(self, label: Optional[str] = None, session: Optional[int] = None) -> int: ...
     def rename(self, old: str, new: str) -> None: ...
     def export(self, path: _Path, force: bool = False) -> None: ...

@@ -166,6 +166,22 @@ pub fn recognize(cognizers: &[Cognizer], f: &FeatureVector, config: &Recognition
     recognition_of(cognizers, &scores, config.p_min)
 }
 
+/// The whole image taken as one sample (section 9 without sampling; `recognize --whole`): its
+/// feature vector in the cognizers' configuration, then Eq. 18-19. Every cognizer must share
+/// one feature configuration, so that P compares across labels; none gives `InvalidParameter`.
+pub fn recognize_whole(img: &ColorImage, cognizers: &[Cognizer], config: &RecognitionConfig) -> Result<Recognition> {
+    let first = cognizers.first().ok_or_else(|| crate::Error::InvalidParameter {
+        name: "cognizers",
+        reason: "no entity is learnt: there is nothing to recognise".into(),
+    })?;
+    let fc = first.features;
+    for c in cognizers {
+        c.check_config(&fc)?;
+    }
+    let f = crate::features::extract(img, &fc)?;
+    Ok(recognize(cognizers, &f, config))
+}
+
 /// Recognition against a fixed set of cognizers, prepared once for many feature vectors (a
 /// scene's samples, a video's frames): every node's centre in one row-major matrix, with its
 /// spread and the distance at which it falls below p_min. It gives the same P as [`recognize`].
