@@ -78,7 +78,8 @@ impl DisparityMap {
                 what: "ground-truth PNG",
             });
         }
-        let img = image::open(path).map_err(|e| EvalError::GroundTruth {
+        // The pipeline's reader, so that the pixel limit holds here too (issue 18).
+        let img = cogstereo::image::open_stored(path).map_err(|e| EvalError::GroundTruth {
             path: path.to_path_buf(),
             reason: e.to_string(),
         })?;

@@ -435,14 +435,32 @@ fn decode_reader<R: std::io::BufRead + std::io::Seek>(
     path: &Path,
     limits: &ImageLimits,
 ) -> Result<ColorImage> {
+    let img = decode_dynamic(reader, path, limits)?;
+    ColorImage::from_dynamic(&img).map_err(|e| read_error(path, e))
+}
+
+/// Decodes as the `image` crate stores it (any bit depth, as the file has it) within `limits`,
+/// checked from the header before decoding.
+fn decode_dynamic<R: std::io::BufRead + std::io::Seek>(
+    reader: ::image::ImageReader<R>,
+    path: &Path,
+    limits: &ImageLimits,
+) -> Result<::image::DynamicImage> {
     use ::image::ImageDecoder;
     let mut reader = reader.with_guessed_format().map_err(|e| read_error(path, e))?;
     reader.limits(limits.decoder_limits());
     let decoder = reader.into_decoder().map_err(|e| read_error(path, e))?;
     let (width, height) = decoder.dimensions();
     limits.check(path, u64::from(width), u64::from(height))?;
-    let img = ::image::DynamicImage::from_decoder(decoder).map_err(|e| read_error(path, e))?;
-    ColorImage::from_dynamic(&img).map_err(|e| read_error(path, e))
+    ::image::DynamicImage::from_decoder(decoder).map_err(|e| read_error(path, e))
+}
+
+/// Reads an image file as the `image` crate decodes it, its values as stored (a 16-bit
+/// ground-truth PNG stays 16-bit), within the process-wide [`ImageLimits::current`].
+pub fn open_stored(path: impl AsRef<Path>) -> Result<::image::DynamicImage> {
+    let path = path.as_ref();
+    let reader = ::image::ImageReader::open(path).map_err(|e| read_error(path, e))?;
+    decode_dynamic(reader, path, &ImageLimits::current())
 }
 
 /// A turn of an image by a multiple of 90 degrees (on screen).
