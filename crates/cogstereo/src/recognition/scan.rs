@@ -25,7 +25,7 @@ use super::{containment, suppress, Detection, Possibility, RecognitionConfig, Re
 use crate::cognition::Cognizer;
 use crate::features::layout::{coarse_cells, STD_EPS};
 use crate::features::spatial::{smooth, sobel_magnitude};
-use crate::features::{extract, squared_distance_within, Descriptor, FeatureConfig};
+use crate::features::{extract, squared_distance_within_lazy, Descriptor, FeatureConfig, Prefix};
 use crate::image::{ColorImage, QuarterTurn, CHANNELS};
 use crate::sampling::{resize, SamplingConfig, ScanConfig};
 use crate::{Extent, Rect, Result};
@@ -109,50 +109,124 @@ impl<const K: usize> Tables<K> {
 
     /// The coarse values of window `r` on the cell layout `cells` (of its size), weighted, into
     /// `out` (`C + 2` a cell, as [`coarse_cells`] orders them): the cheap stage's descriptor.
-    #[inline]
+    #[cfg(test)]
     fn coarse(&self, r: Rect, cells: &CellLayout, out: &mut [f64]) {
-        let g = cells.grid;
-        let c_n = Self::CHANNELS;
-        let mut corners = [[[0.0f64; K]; MAX_GRID + 1]; MAX_GRID + 1];
-        for (j, row) in corners.iter_mut().enumerate().take(g + 1) {
-            let base = (r.y + cells.dy[j]) * (self.width + 1) + r.x;
-            for (i, c) in row.iter_mut().enumerate().take(g + 1) {
-                *c = self.sums[base + cells.dx[i]];
-            }
+        let mut lazy = LazyCoarse::new(self, r, cells, out);
+        let n = lazy.count();
+        lazy.prefix(n);
+    }
+
+    /// The summed-area difference of the cell rows `j0..j1` and columns `i0..i1` of a window
+    /// whose corner rows start at `rows` (in the order ((a - b) - c) + d, as always).
+    #[inline(always)]
+    fn block(
+        &self,
+        rows: &[usize; MAX_GRID + 1],
+        dx: &[usize; MAX_GRID + 1],
+        (j0, i0, j1, i1): (usize, usize, usize, usize),
+    ) -> [f64; K] {
+        let (a, b, c, d) = (
+            &self.sums[rows[j1] + dx[i1]],
+            &self.sums[rows[j0] + dx[i1]],
+            &self.sums[rows[j1] + dx[i0]],
+            &self.sums[rows[j0] + dx[i0]],
+        );
+        let mut out = [0.0; K];
+        for k in 0..K {
+            out[k] = a[k] - b[k] - c[k] + d[k];
         }
-        let block = |j0: usize, i0: usize, j1: usize, i1: usize| -> [f64; K] {
-            std::array::from_fn(|k| corners[j1][i1][k] - corners[j0][i1][k] - corners[j1][i0][k] + corners[j0][i0][k])
-        };
-        let moments = |sum: f64, sq: f64, inv: f64| {
-            let mean = sum * inv;
-            (mean, (sq * inv - mean * mean).max(0.0).sqrt())
-        };
-        let whole = block(0, 0, g, g);
-        let mut means = [0.0f64; 3];
-        let mut scales = [0.0f64; 3];
-        for c in 0..c_n {
+        out
+    }
+}
+
+/// The mean and std of `n` values from their sum and sum of squares (`inv` = 1 / n).
+#[inline(always)]
+fn moments(sum: f64, sq: f64, inv: f64) -> (f64, f64) {
+    let mean = sum * inv;
+    (mean, (sq * inv - mean * mean).max(0.0).sqrt())
+}
+
+/// The coarse values of one window (see [`Tables::coarse`]), computed a cell at a time as a
+/// distance asks for them: most windows are rejected after their first cells, so their other
+/// cells are never computed.
+struct LazyCoarse<'a, const K: usize> {
+    tables: &'a Tables<K>,
+    cells: &'a CellLayout,
+    /// The first sum of each corner row of the window.
+    rows: [usize; MAX_GRID + 1],
+    means: [f64; CHANNELS],
+    scales: [f64; CHANNELS],
+    gmean: f64,
+    gscale: f64,
+    out: &'a mut [f64],
+    /// Values of `out` computed so far (whole cells).
+    filled: usize,
+}
+
+impl<'a, const K: usize> LazyCoarse<'a, K> {
+    /// The window's normalisation (its whole block); no cell is computed yet.
+    #[inline(always)]
+    fn new(tables: &'a Tables<K>, r: Rect, cells: &'a CellLayout, out: &'a mut [f64]) -> Self {
+        let stride = tables.width + 1;
+        let rows = std::array::from_fn(|j| (r.y + cells.dy[j]) * stride + r.x);
+        let g = cells.grid;
+        let whole = tables.block(&rows, &cells.dx, (0, 0, g, g));
+        let mut means = [0.0f64; CHANNELS];
+        let mut scales = [0.0f64; CHANNELS];
+        for c in 0..Tables::<K>::CHANNELS {
             let (m, s) = moments(whole[2 * c], whole[2 * c + 1], cells.inv_area);
             means[c] = m;
             scales[c] = 1.0 / (s + STD_EPS);
         }
         let (gmean, gstd) = moments(whole[K - 2], whole[K - 1], cells.inv_area);
-        let gscale = 1.0 / (gstd + STD_EPS);
-        let per_cell = c_n + 2;
-        for j in 0..g {
-            for i in 0..g {
-                let s = block(j, i, j + 1, i + 1);
-                let inv = cells.inv_n[j * g + i];
-                let o = &mut out[(j * g + i) * per_cell..][..per_cell];
-                let mut spread = 0.0;
-                for c in 0..c_n {
-                    let (cm, cs) = moments(s[2 * c], s[2 * c + 1], inv);
-                    o[c] = (cm - means[c]) * scales[c] * COARSE_WEIGHTS[0];
-                    spread += cs * scales[c];
-                }
-                o[c_n] = spread / c_n as f64 * COARSE_WEIGHTS[1];
-                o[c_n + 1] = (s[K - 2] * inv - gmean) * gscale * COARSE_WEIGHTS[2];
-            }
+        Self {
+            tables,
+            cells,
+            rows,
+            means,
+            scales,
+            gmean,
+            gscale: 1.0 / (gstd + STD_EPS),
+            out,
+            filled: 0,
         }
+    }
+
+    /// Computes the next cell's `C + 2` values.
+    #[inline(always)]
+    fn next_cell(&mut self) {
+        let c_n = Tables::<K>::CHANNELS;
+        let per_cell = c_n + 2;
+        let g = self.cells.grid;
+        let cell = self.filled / per_cell;
+        let (j, i) = (cell / g, cell % g);
+        let s = self.tables.block(&self.rows, &self.cells.dx, (j, i, j + 1, i + 1));
+        let inv = self.cells.inv_n[cell];
+        let o = &mut self.out[self.filled..][..per_cell];
+        let mut spread = 0.0;
+        for c in 0..c_n {
+            let (cm, cs) = moments(s[2 * c], s[2 * c + 1], inv);
+            o[c] = (cm - self.means[c]) * self.scales[c] * COARSE_WEIGHTS[0];
+            spread += cs * self.scales[c];
+        }
+        o[c_n] = spread / c_n as f64 * COARSE_WEIGHTS[1];
+        o[c_n + 1] = (s[K - 2] * inv - self.gmean) * self.gscale * COARSE_WEIGHTS[2];
+        self.filled += per_cell;
+    }
+}
+
+impl<const K: usize> Prefix for LazyCoarse<'_, K> {
+    fn count(&self) -> usize {
+        let g = self.cells.grid;
+        (g * g * (Tables::<K>::CHANNELS + 2)).min(self.out.len())
+    }
+
+    #[inline(always)]
+    fn prefix(&mut self, n: usize) -> &[f64] {
+        while self.filled < n {
+            self.next_cell();
+        }
+        &self.out[..n]
     }
 }
 
@@ -183,7 +257,7 @@ impl CoarseTables {
         }
     }
 
-    #[inline]
+    #[cfg(test)]
     fn coarse(&self, r: Rect, cells: &CellLayout, out: &mut [f64]) {
         match self {
             CoarseTables::Grey(t) => t.coarse(r, cells, out),
@@ -284,12 +358,13 @@ impl Prototypes {
 
     /// The nearest prototype's squared distance over the turns in `turns`, with its turn, when
     /// it is at most `limit`.
-    fn nearest(&self, v: &[f64], turns: &[QuarterTurn], limit: f64) -> Option<(QuarterTurn, f64)> {
+    #[inline(always)]
+    fn nearest(&self, v: &mut impl Prefix, turns: &[QuarterTurn], limit: f64) -> Option<(QuarterTurn, f64)> {
         let mut best: Option<(QuarterTurn, f64)> = None;
         for (turn, protos) in self.by_turn.iter().filter(|(t, _)| turns.contains(t)) {
             for p in protos {
                 let limit = best.map_or(limit, |b| b.1);
-                if let Some(d) = squared_distance_within(p, v, limit) {
+                if let Some(d) = squared_distance_within_lazy(p, v, limit) {
                     if best.is_none_or(|b| d < b.1) {
                         best = Some((*turn, d));
                     }
@@ -383,35 +458,11 @@ fn cheap_candidates(
     let (width, height) = tables.size();
     let sizes = window_sizes(extents, config, width, height);
     let keep = config.candidates * KEEP_PER_CANDIDATE;
-    let grid = protos.grid;
     let mut ranked: Vec<Ranked> = sizes
         .par_iter()
         .flat_map_iter(|(e, turns)| {
             let step = (e.w.min(e.h) / config.stride_div.max(1) as usize).max(1);
-            let cells = CellLayout::new(*e, grid);
-            let mut v = vec![0.0; grid * grid * protos.per_cell];
-            let mut best: Vec<Ranked> = Vec::new();
-            // Once `keep` windows are kept, a window farther than all of them cannot enter, and
-            // its distance stops as soon as a partial sum shows it.
-            let mut limit = f64::INFINITY;
-            for y in (0..=height - e.h).step_by(step) {
-                for x in (0..=width - e.w).step_by(step) {
-                    let rect = Rect::new(x, y, e.w, e.h);
-                    tables.coarse(rect, &cells, &mut v);
-                    if let Some((turn, distance)) = protos.nearest(&v, turns, limit) {
-                        best.push(Ranked {
-                            window: Window { rect, turn },
-                            distance,
-                        });
-                    }
-                }
-                if best.len() > 4 * keep {
-                    keep_best(&mut best, keep);
-                    limit = best.iter().map(|r| r.distance).fold(0.0, f64::max);
-                }
-            }
-            keep_best(&mut best, keep);
-            best
+            scan_size(tables, protos, *e, turns, step, keep)
         })
         .collect();
     keep_best(&mut ranked, keep);
@@ -426,6 +477,61 @@ fn cheap_candidates(
         }
     }
     out
+}
+
+crate::avx2_dispatch! {
+    /// The cheap stage at one window size `e`, every window stepping by `step`: the `keep`
+    /// nearest to the prototypes over `turns` (in no order). Compiled for AVX2 where the CPU has
+    /// it: a corner's `K` sums are one register.
+    fn scan_size(
+        tables: &CoarseTables,
+        protos: &Prototypes,
+        e: Extent,
+        turns: &[QuarterTurn],
+        step: usize,
+        keep: usize,
+    ) -> Vec<Ranked> {
+        match tables {
+            CoarseTables::Grey(t) => scan_tables(t, protos, e, turns, step, keep),
+            CoarseTables::Colour(t) => scan_tables(t, protos, e, turns, step, keep),
+        }
+    }
+}
+
+/// [`scan_size`] on the tables of `K` sums a corner.
+#[inline(always)]
+fn scan_tables<const K: usize>(
+    tables: &Tables<K>,
+    protos: &Prototypes,
+    e: Extent,
+    turns: &[QuarterTurn],
+    step: usize,
+    keep: usize,
+) -> Vec<Ranked> {
+    let cells = CellLayout::new(e, protos.grid);
+    let mut v = vec![0.0; protos.grid * protos.grid * protos.per_cell];
+    let mut best: Vec<Ranked> = Vec::new();
+    // Once `keep` windows are kept, a window farther than all of them cannot enter, and its
+    // distance stops as soon as a partial sum shows it.
+    let mut limit = f64::INFINITY;
+    for y in (0..=tables.height - e.h).step_by(step) {
+        for x in (0..=tables.width - e.w).step_by(step) {
+            let rect = Rect::new(x, y, e.w, e.h);
+            let mut coarse = LazyCoarse::new(tables, rect, &cells, &mut v);
+            if let Some((turn, distance)) = protos.nearest(&mut coarse, turns, limit) {
+                best.push(Ranked {
+                    window: Window { rect, turn },
+                    distance,
+                });
+            }
+        }
+        if best.len() > 4 * keep {
+            keep_best(&mut best, keep);
+            limit = best.iter().map(|r| r.distance).fold(0.0, f64::max);
+        }
+    }
+    keep_best(&mut best, keep);
+    best
 }
 
 /// Keeps the `k` smallest distances (in no order).
