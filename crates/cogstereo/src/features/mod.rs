@@ -220,50 +220,21 @@ pub fn squared_distance(a: &[f64], b: &[f64]) -> f64 {
 /// non-negative, so the partial sums only grow: `None` means the whole sum exceeds `limit` too,
 /// and a returned value is the very sum [`squared_distance`] gives. Recognition uses it to stop
 /// on a node whose possibility is already below p_min after a few values.
-#[inline(always)]
+#[inline]
 pub fn squared_distance_within(a: &[f64], b: &[f64], limit: f64) -> Option<f64> {
-    squared_distance_within_lazy(a, &mut { b }, limit)
-}
-
-/// Values that [`squared_distance_within_lazy`] reads a prefix at a time, so that they can be
-/// computed only as far as the distance needs them.
-pub trait Prefix {
-    /// How many values there are.
-    fn count(&self) -> usize;
-    /// The first `n` values (at most [`Prefix::count`]), computed if need be.
-    fn prefix(&mut self, n: usize) -> &[f64];
-}
-
-impl Prefix for &[f64] {
-    fn count(&self) -> usize {
-        self.len()
-    }
-
-    #[inline(always)]
-    fn prefix(&mut self, n: usize) -> &[f64] {
-        &self[..n]
-    }
-}
-
-/// [`squared_distance_within`] of `a` and values `b` asked for one block of
-/// [`DISTANCE_CHECK_EVERY`] at a time: the same sum in the same order, and when a partial sum
-/// passes `limit` the values after it are never asked for (the scan's cheap stage computes a
-/// window's cells on demand).
-#[inline(always)]
-pub fn squared_distance_within_lazy(a: &[f64], b: &mut impl Prefix, limit: f64) -> Option<f64> {
-    let n = a.len().min(b.count());
-    let a = &a[..n];
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
     let mut acc = [0.0f64; DISTANCE_LANES];
     let total = |acc: &[f64; DISTANCE_LANES]| (acc[0] + acc[1]) + (acc[2] + acc[3]);
-    let checked = n / DISTANCE_CHECK_EVERY * DISTANCE_CHECK_EVERY;
-    for start in (0..checked).step_by(DISTANCE_CHECK_EVERY) {
-        let end = start + DISTANCE_CHECK_EVERY;
-        accumulate_lanes(&mut acc, &a[start..end], &b.prefix(end)[start..]);
+    let mut ac = a.chunks_exact(DISTANCE_CHECK_EVERY);
+    let mut bc = b.chunks_exact(DISTANCE_CHECK_EVERY);
+    for (ablock, bblock) in ac.by_ref().zip(bc.by_ref()) {
+        accumulate_lanes(&mut acc, ablock, bblock);
         if total(&acc) > limit {
             return None;
         }
     }
-    let (ar, br) = (&a[checked..], &b.prefix(n)[checked..]);
+    let (ar, br) = (ac.remainder(), bc.remainder());
     let whole = ar.len() / DISTANCE_LANES * DISTANCE_LANES;
     accumulate_lanes(&mut acc, &ar[..whole], &br[..whole]);
     let tail: f64 = ar[whole..]

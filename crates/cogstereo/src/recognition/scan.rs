@@ -25,7 +25,7 @@ use super::{containment, suppress, Detection, Possibility, RecognitionConfig, Re
 use crate::cognition::Cognizer;
 use crate::features::layout::{coarse_cells, STD_EPS};
 use crate::features::spatial::{smooth, sobel_magnitude};
-use crate::features::{extract, squared_distance_within_lazy, Descriptor, FeatureConfig, Prefix};
+use crate::features::{extract, Descriptor, FeatureConfig};
 use crate::image::{ColorImage, QuarterTurn, CHANNELS};
 use crate::sampling::{resize, SamplingConfig, ScanConfig};
 use crate::{Extent, Rect, Result};
@@ -51,6 +51,12 @@ const REFINE_FROM_P: f64 = 0.2;
 /// shifted by a square (P 0.94); with it EuRoC goes from 92 to 94 of 94 frames and the chessboard
 /// sequence from 6 to 9 of 12, at any tolerance from 0.03 to 0.06 (0.01: 7 of 12).
 const PART_TOLERANCE: f64 = 0.05;
+/// The cheap stage asks for the corners of the window this many steps ahead of the one it
+/// computes (see [`Tables::prefetch`]).
+const PREFETCH_AHEAD: usize = 4;
+/// (turn, prototype) pairs whose distances to a window are computed side by side: one AVX2
+/// register of f64.
+const PAIR_LANES: usize = 4;
 /// The first refinement step, as a share of the window's side; it halves when nothing improves.
 const REFINE_STEP: f64 = 1.0 / 12.0;
 
@@ -111,13 +117,73 @@ impl<const K: usize> Tables<K> {
     /// `out` (`C + 2` a cell, as [`coarse_cells`] orders them): the cheap stage's descriptor.
     #[cfg(test)]
     fn coarse(&self, r: Rect, cells: &CellLayout, out: &mut [f64]) {
-        let mut lazy = LazyCoarse::new(self, r, cells, out);
-        let n = lazy.count();
-        lazy.prefix(n);
+        match cells.grid {
+            1 => self.coarse_on::<1>(r, cells, out),
+            2 => self.coarse_on::<2>(r, cells, out),
+            3 => self.coarse_on::<3>(r, cells, out),
+            _ => self.coarse_on::<MAX_GRID>(r, cells, out),
+        }
+    }
+
+    /// [`Tables::coarse`] on a `G` x `G` layout (`cells.grid` = `G`), its loops unrolled.
+    #[inline(always)]
+    fn coarse_on<const G: usize>(&self, r: Rect, cells: &CellLayout, out: &mut [f64]) {
+        let c_n = Self::CHANNELS;
+        let stride = self.width + 1;
+        let rows: [usize; MAX_GRID + 1] = std::array::from_fn(|j| (r.y + cells.dy[j]) * stride + r.x);
+        let whole = self.block(&rows, &cells.dx, (0, 0, G, G));
+        let mut means = [0.0f64; CHANNELS];
+        let mut scales = [0.0f64; CHANNELS];
+        for c in 0..c_n {
+            let (m, s) = moments(whole[2 * c], whole[2 * c + 1], cells.inv_area);
+            means[c] = m;
+            scales[c] = 1.0 / (s + STD_EPS);
+        }
+        let (gmean, gstd) = moments(whole[K - 2], whole[K - 1], cells.inv_area);
+        let gscale = 1.0 / (gstd + STD_EPS);
+        let per_cell = c_n + 2;
+        for j in 0..G {
+            for i in 0..G {
+                let s = self.block(&rows, &cells.dx, (j, i, j + 1, i + 1));
+                let inv = cells.inv_n[j * G + i];
+                let o = &mut out[(j * G + i) * per_cell..][..per_cell];
+                let mut spread = 0.0;
+                for c in 0..c_n {
+                    let (cm, cs) = moments(s[2 * c], s[2 * c + 1], inv);
+                    o[c] = (cm - means[c]) * scales[c] * COARSE_WEIGHTS[0];
+                    spread += cs * scales[c];
+                }
+                o[c_n] = spread / c_n as f64 * COARSE_WEIGHTS[1];
+                o[c_n + 1] = (s[K - 2] * inv - gmean) * gscale * COARSE_WEIGHTS[2];
+            }
+        }
+    }
+
+    /// Asks the CPU to fetch the corners of the window at (`x`, `y`) into the cache, a few
+    /// windows ahead of the one computed (the corners lie on rows far apart). A hint only: an
+    /// address past the table is never read.
+    #[inline(always)]
+    fn prefetch(&self, y: usize, x: usize, cells: &CellLayout) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            let stride = self.width + 1;
+            for &dy in &cells.dy[..=cells.grid] {
+                let base = (y + dy) * stride + x;
+                for &dx in &cells.dx[..=cells.grid] {
+                    let p = self.sums.as_ptr().wrapping_add(base + dx).cast::<i8>();
+                    // SAFETY: a prefetch reads nothing and never faults, whatever the address.
+                    unsafe { _mm_prefetch::<_MM_HINT_T0>(p) };
+                }
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = (y, x, cells);
     }
 
     /// The summed-area difference of the cell rows `j0..j1` and columns `i0..i1` of a window
-    /// whose corner rows start at `rows` (in the order ((a - b) - c) + d, as always).
+    /// whose corner rows start at `rows` (in the order ((a - b) - c) + d, as always). A function,
+    /// not a closure: a closure was not inlined, and so not compiled for AVX2.
     #[inline(always)]
     fn block(
         &self,
@@ -144,90 +210,6 @@ impl<const K: usize> Tables<K> {
 fn moments(sum: f64, sq: f64, inv: f64) -> (f64, f64) {
     let mean = sum * inv;
     (mean, (sq * inv - mean * mean).max(0.0).sqrt())
-}
-
-/// The coarse values of one window (see [`Tables::coarse`]), computed a cell at a time as a
-/// distance asks for them: most windows are rejected after their first cells, so their other
-/// cells are never computed.
-struct LazyCoarse<'a, const K: usize> {
-    tables: &'a Tables<K>,
-    cells: &'a CellLayout,
-    /// The first sum of each corner row of the window.
-    rows: [usize; MAX_GRID + 1],
-    means: [f64; CHANNELS],
-    scales: [f64; CHANNELS],
-    gmean: f64,
-    gscale: f64,
-    out: &'a mut [f64],
-    /// Values of `out` computed so far (whole cells).
-    filled: usize,
-}
-
-impl<'a, const K: usize> LazyCoarse<'a, K> {
-    /// The window's normalisation (its whole block); no cell is computed yet.
-    #[inline(always)]
-    fn new(tables: &'a Tables<K>, r: Rect, cells: &'a CellLayout, out: &'a mut [f64]) -> Self {
-        let stride = tables.width + 1;
-        let rows = std::array::from_fn(|j| (r.y + cells.dy[j]) * stride + r.x);
-        let g = cells.grid;
-        let whole = tables.block(&rows, &cells.dx, (0, 0, g, g));
-        let mut means = [0.0f64; CHANNELS];
-        let mut scales = [0.0f64; CHANNELS];
-        for c in 0..Tables::<K>::CHANNELS {
-            let (m, s) = moments(whole[2 * c], whole[2 * c + 1], cells.inv_area);
-            means[c] = m;
-            scales[c] = 1.0 / (s + STD_EPS);
-        }
-        let (gmean, gstd) = moments(whole[K - 2], whole[K - 1], cells.inv_area);
-        Self {
-            tables,
-            cells,
-            rows,
-            means,
-            scales,
-            gmean,
-            gscale: 1.0 / (gstd + STD_EPS),
-            out,
-            filled: 0,
-        }
-    }
-
-    /// Computes the next cell's `C + 2` values.
-    #[inline(always)]
-    fn next_cell(&mut self) {
-        let c_n = Tables::<K>::CHANNELS;
-        let per_cell = c_n + 2;
-        let g = self.cells.grid;
-        let cell = self.filled / per_cell;
-        let (j, i) = (cell / g, cell % g);
-        let s = self.tables.block(&self.rows, &self.cells.dx, (j, i, j + 1, i + 1));
-        let inv = self.cells.inv_n[cell];
-        let o = &mut self.out[self.filled..][..per_cell];
-        let mut spread = 0.0;
-        for c in 0..c_n {
-            let (cm, cs) = moments(s[2 * c], s[2 * c + 1], inv);
-            o[c] = (cm - self.means[c]) * self.scales[c] * COARSE_WEIGHTS[0];
-            spread += cs * self.scales[c];
-        }
-        o[c_n] = spread / c_n as f64 * COARSE_WEIGHTS[1];
-        o[c_n + 1] = (s[K - 2] * inv - self.gmean) * self.gscale * COARSE_WEIGHTS[2];
-        self.filled += per_cell;
-    }
-}
-
-impl<const K: usize> Prefix for LazyCoarse<'_, K> {
-    fn count(&self) -> usize {
-        let g = self.cells.grid;
-        (g * g * (Tables::<K>::CHANNELS + 2)).min(self.out.len())
-    }
-
-    #[inline(always)]
-    fn prefix(&mut self, n: usize) -> &[f64] {
-        while self.filled < n {
-            self.next_cell();
-        }
-        &self.out[..n]
-    }
 }
 
 /// The cheap stage's tables of one image: one channel for a grey image, three for a colour one.
@@ -318,7 +300,6 @@ struct Ranked {
 /// `turn` is upright, so its cell (r, c) holds the upright sample's cell that `turn` moves there.
 struct Prototypes {
     grid: usize,
-    per_cell: usize,
     by_turn: Vec<(QuarterTurn, Vec<Vec<f64>>)>,
 }
 
@@ -351,28 +332,94 @@ impl Prototypes {
             .collect();
         Some(Self {
             grid,
-            per_cell,
             by_turn,
         })
     }
 
-    /// The nearest prototype's squared distance over the turns in `turns`, with its turn, when
-    /// it is at most `limit`.
+    /// The (turn, prototype) pairs of the turns in `turns`, for [`PairTable::nearest`].
+    fn pairs(&self, turns: &[QuarterTurn]) -> PairTable {
+        let chosen: Vec<(QuarterTurn, &Vec<f64>)> = self
+            .by_turn
+            .iter()
+            .filter(|(t, _)| turns.contains(t))
+            .flat_map(|(t, protos)| protos.iter().map(move |p| (*t, p)))
+            .collect();
+        let len = chosen.iter().map(|(_, p)| p.len()).min().unwrap_or(0);
+        let groups = chosen
+            .chunks(PAIR_LANES)
+            .map(|group| {
+                (0..len)
+                    .map(|i| std::array::from_fn(|q| group.get(q).map_or(0.0, |(_, p)| p[i])))
+                    .collect()
+            })
+            .collect();
+        PairTable {
+            turns: chosen.iter().map(|(t, _)| *t).collect(),
+            groups,
+            len,
+        }
+    }
+}
+
+/// The prototypes a window is compared with, one per (turn, prototype) pair, laid out value by
+/// value in groups of [`PAIR_LANES`] pairs, so that the distances to a group are computed side by
+/// side.
+struct PairTable {
+    /// The turn of each pair.
+    turns: Vec<QuarterTurn>,
+    /// Per group of pairs, per coarse value, that value of each pair of the group (0 past the
+    /// last pair).
+    groups: Vec<Vec<[f64; PAIR_LANES]>>,
+    /// Coarse values compared.
+    len: usize,
+}
+
+impl PairTable {
+    /// The nearest pair's squared distance to the coarse values `v`, with its turn, when it is at
+    /// most `limit`; of equal distances the first pair's. Each distance is
+    /// [`crate::features::squared_distance`] of the prototype and `v`, bit for bit: the same
+    /// four partial sums, added in the same order.
     #[inline(always)]
-    fn nearest(&self, v: &mut impl Prefix, turns: &[QuarterTurn], limit: f64) -> Option<(QuarterTurn, f64)> {
+    fn nearest(&self, v: &[f64], limit: f64) -> Option<(QuarterTurn, f64)> {
         let mut best: Option<(QuarterTurn, f64)> = None;
-        for (turn, protos) in self.by_turn.iter().filter(|(t, _)| turns.contains(t)) {
-            for p in protos {
+        for (g, group) in self.groups.iter().enumerate() {
+            let d = group_distances(group, &v[..self.len]);
+            for (q, &turn) in self.turns.iter().skip(g * PAIR_LANES).take(PAIR_LANES).enumerate() {
                 let limit = best.map_or(limit, |b| b.1);
-                if let Some(d) = squared_distance_within_lazy(p, v, limit) {
-                    if best.is_none_or(|b| d < b.1) {
-                        best = Some((*turn, d));
-                    }
+                if d[q] <= limit && best.is_none_or(|b| d[q] < b.1) {
+                    best = Some((turn, d[q]));
                 }
             }
         }
         best
     }
+}
+
+/// The squared distances of `v` to each pair of `group`, summed as
+/// [`crate::features::squared_distance`] sums: value i into partial sum i mod 4 (the values
+/// past the last whole four in order into a tail), then (s0 + s1) + (s2 + s3) + tail.
+#[inline(always)]
+fn group_distances(group: &[[f64; PAIR_LANES]], v: &[f64]) -> [f64; PAIR_LANES] {
+    const LANES: usize = 4;
+    let n = group.len().min(v.len());
+    let whole = n / LANES * LANES;
+    let mut acc = [[0.0f64; PAIR_LANES]; LANES];
+    for (ps, xs) in group[..whole].chunks_exact(LANES).zip(v[..whole].chunks_exact(LANES)) {
+        for l in 0..LANES {
+            for q in 0..PAIR_LANES {
+                let d = ps[l][q] - xs[l];
+                acc[l][q] += d * d;
+            }
+        }
+    }
+    let mut tail = [0.0f64; PAIR_LANES];
+    for (p, x) in group[whole..n].iter().zip(&v[whole..n]) {
+        for q in 0..PAIR_LANES {
+            let d = p[q] - x;
+            tail[q] += d * d;
+        }
+    }
+    std::array::from_fn(|q| (acc[0][q] + acc[1][q]) + (acc[2][q] + acc[3][q]) + tail[q])
 }
 
 /// The coarse values `upright` of an upright sample (`per_cell` a cell on a `grid` x `grid`
@@ -482,7 +529,7 @@ fn cheap_candidates(
 crate::avx2_dispatch! {
     /// The cheap stage at one window size `e`, every window stepping by `step`: the `keep`
     /// nearest to the prototypes over `turns` (in no order). Compiled for AVX2 where the CPU has
-    /// it: a corner's `K` sums are one register.
+    /// it: a corner's `K` sums and the distances to four prototypes are one register each.
     fn scan_size(
         tables: &CoarseTables,
         protos: &Prototypes,
@@ -491,34 +538,40 @@ crate::avx2_dispatch! {
         step: usize,
         keep: usize,
     ) -> Vec<Ranked> {
-        match tables {
-            CoarseTables::Grey(t) => scan_tables(t, protos, e, turns, step, keep),
-            CoarseTables::Colour(t) => scan_tables(t, protos, e, turns, step, keep),
+        let pairs = protos.pairs(turns);
+        match (tables, protos.grid) {
+            (CoarseTables::Grey(t), 1) => scan_tables::<4, 1>(t, &pairs, e, step, keep),
+            (CoarseTables::Grey(t), 2) => scan_tables::<4, 2>(t, &pairs, e, step, keep),
+            (CoarseTables::Grey(t), 3) => scan_tables::<4, 3>(t, &pairs, e, step, keep),
+            (CoarseTables::Grey(t), _) => scan_tables::<4, MAX_GRID>(t, &pairs, e, step, keep),
+            (CoarseTables::Colour(t), 1) => scan_tables::<8, 1>(t, &pairs, e, step, keep),
+            (CoarseTables::Colour(t), 2) => scan_tables::<8, 2>(t, &pairs, e, step, keep),
+            (CoarseTables::Colour(t), 3) => scan_tables::<8, 3>(t, &pairs, e, step, keep),
+            (CoarseTables::Colour(t), _) => scan_tables::<8, MAX_GRID>(t, &pairs, e, step, keep),
         }
     }
 }
 
-/// [`scan_size`] on the tables of `K` sums a corner.
+/// [`scan_size`] on tables of `K` sums a corner and a `G` x `G` layout.
 #[inline(always)]
-fn scan_tables<const K: usize>(
+fn scan_tables<const K: usize, const G: usize>(
     tables: &Tables<K>,
-    protos: &Prototypes,
+    pairs: &PairTable,
     e: Extent,
-    turns: &[QuarterTurn],
     step: usize,
     keep: usize,
 ) -> Vec<Ranked> {
-    let cells = CellLayout::new(e, protos.grid);
-    let mut v = vec![0.0; protos.grid * protos.grid * protos.per_cell];
+    let cells = CellLayout::new(e, G);
+    let mut v = vec![0.0; G * G * (Tables::<K>::CHANNELS + 2)];
     let mut best: Vec<Ranked> = Vec::new();
-    // Once `keep` windows are kept, a window farther than all of them cannot enter, and its
-    // distance stops as soon as a partial sum shows it.
+    // Once `keep` windows are kept, a window farther than all of them cannot enter.
     let mut limit = f64::INFINITY;
     for y in (0..=tables.height - e.h).step_by(step) {
         for x in (0..=tables.width - e.w).step_by(step) {
             let rect = Rect::new(x, y, e.w, e.h);
-            let mut coarse = LazyCoarse::new(tables, rect, &cells, &mut v);
-            if let Some((turn, distance)) = protos.nearest(&mut coarse, turns, limit) {
+            tables.prefetch(y, x + PREFETCH_AHEAD * step, &cells);
+            tables.coarse_on::<G>(rect, &cells, &mut v);
+            if let Some((turn, distance)) = pairs.nearest(&v, limit) {
                 best.push(Ranked {
                     window: Window { rect, turn },
                     distance,
