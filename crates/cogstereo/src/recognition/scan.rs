@@ -330,10 +330,7 @@ impl Prototypes {
                 )
             })
             .collect();
-        Some(Self {
-            grid,
-            by_turn,
-        })
+        Some(Self { grid, by_turn })
     }
 
     /// The (turn, prototype) pairs of the turns in `turns`, for [`PairTable::nearest`].
@@ -861,6 +858,51 @@ mod tests {
                     proptest::prop_assert!((x - y).abs() < 1e-4, "{turn:?} value {i}: {x} vs {y}");
                 }
             }
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+        /// The distances computed side by side are `squared_distance`'s bit for bit, and the
+        /// nearest pair is the one the pairs compared one by one give (of equal distances the
+        /// first): the cheap stage ranks windows exactly as before.
+        #[test]
+        fn side_by_side_distances_equal_squared_distance(
+            len in 1usize..90, pairs in 1usize..9, seed in 0u64..10_000, limit in 0.0f64..200.0,
+        ) {
+            let value = |i: usize, k: u64| (((i as u64 * 2654435761 + seed * 97 + k * 7919) % 1999) as f64 - 999.0) / 211.0;
+            let v: Vec<f64> = (0..len).map(|i| value(i, 0)).collect();
+            // Pair 1 repeats pair 0, so ties are tested too.
+            let protos: Vec<Vec<f64>> = (0..pairs)
+                .map(|k| (0..len).map(|i| value(i, if k == 1 { 1 } else { k as u64 + 1 })).collect())
+                .collect();
+            let turns: Vec<QuarterTurn> = (0..pairs).map(|k| QuarterTurn::ALL[k % 4]).collect();
+            let table = PairTable {
+                turns: turns.clone(),
+                groups: protos
+                    .chunks(PAIR_LANES)
+                    .map(|g| (0..len).map(|i| std::array::from_fn(|q| g.get(q).map_or(0.0, |p| p[i]))).collect())
+                    .collect(),
+                len,
+            };
+            for (g, group) in table.groups.iter().enumerate() {
+                let d = group_distances(group, &v);
+                for (q, p) in protos.iter().skip(g * PAIR_LANES).take(PAIR_LANES).enumerate() {
+                    let expected = crate::features::squared_distance(p, &v);
+                    proptest::prop_assert_eq!(d[q].to_bits(), expected.to_bits());
+                }
+            }
+            let mut expected: Option<(QuarterTurn, f64)> = None;
+            for (turn, p) in turns.iter().zip(&protos) {
+                let lim = expected.map_or(limit, |b| b.1);
+                if let Some(d) = crate::features::squared_distance_within(p, &v, lim) {
+                    if expected.is_none_or(|b| d < b.1) {
+                        expected = Some((*turn, d));
+                    }
+                }
+            }
+            let found = table.nearest(&v, limit);
+            proptest::prop_assert_eq!(found.map(|(t, d)| (t, d.to_bits())), expected.map(|(t, d)| (t, d.to_bits())));
         }
     }
 
