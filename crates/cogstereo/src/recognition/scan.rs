@@ -353,7 +353,6 @@ impl Prototypes {
         PairTable {
             turns: chosen.iter().map(|(t, _)| *t).collect(),
             groups,
-            len,
         }
     }
 }
@@ -364,23 +363,21 @@ impl Prototypes {
 struct PairTable {
     /// The turn of each pair.
     turns: Vec<QuarterTurn>,
-    /// Per group of pairs, per coarse value, that value of each pair of the group (0 past the
-    /// last pair).
+    /// Per group of pairs, per coarse value (as many as the shortest prototype has), that value
+    /// of each pair of the group (0 past the last pair).
     groups: Vec<Vec<[f64; PAIR_LANES]>>,
-    /// Coarse values compared.
-    len: usize,
 }
 
 impl PairTable {
-    /// The nearest pair's squared distance to the coarse values `v`, with its turn, when it is at
-    /// most `limit`; of equal distances the first pair's. Each distance is
+    /// The nearest pair's squared distance to the coarse values `v` (over the shorter length),
+    /// with its turn, when it is at most `limit`; of equal distances the first pair's. Each distance is
     /// [`crate::features::squared_distance`] of the prototype and `v`, bit for bit: the same
     /// four partial sums, added in the same order.
     #[inline(always)]
     fn nearest(&self, v: &[f64], limit: f64) -> Option<(QuarterTurn, f64)> {
         let mut best: Option<(QuarterTurn, f64)> = None;
         for (g, group) in self.groups.iter().enumerate() {
-            let d = group_distances(group, &v[..self.len]);
+            let d = group_distances(group, v);
             for (q, &turn) in self.turns.iter().skip(g * PAIR_LANES).take(PAIR_LANES).enumerate() {
                 let limit = best.map_or(limit, |b| b.1);
                 if d[q] <= limit && best.is_none_or(|b| d[q] < b.1) {
@@ -883,7 +880,6 @@ mod tests {
                     .chunks(PAIR_LANES)
                     .map(|g| (0..len).map(|i| std::array::from_fn(|q| g.get(q).map_or(0.0, |p| p[i]))).collect())
                     .collect(),
-                len,
             };
             for (g, group) in table.groups.iter().enumerate() {
                 let d = group_distances(group, &v);
