@@ -142,3 +142,39 @@ fn a_missing_source_is_one_line() {
     ]);
     assert!(err.contains("nothing"), "{err}");
 }
+
+#[test]
+fn the_source_may_be_named_with_dash_dash_source() {
+    let dir = tempfile::tempdir().unwrap();
+    for side in ["left", "right"] {
+        std::fs::create_dir(dir.path().join(side)).unwrap();
+        for i in 0..3 {
+            write_png(&dir.path().join(side).join(format!("{i:03}.png")), 64, 48, i + 1);
+        }
+    }
+    let kb = dir.path().join("k.db");
+    let folder = s(dir.path());
+    let server = start(&["--kb", s(&kb), "--source", folder, "--addr", "127.0.0.1:0"]);
+    let (status, body) = get(&server.url, "/api/source");
+    assert_eq!(status, 200);
+    assert!(
+        body.contains(r#""kind":"left/right folder""#) && body.contains(r#""frames":3"#),
+        "{body}"
+    );
+    assert_eq!(get(&server.url, "/api/frames/2/detections").0, 200);
+    // Both spellings at once is clap's usage error, not a guess.
+    let out = bin()
+        .args(["serve", "--kb", s(&kb), folder, "--source", folder])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("--source") && err.contains("cannot be used with"), "{err}");
+    // --help says so.
+    let help = bin().args(["serve", "--help"]).output().unwrap();
+    let help = String::from_utf8_lossy(&help.stdout);
+    assert!(
+        help.contains("--source <SOURCE>") && help.contains("[SOURCE]"),
+        "{help}"
+    );
+}

@@ -8,6 +8,10 @@
 //!
 //! A video that ends early (a truncated file) is not an error: the frames the header promised
 //! and ffmpeg did not deliver are skipped with the reason, and the ones before are unaffected.
+//!
+//! Any frame can be asked for, in any order (a player seeks back): a frame before the one the
+//! pipe gives next restarts ffmpeg with `select=gte(n,i)`, which decodes the frames before `i`
+//! but neither converts nor pipes them; frames ahead are read off the pipe and dropped.
 
 use crate::error::{Result, StreamError};
 use crate::source::SkipReason;
@@ -205,21 +209,29 @@ struct Decoder {
     stdout: ChildStdout,
     /// ffmpeg's error output, drained on its own thread so that a chatty ffmpeg never blocks.
     stderr: Option<JoinHandle<String>>,
-    /// Frames read so far.
+    /// The index of the next frame the pipe gives (frames read so far, with those skipped by
+    /// a restart).
     read: usize,
     /// Why the pipe ended, once it has.
     ended: Option<String>,
 }
 
 impl Decoder {
-    fn start(path: &Path, info: &VideoInfo) -> Result<Self> {
+    /// Starts ffmpeg on `path`; its first frame out is decoded frame `first` (from 0).
+    fn start(path: &Path, info: &VideoInfo, first: usize) -> Result<Self> {
         let mut command = Command::new(FFMPEG);
         command
             .args(["-v", "error", "-nostdin", "-i"])
             .arg(path)
             // One output frame per decoded frame: no frames dropped or doubled to fit a rate.
             // `-vsync`, not 5.1's `-fps_mode`, so that ffmpeg 4 (Ubuntu 22.04) runs it too.
-            .args(["-map", "0:v:0", "-vsync", "passthrough"])
+            .args(["-map", "0:v:0", "-vsync", "passthrough"]);
+        if first > 0 {
+            // `n` counts decoded frames, as the pipe's frames are counted without the filter;
+            // the comma is escaped from the filter graph's syntax.
+            command.arg("-vf").arg(format!("select=gte(n\\,{first})"));
+        }
+        command
             .args(["-f", "rawvideo", "-pix_fmt", "rgb24", "-"])
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
@@ -244,7 +256,7 @@ impl Decoder {
             child,
             stdout,
             stderr: Some(stderr),
-            read: 0,
+            read: first,
             ended: None,
         })
     }
@@ -273,6 +285,19 @@ impl Decoder {
         } else {
             format!("ffmpeg ended {name} after {} frames ({status}): {tail}", self.read)
         }
+    }
+
+    /// The same file again, from decoded frame `first`.
+    fn restart(&mut self, first: usize) -> std::result::Result<(), SkipReason> {
+        let info = VideoInfo {
+            width: self.width,
+            height: self.height,
+            fps: 0.0,
+            frames: 0,
+        };
+        // The old decoder is dropped (ffmpeg killed) once the new one runs.
+        *self = Decoder::start(&self.path, &info, first).map_err(|e| SkipReason::Failed(e.to_string()))?;
+        Ok(())
     }
 
     /// The next frame's bytes, or why there is none.
@@ -412,7 +437,7 @@ pub fn open(input: &VideoInput) -> Result<OpenVideo> {
                 fps: info.fps,
                 decoder: VideoFrames {
                     decoders: Decoders::Stacked {
-                        decoder: Decoder::start(path, &info)?,
+                        decoder: Decoder::start(path, &info, 0)?,
                         info,
                         layout: *layout,
                     },
@@ -427,8 +452,8 @@ pub fn open(input: &VideoInput) -> Result<OpenVideo> {
                 fps: li.fps,
                 decoder: VideoFrames {
                     decoders: Decoders::Pair {
-                        left: (Decoder::start(left, &li)?, li),
-                        right: (Decoder::start(right, &ri)?, ri),
+                        left: (Decoder::start(left, &li, 0)?, li),
+                        right: (Decoder::start(right, &ri, 0)?, ri),
                     },
                     next: 0,
                 },
@@ -451,19 +476,44 @@ impl VideoFrames {
         }
     }
 
-    /// Frame `index`'s two views. Frames are decoded in order: a later index reads past the
-    /// ones between, an earlier one can no longer be had.
+    /// Passes over the next frame without making images of it; only the end of the video
+    /// matters.
+    fn skip_next(&mut self) -> std::result::Result<(), SkipReason> {
+        self.next += 1;
+        let ended = |r: std::result::Result<Vec<u8>, SkipReason>| match r {
+            Err(e @ SkipReason::VideoEnded(_)) => Err(e),
+            _ => Ok(()),
+        };
+        match &mut self.decoders {
+            Decoders::Stacked { decoder, .. } => ended(decoder.next()),
+            Decoders::Pair { left, right } => {
+                let (l, r) = (left.0.next(), right.0.next());
+                ended(l).and(ended(r))
+            }
+        }
+    }
+
+    /// Restarts the decoders so that the next frame read is frame `index`.
+    fn restart(&mut self, index: usize) -> std::result::Result<(), SkipReason> {
+        match &mut self.decoders {
+            Decoders::Stacked { decoder, .. } => decoder.restart(index)?,
+            Decoders::Pair { left, right } => {
+                left.0.restart(index)?;
+                right.0.restart(index)?;
+            }
+        }
+        self.next = index;
+        Ok(())
+    }
+
+    /// Frame `index`'s two views, in any order: an earlier index restarts the decoders at it,
+    /// a later one reads past the frames between.
     pub fn frame(&mut self, index: usize) -> std::result::Result<(ColorImage, ColorImage), SkipReason> {
         if index < self.next {
-            return Err(SkipReason::Failed(format!(
-                "video frame {index} was already decoded (frames are read in order)"
-            )));
+            self.restart(index)?;
         }
         while self.next < index {
-            // A frame passed over is not wanted; only the end of the video matters.
-            if let Err(e @ SkipReason::VideoEnded(_)) = self.read_next() {
-                return Err(e);
-            }
+            self.skip_next()?;
         }
         self.read_next()
     }

@@ -101,3 +101,51 @@ fn a_side_by_side_video_is_tracked_like_the_folder_of_its_frames() {
     eprintln!("cut.avi: {:?}", summary.skipped);
     stream.check_tracked("cut.avi", &lines);
 }
+
+/// A 24-frame test pattern (a frame counter drawn on it), `size`, encoded as MJPEG to `out`.
+fn pattern(size: &str, out: &Path) {
+    let source = format!("testsrc=size={size}:rate={FPS}");
+    let status = Command::new("ffmpeg")
+        .args(["-y", "-v", "error", "-f", "lavfi", "-i", &source])
+        .args(["-frames:v", "24", "-c:v", "mjpeg", "-q:v", "2"])
+        .arg(out)
+        .status()
+        .unwrap();
+    assert!(status.success(), "ffmpeg could not encode {}", out.display());
+}
+
+#[test]
+fn a_video_frame_can_be_read_again_in_any_order() {
+    if !have_ffmpeg() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let stacked = dir.path().join("stacked.avi");
+    pattern("128x48", &stacked);
+    let (left, right) = (dir.path().join("l.avi"), dir.path().join("r.avi"));
+    pattern("64x48", &left);
+    pattern("64x48", &right);
+    let inputs = [
+        VideoInput::Stacked {
+            path: stacked,
+            layout: Layout::SideBySide,
+        },
+        VideoInput::Pair { left, right },
+    ];
+    for input in &inputs {
+        // Every frame in order, from one decoder...
+        let once = Source::open_video(input, None).unwrap();
+        assert_eq!(once.frames.len(), 24);
+        let in_order: Vec<_> = once.frames.iter().map(|f| once.load(f).unwrap()).collect();
+        // (the frames differ: a frame counter runs in the pattern)
+        assert_ne!(in_order[3].0, in_order[20].0);
+        assert_ne!(in_order[0].1, in_order[1].1);
+        // ...and the same frames again from another, seeking back past more than 16 frames,
+        // forward, back to the start, the same frame twice, and the last frame.
+        let again = Source::open_video(input, None).unwrap();
+        for i in [20, 3, 23, 0, 17, 17, 2, 22, 1] {
+            let (l, r) = again.load(&again.frames[i]).unwrap();
+            assert!(l == in_order[i].0 && r == in_order[i].1, "{input:?}: frame {i} differs");
+        }
+    }
+}

@@ -83,12 +83,18 @@ function drawBox(ctx, r, stroke, text, width) {
   ctx.font = `600 ${size}px system-ui, sans-serif`;
   const w = ctx.measureText(text).width + 8;
   const y = r[1] >= size + 6 ? r[1] - size - 6 : r[1] + r[3];
-  ctx.fillStyle = stroke; ctx.fillRect(r[0], y, w, size + 6);
-  ctx.fillStyle = '#fff'; ctx.fillText(text, r[0] + 4, y + size + 1);
+  // Moved left as far as needed to stay whole on the image (a box near its right edge).
+  const x = Math.max(0, Math.min(r[0], ctx.canvas.width - w));
+  ctx.fillStyle = stroke; ctx.fillRect(x, y, w, size + 6);
+  ctx.fillStyle = '#fff'; ctx.fillText(text, x + 4, y + size + 1);
 }
 
+// The unit of the 3D points: the calibration's (mm for Middlebury, m for the other formats).
+const unit = () => (state.source && state.source.unit) || '';
+const distance = (v, d = 2) => (v === null || v === undefined) ? '–' : `${fmt(v, d)} ${unit()}`.trim();
+
 function caption(d) {
-  const z = d.point ? ` Z=${fmt(d.point[2])}` : '';
+  const z = d.point ? ` Z=${distance(d.point[2])}` : '';
   return `#${d.track} ${d.label} P=${fmt(d.possibility)}${z}`;
 }
 
@@ -101,11 +107,19 @@ function drawImageWithBoxes(canvas, img, boxes) {
   return ctx;
 }
 
+// What a canvas shows, in words: for screen readers, and for the end-to-end test.
+function describe(canvas, what, items) {
+  canvas.setAttribute('aria-label', `${what}: ${items.length ? items.join('; ') : 'nothing'}`);
+}
+
 function drawLive() {
   const dets = state.result ? state.result.detections : [];
-  drawImageWithBoxes($('left'), state.images.left, dets.map((d) => [d.rect, colour(d.track), caption(d)]));
-  drawImageWithBoxes($('right'), state.images.right,
-    dets.filter((d) => d.match_rect).map((d) => [d.match_rect, colour(d.track), `#${d.track} ${d.label}${d.accepted ? '' : ' (unsure)'}`]));
+  const left = dets.map((d) => [d.rect, colour(d.track), caption(d)]);
+  drawImageWithBoxes($('left'), state.images.left, left);
+  describe($('left'), 'left camera, boxes found', left.map((b) => b[2]));
+  const right = dets.filter((d) => d.match_rect).map((d) => [d.match_rect, colour(d.track), `#${d.track} ${d.label}${d.accepted ? '' : ' (unsure)'}`]);
+  drawImageWithBoxes($('right'), state.images.right, right);
+  describe($('right'), 'right camera, matched boxes', right.map((b) => b[2]));
   drawBirdseye(dets);
 }
 
@@ -121,8 +135,10 @@ function drawBirdseye(dets) {
   for (let k = 1; k <= 4; k++) {
     const z = (zmax * k) / 4;
     ctx.beginPath(); ctx.moveTo(0, sy(z)); ctx.lineTo(c.width, sy(z)); ctx.stroke();
-    ctx.fillText(`Z ${fmt(z, 1)}`, 4, sy(z) - 3);
+    ctx.fillText(`Z ${distance(z, 1)}`, 4, sy(z) - 3);
   }
+  // The X axis: the camera's left-right, at the camera's depth.
+  ctx.fillText(`X (${unit() || 'calibration units'}) left ← → right`, 4, c.height - 30);
   ctx.fillStyle = '#1d2330';
   ctx.beginPath(); ctx.moveTo(c.width / 2, c.height - 24); ctx.lineTo(c.width / 2 - 8, c.height - 8); ctx.lineTo(c.width / 2 + 8, c.height - 8); ctx.fill();
   ctx.fillText('camera', c.width / 2 + 12, c.height - 10);
@@ -132,6 +148,8 @@ function drawBirdseye(dets) {
     ctx.beginPath(); ctx.arc(sx(d.point[0]), sy(d.point[2]), 6, 0, 2 * Math.PI); ctx.fill();
     ctx.fillText(`#${d.track} ${d.label}`, sx(d.point[0]) + 9, sy(d.point[2]) + 4);
   }
+  describe(c, 'seen from above, points', pts.map((d) =>
+    `#${d.track} ${d.label} X=${distance(d.point[0])} Z=${distance(d.point[2])} at ${Math.round(sx(d.point[0]))},${Math.round(sy(d.point[2]))}`));
 }
 
 function fillTable(id, result) {
@@ -144,7 +162,10 @@ function fillTable(id, result) {
   result.detections.forEach((d, k) => {
     const tr = body.insertRow();
     tr.dataset.label = d.label;
-    [`#${d.track}`, d.label, fmt(d.possibility), d.point ? fmt(d.point[2]) : '–',
+    tr.dataset.track = d.track;
+    tr.dataset.rect = d.rect.join(',');
+    tr.dataset.match = d.match_rect ? d.match_rect.join(',') : '';
+    [`#${d.track}`, d.label, fmt(d.possibility), d.point ? distance(d.point[2]) : '–',
       d.disparity == null ? 'none' : `${fmt(d.disparity, 1)} px ${d.accepted ? 'accepted' : 'unsure'}`]
       .forEach((t) => { tr.insertCell().textContent = t; });
     const cell = tr.insertCell();
@@ -166,7 +187,11 @@ function fillTable(id, result) {
 $('play').addEventListener('click', () => api('/api/player', {
   method: 'POST', headers: { 'content-type': 'application/json' },
   body: JSON.stringify({ action: state.playing ? 'pause' : 'play' }),
-}).then(setPlayer).catch((e) => say('teach-message', e.message, true)));
+}).then((p) => {
+  setPlayer(p);
+  // Paused: show the frame the player stopped on (a frame processed after it is not kept).
+  if (!p.playing) return gotoFrame(p.frame);
+}).catch((e) => say('teach-message', e.message, true)));
 $('step').addEventListener('click', () => control({ action: 'step' }));
 $('seek').addEventListener('change', (e) => control({ action: 'seek', frame: Number(e.target.value) }));
 $('teach-prev').addEventListener('click', () => control({ action: 'seek', frame: Math.max(0, state.frame - 1) }));
@@ -184,7 +209,8 @@ function setPlayer(p) {
   state.playing = p.playing;
   state.frames = p.frames;
   $('seek').max = Math.max(0, p.frames - 1);
-  $('play').textContent = p.playing ? '⏸ Pause' : '▶ Play';
+  // Plain text: a pause symbol is missing from many fonts.
+  $('play').textContent = p.playing ? 'Pause' : '▶ Play';
   $('learn').disabled = p.playing || !state.box;
   $('teach-box').textContent = p.playing ? 'Pause the video to draw a box.' : boxText();
 }
@@ -459,7 +485,7 @@ function listen() {
 function status() {
   const s = state.source;
   if (!s) return;
-  $('status').textContent = `${s.kind}: ${s.frames} frame(s)${s.calibrated ? '' : ', no calibration (no 3D)'} · preset ${s.preset}`;
+  $('status').textContent = `${s.kind}: ${s.frames} frame(s)${s.calibrated ? ` · distances in ${s.unit}` : ', no calibration (no 3D)'} · preset ${s.preset}`;
 }
 
 async function start() {

@@ -52,6 +52,20 @@ pub struct SourceInfo {
     pub frames: usize,
     /// Whether a calibration is known (else no 3D points).
     pub calibrated: bool,
+    /// The unit of the 3D points and of Z: the calibration's, "mm" (Middlebury's calib.txt) or
+    /// "m" (the other formats); `null` without a calibration.
+    pub unit: Option<String>,
+}
+
+/// The name of the unit of a rig's 3D points, from [`StereoRig::units_per_metre`].
+pub fn unit_name(rig: &StereoRig) -> &'static str {
+    /// Units per metre of a calibration in millimetres.
+    const MM_PER_M: f64 = 1000.0;
+    if rig.units_per_metre() == MM_PER_M {
+        "mm"
+    } else {
+        "m"
+    }
 }
 
 impl Frames {
@@ -86,6 +100,7 @@ impl Frames {
             name,
             frames: self.len(),
             calibrated: self.rig().is_some(),
+            unit: self.rig().map(|r| unit_name(r).to_string()),
         }
     }
 

@@ -225,8 +225,11 @@ pub fn inspect(app: &App, i: usize, k: usize) -> Result<Inspection> {
         ),
         number(
             "Z",
-            fmt(detection.point.map(|p| p[2]), 3),
-            "distance along the camera's axis, in the calibration's units (none without calibration)",
+            match (detection.point, app.frames.rig()) {
+                (Some(p), Some(rig)) => format!("{:.3} {}", p[2], crate::frames::unit_name(rig)),
+                _ => fmt(None, 3),
+            },
+            "distance along the camera's axis, in the calibration's unit (none without calibration)",
         ),
     ]);
     Ok(Inspection {

@@ -25,8 +25,8 @@ pub const DEFAULT_MAX_PIXELS: u64 = 40_000_000;
 const KEPT_RESULTS: usize = 1024;
 /// Images kept in memory for the thumbnails of the samples taught through this server.
 const KEPT_IMAGES: usize = 64;
-/// Decoded frames kept: a video's frames can be decoded only once, in order, and the page asks
-/// for a frame's images after its detections.
+/// Decoded frames kept: the page asks for a frame's images after its detections, and a video
+/// decodes again from a restart to seek back.
 const KEPT_FRAMES: usize = 16;
 /// Live events queued per listener before a slow one misses some.
 const EVENT_QUEUE: usize = 64;
@@ -190,8 +190,11 @@ impl App {
     /// one processed; a frame already processed with this knowledge gives its result again.
     pub fn process(&self, i: usize) -> Result<FrameResult> {
         let mut live = lock(&self.live)?;
-        if let Some(r) = live.results.get(&i) {
-            return Ok(r.clone());
+        if let Some(r) = live.results.get(&i).cloned() {
+            drop(live);
+            // Played again (after a seek back): the pages show it as they did the first time.
+            self.send(Event::Frame(r.clone()));
+            return Ok(r);
         }
         let start = Instant::now();
         let (left, right) = self.load(i)?;

@@ -24,8 +24,12 @@ pub struct Args {
     kb: PathBuf,
     #[command(flatten)]
     source: SourceArgs,
+    /// The source, as a named option: the same as the positional SOURCE (a stream folder, a
+    /// Middlebury folder holding im0.png and im1.png, a video file, a bag).
+    #[arg(long = "source", value_name = "SOURCE", conflicts_with_all = ["source", "left_video"])]
+    source_option: Option<PathBuf>,
     /// One stereo pair: the left image (with --right), instead of SOURCE.
-    #[arg(long, requires = "right", conflicts_with_all = ["source", "left_video"])]
+    #[arg(long, requires = "right", conflicts_with_all = ["source", "source_option", "left_video"])]
     left: Option<PathBuf>,
     /// One stereo pair: the right image (with --left).
     #[arg(long, requires = "left")]
@@ -82,13 +86,17 @@ fn frames(args: &Args) -> anyhow::Result<Frames> {
             )?))
         }
         None if args.source.left_video.is_none() => {
-            anyhow::bail!("give a SOURCE (a stream folder, a Middlebury folder, a video), --left and --right, or --left-video and --right-video")
+            anyhow::bail!("give a SOURCE (positional, or --source SOURCE: a stream folder, a Middlebury folder, a video), --left and --right, or --left-video and --right-video")
         }
         _ => Ok(Frames::Stream(open_source(&args.source, calibration)?)),
     }
 }
 
-pub fn run(args: Args) -> anyhow::Result<()> {
+pub fn run(mut args: Args) -> anyhow::Result<()> {
+    // `--source SOURCE` is the positional SOURCE by name (clap lets only one of them through).
+    if let Some(source) = args.source_option.take() {
+        args.source.source = Some(source);
+    }
     // Refused before anything is read.
     cogstereo_web::security::check_address(args.addr, args.allow_remote)?;
     let preset = Preset::from_name(&args.pipeline.preset)?;
