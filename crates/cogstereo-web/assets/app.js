@@ -91,7 +91,8 @@ function drawBox(ctx, r, stroke, text, width) {
 
 // The unit of the 3D points: the calibration's (mm for Middlebury, m for the other formats).
 const unit = () => (state.source && state.source.unit) || '';
-const distance = (v, d = 2) => (v === null || v === undefined) ? '–' : `${fmt(v, d)} ${unit()}`.trim();
+// Millimetres are shown whole; `d` decimals otherwise.
+const distance = (v, d = 2) => (v === null || v === undefined) ? '–' : `${fmt(v, unit() === 'mm' ? 0 : d)} ${unit()}`.trim();
 
 function caption(d) {
   const z = d.point ? ` Z=${distance(d.point[2])}` : '';

@@ -35,7 +35,11 @@ await run(bin, [pair], async (page, url) => {
     await page.screenshot({ path: join(out, 'teach.png') });
     await page.click('nav button[data-page=live]');
     await page.waitForSelector(`#live-table tr[data-label="${LABEL}"]`);
-    await page.screenshot({ path: join(out, 'live.png') });
+    // Middlebury's calib.txt is in millimetres: Z says so on the image and in the header.
+    const left = await page.getAttribute('#left', 'aria-label');
+    if (!new RegExp(`${LABEL} P=[\\d.]+ Z=\\d+ mm`).test(left)) throw new Error(`the left image shows ${left}`);
+    if (!(await page.textContent('#status')).includes('distances in mm')) throw new Error('no unit in the header');
+    await page.screenshot({ path: join(out, 'live.png'), fullPage: true });
   });
 
   await step('inspect the detection', async () => {

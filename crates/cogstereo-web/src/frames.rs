@@ -138,3 +138,20 @@ impl Frames {
         (0..self.len()).filter_map(|i| self.left_file(i)).collect()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rig(baseline: f64) -> StereoRig {
+        StereoRig::rectified(1000.0, 320.0, 320.0, 240.0, baseline, 640, 480, None).unwrap()
+    }
+
+    #[test]
+    fn the_unit_is_the_calibrations() {
+        // Middlebury's motorcycle: 193.001 mm; EuRoC: 0.110 m; KITTI: 0.54 m.
+        assert_eq!(unit_name(&rig(193.001)), "mm");
+        assert_eq!(unit_name(&rig(0.110)), "m");
+        assert_eq!(unit_name(&rig(0.54)), "m");
+    }
+}

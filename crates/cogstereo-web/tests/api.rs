@@ -36,6 +36,16 @@ async fn health_and_the_openapi_document() {
 }
 
 #[tokio::test]
+async fn the_source_says_the_unit_of_its_points() {
+    let s = serve(Limits::default(), None);
+    let source = get(&s.router, "/api/source").await.json();
+    assert_eq!(source["calibrated"], true);
+    // The synthetic rig's baseline is in metres.
+    assert!(s.app.frames.rig().unwrap().baseline() < 1.0);
+    assert_eq!(source["unit"], "m", "{source}");
+}
+
+#[tokio::test]
 async fn frames_by_index_only() {
     let s = serve(Limits::default(), None);
     let r = get(&s.router, "/api/frames/0.png").await;
