@@ -18,20 +18,27 @@ fn have_ffmpeg() -> bool {
     cogstereo_testdata::program("ffmpeg", "apt-get install ffmpeg")
 }
 
-/// `left/%03d.png` and `right/%03d.png` of `dir`, side by side, encoded with `codec`.
-fn encode(dir: &Path, codec: &[&str], out: &Path) {
-    let rate = FPS.to_string();
+/// Runs `ffmpeg -y -v error ARGS OUT`; it must succeed.
+fn ffmpeg(args: &[&str], out: &Path) {
     let status = Command::new("ffmpeg")
-        .args(["-y", "-v", "error", "-framerate", &rate, "-i"])
-        .arg(dir.join("left/%03d.png"))
-        .args(["-framerate", &rate, "-i"])
-        .arg(dir.join("right/%03d.png"))
-        .args(["-filter_complex", "hstack"])
-        .args(codec)
+        .args(["-y", "-v", "error"])
+        .args(args)
         .arg(out)
         .status()
         .unwrap();
     assert!(status.success(), "ffmpeg could not encode {}", out.display());
+}
+
+/// `left/%03d.png` and `right/%03d.png` of `dir`, side by side, encoded with `codec`.
+fn encode(dir: &Path, codec: &[&str], out: &Path) {
+    let rate = FPS.to_string();
+    let (left, right) = (dir.join("left/%03d.png"), dir.join("right/%03d.png"));
+    let inputs = ["-framerate", &rate, "-i", left.to_str().unwrap()];
+    let more = ["-framerate", &rate, "-i", right.to_str().unwrap()];
+    ffmpeg(
+        &[&inputs[..], &more, &["-filter_complex", "hstack"], codec].concat(),
+        out,
+    );
 }
 
 #[test]
@@ -105,13 +112,21 @@ fn a_side_by_side_video_is_tracked_like_the_folder_of_its_frames() {
 /// A 24-frame test pattern (a frame counter drawn on it), `size`, encoded as MJPEG to `out`.
 fn pattern(size: &str, out: &Path) {
     let source = format!("testsrc=size={size}:rate={FPS}");
-    let status = Command::new("ffmpeg")
-        .args(["-y", "-v", "error", "-f", "lavfi", "-i", &source])
-        .args(["-frames:v", "24", "-c:v", "mjpeg", "-q:v", "2"])
-        .arg(out)
-        .status()
-        .unwrap();
-    assert!(status.success(), "ffmpeg could not encode {}", out.display());
+    ffmpeg(
+        &[
+            "-f",
+            "lavfi",
+            "-i",
+            &source,
+            "-frames:v",
+            "24",
+            "-c:v",
+            "mjpeg",
+            "-q:v",
+            "2",
+        ],
+        out,
+    );
 }
 
 #[test]

@@ -17,6 +17,18 @@ use support::{get, send_json};
 
 const FRAMES: usize = 24;
 
+/// Seeks the player to frame `i`; it must answer with that frame.
+async fn seek(router: &axum::Router, i: usize) {
+    let r = send_json(router, "POST", "/api/player", json!({"action": "seek", "frame": i})).await;
+    assert_eq!(
+        r.status,
+        StatusCode::OK,
+        "seek to {i}: {}",
+        String::from_utf8_lossy(&r.bytes)
+    );
+    assert_eq!(r.json()["frame"], i);
+}
+
 #[tokio::test]
 async fn the_player_seeks_back_anywhere_in_a_video() {
     if !cogstereo_testdata::program("ffmpeg", "apt-get install ffmpeg") {
@@ -51,13 +63,7 @@ async fn the_player_seeks_back_anywhere_in_a_video() {
     // Played in order, as the player does; frame 2's image as it was then.
     let mut first = Vec::new();
     for i in 0..FRAMES {
-        let step = send_json(&router, "POST", "/api/player", json!({"action": "seek", "frame": i})).await;
-        assert_eq!(
-            step.status,
-            StatusCode::OK,
-            "frame {i}: {}",
-            String::from_utf8_lossy(&step.bytes)
-        );
+        seek(&router, i).await;
         if i == 2 {
             first = get(&router, "/api/frames/2.png").await.bytes;
         }
@@ -70,14 +76,7 @@ async fn the_player_seeks_back_anywhere_in_a_video() {
     // every page hears of it, though its result was kept from the first time.
     let mut events = app.events.subscribe();
     for i in [2, 20, 0, 2] {
-        let seek = send_json(&router, "POST", "/api/player", json!({"action": "seek", "frame": i})).await;
-        assert_eq!(
-            seek.status,
-            StatusCode::OK,
-            "seek to {i}: {}",
-            String::from_utf8_lossy(&seek.bytes)
-        );
-        assert_eq!(seek.json()["frame"], i);
+        seek(&router, i).await;
         let png = get(&router, &format!("/api/frames/{i}.png")).await;
         assert_eq!(png.status, StatusCode::OK, "frame {i}");
         assert_eq!(png.bytes == first, i == 2, "frame {i}'s image");
