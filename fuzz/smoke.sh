@@ -8,7 +8,11 @@ set -euo pipefail
 cd "$(dirname "$0")"
 seconds="${1:-20}"
 export RUSTC_BOOTSTRAP=1
-targets=$(sed -n 's/^name = "\(.*\)"$/\1/p' Cargo.toml | grep -v '^cogstereo-fuzz$')
+# SMOKE_SKIP: targets with an open finding (docs/security.md, "Open findings"), which a 20 s run
+# may hit at random: mcap_image aborts on fuzz/open/mcap_image/ (the mcap crate allocates a chunk's
+# inner record length unchecked). Run it by hand until that is fixed.
+skip="${SMOKE_SKIP:-mcap_image}"
+targets=$(sed -n 's/^name = "\(.*\)"$/\1/p' Cargo.toml | grep -v '^cogstereo-fuzz$' | grep -vxF -e "$skip")
 cargo fuzz build
 corpus_root=$(mktemp -d)
 trap 'rm -rf "$corpus_root"' EXIT
