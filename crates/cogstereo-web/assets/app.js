@@ -53,7 +53,27 @@ function loadImages(frame) {
   return Promise.all([load(state.images.left, 'left'), load(state.images.right, 'right')]).then(() => { state.loadedFrame = frame; });
 }
 
+// While playing, frames can come faster than their images load. A new load would abort the one
+// in flight (and strand its promise), so one frame is shown at a time and only the newest
+// result that arrived meanwhile is shown next: older ones are dropped, as a player drops frames.
+let showing = false;
+let waiting = null;
 async function showResult(result) {
+  if (showing) { waiting = result; return; }
+  showing = true;
+  try {
+    await render(result);
+  } finally {
+    showing = false;
+  }
+  if (waiting) {
+    const next = waiting;
+    waiting = null;
+    await showResult(next);
+  }
+}
+
+async function render(result) {
   await loadImages(result.frame);
   state.result = result;
   state.frame = result.frame;
