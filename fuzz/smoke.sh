@@ -8,10 +8,9 @@ set -euo pipefail
 cd "$(dirname "$0")"
 seconds="${1:-20}"
 export RUSTC_BOOTSTRAP=1
-# SMOKE_SKIP: targets with an open finding (docs/security.md, "Open findings"), which a 20 s run
-# may hit at random: mcap_image aborts on fuzz/open/mcap_image/ (the mcap crate allocates a chunk's
-# inner record length unchecked). Run it by hand until that is fixed.
-skip="${SMOKE_SKIP:-mcap_image}"
+# SMOKE_SKIP: a target to leave out (one name), for a target with an open finding
+# (docs/security.md): none today.
+skip="${SMOKE_SKIP:-}"
 targets=$(sed -n 's/^name = "\(.*\)"$/\1/p' Cargo.toml | grep -v '^cogstereo-fuzz$' | grep -vxF -e "$skip")
 cargo fuzz build
 corpus_root=$(mktemp -d)
@@ -23,7 +22,7 @@ for t in $targets; do
   echo "== fuzz $t for ${seconds}s"
   # -rss_limit_mb: the limits under test keep every input far below it. -malloc_limit_mb lets
   # through one known allocation of up to 4 GiB of untouched address space: the mcap crate
-  # reserves a string's claimed u32 length before reading it (docs/security.md, "Open").
+  # reserves a string's claimed u32 length before reading it (docs/security.md, "The mcap crate's findings", 1).
   if ! cargo fuzz run "$t" "$corpus_root/$t" -- -max_total_time="$seconds" -rss_limit_mb=2048 -malloc_limit_mb=4200 \
       -timeout=10 -print_final_stats=1 2>"$corpus_root/$t.log"; then
     tail -n 40 "$corpus_root/$t.log" >&2

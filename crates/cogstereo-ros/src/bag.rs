@@ -3,8 +3,9 @@
 //! beside them when the bag has them (`/cam0/image_raw` has `/cam0/camera_info`), else the
 //! caller's.
 //!
-//! The bag is read once, when it is opened: each image message is decoded from CDR then and
-//! turned into pixels when the stream asks for its frame. A message that does not decode keeps
+//! The bag is read once, when it is opened, record by record from the file (mcap's streaming
+//! reader, so a corrupt record length is an error, not an allocation): each image message is
+//! decoded from CDR then and turned into pixels when the stream asks for its frame. A message that does not decode keeps
 //! its MCAP log time, so its frame is still paired, then skipped with the reason.
 
 use crate::error::{Result, RosError};
@@ -13,13 +14,103 @@ use crate::msg::sensor::CameraInfo;
 use crate::msg::{Header, RosMessage, Time};
 use crate::{cdr, RosError as E};
 use cogstereo::geometry::{stereo_from_ros, CameraInfoFields, RosCamera, StereoRig};
+use cogstereo::image::ImageLimits;
 use cogstereo::ColorImage;
 use cogstereo_stream::{FrameEntry, FrameReader, SkipReason, Source, SourceKind};
 use std::collections::BTreeMap;
+use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
 
 /// Nanoseconds per second.
 const NS_PER_S: f64 = 1e9;
+
+/// Bytes per pixel of the widest image encoding a bag may hold (rgba8, bgra8).
+const MAX_BYTES_PER_PIXEL: u64 = 4;
+
+/// Room in one record beyond its pixels: the message's header, encoding and frame id.
+const RECORD_SLACK_BYTES: u64 = 1 << 20;
+
+/// The longest MCAP record read from a bag (a message, in or out of a chunk): one image at the
+/// pipeline's pixel limit ([`ImageLimits::current`], `--max-pixels`), and its header. A record
+/// that claims more is an error naming its length before anything is allocated for it.
+fn record_length_limit() -> usize {
+    let bytes = ImageLimits::current()
+        .max_pixels
+        .saturating_mul(MAX_BYTES_PER_PIXEL)
+        .saturating_add(RECORD_SLACK_BYTES);
+    usize::try_from(bytes).unwrap_or(usize::MAX)
+}
+
+/// The most bytes asked of the file at once. A record's claimed length is untrusted until its
+/// bytes come, so the buffer grows with what is read, never with the claim.
+const READ_BYTES: usize = 1 << 20;
+
+/// The messages of an MCAP file, read from `source` one record at a time under
+/// [`record_length_limit`], [`READ_BYTES`] at a time (mcap's own `io::MessageReader` asks for a
+/// whole claimed record at once and zero-fills a buffer of that size before reading).
+struct Messages<R> {
+    source: R,
+    reader: mcap::sans_io::MessageReader,
+    done: bool,
+}
+
+fn messages<R: Read>(source: R) -> Messages<R> {
+    let options = mcap::sans_io::LinearReaderOptions::default().with_record_length_limit(record_length_limit());
+    Messages {
+        source,
+        reader: mcap::sans_io::MessageReader::new_with_options(options),
+        done: false,
+    }
+}
+
+impl<R: Read> Iterator for Messages<R> {
+    /// A message, or why the file cannot be read on.
+    type Item = std::result::Result<mcap::Message<'static>, String>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        use mcap::sans_io::MessageReadEvent;
+        if self.done {
+            return None;
+        }
+        loop {
+            // mcap 0.26 panics on some malformed records (the fuzzer's findings, kept in
+            // tests/fuzz_regressions.rs): an attachment shorter than its header slices out of
+            // range; a chunk's inner record longer than the chunk overflows a subtraction. The
+            // bag is then an error like any other malformed record (docs/security.md).
+            let event = match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.reader.next_event())) {
+                Ok(Some(event)) => event,
+                Ok(None) => break,
+                Err(_) => {
+                    self.done = true;
+                    return Some(Err(MALFORMED_RECORD.into()));
+                }
+            };
+            match event {
+                Ok(MessageReadEvent::ReadRequest(need)) => {
+                    let buffer = self.reader.insert(need.clamp(1, READ_BYTES));
+                    let read = loop {
+                        match self.source.read(buffer) {
+                            Ok(n) => break n,
+                            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                            Err(e) => {
+                                self.done = true;
+                                return Some(Err(e.to_string()));
+                            }
+                        }
+                    };
+                    self.reader.notify_read(read);
+                }
+                Ok(MessageReadEvent::Message(message)) => return Some(Ok(message)),
+                Err(e) => {
+                    self.done = true;
+                    return Some(Err(mcap_reason(e)));
+                }
+            }
+        }
+        self.done = true;
+        None
+    }
+}
 
 /// The image topics of the two cameras.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -73,19 +164,32 @@ pub fn camera_info_topic(image_topic: &str) -> String {
     }
 }
 
-fn mcap_error(path: &Path, e: impl ToString) -> RosError {
-    E::Mcap {
-        path: path.into(),
-        reason: e.to_string(),
+/// Why a bag could not be read on after the mcap crate panicked on a record.
+const MALFORMED_RECORD: &str = "a malformed record (mcap's reader panicked on it)";
+
+/// An mcap error as the bag's error says it: a record over the length limit names the limit.
+fn mcap_reason(e: mcap::McapError) -> String {
+    match e {
+        mcap::McapError::RecordTooLarge { .. } | mcap::McapError::ChunkTooLarge(_) => format!(
+            "{e} bytes; the limit is {} bytes, one image at the pixel limit (--max-pixels)",
+            record_length_limit()
+        ),
+        e => e.to_string(),
     }
 }
 
-/// Reads the messages of `topics` (and their `camera_info`) from an MCAP file's bytes.
-fn read_contents(path: &Path, bytes: &[u8], topics: &StereoTopics) -> Result<Contents> {
+fn mcap_error(path: &Path, reason: String) -> RosError {
+    E::Mcap {
+        path: path.into(),
+        reason,
+    }
+}
+
+/// Reads the messages of `topics` (and their `camera_info`) from an MCAP file.
+fn read_contents(path: &Path, source: impl Read, topics: &StereoTopics) -> Result<Contents> {
     let info_topics = [camera_info_topic(&topics.left), camera_info_topic(&topics.right)];
     let mut c = Contents::default();
-    let stream = mcap::MessageStream::new(bytes).map_err(|e| mcap_error(path, e))?;
-    for message in stream {
+    for message in messages(source) {
         let message = message.map_err(|e| mcap_error(path, e))?;
         let topic = message.channel.topic.as_str();
         let type_name = message.channel.schema.as_ref().map_or("", |s| s.name.as_str());
@@ -215,11 +319,11 @@ impl FrameReader for BagFrames {
 /// Opens the bag at `path` as a stereo source of `topics`. `calibration`, when given, replaces
 /// the bag's `camera_info`. A bag without either topic is one error naming the topics it has.
 pub fn open(path: &Path, topics: &StereoTopics, calibration: Option<StereoRig>) -> Result<OpenBag> {
-    let bytes = std::fs::read(path).map_err(|e| E::Io {
+    let file = std::fs::File::open(path).map_err(|e| E::Io {
         path: path.into(),
         reason: e.to_string(),
     })?;
-    let c = read_contents(path, &bytes, topics)?;
+    let c = read_contents(path, BufReader::new(file), topics)?;
     for (topic, list) in [(&topics.left, &c.left), (&topics.right, &c.right)] {
         if list.is_empty() {
             return Err(E::MissingTopic {
@@ -308,9 +412,8 @@ const MAX_FUZZ_IMAGES: usize = 16;
 /// result.
 pub fn decode_mcap_images(bytes: &[u8]) -> Result<Vec<Result<ColorImage>>> {
     let path = Path::new("<memory>");
-    let stream = mcap::MessageStream::new(bytes).map_err(|e| mcap_error(path, e))?;
     let mut out = Vec::new();
-    for message in stream.take(MAX_FUZZ_IMAGES) {
+    for message in messages(bytes).take(MAX_FUZZ_IMAGES) {
         let message = message.map_err(|e| mcap_error(path, e))?;
         let type_name = message.channel.schema.as_ref().map_or("", |s| s.name.as_str());
         if let Some(kind) = ImageKind::of(type_name) {
