@@ -7,6 +7,11 @@
 //! 2. A test scene is generated with exact ground truth; the pipeline scans its left image for
 //!    the entity, matches the box found in the right and locates it in 3D.
 //! 3. The answer is printed next to the ground truth and an annotated PNG is written.
+//!
+//! With `--sequence`, the same on a synthetic stereo sequence, frame after frame, as an
+//! animated GIF ([`sequence`]).
+
+mod sequence;
 
 use crate::{output, overlay};
 use anyhow::Context;
@@ -24,9 +29,21 @@ pub const DISPARITY_TOLERANCE_PX: f64 = 2.0;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Where to write the annotated side-by-side picture.
-    #[arg(long, default_value = "cogstereo-demo.png")]
-    out: PathBuf,
+    /// Where to write the annotated side-by-side picture [default: cogstereo-demo.png; with
+    /// --sequence, the animation: cogstereo-demo.gif].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Play a synthetic stereo sequence instead of one scene: the entity taught from one box on
+    /// its first frame, then found, matched, located and tracked on every shown frame, written
+    /// as an animated GIF.
+    #[arg(long, value_enum)]
+    sequence: Option<sequence::SequenceName>,
+    /// With --sequence: show at most this many frames [default: the whole sequence].
+    #[arg(long, requires = "sequence")]
+    frames: Option<usize>,
+    /// With --sequence: show every this many frames of the sequence.
+    #[arg(long, default_value_t = sequence::DEFAULT_EVERY, requires = "sequence")]
+    every: usize,
     /// Seed of the test scene (the training scenes draw their own).
     #[arg(long, default_value_t = SceneConfig::default().seed)]
     seed: u64,
@@ -91,7 +108,18 @@ struct Output {
     seconds: f64,
 }
 
+/// Where the picture goes by default.
+const DEFAULT_OUT: &str = "cogstereo-demo.png";
+
+/// Where the animation goes by default.
+const DEFAULT_ANIMATION_OUT: &str = "cogstereo-demo.gif";
+
 pub fn run(args: Args) -> anyhow::Result<()> {
+    if let Some(name) = args.sequence {
+        let out = args.out.unwrap_or_else(|| DEFAULT_ANIMATION_OUT.into());
+        return sequence::run(name, args.frames, args.every, &out, args.json);
+    }
+    let out_path = args.out.clone().unwrap_or_else(|| DEFAULT_OUT.into());
     let start = Instant::now();
     let config = Preset::Default.config();
     let teach_seed = args.seed.wrapping_add(TEACH_SEED_OFFSET);
@@ -127,8 +155,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         &best.into_iter().cloned().collect::<Vec<_>>(),
         max_disparity,
     )
-    .save(&args.out)
-    .with_context(|| format!("cannot write {}", args.out.display()))?;
+    .save(&out_path)
+    .with_context(|| format!("cannot write {}", out_path.display()))?;
 
     let truth = truth(&scene, object);
     let verdict = verdict(best, &truth);
@@ -146,7 +174,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         detections: found.iter().map(cogstereo::report::LocatedReport::from).collect(),
         answer: best.and_then(|b| found.iter().position(|l| std::ptr::eq(l, b))),
         verdict,
-        overlay: args.out.display().to_string(),
+        overlay: out_path.display().to_string(),
         seconds: start.elapsed().as_secs_f64(),
     };
     if args.json {
