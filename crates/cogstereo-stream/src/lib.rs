@@ -16,7 +16,7 @@ pub mod video;
 
 pub use encode::VideoWriter;
 pub use error::{Result, StreamError};
-pub use runner::{FrameReport, Runner, StreamConfig, TrackedDetection};
+pub use runner::{FrameReport, Runner, StageTimes, StreamConfig, TrackedDetection};
 pub use source::{FrameEntry, FrameReader, SkipReason, Source, SourceKind};
 pub use stream::{run, Event, FrameLine, Skipped, Summary};
 pub use video::{Layout, VideoInput};

@@ -13,6 +13,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use std::borrow::Cow;
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 /// A full scan runs at least every this many frames, to find entities that no track follows
 /// yet (a second buoy of a tracked label coming into view).
@@ -63,6 +64,35 @@ pub struct FrameReport {
     pub detections: Vec<TrackedDetection>,
     /// Whether the whole image was scanned (else only the tracks' regions).
     pub full_scan: bool,
+    /// How long each stage of [`Runner::process`] took (the stream adds decode and output).
+    pub times: StageTimes,
+}
+
+/// Milliseconds of a [`Duration`].
+pub fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
+/// The time one frame spent in each stage, in ms, measured inside the stream loop
+/// (`cogstereo bench --stream` reports them). Detection runs beside the rectification and the
+/// matcher's tables (`rayon::join`): with one thread they run one after the other and the stages
+/// add up to the total; with more they overlap.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct StageTimes {
+    /// Reading and decoding both images (on the reader thread, beside the previous frame).
+    pub decode_ms: f64,
+    /// Undistorting and rectifying a raw pair with the stream's maps (0 for a rectified one).
+    pub rectify_ms: f64,
+    /// Detection: the tracks' regions, and the full scan when it runs.
+    pub detect_ms: f64,
+    /// Matching: the matcher's tables of both images, then every detection's window.
+    pub match_ms: f64,
+    /// The tracker's update.
+    pub track_ms: f64,
+    /// What the caller does with the frame (printing, overlays, MCAP).
+    pub output_ms: f64,
+    /// From asking for the frame (waiting for the reader included) to the end of its output.
+    pub total_ms: f64,
 }
 
 /// The per-frame pipeline of one stream, with its tracks.
@@ -135,11 +165,18 @@ impl<'c> Runner<'c> {
         }
     }
 
-    fn matcher<'a>(&self, left: &'a ColorImage, right: &'a ColorImage) -> Result<RigMatcher<'a>> {
+    /// The matcher of the pair (a raw pair rectified first), and the time the rectification
+    /// took.
+    fn matcher<'a>(&self, left: &'a ColorImage, right: &'a ColorImage) -> Result<(RigMatcher<'a>, Duration)> {
         let config = self.config.pipeline.matching;
         match &self.rectifier {
-            Some(r) => RigMatcher::raw(left, right, Arc::clone(r), config),
-            None => RigMatcher::new(left, right, self.rig.as_ref(), config),
+            Some(r) => {
+                let start = Instant::now();
+                let (l, rr) = r.rectify_pair(left, right)?;
+                let rectify = start.elapsed();
+                Ok((RigMatcher::rectified(l, rr, Arc::clone(r), config)?, rectify))
+            }
+            None => Ok((RigMatcher::new(left, right, self.rig.as_ref(), config)?, Duration::ZERO)),
         }
     }
 
@@ -210,9 +247,21 @@ impl<'c> Runner<'c> {
             self.tracker.search_regions(left.width(), left.height())
         };
         // The matcher's tables do not depend on the detections: built while detecting.
-        let (found, matcher) = rayon::join(|| self.find(left, &regions), || self.matcher(left, right));
-        let ((found, full_scan), matcher) = (found?, matcher?);
+        let (found, matcher) = rayon::join(
+            || {
+                let start = Instant::now();
+                self.find(left, &regions).map(|v| (v, start.elapsed()))
+            },
+            || {
+                let start = Instant::now();
+                self.matcher(left, right).map(|v| (v, start.elapsed()))
+            },
+        );
+        let (((found, full_scan), detect), ((matcher, rectify), prepared)) = (found?, matcher?);
+        let start = Instant::now();
         let matches: Vec<Option<RigMatch>> = found.par_iter().map(|f| Self::locate(&matcher, f)).collect();
+        let matched = start.elapsed();
+        let start = Instant::now();
         let observations: Vec<Observation> = found
             .iter()
             .zip(&matches)
@@ -224,6 +273,13 @@ impl<'c> Runner<'c> {
             .collect();
         let ids = self.tracker.update(&observations);
         self.since_full = if full_scan { 0 } else { self.since_full + 1 };
+        let times = StageTimes {
+            rectify_ms: ms(rectify),
+            detect_ms: ms(detect),
+            match_ms: ms(prepared.saturating_sub(rectify) + matched),
+            track_ms: ms(start.elapsed()),
+            ..StageTimes::default()
+        };
         let detections = found
             .into_iter()
             .zip(matches)
@@ -240,6 +296,10 @@ impl<'c> Runner<'c> {
                 point: m.and_then(|m| m.point),
             })
             .collect();
-        Ok(FrameReport { detections, full_scan })
+        Ok(FrameReport {
+            detections,
+            full_scan,
+            times,
+        })
     }
 }

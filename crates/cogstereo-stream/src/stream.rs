@@ -1,12 +1,18 @@
 //! Running a [`Runner`] over a [`Source`]: every frame read, processed and timed, a bad frame
 //! skipped with its reason, and a summary at the end, also when the caller stops early.
 
-use crate::runner::{Runner, TrackedDetection};
-use crate::source::{SkipReason, Source};
+use crate::runner::{ms, Runner, StageTimes, TrackedDetection};
+use crate::source::{FrameEntry, SkipReason, Source};
 use cogstereo::ColorImage;
 use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::sync_channel;
 use std::time::Instant;
+
+/// Frames decoded ahead of the one being processed: the reader thread decodes the next frame
+/// while this one is processed, and waits when it is this far ahead (a bounded pipeline: at most
+/// this many decoded pairs in memory besides the current one).
+pub const READ_AHEAD_FRAMES: usize = 1;
 
 /// The percentile of `ms_per_frame` the summary gives besides the median.
 const TAIL_PERCENTILE: f64 = 95.0;
@@ -48,12 +54,16 @@ pub struct Summary {
     pub frames: usize,
     pub processed: usize,
     pub skipped: Vec<Skipped>,
-    /// Reading, detection, matching and tracking of a processed frame, in ms.
+    /// A processed frame's time, in ms: waiting for its decoded pair (decoded beside the previous
+    /// frame), rectification, detection, matching, tracking and the caller's output.
     pub ms_per_frame: Timing,
     /// Tracks started over the stream.
     pub tracks: u64,
     /// Whether the caller stopped the stream before its end.
     pub stopped: bool,
+    /// Each processed frame's stage times, in stream order (not printed).
+    #[serde(skip)]
+    pub stages: Vec<StageTimes>,
 }
 
 /// The `p`th percentile (nearest rank) of `values`; 0 when empty.
@@ -67,48 +77,86 @@ pub fn percentile(values: &[f64], p: f64) -> f64 {
     v[rank.clamp(1, v.len()) - 1]
 }
 
+/// A frame as the reader thread hands it over: its entry, its pair or why not, and the decode
+/// time.
+type Read<'s> = (
+    &'s FrameEntry,
+    std::result::Result<(ColorImage, ColorImage), SkipReason>,
+    f64,
+);
+
 /// Runs every frame of `source` through `runner`, telling `on_event` of each (with the left
 /// image of a processed frame, which a video source cannot read again), until the end or until
-/// `stop` is set (checked between frames).
+/// `stop` is set (checked between frames). The frames are read and decoded on a thread of their
+/// own, [`READ_AHEAD_FRAMES`] ahead.
 pub fn run(
     source: &Source,
     runner: &mut Runner<'_>,
     stop: &AtomicBool,
     mut on_event: impl FnMut(&Event, Option<&ColorImage>),
 ) -> Summary {
-    let (mut times, mut skipped) = (Vec::new(), Vec::new());
+    let (mut times, mut skipped, mut stages) = (Vec::new(), Vec::new(), Vec::new());
     let mut stopped = false;
-    for entry in &source.frames {
-        if stop.load(Ordering::Relaxed) {
-            stopped = true;
-            break;
-        }
-        let start = Instant::now();
-        let result = source.load(entry).and_then(|(l, r)| {
-            let report = runner.process(&l, &r).map_err(|e| SkipReason::Failed(e.to_string()))?;
-            Ok((report, l))
+    std::thread::scope(|scope| {
+        let (tx, rx) = sync_channel::<Read<'_>>(READ_AHEAD_FRAMES);
+        scope.spawn(move || {
+            for entry in &source.frames {
+                if stop.load(Ordering::Relaxed) {
+                    break;
+                }
+                let start = Instant::now();
+                let pair = source.load(entry);
+                // The receiver is gone once the stream stopped: nothing more to read.
+                if tx.send((entry, pair, ms(start.elapsed()))).is_err() {
+                    break;
+                }
+            }
         });
-        let (event, left) = match result {
-            Ok((report, left)) => {
-                times.push(start.elapsed().as_secs_f64() * 1e3);
-                let line = FrameLine {
-                    frame: entry.index,
-                    time: entry.time,
-                    detections: report.detections,
-                };
-                (Event::Frame(line), Some(left))
+        // Stopped: told to, with frames left (the reader stops early only when told to).
+        let mut seen = 0;
+        loop {
+            let start = Instant::now();
+            let read = (!stop.load(Ordering::Relaxed)).then(|| rx.recv().ok()).flatten();
+            let Some((entry, pair, decode_ms)) = read else {
+                stopped = seen < source.frames.len();
+                break;
+            };
+            seen += 1;
+            let result = pair.and_then(|(l, r)| {
+                let report = runner.process(&l, &r).map_err(|e| SkipReason::Failed(e.to_string()))?;
+                Ok((report, l))
+            });
+            match result {
+                Ok((report, left)) => {
+                    let line = FrameLine {
+                        frame: entry.index,
+                        time: entry.time,
+                        detections: report.detections,
+                    };
+                    let before_output = Instant::now();
+                    on_event(&Event::Frame(line), Some(&left));
+                    let total_ms = ms(start.elapsed());
+                    times.push(total_ms);
+                    stages.push(StageTimes {
+                        decode_ms,
+                        output_ms: ms(before_output.elapsed()),
+                        total_ms,
+                        ..report.times
+                    });
+                }
+                Err(reason) => {
+                    let s = Skipped {
+                        frame: entry.index,
+                        reason: reason.to_string(),
+                    };
+                    skipped.push(s.clone());
+                    on_event(&Event::Skipped(s), None);
+                }
             }
-            Err(reason) => {
-                let s = Skipped {
-                    frame: entry.index,
-                    reason: reason.to_string(),
-                };
-                skipped.push(s.clone());
-                (Event::Skipped(s), None)
-            }
-        };
-        on_event(&event, left.as_ref());
-    }
+        }
+        // Dropping the receiver ends a reader that waits to hand over a frame.
+        drop(rx);
+    });
     Summary {
         frames: source.frames.len(),
         processed: times.len(),
@@ -119,6 +167,7 @@ pub fn run(
         },
         tracks: runner.tracker().started(),
         stopped,
+        stages,
     }
 }
 

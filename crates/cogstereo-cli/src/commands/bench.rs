@@ -8,6 +8,7 @@
 
 mod memory;
 mod scaling;
+mod stream;
 #[path = "../../../cogstereo/benches/common/workload.rs"]
 #[allow(dead_code)]
 mod workload;
@@ -73,6 +74,8 @@ pub struct Args {
     /// the peak in MB.
     #[arg(long, hide = true)]
     memory_point: Option<String>,
+    #[command(flatten)]
+    stream: super::run::StreamBenchArgs,
 }
 
 /// The timings of one stage, per operation.
@@ -174,6 +177,9 @@ fn pipeline_config(max_k: usize) -> PipelineConfig {
 pub fn run(args: Args) -> anyhow::Result<()> {
     if args.threads == 0 || args.runs == 0 {
         anyhow::bail!("--threads and --runs must be at least 1");
+    }
+    if args.stream.stream.is_some() {
+        return stream::profile(args.stream, args.threads, args.runs, args.json);
     }
     let dir = args.dataset.clone().unwrap_or_else(workload::default_dataset);
     let (work, why) = workload::load_or_synthetic(&dir).with_context(|| format!("dataset {}", dir.display()))?;

@@ -11,6 +11,7 @@ use cogstereo_stream::runner::{FullScanEvery, DEFAULT_FULL_SCAN_EVERY};
 use cogstereo_stream::{Event, FrameLine, Layout, Runner, Source, StreamConfig, Summary, VideoInput, VideoWriter};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
+use std::io::Write;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -46,6 +47,84 @@ pub struct Args {
     /// One JSON line per frame, then the summary.
     #[arg(long)]
     json: bool,
+    /// Threads of the rayon pool the pipeline runs in (default: one per core). The frames are
+    /// decoded on one more thread, a frame ahead.
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+/// `cogstereo bench --stream`'s options: those of `run` that choose the stream and the
+/// pipeline (the bench plays the stream as `run --json` does, its lines thrown away).
+#[derive(clap::Args)]
+pub struct StreamBenchArgs {
+    /// Profile a stream instead of a pair: SOURCE as `cogstereo run` takes it (a folder, a video
+    /// with --layout, a bag with --left-topic and --right-topic); needs --kb.
+    #[arg(long, value_name = "SOURCE", requires = "kb")]
+    pub stream: Option<PathBuf>,
+    /// With --stream: the knowledge base (SQLite file).
+    #[arg(long, requires = "stream")]
+    kb: Option<PathBuf>,
+    /// With --stream: how a video file holds the two views.
+    #[arg(long, value_enum, requires = "stream")]
+    layout: Option<LayoutArg>,
+    /// With --stream: a bag's left image topic.
+    #[arg(long, requires = "right_topic")]
+    left_topic: Option<String>,
+    /// With --stream: a bag's right image topic.
+    #[arg(long, requires = "left_topic")]
+    right_topic: Option<String>,
+    #[command(flatten)]
+    calib: inputs::CalibArgs,
+    /// With --stream: the pipeline preset (default or paper).
+    #[arg(long, default_value = "default")]
+    preset: String,
+    #[command(flatten)]
+    tracking: TrackingArgs,
+    /// With --stream: only the first N frames.
+    #[arg(long)]
+    max_frames: Option<usize>,
+}
+
+impl StreamBenchArgs {
+    /// The `run` arguments of the profiled stream (JSON lines, no files written), `None` without
+    /// `--stream`.
+    pub fn run_args(self, threads: usize) -> Option<Args> {
+        let kb = self.kb?;
+        Some(Args {
+            kb,
+            source: SourceArgs {
+                source: Some(self.stream?),
+                layout: self.layout,
+                left_video: None,
+                right_video: None,
+                left_topic: self.left_topic,
+                right_topic: self.right_topic,
+            },
+            mcap_out: None,
+            calib: self.calib,
+            pipeline: inputs::PipelineArgs {
+                sampling: inputs::SamplingArgs::default(),
+                tables: inputs::TableArgs::default(),
+                max_disparity: None,
+                preset: self.preset,
+            },
+            tracking: self.tracking,
+            max_frames: self.max_frames,
+            overlay_dir: None,
+            video: None,
+            json: true,
+            threads: Some(threads),
+        })
+    }
+}
+
+/// Runs `f` in a rayon pool of `threads` threads (rayon's global pool when `None`).
+pub fn in_pool<T: Send>(threads: Option<usize>, f: impl FnOnce() -> anyhow::Result<T> + Send) -> anyhow::Result<T> {
+    match threads {
+        Some(0) => anyhow::bail!("--threads must be at least 1"),
+        Some(n) => rayon::ThreadPoolBuilder::new().num_threads(n).build()?.install(f),
+        None => f(),
+    }
 }
 
 /// The stream a command plays (`run`, `serve`).
@@ -237,6 +316,15 @@ impl Overlays<'_> {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&stop);
+    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)).context("cannot catch Ctrl-C")?;
+    in_pool(args.threads, || play(&args, &mut std::io::stdout().lock(), &stop)).map(drop)
+}
+
+/// The stream the arguments name, played: its lines written to `out` (text, or JSON with
+/// `--json`), overlays and MCAP where asked, until the end or until `stop` is set; the summary.
+pub fn play(args: &Args, out: &mut dyn Write, stop: &AtomicBool) -> anyhow::Result<Summary> {
     if let Some(video) = &args.video {
         // Refused before the stream starts, not after its first frame.
         let dir = video.parent().filter(|d| !d.as_os_str().is_empty());
@@ -255,9 +343,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let cognizers = inputs::cognizers(&args.kb)?;
     let config = args.tracking.config(args.pipeline.config()?);
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = Arc::clone(&stop);
-    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)).context("cannot catch Ctrl-C")?;
     if let Some(dir) = &args.overlay_dir {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
@@ -291,7 +376,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         writer: None,
     };
     let mut failed: Option<anyhow::Error> = None;
-    let summary = cogstereo_stream::run(&source, &mut runner, &stop, |event, left| {
+    let summary = cogstereo_stream::run(&source, &mut runner, stop, |event, left| {
         bar.inc(1);
         if failed.is_some() {
             return;
@@ -312,15 +397,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             }
         }
         let printed = match (event, args.json) {
-            (Event::Frame(line), true) => output::json_line(line),
-            (Event::Frame(line), false) => {
-                bar.suspend(|| println!("{}", text(line)));
-                Ok(())
-            }
-            (Event::Skipped(s), false) => {
-                bar.suspend(|| println!("frame {}: skipped: {}", s.frame, s.reason));
-                Ok(())
-            }
+            (Event::Frame(line), true) => output::json_line_to(out, line),
+            (Event::Frame(line), false) => bar.suspend(|| writeln!(out, "{}", text(line))).map_err(Into::into),
+            (Event::Skipped(s), false) => bar
+                .suspend(|| writeln!(out, "frame {}: skipped: {}", s.frame, s.reason))
+                .map_err(Into::into),
             (Event::Skipped(_), true) => Ok(()),
         };
         // A closed pipe (`| head`) stops the stream.
@@ -338,9 +419,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         out.finish()?;
     }
     if args.json {
-        output::json_line(&SummaryLine { summary: &summary })?;
+        output::json_line_to(out, &SummaryLine { summary: &summary })?;
     } else {
-        println!(
+        writeln!(
+            out,
             "{} of {} frames processed{}, {} skipped, {} track(s); {:.1} ms per frame (median), {:.1} (p95)",
             summary.processed,
             summary.frames,
@@ -349,7 +431,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             summary.tracks,
             summary.ms_per_frame.median,
             summary.ms_per_frame.p95
-        );
+        )?;
     }
     if summary.processed == 0 && !summary.stopped {
         anyhow::bail!(
@@ -358,5 +440,5 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             summary.skipped.first().map_or("none", |s| s.reason.as_str())
         );
     }
-    Ok(())
+    Ok(summary)
 }

@@ -37,4 +37,4 @@ pub use rectify::{
 pub use rig::{Camera, StereoRig, StoredRectification};
 pub use ros::{parse_ros_camera, read_ros_pair, stereo_from_ros, CameraInfoFields, RosCamera};
 pub use triangulate::{triangulate, TriangulatedPoint, TriangulationConfig, TriangulationMethod};
-pub use warp::{remap, sample_point, sample_window, window_fits, RemapTable};
+pub use warp::{remap, sample_point, sample_window, window_fits, RemapPlan, RemapTable};

@@ -150,6 +150,137 @@ pub fn remap(img: &ColorImage, table: &RemapTable) -> Result<ColorImage> {
     ColorImage::from_planes(table.width, table.height, planes)
 }
 
+/// A source pixel that no output pixel reads (the output is 0 there).
+const OUTSIDE: u32 = u32::MAX;
+
+/// One output pixel of a [`RemapPlan`]: the index of its top-left source pixel, the steps to the
+/// right and lower neighbours (0 on the last column or row, as [`bilinear`] clamps them), and
+/// the weights.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Tap {
+    at: u32,
+    right: u32,
+    down: u32,
+    fx: f32,
+    fy: f32,
+}
+
+/// A [`RemapTable`] resolved once for a source size: per output pixel where to read and with
+/// which weights, so that remapping a frame only reads and blends. The blend is [`remap`]'s own
+/// arithmetic, so the output is the same bit for bit; a stream builds its plans once and remaps
+/// every frame with them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RemapPlan {
+    width: usize,
+    height: usize,
+    src_width: usize,
+    src_height: usize,
+    taps: Vec<Tap>,
+}
+
+impl RemapPlan {
+    /// The plan of `table` for `src_width` x `src_height` source images.
+    pub fn new(table: &RemapTable, src_width: usize, src_height: usize) -> Result<Self> {
+        let n = table.width * table.height;
+        if table.map_x.len() != n || table.map_y.len() != n {
+            return Err(Error::InvalidParameter {
+                name: "remap table",
+                reason: format!("maps must hold {}x{} = {n} entries", table.width, table.height),
+            });
+        }
+        if src_width == 0 || src_height == 0 || src_width.saturating_mul(src_height) >= OUTSIDE as usize {
+            return Err(Error::InvalidParameter {
+                name: "remap source",
+                reason: format!("a {src_width}x{src_height} source cannot be remapped"),
+            });
+        }
+        let (max_x, max_y) = ((src_width - 1) as f64, (src_height - 1) as f64);
+        let taps = table
+            .map_x
+            .iter()
+            .zip(&table.map_y)
+            .map(|(&x, &y)| {
+                let p = Point2::new(f64::from(x), f64::from(y));
+                // `bilinear`'s bounds, indices and weights, computed once.
+                if !(p.x >= 0.0 && p.y >= 0.0 && p.x <= max_x && p.y <= max_y) {
+                    return Tap {
+                        at: OUTSIDE,
+                        right: 0,
+                        down: 0,
+                        fx: 0.0,
+                        fy: 0.0,
+                    };
+                }
+                let (x0, y0) = (p.x.floor() as usize, p.y.floor() as usize);
+                let (x1, y1) = ((x0 + 1).min(src_width - 1), (y0 + 1).min(src_height - 1));
+                Tap {
+                    at: (y0 * src_width + x0) as u32,
+                    right: (x1 - x0) as u32,
+                    down: ((y1 - y0) * src_width) as u32,
+                    fx: (p.x - x0 as f64) as f32,
+                    fy: (p.y - y0 as f64) as f32,
+                }
+            })
+            .collect();
+        Ok(Self {
+            width: table.width,
+            height: table.height,
+            src_width,
+            src_height,
+            taps,
+        })
+    }
+
+    /// One plane remapped into `out` (the output's size).
+    fn plane_into(&self, plane: &[f32], out: &mut [f32]) {
+        for (o, t) in out.iter_mut().zip(&self.taps) {
+            *o = if t.at == OUTSIDE {
+                0.0
+            } else {
+                let i = t.at as usize;
+                let (r, d) = (t.right as usize, t.down as usize);
+                let (a, b, c, e) = (plane[i], plane[i + r], plane[i + d], plane[i + d + r]);
+                let top = a + t.fx * (b - a);
+                let bottom = c + t.fx * (e - c);
+                top + t.fy * (bottom - top)
+            };
+        }
+    }
+
+    /// `img` resampled through the plan: [`remap`] with the plan's table, bit for bit. A grey
+    /// image (three equal planes) is resampled once and the result copied.
+    pub fn remap(&self, img: &ColorImage) -> Result<ColorImage> {
+        if (img.width(), img.height()) != (self.src_width, self.src_height) {
+            return Err(Error::InvalidParameter {
+                name: "image size",
+                reason: format!(
+                    "the remap plan is for {}x{} images but this one is {}x{}",
+                    self.src_width,
+                    self.src_height,
+                    img.width(),
+                    img.height()
+                ),
+            });
+        }
+        let n = self.width * self.height;
+        let planes = img.planes();
+        let grey = planes.iter().all(|p| *p == planes[0]);
+        let mut first = vec![0.0; n];
+        self.plane_into(&planes[0], &mut first);
+        let out = if grey {
+            [first.clone(), first.clone(), first]
+        } else {
+            let mut rest = [vec![0.0; n], vec![0.0; n]];
+            for (c, o) in rest.iter_mut().enumerate() {
+                self.plane_into(&planes[c + 1], o);
+            }
+            let [g, b] = rest;
+            [first, g, b]
+        };
+        ColorImage::from_planes(self.width, self.height, out)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -179,6 +310,38 @@ mod tests {
         assert!((win.get(0, 2, 2) - (10.0 * 4.25 + 3.5)).abs() < 1e-4);
         assert!(sample_window(&img, (0.5, 2.0), 3, 3).is_err());
         assert!(sample_window(&img, (1.0, 2.0), 3, 3).is_ok());
+    }
+
+    /// A colour image whose planes differ, and its grey.
+    fn colour(w: usize, h: usize) -> ColorImage {
+        let plane = |k: usize| (0..w * h).map(|i| ((i * 37 + k * 11) % 251) as f32 / 3.0).collect();
+        ColorImage::from_planes(w, h, [plane(0), plane(1), plane(2)]).unwrap()
+    }
+
+    #[test]
+    fn the_plan_remaps_bit_for_bit_as_remap() {
+        let (w, h) = (23, 17);
+        // Sub-pixel shifts, a rotation, points on the last row and column, and outside.
+        let table = RemapTable::from_fn(w, h, |p| {
+            Point2::new(0.93 * p.x + 0.11 * p.y - 0.7, -0.08 * p.x + 1.02 * p.y + 0.35)
+        });
+        let mut edges = table.clone();
+        edges.map_x[0] = (w - 1) as f32;
+        edges.map_y[0] = (h - 1) as f32;
+        edges.map_x[1] = (w - 1) as f32;
+        edges.map_y[1] = 3.5;
+        for t in [&table, &edges] {
+            let plan = RemapPlan::new(t, w, h).unwrap();
+            for img in [
+                colour(w, h),
+                ColorImage::from_grey(w, h, colour(w, h).plane(1).to_vec()).unwrap(),
+            ] {
+                assert_eq!(plan.remap(&img).unwrap(), remap(&img, t).unwrap());
+            }
+        }
+        let plan = RemapPlan::new(&table, w, h).unwrap();
+        assert!(plan.remap(&colour(w + 1, h)).is_err());
+        assert!(RemapPlan::new(&table, 0, h).is_err());
     }
 
     #[test]

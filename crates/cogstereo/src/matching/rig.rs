@@ -7,7 +7,7 @@
 
 use super::{Match, MatchConfig, StereoMatcher};
 use crate::geometry::{
-    remap, stereo_rectify, Point2, Rectification, RectifyConfig, RemapTable, Side, StereoRig, TriangulationConfig,
+    stereo_rectify, Point2, Rectification, RectifyConfig, RemapPlan, Side, StereoRig, TriangulationConfig,
     UndistortConfig,
 };
 use crate::{ColorImage, Error, Point3, Rect, Result};
@@ -15,13 +15,14 @@ use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
-/// A raw rig's rectification and its two remap tables, for images of one size: built once,
-/// shared by every pair of the rig (an `Arc` across threads and frames).
+/// A raw rig's rectification and its two remap plans (the tables resolved for the raw size, see
+/// [`RemapPlan`]), for images of one size: built once, shared by every pair of the rig (an
+/// `Arc` across threads and frames).
 #[derive(Debug, Clone)]
 pub struct Rectifier {
     rectification: Rectification,
-    left_map: RemapTable,
-    right_map: RemapTable,
+    left_map: RemapPlan,
+    right_map: RemapPlan,
     /// (P2[:, :3] R2)^-1: a rectified right pixel back to the right camera's ray.
     right_unproject: Matrix3<f64>,
 }
@@ -39,9 +40,10 @@ impl Rectifier {
         let right_unproject = (rectification.p2.fixed_view::<3, 3>(0, 0) * rectification.r2)
             .try_inverse()
             .ok_or_else(|| Error::Degenerate("the right rectifying projection is singular".into()))?;
+        let (w, h) = (rectification.rig.width, rectification.rig.height);
         Ok(Self {
-            left_map: rectification.map(Side::Left)?,
-            right_map: rectification.map(Side::Right)?,
+            left_map: RemapPlan::new(&rectification.map(Side::Left)?, w, h)?,
+            right_map: RemapPlan::new(&rectification.map(Side::Right)?, w, h)?,
             rectification,
             right_unproject,
         })
@@ -67,7 +69,7 @@ impl Rectifier {
                 ),
             });
         }
-        Ok((remap(left, &self.left_map)?, remap(right, &self.right_map)?))
+        Ok((self.left_map.remap(left)?, self.right_map.remap(right)?))
     }
 
     /// Where a raw left pixel lies in the rectified left image.
@@ -145,9 +147,20 @@ impl<'a> RigMatcher<'a> {
         config: MatchConfig,
     ) -> Result<RigMatcher<'static>> {
         let (l, r) = rectifier.rectify_pair(left, right)?;
+        RigMatcher::rectified(l, r, rectifier, config)
+    }
+
+    /// A raw pair that `rectifier` has already rectified ([`Rectifier::rectify_pair`]): a stream
+    /// times the rectification apart from the matcher's tables.
+    pub fn rectified(
+        left: ColorImage,
+        right: ColorImage,
+        rectifier: Arc<Rectifier>,
+        config: MatchConfig,
+    ) -> Result<RigMatcher<'static>> {
         let rig = rectifier.rectification.rectified_rig.clone();
         Ok(RigMatcher {
-            matcher: StereoMatcher::owned(l, r, Some(&rig), config)?,
+            matcher: StereoMatcher::owned(left, right, Some(&rig), config)?,
             rig: Some(rig),
             rectifier: Some(rectifier),
         })
