@@ -299,3 +299,41 @@ fn video_writes_the_overlays_as_an_mp4_that_decodes_to_them() {
     ]);
     assert!(e.contains("/nonexistent/dir/out.mp4"), "{e}");
 }
+
+#[test]
+fn bench_stream_profiles_the_stages_of_a_small_stream() {
+    let dir = tempfile::tempdir().unwrap();
+    let (kb, folder, calib) = stream(dir.path(), 3);
+    let args = ["bench", "--stream", &folder, "--kb", &kb, "--calib", &calib];
+    let out = ok(&[&args[..], &["--runs", "2", "--json"]].concat());
+    let v: Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(
+        (v["frames"].as_u64(), v["processed"].as_u64()),
+        (Some(3), Some(3)),
+        "{v}"
+    );
+    assert_eq!((v["runs"].as_u64(), v["threads"].as_u64()), (Some(2), Some(1)));
+    let stage = |name: &str, key: &str| v["stages"][name][key].as_f64().unwrap();
+    for name in ["decode", "rectify", "detect", "match", "track", "output", "total"] {
+        let (min, median, max) = (stage(name, "min_ms"), stage(name, "median_ms"), stage(name, "max_ms"));
+        assert!(0.0 <= min && min <= median && median <= max, "{name}: {v}");
+    }
+    // A rectified rig: nothing to rectify. With one thread the stages run one after the other.
+    assert_eq!(stage("rectify", "max_ms"), 0.0);
+    assert!(stage("detect", "median_ms") > 0.0 && stage("match", "median_ms") > 0.0);
+    assert!(stage("total", "min_ms") >= stage("detect", "min_ms") + stage("match", "min_ms"));
+    assert!(v["wall_per_frame"]["median_ms"].as_f64().unwrap() > 0.0);
+    // The table names every stage; without --kb, one line.
+    let table = ok(&args);
+    for name in [
+        "| decode |",
+        "| rectify |",
+        "| match |",
+        "| total |",
+        "| wall per frame (per run) |",
+    ] {
+        assert!(table.contains(name), "{table}");
+    }
+    let e = fails(&["bench", "--stream", &folder]);
+    assert!(e.contains("--kb"), "{e}");
+}

@@ -59,7 +59,7 @@ pub struct Args {
 pub struct StreamBenchArgs {
     /// Profile a stream instead of a pair: SOURCE as `cogstereo run` takes it (a folder, a video
     /// with --layout, a bag with --left-topic and --right-topic); needs --kb.
-    #[arg(long, value_name = "SOURCE", requires = "kb")]
+    #[arg(long, value_name = "SOURCE")]
     pub stream: Option<PathBuf>,
     /// With --stream: the knowledge base (SQLite file).
     #[arg(long, requires = "stream")]
