@@ -210,3 +210,42 @@ fn the_euroc_frames_as_a_side_by_side_mp4_find_the_board() {
     eprintln!("mp4: board found in {found} of {} ({pct:.1}%), {summary}", names.len());
     assert!(pct >= 90.0, "board found in {pct:.1}% of the MP4's frames");
 }
+
+/// Issue 13: the stream on one thread (rectified through the stream's remap plans, decoded a
+/// frame ahead) finds the board in every frame, with Z within 5% of the truth's in every frame;
+/// `bench --stream` profiles the same stream.
+#[test]
+#[ignore = "real data: run by .ci/run"]
+fn on_one_thread_the_euroc_board_is_found_in_every_frame_with_its_z() {
+    let Some(data) = cogstereo_testdata::dataset("euroc-micro") else {
+        return;
+    };
+    let mav0 = data.join("mav0");
+    let (names, truth) = names_and_truth(&mav0, &data);
+    let dir = tempfile::tempdir().unwrap();
+    let kb = dir.path().join("k.db");
+    let kb = kb.to_str().unwrap();
+    teach(kb, &mav0.join("cam0/data").join(&names[0]));
+    let source = data.to_str().unwrap();
+    let out = cogstereo(&["run", "--kb", kb, "--threads", "1", "--json", source]);
+    let (frames, summary) = frames_and_summary(&out);
+    assert_eq!(summary["processed"], 95, "{summary}");
+    let mut z_within = 0;
+    for f in &frames {
+        let d = board(f, &names, &truth).unwrap_or_else(|| panic!("no board in frame {}", f["frame"]));
+        let z = numbers::<3>(&truth[&names[f["frame"].as_u64().unwrap() as usize]]["centre_m"])[2];
+        if !d["point"].is_null() && (numbers::<3>(&d["point"])[2] - z).abs() <= 0.05 * z {
+            z_within += 1;
+        }
+    }
+    assert_eq!(z_within, 95, "Z within 5% of the truth in {z_within} of 95 frames");
+    let profile: Value = serde_json::from_str(&cogstereo(&[
+        "bench", "--stream", source, "--kb", kb, "--runs", "1", "--json",
+    ]))
+    .unwrap();
+    assert_eq!(profile["processed"], 95, "{profile}");
+    assert!(
+        profile["stages"]["rectify"]["min_ms"].as_f64().unwrap() > 0.0,
+        "a raw rig: {profile}"
+    );
+}

@@ -314,7 +314,16 @@ fn bench_stream_profiles_the_stages_of_a_small_stream() {
     );
     assert_eq!((v["runs"].as_u64(), v["threads"].as_u64()), (Some(2), Some(1)));
     let stage = |name: &str, key: &str| v["stages"][name][key].as_f64().unwrap();
-    for name in ["decode", "rectify", "detect", "match", "track", "output", "total"] {
+    for name in [
+        "decode",
+        "rectify",
+        "detect",
+        "match",
+        "match_tables",
+        "track",
+        "output",
+        "total",
+    ] {
         let (min, median, max) = (stage(name, "min_ms"), stage(name, "median_ms"), stage(name, "max_ms"));
         assert!(0.0 <= min && min <= median && median <= max, "{name}: {v}");
     }

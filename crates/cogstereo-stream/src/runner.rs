@@ -87,6 +87,8 @@ pub struct StageTimes {
     pub detect_ms: f64,
     /// Matching: the matcher's tables of both images, then every detection's window.
     pub match_ms: f64,
+    /// The part of `match_ms` that builds the matcher's tables (the rest matches the windows).
+    pub match_tables_ms: f64,
     /// The tracker's update.
     pub track_ms: f64,
     /// What the caller does with the frame (printing, overlays, MCAP).
@@ -277,6 +279,7 @@ impl<'c> Runner<'c> {
             rectify_ms: ms(rectify),
             detect_ms: ms(detect),
             match_ms: ms(prepared.saturating_sub(rectify) + matched),
+            match_tables_ms: ms(prepared.saturating_sub(rectify)),
             track_ms: ms(start.elapsed()),
             ..StageTimes::default()
         };

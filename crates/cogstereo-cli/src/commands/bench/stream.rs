@@ -14,11 +14,12 @@ use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 /// The stages in the order of the table, and how each is read from a frame's times.
-const STAGES: [(&str, fn(&StageTimes) -> f64); 7] = [
+const STAGES: [(&str, fn(&StageTimes) -> f64); 8] = [
     ("decode", |t| t.decode_ms),
     ("rectify", |t| t.rectify_ms),
     ("detect", |t| t.detect_ms),
     ("match", |t| t.match_ms),
+    ("match_tables", |t| t.match_tables_ms),
     ("track", |t| t.track_ms),
     ("output", |t| t.output_ms),
     ("total", |t| t.total_ms),
