@@ -13,8 +13,11 @@ use std::collections::BTreeMap;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
-/// The stages in the order of the table, and how each is read from a frame's times.
-const STAGES: [(&str, fn(&StageTimes) -> f64); 8] = [
+/// How a stage's time is read from a frame's times.
+type StageOf = fn(&StageTimes) -> f64;
+
+/// The stages in the order of the table.
+const STAGES: [(&str, StageOf); 8] = [
     ("decode", |t| t.decode_ms),
     ("rectify", |t| t.rectify_ms),
     ("detect", |t| t.detect_ms),
