@@ -9,6 +9,7 @@ use crate::metrics::{auc_by_label, explained_share, percent, ErrorMetrics, Windo
 use crate::windows::Window;
 use crate::{EvalError, Named, Progress, Result};
 use cogstereo::features::Domain;
+use cogstereo::matching::ambiguity::AmbiguityConfig;
 use cogstereo::matching::voting::VotingConfig;
 use cogstereo::matching::{MatchConfig, MatchMethod, StereoMatcher};
 use cogstereo::pipeline::Preset;
@@ -64,6 +65,15 @@ fn voting(voting: VotingConfig) -> MatchConfig {
 /// The default preset's voting parameters.
 fn default_voting() -> VotingConfig {
     Preset::Default.config().matching.voting
+}
+
+/// The default preset's matching with its window evidence ([`AmbiguityConfig`]) changed by `edit`.
+pub fn window_config(edit: impl Fn(&mut AmbiguityConfig)) -> MatchConfig {
+    let mut config = Preset::Default.config().matching;
+    if let Some(w) = config.voting.window.as_mut() {
+        edit(w);
+    }
+    config
 }
 
 /// Every matching method and preset of the project, the ablation steps from the paper's matching
@@ -169,6 +179,16 @@ pub const STEREO_METHODS: &[StereoMethod] = &[
                 ..default_voting()
             })
         },
+    },
+    StereoMethod {
+        name: "voting-no-context",
+        summary: "ablation: default voting without the larger supports of ambiguous windows (issue 19)",
+        config: || window_config(|w| w.context_doublings = 0),
+    },
+    StereoMethod {
+        name: "voting-voted-peak",
+        summary: "ablation: default voting answering the ZNCC peak the most votes support, not their median (issue 19)",
+        config: || window_config(|w| w.voted_peak = true),
     },
     StereoMethod {
         name: "zncc",

@@ -7,9 +7,13 @@ use cogstereo::matching::MatchConfig;
 use cogstereo_eval::rig::{evaluate, RigDataset, RigPath, RigSummary};
 
 fn run(name: &str, path: RigPath) -> Option<RigSummary> {
+    run_with(name, path, &MatchConfig::default())
+}
+
+fn run_with(name: &str, path: RigPath, config: &MatchConfig) -> Option<RigSummary> {
     let dir = cogstereo_testdata::dataset(name)?;
     let ds = RigDataset::open(&dir).unwrap();
-    Some(evaluate(&ds, path, &MatchConfig::default()).unwrap())
+    Some(evaluate(&ds, path, config).unwrap())
 }
 
 /// Chessboard: 49 of 52 windows within 3 % (OpenCV's NCC on the same windows misses the same
@@ -82,5 +86,22 @@ fn euroc_raw_pairs_give_trusted_depths() {
         assert_eq!(s.windows, 50);
         assert!(s.within >= 95.0, "{:.1} % within 3 %", s.within);
         assert_eq!(s.wrong_accepted, 0);
+    }
+}
+
+/// The voted-peak ablation (`eval rig --voted-peak`, off by default because Motorcycle's truth is
+/// a window's median): on the chessboard it answers right02's corner 0, whose votes hold one
+/// cluster on the board and one on the wall behind, with the board's cluster, 50 of 52 within
+/// 3 %, still none wrong accepted (that window's ZNCC margin stays negative).
+#[test]
+#[ignore = "needs ../shared; run by .ci/run"]
+fn voted_peak_answers_the_board_cluster_of_a_corner_window() {
+    let config = cogstereo_eval::stereo::window_config(|w| w.voted_peak = true);
+    for path in [RigPath::Raw, RigPath::Rectified] {
+        let Some(s) = run_with("opencv-stereo-chessboard", path, &config) else {
+            return;
+        };
+        assert!(s.within >= 95.0, "{path:?}: {:.1} % within 3 %", s.within);
+        assert_eq!(s.wrong_accepted, 0, "{path:?}");
     }
 }

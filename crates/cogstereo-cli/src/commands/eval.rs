@@ -85,6 +85,12 @@ pub struct RigArgs {
     /// Ablation: the votes alone, without the window's ZNCC evidence and ambiguity margin.
     #[arg(long)]
     votes_only: bool,
+    /// Ablation: ambiguous windows are not looked at again over larger supports.
+    #[arg(long)]
+    no_context: bool,
+    /// Ablation: answer the ZNCC peak the most votes support rather than their median.
+    #[arg(long)]
+    voted_peak: bool,
     /// Print the results (with every window's outcome) as JSON instead of markdown.
     #[arg(long)]
     json: bool,
@@ -277,6 +283,12 @@ fn run_rig(args: RigArgs) -> anyhow::Result<()> {
     config.max_disparity = args.max_disparity;
     if args.votes_only {
         config.voting.window = None;
+    }
+    if let Some(w) = config.voting.window.as_mut() {
+        if args.no_context {
+            w.context_doublings = 0;
+        }
+        w.voted_peak |= args.voted_peak;
     }
     if let Some(z) = args.min_depth {
         anyhow::ensure!(

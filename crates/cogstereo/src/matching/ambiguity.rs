@@ -12,6 +12,13 @@
 //!   bad-2 from 10.6 % to 13.4 %; with this gate it stays 10.6 %). Where fewer survive, the votes are a minority view and the window's peak
 //!   overrules their median when it reaches [`DEFAULT_SURE_ZNCC`] and beats the ZNCC at the
 //!   median by [`DEFAULT_SWITCH_GAIN`]; the votes near that peak then give its sub-pixel value.
+//!   With [`AmbiguityConfig::voted_peak`] (off by default) the answer is otherwise the peak
+//!   that both support: of the curve's candidate peaks (its local maxima within
+//!   [`DEFAULT_CANDIDATE_DROP`] of its top) with more votes near them than the median and a
+//!   ZNCC above the median's by [`DEFAULT_SWITCH_GAIN`], the one with the most votes. A window
+//!   on a board's corner holds votes for the board and for the wall behind, and their median
+//!   lies between the two, on neither; but on Motorcycle's windows across depth edges, whose
+//!   truth is the median of the window's disparities, it is the median that is right.
 //! - **Ambiguity.** On such a window the margin is the ZNCC of the answer's peak over the best
 //!   other peak of the curve at least a pattern period away: outside the answer's lobe, which
 //!   reaches from the answer down to the curve's first minimum on either side (a periodic
@@ -22,7 +29,21 @@
 //!   gives a low possibility and the match is not accepted. On dense-vote windows the margin is
 //!   not applied: Motorcycle's multi-depth windows have other ZNCC peaks as high as the right
 //!   one, and the margin on every window cut the possibility AUC from 0.882 to about 0.81.
+//! - **More context.** Where the margin is small or the curve's top is weak (below
+//!   [`DEFAULT_SURE_ZNCC`]), the candidate peaks are scored again over a support twice, then
+//!   four times the window's side around the same centre ([`grown_support`]: clipped to the
+//!   image, and to columns every candidate can still be scored at), each within
+//!   [`DEFAULT_CONTEXT_REFINE_PX`] of its peak: the adaptive-window remedy. A pattern that
+//!   repeats inside the window need not repeat over the larger support, which may see where it
+//!   ends. The larger support picks among the window's candidates (the depth stays the
+//!   centre's: the sub-pixel value still comes from the votes near the pick) and its margin,
+//!   the pick's ZNCC over the best other candidate's, replaces the window's. It is trusted only
+//!   while it still correlates at [`DEFAULT_SURE_ZNCC`] at its best: a support that straddles
+//!   depths (the board and the wall behind) says nothing, and growing stops there, or at a
+//!   margin of [`DEFAULT_FULL_MARGIN`]. A pattern that repeats over the larger support too
+//!   keeps its small margin, a low possibility and `accepted: false`.
 
+use crate::Rect;
 use serde::{Deserialize, Serialize};
 
 /// Votes survive the left-right check in fewer than this share of the window's pixels: they are
@@ -37,15 +58,36 @@ pub const DEFAULT_SWITCH_GAIN: f64 = 0.05;
 pub const DEFAULT_FULL_MARGIN: f64 = 0.3;
 /// Rises of the ZNCC curve smaller than this (noise) do not end a peak's lobe.
 pub const DEFAULT_LOBE_NOISE: f64 = 0.05;
+/// The candidate peaks of a window's curve: its local maxima at most this far below its top (a
+/// peak lower than that leaves a margin of at least [`DEFAULT_FULL_MARGIN`] and is no rival).
+pub const DEFAULT_CANDIDATE_DROP: f64 = DEFAULT_FULL_MARGIN;
+/// Ambiguous or weak evidence is looked at again over supports of twice the window's side, then
+/// four times (doubled this many times, around the same centre, clipped to the image).
+pub const DEFAULT_CONTEXT_DOUBLINGS: u32 = 2;
+/// A larger support re-finds each candidate within this many pixels of its peak on the window's
+/// curve: a slanted surface moves the larger support's peak a little.
+pub const DEFAULT_CONTEXT_REFINE_PX: usize = 3;
 
 /// Parameters of [`decide`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct AmbiguityConfig {
     pub minority: f64,
+    /// Also the correlation a larger support must keep at its best to be trusted: below it the
+    /// support straddles depths (the board's edge and the wall behind).
     pub sure_zncc: f64,
     pub switch_gain: f64,
     pub full_margin: f64,
     pub lobe_noise: f64,
+    pub candidate_drop: f64,
+    /// Where the window does not overrule the votes, answer with the candidate peak the most
+    /// votes support rather than the votes' median (see the module docs). Off by default: it
+    /// answers the depth of the window's largest cluster, and Motorcycle's truth is the median
+    /// over the window (bad-2 10.6 -> 11.3 %, AUC 0.882 -> 0.862).
+    pub voted_peak: bool,
+    /// How many times the support of an ambiguous or weak window is doubled; 0: the window alone.
+    pub context_doublings: u32,
+    pub context_refine_px: usize,
 }
 
 impl Default for AmbiguityConfig {
@@ -56,6 +98,10 @@ impl Default for AmbiguityConfig {
             switch_gain: DEFAULT_SWITCH_GAIN,
             full_margin: DEFAULT_FULL_MARGIN,
             lobe_noise: DEFAULT_LOBE_NOISE,
+            candidate_drop: DEFAULT_CANDIDATE_DROP,
+            voted_peak: false,
+            context_doublings: DEFAULT_CONTEXT_DOUBLINGS,
+            context_refine_px: DEFAULT_CONTEXT_REFINE_PX,
         }
     }
 }
@@ -69,6 +115,8 @@ pub struct Evidence {
     /// The ZNCC margin over the best peak a period away (see the module docs); `None` where the
     /// votes are dense and decide alone.
     pub margin: Option<f64>,
+    /// The growth factor of the larger support that decided, where one did.
+    pub context: Option<usize>,
 }
 
 impl Evidence {
@@ -154,38 +202,181 @@ fn window_margin(curve: &[f64], d: f64, noise: f64) -> Option<f64> {
     Some(top - rival)
 }
 
+/// The candidate peaks of `curve`: its local maxima at most `drop` below its top, best first, none
+/// inside the lobe of a better one (a rise below `noise` makes no peak of its own).
+pub fn candidates(curve: &[f64], drop: f64, noise: f64) -> Vec<usize> {
+    let at = |i: usize| curve[i];
+    let top = curve
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .fold(f64::NEG_INFINITY, f64::max);
+    let n = curve.len();
+    let lower = |i: usize, j: Option<usize>| j.is_none_or(|j| !curve[j].is_finite() || curve[j] <= at(i));
+    let mut maxima: Vec<usize> = (0..n)
+        .filter(|&i| at(i).is_finite() && at(i) >= top - drop)
+        .filter(|&i| lower(i, i.checked_sub(1)) && lower(i, (i + 1 < n).then_some(i + 1)))
+        .collect();
+    maxima.sort_by(|&a, &b| at(b).total_cmp(&at(a)).then(a.cmp(&b)));
+    let mut kept: Vec<(usize, (usize, usize))> = Vec::new();
+    for p in maxima {
+        if kept.iter().all(|&(_, (a, b))| p < a || p > b) {
+            kept.push((p, lobe(curve, p, noise)));
+        }
+    }
+    kept.into_iter().map(|(p, _)| p).collect()
+}
+
+/// The window of `rect` grown `factor` times around its centre, clipped to a `width` x `height`
+/// image and to columns from `min_x` (so that every candidate disparity up to `min_x` keeps the
+/// right support inside the right image). It always holds `rect` when `min_x <= rect.x`.
+pub fn grown_support(rect: Rect, factor: usize, min_x: usize, width: usize, height: usize) -> Rect {
+    let (gx, gy) = (
+        factor.saturating_sub(1) * rect.w / 2,
+        factor.saturating_sub(1) * rect.h / 2,
+    );
+    let x0 = rect.x.saturating_sub(gx).max(min_x.min(rect.x));
+    let y0 = rect.y.saturating_sub(gy);
+    let x1 = (rect.right() + gx).min(width).max(rect.right());
+    let y1 = (rect.bottom() + gy).min(height).max(rect.bottom());
+    Rect::new(x0, y0, x1 - x0, y1 - y0)
+}
+
+/// Where a window lies, and its ZNCC over any support: what [`decide`] needs to look at an
+/// ambiguous window again over a larger support.
+pub struct Context<'a> {
+    /// The window, in the left image.
+    pub rect: Rect,
+    /// The left image's size.
+    pub width: usize,
+    pub height: usize,
+    /// The ZNCC of a left support against the right support `d` pixels to its left (that support
+    /// inside the right image).
+    pub zncc: &'a dyn Fn(Rect, usize) -> f64,
+}
+
+/// What a larger support says of the candidates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Verdict {
+    /// Index of the candidate it picks.
+    pick: usize,
+    /// Its ZNCC over the best other candidate's.
+    margin: f64,
+    /// The growth factor.
+    factor: usize,
+}
+
+/// The candidates over supports twice, then four times the window's side (see the config):
+/// the last verdict of a support that still correlates at `sure_zncc` at its best; growing stops
+/// at a support that does not (it straddles depths) or at a margin of `full_margin`.
+fn look_wider(ctx: &Context, cands: &[usize], cfg: &AmbiguityConfig) -> Option<Verdict> {
+    let reach = cands.iter().max()? + cfg.context_refine_px;
+    let mut verdict = None;
+    for k in 1..=cfg.context_doublings {
+        let factor = 1usize << k;
+        let support = grown_support(ctx.rect, factor, reach, ctx.width, ctx.height);
+        let scores: Vec<f64> = cands
+            .iter()
+            .map(|&c| {
+                let lo = c.saturating_sub(cfg.context_refine_px);
+                (lo..=(c + cfg.context_refine_px).min(support.x))
+                    .map(|d| (ctx.zncc)(support, d))
+                    .fold(f64::NEG_INFINITY, f64::max)
+            })
+            .collect();
+        let (pick, best) = scores
+            .iter()
+            .copied()
+            .enumerate()
+            .fold((0, f64::NEG_INFINITY), |b, (i, v)| if v > b.1 { (i, v) } else { b });
+        if best.is_nan() || best < cfg.sure_zncc {
+            break;
+        }
+        let rival = scores
+            .iter()
+            .enumerate()
+            .filter(|&(i, _)| i != pick)
+            .map(|(_, v)| *v)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let margin = best - rival;
+        verdict = Some(Verdict { pick, margin, factor });
+        if margin >= cfg.full_margin {
+            break;
+        }
+    }
+    verdict
+}
+
 /// The decision of one window from its votes and its ZNCC curve `curve[d]` (non-finite where
-/// there is no candidate); see the module docs.
-pub fn decide(votes: &Votes, curve: &[f64], cfg: &AmbiguityConfig) -> Evidence {
+/// there is no candidate); see the module docs. `context`, where given, lets an ambiguous or
+/// weak window be looked at again over a larger support.
+pub fn decide(votes: &Votes, curve: &[f64], cfg: &AmbiguityConfig, context: Option<&Context>) -> Evidence {
     let median = votes.median;
     if votes.survived >= cfg.minority {
         return Evidence {
             disparity: median,
             support: votes.share(median),
             margin: None,
+            context: None,
         };
     }
-    let (peak, top) = curve
-        .iter()
-        .copied()
-        .enumerate()
-        .filter(|(_, v)| v.is_finite())
-        .fold((0, f64::NEG_INFINITY), |b, (i, v)| if v > b.1 { (i, v) } else { b });
-    let disparity = if top >= cfg.sure_zncc && top - curve_at(curve, median) >= cfg.switch_gain {
-        // The votes that support the window's peak, else the peak itself.
+    // The votes that support a peak of the curve give its sub-pixel value, else the peak itself.
+    let refined = |peak: usize| {
         let near = votes.near(peak as f64);
         if near.is_empty() {
             peak as f64
         } else {
             votes.sorted[(near.start + near.end) / 2]
         }
-    } else {
-        median
     };
+    let cands = candidates(curve, cfg.candidate_drop, cfg.lobe_noise);
+    let (peak, top) = cands.first().map_or((0, f64::NEG_INFINITY), |&p| (p, curve[p]));
+    let mut disparity = if top >= cfg.sure_zncc && top - curve_at(curve, median) >= cfg.switch_gain {
+        refined(peak)
+    } else {
+        // The peak that both support: of the candidates with more votes near them than the
+        // median and a ZNCC above the median's by `switch_gain`, the one with the most votes (a
+        // median between two clusters of votes lies on neither).
+        let count = |d: f64| votes.near(d).len();
+        let at_median = curve_at(curve, median);
+        cands
+            .iter()
+            .copied()
+            .filter(|&c| cfg.voted_peak && count(c as f64) > count(median))
+            .filter(|&c| curve[c] - at_median >= cfg.switch_gain)
+            .max_by_key(|&c| (count(c as f64), std::cmp::Reverse(c)))
+            .map_or(median, refined)
+    };
+    let mut margin = window_margin(curve, disparity, cfg.lobe_noise).unwrap_or(cfg.full_margin);
+    let mut context_factor = None;
+    let weak = top.is_nan() || top < cfg.sure_zncc;
+    if let (Some(ctx), true) = (context, margin < cfg.full_margin || weak) {
+        // The answer's own candidate: the one whose lobe holds it, else the answer itself.
+        let at = disparity.round().max(0.0) as usize;
+        let own = cands.iter().position(|&c| {
+            let (a, b) = lobe(curve, c, cfg.lobe_noise);
+            (a..=b).contains(&at)
+        });
+        let mut all = cands.clone();
+        let own = own.unwrap_or_else(|| {
+            all.push(at);
+            all.len() - 1
+        });
+        if all.len() >= 2 {
+            if let Some(v) = look_wider(ctx, &all, cfg) {
+                if v.pick != own {
+                    disparity = refined(all[v.pick]);
+                }
+                margin = v.margin;
+                context_factor = Some(v.factor);
+            }
+        }
+    }
     Evidence {
         disparity,
         support: votes.share(disparity),
-        margin: Some(window_margin(curve, disparity, cfg.lobe_noise).unwrap_or(cfg.full_margin)),
+        margin: Some(margin),
+        context: context_factor,
     }
 }
 
@@ -222,7 +413,7 @@ mod tests {
         let v: Vec<f64> = vec![60.0; 50];
         let c = periodic(200, 60.0, 40.0, 0.95);
         let cfg = AmbiguityConfig::default();
-        let e = decide(&votes(&v, 60.0, 0.3), &c, &cfg);
+        let e = decide(&votes(&v, 60.0, 0.3), &c, &cfg, None);
         assert_eq!(e.disparity, 60.0);
         assert!(e.margin.unwrap().abs() < 1e-9, "{e:?}");
         assert_eq!(e.possibility(&cfg), 0.0);
@@ -235,13 +426,168 @@ mod tests {
         let mut c = periodic(200, 60.0, 40.0, 0.3);
         c[60] = 0.95;
         let cfg = AmbiguityConfig::default();
-        let e = decide(&votes(&v, 100.0, 0.3), &c, &cfg);
+        let e = decide(&votes(&v, 100.0, 0.3), &c, &cfg, None);
         assert_eq!(e.disparity, 60.0);
         assert!((e.margin.unwrap() - 0.65).abs() < 1e-9, "{e:?}");
         assert!((e.possibility(&cfg) - 0.05).abs() < 1e-9, "{e:?}");
         // Dense votes decide alone.
-        let dense = decide(&votes(&v, 100.0, 0.9), &c, &cfg);
+        let dense = decide(&votes(&v, 100.0, 0.9), &c, &cfg, None);
         assert_eq!((dense.disparity, dense.margin), (100.0, None));
         assert!((dense.possibility(&cfg) - 0.15).abs() < 1e-9);
+    }
+
+    /// Grey levels of a row seen in the left image: a sinusoid of period [`PERIOD`] on
+    /// `periodic`, a hashed texture elsewhere (the pattern's surroundings).
+    const PERIOD: f64 = 20.0;
+
+    fn texture(x: usize, seed: u64) -> f64 {
+        let mut v = (x as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ seed;
+        v ^= v >> 29;
+        v = v.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        v ^= v >> 32;
+        (v % 100) as f64
+    }
+
+    fn row(n: usize, periodic: std::ops::Range<usize>, seed: u64) -> Vec<f64> {
+        (0..n)
+            .map(|x| {
+                if periodic.contains(&x) {
+                    50.0 + 50.0 * (2.0 * std::f64::consts::PI * x as f64 / PERIOD).sin()
+                } else {
+                    texture(x, seed)
+                }
+            })
+            .collect()
+    }
+
+    /// The ZNCC of columns `a.x..a.right()` of `left` against `right` `d` pixels to the left (a
+    /// rig of vertical stripes: every row the same).
+    fn zncc_1d(left: &[f64], right: &[f64], a: Rect, d: usize) -> f64 {
+        let l = &left[a.x..a.right()];
+        let r = &right[a.x - d..a.right() - d];
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        let (ml, mr) = (mean(l), mean(r));
+        let cov: f64 = l.iter().zip(r).map(|(a, b)| (a - ml) * (b - mr)).sum();
+        let var = |v: &[f64], m: f64| v.iter().map(|a| (a - m) * (a - m)).sum::<f64>();
+        cov / (var(l, ml) * var(r, mr)).sqrt()
+    }
+
+    /// A rig at disparity [`TRUE_D`] (the right row is the left one moved left) and its window.
+    const TRUE_D: usize = 50;
+    const WINDOW: Rect = Rect::new(140, 40, 20, 20);
+    const WIDTH: usize = 300;
+
+    /// Votes mostly one period too near (70 px), a few at the truth: the 7 x 7 votes cannot tell.
+    fn wrong_period_votes() -> Vec<f64> {
+        let mut v: Vec<f64> = (0..30).map(|_| 50.0).chain((0..90).map(|_| 70.0)).collect();
+        v.sort_by(f64::total_cmp);
+        v
+    }
+
+    /// The window's curve over 0..=90 px, the wrong-period votes and the context of `zncc`.
+    fn scene(zncc: &dyn Fn(Rect, usize) -> f64) -> (Vec<f64>, Vec<f64>, Context<'_>) {
+        let curve = (0..=90).map(|d| zncc(WINDOW, d)).collect();
+        let ctx = Context {
+            rect: WINDOW,
+            width: WIDTH,
+            height: 100,
+            zncc,
+        };
+        (curve, wrong_period_votes(), ctx)
+    }
+
+    /// What [`decide`] says of [`WINDOW`] on a left row whose pattern covers `periodic`.
+    fn decide_on(periodic: std::ops::Range<usize>) -> Evidence {
+        let left = row(WIDTH + TRUE_D, periodic, 1);
+        let right: Vec<f64> = (0..WIDTH).map(|x| left[x + TRUE_D]).collect();
+        let zncc = |a: Rect, d: usize| zncc_1d(&left, &right, a, d);
+        let (curve, v, ctx) = scene(&zncc);
+        let small = decide(&votes(&v, 70.0, 0.3), &curve, &AmbiguityConfig::default(), None);
+        // On the window alone the pattern repeats: the votes' period stands, with no margin.
+        assert_eq!(small.disparity, 70.0, "{small:?}");
+        assert!(small.margin.unwrap() < 0.01, "{small:?}");
+        decide(&votes(&v, 70.0, 0.3), &curve, &AmbiguityConfig::default(), Some(&ctx))
+    }
+
+    #[test]
+    fn a_larger_support_resolves_a_pattern_that_repeats_only_in_the_window() {
+        // The stripes reach 25 px beyond the window on either side: shifted by a period the
+        // window still sees them, a support twice or four times as wide does not.
+        let e = decide_on(WINDOW.x - 25..WINDOW.right() + 25);
+        let cfg = AmbiguityConfig::default();
+        assert_eq!(e.disparity, TRUE_D as f64, "{e:?}");
+        // The margin of the larger support replaces the window's (under 0.01).
+        assert!(e.margin.unwrap() > 0.2, "{e:?}");
+        assert!(e.context.is_some(), "{e:?}");
+        assert!(e.possibility(&cfg) > 0.5 * e.support, "{e:?}");
+    }
+
+    #[test]
+    fn a_pattern_that_repeats_everywhere_stays_ambiguous() {
+        let e = decide_on(0..WIDTH + TRUE_D);
+        let cfg = AmbiguityConfig::default();
+        assert!(e.margin.unwrap() < 0.01, "{e:?}");
+        assert!(e.possibility(&cfg) < 0.01, "{e:?}");
+        assert!(e.possibility(&cfg) < crate::matching::DEFAULT_ACCEPT);
+    }
+
+    #[test]
+    fn a_larger_support_that_does_not_correlate_is_not_trusted() {
+        // The window's stripes repeat, and every larger support correlates at 0.8 at best (it
+        // straddles depths): it decides nothing, the window stays ambiguous.
+        let left = row(WIDTH + TRUE_D, 0..WIDTH + TRUE_D, 1);
+        let right: Vec<f64> = (0..WIDTH).map(|x| left[x + TRUE_D]).collect();
+        let zncc = |a: Rect, d: usize| {
+            let z = zncc_1d(&left, &right, a, d);
+            if a == WINDOW {
+                z
+            } else {
+                0.8 * z
+            }
+        };
+        let (curve, v, ctx) = scene(&zncc);
+        let e = decide(&votes(&v, 70.0, 0.3), &curve, &AmbiguityConfig::default(), Some(&ctx));
+        assert_eq!(e.context, None, "{e:?}");
+        assert_eq!(e.disparity, 70.0, "{e:?}");
+        assert!(e.margin.unwrap() < 0.01, "{e:?}");
+    }
+
+    #[test]
+    fn candidates_are_the_peaks_near_the_top_one_per_lobe() {
+        let mut c = periodic(200, 60.0, 40.0, 0.9);
+        // One peak pulled far below the top, a flat top that counts once.
+        c[90..=110].iter_mut().for_each(|v| *v *= 0.5);
+        c[141] = c[140];
+        let mut got = candidates(&c, 0.3, 0.05);
+        got.sort_unstable();
+        assert_eq!(got, vec![20, 60, 140, 180]);
+    }
+
+    #[test]
+    fn the_grown_support_stays_in_the_image_and_keeps_the_candidates() {
+        let r = Rect::new(100, 10, 20, 20);
+        assert_eq!(grown_support(r, 2, 0, 300, 200), Rect::new(90, 0, 40, 40));
+        assert_eq!(grown_support(r, 4, 95, 300, 200), Rect::new(95, 0, 55, 60));
+        assert_eq!(grown_support(r, 4, 0, 125, 35), Rect::new(70, 0, 55, 35));
+        // A candidate beyond the window's own column cannot shrink it.
+        assert_eq!(grown_support(r, 2, 150, 300, 200).x, 100);
+    }
+
+    #[test]
+    fn the_voted_peak_takes_the_cluster_both_support_over_a_median_between_clusters() {
+        // Votes for the board at 120 and for the wall at 20: the median (60) lies on neither.
+        let v: Vec<f64> = (0..50).map(|_| 20.0).chain((0..51).map(|_| 120.0)).collect();
+        let mut c = periodic(200, 20.0, 100.0, 0.55);
+        c[120] = 0.56;
+        let on = AmbiguityConfig {
+            voted_peak: true,
+            ..AmbiguityConfig::default()
+        };
+        let e = decide(&votes(&v, 60.0, 0.3), &c, &on, None);
+        assert_eq!(e.disparity, 120.0, "{e:?}");
+        // Two peaks as high: ambiguous, not accepted.
+        assert!(e.possibility(&on) < 0.05, "{e:?}");
+        let off = decide(&votes(&v, 60.0, 0.3), &c, &AmbiguityConfig::default(), None);
+        assert_eq!(off.disparity, 60.0, "{off:?}");
     }
 }

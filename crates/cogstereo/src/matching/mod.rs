@@ -193,7 +193,8 @@ pub struct Match {
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub at_range_edge: bool,
     /// Voting: the margin of the best peak of the evidence over the best other peak at least a
-    /// pattern period away ([`ambiguity`]); small on repetitive patterns.
+    /// pattern period away ([`ambiguity`]), over a larger support where the window alone was
+    /// ambiguous and that support decided; small on repetitive patterns.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub margin: Option<f64>,
 }
@@ -490,7 +491,20 @@ impl<'a> StereoMatcher<'a> {
                             survived: v.survived,
                             support_px: self.config.voting.support_px,
                         };
-                        let e = ambiguity::decide(&votes, &self.zncc_curve(rect, max_d), cfg);
+                        let zncc = |support: Rect, d: usize| {
+                            let cand = Rect {
+                                x: support.x - d,
+                                ..support
+                            };
+                            zncc::zncc(self.left.grey(), support, self.right.grey(), cand)
+                        };
+                        let context = ambiguity::Context {
+                            rect,
+                            width: w,
+                            height: h,
+                            zncc: &zncc,
+                        };
+                        let e = ambiguity::decide(&votes, &self.zncc_curve(rect, max_d), cfg, Some(&context));
                         (e.disparity, e.possibility(cfg), e.margin)
                     }
                     None => (v.disparity, v.support, None),
