@@ -197,9 +197,12 @@ impl StereoRig {
         self.left.check().map_err(|e| format!("left camera matrix {e}"))?;
         self.right.check().map_err(|e| format!("right camera matrix {e}"))?;
         super::calibration::check_rotation("rotation", &self.rotation)?;
-        if !(self.translation.iter().all(|v| v.is_finite()) && self.baseline() > 0.0) {
+        // The length too: finite components of 1e200 square past f64 (the kitti_odometry
+        // fuzzer's input), and every depth divides by the baseline.
+        let b = self.baseline();
+        if !(b.is_finite() && b > 0.0) {
             return Err(format!(
-                "the translation {:?} must be finite and non-zero",
+                "the translation {:?} must be finite and non-zero (its length is {b})",
                 self.translation.as_slice()
             ));
         }
@@ -284,5 +287,16 @@ mod tests {
         let p = rig.point(400.0, 250.0, 70.0).unwrap();
         assert!((p.x - 200.0).abs() < 1e-9 && p.y.abs() < 1e-9);
         assert!(rig.depth(-30.0).is_err());
+    }
+
+    /// The `kitti_odometry` smoke run's finding: a P1 of `-3.37e+207` gives a translation whose
+    /// components are finite but whose length is not.
+    #[test]
+    fn a_translation_too_long_for_f64_is_refused() {
+        let mut rig = StereoRig::rectified(718.856, 607.19, 607.19, 185.22, 0.54, 1241, 376, None).unwrap();
+        assert!(rig.check().is_ok());
+        rig.translation.x = -4.692006465829039e204;
+        let e = rig.check().unwrap_err();
+        assert!(e.contains("length is inf"), "{e}");
     }
 }
