@@ -236,7 +236,13 @@ impl StereoRig {
 
     /// Distance between the optical centres.
     pub fn baseline(&self) -> f64 {
-        self.translation.norm()
+        // Scaled by the largest component, so that components past sqrt(f64::MAX) (a calib.txt
+        // of 1e204, the kitti_odometry fuzzer's input) do not square to infinity.
+        let m = self.translation.amax();
+        if m == 0.0 || !m.is_finite() {
+            return m;
+        }
+        m * (self.translation / m).norm()
     }
 
     /// `cx1 - cx0`: the disparity offset of Middlebury's calib.txt.
@@ -290,13 +296,18 @@ mod tests {
     }
 
     /// The `kitti_odometry` smoke run's finding: a P1 of `-3.37e+207` gives a translation whose
-    /// components are finite but whose length is not.
+    /// components are finite but whose squared length is not; its length still is.
     #[test]
-    fn a_translation_too_long_for_f64_is_refused() {
+    fn the_baseline_of_a_huge_translation_is_finite() {
         let mut rig = StereoRig::rectified(718.856, 607.19, 607.19, 185.22, 0.54, 1241, 376, None).unwrap();
         assert!(rig.check().is_ok());
         rig.translation.x = -4.692006465829039e204;
-        let e = rig.check().unwrap_err();
-        assert!(e.contains("length is inf"), "{e}");
+        assert!(
+            (rig.baseline() - 4.692006465829039e204).abs() < 1e190,
+            "{}",
+            rig.baseline()
+        );
+        rig.translation.x = f64::INFINITY;
+        assert!(rig.check().is_err());
     }
 }
