@@ -4,12 +4,16 @@ Work: the hybrid features (Eq. 1-14, 32 x 32) of every top-down sample (max_k 28
 of Middlebury Motorcycle's left image. Rust: the library call `extract_each` on a ColorImage,
 timed inside the example `features_all` (crates/cogstereo/examples). Python:
 `cogstereo.features(img, rects=...)` on the uint8 array of `read_image`, the same rects, which
-adds the argument checks, the uint8 -> planar f32 conversion and the numpy result. Rounds
-alternate Rust and Python so that the machine's drift hits both; medians of all runs, then the
-ratio. Build the example first:
+adds the argument checks, the uint8 -> planar f32 conversion and the numpy result.
+
+The runs are paired: the example stays up (RUNS 0) and runs once per line it reads, so each
+Rust run is followed or preceded (alternately) by one Python run, and both see the same moment
+of a shared machine. The overhead is the median of the pairs' ratios; the medians of each side
+are printed beside it. `--threads` sets RAYON_NUM_THREADS for both sides (1 by default: the
+binding's cost per call, without the scheduling noise of a second, shared core).
 
     cargo build --release -p cogstereo --example features_all
-    .venv/bin/python bench/python_overhead.py [--image PATH] [--rounds R] [--runs N]
+    .venv/bin/python bench/python_overhead.py [--image PATH] [--pairs N] [--threads T]
 """
 
 import argparse
@@ -33,17 +37,10 @@ def default_image() -> Path:
     return data / "middlebury-motorcycle" / "im0.png"
 
 
-def rust_runs(example: Path, image: Path, runs: int) -> dict:
-    out = subprocess.run([str(example), str(image), "28", str(runs)], capture_output=True, text=True, check=True)
-    return json.loads(out.stdout)
-
-
-def python_runs(img: np.ndarray, rects: list, runs: int) -> list:
-    ms = []
-    for _ in range(runs):
-        start = time.perf_counter()
-        rows = cogstereo.features(img, rects=rects)
-        ms.append((time.perf_counter() - start) * 1e3)
+def python_run(img: np.ndarray, rects: list) -> float:
+    start = time.perf_counter()
+    rows = cogstereo.features(img, rects=rects)
+    ms = (time.perf_counter() - start) * 1e3
     assert rows.shape == (len(rects), 48)
     return ms
 
@@ -52,25 +49,45 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--image", type=Path, default=default_image())
     ap.add_argument("--example", type=Path, default=REPO / "target" / "release" / "examples" / "features_all")
-    ap.add_argument("--rounds", type=int, default=5)
-    ap.add_argument("--runs", type=int, default=11, help="runs per round and side")
+    ap.add_argument("--pairs", type=int, default=101, help="Rust/Python run pairs")
+    ap.add_argument("--threads", type=int, default=1, help="RAYON_NUM_THREADS for both sides")
     args = ap.parse_args()
+    # Rayon reads it when its pool first starts: before this process's first cogstereo call.
+    os.environ["RAYON_NUM_THREADS"] = str(args.threads)
+    rust = subprocess.Popen([str(args.example), str(args.image), "28", "0"], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, text=True)
+    assert rust.stdin is not None and rust.stdout is not None
+    rects = [tuple(r) for r in json.loads(rust.stdout.readline())["rects"]]
     img = cogstereo.read_image(args.image)
-    first = rust_runs(args.example, args.image, 1)
-    rects = [tuple(r) for r in first["rects"]]
-    python_runs(img, rects, 1)  # warm-up
-    rust, python = [], []
-    for _ in range(args.rounds):
-        rust += rust_runs(args.example, args.image, args.runs)["ms"]
-        python += python_runs(img, rects, args.runs)
-    r, p = statistics.median(rust), statistics.median(python)
-    overhead = (p / r - 1.0) * 100.0
+
+    def rust_run() -> float:
+        rust.stdin.write("\n")
+        rust.stdin.flush()
+        return float(rust.stdout.readline())
+
+    rust_run(), python_run(img, rects)  # warm-up
+    pairs = []
+    for i in range(args.pairs):
+        if i % 2:
+            p = python_run(img, rects)
+            r = rust_run()
+        else:
+            r = rust_run()
+            p = python_run(img, rects)
+        pairs.append((r, p))
+    rust.stdin.close()
+    rust.wait()
+    r = statistics.median(x for x, _ in pairs)
+    p = statistics.median(y for _, y in pairs)
+    ratio = statistics.median(y / x for x, y in pairs)
+    overhead = (ratio - 1.0) * 100.0
     print(f"cogstereo {cogstereo.__version__}: features of {len(rects)} samples of {args.image.name} "
-          f"({img.shape[1]}x{img.shape[0]}), {args.rounds} rounds x {args.runs} runs per side")
-    print(f"Rust library (extract_each)     median {r:8.2f} ms  (min {min(rust):.2f}, max {max(rust):.2f})")
-    print(f"Python cogstereo.features(...)  median {p:8.2f} ms  (min {min(python):.2f}, max {max(python):.2f})")
-    print(f"ratio Python / Rust {p / r:.3f}: overhead {overhead:+.1f}% (target under {TARGET_PERCENT:.0f}%)")
-    print(json.dumps({"samples": len(rects), "rust_ms": r, "python_ms": p, "ratio": p / r, "overhead_percent": overhead}))
+          f"({img.shape[1]}x{img.shape[0]}), {args.pairs} paired runs, {args.threads} thread(s), load {os.getloadavg()[0]:.2f}")
+    print(f"Rust library (extract_each)     median {r:8.2f} ms  (min {min(x for x, _ in pairs):.2f})")
+    print(f"Python cogstereo.features(...)  median {p:8.2f} ms  (min {min(y for _, y in pairs):.2f})")
+    print(f"median of the pairs' ratios Python / Rust {ratio:.3f}: overhead {overhead:+.1f}% (target under {TARGET_PERCENT:.0f}%)")
+    print(json.dumps({"samples": len(rects), "pairs": args.pairs, "threads": args.threads, "rust_ms": r,
+                      "python_ms": p, "ratio": ratio, "overhead_percent": overhead}))
 
 
 if __name__ == "__main__":

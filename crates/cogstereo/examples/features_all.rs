@@ -3,12 +3,16 @@
 //! Python binding makes (`extract_each`). Prints one JSON object: the samples' rects (so that
 //! Python computes the very same windows) and the milliseconds of each run.
 //!
+//! With RUNS 0 it runs once per line read from stdin and prints that run's milliseconds on a
+//! line of its own, so that the benchmark can alternate Rust and Python run by run.
+//!
 //! `cargo run --release -p cogstereo --example features_all -- IMAGE [MAX_K] [RUNS]`
 
 use cogstereo::features::{extract_each, FeatureConfig};
 use cogstereo::sampling::{top_down, SamplingConfig, DEFAULT_MAX_K};
 use cogstereo::{ColorImage, Rect};
 use std::hint::black_box;
+use std::io::{BufRead, Write};
 use std::time::Instant;
 
 /// Runs unless given; max_k is `cogstereo bench`'s (28: 1651 samples on Motorcycle).
@@ -29,14 +33,24 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .map(|s| s.rect)
         .collect();
     let config = FeatureConfig::default();
-    let ms: Vec<f64> = (0..runs)
-        .map(|_| {
-            let start = Instant::now();
-            let rows = extract_each(&img, &rects, &config, |_, f| Ok(f));
-            black_box(rows.map(|r| r.len()))?;
-            Ok(start.elapsed().as_secs_f64() * 1e3)
-        })
-        .collect::<cogstereo::Result<_>>()?;
+    let run = || -> cogstereo::Result<f64> {
+        let start = Instant::now();
+        let rows = extract_each(&img, &rects, &config, |_, f| Ok(f));
+        black_box(rows.map(|r| r.len()))?;
+        Ok(start.elapsed().as_secs_f64() * 1e3)
+    };
+    if runs == 0 {
+        let mut out = std::io::stdout().lock();
+        writeln!(out, "{}", serde_json::json!({ "rects": rects }))?;
+        out.flush()?;
+        for line in std::io::stdin().lock().lines() {
+            line?;
+            writeln!(out, "{}", run()?)?;
+            out.flush()?;
+        }
+        return Ok(());
+    }
+    let ms: Vec<f64> = (0..runs).map(|_| run()).collect::<cogstereo::Result<_>>()?;
     println!("{}", serde_json::json!({ "rects": rects, "ms": ms }));
     Ok(())
 }
