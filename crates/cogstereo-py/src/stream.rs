@@ -187,7 +187,7 @@ pub fn run(
     let flag = Arc::clone(&stop);
     let worker = std::thread::spawn(move || {
         let mut runner = Runner::new(&cognizers, opened.rig.clone(), config);
-        let summary = cogstereo_stream::run(&opened, &mut runner, &flag, |event, _| {
+        let summary = cogstereo_stream::run_in_pool(&opened, &mut runner, &flag, |event, _| {
             if let Event::Frame(line) = event {
                 let sent = match serde_json::to_value(line) {
                     Ok(v) => tx.send(Message::Frame(v)),

@@ -18,5 +18,5 @@ pub use encode::VideoWriter;
 pub use error::{Result, StreamError};
 pub use runner::{FrameReport, Runner, StageTimes, StreamConfig, TrackedDetection};
 pub use source::{FrameEntry, FrameReader, SkipReason, Source, SourceKind};
-pub use stream::{percentile, run, Event, FrameLine, Skipped, Summary};
+pub use stream::{percentile, run, run_in_pool, Event, FrameLine, Skipped, Summary};
 pub use video::{Layout, VideoInput};

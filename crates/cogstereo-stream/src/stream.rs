@@ -14,6 +14,9 @@ use std::time::Instant;
 /// this many decoded pairs in memory besides the current one).
 pub const READ_AHEAD_FRAMES: usize = 1;
 
+/// Threads of the reader's own rayon pool: it runs beside the frame being processed, so one.
+const READER_THREADS: usize = 1;
+
 /// The percentile of `ms_per_frame` the summary gives besides the median.
 const TAIL_PERCENTILE: f64 = 95.0;
 
@@ -85,6 +88,26 @@ type Read<'s> = (
     f64,
 );
 
+/// [`run`] on a rayon worker: on the caller's thread when it is one already, else on a worker
+/// of a pool of its own (rayon's default size, which `RAYON_NUM_THREADS` sets). Called from a
+/// thread outside every pool, each stage's `join` is injected into the global pool and waits
+/// on it, and EuRoC's median frame took 36 ms instead of 19 ms on two threads. Falls back to
+/// [`run`] as it is when no pool can start.
+pub fn run_in_pool(
+    source: &Source,
+    runner: &mut Runner<'_>,
+    stop: &AtomicBool,
+    on_event: impl FnMut(&Event, Option<&ColorImage>) + Send,
+) -> Summary {
+    if rayon::current_thread_index().is_some() {
+        return run(source, runner, stop, on_event);
+    }
+    match rayon::ThreadPoolBuilder::new().build() {
+        Ok(pool) => pool.install(|| run(source, runner, stop, on_event)),
+        Err(_) => run(source, runner, stop, on_event),
+    }
+}
+
 /// Runs every frame of `source` through `runner`, telling `on_event` of each (with the left
 /// image of a processed frame, which a video source cannot read again), until the end or until
 /// `stop` is set (checked between frames). The frames are read and decoded on a thread of their
@@ -100,16 +123,26 @@ pub fn run(
     std::thread::scope(|scope| {
         let (tx, rx) = sync_channel::<Read<'_>>(READ_AHEAD_FRAMES);
         scope.spawn(move || {
-            for entry in &source.frames {
-                if stop.load(Ordering::Relaxed) {
-                    break;
+            let read_all = || {
+                for entry in &source.frames {
+                    if stop.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    let start = Instant::now();
+                    let pair = source.load(entry);
+                    // The receiver is gone once the stream stopped: nothing more to read.
+                    if tx.send((entry, pair, ms(start.elapsed()))).is_err() {
+                        break;
+                    }
                 }
-                let start = Instant::now();
-                let pair = source.load(entry);
-                // The receiver is gone once the stream stopped: nothing more to read.
-                if tx.send((entry, pair, ms(start.elapsed()))).is_err() {
-                    break;
-                }
+            };
+            // The reader's own rayon calls (rectification) go to a pool of their own, so that
+            // they never wait behind a frame's stages in the caller's pool, nor those behind them
+            // (with RAYON_NUM_THREADS=1 and one shared pool, EuRoC's median frame took 42 ms
+            // instead of 22 ms).
+            match rayon::ThreadPoolBuilder::new().num_threads(READER_THREADS).build() {
+                Ok(pool) => pool.install(read_all),
+                Err(_) => read_all(),
             }
         });
         // Stopped: told to, with frames left (the reader stops early only when told to).

@@ -118,12 +118,11 @@ impl StreamBenchArgs {
     }
 }
 
-/// Runs `f` in a rayon pool of `threads` threads (rayon's default size, which `RAYON_NUM_THREADS`
-/// sets, when `None`).
-///
-/// Always a pool of its own, and `f` runs on one of its workers: called from the main thread
-/// instead, every `join` of the per-frame stages was injected into the global pool that the
-/// frame reader's thread also uses, and EuRoC's median frame took 38 ms instead of 17 ms.
+/// Runs `f` on a worker of a rayon pool of `threads` threads (rayon's default size, which
+/// `RAYON_NUM_THREADS` sets, when `None`), as `cogstereo_stream::run_in_pool` does for callers
+/// whose output can move between threads (stdout's lock cannot): from the main thread, every
+/// `join` of a frame's stages waited on the global pool, and EuRoC's median frame took 38 ms
+/// instead of 19 ms.
 pub fn in_pool<T: Send>(threads: Option<usize>, f: impl FnOnce() -> anyhow::Result<T> + Send) -> anyhow::Result<T> {
     let builder = rayon::ThreadPoolBuilder::new();
     let builder = match threads {
