@@ -47,3 +47,20 @@ fn an_unknown_stage_is_named() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("unknown stage 'nope'") && err.contains("locate"), "{err}");
 }
+
+/// Issue 13's third target: `--synthetic-stream` teaches the ten entities from their boxes on
+/// the first frame and runs the frames through the stream's per-frame pipeline.
+#[test]
+fn the_synthetic_stream_teaches_ten_entities_and_finds_them_on_its_first_frames() {
+    let out = bench(&["--synthetic-stream", "2", "--threads", "2", "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON value");
+    assert_eq!((v["width"].as_u64(), v["height"].as_u64()), (Some(752), Some(480)));
+    assert_eq!(v["frames"], 2);
+    assert_eq!(v["entities"], 10, "{v}");
+    // Taught on frame 0: most are found there and on the next frame.
+    assert!(v["found"]["min"].as_f64().unwrap() >= 7.0, "{v}");
+    for stage in ["per_frame", "detect", "match"] {
+        assert!(v[stage]["median_ms"].as_f64().unwrap() > 0.0, "{stage}: {v}");
+    }
+}

@@ -9,6 +9,7 @@
 mod memory;
 mod scaling;
 mod stream;
+mod synthetic;
 #[path = "../../../cogstereo/benches/common/workload.rs"]
 #[allow(dead_code)]
 mod workload;
@@ -76,6 +77,10 @@ pub struct Args {
     memory_point: Option<String>,
     #[command(flatten)]
     stream: super::run::StreamBenchArgs,
+    /// Instead of the table, time a synthetic stream of 10 entities at 752 x 480 (each taught
+    /// from its box on the first frame) through the stream's per-frame pipeline, FRAMES frames.
+    #[arg(long, value_name = "FRAMES", num_args = 0..=1, default_missing_value = synthetic::DEFAULT_FRAMES_ARG, conflicts_with = "stream")]
+    synthetic_stream: Option<usize>,
 }
 
 /// The timings of one stage, per operation.
@@ -180,6 +185,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     if args.stream.stream.is_some() {
         return stream::profile(args.stream, args.threads, args.runs, args.json);
+    }
+    if let Some(frames) = args.synthetic_stream {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build()?;
+        return pool.install(|| synthetic::profile(frames, args.threads, args.json));
     }
     let dir = args.dataset.clone().unwrap_or_else(workload::default_dataset);
     let (work, why) = workload::load_or_synthetic(&dir).with_context(|| format!("dataset {}", dir.display()))?;

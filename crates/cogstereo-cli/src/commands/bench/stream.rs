@@ -37,7 +37,17 @@ pub struct Spread {
 }
 
 impl Spread {
-    fn of(mut values: Vec<f64>) -> Self {
+    /// Prints `rows` as a Markdown table of median, min and max.
+    pub fn print_table(rows: &[(&str, &Spread)]) {
+        println!("| stage | median ms | min ms | max ms |");
+        println!("|---|---:|---:|---:|");
+        for (name, s) in rows {
+            println!("| {name} | {:.2} | {:.2} | {:.2} |", s.median_ms, s.min_ms, s.max_ms);
+        }
+    }
+
+    /// Median, min and max of `values` (ms).
+    pub fn of(mut values: Vec<f64>) -> Self {
         let (median_ms, min_ms, max_ms) = workload::summary(&mut values);
         Self {
             median_ms,
@@ -109,13 +119,9 @@ pub fn profile(args: run::StreamBenchArgs, threads: usize, runs: usize, json: bo
         "{}: {} of {} frames processed, {} thread(s), {} runs",
         profile.source, profile.processed, profile.frames, profile.threads, profile.runs
     );
-    println!("| stage | median ms | min ms | max ms |");
-    println!("|---|---:|---:|---:|");
-    let row = |name: &str, s: &Spread| println!("| {name} | {:.2} | {:.2} | {:.2} |", s.median_ms, s.min_ms, s.max_ms);
-    for (name, _) in STAGES {
-        row(name, &profile.stages[name]);
-    }
-    row("summary median (per run)", &profile.summary_median);
-    row("wall per frame (per run)", &profile.wall_per_frame);
+    let mut rows: Vec<(&str, &Spread)> = STAGES.iter().map(|(name, _)| (*name, &profile.stages[name])).collect();
+    rows.push(("summary median (per run)", &profile.summary_median));
+    rows.push(("wall per frame (per run)", &profile.wall_per_frame));
+    Spread::print_table(&rows);
     Ok(())
 }
