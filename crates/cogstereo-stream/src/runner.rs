@@ -1,5 +1,5 @@
-//! The pipeline on every frame of a stream: detection (narrowed to where the tracks were, with
-//! a full scan when that finds nothing), matching on the pair rectified with maps computed once
+//! The pipeline on every frame of a stream: detection (narrowed to where the tracks were, wider
+//! where that finds nothing, and a periodic full scan), matching on the pair rectified with maps computed once
 //! per stream, 3D, and the tracker.
 
 use cogstereo::cognition::Cognizer;
@@ -7,17 +7,22 @@ use cogstereo::geometry::{RectifyConfig, StereoRig};
 use cogstereo::matching::rig::{Rectifier, RigMatch, RigMatcher};
 use cogstereo::pipeline::PipelineConfig;
 use cogstereo::recognition::{detect, detect_within, suppress, Detection, Possibility, DEFAULT_CONTAINMENT};
-use cogstereo::tracking::{DisparityWindow, Observation, SearchRegion, TrackId, Tracker, TrackerConfig};
+use cogstereo::tracking::{grown, DisparityWindow, Observation, SearchRegion, TrackId, Tracker, TrackerConfig};
 use cogstereo::{ColorImage, Error, Point3, Rect, Result};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::borrow::Cow;
+use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// A full scan runs at least every this many frames, to find entities that no track follows
 /// yet (a second buoy of a tracked label coming into view).
 pub const DEFAULT_FULL_SCAN_EVERY: usize = 10;
+
+/// A track not found in its search region is looked for in that region grown by this share of
+/// its size on every side (three times as wide and high), before the periodic full scan.
+pub const LOST_MARGIN: f64 = 1.0;
 
 /// The stream's parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -101,6 +106,9 @@ pub struct StageTimes {
 pub struct Runner<'c> {
     /// Borrowed by `run`; owned by a server whose knowledge base changes while it runs.
     cognizers: Cow<'c, [Cognizer]>,
+    /// The cognizers of each label, for the searches of one track: a track's region is scanned
+    /// for its own label only.
+    by_label: BTreeMap<String, Vec<Cognizer>>,
     rig: Option<StereoRig>,
     config: StreamConfig,
     /// The frame size of the stream, from its first frame.
@@ -128,8 +136,13 @@ impl<'c> Runner<'c> {
     }
 
     fn with(cognizers: Cow<'c, [Cognizer]>, rig: Option<StereoRig>, config: StreamConfig) -> Self {
+        let mut by_label: BTreeMap<String, Vec<Cognizer>> = BTreeMap::new();
+        for c in cognizers.iter() {
+            by_label.entry(c.label.clone()).or_default().push(c.clone());
+        }
         Self {
             cognizers,
+            by_label,
             rig,
             tracker: Tracker::new(config.tracker),
             config,
@@ -182,28 +195,44 @@ impl<'c> Runner<'c> {
         }
     }
 
-    /// Detection: each track's region first; the whole image too when a region shows nothing,
-    /// a label has no track, or a full scan is due.
+    /// The cognizers of `label` (none for a label the knowledge base lacks).
+    fn own(&self, label: &str) -> &[Cognizer] {
+        self.by_label.get(label).map_or(&[], Vec::as_slice)
+    }
+
+    /// Detection: each track's region, for its own label; a wider region for a track its
+    /// region did not show; the whole image for every label when no track runs or a full scan
+    /// is due (`regions` is then empty).
     fn find(&self, left: &ColorImage, regions: &[SearchRegion]) -> Result<(Vec<Found>, bool)> {
         let (sampling, recognition) = (&self.config.pipeline.sampling, &self.config.pipeline.recognition);
         let narrowed: Vec<(usize, Vec<Detection>)> = regions
             .par_iter()
             .enumerate()
             .map(|(i, r)| {
-                let found = detect_within(left, r.rect, &self.cognizers, sampling, recognition)?;
+                let found = detect_within(left, r.rect, self.own(&r.label), sampling, recognition)?;
                 Ok((i, found.into_iter().filter(|d| d.label == r.label).collect()))
             })
             .collect::<Result<_>>()?;
-        let lost = narrowed.iter().any(|(_, d)| d.is_empty());
-        let untracked = self
-            .cognizers
-            .iter()
-            .any(|c| !regions.iter().any(|r| r.label == c.label));
-        let full = regions.is_empty() || lost || untracked;
+        // A track not found in its region is looked for at once in a region [`LOST_MARGIN`]
+        // wider, with its own label only: the entity moved faster than the tracker predicted.
+        // Labels no track follows wait for the periodic full scan. Before, either made every
+        // frame a full scan of every entity: with 10 entities at 752 x 480, seconds per frame
+        // while one was out of view.
+        let full = regions.is_empty();
         let mut all: Vec<Detection> = narrowed.iter().flat_map(|(_, d)| d.iter().cloned()).collect();
         if full {
             all.extend(detect(left, &self.cognizers, sampling, recognition)?);
         }
+        let widened: Vec<Vec<Detection>> = narrowed
+            .par_iter()
+            .filter(|(_, d)| d.is_empty())
+            .filter_map(|(i, _)| {
+                let r = &regions[*i];
+                grown(r.rect, LOST_MARGIN, left.width(), left.height()).map(|wide| (r, wide))
+            })
+            .map(|(r, wide)| detect_within(left, wide, self.own(&r.label), sampling, recognition))
+            .collect::<Result<_>>()?;
+        all.extend(widened.into_iter().flatten());
         let kept = suppress(all, recognition.nms_iou, DEFAULT_CONTAINMENT);
         let found = kept
             .into_iter()
