@@ -84,18 +84,39 @@ fn board<'a>(frame: &'a Value, names: &[String], truth: &HashMap<String, Value>)
         .find(|d| iou(numbers::<4>(&d["rect"]), bbox) >= 0.5)
 }
 
-#[test]
-#[ignore = "real data: run by .ci/run"]
-fn the_euroc_board_keeps_one_track_and_its_place() {
-    let Some(data) = cogstereo_testdata::dataset("euroc-micro") else {
-        return;
-    };
+/// The EuRoC folder, its frame names and truth, and a fresh knowledge base holding the board
+/// taught from one box on the first left frame; `None` without the data.
+struct TaughtEuroc {
+    data: std::path::PathBuf,
+    names: Vec<String>,
+    truth: HashMap<String, Value>,
+    kb: String,
+    _dir: tempfile::TempDir,
+}
+
+fn taught_euroc() -> Option<TaughtEuroc> {
+    let data = cogstereo_testdata::dataset("euroc-micro")?;
     let mav0 = data.join("mav0");
     let (names, truth) = names_and_truth(&mav0, &data);
     let dir = tempfile::tempdir().unwrap();
-    let kb = dir.path().join("k.db");
-    let kb = kb.to_str().unwrap();
-    teach(kb, &mav0.join("cam0/data").join(&names[0]));
+    let kb = dir.path().join("k.db").to_str().unwrap().to_string();
+    teach(&kb, &mav0.join("cam0/data").join(&names[0]));
+    Some(TaughtEuroc {
+        data,
+        names,
+        truth,
+        kb,
+        _dir: dir,
+    })
+}
+
+#[test]
+#[ignore = "real data: run by .ci/run"]
+fn the_euroc_board_keeps_one_track_and_its_place() {
+    let Some(t) = taught_euroc() else {
+        return;
+    };
+    let (data, names, truth, kb) = (&t.data, &t.names, &t.truth, t.kb.as_str());
     let out = cogstereo(&["run", "--kb", kb, "--json", data.to_str().unwrap()]);
     let (frames, summary) = frames_and_summary(&out);
     assert_eq!(summary["frames"], 95);
@@ -106,7 +127,7 @@ fn the_euroc_board_keeps_one_track_and_its_place() {
     let mut found: Vec<(u64, Option<[f64; 3]>, [f64; 3])> = Vec::new();
     for f in &frames {
         let t = &truth[&names[f["frame"].as_u64().unwrap() as usize]];
-        if let Some(d) = board(f, &names, &truth) {
+        if let Some(d) = board(f, names, truth) {
             let point = (!d["point"].is_null()).then(|| numbers::<3>(&d["point"]));
             found.push((d["track"].as_u64().unwrap(), point, numbers::<3>(&t["centre_m"])));
         }
@@ -217,22 +238,17 @@ fn the_euroc_frames_as_a_side_by_side_mp4_find_the_board() {
 #[test]
 #[ignore = "real data: run by .ci/run"]
 fn on_one_thread_the_euroc_board_is_found_in_every_frame_with_its_z() {
-    let Some(data) = cogstereo_testdata::dataset("euroc-micro") else {
+    let Some(t) = taught_euroc() else {
         return;
     };
-    let mav0 = data.join("mav0");
-    let (names, truth) = names_and_truth(&mav0, &data);
-    let dir = tempfile::tempdir().unwrap();
-    let kb = dir.path().join("k.db");
-    let kb = kb.to_str().unwrap();
-    teach(kb, &mav0.join("cam0/data").join(&names[0]));
+    let (data, names, truth, kb) = (&t.data, &t.names, &t.truth, t.kb.as_str());
     let source = data.to_str().unwrap();
     let out = cogstereo(&["run", "--kb", kb, "--threads", "1", "--json", source]);
     let (frames, summary) = frames_and_summary(&out);
     assert_eq!(summary["processed"], 95, "{summary}");
     let mut z_within = 0;
     for f in &frames {
-        let d = board(f, &names, &truth).unwrap_or_else(|| panic!("no board in frame {}", f["frame"]));
+        let d = board(f, names, truth).unwrap_or_else(|| panic!("no board in frame {}", f["frame"]));
         let z = numbers::<3>(&truth[&names[f["frame"].as_u64().unwrap() as usize]]["centre_m"])[2];
         if !d["point"].is_null() && (numbers::<3>(&d["point"])[2] - z).abs() <= 0.05 * z {
             z_within += 1;
