@@ -10,12 +10,15 @@
 //! - [`stereo`]: the method table and the stereo evaluation;
 //! - [`detection`]: an entity taught from one box, found again in the frames of a sequence;
 //! - [`recognition`]: closed-set and one-class recognition with baselines on the same draws;
+//! - [`hog`], [`logreg`]: HOG and multinomial logistic regression, the few-shot baseline;
 //! - [`report`]: markdown tables;
 //! - [`rig`]: 3D on real raw rigs (chessboard and EuRoC folders).
 
 pub mod dataset;
 pub mod detection;
 pub mod error;
+pub mod hog;
+pub mod logreg;
 pub mod metrics;
 pub mod pfm;
 pub mod recognition;

@@ -7,14 +7,21 @@
 //! **Methods.** Each row of [`RECOGNITION_METHODS`] (the presets, and the ablation steps between
 //! them) learns one cognizer per label from one session (one RCE node per session in the paper's
 //! mode, section 8; one per sample in the default's), optionally shrinks fields that overlap
-//! another label, and decides with the core's [`recognize`] at its p_min. The baselines:
+//! another label, and decides with the core's [`recognize`] at its p_min (Eq. 19's highest P,
+//! or the RCE network's three answers, [`Status`]). The baselines:
 //! - `1nn-features`: the label of the nearest training vector (Euclidean), same features;
 //! - `1nn-pixels`: the same on raw pixels at the standard sample size;
-//! - `nearest-mean`: the label of the nearest class mean (Eq. 16's centre), same features.
+//! - `nearest-mean`: the label of the nearest class mean (Eq. 16's centre), same features;
+//! - `hog+logreg`: multinomial logistic regression ([`crate::logreg`]) on HOG ([`crate::hog`]),
+//!   taught on the same shots; in one-class mode, with one label and no other class to tell it
+//!   from, it scores by minus the distance to the nearest training HOG vector.
 //!
-//! **Closed set** (every label learnt): accuracy (mean and sample std over draws), the share
-//! rejected as unknown, and the accuracy when the best label is taken even below p_min (the
-//! possibilities without floor; a sample whose every P underflows to 0 counts as wrong).
+//! **Closed set** (every label learnt): accuracy (mean and sample std over draws) of the decided
+//! label (for the three answers: identified, and the nearest label when uncertain; unknown counts
+//! as wrong), the share rejected as unknown, the share identified and the accuracy on those, and
+//! the forced accuracy: the label taken even outside every field (Eq. 19's highest unfloored P, or
+//! the nearest node's label for the three answers; a sample whose every P underflows to 0 counts
+//! as wrong).
 //!
 //! **One class** (only `--one-class LABEL` learnt): TPR on that label's held-out samples and FPR
 //! on every sample of the other labels, at the preset's p_min; ROC AUC of the unfloored P against
@@ -22,12 +29,14 @@
 //! by minus their distance; having no threshold of their own, they report AUCs only.
 
 use crate::dataset::{read_images, LabelledSet};
+use crate::logreg::LogisticRegression;
 use crate::metrics::{percent, roc_auc, MeanStd};
 use crate::{EvalError, Named, Progress, Result};
 use cogstereo::cognition::{resolve_conflicts, Cognizer, Node};
-use cogstereo::features::{extract, FeatureConfig, FeatureVector, DEFAULT_SAMPLE_SIZE};
+use cogstereo::features::layout::DEFAULT_ORIENTATIONS;
+use cogstereo::features::{extract, Descriptor, FeatureConfig, FeatureVector, DEFAULT_SAMPLE_SIZE};
 use cogstereo::pipeline::{PipelineConfig, Preset};
-use cogstereo::recognition::{best_label, cognizer_possibility, recognize, RecognitionConfig};
+use cogstereo::recognition::{best_label, cognizer_possibility, recognize, Decision, RecognitionConfig, Status};
 use cogstereo::sampling::resize;
 use cogstereo::{ColorImage, Rect};
 use rand::seq::SliceRandom;
@@ -55,8 +64,11 @@ pub const DEFAULT_RECOGNITION_METHOD: &str = "default";
 pub const NN_FEATURES: &str = "1nn-features";
 pub const NN_PIXELS: &str = "1nn-pixels";
 pub const NEAREST_MEAN: &str = "nearest-mean";
+pub const HOG_LOGREG: &str = "hog+logreg";
 /// The number of baselines, which run beside every selection of methods.
-pub const BASELINES: usize = 3;
+pub const BASELINES: usize = 4;
+/// Bins of the reliability diagram, equal widths over the decided label's possibility in [0, 1].
+pub const RELIABILITY_BINS: usize = 10;
 
 /// A named recognition method: a row of [`RECOGNITION_METHODS`].
 #[derive(Debug, Clone, Copy)]
@@ -80,6 +92,22 @@ fn paper_with_layout() -> PipelineConfig {
     }
 }
 
+/// The default preset with each cell's orientation histogram instead of its structure tensor.
+fn default_with_orientations() -> PipelineConfig {
+    let mut cfg = Preset::Default.config();
+    if let Descriptor::Layout { orientations, .. } = &mut cfg.features.descriptor {
+        *orientations = DEFAULT_ORIENTATIONS;
+    }
+    cfg
+}
+
+/// The default preset deciding by Eq. 19 (the highest P) instead of the three answers.
+fn default_by_eq19() -> PipelineConfig {
+    let mut cfg = Preset::Default.config();
+    cfg.recognition.decision = Decision::HighestPossibility;
+    cfg
+}
+
 /// The presets and the ablation steps from `paper` to `default`, each changing one thing.
 pub const RECOGNITION_METHODS: &[RecognitionMethod] = &[
     RecognitionMethod {
@@ -98,14 +126,28 @@ pub const RECOGNITION_METHODS: &[RecognitionMethod] = &[
     RecognitionMethod {
         name: "layout+per-sample",
         summary: "ablation: the default's features and per-sample nodes (field 1.05 x leave-one-out spacing, \
-                  floor 0.1), fields not shrunk on conflict",
-        config: || Preset::Default.config(),
+                  floor 0.1), fields not shrunk on conflict, Eq. 19's highest P decides",
+        config: default_by_eq19,
         resolve_conflicts: false,
     },
     RecognitionMethod {
+        name: "rce-eq19",
+        summary: "ablation: + classic RCE fields, bounded by the nearest node of another label (minimum field \
+                  0.1, degenerated there); Eq. 19's highest P still decides",
+        config: default_by_eq19,
+        resolve_conflicts: true,
+    },
+    RecognitionMethod {
         name: DEFAULT_RECOGNITION_METHOD,
-        summary: "the default preset: layout features, per-sample nodes, fields shrunk on conflict with other labels",
+        summary: "the default preset: + the three answers (identified, uncertain: the nearest label, unknown)",
         config: || Preset::Default.config(),
+        resolve_conflicts: true,
+    },
+    RecognitionMethod {
+        name: "default+orientations",
+        summary: "candidate: the default with each cell's histogram of 9 gradient orientations instead of its \
+                  structure tensor (not the default: EuRoC detection 100 -> 93.6% found)",
+        config: default_with_orientations,
         resolve_conflicts: true,
     },
 ];
@@ -190,6 +232,18 @@ enum Kind {
     NearestFeatures,
     NearestPixels,
     NearestMean,
+    HogLogistic,
+}
+
+/// How a feature space's vectors are made from an image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Encoding {
+    /// The configuration's descriptor.
+    Features,
+    /// Raw pixels at the configuration's size.
+    Pixels,
+    /// HOG ([`crate::hog`]).
+    Hog,
 }
 
 /// Feature vectors of every image, per label.
@@ -206,18 +260,18 @@ fn pixel_vector(img: &ColorImage, config: &FeatureConfig) -> Result<FeatureVecto
 /// One feature space: how its vectors are made, and those of every image.
 struct Space {
     config: FeatureConfig,
-    pixels: bool,
+    encoding: Encoding,
     labels: Encoded,
     negatives: Vec<FeatureVector>,
 }
 
 impl Space {
-    fn encode(set: &LabelledSet, negatives: &[ColorImage], config: FeatureConfig, pixels: bool) -> Result<Self> {
+    fn encode(set: &LabelledSet, negatives: &[ColorImage], config: FeatureConfig, encoding: Encoding) -> Result<Self> {
         let enc = |img: &ColorImage| -> Result<FeatureVector> {
-            if pixels {
-                pixel_vector(img, &config)
-            } else {
-                Ok(extract(img, &config)?)
+            match encoding {
+                Encoding::Pixels => pixel_vector(img, &config),
+                Encoding::Features => Ok(extract(img, &config)?),
+                Encoding::Hog => Ok(FeatureVector::new(crate::hog::hog(img)?)?),
             }
         };
         let labels = set
@@ -228,7 +282,7 @@ impl Space {
         let negatives = negatives.par_iter().map(enc).collect::<Result<_>>()?;
         Ok(Self {
             config,
-            pixels,
+            encoding,
             labels,
             negatives,
         })
@@ -292,6 +346,13 @@ enum Model {
     /// Training vectors with their label index.
     Nearest(Vec<(usize, FeatureVector)>),
     Means(Vec<(usize, FeatureVector)>),
+    /// A classifier of the learnt labels (their indices, in class order), and the training
+    /// vectors for one-class scores.
+    Logistic {
+        model: Option<LogisticRegression>,
+        classes: Vec<usize>,
+        refs: Vec<(usize, FeatureVector)>,
+    },
 }
 
 /// One session per learnt label, with the configuration's cognition stage.
@@ -301,10 +362,14 @@ fn learn(cfg: &PipelineConfig, label: &str, vectors: &[FeatureVector]) -> Result
     Ok(c)
 }
 
-/// A test decision: the label, or unknown; and the label taken even below p_min.
-struct Decision {
+/// A test decision: the label, or unknown; and the label taken even below p_min; and, for the
+/// cognizers, the three answers' status.
+struct Decided {
     label: Option<usize>,
     forced: Option<usize>,
+    status: Option<Status>,
+    /// The decided label's possibility (cognizers only).
+    possibility: Option<f64>,
 }
 
 impl Model {
@@ -333,6 +398,27 @@ impl Model {
                     .flat_map(|&l| session(l).into_iter().map(move |v| (l, v)))
                     .collect(),
             ),
+            Kind::HogLogistic => {
+                let refs: Vec<(usize, FeatureVector)> = learnt
+                    .iter()
+                    .flat_map(|&l| session(l).into_iter().map(move |v| (l, v)))
+                    .collect();
+                // One learnt label (one-class mode) leaves nothing to tell it from.
+                let model = if learnt.len() >= 2 {
+                    let samples: Vec<(usize, &[f64])> = refs
+                        .iter()
+                        .map(|(l, v)| (learnt.iter().position(|x| x == l).unwrap_or(0), v.as_slice()))
+                        .collect();
+                    Some(LogisticRegression::fit(&samples, learnt.len())?)
+                } else {
+                    None
+                };
+                Model::Logistic {
+                    model,
+                    classes: learnt.to_vec(),
+                    refs,
+                }
+            }
             Kind::NearestMean => Model::Means(
                 learnt
                     .iter()
@@ -359,17 +445,43 @@ impl Model {
         set.labels.iter().position(|l| l.label == name)
     }
 
-    fn decide(&self, set: &LabelledSet, f: &FeatureVector) -> Decision {
-        match self {
-            Model::Cognizers { cognizers, recognition } => Decision {
-                label: Self::label_of(set, recognize(cognizers, f, recognition).label),
-                forced: Self::label_of(set, best_label(cognizers, f).map(str::to_string)),
-            },
+    fn decide(&self, set: &LabelledSet, f: &FeatureVector) -> Result<Decided> {
+        Ok(match self {
+            Model::Cognizers { cognizers, recognition } => {
+                let r = recognize(cognizers, f, recognition);
+                let forced = match recognition.decision {
+                    Decision::HighestPossibility => best_label(cognizers, f).map(str::to_string),
+                    Decision::Nearest => r.nearest.clone(),
+                };
+                Decided {
+                    possibility: r.label.is_some().then_some(r.possibility.value()),
+                    label: Self::label_of(set, r.label),
+                    forced: Self::label_of(set, forced),
+                    status: Some(r.status),
+                }
+            }
             Model::Nearest(refs) | Model::Means(refs) => {
                 let l = Self::nearest(refs, f).map(|(l, _)| l);
-                Decision { label: l, forced: l }
+                Decided {
+                    label: l,
+                    forced: l,
+                    status: None,
+                    possibility: None,
+                }
             }
-        }
+            Model::Logistic { model, classes, refs } => {
+                let l = match model {
+                    Some(m) => classes.get(m.predict(f.as_slice())?).copied(),
+                    None => Self::nearest(refs, f).map(|(l, _)| l),
+                };
+                Decided {
+                    label: l,
+                    forced: l,
+                    status: None,
+                    possibility: None,
+                }
+            }
+        })
     }
 
     /// One-class score: the unfloored possibility, or minus the distance.
@@ -379,7 +491,7 @@ impl Model {
                 .iter()
                 .map(|c| cognizer_possibility(c, f, 0.0).value())
                 .fold(0.0, f64::max),
-            Model::Nearest(refs) | Model::Means(refs) => {
+            Model::Nearest(refs) | Model::Means(refs) | Model::Logistic { refs, .. } => {
                 Self::nearest(refs, f).map_or(f64::NEG_INFINITY, |(_, d)| -d.sqrt())
             }
         }
@@ -397,9 +509,72 @@ impl Model {
 /// Closed-set metrics of a method (percentages).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ClosedSetMetrics {
+    /// The decided label (the three answers: identified, or the nearest label when uncertain).
     pub accuracy: MeanStd,
+    /// Answered unknown.
     pub rejected: f64,
     pub accuracy_forced: f64,
+    /// The cognizers' three answers: the share identified and the accuracy on those; `None` for
+    /// the baselines.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub identified: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub accuracy_identified: Option<f64>,
+    /// Expected calibration error of the decided label's possibility (points): the mean over
+    /// [`RELIABILITY_BINS`] bins of |accuracy - mean P|, weighted by the bins' counts.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub calibration_error: Option<f64>,
+}
+
+/// One bin of a reliability diagram: decided vectors whose possibility lies in `[from, to)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ReliabilityBin {
+    pub from: f64,
+    pub to: f64,
+    pub count: usize,
+    /// Mean possibility and accuracy (percent) of the bin's vectors; `None` when empty.
+    pub mean_possibility: Option<f64>,
+    pub accuracy: Option<f64>,
+}
+
+/// Counts of one bin: vectors, their summed possibility, the correct ones.
+#[derive(Debug, Clone, Copy, Default)]
+struct BinCounts {
+    count: usize,
+    possibility: f64,
+    correct: usize,
+}
+
+/// The bin of possibility `p` (1 falls in the last).
+fn bin_of(p: f64) -> usize {
+    ((p * RELIABILITY_BINS as f64) as usize).min(RELIABILITY_BINS - 1)
+}
+
+/// The diagram and the expected calibration error (points) of summed bin counts; `None`
+/// without decided vectors.
+fn reliability(bins: &[BinCounts; RELIABILITY_BINS]) -> (Vec<ReliabilityBin>, Option<f64>) {
+    let total: usize = bins.iter().map(|b| b.count).sum();
+    let width = 1.0 / RELIABILITY_BINS as f64;
+    let mut error = 0.0;
+    let diagram = bins
+        .iter()
+        .enumerate()
+        .map(|(i, b)| {
+            let mean = (b.count > 0).then(|| b.possibility / b.count as f64);
+            let accuracy = percent(b.correct, b.count);
+            if let (Some(m), Some(a)) = (mean, accuracy) {
+                error += b.count as f64 / total as f64 * (a - 100.0 * m).abs();
+            }
+            ReliabilityBin {
+                from: i as f64 * width,
+                to: (i + 1) as f64 * width,
+                count: b.count,
+                mean_possibility: mean,
+                accuracy,
+            }
+        })
+        .collect();
+    (diagram, (total > 0).then_some(error))
 }
 
 /// One-class metrics of a method, means over draws; rates in percent.
@@ -425,6 +600,9 @@ impl RecognitionMetrics {
         match self {
             RecognitionMetrics::ClosedSet(m) => [m.accuracy.mean, m.accuracy.std, m.rejected, m.accuracy_forced]
                 .iter()
+                .chain(m.identified.iter())
+                .chain(m.accuracy_identified.iter())
+                .chain(m.calibration_error.iter())
                 .all(|v| v.is_finite()),
             RecognitionMetrics::OneClass(m) => [m.tpr, m.fpr, m.auc, m.auc_negatives]
                 .iter()
@@ -445,6 +623,9 @@ pub struct RecognitionReport {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub one_class: Option<String>,
     pub methods: Named<RecognitionMetrics>,
+    /// Closed set: each cognition method's reliability diagram of the decided label's
+    /// possibility over every draw.
+    pub reliability: Named<Vec<ReliabilityBin>>,
     /// For the report (not in the JSON): the feature baselines' features.
     #[serde(skip)]
     pub baseline_features: String,
@@ -454,30 +635,45 @@ pub struct RecognitionReport {
 }
 
 /// Per-draw counts of a closed-set method.
+#[derive(Default)]
 struct ClosedCounts {
     total: usize,
     correct: usize,
     rejected: usize,
     forced: usize,
+    /// Vectors with a status, identified ones, and the correct among those.
+    with_status: usize,
+    identified: usize,
+    identified_correct: usize,
+    /// The decided vectors by possibility.
+    bins: [BinCounts; RELIABILITY_BINS],
 }
 
-fn closed_set_draw(model: &Model, space: &Space, set: &LabelledSet, draw: &Draw) -> ClosedCounts {
-    let mut c = ClosedCounts {
-        total: 0,
-        correct: 0,
-        rejected: 0,
-        forced: 0,
-    };
+fn closed_set_draw(model: &Model, space: &Space, set: &LabelledSet, draw: &Draw) -> Result<ClosedCounts> {
+    let mut c = ClosedCounts::default();
     for (l, idx) in draw.test.iter().enumerate() {
         for &i in idx {
-            let d = model.decide(set, &space.labels[l][i]);
+            let d = model.decide(set, &space.labels[l][i])?;
             c.total += 1;
             c.correct += usize::from(d.label == Some(l));
             c.rejected += usize::from(d.label.is_none());
             c.forced += usize::from(d.forced == Some(l));
+            if let Some(p) = d.possibility {
+                let b = &mut c.bins[bin_of(p)];
+                b.count += 1;
+                b.possibility += p;
+                b.correct += usize::from(d.label == Some(l));
+            }
+            if let Some(status) = d.status {
+                c.with_status += 1;
+                if status == Status::Identified {
+                    c.identified += 1;
+                    c.identified_correct += usize::from(d.label == Some(l));
+                }
+            }
         }
     }
-    c
+    Ok(c)
 }
 
 fn one_class_draw(model: &Model, space: &Space, target: usize, draw: &Draw) -> OneClassMetrics {
@@ -550,19 +746,21 @@ pub fn evaluate_recognition(
     methods.push((NN_FEATURES.into(), Kind::NearestFeatures));
     methods.push((NN_PIXELS.into(), Kind::NearestPixels));
     methods.push((NEAREST_MEAN.into(), Kind::NearestMean));
+    methods.push((HOG_LOGREG.into(), Kind::HogLogistic));
     let baseline = config.baseline_features;
-    let space_of = |k: Kind| -> (FeatureConfig, bool) {
+    let space_of = |k: Kind| -> (FeatureConfig, Encoding) {
         match k {
-            Kind::Cognition(m) => ((m.config)().features, false),
-            Kind::NearestPixels => (baseline, true),
-            Kind::NearestFeatures | Kind::NearestMean => (baseline, false),
+            Kind::Cognition(m) => ((m.config)().features, Encoding::Features),
+            Kind::NearestPixels => (baseline, Encoding::Pixels),
+            Kind::NearestFeatures | Kind::NearestMean => (baseline, Encoding::Features),
+            Kind::HogLogistic => (baseline, Encoding::Hog),
         }
     };
     let mut spaces: Vec<Space> = Vec::new();
     for (_, k) in &methods {
-        let (fc, px) = space_of(*k);
-        if !spaces.iter().any(|s| s.config == fc && s.pixels == px) {
-            spaces.push(Space::encode(set, &crops, fc, px)?);
+        let (fc, enc) = space_of(*k);
+        if !spaces.iter().any(|s| s.config == fc && s.encoding == enc) {
+            spaces.push(Space::encode(set, &crops, fc, enc)?);
         }
     }
     let sizes: Vec<usize> = set.labels.iter().map(|l| l.images.len()).collect();
@@ -572,11 +770,12 @@ pub fn evaluate_recognition(
         None => (0..set.labels.len()).collect(),
     };
     let mut results = Vec::with_capacity(methods.len());
+    let mut diagrams = Vec::new();
     for (name, kind) in &methods {
-        let (fc, px) = space_of(*kind);
+        let (fc, enc) = space_of(*kind);
         let space = spaces
             .iter()
-            .find(|s| s.config == fc && s.pixels == px)
+            .find(|s| s.config == fc && s.encoding == enc)
             .ok_or_else(|| EvalError::InvalidParameter {
                 name: "feature space",
                 reason: format!("{fc} was not encoded"),
@@ -595,13 +794,30 @@ pub fn evaluate_recognition(
                     .par_iter()
                     .zip(&draws)
                     .map(|(m, d)| closed_set_draw(m, space, set, d))
-                    .collect();
+                    .collect::<Result<_>>()?;
                 let acc: Vec<f64> = counts.iter().filter_map(|c| percent(c.correct, c.total)).collect();
                 let total: usize = counts.iter().map(|c| c.total).sum();
+                let sum = |f: fn(&ClosedCounts) -> usize| counts.iter().map(f).sum::<usize>();
+                let identified = sum(|c| c.identified);
+                let mut bins = [BinCounts::default(); RELIABILITY_BINS];
+                for c in &counts {
+                    for (total, b) in bins.iter_mut().zip(&c.bins) {
+                        total.count += b.count;
+                        total.possibility += b.possibility;
+                        total.correct += b.correct;
+                    }
+                }
+                let (diagram, calibration_error) = reliability(&bins);
+                if calibration_error.is_some() {
+                    diagrams.push((name.clone(), diagram));
+                }
                 RecognitionMetrics::ClosedSet(ClosedSetMetrics {
                     accuracy: MeanStd::of(&acc).unwrap_or(MeanStd { mean: 0.0, std: 0.0 }),
-                    rejected: percent(counts.iter().map(|c| c.rejected).sum(), total).unwrap_or(0.0),
-                    accuracy_forced: percent(counts.iter().map(|c| c.forced).sum(), total).unwrap_or(0.0),
+                    rejected: percent(sum(|c| c.rejected), total).unwrap_or(0.0),
+                    accuracy_forced: percent(sum(|c| c.forced), total).unwrap_or(0.0),
+                    identified: percent(identified, sum(|c| c.with_status)),
+                    accuracy_identified: percent(sum(|c| c.identified_correct), identified),
+                    calibration_error,
                 })
             }
             Some(t) => {
@@ -627,6 +843,7 @@ pub fn evaluate_recognition(
         default_method: DEFAULT_RECOGNITION_METHOD.to_string(),
         one_class: config.one_class.clone(),
         methods: Named(results),
+        reliability: Named(diagrams),
         baseline_features: baseline.to_string(),
         negatives: crops.len(),
     })
@@ -643,14 +860,19 @@ mod tests {
     use crate::dataset::LabelImages;
     use crate::NoProgress;
     use cogstereo::cognition::NodeMode;
-    use cogstereo::features::Descriptor;
 
-    /// Two labels: dark and bright flat images with a little variation.
+    /// Two labels: dark images ramping left to right and bright ones ramping top to bottom, with
+    /// a little variation (HOG sees only the direction, the paper's statistics the brightness).
     fn two_labels(n: usize) -> LabelledSet {
         let mk = |base: f32| -> Vec<ColorImage> {
             (0..n)
                 .map(|i| {
-                    let g: Vec<f32> = (0..64).map(|p| base + ((p * 7 + i * 3) % 5) as f32).collect();
+                    let g: Vec<f32> = (0..64)
+                        .map(|p| {
+                            let ramp = if base < 128.0 { p % 8 } else { p / 8 };
+                            base + 3.0 * ramp as f32 + ((p * 7 + i * 3) % 5) as f32
+                        })
+                        .collect();
                     ColorImage::from_grey(8, 8, g).unwrap()
                 })
                 .collect()
@@ -716,7 +938,36 @@ mod tests {
             layout.features
         );
         assert!(!recognition_method("layout+per-sample").unwrap().resolve_conflicts);
-        assert_eq!(per_sample, cfg("default"));
+        // Conflicts resolved, then the decision: the default.
+        assert_eq!(per_sample, cfg("rce-eq19"));
+        assert!(recognition_method("rce-eq19").unwrap().resolve_conflicts);
+        assert_eq!(per_sample.recognition.decision, Decision::HighestPossibility);
+        let default = cfg("default");
+        assert_eq!(default.recognition.decision, Decision::Nearest);
+        assert_eq!(
+            PipelineConfig {
+                recognition: per_sample.recognition,
+                ..default
+            },
+            per_sample
+        );
+        assert_eq!(cfg("paper").recognition.decision, Decision::HighestPossibility);
+        // The candidate changes the descriptor only.
+        let oriented = cfg("default+orientations");
+        assert!(matches!(
+            oriented.features.descriptor,
+            Descriptor::Layout {
+                orientations: DEFAULT_ORIENTATIONS,
+                ..
+            }
+        ));
+        assert_eq!(
+            PipelineConfig {
+                features: default.features,
+                ..oriented
+            },
+            default
+        );
     }
 
     #[test]
@@ -768,6 +1019,13 @@ mod tests {
         }
         let json = serde_json::to_value(&r).unwrap();
         assert!(json["methods"]["1nn-pixels"]["accuracy"]["mean"].is_number());
+        assert!(json["methods"][HOG_LOGREG]["accuracy"]["mean"].is_number());
+        assert!(json["methods"]["1nn-pixels"].get("identified").is_none());
+        let RecognitionMetrics::ClosedSet(d) = r.methods.get("default").unwrap() else {
+            panic!()
+        };
+        assert!(d.identified.is_some_and(|v| v > 0.0 && v <= 100.0), "{d:?}");
+        assert_eq!(d.accuracy_identified, Some(100.0));
         assert!(json.get("one_class").is_none());
     }
 
@@ -810,6 +1068,32 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("dark"));
+    }
+
+    #[test]
+    fn reliability_bins_and_calibration_error() {
+        let mut bins = [BinCounts::default(); RELIABILITY_BINS];
+        // Ten vectors at P 0.95, nine correct; ten at P 0.55, three correct.
+        bins[bin_of(0.95)] = BinCounts {
+            count: 10,
+            possibility: 9.5,
+            correct: 9,
+        };
+        bins[bin_of(0.55)] = BinCounts {
+            count: 10,
+            possibility: 5.5,
+            correct: 3,
+        };
+        assert_eq!(bin_of(1.0), RELIABILITY_BINS - 1);
+        assert_eq!(bin_of(0.0), 0);
+        let (diagram, error) = reliability(&bins);
+        assert_eq!(diagram.len(), RELIABILITY_BINS);
+        assert_eq!(diagram[9].accuracy, Some(90.0));
+        assert_eq!(diagram[5].mean_possibility, Some(0.55));
+        assert_eq!(diagram[0].accuracy, None);
+        // (10 * |90 - 95| + 10 * |30 - 55|) / 20 = 15 points.
+        assert!((error.unwrap() - 15.0).abs() < 1e-9);
+        assert_eq!(reliability(&[BinCounts::default(); RELIABILITY_BINS]).1, None);
     }
 
     #[test]

@@ -90,7 +90,8 @@ pub fn recognition_markdown(report: &RecognitionReport) -> String {
                 report.dataset, report.shots, report.draws
             );
             out.push_str(
-                "| method | accuracy % (mean ± std) | rejected % | accuracy forced % |\n|---|---:|---:|---:|\n",
+                "| method | accuracy % (mean ± std) | rejected % | accuracy forced % | identified % | accuracy identified % |\n\
+                 |---|---:|---:|---:|---:|---:|\n",
             );
         }
         Some(label) => {
@@ -113,8 +114,13 @@ pub fn recognition_markdown(report: &RecognitionReport) -> String {
         let _ = match m {
             RecognitionMetrics::ClosedSet(c) => writeln!(
                 out,
-                "| {name}{marker} | {:.1} ± {:.1} | {:.1} | {:.1} |",
-                c.accuracy.mean, c.accuracy.std, c.rejected, c.accuracy_forced
+                "| {name}{marker} | {:.1} ± {:.1} | {:.1} | {:.1} | {} | {} |",
+                c.accuracy.mean,
+                c.accuracy.std,
+                c.rejected,
+                c.accuracy_forced,
+                num(c.identified, 1),
+                num(c.accuracy_identified, 1)
             ),
             RecognitionMetrics::OneClass(o) => writeln!(
                 out,
@@ -131,6 +137,29 @@ pub fn recognition_markdown(report: &RecognitionReport) -> String {
         "\nBaselines use {}; `1nn-pixels` uses raw pixels at the same size.",
         report.baseline_features
     );
+    if let Some(bins) = report.reliability.get(&report.default_method) {
+        let error = match report.methods.get(&report.default_method) {
+            Some(RecognitionMetrics::ClosedSet(c)) => num(c.calibration_error, 1),
+            _ => MISSING.to_string(),
+        };
+        let _ = writeln!(
+            out,
+            "\nReliability of `{}` (the decided label's possibility; calibration error {error} points):\n\n\
+             | P | vectors | mean P | accuracy % |\n|---|---:|---:|---:|",
+            report.default_method
+        );
+        for b in bins.iter().filter(|b| b.count > 0) {
+            let _ = writeln!(
+                out,
+                "| {:.1}-{:.1} | {} | {} | {} |",
+                b.from,
+                b.to,
+                b.count,
+                num(b.mean_possibility, 3),
+                num(b.accuracy, 1)
+            );
+        }
+    }
     out
 }
 
@@ -184,6 +213,9 @@ mod tests {
             accuracy: MeanStd { mean: 91.26, std: 1.5 },
             rejected: 2.0,
             accuracy_forced: 93.0,
+            identified: Some(90.0),
+            accuracy_identified: None,
+            calibration_error: Some(4.0),
         };
         let r = RecognitionReport {
             dataset: "digits".into(),
@@ -192,9 +224,25 @@ mod tests {
             default_method: "default".into(),
             one_class: None,
             methods: Named(vec![("default".into(), RecognitionMetrics::ClosedSet(c))]),
+            reliability: Named(vec![(
+                "default".into(),
+                vec![crate::recognition::ReliabilityBin {
+                    from: 0.9,
+                    to: 1.0,
+                    count: 7,
+                    mean_possibility: Some(0.95),
+                    accuracy: Some(100.0),
+                }],
+            )]),
             baseline_features: "x".into(),
             negatives: 0,
         };
-        assert!(recognition_markdown(&r).contains("| default (default) | 91.3 ± 1.5 | 2.0 | 93.0 |"));
+        let md = recognition_markdown(&r);
+        assert!(
+            md.contains("| default (default) | 91.3 ± 1.5 | 2.0 | 93.0 | 90.0 | - |"),
+            "{md}"
+        );
+        assert!(md.contains("| 0.9-1.0 | 7 | 0.950 | 100.0 |"), "{md}");
+        assert!(md.contains("calibration error 4.0 points"), "{md}");
     }
 }

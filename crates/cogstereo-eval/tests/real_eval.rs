@@ -9,6 +9,7 @@ use cogstereo_testdata as common;
 use cogstereo_eval::dataset::{GroundTruthSource, LabelledSet, StereoDataset};
 use cogstereo_eval::recognition::{
     evaluate_recognition, RecognitionEvalConfig, RecognitionMetrics, DEFAULT_DRAWS, DEFAULT_RECOGNITION_METHOD,
+    HOG_LOGREG,
 };
 use cogstereo_eval::stereo::{evaluate_stereo, parse_methods, DEFAULT_STEREO_METHOD, STEREO_METHODS};
 use cogstereo_eval::windows::{limit_windows, WindowProtocol};
@@ -36,8 +37,16 @@ const LFW_TPR_MIN: f64 = 90.0;
 const LFW_FPR_MAX: f64 = 3.5;
 const LFW_AUC_MIN: f64 = 0.99;
 const LFW_AUC_NEGATIVES_MIN: f64 = 0.95;
-/// Digits closed set, default preset, 3 draws (measured 83.5%; 83.6% over 20 draws).
-const DIGITS_ACCURACY_MIN: f64 = 81.5;
+/// Digits closed set, default preset, 3 draws (measured 84.1%; 84.1% over 20 draws): the decided
+/// label (identified, or the nearest when uncertain).
+const DIGITS_ACCURACY_MIN: f64 = 82.0;
+/// ... its forced label, the nearest node's, is 1-NN on the same vectors (measured 93.3%; 92.7%
+/// over 20 draws), and the identified vectors are right at least this often (measured 96.5%;
+/// 96.5% over 20 draws).
+const DIGITS_FORCED_MIN: f64 = 91.0;
+const DIGITS_IDENTIFIED_ACCURACY_MIN: f64 = 94.5;
+/// HOG + logistic regression on the same shots (measured 94.5% on 3 draws; 94.4% over 20).
+const DIGITS_HOG_LOGREG_MIN: f64 = 92.0;
 /// 1-NN on pixels with 10 shots: about 90% (issue 4 measured 91.4% over 20 draws).
 const DIGITS_NN_PIXELS_MIN: f64 = 80.0;
 
@@ -167,6 +176,14 @@ fn digits_closed_set_with_baselines() {
         "1-NN pixels {:.1}%",
         px.accuracy.mean
     );
+    let RecognitionMetrics::ClosedSet(hog) = r.methods.get(HOG_LOGREG).unwrap() else {
+        panic!()
+    };
+    assert!(
+        hog.accuracy.mean >= DIGITS_HOG_LOGREG_MIN,
+        "HOG + logistic regression {:.1}%",
+        hog.accuracy.mean
+    );
     let RecognitionMetrics::ClosedSet(d) = r.methods.get(DEFAULT_RECOGNITION_METHOD).unwrap() else {
         panic!()
     };
@@ -175,4 +192,20 @@ fn digits_closed_set_with_baselines() {
         "default {:.1}%",
         d.accuracy.mean
     );
+    assert!(
+        d.accuracy_forced >= DIGITS_FORCED_MIN,
+        "default forced {:.1}%",
+        d.accuracy_forced
+    );
+    let identified = d.accuracy_identified.expect("the default has three answers");
+    assert!(
+        identified >= DIGITS_IDENTIFIED_ACCURACY_MIN,
+        "default on identified vectors {identified:.1}%"
+    );
+    // Every decided vector is in the reliability diagram.
+    let bins = r
+        .reliability
+        .get(DEFAULT_RECOGNITION_METHOD)
+        .expect("a reliability diagram");
+    assert!(bins.iter().map(|b| b.count).sum::<usize>() > 0);
 }

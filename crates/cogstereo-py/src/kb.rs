@@ -127,8 +127,9 @@ impl KnowledgeBase {
     /// The learnt entities found in `image`: the detections of `cogstereo recognize --json`
     /// (Eq. 18-19; the default preset scans the image at the taught sizes, `sampling="top-down"`
     /// takes the paper's samples S_1..S_max_k). With `whole=True`, the image is one sample, as
-    /// `recognize --whole --json`: one dict with the winning `label` (`None` for unknown), its
-    /// `possibility` and the `scores` per label.
+    /// `recognize --whole --json`: one dict with the decided `label` (`None` for unknown), its
+    /// `possibility`, the `scores` per label, the `status` (identified, uncertain, unknown) and
+    /// the `nearest` node's label.
     #[pyo3(signature = (image, *, whole = false, preset = "default", max_k = None, sampling = None))]
     fn recognize<'py>(
         &self,

@@ -60,8 +60,11 @@ def test_whole_image_recognition_is_the_clis(tmp_path, cli):
     path = write_png(tmp_path / "probe.png", probe)
     (line,) = cli.json_lines("recognize", "--kb", db, "--whole", "--json", path)
     got = kb.recognize(probe, whole=True)
-    assert set(got) == {"label", "possibility", "scores"}
-    assert got == {k: line[k] for k in ("label", "possibility", "scores")}
+    assert set(got) == {"label", "possibility", "scores", "status", "nearest"}
+    assert got == {k: line[k] for k in ("label", "possibility", "scores", "status", "nearest")}
+    assert got["status"] in ("identified", "uncertain", "unknown")
+    assert got["nearest"] == "textured"
+    assert (got["label"] is None) == (got["status"] == "unknown")
     assert set(got["scores"]) == {"textured"}
 
 

@@ -146,6 +146,7 @@ mod tests {
             sigma: 0.25,
             samples: 3,
             cosine_spread: 0.01,
+            degenerated: false,
         }
     }
 

@@ -214,7 +214,7 @@ fn config() -> impl Strategy<Value = FeatureConfig> {
         proptest::option::of((1usize..100, 1usize..100).prop_map(|(u, v)| SampleSize { u, v })),
         prop_oneof![
             Just(Descriptor::Statistics),
-            (1usize..4).prop_map(|grid| Descriptor::Layout { grid })
+            (1usize..4, 0usize..3).prop_map(|(grid, orientations)| Descriptor::Layout { grid, orientations })
         ],
     )
         .prop_map(|(domain, size, descriptor)| FeatureConfig {
@@ -266,6 +266,7 @@ fn export_session(config: FeatureConfig) -> impl Strategy<Value = ExportSession>
                     sigma,
                     samples: samples.len(),
                     cosine_spread,
+                    degenerated: false,
                 },
                 samples,
             },

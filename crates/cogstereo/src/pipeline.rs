@@ -12,7 +12,7 @@ use crate::geometry::StereoRig;
 use crate::image::ColorImage;
 use crate::matching::rig::RigMatcher;
 use crate::matching::{Match, MatchConfig, MatchMethod, Sigma0, PAPER_SIGMA0};
-use crate::recognition::{detect, Detection, RecognitionConfig, DEFAULT_P_MIN};
+use crate::recognition::{detect, Decision, Detection, RecognitionConfig, DEFAULT_P_MIN};
 use crate::sampling::{SamplingConfig, SamplingMode};
 use crate::{Error, Point3, Rect, Result};
 use rayon::prelude::*;
@@ -95,13 +95,16 @@ impl Preset {
                     mode: SamplingMode::Scan,
                     ..SamplingConfig::default()
                 },
-                // The paper's statistics on a 4 x 4 sub-grid with gradient orientation, normalised
-                // per sample, plus the log-compressed frequency statistics (both domains kept).
+                // The paper's statistics on a 4 x 4 sub-grid with gradient orientation (the
+                // structure tensor; the orientation histograms measure better in recognition but
+                // cost EuRoC detection 6 points, docs/EVALUATION.md), normalised per sample, plus
+                // the log-compressed frequency statistics (both domains kept).
                 features: FeatureConfig {
                     domain: Domain::Hybrid,
                     size: Some(DEFAULT_SAMPLE_SIZE),
                     descriptor: Descriptor::Layout {
                         grid: DEFAULT_LAYOUT_GRID,
+                        orientations: 0,
                     },
                 },
                 // A node per sample, fields from the session's own spacing, shrunk on conflict.
@@ -110,7 +113,11 @@ impl Preset {
                     mode: NodeMode::PerSample,
                     field_scale: DEFAULT_FIELD_SCALE,
                 },
-                recognition: RecognitionConfig::default(),
+                // The RCE network's three answers; an uncertain vector takes the nearest label.
+                recognition: RecognitionConfig {
+                    decision: Decision::Nearest,
+                    ..RecognitionConfig::default()
+                },
                 // Voting: every pixel's sub-sample votes, left-right checked, sub-pixel.
                 matching: MatchConfig {
                     method: MatchMethod::Voting,

@@ -55,9 +55,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 })?;
             } else {
                 println!(
-                    "{name}: {} (P={:.3})",
+                    "{name}: {} (P={:.3}, {})",
                     r.label.as_deref().unwrap_or("unknown"),
-                    r.possibility.0
+                    r.possibility.0,
+                    r.status.name()
                 );
             }
         } else {

@@ -89,7 +89,8 @@ class KnowledgeBase:
         sampling: Optional[str] = None,
     ) -> Union[List[Dict[str, Any]], Dict[str, Any]]:
         """The detections of ``cogstereo recognize --json`` (Eq. 18-19); with ``whole=True`` the
-        image as one sample, as ``recognize --whole --json``: ``{"label", "possibility", "scores"}``."""
+        image as one sample, as ``recognize --whole --json``: ``{"label", "possibility", "scores",
+        "status", "nearest"}`` (``status`` is ``"identified"``, ``"uncertain"`` or ``"unknown"``)."""
     def forget(self, label: Optional[str] = None, session: Optional[int] = None) -> int: ...
     def rename(self, old: str, new: str) -> None: ...
     def export(self, path: _Path, force: bool = False) -> None: ...

@@ -4,6 +4,15 @@
 //! middle-layer [`Node`]: a hypersphere with centre F_{i,a} (Eq. 16) and spread sigma_i (Eq. 17),
 //! radius 3 sigma_i. Learning is incremental: a new session adds a node and leaves the others
 //! untouched.
+//!
+//! The default preset commits a node per sample with the classic RCE influence field (Reilly,
+//! Cooper & Elbaum 1982): a node's field (where its possibility exceeds p_min = 0.5, radius
+//! `P_HALF_SIGMAS * sigma`) starts at the maximum field and is bounded by the nearest node of
+//! another label ([`resolve_conflicts`]), never below the minimum field; a node held at the
+//! minimum is *degenerated* (NeuroMem's MINIF, MAXIF and degenerated flag). The maximum field is
+//! relative to the session ([`DEFAULT_FIELD_SCALE`] times its sample spacing), not one constant
+//! as in NeuroMem: with one learnt label and no counter-example nothing else bounds a field,
+//! and the vectors' scale differs between descriptors.
 
 pub mod one_box;
 
@@ -86,6 +95,11 @@ pub struct Node {
     /// RMS cosine distance of the session's vectors to the centre: the session's own scale for
     /// Eq. 21's sigma0 ("self-determined during a training session", note 1).
     pub cosine_spread: f64,
+    /// The node's field is the minimum field (NeuroMem's "degenerated" neuron): another label's
+    /// node, or a counter-example, would have bounded it below. A vector inside degenerated
+    /// fields only is `uncertain`, never `identified` ([`crate::recognition::Status`]).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub degenerated: bool,
 }
 
 impl Node {
@@ -109,11 +123,13 @@ impl Node {
         let centre = FeatureVector::new(centre)?;
         let var: f64 = vectors.iter().map(|v| v.distance_sq(&centre)).sum::<f64>() / k;
         let cos_var: f64 = vectors.iter().map(|v| (1.0 - v.cosine(&centre)).powi(2)).sum::<f64>() / k;
+        let sigma = var.sqrt().max(config.sigma_floor);
         Ok(Self {
             centre,
-            sigma: var.sqrt().max(config.sigma_floor),
+            sigma,
             samples: vectors.len(),
             cosine_spread: cos_var.sqrt(),
+            degenerated: sigma <= config.sigma_floor,
         })
     }
 
@@ -153,6 +169,7 @@ impl Node {
                     sigma,
                     samples: 1,
                     cosine_spread: session.cosine_spread,
+                    degenerated: sigma <= config.sigma_floor,
                 });
             }
         }
@@ -162,7 +179,7 @@ impl Node {
     /// Whether the node was shrunk to the floor (NeuroMem's "degenerated" neurons): it then
     /// recognises almost nothing but its own centre.
     pub fn is_degenerated(&self, config: &CognitionConfig) -> bool {
-        self.sigma <= config.sigma_floor
+        self.degenerated || self.sigma <= config.sigma_floor
     }
 
     /// The hypersphere's radius, 3 sigma_i.
@@ -244,8 +261,9 @@ impl Cognizer {
 }
 
 /// Shrinks every node so that no vector of another label, nor any counter-example, lies inside
-/// its recognition radius (`P_HALF_SIGMAS * sigma`): the RCE rule that fields shrink on conflict,
-/// with the floor as minimum. Applied to the whole set of nodes at once, the result does not depend
+/// its recognition radius (`P_HALF_SIGMAS * sigma`): the classic RCE rule, a field bounded by the
+/// nearest node of another label, with the floor as the minimum field; a node that the bound
+/// would take below the floor is flagged [`Node::degenerated`]. Applied to the whole set of nodes at once, the result does not depend
 /// on the order in which sessions were learnt. The paper's one-node-per-session nodes are left as
 /// they are unless `config.mode` is per-sample.
 pub fn resolve_conflicts(cognizers: &mut [Cognizer], counter_examples: &[Cognizer], config: &CognitionConfig) {
@@ -275,6 +293,7 @@ pub fn resolve_conflicts(cognizers: &mut [Cognizer], counter_examples: &[Cognize
                 // Keep the foreign vector just outside p = 0.5.
                 let limit = d2.sqrt() / P_HALF_SIGMAS;
                 n.sigma = n.sigma.min(limit).max(config.sigma_floor);
+                n.degenerated = n.sigma <= config.sigma_floor;
             }
         }
     }
@@ -337,8 +356,9 @@ mod tests {
         b.learn_session(&[fv(&[0.5, 0.0])], &cfg).unwrap();
         let mut set = vec![a, b];
         resolve_conflicts(&mut set, &[], &cfg);
-        // b's centre is 0.5 from a's node: a shrinks to 0.5 / 1.177.
+        // b's centre is 0.5 from a's node: a shrinks to 0.5 / 1.177, above the floor.
         assert!((set[0].nodes[0].sigma - 0.5 / P_HALF_SIGMAS).abs() < 1e-12);
+        assert!(!set[0].nodes[0].degenerated);
         let p = crate::recognition::node_possibility(&set[0].nodes[0], &fv(&[0.5, 0.0]));
         assert!((p.0 - 0.5).abs() < 1e-9);
     }
@@ -363,10 +383,39 @@ mod tests {
         not_a.learn_session(&[fv(&[0.0, 1.0])], &cfg).unwrap();
         let mut set = vec![a];
         resolve_conflicts(&mut set, &[not_a], &cfg);
-        // The near node shrinks to 1 / 1.177 = 0.85, below the floor of the default config.
+        // The near node shrinks to 1 / 1.177 = 0.85, above the floor of the default config.
         assert!((set[0].nodes[0].sigma - 1.0 / P_HALF_SIGMAS).abs() < 1e-12);
+        assert!(!set[0].nodes[0].degenerated);
         // The far node is 4.12 from the counter-example, outside its radius 2.35: unchanged.
         assert_eq!(set[0].nodes[1].sigma, 2.0);
+    }
+
+    #[test]
+    fn a_node_bounded_below_the_minimum_field_is_degenerated() {
+        let cfg = CognitionConfig {
+            mode: NodeMode::PerSample,
+            sigma_floor: 0.5,
+            ..CognitionConfig::default()
+        };
+        let mut a = Cognizer::new("a", FeatureConfig::default());
+        a.learn_session(&[fv(&[0.0, 0.0]), fv(&[4.0, 0.0])], &cfg).unwrap();
+        assert!(a.nodes.iter().all(|n| !n.degenerated && n.sigma > 4.0));
+        let mut b = Cognizer::new("b", FeatureConfig::default());
+        b.learn_session(&[fv(&[0.2, 0.0])], &cfg).unwrap();
+        let mut set = vec![a, b];
+        resolve_conflicts(&mut set, &[], &cfg);
+        // b is 0.2 from a's first node: the bound 0.2 / 1.177 is below the floor 0.5.
+        let near = &set[0].nodes[0];
+        assert_eq!(near.sigma, 0.5);
+        assert!(near.degenerated && near.is_degenerated(&cfg));
+        // The far node is bounded (3.8 / 1.177 = 3.2) but not degenerated.
+        assert!(!set[0].nodes[1].degenerated);
+        assert!((set[0].nodes[1].sigma - 3.8 / P_HALF_SIGMAS).abs() < 1e-12);
+        // A one-sample session's field is the floor: degenerated from the start, and the flag
+        // is not written when false (knowledge bases stay as they were).
+        assert!(set[1].nodes[0].degenerated);
+        let json = serde_json::to_value(&set[0].nodes[1]).unwrap();
+        assert!(json.get("degenerated").is_none());
     }
 
     #[test]

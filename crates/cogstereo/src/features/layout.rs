@@ -15,6 +15,17 @@
 //! `[Ch^2, Cv^2, Ch Cv]` of the paper's two Sobel responses (Eq. 4-5, before their norm), divided by
 //! the sample's mean gradient energy. The norm of Eq. 6 discards that direction, and few-shot digits
 //! showed it matters (1-NN accuracy 90.4% without, 92.7% with, on 20 draws of 10 shots).
+//!
+//! With `orientations` > 0 each cell keeps a histogram of its gradient orientations instead of
+//! the tensor (as HOG, Dalal & Triggs 2005, on the paper's sub-grid): every pixel votes the magnitude of its
+//! strongest channel's Sobel response (Eq. 4-6) into the two nearest of `orientations` unsigned
+//! bins over 0-180°; each cell's histogram is divided by its own L2 norm plus
+//! [`HISTOGRAM_FLOOR`] times the sample's mean magnitude per pixel (times the cell's area), so
+//! that it depends on the sample alone, and a flat cell gives almost nothing rather than
+//! amplified noise. The tensor's three numbers cannot tell a cell of two crossing strokes from a
+//! blob; the histogram can. Measured with 1-NN on the default's features (5 draws of 10 shots):
+//! digits 92.7% -> 94.4%, LFW faces against non-faces AUC 0.993 -> 0.999, against background
+//! crops 0.955 -> 0.981 (weights 1 to 10 and the tensor kept: see docs/EVALUATION.md).
 
 use super::spatial::{magnitude, smooth, sobel_responses};
 use super::stats::{region_moments, MatrixStats, Moments};
@@ -40,10 +51,39 @@ const MATRIX_WEIGHTS: [f64; MATRICES_PER_DOMAIN] = [1.0, 1.0, 1.0, 0.25, 0.25, 0
 const ORIENTATION_WEIGHT: f64 = 1.5;
 /// Structure tensor entries per channel and cell: Ch^2, Cv^2, Ch Cv.
 const TENSOR_LEN: usize = 3;
+/// Orientation bins of the histograms that `eval recognition` measures (Dalal & Triggs: 9
+/// unsigned bins).
+pub const DEFAULT_ORIENTATIONS: usize = 9;
+/// A cell's histogram is divided by its L2 norm plus this share of the sample's mean gradient
+/// magnitude per pixel times the cell's area: a cell much flatter than the sample stays near 0.
+pub const HISTOGRAM_FLOOR: f64 = 0.2;
+/// Weight of the histograms against the statistics. Measured with 1-NN (5 draws): digits 93.2 /
+/// 93.7 / 94.4 / 94.4% at 1 / 2 / 4 / 10, LFW two labels best at 4 (92.4%; 89.8% at 10).
+const HISTOGRAM_WEIGHT: f64 = 4.0;
 
-/// Length of the layout descriptor of a `grid` x `grid` layout.
+/// Length of the orientation histograms of a `grid` x `grid` layout.
+pub const fn histograms_len(grid: usize, orientations: usize) -> usize {
+    grid * grid * orientations
+}
+
+/// Length of the statistics of a `grid` x `grid` layout (what [`coarse_cells`] reads).
+const fn statistics_len(grid: usize) -> usize {
+    grid * grid * MATRICES_PER_DOMAIN * STATS_PER_MATRIX
+}
+
+/// Length of the layout descriptor of a `grid` x `grid` layout with the structure tensor.
 pub const fn layout_len(grid: usize) -> usize {
-    grid * grid * (MATRICES_PER_DOMAIN * STATS_PER_MATRIX + CHANNELS * TENSOR_LEN)
+    statistics_len(grid) + grid * grid * CHANNELS * TENSOR_LEN
+}
+
+/// Length of the layout descriptor: the statistics, then the tensor (`orientations` = 0) or the
+/// orientation histograms.
+pub const fn descriptor_len(grid: usize, orientations: usize) -> usize {
+    if orientations == 0 {
+        layout_len(grid)
+    } else {
+        statistics_len(grid) + histograms_len(grid, orientations)
+    }
 }
 
 fn normalised(cell: MatrixStats, sample: MatrixStats, w: usize, h: usize) -> [f64; STATS_PER_MATRIX] {
@@ -58,11 +98,12 @@ fn normalised(cell: MatrixStats, sample: MatrixStats, w: usize, h: usize) -> [f6
 
 /// The layout descriptor of an image taken as one sample: for each cell of a `grid` x `grid`
 /// grid (row by row) and each of the six time-domain matrices, the normalised
-/// `[mean, std, sigma_u, sigma_v]`; then each channel's per-cell structure tensor.
+/// `[mean, std, sigma_u, sigma_v]`; then each channel's per-cell structure tensor, or with
+/// `orientations` > 0 each cell's orientation histogram ([`orientation_histograms`]).
 ///
 /// Each filter runs once: the Sobel responses give both the magnitudes of Eq. 6 and the tensor,
 /// and the whole sample's moments are the sum of its cells' (the grid partitions it).
-pub fn layout_features(img: &ColorImage, grid: usize) -> Result<Vec<f64>> {
+pub fn layout_features(img: &ColorImage, grid: usize, orientations: usize) -> Result<Vec<f64>> {
     let (w, h) = (img.width(), img.height());
     let g = Grid {
         dv: grid.min(h).max(1),
@@ -99,12 +140,67 @@ pub fn layout_features(img: &ColorImage, grid: usize) -> Result<Vec<f64>> {
             );
         }
     }
-    for (gh, gv) in &responses {
-        orientation(gh, gv, w, &cells, &mut out);
-    }
     // A grid clipped by a tiny image still yields a vector of the configured length.
-    out.resize(layout_len(grid), 0.0);
+    out.resize(statistics_len(grid), 0.0);
+    if orientations == 0 {
+        for (gh, gv) in &responses {
+            orientation(gh, gv, w, &cells, &mut out);
+        }
+    } else {
+        out.extend(orientation_histograms(&responses, w, &cells, orientations));
+    }
+    out.resize(descriptor_len(grid, orientations), 0.0);
     Ok(out)
+}
+
+/// Each cell's histogram of gradient orientations (see the module's documentation), row by row,
+/// `orientations` values a cell.
+pub fn orientation_histograms(
+    responses: &[(Vec<f32>, Vec<f32>); CHANNELS],
+    w: usize,
+    cells: &[Rect],
+    orientations: usize,
+) -> Vec<f64> {
+    let n = responses[0].0.len();
+    // Each pixel's strongest channel: its magnitude and unsigned angle.
+    let mut magnitude = vec![0.0f64; n];
+    let mut angle = vec![0.0f64; n];
+    for (gh, gv) in responses {
+        for i in 0..n {
+            // C_h differentiates across rows (d/dy), C_v across columns (d/dx).
+            let (dy, dx) = (f64::from(gh[i]), f64::from(gv[i]));
+            let m = dx.hypot(dy);
+            if m > magnitude[i] {
+                magnitude[i] = m;
+                angle[i] = dy.atan2(dx).rem_euclid(std::f64::consts::PI);
+            }
+        }
+    }
+    let mean = magnitude.iter().sum::<f64>() / n.max(1) as f64;
+    let bin_width = std::f64::consts::PI / orientations as f64;
+    let mut out = Vec::with_capacity(cells.len() * orientations);
+    let mut hist = vec![0.0f64; orientations];
+    for cell in cells {
+        hist.iter_mut().for_each(|h| *h = 0.0);
+        for y in cell.y..cell.bottom() {
+            for i in y * w + cell.x..y * w + cell.right() {
+                if magnitude[i] == 0.0 {
+                    continue;
+                }
+                // Split between the two nearest bin centres.
+                let pos = angle[i] / bin_width - 0.5;
+                let lo = pos.floor();
+                let frac = pos - lo;
+                let b0 = (lo as i64).rem_euclid(orientations as i64) as usize;
+                hist[b0] += magnitude[i] * (1.0 - frac);
+                hist[(b0 + 1) % orientations] += magnitude[i] * frac;
+            }
+        }
+        let norm = hist.iter().map(|h| h * h).sum::<f64>().sqrt();
+        let scale = HISTOGRAM_WEIGHT / (norm + HISTOGRAM_FLOOR * mean * cell.area() as f64 + STD_EPS);
+        out.extend(hist.iter().map(|h| h * scale));
+    }
+    out
 }
 
 /// The coarse part of a layout descriptor, per cell (row by row): the normalised mean of each
@@ -115,7 +211,7 @@ pub fn layout_features(img: &ColorImage, grid: usize) -> Result<Vec<f64>> {
 /// layout descriptor of `grid`.
 pub fn coarse_cells(v: &[f64], grid: usize, colour: bool) -> Option<Vec<f64>> {
     let per_cell = MATRICES_PER_DOMAIN * STATS_PER_MATRIX;
-    if grid == 0 || v.len() < layout_len(grid) {
+    if grid == 0 || v.len() < statistics_len(grid) {
         return None;
     }
     let at = |cell: usize, m: usize, stat: usize| {
@@ -172,8 +268,9 @@ mod tests {
             .collect();
         let a = ColorImage::from_grey(w, h, grey.clone()).unwrap();
         let b = ColorImage::from_grey(w, h, grey.iter().map(|v| 2.0 * v).collect()).unwrap();
-        let (fa, fb) = (layout_features(&a, 4).unwrap(), layout_features(&b, 4).unwrap());
-        assert_eq!(fa.len(), layout_len(4));
+        let (fa, fb) = (layout_features(&a, 4, 9).unwrap(), layout_features(&b, 4, 9).unwrap());
+        assert_eq!(fa.len(), descriptor_len(4, 9));
+        assert_eq!(layout_features(&a, 4, 0).unwrap().len(), layout_len(4));
         for (i, (x, y)) in fa.iter().zip(&fb).enumerate() {
             // Only STD_EPS breaks the invariance.
             assert!((x - y).abs() < 0.05 * x.abs().max(1.0), "{i}: {x} vs {y}");
@@ -209,7 +306,7 @@ mod tests {
         };
         let img = ColorImage::from_planes(w, h, [plane(0.0), plane(1.3), plane(2.1)]).unwrap();
         for grid in [1, 3, 4] {
-            let direct = layout_features(&img, grid).unwrap();
+            let direct = layout_features(&img, grid, 0).unwrap();
             let tables = by_summed_area_tables(&img, grid);
             for (i, (a, b)) in tables.iter().zip(&direct).enumerate() {
                 assert!(
@@ -223,9 +320,45 @@ mod tests {
     #[test]
     fn flat_sample_gives_zeros_for_intensity_stats() {
         let img = ColorImage::filled(8, 8, [50.0; 3]);
-        let f = layout_features(&img, 2).unwrap();
+        let f = layout_features(&img, 2, 9).unwrap();
         assert!(f.iter().all(|v| v.is_finite()));
         assert_eq!(f[0], 0.0);
         assert_eq!(f[1], 0.0);
+        assert!(
+            f[statistics_len(2)..].iter().all(|v| *v == 0.0),
+            "no gradient, no histogram"
+        );
+    }
+
+    #[test]
+    fn histograms_vote_into_the_gradient_direction_of_each_cell() {
+        // Left half vertical stripes (horizontal gradient, 0 degrees: bins 0 and 8), right half
+        // horizontal stripes (90 degrees: bin 4).
+        let (w, h) = (32, 32);
+        let grey: Vec<f32> = (0..w * h)
+            .map(|i| {
+                let (x, y) = (i % w, i / w);
+                let t = if x < w / 2 { x } else { y };
+                if (t / 3) % 2 == 0 {
+                    30.0
+                } else {
+                    220.0
+                }
+            })
+            .collect();
+        let img = ColorImage::from_grey(w, h, grey).unwrap();
+        let f = layout_features(&img, 2, 9).unwrap();
+        let hist = &f[statistics_len(2)..];
+        assert_eq!(hist.len(), histograms_len(2, 9));
+        let share = |cell: usize, bins: &[usize]| {
+            let c = &hist[cell * 9..(cell + 1) * 9];
+            bins.iter().map(|&b| c[b]).sum::<f64>() / c.iter().sum::<f64>()
+        };
+        // Cells row by row: 0 and 2 on the left, 1 and 3 on the right (the centre column mixes).
+        assert!(share(0, &[0, 8]) > 0.8, "{hist:?}");
+        assert!(share(3, &[4]) > 0.8, "{hist:?}");
+        // Unit-ish length: a textured cell's histogram is divided by about its own norm.
+        let n: f64 = hist[27..36].iter().map(|v| v * v).sum::<f64>().sqrt() / HISTOGRAM_WEIGHT;
+        assert!(n > 0.3 && n < 1.0, "{n}");
     }
 }

@@ -98,9 +98,21 @@ pub enum Descriptor {
     #[default]
     Statistics,
     /// The paper's time-domain statistics on a `grid` x `grid` sub-grid of the sample, normalised
-    /// per sample ([`layout`]); with a frequency domain, followed by the whole sample's
-    /// frequency statistics, log-compressed.
-    Layout { grid: usize },
+    /// per sample ([`layout`]), with each cell's gradient structure tensor, or with
+    /// `orientations` > 0 its histogram of gradient orientations
+    /// ([`layout::orientation_histograms`]); with a frequency domain, followed
+    /// by the whole sample's frequency statistics, log-compressed.
+    Layout {
+        grid: usize,
+        /// Orientation bins per cell (0: none; absent in knowledge bases written before them).
+        #[serde(default, skip_serializing_if = "is_zero")]
+        orientations: usize,
+    },
+}
+
+/// Whether `n` is 0 (a field left out of the JSON then).
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 /// How a feature vector is computed from a sample.
@@ -130,8 +142,8 @@ impl FeatureConfig {
     pub const fn len(&self) -> usize {
         match self.descriptor {
             Descriptor::Statistics => self.domain.len(),
-            Descriptor::Layout { grid } => {
-                layout::layout_len(grid) + if self.domain.has_frequency() { DOMAIN_LEN } else { 0 }
+            Descriptor::Layout { grid, orientations } => {
+                layout::descriptor_len(grid, orientations) + if self.domain.has_frequency() { DOMAIN_LEN } else { 0 }
             }
         }
     }
@@ -148,7 +160,12 @@ impl fmt::Display for FeatureConfig {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self.descriptor {
             Descriptor::Statistics => write!(f, "{} statistics", self.domain)?,
-            Descriptor::Layout { grid } => write!(f, "{} layout {grid}x{grid}", self.domain)?,
+            Descriptor::Layout { grid, orientations: 0 } => write!(f, "{} layout {grid}x{grid}", self.domain)?,
+            Descriptor::Layout { grid, orientations } => write!(
+                f,
+                "{} layout {grid}x{grid} with {orientations} orientations",
+                self.domain
+            )?,
         }
         match self.size {
             Some(s) => write!(f, " at {}x{}", s.u, s.v),
@@ -316,8 +333,8 @@ pub fn extract_each<R: Send>(
 fn describe(sample: &ColorImage, config: &FeatureConfig) -> Result<FeatureVector> {
     match config.descriptor {
         Descriptor::Statistics => extract_native(sample, config.domain),
-        Descriptor::Layout { grid } => {
-            let mut v = layout::layout_features(sample, grid)?;
+        Descriptor::Layout { grid, orientations } => {
+            let mut v = layout::layout_features(sample, grid, orientations)?;
             if config.domain.has_frequency() {
                 // DFT magnitudes span 1 to 1e5: a log keeps one of them from dominating.
                 v.extend(frequency::frequency_features(sample).iter().map(|x| x.max(0.0).ln_1p()));

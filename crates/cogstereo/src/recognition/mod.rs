@@ -26,6 +26,44 @@ impl Possibility {
     }
 }
 
+/// The three answers of an RCE network (NeuroMem's RBF + KNN): where a vector lies among the
+/// learnt fields. A vector is inside a node's field when the node's possibility (Eq. 18)
+/// exceeds p_min.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    /// Inside the fields of one label only, one of them not degenerated.
+    Identified,
+    /// Inside the fields of several labels, or of degenerated nodes only: the nearest node's
+    /// label is the best guess.
+    Uncertain,
+    /// Outside every field.
+    Unknown,
+}
+
+impl Status {
+    pub const fn name(self) -> &'static str {
+        match self {
+            Status::Identified => "identified",
+            Status::Uncertain => "uncertain",
+            Status::Unknown => "unknown",
+        }
+    }
+}
+
+/// How a [`Recognition`]'s label is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Decision {
+    /// Eq. 19: the label with the highest possibility, when it exceeds p_min (the paper).
+    #[default]
+    HighestPossibility,
+    /// The RCE network's answer ([`Status`]): an identified vector's label; for an uncertain one
+    /// the label of the nearest node (Euclidean), what a user who must decide takes; none when
+    /// unknown.
+    Nearest,
+}
+
 /// Parameters of the recognition stage.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RecognitionConfig {
@@ -33,6 +71,9 @@ pub struct RecognitionConfig {
     pub p_min: f64,
     /// IoU above which overlapping detections of one label are suppressed.
     pub nms_iou: f64,
+    /// How the label of one vector is chosen (scene detections keep Eq. 19's winner).
+    #[serde(default)]
+    pub decision: Decision,
 }
 
 impl Default for RecognitionConfig {
@@ -40,6 +81,7 @@ impl Default for RecognitionConfig {
         Self {
             p_min: DEFAULT_P_MIN,
             nms_iou: DEFAULT_NMS_IOU,
+            decision: Decision::HighestPossibility,
         }
     }
 }
@@ -125,11 +167,45 @@ pub fn cognizer_possibility(cognizer: &Cognizer, f: &FeatureVector, p_min: f64) 
 /// The answer for one feature vector.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Recognition {
-    /// The label with the highest P, or `None` ("unknown") when no P exceeds p_min.
+    /// The decided label ([`Decision`]), or `None` ("unknown") when no P exceeds p_min.
     pub label: Option<String>,
+    /// P of `label` (Eq. 19), p_min when there is none.
     pub possibility: Possibility,
     /// P per label.
     pub scores: BTreeMap<String, Possibility>,
+    /// Identified, uncertain or unknown.
+    pub status: Status,
+    /// The label of the nearest node (Euclidean), whatever the status: the forced choice.
+    /// `None` without nodes.
+    pub nearest: Option<String>,
+}
+
+/// Where a vector lies among the nodes, from every node's `(cognizer, squared distance, sigma,
+/// degenerated)`: the [`Status`] and the nearest node's cognizer.
+fn locate_among(nodes: impl Iterator<Item = (usize, f64, f64, bool)>, p_min: f64) -> (Status, Option<usize>) {
+    let mut nearest: Option<(usize, f64)> = None;
+    // The first cognizer seen inside a field, and whether a second one was.
+    let (mut inside, mut several, mut strong) = (None::<usize>, false, false);
+    for (c, d2, sigma, degenerated) in nodes {
+        if nearest.is_none_or(|(_, best)| d2 < best) {
+            nearest = Some((c, d2));
+        }
+        // The very test of Eq. 19's floored max (`P > p_min`).
+        if log_possibility(d2, sigma).exp() > p_min {
+            match inside {
+                None => inside = Some(c),
+                Some(i) if i != c => several = true,
+                Some(_) => {}
+            }
+            strong |= !degenerated;
+        }
+    }
+    let status = match inside {
+        None => Status::Unknown,
+        Some(_) if several || !strong => Status::Uncertain,
+        Some(_) => Status::Identified,
+    };
+    (status, nearest.map(|(c, _)| c))
 }
 
 /// The winner of Eq. 19 over `scores` (one P per cognizer): the first highest P, if it exceeds p_min.
@@ -143,27 +219,48 @@ fn winner(scores: impl Iterator<Item = Possibility>, p_min: f64) -> Option<(usiz
     best.filter(|(_, p)| p.0 > p_min)
 }
 
-/// The [`Recognition`] from one P per cognizer.
-fn recognition_of(cognizers: &[Cognizer], scores: &[Possibility], p_min: f64) -> Recognition {
-    let best = winner(scores.iter().copied(), p_min);
+/// The [`Recognition`] from one P per cognizer and the vector's place among the nodes
+/// ([`locate_among`]).
+fn recognition_of(
+    cognizers: &[Cognizer],
+    scores: &[Possibility],
+    (status, nearest): (Status, Option<usize>),
+    config: &RecognitionConfig,
+) -> Recognition {
+    let chosen = match config.decision {
+        Decision::HighestPossibility => winner(scores.iter().copied(), config.p_min).map(|(i, _)| i),
+        Decision::Nearest => match status {
+            Status::Identified => winner(scores.iter().copied(), config.p_min).map(|(i, _)| i),
+            Status::Uncertain => nearest,
+            Status::Unknown => None,
+        },
+    };
     Recognition {
-        label: best.map(|(i, _)| cognizers[i].label.clone()),
-        possibility: best.map_or(Possibility(p_min), |(_, p)| p),
+        label: chosen.map(|i| cognizers[i].label.clone()),
+        possibility: chosen.map_or(Possibility(config.p_min), |i| scores[i]),
         scores: cognizers
             .iter()
             .map(|c| c.label.clone())
             .zip(scores.iter().copied())
             .collect(),
+        status,
+        nearest: nearest.map(|i| cognizers[i].label.clone()),
     }
 }
 
-/// Recognises one feature vector against every cognizer; the highest P wins.
+/// Recognises one feature vector against every cognizer, as `config.decision` says.
 pub fn recognize(cognizers: &[Cognizer], f: &FeatureVector, config: &RecognitionConfig) -> Recognition {
     let scores: Vec<Possibility> = cognizers
         .iter()
         .map(|c| cognizer_possibility(c, f, config.p_min))
         .collect();
-    recognition_of(cognizers, &scores, config.p_min)
+    let nodes = cognizers.iter().enumerate().flat_map(|(i, c)| {
+        c.nodes
+            .iter()
+            .map(move |n| (i, n.centre.distance_sq(f), n.sigma, n.degenerated))
+    });
+    let place = locate_among(nodes, config.p_min);
+    recognition_of(cognizers, &scores, place, config)
 }
 
 /// The whole image taken as one sample (section 9 without sampling; `recognize --whole`): its
@@ -188,6 +285,7 @@ pub fn recognize_whole(img: &ColorImage, cognizers: &[Cognizer], config: &Recogn
 #[derive(Debug, Clone)]
 pub struct Recognizer<'a> {
     cognizers: &'a [Cognizer],
+    config: RecognitionConfig,
     p_min: f64,
     skip: f64,
     dim: usize,
@@ -195,6 +293,7 @@ pub struct Recognizer<'a> {
     /// Each centre's norm, for the bound that passes over far nodes.
     norms: Vec<f64>,
     sigmas: Vec<f64>,
+    degenerated: Vec<bool>,
     /// The nodes of cognizer i are `nodes[i]` (rows of `centres`).
     nodes: Vec<std::ops::Range<usize>>,
 }
@@ -207,7 +306,7 @@ impl<'a> Recognizer<'a> {
             .flat_map(|c| &c.nodes)
             .next()
             .map_or(0, |n| n.centre.len());
-        let (mut centres, mut norms, mut sigmas) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut centres, mut norms, mut sigmas, mut degenerated) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let mut nodes = Vec::with_capacity(cognizers.len());
         for c in cognizers {
             let first = sigmas.len();
@@ -216,17 +315,20 @@ impl<'a> Recognizer<'a> {
                 centres.extend_from_slice(n.centre.as_slice());
                 norms.push(norm(n.centre.as_slice()));
                 sigmas.push(n.sigma);
+                degenerated.push(n.degenerated);
             }
             nodes.push(first..sigmas.len());
         }
         Ok(Self {
             cognizers,
+            config: *config,
             p_min: config.p_min,
             skip: skip_factor(config.p_min),
             dim,
             centres,
             norms,
             sigmas,
+            degenerated,
             nodes,
         })
     }
@@ -292,7 +394,15 @@ impl<'a> Recognizer<'a> {
     pub fn recognize(&self, f: &FeatureVector) -> Result<Recognition> {
         self.check(f)?;
         let scores: Vec<Possibility> = self.possibilities(f).collect();
-        Ok(recognition_of(self.cognizers, &scores, self.p_min))
+        let dim = self.dim;
+        let nodes = self.nodes.iter().enumerate().flat_map(|(i, range)| {
+            range.clone().map(move |r| {
+                let d2 = squared_distance(&self.centres[r * dim..(r + 1) * dim], f.as_slice());
+                (i, d2, self.sigmas[r], self.degenerated[r])
+            })
+        });
+        let place = locate_among(nodes, self.p_min);
+        Ok(recognition_of(self.cognizers, &scores, place, &self.config))
     }
 }
 
@@ -487,16 +597,85 @@ mod tests {
         assert_eq!(r.label, None);
     }
 
+    /// One node per label: (label, centre, sigma, degenerated).
+    fn single_nodes(nodes: &[(&str, [f64; 2], f64, bool)]) -> Vec<Cognizer> {
+        nodes
+            .iter()
+            .map(|(label, centre, sigma, degenerated)| {
+                let mut c = Cognizer::new(*label, FeatureConfig::default());
+                c.nodes.push(Node {
+                    centre: fv(centre),
+                    sigma: *sigma,
+                    samples: 1,
+                    cosine_spread: 0.0,
+                    degenerated: *degenerated,
+                });
+                c
+            })
+            .collect()
+    }
+
+    #[test]
+    fn three_answers_identified_uncertain_unknown() {
+        let eq19 = RecognitionConfig::default();
+        let nearest = RecognitionConfig {
+            decision: Decision::Nearest,
+            ..eq19
+        };
+        let both = |cs: &[Cognizer], f: &[f64]| {
+            let f = fv(f);
+            let (a, b) = (recognize(cs, &f, &eq19), recognize(cs, &f, &nearest));
+            for cfg in [eq19, nearest] {
+                let prepared = Recognizer::new(cs, &cfg).unwrap().recognize(&f).unwrap();
+                assert_eq!(prepared, recognize(cs, &f, &cfg));
+            }
+            (a, b)
+        };
+        // Apart: inside a's field only.
+        let apart = single_nodes(&[("a", [0.0, 0.0], 1.0, false), ("b", [10.0, 0.0], 1.0, false)]);
+        let (r, n) = both(&apart, &[0.5, 0.0]);
+        assert_eq!(
+            (r.status, r.label.as_deref(), r.nearest.as_deref()),
+            (Status::Identified, Some("a"), Some("a"))
+        );
+        assert_eq!(n, r);
+        let (r, n) = both(&apart, &[50.0, 50.0]);
+        assert_eq!(
+            (r.status, r.label.as_deref(), r.nearest.as_deref()),
+            (Status::Unknown, None, Some("b"))
+        );
+        assert_eq!(n.label, None);
+        // b's wide field covers a's: P_b = exp(-9.5^2 / 800) = 0.893 > P_a = exp(-1/8) = 0.882.
+        let wide = single_nodes(&[("a", [0.0, 0.0], 1.0, false), ("b", [10.0, 0.0], 20.0, false)]);
+        let (r, n) = both(&wide, &[0.5, 0.0]);
+        assert_eq!(r.status, Status::Uncertain);
+        assert_eq!(r.label.as_deref(), Some("b"), "Eq. 19: the highest P");
+        assert_eq!(n.label.as_deref(), Some("a"), "the nearest node");
+        assert!((n.possibility.0 - (-0.125f64).exp()).abs() < 1e-12);
+        // Inside a degenerated field only: uncertain, the nearest label.
+        let thin = single_nodes(&[("a", [0.0, 0.0], 1.0, true), ("b", [10.0, 0.0], 1.0, false)]);
+        let (r, n) = both(&thin, &[0.5, 0.0]);
+        assert_eq!((r.status, n.label.as_deref()), (Status::Uncertain, Some("a")));
+        let json = serde_json::to_value(&n).unwrap();
+        assert_eq!(json["status"], "uncertain");
+        assert_eq!(json["label"], "a");
+    }
+
     #[test]
     fn the_prepared_recognizer_gives_the_same_p_as_recognize() {
         use proptest::prelude::*;
         let centre = || proptest::collection::vec(-5.0f64..5.0, 20);
-        let entity = proptest::collection::vec((centre(), 0.05f64..3.0), 1..6);
+        let entity = proptest::collection::vec((centre(), 0.05f64..3.0, proptest::bool::ANY), 1..6);
         let mut runner = proptest::test_runner::TestRunner::default();
         runner
             .run(
-                &(proptest::collection::vec(entity, 1..8), centre(), 0.0f64..0.9),
-                |(entities, f, p_min)| {
+                &(
+                    proptest::collection::vec(entity, 1..8),
+                    centre(),
+                    0.0f64..0.9,
+                    proptest::bool::ANY,
+                ),
+                |(entities, f, p_min, by_nearest)| {
                     let cognizers: Vec<Cognizer> = entities
                         .iter()
                         .enumerate()
@@ -504,11 +683,12 @@ mod tests {
                             let mut c = Cognizer::new(format!("e{i}"), FeatureConfig::default());
                             c.nodes = nodes
                                 .iter()
-                                .map(|(centre, sigma)| Node {
+                                .map(|(centre, sigma, degenerated)| Node {
                                     centre: fv(centre),
                                     sigma: *sigma,
                                     samples: 1,
                                     cosine_spread: 0.0,
+                                    degenerated: *degenerated,
                                 })
                                 .collect();
                             c
@@ -517,6 +697,11 @@ mod tests {
                     let f = fv(&f);
                     let config = RecognitionConfig {
                         p_min,
+                        decision: if by_nearest {
+                            Decision::Nearest
+                        } else {
+                            Decision::HighestPossibility
+                        },
                         ..RecognitionConfig::default()
                     };
                     // Eq. 18-19 node by node, with no skipping.
@@ -531,9 +716,16 @@ mod tests {
                         prop_assert_eq!(r.scores[&c.label].0, *p);
                     }
                     let best = prepared.best(&f).unwrap();
-                    prop_assert_eq!(best.map(|(i, _)| cognizers[i].label.clone()), r.label.clone());
-                    if let Some((_, p)) = best {
-                        prop_assert_eq!(p, r.possibility);
+                    let best_label = best.map(|(i, _)| cognizers[i].label.clone());
+                    // Unknown exactly when Eq. 19 finds no label.
+                    prop_assert_eq!(r.status == Status::Unknown, best.is_none());
+                    if !by_nearest || r.status == Status::Identified {
+                        prop_assert_eq!(best_label, r.label.clone());
+                        if let Some((_, p)) = best {
+                            prop_assert_eq!(p, r.possibility);
+                        }
+                    } else if r.status == Status::Uncertain {
+                        prop_assert_eq!(&r.label, &r.nearest);
                     }
                     Ok(())
                 },
@@ -549,6 +741,7 @@ mod tests {
             sigma: 1.0,
             samples: 1,
             cosine_spread: 0.0,
+            degenerated: false,
         };
         let mut c = Cognizer::new("a", FeatureConfig::default());
         c.nodes.push(node.clone());

@@ -710,7 +710,7 @@ pub fn detect_scan(
         }
     }
     for fc in configs {
-        let Descriptor::Layout { grid } = fc.descriptor else {
+        let Descriptor::Layout { grid, .. } = fc.descriptor else {
             continue;
         };
         let group: Vec<Cognizer> = scanned
@@ -796,7 +796,10 @@ mod tests {
         let img = ColorImage::from_grey(w, h, grey).unwrap();
         let rect = Rect::new(16, 8, 64, 48);
         let fc = FeatureConfig {
-            descriptor: Descriptor::Layout { grid: 4 },
+            descriptor: Descriptor::Layout {
+                grid: 4,
+                orientations: 0,
+            },
             ..FeatureConfig::default()
         };
         let layout = extract_sample(&img, rect, &fc).unwrap();
@@ -807,6 +810,7 @@ mod tests {
                     sigma: 1.0,
                     samples: 1,
                     cosine_spread: 0.0,
+                    degenerated: false,
                 }],
                 ..Cognizer::new("a", fc)
             },
