@@ -53,6 +53,10 @@ enum Command {
     Bench(commands::bench::Args),
     /// The local web UI: watch a source, teach by drawing a box, see why it decided.
     Serve(commands::serve::Args),
+    /// A live ROS 2 node on Zenoh (rmw_zenoh): stereo images in, detections out, knowledge
+    /// shared with its fleet.
+    #[cfg(feature = "zenoh")]
+    Node(commands::node::Args),
 }
 
 fn main() -> ExitCode {
@@ -74,6 +78,8 @@ fn main() -> ExitCode {
         Command::Rectify(a) => commands::rectify::run(a),
         Command::Bench(a) => commands::bench::run(a),
         Command::Serve(a) => commands::serve::run(a),
+        #[cfg(feature = "zenoh")]
+        Command::Node(a) => commands::node::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -54,6 +54,21 @@ pub enum RosError {
 
     #[error(transparent)]
     Core(#[from] cogstereo::Error),
+
+    /// The live node's network: what it tried, and Zenoh's reason.
+    #[cfg(feature = "zenoh")]
+    #[error("zenoh: cannot {what}: {reason}")]
+    Zenoh { what: String, reason: String },
+
+    /// A fleet name or message that cannot be used.
+    #[cfg(feature = "zenoh")]
+    #[error("fleet: {0}")]
+    Fleet(String),
+
+    /// The node's knowledge base.
+    #[cfg(feature = "zenoh")]
+    #[error(transparent)]
+    Kb(#[from] cogstereo_store::StoreError),
 }
 
 /// Result with the robot crate's [`RosError`].

@@ -44,6 +44,11 @@ impl<T> Pairer<T> {
         }
     }
 
+    /// Images waiting for a partner, both sides together (at most twice [`UNPAIRED_KEPT`]).
+    pub fn waiting(&self) -> usize {
+        self.left.len() + self.right.len()
+    }
+
     /// Adds an image of one side; returns the pair it completes, if any. Older images of both
     /// sides than the pair's are let go (they can no longer pair in order).
     pub fn push(&mut self, is_left: bool, image: Stamped<T>) -> Option<Pair<T>> {
@@ -181,6 +186,7 @@ mod tests {
             assert_eq!(p.push(true, at(1000 + 100 * t)), None);
         }
         assert_eq!(p.left.len(), UNPAIRED_KEPT);
+        assert_eq!(p.waiting(), UNPAIRED_KEPT + p.right.len());
     }
 
     #[test]

@@ -61,6 +61,24 @@ pub fn subscription_key(domain: u32, topic: &str, type_name: &str) -> String {
     topic_key(domain, topic, type_name, "*")
 }
 
+/// The key of a subscription to `topic` of any type and any hash (`<domain>/<topic>/*/*`): an
+/// image topic may carry `Image` or `CompressedImage`; the sample's key tells which.
+pub fn any_type_key(domain: u32, topic: &str) -> String {
+    format!("{domain}/{}/*/*", topic.trim_start_matches('/'))
+}
+
+/// The ROS type name (`pkg/msg/Type`) in a sample's key: the inverse of [`dds_type_name`] on its
+/// second last chunk; `None` when the key does not end in `<pkg>::msg::dds_::<Type>_/<hash>`.
+pub fn type_name_in_key(key: &str) -> Option<String> {
+    let mut chunks = key.rsplit('/');
+    let _hash = chunks.next()?;
+    let dds = chunks.next()?;
+    let (pkg, rest) = dds.split_once("::")?;
+    let (kind, t) = rest.split_once("::dds_::")?;
+    let t = t.strip_suffix('_')?;
+    (!pkg.is_empty() && !kind.is_empty() && !t.is_empty()).then(|| format!("{pkg}/{kind}/{t}"))
+}
+
 /// The QoS part of a token for the default profile (reliable, volatile, keep last `depth`):
 /// rmw_zenoh leaves each default field empty.
 pub fn default_qos(depth: u32) -> String {
@@ -202,6 +220,18 @@ mod tests {
             "2/cam0/image_raw/sensor_msgs::msg::dds_::Image_/*"
         );
         assert!(is_rihs01(STRING_HASH) && !is_rihs01("RIHS01_xyz"));
+    }
+
+    #[test]
+    fn a_samples_key_names_its_type() {
+        let key = topic_key(0, "/cam0/image_raw", "sensor_msgs/msg/CompressedImage", STRING_HASH);
+        assert_eq!(
+            type_name_in_key(&key).as_deref(),
+            Some("sensor_msgs/msg/CompressedImage")
+        );
+        assert_eq!(any_type_key(3, "/cam0/image_raw"), "3/cam0/image_raw/*/*");
+        assert_eq!(type_name_in_key("0/cam0/image_raw"), None);
+        assert_eq!(type_name_in_key("0/x/std_msgs::msg::String/h"), None);
     }
 
     /// Tokens as the design document writes them for a node `talker` in the root namespace and

@@ -7,6 +7,8 @@ pub mod kb;
 pub mod learn;
 pub mod locate;
 pub mod matching;
+#[cfg(feature = "zenoh")]
+pub mod node;
 pub mod recognize;
 pub mod rectify;
 pub mod run;
