@@ -11,7 +11,7 @@ set -euo pipefail
 data=${1:-../shared/data/euroc-micro}
 rate=${RATE:-20}
 seconds=${SECONDS_RUN:-60}
-bin=target/release/cogstereo
+bin=${COGSTEREO_BIN:-target/release/cogstereo}
 venv="${ROS_VENV:-.venv-ros}"
 [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
 "$venv/bin/pip" install -q -r crates/cogstereo-ros/python/requirements.txt
