@@ -62,7 +62,7 @@ pub fn zenoh_config(net: &NetworkConfig) -> Result<zenoh::Config> {
     ];
     for (key, value) in entries {
         config.insert_json5(key, &value).map_err(|e| RosError::Zenoh {
-            what: format!("the session's {key} ({value})"),
+            what: format!("set the session's {key} ({value})"),
             reason: e.to_string(),
         })?;
     }
