@@ -153,7 +153,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let started = Instant::now();
     let mut reported = Instant::now();
-    while !stop.load(Ordering::Relaxed) && duration.map_or(true, |d| started.elapsed() < d) {
+    while !stop.load(Ordering::Relaxed) && !matches!(duration, Some(d) if started.elapsed() >= d) {
         std::thread::sleep(TICK);
         for line in node.take_log() {
             eprintln!("node: {line}");

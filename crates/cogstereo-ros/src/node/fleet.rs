@@ -469,7 +469,7 @@ pub(crate) fn watch(shared: &std::sync::Arc<Shared>, kb: KbWatch, fleet: Option<
         if let Some(fleet) = &w.fleet {
             w.answer(fleet);
             let now_peers = fleet.peers();
-            let due = asked.map_or(true, |t| t.elapsed() >= ANTI_ENTROPY);
+            let due = !matches!(asked, Some(t) if t.elapsed() < ANTI_ENTROPY);
             if due || now_peers != peers {
                 if let Err(e) = fleet.ask(&w.kb.known, shared) {
                     w.note(e.to_string());
