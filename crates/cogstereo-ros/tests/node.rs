@@ -167,7 +167,9 @@ fn taught_on_one_node_the_other_recognises_it_without_restarting() {
         b.take_log()
     );
     assert!(uids_of(&kb).is_superset(&taught), "b's file lacks a's sessions");
-    assert_eq!(a.stats().fleet.published as usize, taught.len());
+    // B may have it from A's answer to its query (made from A's file) before A's next look at
+    // the file would publish it: what is checked is that each session was merged once.
+    assert!(a.stats().fleet.published as usize <= taught.len());
     assert_eq!(b.stats().fleet.merged as usize, taught.len());
 
     // B, never restarted, finds the buoy in the images a peer publishes to it.
