@@ -40,15 +40,8 @@ IMAGE_TYPE = "sensor_msgs::msg::dds_::Image_"
 # the node subscribes with a wildcard on the hash, so any is accepted.
 IMAGE_HASH = "RIHS01_d31d41a9a4c4bc8eae9be757b0beed306564f7526c88ea6a4588fb9582527d47"
 
-HEADER_DEFS = """================================================================================
-MSG: std_msgs/Header
-builtin_interfaces/Time stamp
-string frame_id
-================================================================================
-MSG: builtin_interfaces/Time
-int32 sec
-uint32 nanosec
-"""
+# The Header and Time definitions that the bag tests' Image definition depends on.
+HEADER_DEFS = euroc_bag.DEPS
 HYPOTHESIS_DEFS = """================================================================================
 MSG: vision_msgs/ObjectHypothesisWithPose
 vision_msgs/ObjectHypothesis hypothesis
