@@ -265,3 +265,27 @@ fn on_one_thread_the_euroc_board_is_found_in_every_frame_with_its_z() {
         "a raw rig: {profile}"
     );
 }
+
+/// `--learn-online` on EuRoC: the board stays at the size it was taught at (2.3 m away all
+/// along), so nothing is new and nothing is learnt, and the stream finds what it finds without
+/// learning: the board in every frame, nothing else. (Learning the detections recognised
+/// below P 0.9 instead, mostly the board's box set off by 5-10 px, brought 7 false detections
+/// and 2 misses: see `cogstereo_stream::learn`.)
+#[test]
+#[ignore = "real data: run by .ci/run"]
+fn learning_online_on_euroc_learns_nothing_new_and_loses_nothing() {
+    let Some(t) = taught_euroc() else {
+        return;
+    };
+    let (data, names, truth, kb) = (&t.data, &t.names, &t.truth, t.kb.as_str());
+    let out = cogstereo(&["run", "--kb", kb, "--learn-online", "--json", data.to_str().unwrap()]);
+    let (frames, summary) = frames_and_summary(&out);
+    assert_eq!(summary["processed"], 95, "{summary}");
+    assert_eq!(summary["learnt"], serde_json::json!([]), "{summary}");
+    let found = frames.iter().filter(|f| board(f, names, truth).is_some()).count();
+    let others: usize = frames
+        .iter()
+        .map(|f| f["detections"].as_array().unwrap().len() - usize::from(board(f, names, truth).is_some()))
+        .sum();
+    assert_eq!((found, others), (95, 0), "{summary}");
+}

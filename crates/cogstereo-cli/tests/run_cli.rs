@@ -5,8 +5,6 @@
 
 mod kb_support;
 
-use cogstereo::geometry::write_middlebury;
-use cogstereo::synthetic::{ObjectKind, Sequence, SequenceConfig};
 use kb_support::{bin, fails, ok};
 use serde_json::Value;
 use std::io::{BufRead, BufReader};
@@ -21,33 +19,7 @@ fn s(p: &Path) -> String {
 /// A left/right folder of the first `frames` frames of the drifting buoy, its calib.txt, and a knowledge
 /// base taught from one box on the first frame.
 fn stream(dir: &Path, frames: usize) -> (String, String, String) {
-    // The first frames of the 120: the buoy approaches slowly.
-    let seq = Sequence::new(SequenceConfig {
-        supersampling: 1,
-        ..SequenceConfig::drifting_buoys()
-    })
-    .unwrap();
-    for side in ["left", "right"] {
-        std::fs::create_dir_all(dir.join("stream").join(side)).unwrap();
-    }
-    for i in 0..frames {
-        let f = seq.frame(i).unwrap();
-        f.scene.left.save(dir.join(format!("stream/left/{i:03}.png"))).unwrap();
-        f.scene
-            .right
-            .save(dir.join(format!("stream/right/{i:03}.png")))
-            .unwrap();
-        if i == 0 {
-            write_middlebury(dir.join("calib.txt"), &f.scene.rig).unwrap();
-        }
-    }
-    let first = seq.frame(0).unwrap();
-    let rect = first
-        .truth
-        .iter()
-        .find(|t| t.kind == ObjectKind::RedBuoy)
-        .and_then(|t| t.rect_left)
-        .unwrap();
+    let rect = kb_support::drifting_buoy(dir, frames)[0].unwrap();
     let kb = s(&dir.join("k.db"));
     let crop = format!("{},{},{},{}", rect.x, rect.y, rect.w, rect.h);
     ok(&[
@@ -345,4 +317,20 @@ fn bench_stream_profiles_the_stages_of_a_small_stream() {
     }
     let e = fails(&["bench", "--stream", &folder]);
     assert!(e.contains("--kb"), "{e}");
+}
+
+/// A camera that is not there is one clear error naming it (through ffprobe, which the video
+/// tests need too); `serve` refuses a camera, which it could neither pause nor seek.
+#[test]
+fn a_missing_camera_is_one_clear_error() {
+    if !cogstereo_testdata::program("ffprobe", "apt-get install ffmpeg") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (kb, _, calib) = stream(dir.path(), 1);
+    let device = s(&dir.path().join("video9"));
+    let e = fails(&["run", "--kb", &kb, "--calib", &calib, "--camera", &device]);
+    assert!(e.contains("video9") && e.contains("not a stereo source"), "{e}");
+    let e = fails(&["serve", "--kb", &kb, "--camera", &device]);
+    assert!(e.contains("video9") && e.contains("cogstereo run"), "{e}");
 }

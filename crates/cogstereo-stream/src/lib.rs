@@ -1,22 +1,26 @@
 //! # cogstereo-stream
 //!
 //! cogstereo on stereo *streams* (issue 12): [`source`] lists the frames of an EuRoC/ASL folder,
-//! a KITTI raw drive, a folder of left/right pairs or a stereo video ([`video`]) and finds the calibration; [`runner`] runs
+//! a KITTI raw drive, a folder of left/right pairs or a stereo video ([`video`]), or reads a live camera ([`camera`]), and finds the calibration; [`runner`] runs
 //! detection, matching and 3D on every frame, with the tracks of [`cogstereo::tracking`]
 //! narrowing the search; [`stream`] drives a runner over a source, skipping bad frames with
 //! their reason, and sums up; [`encode`] writes the overlays as a video. `cogstereo run` is the
 //! command line over it.
 
+pub mod camera;
 pub mod encode;
 pub mod error;
+pub mod learn;
 pub mod runner;
 pub mod source;
 pub mod stream;
 pub mod video;
 
+pub use camera::{CameraInput, FrameSize};
 pub use encode::VideoWriter;
 pub use error::{Result, StreamError};
-pub use runner::{FrameReport, Runner, StageTimes, StreamConfig, TrackedDetection};
-pub use source::{FrameEntry, FrameReader, SkipReason, Source, SourceKind};
+pub use learn::{Appearance, OnlineConfig, OnlineLearner};
+pub use runner::{CognizerUpdates, FrameReport, Runner, StageTimes, StreamConfig, TrackedDetection};
+pub use source::{FrameEntry, FrameReader, Live, SkipReason, Source, SourceKind};
 pub use stream::{percentile, run, run_in_pool, Event, FrameLine, Skipped, Summary};
 pub use video::{Layout, VideoInput};

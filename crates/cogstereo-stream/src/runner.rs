@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use std::borrow::Cow;
 use std::collections::BTreeMap;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// A full scan runs at least every this many frames, to find entities that no track follows
@@ -117,6 +117,21 @@ pub struct Runner<'c> {
     rectifier: Option<Arc<Rectifier>>,
     tracker: Tracker,
     since_full: usize,
+    /// New cognizers handed in while the stream runs, taken before the next frame.
+    updates: CognizerUpdates,
+}
+
+/// Where a caller that learns while the stream runs (`--learn-online`) puts the knowledge base's
+/// new cognizers for the [`Runner`] to take before its next frame; the tracks go on.
+pub type CognizerUpdates = Arc<Mutex<Option<Vec<Cognizer>>>>;
+
+/// The cognizers of each label.
+fn by_label(cognizers: &[Cognizer]) -> BTreeMap<String, Vec<Cognizer>> {
+    let mut by_label: BTreeMap<String, Vec<Cognizer>> = BTreeMap::new();
+    for c in cognizers {
+        by_label.entry(c.label.clone()).or_default().push(c.clone());
+    }
+    by_label
 }
 
 /// A detection and the disparities its track expects.
@@ -136,24 +151,36 @@ impl<'c> Runner<'c> {
     }
 
     fn with(cognizers: Cow<'c, [Cognizer]>, rig: Option<StereoRig>, config: StreamConfig) -> Self {
-        let mut by_label: BTreeMap<String, Vec<Cognizer>> = BTreeMap::new();
-        for c in cognizers.iter() {
-            by_label.entry(c.label.clone()).or_default().push(c.clone());
-        }
         Self {
+            by_label: by_label(&cognizers),
             cognizers,
-            by_label,
             rig,
             tracker: Tracker::new(config.tracker),
             config,
             size: None,
             rectifier: None,
             since_full: 0,
+            updates: CognizerUpdates::default(),
         }
     }
 
     pub fn tracker(&self) -> &Tracker {
         &self.tracker
+    }
+
+    /// The slot new cognizers are handed in by while the stream runs (see [`CognizerUpdates`]).
+    pub fn cognizer_updates(&self) -> CognizerUpdates {
+        Arc::clone(&self.updates)
+    }
+
+    /// Takes the cognizers handed in since the last frame, if any.
+    fn take_updates(&mut self) {
+        // A caller that panicked while holding the slot handed in nothing usable.
+        let new = self.updates.lock().ok().and_then(|mut slot| slot.take());
+        if let Some(cognizers) = new {
+            self.by_label = by_label(&cognizers);
+            self.cognizers = Cow::Owned(cognizers);
+        }
     }
 
     /// The stream's frame size and rectification: set by the first frame; a later frame of
@@ -271,6 +298,7 @@ impl<'c> Runner<'c> {
     pub fn process(&mut self, left: &ColorImage, right: &ColorImage) -> Result<FrameReport> {
         left.check_same_size(right)?;
         self.prepare(left)?;
+        self.take_updates();
         let due = self.since_full + 1 >= self.config.full_scan_every.0;
         let regions = if due {
             Vec::new()

@@ -7,12 +7,14 @@
 //! | `image_2/` and `image_3/` (or `image_0/` and `image_1/`) | KITTI odometry sequence | paired by file name; `times.txt` | `calib.txt` (P2/P3, or P0/P1) |
 //! | `left/` and `right/` | a plain pair folder | pairs in name order | given by the caller (else none: no 3D) |
 //! | a video file, or two ([`crate::video`]) | stereo video | decoded in order; time = index / fps | given by the caller (else none: no 3D) |
+//! | a camera ([`crate::camera`]) | live stereo camera | not listed: read as they come; time = seconds since the first | given by the caller (else none: no 3D) |
 //!
 //! A calibration the caller gives replaces the source's own. Listing a source never reads an
 //! image; each frame is read when it is asked for ([`Source::load`]), so a bad frame (a row
 //! without its file, a corrupt file, sizes that differ, a timestamp that goes backwards) is
 //! skipped with its [`SkipReason`] and the stream goes on.
 
+use crate::camera::{self, CameraInput};
 use crate::error::{Result, StreamError};
 use crate::video::{self, VideoInput};
 use cogstereo::geometry::{read_euroc_pair, read_kitti, read_kitti_odometry, KittiPair, Rectification, StereoRig};
@@ -37,6 +39,8 @@ pub enum SourceKind {
     Video,
     /// A ROS 2 bag (MCAP), read by `cogstereo-ros`.
     RosBag,
+    /// A live camera ([`crate::camera`]).
+    Camera,
 }
 
 impl fmt::Display for SourceKind {
@@ -48,6 +52,7 @@ impl fmt::Display for SourceKind {
             SourceKind::LeftRight => "left/right folder",
             SourceKind::Video => "stereo video",
             SourceKind::RosBag => "ROS 2 bag",
+            SourceKind::Camera => "stereo camera",
         })
     }
 }
@@ -111,13 +116,23 @@ pub trait FrameReader: Send + fmt::Debug {
     fn frame(&mut self, index: usize) -> std::result::Result<(ColorImage, ColorImage), SkipReason>;
 }
 
+/// A source whose frames are not listed up front (a camera): they are read as they come.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Live {
+    /// The stream ends after this many frames; `None`: when the device does.
+    pub max_frames: Option<usize>,
+}
+
 /// A stereo source: its frames, listed, and its calibration.
 #[derive(Debug, Clone)]
 pub struct Source {
     pub kind: SourceKind,
     pub root: PathBuf,
+    /// The frames, listed; empty for a live source.
     pub frames: Vec<FrameEntry>,
     pub rig: Option<StereoRig>,
+    /// Set for a live source (a camera), whose frames come as they are read.
+    pub live: Option<Live>,
     /// A video's decoder or a bag's reader; its frames are read in order, through `&self`.
     reader: Option<Arc<Mutex<dyn FrameReader>>>,
 }
@@ -144,7 +159,7 @@ impl Source {
             }
             SourceKind::LeftRight => pair_in_order(&root.join("left"), &root.join("right"))?,
             // `recognise` finds folders; a video is opened by `open_video`, a bag by its reader.
-            SourceKind::Video | SourceKind::RosBag => {
+            SourceKind::Video | SourceKind::RosBag | SourceKind::Camera => {
                 return Err(StreamError::NotASource {
                     path: root,
                     reason: "a video is opened with its layout (Source::open_video)".into(),
@@ -163,6 +178,7 @@ impl Source {
             root,
             frames,
             rig,
+            live: None,
             reader: None,
         })
     }
@@ -186,8 +202,31 @@ impl Source {
             root,
             frames,
             rig: calibration,
+            live: None,
             reader: Some(Arc::new(Mutex::new(opened.decoder))),
         })
+    }
+
+    /// Opens a live stereo camera (see [`crate::camera`]): nothing is listed, the frames come as
+    /// the stream reads them. `calibration` is the rig of the views (none: no 3D).
+    pub fn open_camera(input: &CameraInput, calibration: Option<StereoRig>) -> Result<Self> {
+        let opened = camera::open(input)?;
+        Ok(Self {
+            kind: SourceKind::Camera,
+            root: input.device.clone(),
+            frames: Vec::new(),
+            rig: calibration,
+            live: Some(Live::default()),
+            reader: Some(Arc::new(Mutex::new(opened.frames))),
+        })
+    }
+
+    /// Only the first `n` frames: the listed ones cut, a live source ended after `n`.
+    pub fn truncate(&mut self, n: usize) {
+        self.frames.truncate(n);
+        if let Some(live) = &mut self.live {
+            live.max_frames = Some(n);
+        }
     }
 
     /// Frames per second: the video's, else from the median interval of the timestamps; `None`
@@ -213,6 +252,7 @@ impl Source {
             root,
             frames,
             rig,
+            live: None,
             reader: Some(Arc::new(Mutex::new(reader))),
         }
     }
@@ -310,7 +350,7 @@ fn own_calibration(kind: SourceKind, root: &Path) -> Result<Option<StereoRig>> {
             }
             Ok(Some(read_kitti_odometry(calib, odometry_folders(root).1)?))
         }
-        SourceKind::LeftRight | SourceKind::Video | SourceKind::RosBag => Ok(None),
+        SourceKind::LeftRight | SourceKind::Video | SourceKind::RosBag | SourceKind::Camera => Ok(None),
     }
 }
 

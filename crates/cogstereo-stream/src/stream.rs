@@ -5,6 +5,7 @@ use crate::runner::{ms, Runner, StageTimes, TrackedDetection};
 use crate::source::{FrameEntry, SkipReason, Source};
 use cogstereo::ColorImage;
 use serde::Serialize;
+use std::borrow::Cow;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::sync_channel;
 use std::time::Instant;
@@ -53,7 +54,7 @@ pub struct Timing {
 /// The stream's totals, the last line of `cogstereo run --json`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
-    /// Frames the source lists.
+    /// Frames the source lists (a live source: the frames that came).
     pub frames: usize,
     pub processed: usize,
     pub skipped: Vec<Skipped>,
@@ -80,13 +81,52 @@ pub fn percentile(values: &[f64], p: f64) -> f64 {
     v[rank.clamp(1, v.len()) - 1]
 }
 
-/// A frame as the reader thread hands it over: its entry, its pair or why not, and the decode
-/// time.
+/// A frame as the reader thread hands it over: its entry (a live frame's made as it came), its
+/// pair or why not, and the decode time.
 type Read<'s> = (
-    &'s FrameEntry,
+    Cow<'s, FrameEntry>,
     std::result::Result<(ColorImage, ColorImage), SkipReason>,
     f64,
 );
+
+/// Reads a live source's frames as they come and hands each to `send` (false: nobody takes
+/// them any more), until the source ends or gives `max_frames`, or `stop` is set. A frame's time
+/// is the seconds since the first frame came. The end's reason is returned when no frame came.
+fn read_live<'s>(
+    source: &'s Source,
+    max_frames: Option<usize>,
+    stop: &AtomicBool,
+    mut send: impl FnMut(Read<'s>) -> bool,
+) -> Option<Skipped> {
+    let mut first: Option<Instant> = None;
+    for index in 0..max_frames.unwrap_or(usize::MAX) {
+        if stop.load(Ordering::Relaxed) {
+            break;
+        }
+        let mut entry = FrameEntry {
+            index,
+            time: None,
+            left: source.root.clone(),
+            right: source.root.clone(),
+            problem: None,
+        };
+        let start = Instant::now();
+        let pair = source.load(&entry);
+        if let Err(SkipReason::VideoEnded(why)) = &pair {
+            // The device (or the live input) ended: the end of the stream, not a bad frame.
+            return (index == 0).then(|| Skipped {
+                frame: 0,
+                reason: format!("the camera gave no frame: {why}"),
+            });
+        }
+        let now = Instant::now();
+        entry.time = Some(now.duration_since(*first.get_or_insert(now)).as_secs_f64());
+        if !send((Cow::Owned(entry), pair, ms(start.elapsed()))) {
+            break;
+        }
+    }
+    None
+}
 
 /// [`run`] on a rayon worker: on the caller's thread when it is one already, else on a worker
 /// of a pool of its own (rayon's default size, which `RAYON_NUM_THREADS` sets). Called from a
@@ -112,28 +152,34 @@ pub fn run_in_pool(
 /// image of a processed frame, which a video source cannot read again), until the end or until
 /// `stop` is set (checked between frames). The frames are read and decoded on a thread of their
 /// own, [`READ_AHEAD_FRAMES`] ahead.
-pub fn run(
-    source: &Source,
+pub fn run<'s>(
+    source: &'s Source,
     runner: &mut Runner<'_>,
     stop: &AtomicBool,
     mut on_event: impl FnMut(&Event, Option<&ColorImage>),
 ) -> Summary {
     let (mut times, mut skipped, mut stages) = (Vec::new(), Vec::new(), Vec::new());
     let mut stopped = false;
-    std::thread::scope(|scope| {
-        let (tx, rx) = sync_channel::<Read<'_>>(READ_AHEAD_FRAMES);
-        scope.spawn(move || {
-            let read_all = || {
-                for entry in &source.frames {
-                    if stop.load(Ordering::Relaxed) {
-                        break;
+    let mut seen = 0;
+    let no_frame = std::thread::scope(|scope| {
+        let (tx, rx) = sync_channel::<Read<'s>>(READ_AHEAD_FRAMES);
+        let reader = scope.spawn(move || {
+            // The receiver is gone once the stream stopped: nothing more to read.
+            let send = |read: Read<'s>| tx.send(read).is_ok();
+            let read_all = || match source.live {
+                Some(live) => read_live(source, live.max_frames, stop, send),
+                None => {
+                    for entry in &source.frames {
+                        if stop.load(Ordering::Relaxed) {
+                            break;
+                        }
+                        let start = Instant::now();
+                        let pair = source.load(entry);
+                        if !send((Cow::Borrowed(entry), pair, ms(start.elapsed()))) {
+                            break;
+                        }
                     }
-                    let start = Instant::now();
-                    let pair = source.load(entry);
-                    // The receiver is gone once the stream stopped: nothing more to read.
-                    if tx.send((entry, pair, ms(start.elapsed()))).is_err() {
-                        break;
-                    }
+                    None
                 }
             };
             // The reader's own rayon calls (rectification) go to a pool of their own, so that
@@ -145,13 +191,16 @@ pub fn run(
                 Err(_) => read_all(),
             }
         });
-        // Stopped: told to, with frames left (the reader stops early only when told to).
-        let mut seen = 0;
+        // Stopped: told to, with frames left (the reader stops early only when told to; a live
+        // source has frames left until it ends).
         loop {
             let start = Instant::now();
             let read = (!stop.load(Ordering::Relaxed)).then(|| rx.recv().ok()).flatten();
             let Some((entry, pair, decode_ms)) = read else {
-                stopped = seen < source.frames.len();
+                stopped = match source.live {
+                    Some(_) => stop.load(Ordering::Relaxed),
+                    None => seen < source.frames.len(),
+                };
                 break;
             };
             seen += 1;
@@ -189,9 +238,14 @@ pub fn run(
         }
         // Dropping the receiver ends a reader that waits to hand over a frame.
         drop(rx);
+        reader.join().ok().flatten()
     });
+    skipped.extend(no_frame);
     Summary {
-        frames: source.frames.len(),
+        frames: match source.live {
+            Some(_) => seen,
+            None => source.frames.len(),
+        },
         processed: times.len(),
         skipped,
         ms_per_frame: Timing {

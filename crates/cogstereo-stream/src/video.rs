@@ -126,13 +126,26 @@ pub fn probe(path: &Path) -> Result<VideoInfo> {
     if !path.is_file() {
         return Err(not_video("no such file".into()));
     }
+    let out = run_probe(
+        path,
+        &["-count_packets".into()],
+        "stream=width,height,avg_frame_rate,r_frame_rate,nb_frames,nb_read_packets",
+    )?;
+    parse_probe(&out, path, &ImageLimits::current())
+}
+
+/// ffprobe's JSON of `path`'s first video stream's `entries`, with `options` before the input;
+/// an input it cannot read is an error with what it said.
+pub(crate) fn run_probe(path: &Path, options: &[String], entries: &str) -> Result<Vec<u8>> {
+    let not_video = |reason: String| StreamError::NotASource {
+        path: path.into(),
+        reason,
+    };
     let mut command = Command::new(FFPROBE);
     command
-        .args(["-v", "error", "-select_streams", "v:0", "-count_packets", "-of", "json"])
-        .args([
-            "-show_entries",
-            "stream=width,height,avg_frame_rate,r_frame_rate,nb_frames,nb_read_packets",
-        ])
+        .args(["-v", "error"])
+        .args(options)
+        .args(["-select_streams", "v:0", "-of", "json", "-show_entries", entries])
         .arg(path)
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
@@ -144,12 +157,12 @@ pub fn probe(path: &Path) -> Result<VideoInfo> {
             reason: e.to_string(),
         })?;
     if !out.status.success() {
-        return Err(not_video(format!(
-            "ffprobe cannot read it: {}",
-            String::from_utf8_lossy(&out.stderr).trim()
-        )));
+        // One line: the CLI's error is one line.
+        let said = String::from_utf8_lossy(&out.stderr);
+        let said: Vec<&str> = said.lines().map(str::trim).filter(|l| !l.is_empty()).collect();
+        return Err(not_video(format!("ffprobe cannot read it: {}", said.join("; "))));
     }
-    parse_probe(&out.stdout, path, &ImageLimits::current())
+    Ok(out.stdout)
 }
 
 /// The most frames a video may list: a frame is listed before it is read, so a header claiming
@@ -160,6 +173,16 @@ pub const MAX_VIDEO_FRAMES: usize = 1_000_000;
 /// count. A frame over `limits` (its raw RGB buffer is allocated per frame) or a count over
 /// [`MAX_VIDEO_FRAMES`] is an error naming the limit.
 pub fn parse_probe(json: &[u8], path: &Path, limits: &ImageLimits) -> Result<VideoInfo> {
+    parse_stream(json, path, limits, true)
+}
+
+/// [`parse_probe`] for a live input (a camera), which has no frame count: `frames` is 0.
+pub fn parse_live_probe(json: &[u8], path: &Path, limits: &ImageLimits) -> Result<VideoInfo> {
+    parse_stream(json, path, limits, false)
+}
+
+/// The first video stream of ffprobe's output; its frame count only when `counted`.
+fn parse_stream(json: &[u8], path: &Path, limits: &ImageLimits, counted: bool) -> Result<VideoInfo> {
     let not_video = |reason: String| StreamError::NotASource {
         path: path.into(),
         reason,
@@ -180,9 +203,12 @@ pub fn parse_probe(json: &[u8], path: &Path, limits: &ImageLimits) -> Result<Vid
         .ok_or_else(|| not_video("the video stream has no frame rate".into()))?;
     // The header's count where there is one: a truncated file then lists the frames it lost.
     let count = |n: &Option<String>| n.as_deref().and_then(|n| n.parse::<usize>().ok()).filter(|&n| n > 0);
-    let frames = count(&s.nb_frames)
-        .or_else(|| count(&s.nb_read_packets))
-        .ok_or_else(|| not_video("the video stream has no frames".into()))?;
+    let frames = match counted {
+        true => count(&s.nb_frames)
+            .or_else(|| count(&s.nb_read_packets))
+            .ok_or_else(|| not_video("the video stream has no frames".into()))?,
+        false => 0,
+    };
     if frames > MAX_VIDEO_FRAMES {
         return Err(StreamError::TooManyFrames {
             path: path.into(),
@@ -199,10 +225,13 @@ pub fn parse_probe(json: &[u8], path: &Path, limits: &ImageLimits) -> Result<Vid
     })
 }
 
-/// One running `ffmpeg` writing raw RGB frames of one file.
+/// One running `ffmpeg` writing raw RGB frames of one file (or one device, see
+/// [`crate::camera`]).
 #[derive(Debug)]
-struct Decoder {
+pub(crate) struct Decoder {
     path: PathBuf,
+    /// ffmpeg's options for the input, before `-i` (a camera's `-f v4l2`, its size and rate).
+    input_options: Vec<String>,
     width: usize,
     height: usize,
     child: Child,
@@ -219,9 +248,16 @@ struct Decoder {
 impl Decoder {
     /// Starts ffmpeg on `path`; its first frame out is decoded frame `first` (from 0).
     fn start(path: &Path, info: &VideoInfo, first: usize) -> Result<Self> {
+        Self::start_with(path, &[], info, first)
+    }
+
+    /// [`Decoder::start`] with ffmpeg's `input_options` for the input.
+    pub(crate) fn start_with(path: &Path, input_options: &[String], info: &VideoInfo, first: usize) -> Result<Self> {
         let mut command = Command::new(FFMPEG);
         command
-            .args(["-v", "error", "-nostdin", "-i"])
+            .args(["-v", "error", "-nostdin"])
+            .args(input_options)
+            .arg("-i")
             .arg(path)
             // One output frame per decoded frame: no frames dropped or doubled to fit a rate.
             // `-vsync`, not 5.1's `-fps_mode`, so that ffmpeg 4 (Ubuntu 22.04) runs it too.
@@ -251,6 +287,7 @@ impl Decoder {
         });
         Ok(Self {
             path: path.into(),
+            input_options: input_options.to_vec(),
             width: info.width,
             height: info.height,
             child,
@@ -296,12 +333,13 @@ impl Decoder {
             frames: 0,
         };
         // The old decoder is dropped (ffmpeg killed) once the new one runs.
-        *self = Decoder::start(&self.path, &info, first).map_err(|e| SkipReason::Failed(e.to_string()))?;
+        *self = Decoder::start_with(&self.path, &self.input_options, &info, first)
+            .map_err(|e| SkipReason::Failed(e.to_string()))?;
         Ok(())
     }
 
     /// The next frame's bytes, or why there is none.
-    fn next(&mut self) -> std::result::Result<Vec<u8>, SkipReason> {
+    pub(crate) fn next(&mut self) -> std::result::Result<Vec<u8>, SkipReason> {
         if let Some(why) = &self.ended {
             return Err(SkipReason::VideoEnded(why.clone()));
         }
@@ -367,7 +405,11 @@ fn region(
 }
 
 /// The left and right views of one stacked frame.
-fn split(rgb: &[u8], info: &VideoInfo, layout: Layout) -> std::result::Result<(ColorImage, ColorImage), SkipReason> {
+pub(crate) fn split(
+    rgb: &[u8],
+    info: &VideoInfo,
+    layout: Layout,
+) -> std::result::Result<(ColorImage, ColorImage), SkipReason> {
     let (w, h) = (info.width, info.height);
     let (left, right) = match layout {
         Layout::SideBySide => (region(rgb, w, 0..w / 2, 0..h), region(rgb, w, w / 2..w, 0..h)),
@@ -419,19 +461,7 @@ pub fn open(input: &VideoInput) -> Result<OpenVideo> {
     match input {
         VideoInput::Stacked { path, layout } => {
             let info = probe(path)?;
-            let odd = match layout {
-                Layout::SideBySide => (info.width % 2 == 1).then(|| format!("width {}", info.width)),
-                Layout::TopBottom => (info.height % 2 == 1).then(|| format!("height {}", info.height)),
-            };
-            if let Some(what) = odd {
-                return Err(StreamError::NotASource {
-                    path: path.clone(),
-                    reason: format!(
-                        "a {layout} frame must split into two equal views, but its {what} is odd ({}x{})",
-                        info.width, info.height
-                    ),
-                });
-            }
+            check_split(path, &info, *layout)?;
             Ok(OpenVideo {
                 frames: info.frames,
                 fps: info.fps,
@@ -459,6 +489,24 @@ pub fn open(input: &VideoInput) -> Result<OpenVideo> {
                 },
             })
         }
+    }
+}
+
+/// A stacked frame must cut into two views of one size: an odd side cannot.
+pub(crate) fn check_split(path: &Path, info: &VideoInfo, layout: Layout) -> Result<()> {
+    let odd = match layout {
+        Layout::SideBySide => (info.width % 2 == 1).then(|| format!("width {}", info.width)),
+        Layout::TopBottom => (info.height % 2 == 1).then(|| format!("height {}", info.height)),
+    };
+    match odd {
+        Some(what) => Err(StreamError::NotASource {
+            path: path.into(),
+            reason: format!(
+                "a {layout} frame must split into two equal views, but its {what} is odd ({}x{})",
+                info.width, info.height
+            ),
+        }),
+        None => Ok(()),
     }
 }
 

@@ -2,11 +2,12 @@
 //! by ffmpeg as a side-by-side MJPEG AVI and an H.264 MP4, and the buoy is found and tracked
 //! through both as through the folder. A truncated AVI runs to the end of what decodes and
 //! lists the lost frames as skipped. Without ffmpeg the test says so and passes, unless
-//! `COGSTEREO_REQUIRE_DATA=1` (set by `.ci/run`) makes it a failure.
+//! `COGSTEREO_REQUIRE_DATA=1` (set by `.ci/run`) makes it a failure. A live camera is fed the
+//! same frames as an MJPEG stream.
 
 mod support;
 
-use cogstereo_stream::{Layout, Source, SourceKind, VideoInput};
+use cogstereo_stream::{CameraInput, Layout, Source, SourceKind, VideoInput};
 use std::path::Path;
 use std::process::Command;
 
@@ -163,4 +164,49 @@ fn a_video_frame_can_be_read_again_in_any_order() {
             assert!(l == in_order[i].0 && r == in_order[i].1, "{input:?}: frame {i} differs");
         }
     }
+}
+
+/// A live camera is read as it comes, with no length known up front: here ffmpeg's MJPEG
+/// stream of the buoy's frames side by side (what a UVC stereo camera sends), through the
+/// `mjpeg` input format in place of `v4l2` (this machine has no camera device). The buoy is
+/// tracked through it as through the folder; the stream ends with the input, or at
+/// `--max-frames`; a device that is not there is one clear error.
+#[test]
+fn a_live_camera_stream_is_tracked_until_it_ends() {
+    if !have_ffmpeg() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let stream = support::buoy_stream(dir.path(), FRAMES);
+    let live = dir.path().join("camera.mjpeg");
+    encode(
+        dir.path(),
+        &["-c:v", "mjpeg", "-q:v", "2", "-pix_fmt", "yuvj444p", "-f", "mjpeg"],
+        &live,
+    );
+    let input = CameraInput {
+        format: "mjpeg".into(),
+        ..CameraInput::v4l2(&live, Layout::SideBySide)
+    };
+    let source = Source::open_camera(&input, Some(stream.rig.clone())).unwrap();
+    assert_eq!((source.kind, source.frames.len()), (SourceKind::Camera, 0));
+    let (summary, lines) = stream.run(&source);
+    assert_eq!((summary.frames, summary.processed), (FRAMES, FRAMES), "{summary:?}");
+    assert!(summary.skipped.is_empty() && !summary.stopped, "{summary:?}");
+    stream.check_tracked("camera", &lines);
+    let times: Vec<f64> = lines.iter().map(|l| l.time.unwrap()).collect();
+    assert!(times[0] == 0.0 && times.windows(2).all(|w| w[1] >= w[0]), "{times:?}");
+
+    let mut source = Source::open_camera(&input, Some(stream.rig.clone())).unwrap();
+    source.truncate(2);
+    let (summary, lines) = stream.run(&source);
+    assert_eq!(
+        (summary.frames, summary.processed, lines.len()),
+        (2, 2, 2),
+        "{summary:?}"
+    );
+
+    let missing = CameraInput::v4l2(dir.path().join("video99"), Layout::SideBySide);
+    let e = Source::open_camera(&missing, None).unwrap_err().to_string();
+    assert!(e.contains("video99") && e.contains("not a stereo source"), "{e}");
 }

@@ -9,6 +9,7 @@ pub mod locate;
 pub mod matching;
 #[cfg(feature = "zenoh")]
 pub mod node;
+pub mod online;
 pub mod recognize;
 pub mod rectify;
 pub mod run;

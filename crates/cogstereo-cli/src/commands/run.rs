@@ -1,14 +1,20 @@
 //! `cogstereo run`: the full pipeline on every frame of a stereo stream, with tracking.
 
+use crate::commands::online::{Lessoned, Online};
 use crate::{inputs, output, overlay};
 use anyhow::Context;
 use cogstereo::geometry::StereoRig;
 use cogstereo::tracking::{TrackerConfig, DEFAULT_PATIENCE};
 use cogstereo_ros::msg::{Header, Time};
 use cogstereo_ros::{bag, output::McapOut};
+use cogstereo_stream::camera::DEFAULT_CAMERA_FORMAT;
 use cogstereo_stream::encode::DEFAULT_FPS;
+use cogstereo_stream::learn::{DEFAULT_CONFIRM_FRAMES, DEFAULT_MAX_SESSIONS};
 use cogstereo_stream::runner::{FullScanEvery, DEFAULT_FULL_SCAN_EVERY};
-use cogstereo_stream::{Event, FrameLine, Layout, Runner, Source, StreamConfig, Summary, VideoInput, VideoWriter};
+use cogstereo_stream::OnlineConfig;
+use cogstereo_stream::{
+    CameraInput, Event, FrameLine, FrameSize, Layout, Runner, Source, StreamConfig, Summary, VideoInput, VideoWriter,
+};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use std::io::Write;
@@ -51,6 +57,35 @@ pub struct Args {
     /// decoded on one more thread, a frame ahead.
     #[arg(long)]
     threads: Option<usize>,
+    #[command(flatten)]
+    online: OnlineArgs,
+}
+
+/// Learning while running.
+#[derive(clap::Args)]
+pub struct OnlineArgs {
+    /// Learn a confirmed track seen at a size its entity was not taught at into --kb as the
+    /// stream runs, each as a session of its own (undo one with `kb forget --session`). A track is
+    /// confirmed after --learn-confirm frames in a row recognised at P >= 0.9 and matched
+    /// (accepted); a rejected match is never learnt from.
+    #[arg(long)]
+    learn_online: bool,
+    /// With --learn-online: frames in a row a track must be recognised and matched first.
+    #[arg(long, requires = "learn_online", default_value_t = DEFAULT_CONFIRM_FRAMES)]
+    learn_confirm: usize,
+    /// With --learn-online: sessions learnt over the stream, at most.
+    #[arg(long, requires = "learn_online", default_value_t = DEFAULT_MAX_SESSIONS)]
+    learn_max: usize,
+}
+
+impl Default for OnlineArgs {
+    fn default() -> Self {
+        Self {
+            learn_online: false,
+            learn_confirm: DEFAULT_CONFIRM_FRAMES,
+            learn_max: DEFAULT_MAX_SESSIONS,
+        }
+    }
 }
 
 /// `cogstereo bench --stream`'s options: those of `run` that choose the stream and the
@@ -99,6 +134,10 @@ impl StreamBenchArgs {
                 right_video: None,
                 left_topic: self.left_topic,
                 right_topic: self.right_topic,
+                camera: None,
+                camera_format: DEFAULT_CAMERA_FORMAT.into(),
+                camera_size: None,
+                camera_fps: None,
             },
             mcap_out: None,
             calib: self.calib,
@@ -114,6 +153,7 @@ impl StreamBenchArgs {
             video: None,
             json: true,
             threads: Some(threads),
+            online: OnlineArgs::default(),
         })
     }
 }
@@ -156,6 +196,20 @@ pub struct SourceArgs {
     /// A bag's right image topic.
     #[arg(long, requires = "left_topic")]
     right_topic: Option<String>,
+    /// A live stereo camera instead of SOURCE: a V4L2 device (/dev/videoN) whose frames hold both
+    /// views (--layout, side-by-side unless given), read through ffmpeg until it ends, --max-frames
+    /// or Ctrl-C.
+    #[arg(long, value_name = "DEVICE", conflicts_with_all = ["source", "left_video"])]
+    pub camera: Option<PathBuf>,
+    /// With --camera: ffmpeg's input format (v4l2; avfoundation on macOS, dshow on Windows).
+    #[arg(long, requires = "camera", default_value = DEFAULT_CAMERA_FORMAT)]
+    camera_format: String,
+    /// With --camera: the frame size to ask for, both views together (WIDTHxHEIGHT).
+    #[arg(long, requires = "camera", value_name = "WxH")]
+    camera_size: Option<FrameSize>,
+    /// With --camera: the frame rate to ask for.
+    #[arg(long, requires = "camera", value_name = "FPS")]
+    camera_fps: Option<f64>,
 }
 
 /// How tracks are kept (`run`, `serve`).
@@ -225,8 +279,18 @@ fn open_source_with_headers(
     open_stream(args, calibration).map(|s| (s, None))
 }
 
-/// A video or folder source.
+/// A camera, video or folder source.
 fn open_stream(args: &SourceArgs, calibration: Option<StereoRig>) -> anyhow::Result<Source> {
+    if let Some(device) = &args.camera {
+        let input = CameraInput {
+            device: device.clone(),
+            format: args.camera_format.clone(),
+            layout: args.layout.map_or(Layout::SideBySide, Into::into),
+            size: args.camera_size,
+            fps: args.camera_fps,
+        };
+        return Ok(Source::open_camera(&input, calibration)?);
+    }
     let video = match (&args.left_video, &args.right_video, &args.source, args.layout) {
         (Some(left), Some(right), _, _) => Some(VideoInput::Pair {
             left: left.clone(),
@@ -241,7 +305,7 @@ fn open_stream(args: &SourceArgs, calibration: Option<StereoRig>) -> anyhow::Res
     match (video, &args.source) {
         (Some(input), _) => Ok(Source::open_video(&input, calibration)?),
         (None, Some(path)) => Ok(Source::open(path, calibration)?),
-        (None, None) => anyhow::bail!("give a SOURCE, or --left-video and --right-video"),
+        (None, None) => anyhow::bail!("give a SOURCE, --left-video and --right-video, or --camera"),
     }
 }
 
@@ -258,7 +322,16 @@ fn frame_header(bag_headers: Option<&[Header]>, line: &FrameLine) -> Header {
 
 #[derive(Serialize)]
 struct SummaryLine<'a> {
+    summary: SummaryWithLessons<'a>,
+}
+
+/// The stream's summary, with what `--learn-online` learnt.
+#[derive(Serialize)]
+struct SummaryWithLessons<'a> {
+    #[serde(flatten)]
     summary: &'a Summary,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    learnt: Option<&'a [Lessoned]>,
 }
 
 /// One frame as a line of text.
@@ -345,7 +418,7 @@ pub fn play(args: &Args, out: &mut dyn Write, stop: &AtomicBool) -> anyhow::Resu
     let calibration = inputs::calibration(&args.calib)?;
     let (mut source, bag_headers) = open_source_with_headers(&args.source, calibration)?;
     if let Some(n) = args.max_frames {
-        source.frames.truncate(n);
+        source.truncate(n);
     }
     let cognizers = inputs::cognizers(&args.kb)?;
     let config = args.tracking.config(args.pipeline.config()?);
@@ -355,22 +428,46 @@ pub fn play(args: &Args, out: &mut dyn Write, stop: &AtomicBool) -> anyhow::Resu
     let mut mcap_out = args.mcap_out.as_deref().map(McapOut::create).transpose()?;
     let focal = source.rig.as_ref().map(|r| r.left.k[(0, 0)]);
     let mut runner = Runner::new(&cognizers, source.rig.clone(), config);
+    let mut online = match args.online.learn_online {
+        true => Some(Online::open(
+            &args.kb,
+            inputs::preset(&args.pipeline.preset)?.0,
+            &source.root,
+            OnlineConfig {
+                confirm_frames: args.online.learn_confirm,
+                max_sessions: args.online.learn_max,
+                ..OnlineConfig::default()
+            },
+            runner.cognizer_updates(),
+        )?),
+        false => None,
+    };
     let bar = if args.json {
         ProgressBar::hidden()
     } else {
+        let length = match source.live {
+            Some(_) => "live".to_string(),
+            None => format!("{} frames", source.frames.len()),
+        };
         eprintln!(
-            "{} {}: {} frames{}",
+            "{} {}: {length}{}",
             source.kind,
             source.root.display(),
-            source.frames.len(),
             if source.rig.is_some() {
                 ""
             } else {
                 ", no calibration (no 3D)"
             }
         );
-        let bar = ProgressBar::new(source.frames.len() as u64);
-        if let Ok(style) = ProgressStyle::with_template("{bar:40} {pos}/{len} frames {msg}") {
+        // A live source has no length: a spinner counts its frames.
+        let (bar, template) = match source.live {
+            Some(_) => (ProgressBar::new_spinner(), "{spinner} {pos} frames {msg}"),
+            None => (
+                ProgressBar::new(source.frames.len() as u64),
+                "{bar:40} {pos}/{len} frames {msg}",
+            ),
+        };
+        if let Ok(style) = ProgressStyle::with_template(template) {
             bar.set_style(style);
         }
         bar
@@ -392,6 +489,21 @@ pub fn play(args: &Args, out: &mut dyn Write, stop: &AtomicBool) -> anyhow::Resu
                 failed = Some(e);
                 stop.store(true, Ordering::Relaxed);
                 return;
+            }
+            if let Some(online) = online.as_mut() {
+                let before = online.learnt.len();
+                online.observe(line, left);
+                if !args.json {
+                    for l in &online.learnt[before..] {
+                        let said = match (&l.session, &l.error) {
+                            (Some(s), _) => format!("learnt session {s}"),
+                            (None, e) => format!("not learnt: {}", e.as_deref().unwrap_or("")),
+                        };
+                        bar.suspend(|| {
+                            eprintln!("frame {}: track #{} {} {}: {said}", l.frame, l.track.0, l.label, l.rect)
+                        });
+                    }
+                }
             }
         }
         if let (Event::Frame(line), Some(out)) = (event, mcap_out.as_mut()) {
@@ -424,8 +536,13 @@ pub fn play(args: &Args, out: &mut dyn Write, stop: &AtomicBool) -> anyhow::Resu
     if let Some(out) = mcap_out {
         out.finish()?;
     }
+    let learnt = online.as_ref().map(|o| o.learnt.as_slice());
     if args.json {
-        output::json_line_to(out, &SummaryLine { summary: &summary })?;
+        let summary = SummaryWithLessons {
+            summary: &summary,
+            learnt,
+        };
+        output::json_line_to(out, &SummaryLine { summary })?;
     } else {
         writeln!(
             out,
@@ -438,6 +555,10 @@ pub fn play(args: &Args, out: &mut dyn Write, stop: &AtomicBool) -> anyhow::Resu
             summary.ms_per_frame.median,
             summary.ms_per_frame.p95
         )?;
+        if let Some(learnt) = learnt {
+            let ok = learnt.iter().filter(|l| l.session.is_some()).count();
+            writeln!(out, "learnt online: {ok} session(s) into {}", args.kb.display())?;
+        }
     }
     if summary.processed == 0 && !summary.stopped {
         anyhow::bail!(

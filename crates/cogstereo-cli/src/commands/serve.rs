@@ -68,6 +68,12 @@ fn frames(args: &Args) -> anyhow::Result<Frames> {
     if let (Some(l), Some(r)) = (&args.left, &args.right) {
         return Ok(Frames::Pair(Pair::open(l.clone(), r.clone(), calibration)?));
     }
+    if let Some(device) = &args.source.camera {
+        anyhow::bail!(
+            "{}: serve plays recorded streams, which it can pause and seek; a live --camera runs with `cogstereo run`",
+            device.display()
+        );
+    }
     match &args.source.source {
         Some(dir) if dir.is_dir() && middlebury(dir) => {
             let calib = dir.join(MIDDLEBURY_CALIB);

@@ -118,3 +118,35 @@ impl Rng {
         self.next_u64() % n.max(1)
     }
 }
+
+/// The first `frames` frames of the drifting buoy (it approaches slowly) as
+/// `DIR/stream/left/%03d.png` and `DIR/stream/right/%03d.png`, its `DIR/calib.txt`, and the red
+/// buoy's box in each left frame.
+pub fn drifting_buoy(dir: &Path, frames: usize) -> Vec<Option<cogstereo::Rect>> {
+    use cogstereo::synthetic::{ObjectKind, Sequence, SequenceConfig};
+    let seq = Sequence::new(SequenceConfig {
+        supersampling: 1,
+        ..SequenceConfig::drifting_buoys()
+    })
+    .unwrap();
+    for side in ["left", "right"] {
+        std::fs::create_dir_all(dir.join("stream").join(side)).unwrap();
+    }
+    (0..frames.min(seq.len()))
+        .map(|i| {
+            let f = seq.frame(i).unwrap();
+            f.scene.left.save(dir.join(format!("stream/left/{i:03}.png"))).unwrap();
+            f.scene
+                .right
+                .save(dir.join(format!("stream/right/{i:03}.png")))
+                .unwrap();
+            if i == 0 {
+                cogstereo::geometry::write_middlebury(dir.join("calib.txt"), &f.scene.rig).unwrap();
+            }
+            f.truth
+                .iter()
+                .find(|t| t.kind == ObjectKind::RedBuoy)
+                .and_then(|t| t.rect_left)
+        })
+        .collect()
+}

@@ -239,13 +239,19 @@ impl Cognizer {
     /// of it (both sides) is already known: a scan covers 0.5x to 2x each size, so near sizes
     /// would only repeat its windows.
     pub fn add_extent(&mut self, extent: Extent) {
+        if extent.w > 0 && extent.h > 0 && !self.knows_extent(extent) {
+            self.extents.push(extent);
+        }
+    }
+
+    /// Whether the entity was taught at a size within [`EXTENT_TOLERANCE`] of `extent` on both
+    /// sides.
+    pub fn knows_extent(&self, extent: Extent) -> bool {
         let near = |a: usize, b: usize| {
             let (a, b) = (a as f64, b as f64);
             a.max(b) <= EXTENT_TOLERANCE * a.min(b)
         };
-        if extent.w > 0 && extent.h > 0 && !self.extents.iter().any(|e| near(e.w, extent.w) && near(e.h, extent.h)) {
-            self.extents.push(extent);
-        }
+        self.extents.iter().any(|e| near(e.w, extent.w) && near(e.h, extent.h))
     }
 
     /// Errors unless `config` is the configuration this cognizer was learnt with.

@@ -1,0 +1,208 @@
+//! Learning while running (issue 12; the paper's entities "learnt by a cognition process
+//! incrementally in real-time"): which of a stream's detections are learnt as new appearances
+//! of their entity. The caller commits each as a training session of its knowledge base (one
+//! transaction, undone with `kb forget --session`) and hands the runner the new cognizers
+//! ([`crate::Runner::cognizer_updates`]).
+//!
+//! What is new is the *size*: an entity the robot approaches or leaves grows or shrinks past the
+//! sizes it was taught at (a scan looks for it from 0.5x to 2x of each), and a session taught
+//! at the new size keeps it in reach. Guards against drift, each because a wrong sample teaches
+//! the entity the background:
+//! - A track is *confirmed* after [`DEFAULT_CONFIRM_FRAMES`] frames in a row in which it was seen
+//!   at a possibility of at least [`DEFAULT_CONFIDENT`] with its match accepted. A frame whose match was
+//!   rejected (or that has no 3D) breaks the streak and is never learnt from.
+//! - Only a size the entity does not know is learnt (none of its taught sizes within
+//!   [`cogstereo::cognition::EXTENT_TOLERANCE`] on both sides). A lower possibility is not taken
+//!   for novelty: on EuRoC the detections recognised below 0.9 were mostly the board's box set
+//!   off by 5-10 px, and learning them (6 sessions) brought 7 false detections and 2 misses in 95
+//!   frames, where the stream had none.
+//! - At most [`DEFAULT_MAX_SESSIONS`] sessions per stream, and after one is learnt the track must
+//!   be confirmed again.
+
+use crate::runner::TrackedDetection;
+use crate::stream::FrameLine;
+use cogstereo::recognition::Possibility;
+use cogstereo::tracking::TrackId;
+use cogstereo::{Extent, Rect};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// Frames in a row a track must be seen, recognised and matched (accepted) before its
+/// appearance is learnt.
+pub const DEFAULT_CONFIRM_FRAMES: usize = 10;
+/// A detection counts towards a track's confirmation from this possibility up.
+pub const DEFAULT_CONFIDENT: f64 = 0.6;
+/// Sessions learnt over one stream, at most.
+pub const DEFAULT_MAX_SESSIONS: usize = 8;
+
+/// Parameters of [`OnlineLearner`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OnlineConfig {
+    pub confirm_frames: usize,
+    pub confident: f64,
+    pub max_sessions: usize,
+}
+
+impl Default for OnlineConfig {
+    fn default() -> Self {
+        Self {
+            confirm_frames: DEFAULT_CONFIRM_FRAMES,
+            confident: DEFAULT_CONFIDENT,
+            max_sessions: DEFAULT_MAX_SESSIONS,
+        }
+    }
+}
+
+/// One appearance to learn: a confirmed track's box in one frame's left image.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Appearance {
+    pub frame: usize,
+    pub track: TrackId,
+    pub label: String,
+    pub rect: Rect,
+    /// How well the entity recognised it.
+    pub possibility: Possibility,
+}
+
+/// Watches the tracks of a stream and says which appearances to learn (see the module docs).
+#[derive(Debug, Clone, Default)]
+pub struct OnlineLearner {
+    config: OnlineConfig,
+    /// Each track's frames in a row seen with an accepted match (since its last lesson).
+    streak: BTreeMap<TrackId, usize>,
+    chosen: usize,
+}
+
+impl OnlineLearner {
+    pub fn new(config: OnlineConfig) -> Self {
+        Self {
+            config,
+            ..Self::default()
+        }
+    }
+
+    /// The appearances of `line` to learn now; `knows(label, size)` says whether an entity was
+    /// taught at about that size. A track that `line` does not show confidently with an accepted
+    /// match starts its streak again.
+    pub fn observe(&mut self, line: &FrameLine, knows: &dyn Fn(&str, Extent) -> bool) -> Vec<Appearance> {
+        let mut streak = BTreeMap::new();
+        let mut learn = Vec::new();
+        let confident =
+            |d: &&TrackedDetection| d.accepted && d.point.is_some() && d.possibility.0 >= self.config.confident;
+        for d in line.detections.iter().filter(confident) {
+            let seen = self.streak.get(&d.track).copied().unwrap_or(0) + 1;
+            let novel = !knows(&d.label, Extent::new(d.rect.w, d.rect.h));
+            if seen >= self.config.confirm_frames && novel && self.chosen < self.config.max_sessions {
+                self.chosen += 1;
+                learn.push(Appearance {
+                    frame: line.frame,
+                    track: d.track,
+                    label: d.label.clone(),
+                    rect: d.rect,
+                    possibility: d.possibility,
+                });
+                streak.insert(d.track, 0);
+            } else {
+                streak.insert(d.track, seen.min(self.config.confirm_frames));
+            }
+        }
+        self.streak = streak;
+        learn
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cogstereo::Point3;
+
+    /// Taught at 20 x 20 only.
+    fn knows(_: &str, e: Extent) -> bool {
+        e.w.max(20) * 4 <= e.w.min(20) * 5 && e.h.max(20) * 4 <= e.h.min(20) * 5
+    }
+
+    /// Track `track` seen at 30 x 30, a size the entity was not taught at.
+    fn seen(track: u64, p: f64, accepted: bool) -> TrackedDetection {
+        TrackedDetection {
+            track: TrackId(track),
+            label: "buoy".into(),
+            rect: Rect::new(10, 10, 30, 30),
+            possibility: Possibility(p),
+            disparity: Some(5.0),
+            match_possibility: Some(Possibility(0.8)),
+            match_rect: None,
+            accepted,
+            point: Some(Point3 {
+                x: 0.0,
+                y: 0.0,
+                z: 10.0,
+            }),
+        }
+    }
+
+    fn line(frame: usize, detections: Vec<TrackedDetection>) -> FrameLine {
+        FrameLine {
+            frame,
+            time: None,
+            detections,
+        }
+    }
+
+    fn config() -> OnlineConfig {
+        OnlineConfig {
+            confirm_frames: 3,
+            confident: 0.9,
+            max_sessions: 2,
+        }
+    }
+
+    #[test]
+    fn a_track_is_learnt_once_confirmed_and_then_confirmed_again() {
+        let mut l = OnlineLearner::new(config());
+        let learnt: Vec<usize> = (0..7)
+            .filter(|&f| !l.observe(&line(f, vec![seen(1, 0.95, true)]), &knows).is_empty())
+            .collect();
+        assert_eq!(learnt, [2, 5]);
+    }
+
+    #[test]
+    fn a_rejected_match_breaks_the_streak_and_is_never_learnt() {
+        let mut l = OnlineLearner::new(config());
+        let accepted = [true, true, false, true, true, false, true, true, true];
+        let learnt: Vec<usize> = accepted
+            .iter()
+            .enumerate()
+            .filter(|&(f, &a)| !l.observe(&line(f, vec![seen(1, 0.95, a)]), &knows).is_empty())
+            .map(|(f, _)| f)
+            .collect();
+        assert_eq!(learnt, [8]);
+    }
+
+    #[test]
+    fn a_missed_frame_breaks_the_streak() {
+        let mut l = OnlineLearner::new(config());
+        assert!(l.observe(&line(0, vec![seen(1, 0.95, true)]), &knows).is_empty());
+        assert!(l.observe(&line(1, vec![seen(1, 0.95, true)]), &knows).is_empty());
+        assert!(l.observe(&line(2, vec![]), &knows).is_empty());
+        assert!(l.observe(&line(3, vec![seen(1, 0.95, true)]), &knows).is_empty());
+        assert!(l.observe(&line(4, vec![seen(1, 0.95, true)]), &knows).is_empty());
+        assert_eq!(l.observe(&line(5, vec![seen(1, 0.95, true)]), &knows).len(), 1);
+    }
+
+    #[test]
+    fn known_sizes_doubtful_detections_and_the_session_limit_stop_learning() {
+        let mut l = OnlineLearner::new(config());
+        let taught_size = TrackedDetection {
+            rect: Rect::new(10, 10, 22, 19),
+            ..seen(1, 0.95, true)
+        };
+        let known = (0..10).flat_map(|f| l.observe(&line(f, vec![taught_size.clone()]), &knows));
+        assert_eq!(known.count(), 0);
+        let mut l = OnlineLearner::new(config());
+        let doubtful = (0..10).flat_map(|f| l.observe(&line(f, vec![seen(1, 0.8, true)]), &knows));
+        assert_eq!(doubtful.count(), 0);
+        let mut l = OnlineLearner::new(config());
+        let two = |f| line(f, vec![seen(1, 0.95, true), seen(2, 0.92, true)]);
+        assert_eq!((0..30).flat_map(|f| l.observe(&two(f), &knows)).count(), 2);
+    }
+}
