@@ -2,7 +2,9 @@
 
 use anyhow::{Context, Result};
 use cogstereo::cognition::Cognizer;
-use cogstereo::geometry::{read_calibration_with, read_ros_pair, CalibrationOptions, KittiPair, StereoRig};
+use cogstereo::geometry::{
+    read_calibration_with, read_camera, read_ros_pair, CalibrationOptions, CameraCalibration, KittiPair, StereoRig,
+};
 use cogstereo::matching::{MatchConfig, MemoryBudget};
 use cogstereo::pipeline::{PipelineConfig, Preset};
 use cogstereo::sampling::SamplingMode;
@@ -52,6 +54,22 @@ pub fn calibration(args: &CalibArgs) -> Result<Option<StereoRig>> {
         kitti: args.kitti_cameras.unwrap_or_default(),
     };
     Ok(Some(read_calibration_with(&args.calib, &options)?))
+}
+
+/// The calibration of one camera (a monocular stream) the options name, if any: one EuRoC
+/// `sensor.yaml` or ROS `camera_info`, or a stereo calibration's left camera.
+pub fn camera(args: &CalibArgs) -> Result<Option<CameraCalibration>> {
+    let options = CalibrationOptions {
+        kitti: args.kitti_cameras.unwrap_or_default(),
+    };
+    let paths = match &args.calib_left {
+        Some(left) => vec![left.clone()],
+        None => args.calib.clone(),
+    };
+    if paths.is_empty() {
+        return Ok(None);
+    }
+    Ok(Some(read_camera(&paths, &options)?))
 }
 
 /// The memory of forward and inverse matching, shared by `match` and `locate`.

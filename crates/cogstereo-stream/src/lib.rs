@@ -4,11 +4,13 @@
 //! a KITTI raw drive, a folder of left/right pairs or a stereo video ([`video`]) and finds the calibration; [`runner`] runs
 //! detection, matching and 3D on every frame, with the tracks of [`cogstereo::tracking`]
 //! narrowing the search; [`stream`] drives a runner over a source, skipping bad frames with
-//! their reason, and sums up; [`encode`] writes the overlays as a video. `cogstereo run` is the
+//! their reason, and sums up; [`monocular`] does the same for one moving camera with known
+//! poses, pairing each frame with an earlier one; [`encode`] writes the overlays as a video. `cogstereo run` is the
 //! command line over it.
 
 pub mod encode;
 pub mod error;
+pub mod monocular;
 pub mod runner;
 pub mod source;
 pub mod stream;
@@ -16,7 +18,8 @@ pub mod video;
 
 pub use encode::VideoWriter;
 pub use error::{Result, StreamError};
-pub use runner::{FrameReport, Runner, StageTimes, StreamConfig, TrackedDetection};
+pub use monocular::{run_monocular, MonoConfig, MonoReport, MonoRunner, MonoSource};
+pub use runner::{FrameReport, Runner, StageTimes, StreamConfig, TrackedDetection, WindowMatcher};
 pub use source::{FrameEntry, FrameReader, SkipReason, Source, SourceKind};
-pub use stream::{percentile, run, run_in_pool, Event, FrameLine, Skipped, Summary};
+pub use stream::{percentile, run, run_in_pool, Event, FrameLine, Partner, Skipped, Summary};
 pub use video::{Layout, VideoInput};

@@ -5,6 +5,7 @@
 use cogstereo::cognition::Cognizer;
 use cogstereo::geometry::{RectifyConfig, StereoRig};
 use cogstereo::matching::rig::{Rectifier, RigMatch, RigMatcher};
+use cogstereo::matching::MatchConfig;
 use cogstereo::pipeline::PipelineConfig;
 use cogstereo::recognition::{detect, detect_within, suppress, Detection, Possibility, DEFAULT_CONTAINMENT};
 use cogstereo::tracking::{grown, DisparityWindow, Observation, SearchRegion, TrackId, Tracker, TrackerConfig};
@@ -119,6 +120,45 @@ pub struct Runner<'c> {
     since_full: usize,
 }
 
+/// What matches the windows of one frame: a stereo pair's [`RigMatcher`], or the pair of two
+/// views of a moving camera (`crate::monocular`).
+pub trait WindowMatcher: Sync {
+    /// Matches one window of the frame over the full disparity range.
+    fn match_window(&self, rect: Rect) -> Result<RigMatch>;
+    /// Matches it over disparities `0..=max_d` only (a tracked entity's narrowed search).
+    fn match_window_up_to(&self, rect: Rect, max_d: usize) -> Result<RigMatch>;
+}
+
+impl WindowMatcher for RigMatcher<'_> {
+    fn match_window(&self, rect: Rect) -> Result<RigMatch> {
+        RigMatcher::match_window(self, rect, None)
+    }
+
+    fn match_window_up_to(&self, rect: Rect, max_d: usize) -> Result<RigMatch> {
+        RigMatcher::match_window_up_to(self, rect, None, max_d)
+    }
+}
+
+/// The matcher of a stereo pair (a raw pair rectified first with the stream's `rectifier`), and
+/// the time the rectification took.
+fn stereo_matcher<'a>(
+    left: &'a ColorImage,
+    right: &'a ColorImage,
+    rectifier: Option<Arc<Rectifier>>,
+    rig: Option<&StereoRig>,
+    config: MatchConfig,
+) -> Result<(RigMatcher<'a>, Duration)> {
+    match rectifier {
+        Some(r) => {
+            let start = Instant::now();
+            let (l, rr) = r.rectify_pair(left, right)?;
+            let rectify = start.elapsed();
+            Ok((RigMatcher::rectified(l, rr, r, config)?, rectify))
+        }
+        None => Ok((RigMatcher::new(left, right, rig, config)?, Duration::ZERO)),
+    }
+}
+
 /// A detection and the disparities its track expects.
 struct Found {
     detection: Detection,
@@ -156,6 +196,17 @@ impl<'c> Runner<'c> {
         &self.tracker
     }
 
+    /// The matcher's configuration.
+    pub fn matching_config(&self) -> MatchConfig {
+        self.config.pipeline.matching
+    }
+
+    /// Checks a frame's size against the stream's: the first frame sets it; a later frame of
+    /// another size is refused (the maps are for one size).
+    pub fn check_size(&mut self, left: &ColorImage) -> Result<()> {
+        self.prepare(left)
+    }
+
     /// The stream's frame size and rectification: set by the first frame; a later frame of
     /// another size is refused (the maps are for one size).
     fn prepare(&mut self, left: &ColorImage) -> Result<()> {
@@ -177,21 +228,6 @@ impl<'c> Runner<'c> {
                 self.size = Some(size);
                 Ok(())
             }
-        }
-    }
-
-    /// The matcher of the pair (a raw pair rectified first), and the time the rectification
-    /// took.
-    fn matcher<'a>(&self, left: &'a ColorImage, right: &'a ColorImage) -> Result<(RigMatcher<'a>, Duration)> {
-        let config = self.config.pipeline.matching;
-        match &self.rectifier {
-            Some(r) => {
-                let start = Instant::now();
-                let (l, rr) = r.rectify_pair(left, right)?;
-                let rectify = start.elapsed();
-                Ok((RigMatcher::rectified(l, rr, Arc::clone(r), config)?, rectify))
-            }
-            None => Ok((RigMatcher::new(left, right, self.rig.as_ref(), config)?, Duration::ZERO)),
         }
     }
 
@@ -254,16 +290,16 @@ impl<'c> Runner<'c> {
     /// range when that match is not accepted or lies outside the window (the entity moved
     /// nearer than the window reaches, or the narrowed range gave a wrong peak); `None` when
     /// the window cannot be matched at all.
-    fn locate(matcher: &RigMatcher<'_>, found: &Found) -> Option<RigMatch> {
+    fn locate(matcher: &dyn WindowMatcher, found: &Found) -> Option<RigMatch> {
         let rect = found.detection.rect;
         if let Some(w) = found.expected {
-            if let Ok(m) = matcher.match_window_up_to(rect, None, w.max_px()) {
+            if let Ok(m) = matcher.match_window_up_to(rect, w.max_px()) {
                 if m.matched.accepted && w.holds(m.matched.disparity) {
                     return Some(m);
                 }
             }
         }
-        matcher.match_window(rect, None).ok()
+        matcher.match_window(rect).ok()
     }
 
     /// The whole pipeline on one frame. An error leaves the tracks as they were: the caller
@@ -271,6 +307,20 @@ impl<'c> Runner<'c> {
     pub fn process(&mut self, left: &ColorImage, right: &ColorImage) -> Result<FrameReport> {
         left.check_same_size(right)?;
         self.prepare(left)?;
+        let (rectifier, rig, config) = (self.rectifier.clone(), self.rig.clone(), self.config.pipeline.matching);
+        self.process_with(left, move || {
+            stereo_matcher(left, right, rectifier, rig.as_ref(), config).map(|(m, d)| (Some(m), d))
+        })
+    }
+
+    /// The pipeline on one frame whose windows `matcher` matches, built beside the detection
+    /// (with the time of its rectification); no matcher: the detections have no match and no
+    /// 3D. The frame's size must have been checked ([`Runner::check_size`]).
+    pub fn process_with<M: WindowMatcher + Send>(
+        &mut self,
+        left: &ColorImage,
+        matcher: impl FnOnce() -> Result<(Option<M>, Duration)> + Send,
+    ) -> Result<FrameReport> {
         let due = self.since_full + 1 >= self.config.full_scan_every.0;
         let regions = if due {
             Vec::new()
@@ -278,19 +328,23 @@ impl<'c> Runner<'c> {
             self.tracker.search_regions(left.width(), left.height())
         };
         // The matcher's tables do not depend on the detections: built while detecting.
+        let this = &*self;
         let (found, matcher) = rayon::join(
             || {
                 let start = Instant::now();
-                self.find(left, &regions).map(|v| (v, start.elapsed()))
+                this.find(left, &regions).map(|v| (v, start.elapsed()))
             },
             || {
                 let start = Instant::now();
-                self.matcher(left, right).map(|v| (v, start.elapsed()))
+                matcher().map(|v| (v, start.elapsed()))
             },
         );
         let (((found, full_scan), detect), ((matcher, rectify), prepared)) = (found?, matcher?);
         let start = Instant::now();
-        let matches: Vec<Option<RigMatch>> = found.par_iter().map(|f| Self::locate(&matcher, f)).collect();
+        let matches: Vec<Option<RigMatch>> = match &matcher {
+            Some(m) => found.par_iter().map(|f| Self::locate(m, f)).collect(),
+            None => vec![None; found.len()],
+        };
         let matched = start.elapsed();
         let start = Instant::now();
         let observations: Vec<Observation> = found

@@ -37,6 +37,8 @@ pub enum SourceKind {
     Video,
     /// A ROS 2 bag (MCAP), read by `cogstereo-ros`.
     RosBag,
+    /// A folder of one camera's images (a monocular stream, [`crate::monocular`]).
+    Images,
 }
 
 impl fmt::Display for SourceKind {
@@ -48,6 +50,7 @@ impl fmt::Display for SourceKind {
             SourceKind::LeftRight => "left/right folder",
             SourceKind::Video => "stereo video",
             SourceKind::RosBag => "ROS 2 bag",
+            SourceKind::Images => "image folder",
         })
     }
 }
@@ -71,6 +74,8 @@ pub enum SkipReason {
     VideoEnded(String),
     /// The pipeline refused the frame.
     Failed(String),
+    /// A monocular frame without a pose at its timestamp.
+    NoPose(String),
 }
 
 impl fmt::Display for SkipReason {
@@ -87,6 +92,7 @@ impl fmt::Display for SkipReason {
             SkipReason::SizeMismatch(why) => write!(f, "size mismatch: {why}"),
             SkipReason::VideoEnded(why) => write!(f, "video ended early: {why}"),
             SkipReason::Failed(why) => write!(f, "{why}"),
+            SkipReason::NoPose(why) => write!(f, "no pose: {why}"),
         }
     }
 }
@@ -143,8 +149,9 @@ impl Source {
                 pair_by_name(&root.join(l), &root.join(r), times.as_deref())?
             }
             SourceKind::LeftRight => pair_in_order(&root.join("left"), &root.join("right"))?,
-            // `recognise` finds folders; a video is opened by `open_video`, a bag by its reader.
-            SourceKind::Video | SourceKind::RosBag => {
+            // `recognise` finds stereo folders; a video is opened by `open_video`, a bag by its
+            // reader, an image folder by `MonoSource::open`.
+            SourceKind::Video | SourceKind::RosBag | SourceKind::Images => {
                 return Err(StreamError::NotASource {
                     path: root,
                     reason: "a video is opened with its layout (Source::open_video)".into(),
@@ -193,10 +200,7 @@ impl Source {
     /// Frames per second: the video's, else from the median interval of the timestamps; `None`
     /// without timestamps.
     pub fn frame_rate(&self) -> Option<f64> {
-        let times: Vec<f64> = self.frames.iter().filter_map(|f| f.time).collect();
-        let mut steps: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).filter(|d| *d > 0.0).collect();
-        steps.sort_by(f64::total_cmp);
-        steps.get(steps.len() / 2).map(|d| 1.0 / d).filter(|r| r.is_finite())
+        frame_rate(&self.frames)
     }
 
     /// A source whose frames `reader` delivers (a ROS 2 bag): `frames` lists them, `rig` is the
@@ -234,6 +238,15 @@ impl Source {
             .map_err(|e| SkipReason::SizeMismatch(e.to_string()))?;
         Ok((left, right))
     }
+}
+
+/// Frames per second of `frames`, from the median interval of their timestamps; `None` without
+/// timestamps.
+pub fn frame_rate(frames: &[FrameEntry]) -> Option<f64> {
+    let times: Vec<f64> = frames.iter().filter_map(|f| f.time).collect();
+    let mut steps: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).filter(|d| *d > 0.0).collect();
+    steps.sort_by(f64::total_cmp);
+    steps.get(steps.len() / 2).map(|d| 1.0 / d).filter(|r| r.is_finite())
 }
 
 /// The kind of source `path` is, and the folder its layout starts from.
@@ -310,7 +323,7 @@ fn own_calibration(kind: SourceKind, root: &Path) -> Result<Option<StereoRig>> {
             }
             Ok(Some(read_kitti_odometry(calib, odometry_folders(root).1)?))
         }
-        SourceKind::LeftRight | SourceKind::Video | SourceKind::RosBag => Ok(None),
+        SourceKind::LeftRight | SourceKind::Video | SourceKind::RosBag | SourceKind::Images => Ok(None),
     }
 }
 

@@ -27,6 +27,33 @@ pub struct FrameLine {
     /// Seconds since the first frame, where the source has timestamps.
     pub time: Option<f64>,
     pub detections: Vec<TrackedDetection>,
+    /// A monocular stream's pair: the earlier frame matched against (absent for a stereo stream).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub partner: Option<Partner>,
+    /// A monocular frame without 3D, and why (no partner far enough yet, forward motion).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub no_3d: Option<String>,
+}
+
+impl FrameLine {
+    /// The line of a stereo frame.
+    pub fn new(entry: &FrameEntry, detections: Vec<TrackedDetection>) -> Self {
+        Self {
+            frame: entry.index,
+            time: entry.time,
+            detections,
+            partner: None,
+            no_3d: None,
+        }
+    }
+}
+
+/// The earlier frame a monocular frame was paired with.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Partner {
+    pub frame: usize,
+    /// The distance between the two camera centres, in the poses' units.
+    pub baseline: f64,
 }
 
 /// A frame that was not processed, and why.
@@ -80,13 +107,9 @@ pub fn percentile(values: &[f64], p: f64) -> f64 {
     v[rank.clamp(1, v.len()) - 1]
 }
 
-/// A frame as the reader thread hands it over: its entry, its pair or why not, and the decode
+/// A frame as the reader thread hands it over: its entry, its views or why not, and the decode
 /// time.
-type Read<'s> = (
-    &'s FrameEntry,
-    std::result::Result<(ColorImage, ColorImage), SkipReason>,
-    f64,
-);
+type Read<'s, F> = (&'s FrameEntry, std::result::Result<F, SkipReason>, f64);
 
 /// [`run`] on a rayon worker: on the caller's thread when it is one already, else on a worker
 /// of a pool of its own (rayon's default size, which `RAYON_NUM_THREADS` sets). Called from a
@@ -116,22 +139,53 @@ pub fn run(
     source: &Source,
     runner: &mut Runner<'_>,
     stop: &AtomicBool,
+    on_event: impl FnMut(&Event, Option<&ColorImage>),
+) -> Summary {
+    let mut summary = drive(
+        &source.frames,
+        |entry| source.load(entry),
+        |entry, (l, r)| {
+            let report = runner.process(&l, &r).map_err(|e| SkipReason::Failed(e.to_string()))?;
+            let line = FrameLine::new(entry, report.detections);
+            Ok((line, report.times, l))
+        },
+        stop,
+        on_event,
+    );
+    summary.tracks = runner.tracker().started();
+    summary
+}
+
+/// One processed frame: its line, its stage times (decode and output left to [`drive`]) and its
+/// left image.
+pub(crate) type Processed = (FrameLine, StageTimes, ColorImage);
+
+/// The stream loop of every source: `load` reads each of `frames` on a reader thread,
+/// [`READ_AHEAD_FRAMES`] ahead, `process` runs the pipeline on it, `on_event` hears of each
+/// frame, processed or skipped; until the end or until `stop` is set. The summary's `tracks` is
+/// the caller's to fill.
+pub(crate) fn drive<F: Send>(
+    frames: &[FrameEntry],
+    load: impl Fn(&FrameEntry) -> std::result::Result<F, SkipReason> + Sync,
+    mut process: impl FnMut(&FrameEntry, F) -> std::result::Result<Processed, SkipReason>,
+    stop: &AtomicBool,
     mut on_event: impl FnMut(&Event, Option<&ColorImage>),
 ) -> Summary {
     let (mut times, mut skipped, mut stages) = (Vec::new(), Vec::new(), Vec::new());
     let mut stopped = false;
     std::thread::scope(|scope| {
-        let (tx, rx) = sync_channel::<Read<'_>>(READ_AHEAD_FRAMES);
+        let (tx, rx) = sync_channel::<Read<'_, F>>(READ_AHEAD_FRAMES);
+        let load = &load;
         scope.spawn(move || {
             let read_all = || {
-                for entry in &source.frames {
+                for entry in frames {
                     if stop.load(Ordering::Relaxed) {
                         break;
                     }
                     let start = Instant::now();
-                    let pair = source.load(entry);
+                    let views = load(entry);
                     // The receiver is gone once the stream stopped: nothing more to read.
-                    if tx.send((entry, pair, ms(start.elapsed()))).is_err() {
+                    if tx.send((entry, views, ms(start.elapsed()))).is_err() {
                         break;
                     }
                 }
@@ -150,22 +204,13 @@ pub fn run(
         loop {
             let start = Instant::now();
             let read = (!stop.load(Ordering::Relaxed)).then(|| rx.recv().ok()).flatten();
-            let Some((entry, pair, decode_ms)) = read else {
-                stopped = seen < source.frames.len();
+            let Some((entry, views, decode_ms)) = read else {
+                stopped = seen < frames.len();
                 break;
             };
             seen += 1;
-            let result = pair.and_then(|(l, r)| {
-                let report = runner.process(&l, &r).map_err(|e| SkipReason::Failed(e.to_string()))?;
-                Ok((report, l))
-            });
-            match result {
-                Ok((report, left)) => {
-                    let line = FrameLine {
-                        frame: entry.index,
-                        time: entry.time,
-                        detections: report.detections,
-                    };
+            match views.and_then(|v| process(entry, v)) {
+                Ok((line, times_of, left)) => {
                     let before_output = Instant::now();
                     on_event(&Event::Frame(line), Some(&left));
                     let total_ms = ms(start.elapsed());
@@ -174,7 +219,7 @@ pub fn run(
                         decode_ms,
                         output_ms: ms(before_output.elapsed()),
                         total_ms,
-                        ..report.times
+                        ..times_of
                     });
                 }
                 Err(reason) => {
@@ -191,14 +236,14 @@ pub fn run(
         drop(rx);
     });
     Summary {
-        frames: source.frames.len(),
+        frames: frames.len(),
         processed: times.len(),
         skipped,
         ms_per_frame: Timing {
             median: percentile(&times, 50.0),
             p95: percentile(&times, TAIL_PERCENTILE),
         },
-        tracks: runner.tracker().started(),
+        tracks: 0,
         stopped,
         stages,
     }

@@ -61,6 +61,10 @@ pub enum Error {
     #[error("cannot read {path}: {reason}")]
     Io { path: PathBuf, reason: String },
 
+    /// A camera trajectory (TUM format) that cannot be used; `line` is 0 for the whole file.
+    #[error("poses {path}{}: {reason}", line_of(*.line))]
+    Poses { path: PathBuf, line: usize, reason: String },
+
     #[error("invalid parameter {name}: {reason}")]
     InvalidParameter { name: &'static str, reason: String },
 
@@ -81,6 +85,15 @@ pub enum Error {
         /// Bytes allowed.
         budget: usize,
     },
+}
+
+/// " line N" of a file's line, nothing for the whole file (0).
+fn line_of(line: usize) -> String {
+    if line == 0 {
+        String::new()
+    } else {
+        format!(" line {line}")
+    }
 }
 
 /// Bytes as mebibytes with one decimal, for messages.

@@ -2,13 +2,18 @@
 
 use crate::{inputs, output, overlay};
 use anyhow::Context;
-use cogstereo::geometry::StereoRig;
+use cogstereo::geometry::{read_tum, CameraCalibration, StereoRig, Trajectory, DEFAULT_POSE_TOLERANCE_S};
 use cogstereo::tracking::{TrackerConfig, DEFAULT_PATIENCE};
 use cogstereo_ros::msg::{Header, Time};
 use cogstereo_ros::{bag, output::McapOut};
 use cogstereo_stream::encode::DEFAULT_FPS;
+use cogstereo_stream::monocular::DEFAULT_MIN_BASELINE_M;
 use cogstereo_stream::runner::{FullScanEvery, DEFAULT_FULL_SCAN_EVERY};
-use cogstereo_stream::{Event, FrameLine, Layout, Runner, Source, StreamConfig, Summary, VideoInput, VideoWriter};
+use cogstereo_stream::source::frame_rate;
+use cogstereo_stream::{
+    run_monocular, Event, FrameLine, Layout, MonoConfig, MonoRunner, MonoSource, Runner, Source, SourceKind,
+    StreamConfig, Summary, VideoInput, VideoWriter,
+};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use std::io::Write;
@@ -33,6 +38,8 @@ pub struct Args {
     pipeline: inputs::PipelineArgs,
     #[command(flatten)]
     tracking: TrackingArgs,
+    #[command(flatten)]
+    mono: MonoArgs,
     /// Stop after the first N frames of the stream.
     #[arg(long)]
     max_frames: Option<usize>,
@@ -109,6 +116,7 @@ impl StreamBenchArgs {
                 preset: self.preset,
             },
             tracking: self.tracking,
+            mono: MonoArgs::default(),
             max_frames: self.max_frames,
             overlay_dir: None,
             video: None,
@@ -156,6 +164,141 @@ pub struct SourceArgs {
     /// A bag's right image topic.
     #[arg(long, requires = "left_topic")]
     right_topic: Option<String>,
+}
+
+/// `run --monocular`: one moving camera with known poses.
+#[derive(clap::Args)]
+pub struct MonoArgs {
+    /// One moving camera: SOURCE is an EuRoC/ASL folder (its cam0) or a folder of images named by
+    /// their timestamps (s; with --calib for the camera). Each frame is paired with the latest
+    /// earlier frame at least --min-baseline away, the pair matched as a stereo rig from the
+    /// poses; `point` is in the world frame of the poses.
+    #[arg(long, requires = "poses")]
+    monocular: bool,
+    /// With --monocular: the camera's poses, a TUM trajectory (`timestamp tx ty tz qx qy qz qw`
+    /// a line, camera to world, timestamps in s on the frames' clock).
+    #[arg(long, requires = "monocular")]
+    poses: Option<PathBuf>,
+    /// With --monocular: the shortest baseline of a pair (m, the poses' units).
+    #[arg(long, default_value_t = DEFAULT_MIN_BASELINE_M)]
+    min_baseline: f64,
+    /// With --monocular: how far (s) the poses around a frame may be for it to take their
+    /// interpolation.
+    #[arg(long, default_value_t = DEFAULT_POSE_TOLERANCE_S)]
+    pose_tolerance: f64,
+}
+
+impl Default for MonoArgs {
+    fn default() -> Self {
+        Self {
+            monocular: false,
+            poses: None,
+            min_baseline: DEFAULT_MIN_BASELINE_M,
+            pose_tolerance: DEFAULT_POSE_TOLERANCE_S,
+        }
+    }
+}
+
+impl MonoArgs {
+    /// The pairing's configuration; an error for a baseline or tolerance that is not positive.
+    fn config(&self) -> anyhow::Result<MonoConfig> {
+        for (name, v) in [
+            ("--min-baseline", self.min_baseline),
+            ("--pose-tolerance", self.pose_tolerance),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                anyhow::bail!("{name} must be a positive number, not {v}");
+            }
+        }
+        Ok(MonoConfig {
+            min_baseline: self.min_baseline,
+            pose_tolerance: self.pose_tolerance,
+            ..MonoConfig::default()
+        })
+    }
+}
+
+/// What `play` streams: a stereo source (and a bag's headers), or a monocular one with its
+/// poses and camera.
+enum Opened {
+    Stereo(Source, Option<Vec<Header>>),
+    Mono(MonoSource, Trajectory, CameraCalibration),
+}
+
+impl Opened {
+    /// The source the arguments name.
+    fn open(args: &Args) -> anyhow::Result<Self> {
+        if !args.mono.monocular {
+            let calibration = inputs::calibration(&args.calib)?;
+            let (source, headers) = open_source_with_headers(&args.source, calibration)?;
+            return Ok(Opened::Stereo(source, headers));
+        }
+        let s = &args.source;
+        if s.layout.is_some() || s.left_video.is_some() || s.left_topic.is_some() {
+            anyhow::bail!(
+                "--monocular reads an EuRoC/ASL folder or a folder of images; videos and bags are not supported yet"
+            );
+        }
+        let Some(path) = s.source.as_deref() else {
+            anyhow::bail!("give a SOURCE: an EuRoC/ASL folder or a folder of images");
+        };
+        let Some(poses) = args.mono.poses.as_deref() else {
+            anyhow::bail!("--monocular needs --poses FILE (a TUM trajectory)");
+        };
+        let trajectory = read_tum(poses)?;
+        let source = MonoSource::open(path, inputs::camera(&args.calib)?)?;
+        let Some(camera) = source.camera else {
+            anyhow::bail!(
+                "{}: a monocular stream needs its camera's calibration: give --calib (an EuRoC sensor.yaml, a ROS camera_info, or a stereo calibration, whose left camera is taken)",
+                path.display()
+            );
+        };
+        Ok(Opened::Mono(source, trajectory, camera))
+    }
+
+    fn frames_mut(&mut self) -> &mut Vec<cogstereo_stream::FrameEntry> {
+        match self {
+            Opened::Stereo(s, _) => &mut s.frames,
+            Opened::Mono(s, _, _) => &mut s.frames,
+        }
+    }
+
+    fn frames(&self) -> &[cogstereo_stream::FrameEntry] {
+        match self {
+            Opened::Stereo(s, _) => &s.frames,
+            Opened::Mono(s, _, _) => &s.frames,
+        }
+    }
+
+    /// The source's kind and root, for messages.
+    fn name(&self) -> (SourceKind, &std::path::Path) {
+        match self {
+            Opened::Stereo(s, _) => (s.kind, &s.root),
+            Opened::Mono(s, _, _) => (s.kind, &s.root),
+        }
+    }
+
+    /// The focal length in pixels, where calibrated.
+    fn focal(&self) -> Option<f64> {
+        match self {
+            Opened::Stereo(s, _) => s.rig.as_ref().map(|r| r.left.k[(0, 0)]),
+            Opened::Mono(_, _, c) => Some(c.camera.fx()),
+        }
+    }
+
+    fn frame_rate(&self) -> Option<f64> {
+        match self {
+            Opened::Stereo(s, _) => s.frame_rate(),
+            Opened::Mono(s, _, _) => frame_rate(&s.frames),
+        }
+    }
+
+    fn headers(&self) -> Option<&[Header]> {
+        match self {
+            Opened::Stereo(_, h) => h.as_deref(),
+            Opened::Mono(..) => None,
+        }
+    }
 }
 
 /// How tracks are kept (`run`, `serve`).
@@ -277,6 +420,12 @@ fn text(line: &FrameLine) -> String {
             out.push_str(&format!(" X={:.3} Y={:.3} Z={:.3}", p.x, p.y, p.z));
         }
     }
+    if let Some(p) = &line.partner {
+        out.push_str(&format!("\n  paired with frame {} ({:.3} m away)", p.frame, p.baseline));
+    }
+    if let Some(why) = &line.no_3d {
+        out.push_str(&format!("\n  no 3D: {why}"));
+    }
     out
 }
 
@@ -342,34 +491,34 @@ pub fn play(args: &Args, out: &mut dyn Write, stop: &AtomicBool) -> anyhow::Resu
             );
         }
     }
-    let calibration = inputs::calibration(&args.calib)?;
-    let (mut source, bag_headers) = open_source_with_headers(&args.source, calibration)?;
+    let mut opened = Opened::open(args)?;
     if let Some(n) = args.max_frames {
-        source.frames.truncate(n);
+        opened.frames_mut().truncate(n);
     }
+    let mono = args.mono.config()?;
     let cognizers = inputs::cognizers(&args.kb)?;
     let config = args.tracking.config(args.pipeline.config()?);
     if let Some(dir) = &args.overlay_dir {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
     let mut mcap_out = args.mcap_out.as_deref().map(McapOut::create).transpose()?;
-    let focal = source.rig.as_ref().map(|r| r.left.k[(0, 0)]);
-    let mut runner = Runner::new(&cognizers, source.rig.clone(), config);
+    let focal = opened.focal();
+    let (kind, root) = opened.name();
+    let frames = opened.frames().len();
     let bar = if args.json {
         ProgressBar::hidden()
     } else {
         eprintln!(
-            "{} {}: {} frames{}",
-            source.kind,
-            source.root.display(),
-            source.frames.len(),
-            if source.rig.is_some() {
+            "{kind} {}: {frames} frames{}{}",
+            root.display(),
+            if focal.is_some() {
                 ""
             } else {
                 ", no calibration (no 3D)"
-            }
+            },
+            if args.mono.monocular { ", monocular" } else { "" }
         );
-        let bar = ProgressBar::new(source.frames.len() as u64);
+        let bar = ProgressBar::new(frames as u64);
         if let Ok(style) = ProgressStyle::with_template("{bar:40} {pos}/{len} frames {msg}") {
             bar.set_style(style);
         }
@@ -378,11 +527,12 @@ pub fn play(args: &Args, out: &mut dyn Write, stop: &AtomicBool) -> anyhow::Resu
     let mut overlays = Overlays {
         dir: args.overlay_dir.as_deref(),
         video: args.video.as_deref(),
-        fps: source.frame_rate().unwrap_or(DEFAULT_FPS),
+        fps: opened.frame_rate().unwrap_or(DEFAULT_FPS),
         writer: None,
     };
     let mut failed: Option<anyhow::Error> = None;
-    let summary = cogstereo_stream::run(&source, &mut runner, stop, |event, left| {
+    let bag_headers = opened.headers();
+    let on_event = |event: &Event, left: Option<&cogstereo::ColorImage>| {
         bar.inc(1);
         if failed.is_some() {
             return;
@@ -395,7 +545,7 @@ pub fn play(args: &Args, out: &mut dyn Write, stop: &AtomicBool) -> anyhow::Resu
             }
         }
         if let (Event::Frame(line), Some(out)) = (event, mcap_out.as_mut()) {
-            let header = frame_header(bag_headers.as_deref(), line);
+            let header = frame_header(bag_headers, line);
             if let Err(e) = out.write(&header, &line.detections, focal) {
                 failed = Some(e.into());
                 stop.store(true, Ordering::Relaxed);
@@ -415,7 +565,17 @@ pub fn play(args: &Args, out: &mut dyn Write, stop: &AtomicBool) -> anyhow::Resu
             failed = Some(e);
             stop.store(true, Ordering::Relaxed);
         }
-    });
+    };
+    let summary = match &opened {
+        Opened::Stereo(source, _) => {
+            let mut runner = Runner::new(&cognizers, source.rig.clone(), config);
+            cogstereo_stream::run(source, &mut runner, stop, on_event)
+        }
+        Opened::Mono(source, trajectory, camera) => {
+            let mut runner = MonoRunner::new(&cognizers, *camera, trajectory.clone(), config, mono);
+            run_monocular(source, &mut runner, stop, on_event)
+        }
+    };
     bar.finish_and_clear();
     if let Some(e) = failed {
         return Err(e);
@@ -442,7 +602,7 @@ pub fn play(args: &Args, out: &mut dyn Write, stop: &AtomicBool) -> anyhow::Resu
     if summary.processed == 0 && !summary.stopped {
         anyhow::bail!(
             "no frame of {} could be read (first reason: {})",
-            source.root.display(),
+            root.display(),
             summary.skipped.first().map_or("none", |s| s.reason.as_str())
         );
     }

@@ -118,6 +118,47 @@ pub fn read_calibration_with(paths: &[PathBuf], options: &CalibrationOptions) ->
     }
 }
 
+/// One camera and the size of its images (0 x 0 where the file does not say).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraCalibration {
+    pub camera: super::Camera,
+    pub width: usize,
+    pub height: usize,
+}
+
+/// Reads the calibration of *one* camera (a monocular stream): a single EuRoC `sensor.yaml` or
+/// ROS `camera_info` file gives its camera; anything [`read_calibration_with`] reads as a stereo
+/// rig gives the rig's left camera.
+pub fn read_camera(paths: &[PathBuf], options: &CalibrationOptions) -> Result<CameraCalibration> {
+    if let [p] = paths {
+        match detect(p)? {
+            Format::Euroc => {
+                let c = super::euroc::parse_euroc_camera(&read_yaml(p)?).map_err(|e| calibration_error(p, e))?;
+                return Ok(CameraCalibration {
+                    camera: c.camera,
+                    width: c.width,
+                    height: c.height,
+                });
+            }
+            Format::Ros => {
+                let c = super::parse_ros_camera(&read_yaml(p)?).map_err(|e| calibration_error(p, e))?;
+                return Ok(CameraCalibration {
+                    camera: c.camera,
+                    width: c.width,
+                    height: c.height,
+                });
+            }
+            _ => {}
+        }
+    }
+    let rig = read_calibration_with(paths, options)?;
+    Ok(CameraCalibration {
+        camera: rig.left,
+        width: rig.width,
+        height: rig.height,
+    })
+}
+
 /// The calibration error of `path`.
 pub(crate) fn calibration_error(path: &Path, reason: String) -> Error {
     Error::Calibration {

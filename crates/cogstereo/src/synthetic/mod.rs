@@ -15,10 +15,12 @@
 
 //!
 //! [`sequence`] animates the same world over time: stereo sequences whose objects, camera and an
-//! occluder move, with per-frame truth and stable object ids.
+//! occluder move, with per-frame truth and stable object ids; [`monocular`] moves one camera
+//! sideways past a scene, with its exact poses.
 
 mod camera;
 mod layout;
+pub mod monocular;
 mod render;
 pub mod sequence;
 mod training;
@@ -34,6 +36,7 @@ use render::{Billboard, Eye, Water, World};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
+pub use monocular::{MonocularConfig, MonocularFrame, MonocularObject, MonocularSequence};
 pub use sequence::{
     DepthPath, Entity, Frames, Occluder, Sequence, SequenceConfig, SequenceFrame, TrackId, TrackTruth, Visibility,
 };
