@@ -5,7 +5,8 @@
 use cogstereo::cognition::{one_box, Cognizer};
 use cogstereo::geometry::{format_tum, CameraCalibration, CameraPose, Trajectory};
 use cogstereo::pipeline::{PipelineConfig, Preset};
-use cogstereo::synthetic::{MonocularConfig, MonocularSequence, ObjectKind, SceneConfig};
+use cogstereo::synthetic::monocular::{QUICK_HEIGHT, QUICK_WIDTH};
+use cogstereo::synthetic::{MonocularConfig, MonocularSequence, ObjectKind};
 use cogstereo::Point3;
 use cogstereo_stream::{run_monocular, Event, FrameLine, MonoConfig, MonoRunner, MonoSource, StreamConfig, Summary};
 use nalgebra::Vector3;
@@ -28,15 +29,9 @@ struct Mono {
 
 fn sequence(dir: &Path, step_m: f64) -> Mono {
     let seq = MonocularSequence::new(MonocularConfig {
-        scene: SceneConfig {
-            width: 192,
-            height: 144,
-            supersampling: 1,
-            ..SceneConfig::default()
-        },
         frames: FRAMES,
         step_m,
-        ..MonocularConfig::default()
+        ..MonocularConfig::quick()
     })
     .unwrap();
     std::fs::create_dir_all(dir.join("frames")).unwrap();
@@ -53,8 +48,8 @@ fn sequence(dir: &Path, step_m: f64) -> Mono {
     Mono {
         camera: CameraCalibration {
             camera: seq.camera(),
-            width: 192,
-            height: 144,
+            width: QUICK_WIDTH,
+            height: QUICK_HEIGHT,
         },
         cognizers: taught.resolved(&config.features, &config.cognition).unwrap(),
         seq,

@@ -9,8 +9,10 @@
 //! 3. The answer is printed next to the ground truth and an annotated PNG is written.
 //!
 //! With `--sequence`, the same on a synthetic stereo sequence, frame after frame, as an
-//! animated GIF ([`sequence`]).
+//! animated GIF ([`sequence`]). With `--monocular DIR`, a monocular sequence with its poses is
+//! written for `run --monocular` ([`monocular`]).
 
+mod monocular;
 mod sequence;
 
 use crate::{output, overlay};
@@ -44,6 +46,11 @@ pub struct Args {
     /// With --sequence: show every this many frames of the sequence.
     #[arg(long, default_value_t = sequence::DEFAULT_EVERY, requires = "sequence")]
     every: usize,
+    /// Write a monocular synthetic sequence to DIR instead, for `run --monocular`: a camera
+    /// moving sideways past the buoys, its frames (`frames/<time>.png`), exact poses
+    /// (`poses.txt`, TUM) and camera (`camera.yaml`, EuRoC sensor.yaml), of scene --seed.
+    #[arg(long, value_name = "DIR", conflicts_with = "sequence")]
+    monocular: Option<PathBuf>,
     /// Seed of the test scene (the training scenes draw their own).
     #[arg(long, default_value_t = SceneConfig::default().seed)]
     seed: u64,
@@ -115,6 +122,9 @@ const DEFAULT_OUT: &str = "cogstereo-demo.png";
 const DEFAULT_ANIMATION_OUT: &str = "cogstereo-demo.gif";
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    if let Some(dir) = &args.monocular {
+        return monocular::run(dir, args.seed, args.json);
+    }
     if let Some(name) = args.sequence {
         let out = args.out.unwrap_or_else(|| DEFAULT_ANIMATION_OUT.into());
         return sequence::run(name, args.frames, args.every, &out, args.json);

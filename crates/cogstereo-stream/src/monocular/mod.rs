@@ -45,6 +45,10 @@ pub const DEFAULT_MIN_BASELINE_M: f64 = 0.1;
 /// (and says so).
 pub const DEFAULT_HISTORY_FRAMES: usize = 30;
 
+/// A baseline this much (m) short of the minimum still counts: poses printed to a few digits make
+/// a baseline of exactly the minimum come out a rounding error short.
+const BASELINE_ROUNDING_M: f64 = 1e-9;
+
 /// How a monocular stream pairs its frames.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MonoConfig {
@@ -174,7 +178,11 @@ impl<'c> MonoRunner<'c> {
             .check_size(image)
             .map_err(|e| SkipReason::Failed(e.to_string()))?;
         let (min, kept) = (self.config.min_baseline, self.history.len());
-        let partner = self.history.iter().rev().find(|k| k.pose.baseline_to(&pose) >= min);
+        let partner = self
+            .history
+            .iter()
+            .rev()
+            .find(|k| k.pose.baseline_to(&pose) >= min - BASELINE_ROUNDING_M);
         let mut no_3d = None;
         let plan = match partner {
             None => {

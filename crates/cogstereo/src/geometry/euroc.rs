@@ -109,6 +109,23 @@ pub fn euroc_rig(left: &EurocCamera, right: &EurocCamera) -> Result<StereoRig, S
     Ok(rig)
 }
 
+/// One camera as the text of an EuRoC `sensor.yaml` (at the body origin, unturned: `T_BS` the
+/// identity), which [`parse_euroc_camera`] reads back.
+pub fn format_euroc_camera(camera: &Camera, width: usize, height: usize) -> String {
+    let d = camera.distortion;
+    format!(
+        "%YAML:1.0\nsensor_type: camera\ncomment: written by cogstereo\nT_BS:\n  cols: 4\n  rows: 4\n  data: [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]\nresolution: [{width}, {height}]\ncamera_model: pinhole\nintrinsics: [{}, {}, {}, {}] #fu, fv, cu, cv\ndistortion_model: radial-tangential\ndistortion_coefficients: [{}, {}, {}, {}]\n",
+        camera.fx(),
+        camera.fy(),
+        camera.cx(),
+        camera.cy(),
+        d.k1,
+        d.k2,
+        d.p1,
+        d.p2
+    )
+}
+
 /// Reads the left and right `sensor.yaml` of an EuRoC camera pair; the error names the file.
 pub fn read_euroc_pair(left: impl AsRef<Path>, right: impl AsRef<Path>) -> Result<StereoRig> {
     let (lp, rp) = (left.as_ref(), right.as_ref());
@@ -144,6 +161,16 @@ mod tests {
         assert!((rig.translation - Vector3::new(-0.11, 0.0, 0.0)).norm() < 1e-12);
         assert!((rig.baseline() - 0.11).abs() < 1e-12);
         assert!(!rig.is_rectified());
+    }
+
+    #[test]
+    fn a_written_camera_reads_back() {
+        let mut camera = Camera::new(458.5, 457.25, 367.5, 248.125);
+        camera.distortion.k1 = -0.28;
+        camera.distortion.p2 = 1e-5;
+        let text = format_euroc_camera(&camera, 752, 480);
+        let back = parse_euroc_camera(&yaml::parse(&text).unwrap()).unwrap();
+        assert_eq!((back.camera, back.width, back.height), (camera, 752, 480));
     }
 
     #[test]

@@ -27,7 +27,7 @@ pub mod yaml;
 pub use calibration::{read_calibration, read_calibration_with, read_camera, CalibrationOptions, CameraCalibration};
 pub use distortion::{Distortion, UndistortConfig};
 pub use epipolar::{epipolar_scan, EpipolarLine, EpipolarScan, EpipolarScanConfig, ScanPoint, ScanRange};
-pub use euroc::read_euroc_pair;
+pub use euroc::{format_euroc_camera, read_euroc_pair};
 pub use kitti::{parse_kitti, parse_kitti_odometry, read_kitti, read_kitti_odometry, KittiPair};
 pub use middlebury::{format_middlebury, parse_middlebury, read_middlebury, write_middlebury};
 pub use motion::{motion_rig, MotionRig};

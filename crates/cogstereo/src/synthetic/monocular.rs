@@ -48,6 +48,26 @@ impl Default for MonocularConfig {
     }
 }
 
+/// The size of [`MonocularConfig::quick`]'s frames.
+pub const QUICK_WIDTH: usize = 192;
+pub const QUICK_HEIGHT: usize = 144;
+
+impl MonocularConfig {
+    /// The default sequence at [`QUICK_WIDTH`] x [`QUICK_HEIGHT`] with one ray per pixel: quick
+    /// to render and to run, for tests.
+    pub fn quick() -> Self {
+        Self {
+            scene: SceneConfig {
+                width: QUICK_WIDTH,
+                height: QUICK_HEIGHT,
+                supersampling: 1,
+                ..SceneConfig::default()
+            },
+            ..Self::default()
+        }
+    }
+}
+
 /// One object of a monocular frame with its truth.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MonocularObject {
@@ -191,16 +211,7 @@ mod tests {
 
     #[test]
     fn the_camera_moves_sideways_and_the_objects_stay_put_in_the_world() {
-        let seq = MonocularSequence::new(MonocularConfig {
-            scene: SceneConfig {
-                width: 192,
-                height: 144,
-                supersampling: 1,
-                ..SceneConfig::default()
-            },
-            ..MonocularConfig::default()
-        })
-        .unwrap();
+        let seq = MonocularSequence::new(MonocularConfig::quick()).unwrap();
         let (a, b) = (seq.frame(0).unwrap(), seq.frame(4).unwrap());
         assert!((b.pose.position.x - 0.2).abs() < 1e-12 && (b.pose.time - 0.4).abs() < 1e-12);
         let (ra, rb) = (
