@@ -221,8 +221,15 @@ impl MonoArgs {
 /// What `play` streams: a stereo source (and a bag's headers), or a monocular one with its
 /// poses and camera.
 enum Opened {
-    Stereo(Source, Option<Vec<Header>>),
-    Mono(MonoSource, Trajectory, CameraCalibration),
+    Stereo(Box<Source>, Option<Vec<Header>>),
+    Mono(Box<Monocular>),
+}
+
+/// A monocular source with its poses and camera.
+struct Monocular {
+    source: MonoSource,
+    trajectory: Trajectory,
+    camera: CameraCalibration,
 }
 
 impl Opened {
@@ -231,7 +238,7 @@ impl Opened {
         if !args.mono.monocular {
             let calibration = inputs::calibration(&args.calib)?;
             let (source, headers) = open_source_with_headers(&args.source, calibration)?;
-            return Ok(Opened::Stereo(source, headers));
+            return Ok(Opened::Stereo(Box::new(source), headers));
         }
         let s = &args.source;
         if s.layout.is_some() || s.left_video.is_some() || s.left_topic.is_some() {
@@ -253,20 +260,24 @@ impl Opened {
                 path.display()
             );
         };
-        Ok(Opened::Mono(source, trajectory, camera))
+        Ok(Opened::Mono(Box::new(Monocular {
+            source,
+            trajectory,
+            camera,
+        })))
     }
 
     fn frames_mut(&mut self) -> &mut Vec<cogstereo_stream::FrameEntry> {
         match self {
             Opened::Stereo(s, _) => &mut s.frames,
-            Opened::Mono(s, _, _) => &mut s.frames,
+            Opened::Mono(m) => &mut m.source.frames,
         }
     }
 
     fn frames(&self) -> &[cogstereo_stream::FrameEntry] {
         match self {
             Opened::Stereo(s, _) => &s.frames,
-            Opened::Mono(s, _, _) => &s.frames,
+            Opened::Mono(m) => &m.source.frames,
         }
     }
 
@@ -274,7 +285,7 @@ impl Opened {
     fn name(&self) -> (SourceKind, &std::path::Path) {
         match self {
             Opened::Stereo(s, _) => (s.kind, &s.root),
-            Opened::Mono(s, _, _) => (s.kind, &s.root),
+            Opened::Mono(m) => (m.source.kind, &m.source.root),
         }
     }
 
@@ -282,21 +293,21 @@ impl Opened {
     fn focal(&self) -> Option<f64> {
         match self {
             Opened::Stereo(s, _) => s.rig.as_ref().map(|r| r.left.k[(0, 0)]),
-            Opened::Mono(_, _, c) => Some(c.camera.fx()),
+            Opened::Mono(m) => Some(m.camera.camera.fx()),
         }
     }
 
     fn frame_rate(&self) -> Option<f64> {
         match self {
             Opened::Stereo(s, _) => s.frame_rate(),
-            Opened::Mono(s, _, _) => frame_rate(&s.frames),
+            Opened::Mono(m) => frame_rate(&m.source.frames),
         }
     }
 
     fn headers(&self) -> Option<&[Header]> {
         match self {
             Opened::Stereo(_, h) => h.as_deref(),
-            Opened::Mono(..) => None,
+            Opened::Mono(_) => None,
         }
     }
 }
@@ -571,9 +582,9 @@ pub fn play(args: &Args, out: &mut dyn Write, stop: &AtomicBool) -> anyhow::Resu
             let mut runner = Runner::new(&cognizers, source.rig.clone(), config);
             cogstereo_stream::run(source, &mut runner, stop, on_event)
         }
-        Opened::Mono(source, trajectory, camera) => {
-            let mut runner = MonoRunner::new(&cognizers, *camera, trajectory.clone(), config, mono);
-            run_monocular(source, &mut runner, stop, on_event)
+        Opened::Mono(m) => {
+            let mut runner = MonoRunner::new(&cognizers, m.camera, m.trajectory.clone(), config, mono);
+            run_monocular(&m.source, &mut runner, stop, on_event)
         }
     };
     bar.finish_and_clear();

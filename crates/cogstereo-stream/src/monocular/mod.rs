@@ -183,6 +183,11 @@ impl<'c> MonoRunner<'c> {
             .iter()
             .rev()
             .find(|k| k.pose.baseline_to(&pose) >= min - BASELINE_ROUNDING_M);
+        // A pair refused (by its geometry) still names its partner.
+        let partner_line = partner.map(|k| Partner {
+            frame: k.index,
+            baseline: k.pose.baseline_to(&pose),
+        });
         let mut no_3d = None;
         let plan = match partner {
             None => {
@@ -191,38 +196,25 @@ impl<'c> MonoRunner<'c> {
                 ));
                 None
             }
-            Some(k) => {
-                let partner = Partner {
-                    frame: k.index,
-                    baseline: k.pose.baseline_to(&pose),
-                };
-                match motion_rig(&cal.camera, &pose, &k.pose, w, h) {
-                    Ok(motion) => {
-                        let earlier = ColorImage::from_rgb8(k.width, k.height, &k.rgb)
-                            .map_err(|e| SkipReason::Failed(e.to_string()))?;
-                        Some((partner, motion, earlier))
-                    }
-                    Err(e) => {
-                        no_3d = Some(e.to_string());
-                        None
-                    }
+            Some(k) => match motion_rig(&cal.camera, &pose, &k.pose, w, h) {
+                Ok(motion) => {
+                    let earlier = ColorImage::from_rgb8(k.width, k.height, &k.rgb)
+                        .map_err(|e| SkipReason::Failed(e.to_string()))?;
+                    Some((motion, earlier))
                 }
-            }
+                Err(e) => {
+                    no_3d = Some(e.to_string());
+                    None
+                }
+            },
         };
-        let partner_line = plan.as_ref().map(|(p, _, _)| *p).or_else(|| {
-            // A refused pair still names its partner.
-            partner.map(|k| Partner {
-                frame: k.index,
-                baseline: k.pose.baseline_to(&pose),
-            })
-        });
         // A pair that does not rectify gives no 3D, with its reason; the frame is still processed.
         let refused = OnceLock::new();
         let config = self.runner.matching_config();
         let report = self
             .runner
             .process_with(image, || {
-                let Some((_, motion, earlier)) = plan else {
+                let Some((motion, earlier)) = plan else {
                     return Ok((None, Duration::ZERO));
                 };
                 match pair_matcher(image, &earlier, motion, pose, config) {
