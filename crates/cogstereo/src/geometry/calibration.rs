@@ -244,6 +244,21 @@ mod tests {
     use super::*;
 
     #[test]
+    fn one_camera_from_a_sensor_yaml_or_from_a_stereo_calibration() {
+        let dir = tempfile::tempdir().unwrap();
+        let camera = super::super::Camera::new(458.5, 457.0, 367.5, 248.0);
+        let yaml = dir.path().join("sensor.yaml");
+        std::fs::write(&yaml, super::super::euroc::format_euroc_camera(&camera, 752, 480)).unwrap();
+        let one = read_camera(&[yaml], &CalibrationOptions::default()).unwrap();
+        assert_eq!((one.camera, one.width, one.height), (camera, 752, 480));
+        let rig = StereoRig::rectified(700.0, 300.0, 310.0, 200.0, 0.2, 640, 480, None).unwrap();
+        let calib = dir.path().join("calib.txt");
+        super::super::write_middlebury(&calib, &rig).unwrap();
+        let left = read_camera(&[calib], &CalibrationOptions::default()).unwrap();
+        assert_eq!((left.camera.fx(), left.camera.cx(), left.width), (700.0, 300.0, 640));
+    }
+
+    #[test]
     fn distortion_vectors() {
         assert_eq!(
             distortion_from("D", &[0.1, 0.2, 0.0, 0.0, 0.3, 0.0, 0.0, 0.0])

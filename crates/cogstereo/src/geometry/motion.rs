@@ -25,8 +25,8 @@ use super::tum::CameraPose;
 /// and height on every side. Bouguet's rectification turns both views until the baseline lies
 /// along x; for a centred principal point this margin refuses motion within atan(w / f) of the
 /// optical axis (63 degrees for a 90-degree field of view), where that turn would send the
-/// image's edge rays past 72 degrees and the rectified views would keep only a thin band, or turn
-/// behind the camera.
+/// image's edge rays to about 72 degrees off the new axis: the rectified views would keep only a
+/// thin band, or turn behind the camera.
 pub const EPIPOLE_MARGIN: f64 = 0.5;
 
 /// Half a turn about the optical axis: (x, y, z) -> (-x, -y, z).
