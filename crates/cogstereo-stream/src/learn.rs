@@ -145,6 +145,8 @@ mod tests {
             frame,
             time: None,
             detections,
+            partner: None,
+            no_3d: None,
         }
     }
 

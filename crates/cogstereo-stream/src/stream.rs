@@ -2,10 +2,11 @@
 //! skipped with its reason, and a summary at the end, also when the caller stops early.
 
 use crate::runner::{ms, Runner, StageTimes, TrackedDetection};
-use crate::source::{FrameEntry, SkipReason, Source};
+use crate::source::{FrameEntry, Live, SkipReason, Source};
 use cogstereo::ColorImage;
 use serde::Serialize;
 use std::borrow::Cow;
+use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::sync_channel;
 use std::time::Instant;
@@ -28,6 +29,33 @@ pub struct FrameLine {
     /// Seconds since the first frame, where the source has timestamps.
     pub time: Option<f64>,
     pub detections: Vec<TrackedDetection>,
+    /// A monocular stream's pair: the earlier frame matched against (absent for a stereo stream).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub partner: Option<Partner>,
+    /// A monocular frame without 3D, and why (no partner far enough yet, forward motion).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub no_3d: Option<String>,
+}
+
+impl FrameLine {
+    /// The line of a stereo frame.
+    pub fn new(entry: &FrameEntry, detections: Vec<TrackedDetection>) -> Self {
+        Self {
+            frame: entry.index,
+            time: entry.time,
+            detections,
+            partner: None,
+            no_3d: None,
+        }
+    }
+}
+
+/// The earlier frame a monocular frame was paired with.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Partner {
+    pub frame: usize,
+    /// The distance between the two camera centres, in the poses' units.
+    pub baseline: f64,
 }
 
 /// A frame that was not processed, and why.
@@ -82,50 +110,94 @@ pub fn percentile(values: &[f64], p: f64) -> f64 {
 }
 
 /// A frame as the reader thread hands it over: its entry (a live frame's made as it came), its
-/// pair or why not, and the decode time.
-type Read<'s> = (
-    Cow<'s, FrameEntry>,
-    std::result::Result<(ColorImage, ColorImage), SkipReason>,
-    f64,
-);
+/// views or why not, and the decode time.
+type Read<'s, F> = (Cow<'s, FrameEntry>, std::result::Result<F, SkipReason>, f64);
 
-/// Reads a live source's frames as they come and hands each to `send` (false: nobody takes
-/// them any more), until the source ends or gives `max_frames`, or `stop` is set. A frame's time
-/// is the seconds since the first frame came. The end's reason is returned when no frame came.
-fn read_live<'s>(
-    source: &'s Source,
-    max_frames: Option<usize>,
-    stop: &AtomicBool,
-    mut send: impl FnMut(Read<'s>) -> bool,
-) -> Option<Skipped> {
-    let mut first: Option<Instant> = None;
-    for index in 0..max_frames.unwrap_or(usize::MAX) {
-        if stop.load(Ordering::Relaxed) {
-            break;
-        }
-        let mut entry = FrameEntry {
-            index,
-            time: None,
-            left: source.root.clone(),
-            right: source.root.clone(),
-            problem: None,
-        };
-        let start = Instant::now();
-        let pair = source.load(&entry);
-        if let Err(SkipReason::VideoEnded(why)) = &pair {
-            // The device (or the live input) ended: the end of the stream, not a bad frame.
-            return (index == 0).then(|| Skipped {
-                frame: 0,
-                reason: format!("the camera gave no frame: {why}"),
-            });
-        }
-        let now = Instant::now();
-        entry.time = Some(now.duration_since(*first.get_or_insert(now)).as_secs_f64());
-        if !send((Cow::Owned(entry), pair, ms(start.elapsed()))) {
-            break;
+/// The frames a stream loop reads: listed up front, or a live source's (a camera) as they come.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Frames<'s> {
+    Listed(&'s [FrameEntry]),
+    /// Entries made as the frames come, named `root`, until the source ends or `max_frames`.
+    Live {
+        root: &'s Path,
+        live: Live,
+    },
+}
+
+impl<'s> Frames<'s> {
+    /// The frames of `source`.
+    pub(crate) fn of(source: &'s Source) -> Self {
+        match source.live {
+            Some(live) => Frames::Live {
+                root: &source.root,
+                live,
+            },
+            None => Frames::Listed(&source.frames),
         }
     }
-    None
+
+    /// Reads the frames with `load` and hands each to `send` (false: nobody takes them any
+    /// more), until the end or until `stop` is set. A live frame's time is the seconds since the
+    /// first came. For a live source that gave no frame at all, why.
+    fn read<F>(
+        self,
+        load: &impl Fn(&FrameEntry) -> std::result::Result<F, SkipReason>,
+        stop: &AtomicBool,
+        mut send: impl FnMut(Read<'s, F>) -> bool,
+    ) -> Option<Skipped> {
+        let (root, live) = match self {
+            Frames::Listed(frames) => {
+                for entry in frames {
+                    if stop.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    let start = Instant::now();
+                    let views = load(entry);
+                    if !send((Cow::Borrowed(entry), views, ms(start.elapsed()))) {
+                        break;
+                    }
+                }
+                return None;
+            }
+            Frames::Live { root, live } => (root, live),
+        };
+        let mut first: Option<Instant> = None;
+        for index in 0..live.max_frames.unwrap_or(usize::MAX) {
+            if stop.load(Ordering::Relaxed) {
+                break;
+            }
+            let mut entry = FrameEntry {
+                index,
+                time: None,
+                left: root.to_path_buf(),
+                right: root.to_path_buf(),
+                problem: None,
+            };
+            let start = Instant::now();
+            let views = load(&entry);
+            if let Err(SkipReason::VideoEnded(why)) = &views {
+                // The device (or the live input) ended: the end of the stream, not a bad frame.
+                return (index == 0).then(|| Skipped {
+                    frame: 0,
+                    reason: format!("the camera gave no frame: {why}"),
+                });
+            }
+            let now = Instant::now();
+            entry.time = Some(now.duration_since(*first.get_or_insert(now)).as_secs_f64());
+            if !send((Cow::Owned(entry), views, ms(start.elapsed()))) {
+                break;
+            }
+        }
+        None
+    }
+
+    /// Whether a stream that read `seen` frames and ended was stopped before its end.
+    fn stopped(self, seen: usize, stop: &AtomicBool) -> bool {
+        match self {
+            Frames::Listed(frames) => seen < frames.len(),
+            Frames::Live { .. } => stop.load(Ordering::Relaxed),
+        }
+    }
 }
 
 /// [`run`] on a rayon worker: on the caller's thread when it is one already, else on a worker
@@ -152,9 +224,39 @@ pub fn run_in_pool(
 /// image of a processed frame, which a video source cannot read again), until the end or until
 /// `stop` is set (checked between frames). The frames are read and decoded on a thread of their
 /// own, [`READ_AHEAD_FRAMES`] ahead.
-pub fn run<'s>(
-    source: &'s Source,
+pub fn run(
+    source: &Source,
     runner: &mut Runner<'_>,
+    stop: &AtomicBool,
+    on_event: impl FnMut(&Event, Option<&ColorImage>),
+) -> Summary {
+    let mut summary = drive(
+        Frames::of(source),
+        |entry| source.load(entry),
+        |entry, (l, r)| {
+            let report = runner.process(&l, &r).map_err(|e| SkipReason::Failed(e.to_string()))?;
+            let line = FrameLine::new(entry, report.detections);
+            Ok((line, report.times, l))
+        },
+        stop,
+        on_event,
+    );
+    summary.tracks = runner.tracker().started();
+    summary
+}
+
+/// One processed frame: its line, its stage times (decode and output left to [`drive`]) and its
+/// left image.
+pub(crate) type Processed = (FrameLine, StageTimes, ColorImage);
+
+/// The stream loop of every source: `load` reads each of `frames` on a reader thread,
+/// [`READ_AHEAD_FRAMES`] ahead, `process` runs the pipeline on it, `on_event` hears of each
+/// frame, processed or skipped; until the end or until `stop` is set. The summary's `tracks` is
+/// the caller's to fill.
+pub(crate) fn drive<F: Send>(
+    frames: Frames<'_>,
+    load: impl Fn(&FrameEntry) -> std::result::Result<F, SkipReason> + Sync,
+    mut process: impl FnMut(&FrameEntry, F) -> std::result::Result<Processed, SkipReason>,
     stop: &AtomicBool,
     mut on_event: impl FnMut(&Event, Option<&ColorImage>),
 ) -> Summary {
@@ -162,26 +264,11 @@ pub fn run<'s>(
     let mut stopped = false;
     let mut seen = 0;
     let no_frame = std::thread::scope(|scope| {
-        let (tx, rx) = sync_channel::<Read<'s>>(READ_AHEAD_FRAMES);
+        let (tx, rx) = sync_channel::<Read<'_, F>>(READ_AHEAD_FRAMES);
+        let load = &load;
         let reader = scope.spawn(move || {
             // The receiver is gone once the stream stopped: nothing more to read.
-            let send = |read: Read<'s>| tx.send(read).is_ok();
-            let read_all = || match source.live {
-                Some(live) => read_live(source, live.max_frames, stop, send),
-                None => {
-                    for entry in &source.frames {
-                        if stop.load(Ordering::Relaxed) {
-                            break;
-                        }
-                        let start = Instant::now();
-                        let pair = source.load(entry);
-                        if !send((Cow::Borrowed(entry), pair, ms(start.elapsed()))) {
-                            break;
-                        }
-                    }
-                    None
-                }
-            };
+            let read_all = || frames.read(load, stop, |read| tx.send(read).is_ok());
             // The reader's own rayon calls (rectification) go to a pool of their own, so that
             // they never wait behind a frame's stages in the caller's pool, nor those behind them
             // (with RAYON_NUM_THREADS=1 and one shared pool, EuRoC's median frame took 42 ms
@@ -196,25 +283,13 @@ pub fn run<'s>(
         loop {
             let start = Instant::now();
             let read = (!stop.load(Ordering::Relaxed)).then(|| rx.recv().ok()).flatten();
-            let Some((entry, pair, decode_ms)) = read else {
-                stopped = match source.live {
-                    Some(_) => stop.load(Ordering::Relaxed),
-                    None => seen < source.frames.len(),
-                };
+            let Some((entry, views, decode_ms)) = read else {
+                stopped = frames.stopped(seen, stop);
                 break;
             };
             seen += 1;
-            let result = pair.and_then(|(l, r)| {
-                let report = runner.process(&l, &r).map_err(|e| SkipReason::Failed(e.to_string()))?;
-                Ok((report, l))
-            });
-            match result {
-                Ok((report, left)) => {
-                    let line = FrameLine {
-                        frame: entry.index,
-                        time: entry.time,
-                        detections: report.detections,
-                    };
+            match views.and_then(|v| process(&entry, v)) {
+                Ok((line, times_of, left)) => {
                     let before_output = Instant::now();
                     on_event(&Event::Frame(line), Some(&left));
                     let total_ms = ms(start.elapsed());
@@ -223,7 +298,7 @@ pub fn run<'s>(
                         decode_ms,
                         output_ms: ms(before_output.elapsed()),
                         total_ms,
-                        ..report.times
+                        ..times_of
                     });
                 }
                 Err(reason) => {
@@ -242,9 +317,9 @@ pub fn run<'s>(
     });
     skipped.extend(no_frame);
     Summary {
-        frames: match source.live {
-            Some(_) => seen,
-            None => source.frames.len(),
+        frames: match frames {
+            Frames::Listed(f) => f.len(),
+            Frames::Live { .. } => seen,
         },
         processed: times.len(),
         skipped,
@@ -252,7 +327,7 @@ pub fn run<'s>(
             median: percentile(&times, 50.0),
             p95: percentile(&times, TAIL_PERCENTILE),
         },
-        tracks: runner.tracker().started(),
+        tracks: 0,
         stopped,
         stages,
     }

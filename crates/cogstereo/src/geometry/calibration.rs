@@ -118,6 +118,47 @@ pub fn read_calibration_with(paths: &[PathBuf], options: &CalibrationOptions) ->
     }
 }
 
+/// One camera and the size of its images (0 x 0 where the file does not say).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraCalibration {
+    pub camera: super::Camera,
+    pub width: usize,
+    pub height: usize,
+}
+
+/// Reads the calibration of *one* camera (a monocular stream): a single EuRoC `sensor.yaml` or
+/// ROS `camera_info` file gives its camera; anything [`read_calibration_with`] reads as a stereo
+/// rig gives the rig's left camera.
+pub fn read_camera(paths: &[PathBuf], options: &CalibrationOptions) -> Result<CameraCalibration> {
+    if let [p] = paths {
+        match detect(p)? {
+            Format::Euroc => {
+                let c = super::euroc::parse_euroc_camera(&read_yaml(p)?).map_err(|e| calibration_error(p, e))?;
+                return Ok(CameraCalibration {
+                    camera: c.camera,
+                    width: c.width,
+                    height: c.height,
+                });
+            }
+            Format::Ros => {
+                let c = super::parse_ros_camera(&read_yaml(p)?).map_err(|e| calibration_error(p, e))?;
+                return Ok(CameraCalibration {
+                    camera: c.camera,
+                    width: c.width,
+                    height: c.height,
+                });
+            }
+            _ => {}
+        }
+    }
+    let rig = read_calibration_with(paths, options)?;
+    Ok(CameraCalibration {
+        camera: rig.left,
+        width: rig.width,
+        height: rig.height,
+    })
+}
+
 /// The calibration error of `path`.
 pub(crate) fn calibration_error(path: &Path, reason: String) -> Error {
     Error::Calibration {
@@ -201,6 +242,21 @@ pub(crate) fn check_rotation(field: &str, r: &Matrix3<f64>) -> Result<(), String
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn one_camera_from_a_sensor_yaml_or_from_a_stereo_calibration() {
+        let dir = tempfile::tempdir().unwrap();
+        let camera = super::super::Camera::new(458.5, 457.0, 367.5, 248.0);
+        let yaml = dir.path().join("sensor.yaml");
+        std::fs::write(&yaml, super::super::euroc::format_euroc_camera(&camera, 752, 480)).unwrap();
+        let one = read_camera(&[yaml], &CalibrationOptions::default()).unwrap();
+        assert_eq!((one.camera, one.width, one.height), (camera, 752, 480));
+        let rig = StereoRig::rectified(700.0, 300.0, 310.0, 200.0, 0.2, 640, 480, None).unwrap();
+        let calib = dir.path().join("calib.txt");
+        super::super::write_middlebury(&calib, &rig).unwrap();
+        let left = read_camera(&[calib], &CalibrationOptions::default()).unwrap();
+        assert_eq!((left.camera.fx(), left.camera.cx(), left.width), (700.0, 300.0, 640));
+    }
 
     #[test]
     fn distortion_vectors() {
