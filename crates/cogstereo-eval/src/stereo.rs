@@ -186,6 +186,12 @@ pub const STEREO_METHODS: &[StereoMethod] = &[
         config: || window_config(|w| w.context_doublings = 0),
     },
     StereoMethod {
+        name: "voting-no-centre",
+        summary: "ablation: default voting keeping the votes' median where they split over depths, \
+                  not the cluster of the window's centre (issue 19)",
+        config: || window_config(|w| w.centre_agreement = None),
+    },
+    StereoMethod {
         name: "voting-voted-peak",
         summary: "ablation: default voting answering the ZNCC peak the most votes support, not their median (issue 19)",
         config: || window_config(|w| w.voted_peak = true),

@@ -16,16 +16,17 @@ fn run_with(name: &str, path: RigPath, config: &MatchConfig) -> Option<RigSummar
     Some(evaluate(&ds, path, config).unwrap())
 }
 
-/// Chessboard: 49 of 52 windows within 3 % (OpenCV's NCC on the same windows misses the same
-/// three: a corner whose whole window matches 3.5 % off the corner's own disparity, one whose
-/// right view correlates at 0.57 at best, and one whose window sees only the repeating squares),
-/// and none of the misses accepted. Against the board plane (the first of those corners is
-/// 2.7 px of disparity off the plane through the other 53) 50 of 52.
+/// Chessboard: 50 of 52 windows within 3 % (OpenCV's NCC on the same windows gets 48: it also
+/// misses right02's corner 0, whose votes split between the board and the wall behind and whose
+/// centre lies on the board), and none of the misses accepted: a corner whose whole window
+/// matches 3.5 % off the corner's own disparity, and one whose window sees only the repeating
+/// squares. Against the board plane (the first of those corners is 2.7 px of disparity off the
+/// plane through the other 53) 51 of 52.
 fn check_chessboard(s: &RigSummary) {
     assert_eq!(s.windows, 52);
-    assert!(s.within >= 94.0, "{:.1} % within 3 %", s.within);
+    assert!(s.within >= 96.0, "{:.1} % within 3 %", s.within);
     let plane = s.within_plane.unwrap_or(0.0);
-    assert!(plane >= 95.0, "{plane:.1} % within 3 % of the board plane");
+    assert!(plane >= 98.0, "{plane:.1} % within 3 % of the board plane");
     assert_eq!(
         s.wrong_accepted,
         0,
@@ -89,9 +90,9 @@ fn euroc_raw_pairs_give_trusted_depths() {
     }
 }
 
-/// The voted-peak ablation (`eval rig --voted-peak`, off by default because Motorcycle's truth is
-/// a window's median): on the chessboard it answers right02's corner 0, whose votes hold one
-/// cluster on the board and one on the wall behind, with the board's cluster, 50 of 52 within
+/// The voted-peak ablation (`eval rig --voted-peak`, off by default because on Motorcycle the
+/// largest cluster is often not the window's median nor the centre's): on the chessboard it
+/// answers right02's corner 0 as the default does, with the board's cluster, 50 of 52 within
 /// 3 %, still none wrong accepted (that window's ZNCC margin stays negative).
 #[test]
 #[ignore = "needs ../shared; run by .ci/run"]
@@ -103,5 +104,30 @@ fn voted_peak_answers_the_board_cluster_of_a_corner_window() {
         };
         assert!(s.within >= 95.0, "{path:?}: {:.1} % within 3 %", s.within);
         assert_eq!(s.wrong_accepted, 0, "{path:?}");
+    }
+}
+
+/// The centre's cluster is what answers right02's corner 0: without it (`eval rig --no-centre`)
+/// the votes' median, between the board's cluster and the wall's, is 6 % off, and no other
+/// window changes.
+#[test]
+#[ignore = "needs ../shared; run by .ci/run"]
+fn split_votes_take_the_cluster_of_the_centre() {
+    let median = cogstereo_eval::stereo::window_config(|w| w.centre_agreement = None);
+    for path in [RigPath::Raw, RigPath::Rectified] {
+        let (Some(with), Some(without)) = (
+            run("opencv-stereo-chessboard", path),
+            run_with("opencv-stereo-chessboard", path, &median),
+        ) else {
+            return;
+        };
+        let changed: Vec<_> = with
+            .outcomes
+            .iter()
+            .zip(&without.outcomes)
+            .filter(|(a, b)| a.right != b.right)
+            .collect();
+        assert_eq!(changed.len(), 1, "{path:?}: {changed:?}");
+        assert!(changed[0].0.right && changed[0].0.pair == 1, "{path:?}: {changed:?}");
     }
 }

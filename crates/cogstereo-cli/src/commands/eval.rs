@@ -88,7 +88,11 @@ pub struct RigArgs {
     /// Ablation: ambiguous windows are not looked at again over larger supports.
     #[arg(long)]
     no_context: bool,
-    /// Ablation: answer the ZNCC peak the most votes support rather than their median.
+    /// Ablation: where the votes split over depths, keep their median rather than the cluster of
+    /// the window's centre.
+    #[arg(long)]
+    no_centre: bool,
+    /// Ablation: answer the ZNCC peak the most votes support rather than the centre's.
     #[arg(long)]
     voted_peak: bool,
     /// Print the results (with every window's outcome) as JSON instead of markdown.
@@ -302,6 +306,9 @@ fn run_rig(args: RigArgs) -> anyhow::Result<()> {
             w.context_doublings = 0;
         }
         w.voted_peak |= args.voted_peak;
+        if args.no_centre {
+            w.centre_agreement = None;
+        }
     }
     if let Some(z) = args.min_depth {
         anyhow::ensure!(

@@ -12,13 +12,23 @@
 //!   bad-2 from 10.6 % to 13.4 %; with this gate it stays 10.6 %). Where fewer survive, the votes are a minority view and the window's peak
 //!   overrules their median when it reaches [`DEFAULT_SURE_ZNCC`] and beats the ZNCC at the
 //!   median by [`DEFAULT_SWITCH_GAIN`]; the votes near that peak then give its sub-pixel value.
-//!   With [`AmbiguityConfig::voted_peak`] (off by default) the answer is otherwise the peak
-//!   that both support: of the curve's candidate peaks (its local maxima within
-//!   [`DEFAULT_CANDIDATE_DROP`] of its top) with more votes near them than the median and a
-//!   ZNCC above the median's by [`DEFAULT_SWITCH_GAIN`], the one with the most votes. A window
+//! - **Split votes: the centre's depth.** Otherwise the votes may be split over depths: a window
 //!   on a board's corner holds votes for the board and for the wall behind, and their median
-//!   lies between the two, on neither; but on Motorcycle's windows across depth edges, whose
-//!   truth is the median of the window's disparities, it is the median that is right.
+//!   lies between the two, on neither surface. The split shows as candidate peaks of the curve
+//!   (its local maxima within [`DEFAULT_CANDIDATE_DROP`] of its top) with more votes near them
+//!   than the median and a ZNCC above the median's by [`DEFAULT_SWITCH_GAIN`]: both kinds of
+//!   evidence say the median is in a valley. The 3D point is reported on the ray of the
+//!   window's centre, so the depth a robot needs is the centre's surface: the answer is the
+//!   candidate that at least [`DEFAULT_CENTRE_AGREEMENT`] of the votes of the window's centre
+//!   ([`centre`]) support. Where the centre does not agree on one candidate (it straddles the
+//!   edge itself, or its votes are off every peak), the median stands: no surface is clearly
+//!   the centre's. The possibility is the usual one (support and margin), so a pick that the
+//!   window's curve does not prefer over the other cluster stays low. With
+//!   [`AmbiguityConfig::voted_peak`] (an ablation, off by default) the answer is instead the
+//!   candidate with the most votes, wherever the centre lies: on Motorcycle's windows across
+//!   depth edges, whose truth is the median of the window's disparities, that is often the
+//!   wrong cluster, and where the centre does not lie on the largest cluster it is also the
+//!   wrong depth for the centre's ray.
 //! - **Ambiguity.** On such a window the margin is the ZNCC of the answer's peak over the best
 //!   other peak of the curve at least a pattern period away: outside the answer's lobe, which
 //!   reaches from the answer down to the curve's first minimum on either side (a periodic
@@ -50,6 +60,13 @@ use serde::{Deserialize, Serialize};
 /// a minority view of the window (uniform patches, repeated edges). On Motorcycle 1052 of the
 /// 1175 evaluated windows have at least this share voting; on the chessboard none (at most 70 %).
 pub const DEFAULT_MINORITY: f64 = 0.75;
+/// On split votes, the candidate peak that at least this share of the centre's votes support
+/// (within `support_px`) is the centre's depth. Above one half, so that at most one candidate
+/// qualifies; 0.9, so that a centre that straddles the depth edge itself keeps the median.
+pub const DEFAULT_CENTRE_AGREEMENT: f64 = 0.9;
+/// The window's centre, whose votes decide between split clusters: the middle 1 / this of the
+/// window's width and of its height, around the pixel whose ray carries the 3D point.
+pub const CENTRE_DIVISOR: usize = 4;
 /// The window's ZNCC peak overrules a minority of votes only from this correlation up.
 pub const DEFAULT_SURE_ZNCC: f64 = 0.9;
 /// ... and only when it beats the ZNCC at the votes' median by this much.
@@ -80,9 +97,12 @@ pub struct AmbiguityConfig {
     pub full_margin: f64,
     pub lobe_noise: f64,
     pub candidate_drop: f64,
-    /// Where the window does not overrule the votes, answer with the candidate peak the most
-    /// votes support rather than the votes' median (see the module docs). Off by default: it
-    /// answers the depth of the window's largest cluster, and Motorcycle's truth is the median
+    /// On split votes, the share of the centre's votes that must support a candidate for it to
+    /// be the answer (see the module docs); `None`: the median stands (the ablation).
+    pub centre_agreement: Option<f64>,
+    /// On split votes, answer with the candidate peak the most votes support rather than the
+    /// centre's (see the module docs). Off by default, an ablation: it answers the depth of the
+    /// window's largest cluster wherever its centre lies, and Motorcycle's truth is the median
     /// over the window (bad-2 10.6 -> 11.3 %, AUC 0.882 -> 0.862).
     pub voted_peak: bool,
     /// How many times the support of an ambiguous or weak window is doubled; 0: the window alone.
@@ -99,6 +119,7 @@ impl Default for AmbiguityConfig {
             full_margin: DEFAULT_FULL_MARGIN,
             lobe_noise: DEFAULT_LOBE_NOISE,
             candidate_drop: DEFAULT_CANDIDATE_DROP,
+            centre_agreement: Some(DEFAULT_CENTRE_AGREEMENT),
             voted_peak: false,
             context_doublings: DEFAULT_CONTEXT_DOUBLINGS,
             context_refine_px: DEFAULT_CONTEXT_REFINE_PX,
@@ -132,6 +153,8 @@ impl Evidence {
 pub struct Votes<'a> {
     /// Every vote, sorted.
     pub sorted: &'a [f64],
+    /// The votes of the window's [`centre`], sorted.
+    pub centre: &'a [f64],
     pub median: f64,
     /// The window's pixel count.
     pub total: usize,
@@ -153,6 +176,25 @@ impl Votes<'_> {
     fn share(&self, d: f64) -> f64 {
         self.near(d).len() as f64 / self.total.max(1) as f64
     }
+
+    /// Share of the centre's votes within `support_px` of `d`; 0 without any.
+    fn centre_share(&self, d: f64) -> f64 {
+        let lo = self.centre.partition_point(|v| *v < d - self.support_px);
+        let hi = self.centre.partition_point(|v| *v <= d + self.support_px);
+        (hi - lo) as f64 / self.centre.len().max(1) as f64
+    }
+}
+
+/// The centre of a window: its middle 1 / [`CENTRE_DIVISOR`] in each direction (at least one
+/// pixel), around its centre pixel.
+pub fn centre(rect: Rect) -> Rect {
+    let (w, h) = ((rect.w / CENTRE_DIVISOR).max(1), (rect.h / CENTRE_DIVISOR).max(1));
+    Rect::new(
+        rect.x + rect.w.saturating_sub(w) / 2,
+        rect.y + rect.h.saturating_sub(h) / 2,
+        w.min(rect.w),
+        h.min(rect.h),
+    )
 }
 
 /// The ZNCC at a sub-pixel disparity, interpolated linearly; 0 without a score.
@@ -334,18 +376,23 @@ pub fn decide(votes: &Votes, curve: &[f64], cfg: &AmbiguityConfig, context: Opti
     let mut disparity = if top >= cfg.sure_zncc && top - curve_at(curve, median) >= cfg.switch_gain {
         refined(peak)
     } else {
-        // The peak that both support: of the candidates with more votes near them than the
-        // median and a ZNCC above the median's by `switch_gain`, the one with the most votes (a
-        // median between two clusters of votes lies on neither).
+        // Split votes: the candidates with more votes near them than the median and a ZNCC
+        // above the median's by `switch_gain` (a median between two clusters lies on neither).
         let count = |d: f64| votes.near(d).len();
         let at_median = curve_at(curve, median);
-        cands
+        let mut split = cands
             .iter()
             .copied()
-            .filter(|&c| cfg.voted_peak && count(c as f64) > count(median))
-            .filter(|&c| curve[c] - at_median >= cfg.switch_gain)
-            .max_by_key(|&c| (count(c as f64), std::cmp::Reverse(c)))
-            .map_or(median, refined)
+            .filter(|&c| count(c as f64) > count(median))
+            .filter(|&c| curve[c] - at_median >= cfg.switch_gain);
+        let pick = if cfg.voted_peak {
+            split.max_by_key(|&c| (count(c as f64), std::cmp::Reverse(c)))
+        } else {
+            // The one the window's centre votes for: the depth on the centre's ray.
+            let agree = cfg.centre_agreement.unwrap_or(f64::INFINITY);
+            split.find(|&c| votes.centre_share(c as f64) >= agree)
+        };
+        pick.map_or(median, refined)
     };
     let mut margin = window_margin(curve, disparity, cfg.lobe_noise).unwrap_or(cfg.full_margin);
     let mut context_factor = None;
@@ -394,6 +441,7 @@ mod tests {
     fn votes(sorted: &[f64], median: f64, survived: f64) -> Votes<'_> {
         Votes {
             sorted,
+            centre: &[],
             median,
             total: 400,
             survived,
@@ -573,12 +621,18 @@ mod tests {
         assert_eq!(grown_support(r, 2, 150, 300, 200).x, 100);
     }
 
-    #[test]
-    fn the_voted_peak_takes_the_cluster_both_support_over_a_median_between_clusters() {
-        // Votes for the board at 120 and for the wall at 20: the median (60) lies on neither.
+    /// Votes for the board at 120 and for the wall at 20, the median (60) on neither, and a
+    /// window curve with a peak at each, as high.
+    fn split_scene() -> (Vec<f64>, Vec<f64>) {
         let v: Vec<f64> = (0..50).map(|_| 20.0).chain((0..51).map(|_| 120.0)).collect();
         let mut c = periodic(200, 20.0, 100.0, 0.55);
         c[120] = 0.56;
+        (v, c)
+    }
+
+    #[test]
+    fn the_voted_peak_takes_the_cluster_both_support_over_a_median_between_clusters() {
+        let (v, c) = split_scene();
         let on = AmbiguityConfig {
             voted_peak: true,
             ..AmbiguityConfig::default()
@@ -589,5 +643,38 @@ mod tests {
         assert!(e.possibility(&on) < 0.05, "{e:?}");
         let off = decide(&votes(&v, 60.0, 0.3), &c, &AmbiguityConfig::default(), None);
         assert_eq!(off.disparity, 60.0, "{off:?}");
+    }
+
+    #[test]
+    fn split_votes_take_the_cluster_of_the_centre() {
+        let (v, c) = split_scene();
+        let cfg = AmbiguityConfig::default();
+        let answer = |centre: &[f64], cfg: &AmbiguityConfig| {
+            let all = votes(&v, 60.0, 0.3);
+            decide(&Votes { centre, ..all }, &c, cfg, None)
+        };
+        // The window's centre lies on the board.
+        let e = answer(&[119.0; 10], &cfg);
+        assert_eq!(e.disparity, 120.0, "{e:?}");
+        // The two clusters' peaks are as high: still ambiguous, not accepted.
+        assert!(e.possibility(&cfg) < 0.05, "{e:?}");
+        // A centre on the wall takes the wall, though it holds fewer votes.
+        assert_eq!(answer(&[21.0; 10], &cfg).disparity, 20.0);
+        // A centre on the edge itself (its votes split too) leaves the median; so does the
+        // ablation.
+        let straddling: Vec<f64> = (0..5).map(|_| 20.0).chain((0..5).map(|_| 120.0)).collect();
+        assert_eq!(answer(&straddling, &cfg).disparity, 60.0);
+        let off = AmbiguityConfig {
+            centre_agreement: None,
+            ..cfg
+        };
+        assert_eq!(answer(&[119.0; 10], &off).disparity, 60.0);
+    }
+
+    #[test]
+    fn the_centre_is_the_middle_quarter_around_the_centre_pixel() {
+        assert_eq!(centre(Rect::new(10, 20, 48, 48)), Rect::new(28, 38, 12, 12));
+        assert_eq!(centre(Rect::new(0, 0, 29, 500)), Rect::new(11, 187, 7, 125));
+        assert_eq!(centre(Rect::new(5, 5, 3, 1)), Rect::new(6, 5, 1, 1));
     }
 }

@@ -486,6 +486,7 @@ impl<'a> StereoMatcher<'a> {
                     Some(cfg) => {
                         let votes = ambiguity::Votes {
                             sorted: &v.votes,
+                            centre: &v.centre,
                             median: v.disparity,
                             total: v.total,
                             survived: v.survived,

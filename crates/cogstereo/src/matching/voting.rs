@@ -69,6 +69,8 @@ pub struct VoteResult {
     pub survived: f64,
     /// Every vote counted (surviving or filled), sorted.
     pub votes: Vec<f64>,
+    /// The votes of the window's centre ([`super::ambiguity::centre`]), sorted.
+    pub centre: Vec<f64>,
     /// The window's pixel count: a share of votes is a count over it.
     pub total: usize,
 }
@@ -487,6 +489,12 @@ fn vote_in(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<VoteResult> 
 
     let total = win.area();
     let mut votes = Vec::with_capacity(total);
+    let centre = super::ambiguity::centre(win);
+    let mut centre_votes = Vec::with_capacity(centre.area());
+    let (ca, cb) = (
+        centre.x.max(sp.lo) - sp.lo,
+        centre.right().min(sp.hi).saturating_sub(sp.lo),
+    );
     let mut survived = 0usize;
     let (a, b) = (win.x.max(sp.lo) - sp.lo, win.right().min(sp.hi).saturating_sub(sp.lo));
     for y in sp.ylo..sp.yhi {
@@ -600,13 +608,24 @@ fn vote_in(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<VoteResult> 
         if a < b {
             votes.extend(s.row_votes[a..b].iter().flatten());
         }
+        if ca < cb && (centre.y..centre.bottom()).contains(&y) {
+            centre_votes.extend(s.row_votes[ca..cb].iter().flatten());
+        }
     }
-    summarise(votes, survived, total, cfg)
+    centre_votes.sort_by(f64::total_cmp);
+    summarise(votes, centre_votes, survived, total, cfg)
 }
 
 /// The window's answer from its pixels' votes: the median, the share of the `total` pixels whose
-/// vote lies within `support_px` of it, and the share (`survived` of them) that voted.
-fn summarise(mut votes: Vec<f64>, survived: usize, total: usize, cfg: &VotingConfig) -> Option<VoteResult> {
+/// vote lies within `support_px` of it, and the share (`survived` of them) that voted; `centre`
+/// are the votes of the window's centre, sorted.
+fn summarise(
+    mut votes: Vec<f64>,
+    centre: Vec<f64>,
+    survived: usize,
+    total: usize,
+    cfg: &VotingConfig,
+) -> Option<VoteResult> {
     if votes.is_empty() {
         return None;
     }
@@ -621,6 +640,7 @@ fn summarise(mut votes: Vec<f64>, survived: usize, total: usize, cfg: &VotingCon
         support: near as f64 / total as f64,
         survived: survived as f64 / total as f64,
         votes,
+        centre,
         total,
     })
 }
@@ -885,6 +905,8 @@ mod reference {
         // Per row, the votes of every left pixel lo..hi (context beyond the window helps filling).
         let total = win.area();
         let mut votes = Vec::with_capacity(total);
+        let centre = crate::matching::ambiguity::centre(win);
+        let mut centre_votes = Vec::new();
         let mut survived = 0usize;
         let mut row: Vec<Option<f64>> = vec![None; cols];
         for yy in 0..rows {
@@ -906,8 +928,13 @@ mod reference {
                 fill_row(&mut row, &mut Vec::new());
             }
             votes.extend(row[a..b].iter().flatten());
+            if (centre.y..centre.bottom()).contains(&y) {
+                let (ca, cb) = (centre.x.max(lo) - lo, centre.right().min(hi).saturating_sub(lo));
+                centre_votes.extend(row[ca..cb.max(ca)].iter().flatten());
+            }
         }
-        super::summarise(votes, survived, total, cfg)
+        centre_votes.sort_by(f64::total_cmp);
+        super::summarise(votes, centre_votes, survived, total, cfg)
     }
 }
 
