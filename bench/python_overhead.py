@@ -10,10 +10,12 @@ The runs are paired: the example stays up (RUNS 0) and runs once per line it rea
 Rust run is followed or preceded (alternately) by one Python run, and both see the same moment
 of a shared machine. The overhead is the median of the pairs' ratios; the medians of each side
 are printed beside it. `--threads` sets RAYON_NUM_THREADS for both sides (1 by default: the
-binding's cost per call, without the scheduling noise of a second, shared core).
+binding's cost per call, without the scheduling noise of a second, shared core). With
+`--rust-from-bytes` each Rust run starts, as the Python call does, from the image's 8-bit RGB
+bytes (`ColorImage::from_rgb8`, then `extract_each`), rather than from an image converted once.
 
     cargo build --release -p cogstereo --example features_all
-    .venv/bin/python bench/python_overhead.py [--image PATH] [--pairs N] [--threads T]
+    .venv/bin/python bench/python_overhead.py [--image PATH] [--pairs N] [--threads T] [--rust-from-bytes]
 """
 
 import argparse
@@ -51,10 +53,13 @@ def main() -> None:
     ap.add_argument("--example", type=Path, default=REPO / "target" / "release" / "examples" / "features_all")
     ap.add_argument("--pairs", type=int, default=101, help="Rust/Python run pairs")
     ap.add_argument("--threads", type=int, default=1, help="RAYON_NUM_THREADS for both sides")
+    ap.add_argument("--rust-from-bytes", action="store_true",
+                    help="each Rust run converts the 8-bit RGB bytes first, as the binding does")
     args = ap.parse_args()
     # Rayon reads it when its pool first starts: before this process's first cogstereo call.
     os.environ["RAYON_NUM_THREADS"] = str(args.threads)
-    rust = subprocess.Popen([str(args.example), str(args.image), "28", "0"], stdin=subprocess.PIPE,
+    mode = ["bytes"] if args.rust_from_bytes else []
+    rust = subprocess.Popen([str(args.example), str(args.image), "28", "0", *mode], stdin=subprocess.PIPE,
                             stdout=subprocess.PIPE, text=True)
     assert rust.stdin is not None and rust.stdout is not None
     rects = [tuple(r) for r in json.loads(rust.stdout.readline())["rects"]]
@@ -82,11 +87,13 @@ def main() -> None:
     ratio = statistics.median(y / x for x, y in pairs)
     overhead = (ratio - 1.0) * 100.0
     print(f"cogstereo {cogstereo.__version__}: features of {len(rects)} samples of {args.image.name} "
-          f"({img.shape[1]}x{img.shape[0]}), {args.pairs} paired runs, {args.threads} thread(s), load {os.getloadavg()[0]:.2f}")
+          f"({img.shape[1]}x{img.shape[0]}), {args.pairs} paired runs, {args.threads} thread(s), "
+          f"Rust {'from the bytes' if args.rust_from_bytes else 'from an image converted once'}, load {os.getloadavg()[0]:.2f}")
     print(f"Rust library (extract_each)     median {r:8.2f} ms  (min {min(x for x, _ in pairs):.2f})")
     print(f"Python cogstereo.features(...)  median {p:8.2f} ms  (min {min(y for _, y in pairs):.2f})")
     print(f"median of the pairs' ratios Python / Rust {ratio:.3f}: overhead {overhead:+.1f}% (target under {TARGET_PERCENT:.0f}%)")
-    print(json.dumps({"samples": len(rects), "pairs": args.pairs, "threads": args.threads, "rust_ms": r,
+    print(json.dumps({"samples": len(rects), "pairs": args.pairs, "threads": args.threads,
+                      "rust_from_bytes": args.rust_from_bytes, "rust_ms": r,
                       "python_ms": p, "ratio": ratio, "overhead_percent": overhead}))
 
 

@@ -30,7 +30,9 @@ use std::collections::BTreeMap;
 /// Frames in a row a track must be seen, recognised and matched (accepted) before its
 /// appearance is learnt.
 pub const DEFAULT_CONFIRM_FRAMES: usize = 10;
-/// A detection counts towards a track's confirmation from this possibility up.
+/// A detection counts towards a track's confirmation from this possibility up: clear of p_min
+/// (0.5). Not higher: the synthetic buoy that approaches from 24 to 9 m is recognised at 0.65-0.9
+/// as it outgrows its taught size, so at 0.9 it was never confirmed and nothing was learnt.
 pub const DEFAULT_CONFIDENT: f64 = 0.6;
 /// Sessions learnt over one stream, at most.
 pub const DEFAULT_MAX_SESSIONS: usize = 8;

@@ -6,7 +6,11 @@
 //! With RUNS 0 it runs once per line read from stdin and prints that run's milliseconds on a
 //! line of its own, so that the benchmark can alternate Rust and Python run by run.
 //!
-//! `cargo run --release -p cogstereo --example features_all -- IMAGE [MAX_K] [RUNS]`
+//! With `bytes` last, each run starts from the image's 8-bit RGB bytes, as the binding's call
+//! does (`ColorImage::from_rgb8`, then `extract_each`): a Rust caller holding a frame's bytes
+//! does the same.
+//!
+//! `cargo run --release -p cogstereo --example features_all -- IMAGE [MAX_K] [RUNS] [bytes]`
 
 use cogstereo::features::{extract_each, FeatureConfig};
 use cogstereo::sampling::{top_down, SamplingConfig, DEFAULT_MAX_K};
@@ -23,7 +27,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = args.next().ok_or("usage: features_all IMAGE [MAX_K] [RUNS]")?;
     let max_k = args.next().map(|a| a.parse()).transpose()?.unwrap_or(DEFAULT_MAX_K);
     let runs: usize = args.next().map(|a| a.parse()).transpose()?.unwrap_or(DEFAULT_RUNS);
+    let from_bytes = match args.next().as_deref() {
+        None => false,
+        Some("bytes") => true,
+        Some(other) => return Err(format!("unknown mode {other:?}: expected `bytes`").into()),
+    };
     let img = ColorImage::open(&path)?;
+    let bytes = img.to_rgb8().into_raw();
     let sampling = SamplingConfig {
         max_k,
         ..SamplingConfig::default()
@@ -35,7 +45,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let config = FeatureConfig::default();
     let run = || -> cogstereo::Result<f64> {
         let start = Instant::now();
-        let rows = extract_each(&img, &rects, &config, |_, f| Ok(f));
+        let fresh = match from_bytes {
+            true => Some(ColorImage::from_rgb8(img.width(), img.height(), &bytes)?),
+            false => None,
+        };
+        let rows = extract_each(fresh.as_ref().unwrap_or(&img), &rects, &config, |_, f| Ok(f));
         black_box(rows.map(|r| r.len()))?;
         Ok(start.elapsed().as_secs_f64() * 1e3)
     };

@@ -70,8 +70,8 @@ pub struct Args {
 pub struct OnlineArgs {
     /// Learn a confirmed track seen at a size its entity was not taught at into --kb as the
     /// stream runs, each as a session of its own (undo one with `kb forget --session`). A track is
-    /// confirmed after --learn-confirm frames in a row recognised at P >= 0.9 and matched
-    /// (accepted); a rejected match is never learnt from.
+    /// confirmed after --learn-confirm frames in a row recognised at P >= 0.6 and matched
+    /// (accepted, with 3D: it needs a calibration); a rejected match is never learnt from.
     #[arg(long)]
     learn_online: bool,
     /// With --learn-online: frames in a row a track must be recognised and matched first.
