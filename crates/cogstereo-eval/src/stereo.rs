@@ -428,7 +428,7 @@ mod tests {
             .iter()
             .filter(|m| m.name.starts_with("voting-"))
             .collect();
-        assert_eq!(ablations.len(), 8);
+        assert_eq!(ablations.len(), 9);
         for m in ablations {
             let c = (m.config)();
             assert_ne!(c, default, "{} is the default", m.name);
