@@ -271,13 +271,32 @@ pub fn parse_tum(text: &str, path: &Path) -> Result<Trajectory> {
     Trajectory::new(path, poses)
 }
 
-/// Reads a TUM trajectory file ([`parse_tum`]).
+/// The largest poses file read: it is read whole. A TUM line is about 80 bytes, so this holds
+/// some 3 million poses (four hours at 200 Hz).
+pub const MAX_POSES_BYTES: u64 = 256 << 20;
+
+/// Reads a TUM trajectory file ([`parse_tum`]); a file over [`MAX_POSES_BYTES`] is refused. The
+/// read stops one byte past the limit, so a device or a growing file is refused too.
 pub fn read_tum(path: impl AsRef<Path>) -> Result<Trajectory> {
+    use std::io::Read;
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
+    let io = |e: std::io::Error| Error::Io {
         path: path.to_path_buf(),
         reason: e.to_string(),
-    })?;
+    };
+    let mut text = String::new();
+    std::fs::File::open(path)
+        .map_err(io)?
+        .take(MAX_POSES_BYTES + 1)
+        .read_to_string(&mut text)
+        .map_err(io)?;
+    if text.len() as u64 > MAX_POSES_BYTES {
+        return Err(poses_error(
+            path,
+            0,
+            format!("over the limit of {MAX_POSES_BYTES} bytes (MAX_POSES_BYTES)"),
+        ));
+    }
     parse_tum(&text, path)
 }
 
@@ -286,6 +305,19 @@ mod tests {
     use super::*;
 
     const FILE: &str = "poses.txt";
+
+    #[test]
+    fn a_poses_file_over_the_limit_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("huge.txt");
+        // Sparse: no disk is used. Its zeros are valid UTF-8, so only the limit refuses it.
+        std::fs::File::create(&path)
+            .unwrap()
+            .set_len(MAX_POSES_BYTES + 1)
+            .unwrap();
+        let e = read_tum(&path).unwrap_err().to_string();
+        assert!(e.contains("huge.txt") && e.contains("MAX_POSES_BYTES"), "{e}");
+    }
 
     #[test]
     fn a_tum_file_round_trips_and_frames_take_the_interpolated_pose() {
