@@ -2,7 +2,7 @@
 //! incrementally in real-time"): which of a stream's detections are learnt as new appearances
 //! of their entity. The caller commits each as a training session of its knowledge base (one
 //! transaction, undone with `kb forget --session`) and hands the runner the new cognizers
-//! ([`crate::Runner::cognizer_updates`]).
+//! ([`crate::Runner::taking_updates`]).
 //!
 //! What is new is the *size*: an entity the robot approaches or leaves grows or shrinks past the
 //! sizes it was taught at (a scan looks for it from 0.5x to 2x of each), and a session taught

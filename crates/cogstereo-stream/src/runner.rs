@@ -208,12 +208,8 @@ impl<'c> Runner<'c> {
         &self.tracker
     }
 
-    /// The slot new cognizers are handed in by while the stream runs (see [`CognizerUpdates`]).
-    pub fn cognizer_updates(&self) -> CognizerUpdates {
-        Arc::clone(&self.updates)
-    }
-
-    /// The runner taking new cognizers from `updates` (a slot the caller made first).
+    /// The runner taking new cognizers from `updates` (a slot the caller made first and keeps a
+    /// clone of; see [`CognizerUpdates`]).
     pub fn taking_updates(mut self, updates: CognizerUpdates) -> Self {
         self.updates = updates;
         self
