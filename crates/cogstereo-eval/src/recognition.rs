@@ -33,9 +33,9 @@ use crate::logreg::LogisticRegression;
 use crate::metrics::{percent, roc_auc, MeanStd};
 use crate::{EvalError, Named, Progress, Result};
 use cogstereo::cognition::{resolve_conflicts, Cognizer, Node};
-use cogstereo::features::layout::DEFAULT_ORIENTATIONS;
 use cogstereo::features::{extract, Descriptor, FeatureConfig, FeatureVector, DEFAULT_SAMPLE_SIZE};
 use cogstereo::pipeline::{PipelineConfig, Preset};
+use cogstereo::recognition::calibration::Calibration;
 use cogstereo::recognition::{best_label, cognizer_possibility, recognize, Decision, RecognitionConfig, Status};
 use cogstereo::sampling::resize;
 use cogstereo::{ColorImage, Rect};
@@ -92,11 +92,12 @@ fn paper_with_layout() -> PipelineConfig {
     }
 }
 
-/// The default preset with each cell's orientation histogram instead of its structure tensor.
-fn default_with_orientations() -> PipelineConfig {
+/// The default preset with each cell's structure tensor instead of its orientation histogram
+/// (the default before issue 14).
+pub fn default_with_tensor() -> PipelineConfig {
     let mut cfg = Preset::Default.config();
     if let Descriptor::Layout { orientations, .. } = &mut cfg.features.descriptor {
-        *orientations = DEFAULT_ORIENTATIONS;
+        *orientations = 0;
     }
     cfg
 }
@@ -144,10 +145,10 @@ pub const RECOGNITION_METHODS: &[RecognitionMethod] = &[
         resolve_conflicts: true,
     },
     RecognitionMethod {
-        name: "default+orientations",
-        summary: "candidate: the default with each cell's histogram of 9 gradient orientations instead of its \
-                  structure tensor (not the default: EuRoC detection 100 -> 93.6% found)",
-        config: default_with_orientations,
+        name: "default-tensor",
+        summary: "ablation: the default with each cell's structure tensor (3 values a channel) instead of its \
+                  histogram of 9 gradient orientations (the default before issue 14)",
+        config: default_with_tensor,
         resolve_conflicts: true,
     },
 ];
@@ -342,6 +343,8 @@ enum Model {
     Cognizers {
         cognizers: Vec<Cognizer>,
         recognition: RecognitionConfig,
+        /// Fitted on the learnt nodes alone (leave-one-out), never on the test vectors.
+        calibration: Option<Calibration>,
     },
     /// Training vectors with their label index.
     Nearest(Vec<(usize, FeatureVector)>),
@@ -370,6 +373,8 @@ struct Decided {
     status: Option<Status>,
     /// The decided label's possibility (cognizers only).
     possibility: Option<f64>,
+    /// The forced label's calibrated confidence (cognizers with a calibration only).
+    confidence: Option<f64>,
 }
 
 impl Model {
@@ -387,9 +392,11 @@ impl Model {
                 if m.resolve_conflicts {
                     resolve_conflicts(&mut cognizers, &[], &cfg.cognition);
                 }
+                let calibration = Calibration::fit(&cognizers);
                 Model::Cognizers {
                     cognizers,
                     recognition: cfg.recognition,
+                    calibration,
                 }
             }
             Kind::NearestFeatures | Kind::NearestPixels => Model::Nearest(
@@ -447,7 +454,11 @@ impl Model {
 
     fn decide(&self, set: &LabelledSet, f: &FeatureVector) -> Result<Decided> {
         Ok(match self {
-            Model::Cognizers { cognizers, recognition } => {
+            Model::Cognizers {
+                cognizers,
+                recognition,
+                calibration,
+            } => {
                 let r = recognize(cognizers, f, recognition);
                 let forced = match recognition.decision {
                     Decision::HighestPossibility => best_label(cognizers, f).map(str::to_string),
@@ -458,6 +469,10 @@ impl Model {
                     label: Self::label_of(set, r.label),
                     forced: Self::label_of(set, forced),
                     status: Some(r.status),
+                    // The confidence is of the nearest label, which the three answers force.
+                    confidence: calibration
+                        .filter(|_| recognition.decision == Decision::Nearest)
+                        .and_then(|c| c.confidence_of(cognizers, f)),
                 }
             }
             Model::Nearest(refs) | Model::Means(refs) => {
@@ -467,6 +482,7 @@ impl Model {
                     forced: l,
                     status: None,
                     possibility: None,
+                    confidence: None,
                 }
             }
             Model::Logistic { model, classes, refs } => {
@@ -479,6 +495,7 @@ impl Model {
                     forced: l,
                     status: None,
                     possibility: None,
+                    confidence: None,
                 }
             }
         })
@@ -500,7 +517,9 @@ impl Model {
     /// One-class acceptance at p_min; `None` for the baselines.
     fn accepts(&self, f: &FeatureVector) -> Option<bool> {
         match self {
-            Model::Cognizers { cognizers, recognition } => Some(recognize(cognizers, f, recognition).label.is_some()),
+            Model::Cognizers {
+                cognizers, recognition, ..
+            } => Some(recognize(cognizers, f, recognition).label.is_some()),
             _ => None,
         }
     }
@@ -520,20 +539,25 @@ pub struct ClosedSetMetrics {
     pub identified: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub accuracy_identified: Option<f64>,
-    /// Expected calibration error of the decided label's possibility (points): the mean over
-    /// [`RELIABILITY_BINS`] bins of |accuracy - mean P|, weighted by the bins' counts.
+    /// Expected calibration error of the forced label's confidence (points): the mean over
+    /// [`RELIABILITY_BINS`] bins of |accuracy - mean confidence|, weighted by the bins' counts;
+    /// `None` without a calibration.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub calibration_error: Option<f64>,
+    /// The same of the decided label's possibility (Eq. 19), binned the same way.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub possibility_calibration_error: Option<f64>,
 }
 
-/// One bin of a reliability diagram: decided vectors whose possibility lies in `[from, to)`.
+/// One bin of a reliability diagram: the vectors whose confidence (or possibility) lies in
+/// `[from, to)`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ReliabilityBin {
     pub from: f64,
     pub to: f64,
     pub count: usize,
-    /// Mean possibility and accuracy (percent) of the bin's vectors; `None` when empty.
-    pub mean_possibility: Option<f64>,
+    /// Mean confidence and accuracy (percent) of the bin's vectors; `None` when empty.
+    pub mean_confidence: Option<f64>,
     pub accuracy: Option<f64>,
 }
 
@@ -569,7 +593,7 @@ fn reliability(bins: &[BinCounts; RELIABILITY_BINS]) -> (Vec<ReliabilityBin>, Op
                 from: i as f64 * width,
                 to: (i + 1) as f64 * width,
                 count: b.count,
-                mean_possibility: mean,
+                mean_confidence: mean,
                 accuracy,
             }
         })
@@ -647,6 +671,8 @@ struct ClosedCounts {
     identified_correct: usize,
     /// The decided vectors by possibility.
     bins: [BinCounts; RELIABILITY_BINS],
+    /// Every vector by its forced label's confidence.
+    confidence_bins: [BinCounts; RELIABILITY_BINS],
 }
 
 fn closed_set_draw(model: &Model, space: &Space, set: &LabelledSet, draw: &Draw) -> Result<ClosedCounts> {
@@ -663,6 +689,12 @@ fn closed_set_draw(model: &Model, space: &Space, set: &LabelledSet, draw: &Draw)
                 b.count += 1;
                 b.possibility += p;
                 b.correct += usize::from(d.label == Some(l));
+            }
+            if let Some(p) = d.confidence {
+                let b = &mut c.confidence_bins[bin_of(p)];
+                b.count += 1;
+                b.possibility += p;
+                b.correct += usize::from(d.forced == Some(l));
             }
             if let Some(status) = d.status {
                 c.with_status += 1;
@@ -799,15 +831,19 @@ pub fn evaluate_recognition(
                 let total: usize = counts.iter().map(|c| c.total).sum();
                 let sum = |f: fn(&ClosedCounts) -> usize| counts.iter().map(f).sum::<usize>();
                 let identified = sum(|c| c.identified);
-                let mut bins = [BinCounts::default(); RELIABILITY_BINS];
-                for c in &counts {
-                    for (total, b) in bins.iter_mut().zip(&c.bins) {
-                        total.count += b.count;
-                        total.possibility += b.possibility;
-                        total.correct += b.correct;
+                let summed = |of: fn(&ClosedCounts) -> &[BinCounts; RELIABILITY_BINS]| {
+                    let mut bins = [BinCounts::default(); RELIABILITY_BINS];
+                    for c in &counts {
+                        for (total, b) in bins.iter_mut().zip(of(c)) {
+                            total.count += b.count;
+                            total.possibility += b.possibility;
+                            total.correct += b.correct;
+                        }
                     }
-                }
-                let (diagram, calibration_error) = reliability(&bins);
+                    bins
+                };
+                let (_, possibility_calibration_error) = reliability(&summed(|c| &c.bins));
+                let (diagram, calibration_error) = reliability(&summed(|c| &c.confidence_bins));
                 if calibration_error.is_some() {
                     diagrams.push((name.clone(), diagram));
                 }
@@ -818,6 +854,7 @@ pub fn evaluate_recognition(
                     identified: percent(identified, sum(|c| c.with_status)),
                     accuracy_identified: percent(sum(|c| c.identified_correct), identified),
                     calibration_error,
+                    possibility_calibration_error,
                 })
             }
             Some(t) => {
@@ -860,6 +897,7 @@ mod tests {
     use crate::dataset::LabelImages;
     use crate::NoProgress;
     use cogstereo::cognition::NodeMode;
+    use cogstereo::features::layout::DEFAULT_ORIENTATIONS;
 
     /// Two labels: dark images ramping left to right and bright ones ramping top to bottom, with
     /// a little variation (HOG sees only the direction, the paper's statistics the brightness).
@@ -952,19 +990,23 @@ mod tests {
             per_sample
         );
         assert_eq!(cfg("paper").recognition.decision, Decision::HighestPossibility);
-        // The candidate changes the descriptor only.
-        let oriented = cfg("default+orientations");
+        // The default has orientation histograms; the tensor row changes the descriptor only.
         assert!(matches!(
-            oriented.features.descriptor,
+            default.features.descriptor,
             Descriptor::Layout {
                 orientations: DEFAULT_ORIENTATIONS,
                 ..
             }
         ));
+        let tensor = cfg("default-tensor");
+        assert!(matches!(
+            tensor.features.descriptor,
+            Descriptor::Layout { orientations: 0, .. }
+        ));
         assert_eq!(
             PipelineConfig {
                 features: default.features,
-                ..oriented
+                ..tensor
             },
             default
         );
@@ -1089,7 +1131,7 @@ mod tests {
         let (diagram, error) = reliability(&bins);
         assert_eq!(diagram.len(), RELIABILITY_BINS);
         assert_eq!(diagram[9].accuracy, Some(90.0));
-        assert_eq!(diagram[5].mean_possibility, Some(0.55));
+        assert_eq!(diagram[5].mean_confidence, Some(0.55));
         assert_eq!(diagram[0].accuracy, None);
         // (10 * |90 - 95| + 10 * |30 - 55|) / 20 = 15 points.
         assert!((error.unwrap() - 15.0).abs() < 1e-9);

@@ -144,8 +144,8 @@ pub fn recognition_markdown(report: &RecognitionReport) -> String {
         };
         let _ = writeln!(
             out,
-            "\nReliability of `{}` (the decided label's possibility; calibration error {error} points):\n\n\
-             | P | vectors | mean P | accuracy % |\n|---|---:|---:|---:|",
+            "\nReliability of `{}` (the nearest label's confidence; calibration error {error} points):\n\n\
+             | confidence | vectors | mean confidence | accuracy % |\n|---|---:|---:|---:|",
             report.default_method
         );
         for b in bins.iter().filter(|b| b.count > 0) {
@@ -155,7 +155,7 @@ pub fn recognition_markdown(report: &RecognitionReport) -> String {
                 b.from,
                 b.to,
                 b.count,
-                num(b.mean_possibility, 3),
+                num(b.mean_confidence, 3),
                 num(b.accuracy, 1)
             );
         }
@@ -216,6 +216,7 @@ mod tests {
             identified: Some(90.0),
             accuracy_identified: None,
             calibration_error: Some(4.0),
+            possibility_calibration_error: Some(20.0),
         };
         let r = RecognitionReport {
             dataset: "digits".into(),
@@ -230,7 +231,7 @@ mod tests {
                     from: 0.9,
                     to: 1.0,
                     count: 7,
-                    mean_possibility: Some(0.95),
+                    mean_confidence: Some(0.95),
                     accuracy: Some(100.0),
                 }],
             )]),

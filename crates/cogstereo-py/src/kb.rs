@@ -7,6 +7,7 @@ use crate::json;
 use crate::options::PipelineOptions;
 use cogstereo::cognition::Cognizer;
 use cogstereo::pipeline::Preset;
+use cogstereo::recognition::calibration::Calibration;
 use cogstereo::recognition::{detect, recognize_whole, Recognition};
 use cogstereo::report::DetectionReport;
 use cogstereo::Rect;
@@ -152,7 +153,13 @@ impl KnowledgeBase {
         if whole {
             let found = py.detach(|| -> Result<Recognition> {
                 let cognizers = Self::cognizers_of(&self.path)?;
-                Ok(recognize_whole(&pixels.image()?, &cognizers, &config.recognition)?)
+                let calibration = Calibration::fit(&cognizers);
+                Ok(recognize_whole(
+                    &pixels.image()?,
+                    &cognizers,
+                    &config.recognition,
+                    calibration.as_ref(),
+                )?)
             })?;
             return json::to_py(py, &found);
         }

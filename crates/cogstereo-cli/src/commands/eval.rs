@@ -138,8 +138,8 @@ pub struct RecognitionArgs {
     /// Also write the markdown report to this file.
     #[arg(long)]
     report: Option<PathBuf>,
-    /// Closed set: draw the default method's reliability diagram (accuracy against the decided
-    /// label's possibility) into this PNG.
+    /// Closed set: draw the default method's reliability diagram (accuracy of the nearest label
+    /// against its calibrated confidence) into this PNG.
     #[arg(long)]
     reliability_plot: Option<PathBuf>,
 }
@@ -363,7 +363,7 @@ fn run_detection(args: DetectionArgs) -> anyhow::Result<()> {
 /// Size of the reliability diagram (px).
 const RELIABILITY_PLOT_SIZE: (u32, u32) = (560, 520);
 
-/// The reliability diagram: each non-empty bin's accuracy at its mean possibility (the dot's
+/// The reliability diagram: each non-empty bin's accuracy at its mean confidence (the dot's
 /// size grows with its share of the vectors), beside the diagonal of perfect calibration.
 fn reliability_plot(bins: &[recognition::ReliabilityBin], title: &str, path: &Path) -> anyhow::Result<()> {
     use plotters::prelude::*;
@@ -377,7 +377,7 @@ fn reliability_plot(bins: &[recognition::ReliabilityBin], title: &str, path: &Pa
         .build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
     chart
         .configure_mesh()
-        .x_desc("possibility of the decided label")
+        .x_desc("confidence of the nearest label")
         .y_desc("share correct")
         .draw()?;
     chart
@@ -390,7 +390,7 @@ fn reliability_plot(bins: &[recognition::ReliabilityBin], title: &str, path: &Pa
     let total: usize = bins.iter().map(|b| b.count).sum();
     let points: Vec<(f64, f64, usize)> = bins
         .iter()
-        .filter_map(|b| Some((b.mean_possibility?, b.accuracy? / 100.0, b.count)))
+        .filter_map(|b| Some((b.mean_confidence?, b.accuracy? / 100.0, b.count)))
         .collect();
     chart
         .draw_series(LineSeries::new(points.iter().map(|p| (p.0, p.1)), BLUE.stroke_width(2)))?

@@ -1,6 +1,7 @@
 //! `cogstereo recognize`: recognise learnt entities in images (section 9).
 
 use crate::{inputs, output};
+use cogstereo::recognition::calibration::Calibration;
 use cogstereo::recognition::{detect, recognize_whole, Recognition};
 use cogstereo::report::DetectionReport;
 use serde::Serialize;
@@ -43,11 +44,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let cognizers = inputs::cognizers(&args.kb)?;
     let (_, mut config) = inputs::preset(&args.preset)?;
     args.sampling.apply(&mut config);
+    // Fitted once on the knowledge (leave-one-out), for every image.
+    let calibration = args.whole.then(|| Calibration::fit(&cognizers)).flatten();
     for path in &args.images {
         let img = inputs::image(path)?;
         let name = path.display().to_string();
         if args.whole {
-            let r = recognize_whole(&img, &cognizers, &config.recognition)?;
+            let r = recognize_whole(&img, &cognizers, &config.recognition, calibration.as_ref())?;
             if args.json {
                 output::json_line(&WholeLine {
                     image: &name,

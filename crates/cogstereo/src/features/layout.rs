@@ -51,15 +51,18 @@ const MATRIX_WEIGHTS: [f64; MATRICES_PER_DOMAIN] = [1.0, 1.0, 1.0, 0.25, 0.25, 0
 const ORIENTATION_WEIGHT: f64 = 1.5;
 /// Structure tensor entries per channel and cell: Ch^2, Cv^2, Ch Cv.
 const TENSOR_LEN: usize = 3;
-/// Orientation bins of the histograms that `eval recognition` measures (Dalal & Triggs: 9
-/// unsigned bins).
+/// Orientation bins of the default preset's histograms (Dalal & Triggs: 9 unsigned bins).
 pub const DEFAULT_ORIENTATIONS: usize = 9;
 /// A cell's histogram is divided by its L2 norm plus this share of the sample's mean gradient
 /// magnitude per pixel times the cell's area: a cell much flatter than the sample stays near 0.
 pub const HISTOGRAM_FLOOR: f64 = 0.2;
 /// Weight of the histograms against the statistics. Measured with 1-NN (5 draws): digits 93.2 /
-/// 93.7 / 94.4 / 94.4% at 1 / 2 / 4 / 10, LFW two labels best at 4 (92.4%; 89.8% at 10).
-const HISTOGRAM_WEIGHT: f64 = 4.0;
+/// 93.7 / 94.4 / 94.4% at 1 / 2 / 4 / 10, LFW two labels best at 4 (92.4%; 89.8% at 10). But a
+/// scan then ranks the EuRoC board's windows by the histograms more than by where its light and
+/// dark cells lie, and on that self-similar board picks boxes shifted by a square (found 88, 91,
+/// 94 of 94 at 4, 3, 2.5): 2.5 keeps detection and nearly all of recognition (digits forced
+/// 94.1%, LFW AUC 0.997 / 0.980; `eval detection`, `eval recognition`, 5 draws).
+const HISTOGRAM_WEIGHT: f64 = 2.5;
 
 /// Length of the orientation histograms of a `grid` x `grid` layout.
 pub const fn histograms_len(grid: usize, orientations: usize) -> usize {
@@ -147,33 +150,41 @@ pub fn layout_features(img: &ColorImage, grid: usize, orientations: usize) -> Re
             orientation(gh, gv, w, &cells, &mut out);
         }
     } else {
-        out.extend(orientation_histograms(&responses, w, &cells, orientations));
+        out.extend(orientation_histograms(&responses, &magnitudes, w, &cells, orientations));
     }
     out.resize(descriptor_len(grid, orientations), 0.0);
     Ok(out)
 }
 
 /// Each cell's histogram of gradient orientations (see the module's documentation), row by row,
-/// `orientations` values a cell.
+/// `orientations` values a cell. `magnitudes` are the responses' norms (Eq. 6).
 pub fn orientation_histograms(
     responses: &[(Vec<f32>, Vec<f32>); CHANNELS],
+    magnitudes: &[Vec<f32>; CHANNELS],
     w: usize,
     cells: &[Rect],
     orientations: usize,
 ) -> Vec<f64> {
     let n = responses[0].0.len();
-    // Each pixel's strongest channel: its magnitude and unsigned angle.
+    // Each pixel's strongest channel (the first of equals): its magnitude and unsigned angle. One
+    // arctangent a pixel, of that channel only.
     let mut magnitude = vec![0.0f64; n];
     let mut angle = vec![0.0f64; n];
-    for (gh, gv) in responses {
-        for i in 0..n {
-            // C_h differentiates across rows (d/dy), C_v across columns (d/dx).
-            let (dy, dx) = (f64::from(gh[i]), f64::from(gv[i]));
-            let m = dx.hypot(dy);
-            if m > magnitude[i] {
-                magnitude[i] = m;
-                angle[i] = dy.atan2(dx).rem_euclid(std::f64::consts::PI);
+    for i in 0..n {
+        let mut best = 0;
+        for c in 1..CHANNELS {
+            if magnitudes[c][i] > magnitudes[best][i] {
+                best = c;
             }
+        }
+        let m = f64::from(magnitudes[best][i]);
+        if m > 0.0 {
+            // C_h differentiates across rows (d/dy), C_v across columns (d/dx).
+            let (gh, gv) = &responses[best];
+            magnitude[i] = m;
+            angle[i] = f64::from(gh[i])
+                .atan2(f64::from(gv[i]))
+                .rem_euclid(std::f64::consts::PI);
         }
     }
     let mean = magnitude.iter().sum::<f64>() / n.max(1) as f64;

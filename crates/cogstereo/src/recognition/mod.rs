@@ -1,5 +1,6 @@
 //! Recognition with the possibility function (section 9, Eq. 18-19).
 
+pub mod calibration;
 pub mod scan;
 
 use crate::cognition::{Cognizer, Node};
@@ -178,6 +179,10 @@ pub struct Recognition {
     /// The label of the nearest node (Euclidean), whatever the status: the forced choice.
     /// `None` without nodes.
     pub nearest: Option<String>,
+    /// The probability that `nearest` is right, from the knowledge's own leave-one-out
+    /// ([`calibration`]); `None` without a calibration (fewer than two labels).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confidence: Option<f64>,
 }
 
 /// Where a vector lies among the nodes, from every node's `(cognizer, squared distance, sigma,
@@ -245,6 +250,7 @@ fn recognition_of(
             .collect(),
         status,
         nearest: nearest.map(|i| cognizers[i].label.clone()),
+        confidence: None,
     }
 }
 
@@ -264,9 +270,16 @@ pub fn recognize(cognizers: &[Cognizer], f: &FeatureVector, config: &Recognition
 }
 
 /// The whole image taken as one sample (section 9 without sampling; `recognize --whole`): its
-/// feature vector in the cognizers' configuration, then Eq. 18-19. Every cognizer must share
-/// one feature configuration, so that P compares across labels; none gives `InvalidParameter`.
-pub fn recognize_whole(img: &ColorImage, cognizers: &[Cognizer], config: &RecognitionConfig) -> Result<Recognition> {
+/// feature vector in the cognizers' configuration, then Eq. 18-19, and the confidence of the
+/// nearest label when a `calibration` ([`calibration::Calibration::fit`] on the same cognizers)
+/// is given. Every cognizer must share one feature configuration, so that P compares across
+/// labels; none gives `InvalidParameter`.
+pub fn recognize_whole(
+    img: &ColorImage,
+    cognizers: &[Cognizer],
+    config: &RecognitionConfig,
+    calibration: Option<&calibration::Calibration>,
+) -> Result<Recognition> {
     let first = cognizers.first().ok_or_else(|| crate::Error::InvalidParameter {
         name: "cognizers",
         reason: "no entity is learnt: there is nothing to recognise".into(),
@@ -276,7 +289,11 @@ pub fn recognize_whole(img: &ColorImage, cognizers: &[Cognizer], config: &Recogn
         c.check_config(&fc)?;
     }
     let f = crate::features::extract(img, &fc)?;
-    Ok(recognize(cognizers, &f, config))
+    let mut r = recognize(cognizers, &f, config);
+    if let Some(cal) = calibration {
+        r.confidence = cal.confidence_of(cognizers, &f);
+    }
+    Ok(r)
 }
 
 /// Recognition against a fixed set of cognizers, prepared once for many feature vectors (a
