@@ -276,6 +276,7 @@ mod tests {
                 agree: None,
                 at_range_edge: false,
                 margin: None,
+                contrast: None,
             },
             point: None,
         }

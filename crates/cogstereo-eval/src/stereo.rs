@@ -10,6 +10,7 @@ use crate::windows::Window;
 use crate::{EvalError, Named, Progress, Result};
 use cogstereo::features::Domain;
 use cogstereo::matching::ambiguity::AmbiguityConfig;
+use cogstereo::matching::texture::{TextureConfig, RIVAL_WEIGHT};
 use cogstereo::matching::voting::VotingConfig;
 use cogstereo::matching::{MatchConfig, MatchMethod, StereoMatcher};
 use cogstereo::pipeline::Preset;
@@ -195,6 +196,31 @@ pub const STEREO_METHODS: &[StereoMethod] = &[
         name: "voting-voted-peak",
         summary: "ablation: default voting answering the ZNCC peak the most votes support, not their median (issue 19)",
         config: || window_config(|w| w.voted_peak = true),
+    },
+    StereoMethod {
+        name: "voting-no-texture",
+        summary: "ablation: default voting without the texture term (colour contrast along the rows over the \
+                  camera's noise floor; issue 14)",
+        config: || {
+            voting(VotingConfig {
+                texture: None,
+                ..default_voting()
+            })
+        },
+    },
+    StereoMethod {
+        name: "voting-rival",
+        summary: "ablation: default voting with half the share of the votes' second peak counted against the \
+                  support (issue 14; off by default)",
+        config: || {
+            voting(VotingConfig {
+                texture: Some(TextureConfig {
+                    rival_weight: RIVAL_WEIGHT,
+                    ..TextureConfig::default()
+                }),
+                ..default_voting()
+            })
+        },
     },
     StereoMethod {
         name: "zncc",
@@ -428,7 +454,7 @@ mod tests {
             .iter()
             .filter(|m| m.name.starts_with("voting-"))
             .collect();
-        assert_eq!(ablations.len(), 9);
+        assert_eq!(ablations.len(), 11);
         for m in ablations {
             let c = (m.config)();
             assert_ne!(c, default, "{} is the default", m.name);
@@ -451,6 +477,11 @@ mod tests {
                 .support_px,
             NARROW_SUPPORT_PX
         );
+        assert!((stereo_method("voting-no-texture").unwrap().config)()
+            .voting
+            .texture
+            .is_none());
+        assert!(default.voting.texture.is_some());
     }
 
     #[test]

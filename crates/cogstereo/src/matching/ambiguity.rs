@@ -143,8 +143,13 @@ pub struct Evidence {
 impl Evidence {
     /// The possibility: the support, scaled down by a margin below `full_margin`.
     pub fn possibility(&self, cfg: &AmbiguityConfig) -> f64 {
-        let scale = self.margin.map_or(1.0, |m| (m / cfg.full_margin).clamp(0.0, 1.0));
-        self.support * scale
+        self.support * self.scale(cfg)
+    }
+
+    /// The margin's scale of the possibility: 1 from `full_margin` (or without a margin), in
+    /// proportion below.
+    pub fn scale(&self, cfg: &AmbiguityConfig) -> f64 {
+        self.margin.map_or(1.0, |m| (m / cfg.full_margin).clamp(0.0, 1.0))
     }
 }
 

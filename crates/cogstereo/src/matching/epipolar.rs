@@ -70,6 +70,7 @@ impl EpipolarMatch {
             agree: None,
             at_range_edge: false,
             margin: None,
+            contrast: None,
         }
     }
 }

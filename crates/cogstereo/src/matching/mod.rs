@@ -12,6 +12,7 @@ mod inverse;
 pub mod range;
 pub mod rig;
 mod scan_image;
+pub mod texture;
 pub mod voting;
 pub mod zncc;
 
@@ -20,13 +21,14 @@ pub use scan_image::{MemoryBudget, ScanImage, ScanTables, TableConfig, DEFAULT_S
 
 use crate::features::Domain;
 use crate::geometry::StereoRig;
-use crate::image::ColorImage;
+use crate::image::{ColorImage, CHANNELS};
 use crate::recognition::Possibility;
 use crate::sampling::SampleSize;
 use crate::{Error, Point3, Rect, Result};
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
 use std::fmt;
+use std::sync::OnceLock;
 use voting::VotingConfig;
 
 /// The paper's sigma0 of Eq. 21. On a cosine distance in [0, 2] it makes every P >= 0.98 (note 1).
@@ -197,6 +199,10 @@ pub struct Match {
     /// ambiguous and that support decided; small on repetitive patterns.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub margin: Option<f64>,
+    /// Voting: the window's colour contrast along the rows over the camera's noise floor, in
+    /// noise sigmas ([`texture::row_contrast`]); near 0 on a window that holds only sensor noise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contrast: Option<f64>,
 }
 
 impl Match {
@@ -239,6 +245,9 @@ pub struct StereoMatcher<'a> {
     right: ScanImage<'a>,
     config: MatchConfig,
     max_disparity: usize,
+    /// The left camera's noise sigma per colour channel ([`texture::noise_sigma`]), estimated
+    /// on the first voting window; `None` where the image is too small to estimate it.
+    noise: OnceLock<Option<[f64; CHANNELS]>>,
 }
 
 impl<'a> StereoMatcher<'a> {
@@ -293,6 +302,7 @@ impl<'a> StereoMatcher<'a> {
             right,
             config,
             max_disparity,
+            noise: OnceLock::new(),
         })
     }
 
@@ -370,6 +380,7 @@ impl<'a> StereoMatcher<'a> {
             agree: None,
             at_range_edge: false,
             margin: None,
+            contrast: None,
         }
     }
 
@@ -468,11 +479,12 @@ impl<'a> StereoMatcher<'a> {
 
     /// Voting matching, with the window's ZNCC curve where the votes are a minority
     /// ([`ambiguity`]); the possibility is the share of the window's pixels that support the
-    /// answer, scaled down by a small ambiguity margin. With no surviving vote the ZNCC baseline answers, with possibility 0.
+    /// answer (less a share of the votes for its best rival where configured), scaled down by a
+    /// small ambiguity margin and by a texture near the noise floor ([`texture`]). With no surviving vote the ZNCC baseline answers, with possibility 0.
     fn voting(&self, rect: Rect, range: usize) -> Match {
         let (w, h) = (self.left.img.width(), self.left.img.height());
         let max_d = range.min(rect.x + rect.w - 1);
-        match voting::vote(
+        let Some(v) = voting::vote(
             &self.left.matrices,
             &self.right.matrices,
             w,
@@ -480,65 +492,86 @@ impl<'a> StereoMatcher<'a> {
             rect,
             max_d,
             &self.config.voting,
-        ) {
-            Some(v) => {
-                let (d, support, margin) = match &self.config.voting.window {
-                    Some(cfg) => {
-                        let votes = ambiguity::Votes {
-                            sorted: &v.votes,
-                            centre: &v.centre,
-                            median: v.disparity,
-                            total: v.total,
-                            survived: v.survived,
-                            support_px: self.config.voting.support_px,
-                        };
-                        let zncc = |support: Rect, d: usize| {
-                            let cand = Rect {
-                                x: support.x - d,
-                                ..support
-                            };
-                            zncc::zncc(self.left.grey(), support, self.right.grey(), cand)
-                        };
-                        let context = ambiguity::Context {
-                            rect,
-                            width: w,
-                            height: h,
-                            zncc: &zncc,
-                        };
-                        let e = ambiguity::decide(&votes, &self.zncc_curve(rect, max_d), cfg, Some(&context));
-                        (e.disparity, e.possibility(cfg), e.margin)
-                    }
-                    None => (v.disparity, v.support, None),
+        ) else {
+            let mut m = self.zncc(rect, range);
+            m.method = MatchMethod::Voting;
+            m.possibility = Possibility(0.0);
+            m.accepted = false;
+            return m;
+        };
+        let curve = self.config.voting.window.map(|_| self.zncc_curve(rect, max_d));
+        let (d, support, scale, margin) = match (&self.config.voting.window, &curve) {
+            (Some(cfg), Some(curve)) => {
+                let votes = ambiguity::Votes {
+                    sorted: &v.votes,
+                    centre: &v.centre,
+                    median: v.disparity,
+                    total: v.total,
+                    survived: v.survived,
+                    support_px: self.config.voting.support_px,
                 };
-                let d = d.clamp(0.0, rect.x as f64);
-                // A window near the left border cannot be scanned over the whole range: a median
-                // at the cut means the match may lie outside the right image.
-                let cut = rect.x < range && d >= rect.x as f64 - BORDER_CUT_PX;
-                let p = Possibility(if cut { 0.0 } else { support });
-                Match {
+                let zncc = |support: Rect, d: usize| {
+                    let cand = Rect {
+                        x: support.x - d,
+                        ..support
+                    };
+                    zncc::zncc(self.left.grey(), support, self.right.grey(), cand)
+                };
+                let context = ambiguity::Context {
                     rect,
-                    match_rect: Rect {
-                        x: rect.x - d.round() as usize,
-                        ..rect
-                    },
-                    disparity: d,
-                    possibility: p,
-                    accepted: p.0 >= self.config.accept,
-                    method: MatchMethod::Voting,
-                    winner: None,
-                    agree: None,
-                    at_range_edge: false,
-                    margin,
-                }
+                    width: w,
+                    height: h,
+                    zncc: &zncc,
+                };
+                let e = ambiguity::decide(&votes, curve, cfg, Some(&context));
+                (e.disparity, e.support, e.scale(cfg), e.margin)
             }
-            None => {
-                let mut m = self.zncc(rect, range);
-                m.method = MatchMethod::Voting;
-                m.possibility = Possibility(0.0);
-                m.accepted = false;
-                m
-            }
+            _ => (v.disparity, v.support, 1.0, None),
+        };
+        let d = d.clamp(0.0, rect.x as f64);
+        let contrast = self.contrast(rect);
+        let texture = self.config.voting.texture;
+        let evidence = match texture {
+            Some(t) => t.evidence(support, v.rival_share(d, self.config.voting.support_px), contrast),
+            None => support,
+        };
+        // A window near the left border cannot be scanned over the whole range: a median
+        // at the cut means the match may lie outside the right image.
+        let cut = rect.x < range && d >= rect.x as f64 - BORDER_CUT_PX;
+        let p = Possibility(if cut { 0.0 } else { scale * evidence });
+        Match {
+            rect,
+            match_rect: Rect {
+                x: rect.x - d.round() as usize,
+                ..rect
+            },
+            disparity: d,
+            possibility: p,
+            accepted: p.0 >= self.config.accept,
+            method: MatchMethod::Voting,
+            winner: None,
+            agree: None,
+            at_range_edge: false,
+            margin,
+            contrast,
         }
+    }
+
+    /// The left camera's noise sigma per colour channel, estimated once ([`texture::noise_sigma`]).
+    fn noise(&self) -> Option<[f64; CHANNELS]> {
+        *self.noise.get_or_init(|| {
+            let img = self.left.image();
+            let sigma = |c: usize| texture::noise_sigma(img.plane(c), img.width(), img.height());
+            Some([sigma(0).ok()?, sigma(1).ok()?, sigma(2).ok()?])
+        })
+    }
+
+    /// The colour contrast along the rows of a left window over the noise floor
+    /// ([`texture::row_contrast`]).
+    fn contrast(&self, rect: Rect) -> Option<f64> {
+        let img = self.left.image();
+        self.noise()
+            .map(|sigma| texture::row_contrast(img.planes(), img.width(), rect, &sigma))
     }
 
     /// The 3D point of a match's window centre (OpenCV's pixel-centre convention, that of the
@@ -571,214 +604,4 @@ fn argmax(v: &[f64]) -> (usize, f64) {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::features::cosine;
-    use crate::sampling::Grid;
-
-    /// A textured left image and its right view shifted by `d` pixels.
-    fn shifted_pair(w: usize, h: usize, d: usize) -> (ColorImage, ColorImage) {
-        // Hash noise in 4x4 blocks plus fine noise: no period along the rows.
-        let hash = |x: usize, y: usize, c: usize| -> f32 {
-            let mut v = (x as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
-                ^ (y as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
-                ^ (c as u64 + 1);
-            v ^= v >> 29;
-            v = v.wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            v ^= v >> 32;
-            (v % 256) as f32
-        };
-        let tex = |x: usize, y: usize, c: usize| -> f32 { 0.7 * hash(x / 4, y / 4, c) + 0.3 * hash(x, y, c) };
-        let left = std::array::from_fn(|c| (0..w * h).map(|i| tex(i % w, i / w, c)).collect());
-        let right = std::array::from_fn(|c| (0..w * h).map(|i| tex((i % w) + d, i / w, c)).collect());
-        (
-            ColorImage::from_planes(w, h, left).unwrap(),
-            ColorImage::from_planes(w, h, right).unwrap(),
-        )
-    }
-
-    #[test]
-    fn every_method_finds_a_pure_shift() {
-        let (l, r) = shifted_pair(120, 40, 9);
-        let cfg = MatchConfig {
-            max_disparity: Some(20),
-            ..MatchConfig::default()
-        };
-        let m = StereoMatcher::new(&l, &r, None, cfg).unwrap();
-        let rect = Rect::new(50, 10, 24, 20);
-        for method in MatchMethod::ALL {
-            let got = m.match_with(method, rect, None).unwrap();
-            assert!((got.disparity - 9.0).abs() < 0.05, "{method}: {}", got.disparity);
-            assert_eq!(got.match_rect.x, 41);
-        }
-        let c = m.match_with(MatchMethod::Combined, rect, None).unwrap();
-        assert_eq!(c.agree, Some(true));
-        assert!(c.winner.is_some());
-    }
-
-    #[test]
-    fn a_narrowed_range_finds_a_shift_inside_it_and_flags_one_beyond_it() {
-        let (l, r) = shifted_pair(120, 40, 9);
-        let cfg = MatchConfig {
-            max_disparity: Some(40),
-            reject_range_edge: false,
-            ..MatchConfig::default()
-        };
-        let m = StereoMatcher::new(&l, &r, None, cfg).unwrap();
-        let rect = Rect::new(60, 10, 24, 20);
-        for method in MatchMethod::ALL {
-            let full = m.match_with(method, rect, None).unwrap();
-            let narrowed = m.match_in(method, rect, None, 14).unwrap();
-            assert!(
-                (narrowed.disparity - full.disparity).abs() < 0.05,
-                "{method}: {narrowed:?} vs {full:?}"
-            );
-            assert!(!narrowed.at_range_edge, "{method}");
-            // A range that ends on the shift is flagged at its edge, even with the check off.
-            let edge = m.match_in(method, rect, None, 9).unwrap();
-            assert!(edge.at_range_edge && !edge.accepted, "{method}: {edge:?}");
-        }
-        // A range that stops short of the shift can give a confident wrong match inside it (on
-        // this texture voting finds d = 1 with most votes): why the tracker takes a narrowed
-        // match only inside the window around the last disparity.
-        let short = m.match_in(MatchMethod::Voting, rect, None, 5).unwrap();
-        assert!(short.accepted && short.disparity < 5.0, "{short:?}");
-        // The public call never widens the matcher's range.
-        assert!(m.match_window_up_to(rect, None, 1000).unwrap().disparity < 41.0);
-    }
-
-    /// The inverse search pair by pair, as section 10 states it: the reference of the packed,
-    /// shared search of [`inverse::scan`].
-    fn reference_scan(m: &StereoMatcher, rect: Rect) -> inverse::InverseScan {
-        let c = &m.config;
-        let g = c.inverse_grid.min(rect.w).min(rect.h);
-        let grid = Grid { dv: g, dh: g };
-        let local = Rect::new(0, 0, rect.w, rect.h);
-        let mut out = inverse::InverseScan {
-            best: Vec::new(),
-            displacement: Vec::new(),
-        };
-        for (_, cand) in m.candidates(rect) {
-            let (mut per_sub, mut moved) = (Vec::new(), 0.0);
-            for (_, sub) in grid.cells(local) {
-                let r = Rect::new(cand.x + sub.x, cand.y + sub.y, sub.w, sub.h);
-                let fe = m.right.features(r, c.domain, c.frequency_size).unwrap();
-                let (mut dmin, mut at) = (f64::INFINITY, (sub.x, sub.y));
-                for oy in (0..=rect.h - sub.h).step_by(c.inverse_stride) {
-                    for ox in (0..=rect.w - sub.w).step_by(c.inverse_stride) {
-                        let l = Rect::new(rect.x + ox, rect.y + oy, sub.w, sub.h);
-                        let fl = m.left.features(l, c.domain, c.frequency_size).unwrap();
-                        let d = 1.0 - cosine(&fl.0, &fe.0);
-                        if d < dmin {
-                            (dmin, at) = (d, (ox, oy));
-                        }
-                    }
-                }
-                per_sub.push(dmin);
-                moved += (at.0 as f64 - sub.x as f64).abs() + (at.1 as f64 - sub.y as f64).abs();
-            }
-            out.best.push(per_sub);
-            out.displacement.push(moved);
-        }
-        out
-    }
-
-    /// The fast inverse search against [`reference_scan`] on `rects`: the same positions, the
-    /// same distances up to summation order (< 1e-12), and the same decision.
-    fn check_inverse_against_reference(l: &ColorImage, r: &ColorImage, cfg: MatchConfig, rects: &[Rect]) {
-        let m = StereoMatcher::new(l, r, None, cfg).unwrap();
-        for &rect in rects {
-            let max_d = m.max_disparity();
-            let fast = inverse::scan(&m, rect, max_d, &m.tables(MatchMethod::Inverse, rect, max_d).unwrap()).unwrap();
-            let slow = reference_scan(&m, rect);
-            assert_eq!(fast.displacement, slow.displacement, "{rect}");
-            assert_eq!(fast.best.len(), slow.best.len(), "{rect}");
-            for (f, s) in fast.best.iter().flatten().zip(slow.best.iter().flatten()) {
-                assert!((f - s).abs() < 1e-12, "{rect}: {f} vs {s}");
-            }
-            for session in [None, Some(0.05)] {
-                let got = m.match_with(MatchMethod::Inverse, rect, session).unwrap();
-                let want = m
-                    .inverse_decision(rect, &slow, session)
-                    .flag_range_edge(m.max_disparity.min(rect.x));
-                assert_eq!(got, want, "{rect}");
-            }
-        }
-    }
-
-    #[test]
-    fn inverse_search_equals_the_pairwise_reference() {
-        let (l, r) = shifted_pair(150, 80, 7);
-        let rects = [
-            Rect::new(70, 6, 32, 32),
-            // Odd sides: sub-samples of two sizes.
-            Rect::new(45, 20, 27, 23),
-            // Near the left border: fewer candidates than the range.
-            Rect::new(6, 40, 20, 16),
-        ];
-        let cfg = MatchConfig {
-            max_disparity: Some(40),
-            sigma0: Sigma0::Auto,
-            ..MatchConfig::default()
-        };
-        check_inverse_against_reference(&l, &r, cfg, &rects);
-        let coarse = MatchConfig {
-            inverse_grid: 3,
-            inverse_stride: 3,
-            ..cfg
-        };
-        check_inverse_against_reference(&l, &r, coarse, &rects);
-        let hybrid = MatchConfig {
-            domain: Domain::Hybrid,
-            inverse_stride: 4,
-            max_disparity: Some(12),
-            ..cfg
-        };
-        check_inverse_against_reference(&l, &r, hybrid, &rects[1..]);
-    }
-
-    #[test]
-    fn inverse_search_equals_the_pairwise_reference_on_a_synthetic_scene() {
-        let scene = crate::synthetic::generate(&crate::synthetic::SceneConfig {
-            width: 200,
-            height: 120,
-            ..Default::default()
-        })
-        .unwrap();
-        let cfg = MatchConfig {
-            max_disparity: Some(48),
-            sigma0: Sigma0::Fixed(PAPER_SIGMA0),
-            ..MatchConfig::default()
-        };
-        let mut rects: Vec<Rect> = scene.objects.iter().map(|o| o.rect_left).collect();
-        rects.push(Rect::new(100, 40, 40, 40));
-        let rects: Vec<Rect> = rects
-            .into_iter()
-            .filter(|r| r.w >= 4 && r.h >= 4 && r.w <= 48 && r.h <= 48 && r.right() <= 200 && r.bottom() <= 120)
-            .collect();
-        assert!(!rects.is_empty());
-        check_inverse_against_reference(&scene.left, &scene.right, cfg, &rects);
-    }
-
-    #[test]
-    fn eq21_on_hand_values_and_paper_sigma0_saturates() {
-        assert!((match_possibility(0.1, 0.1).0 - (-0.5f64).exp()).abs() < 1e-12);
-        // Note 1: with sigma0 = 10, any cosine distance in [0, 2] gives P >= 0.98.
-        assert!(match_possibility(2.0, PAPER_SIGMA0).0 >= 0.98);
-    }
-
-    #[test]
-    fn windows_outside_and_size_mismatch_are_errors() {
-        let (l, r) = shifted_pair(60, 30, 3);
-        let m = StereoMatcher::new(&l, &r, None, MatchConfig::default()).unwrap();
-        assert!(matches!(
-            m.match_window(Rect::new(50, 0, 20, 10), None),
-            Err(Error::WindowOutside { .. })
-        ));
-        let small = ColorImage::filled(10, 10, [0.0; 3]);
-        assert!(matches!(
-            StereoMatcher::new(&l, &small, None, MatchConfig::default()),
-            Err(Error::SizeMismatch { .. })
-        ));
-    }
-}
+mod tests;

@@ -41,6 +41,15 @@ pub struct VotingConfig {
     /// ([`super::ambiguity`]); `None`: the votes alone, their median and its support.
     #[serde(default)]
     pub window: Option<super::ambiguity::AmbiguityConfig>,
+    /// Scale the possibility by the window's texture over the camera's noise floor
+    /// ([`super::texture`]); `None`: no texture term (the ablation `voting-no-texture`).
+    #[serde(default = "default_texture")]
+    pub texture: Option<super::texture::TextureConfig>,
+}
+
+/// The texture term is on unless a config says otherwise.
+fn default_texture() -> Option<super::texture::TextureConfig> {
+    Some(super::texture::TextureConfig::default())
 }
 
 impl Default for VotingConfig {
@@ -54,6 +63,7 @@ impl Default for VotingConfig {
             support_px: DEFAULT_SUPPORT_PX,
             fill: true,
             window: Some(super::ambiguity::AmbiguityConfig::default()),
+            texture: default_texture(),
         }
     }
 }
@@ -614,6 +624,25 @@ fn vote_in(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<VoteResult> 
     }
     centre_votes.sort_by(f64::total_cmp);
     summarise(votes, centre_votes, survived, total, cfg)
+}
+
+impl VoteResult {
+    /// The share of the window's pixels voting for the best rival of disparity `d`: the most
+    /// votes within `support_px` of any vote farther than twice `support_px` from `d` (so that
+    /// the rival's votes and `d`'s support are disjoint); 0 without such a vote. The votes'
+    /// second peak: random votes (a window of sensor noise) spread over many peaks of similar
+    /// height, a textured window's votes pile on one.
+    pub fn rival_share(&self, d: f64, support_px: f64) -> f64 {
+        let v = &self.votes;
+        let count = |x: f64| v.partition_point(|a| *a <= x + support_px) - v.partition_point(|a| *a < x - support_px);
+        let best = v
+            .iter()
+            .filter(|x| (**x - d).abs() > 2.0 * support_px)
+            .map(|x| count(*x))
+            .max()
+            .unwrap_or(0);
+        best as f64 / self.total.max(1) as f64
+    }
 }
 
 /// The window's answer from its pixels' votes: the median, the share of the `total` pixels whose
