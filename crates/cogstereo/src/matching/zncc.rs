@@ -64,13 +64,6 @@ impl GreyIntegral {
     pub fn grey(&self) -> &[f32] {
         &self.grey
     }
-
-    /// The grey variance of window `r` (grey levels squared per pixel); `r` must lie inside.
-    pub fn variance(&self, r: Rect) -> f64 {
-        let n = r.area().max(1) as f64;
-        let (s, s2) = self.window_sums(r);
-        (s2 / n - (s / n) * (s / n)).max(0.0)
-    }
 }
 
 /// TM_CCOEFF_NORMED between the template `tpl` (a window of `left`) and the same-size window of
