@@ -52,6 +52,21 @@ def test_a_session_learnt_by_the_cli_is_seen_and_used_from_python(tmp_path, cli)
     assert any(d["label"] == "sq" for d in line["detections"])
 
 
+def test_the_confidence_of_the_nearest_label_is_the_clis(tmp_path, cli):
+    # Two labels of several samples each: the knowledge can be wrong, so it is calibrated.
+    db = tmp_path / "two.db"
+    kb = cogstereo.KnowledgeBase(db)
+    kb.learn("scene", [scene(seed=s) for s in range(4)])
+    kb.learn("flipped", [scene(seed=s)[::-1, ::-1].copy() for s in range(4, 8)])
+    probe = scene(seed=11)
+    path = write_png(tmp_path / "probe.png", probe)
+    (line,) = cli.json_lines("recognize", "--kb", db, "--whole", "--json", path)
+    got = kb.recognize(probe, whole=True)
+    assert 0.0 <= got["confidence"] <= 1.0
+    assert got["confidence"] == pytest.approx(line["confidence"], abs=1e-12)
+    assert got["nearest"] == line["nearest"] == "scene"
+
+
 def test_whole_image_recognition_is_the_clis(tmp_path, cli):
     db = tmp_path / "k.db"
     kb = cogstereo.KnowledgeBase(db)
