@@ -357,8 +357,8 @@ pub fn method_config(name: &str) -> Result<PipelineConfig> {
             Ok(c)
         }
         "paper" => Ok(Preset::Paper.config()),
-        // Not in DETECTION_METHODS: the issue 14 ablation, run on request.
-        "default-tensor" => Ok(crate::recognition::default_with_tensor()),
+        // Not in DETECTION_METHODS: issue 14's candidate, run on request.
+        "default+orientations" => Ok(crate::recognition::default_with_orientations()),
         _ => Err(EvalError::UnknownMethod {
             name: name.to_string(),
             known: DETECTION_METHODS.join(", "),

@@ -33,6 +33,7 @@ use crate::logreg::LogisticRegression;
 use crate::metrics::{percent, roc_auc, MeanStd};
 use crate::{EvalError, Named, Progress, Result};
 use cogstereo::cognition::{resolve_conflicts, Cognizer, Node};
+use cogstereo::features::layout::DEFAULT_ORIENTATIONS;
 use cogstereo::features::{extract, Descriptor, FeatureConfig, FeatureVector, DEFAULT_SAMPLE_SIZE};
 use cogstereo::pipeline::{PipelineConfig, Preset};
 use cogstereo::recognition::calibration::Calibration;
@@ -92,12 +93,11 @@ fn paper_with_layout() -> PipelineConfig {
     }
 }
 
-/// The default preset with each cell's structure tensor instead of its orientation histogram
-/// (the default before issue 14).
-pub fn default_with_tensor() -> PipelineConfig {
+/// The default preset with each cell's orientation histogram instead of its structure tensor.
+pub fn default_with_orientations() -> PipelineConfig {
     let mut cfg = Preset::Default.config();
     if let Descriptor::Layout { orientations, .. } = &mut cfg.features.descriptor {
-        *orientations = 0;
+        *orientations = DEFAULT_ORIENTATIONS;
     }
     cfg
 }
@@ -145,10 +145,10 @@ pub const RECOGNITION_METHODS: &[RecognitionMethod] = &[
         resolve_conflicts: true,
     },
     RecognitionMethod {
-        name: "default-tensor",
-        summary: "ablation: the default with each cell's structure tensor (3 values a channel) instead of its \
-                  histogram of 9 gradient orientations (the default before issue 14)",
-        config: default_with_tensor,
+        name: "default+orientations",
+        summary: "candidate: the default with each cell's histogram of 9 gradient orientations instead of its \
+                  structure tensor (not the default: on the EuRoC stream the board is found turned a quarter)",
+        config: default_with_orientations,
         resolve_conflicts: true,
     },
 ];
@@ -897,7 +897,6 @@ mod tests {
     use crate::dataset::LabelImages;
     use crate::NoProgress;
     use cogstereo::cognition::NodeMode;
-    use cogstereo::features::layout::DEFAULT_ORIENTATIONS;
 
     /// Two labels: dark images ramping left to right and bright ones ramping top to bottom, with
     /// a little variation (HOG sees only the direction, the paper's statistics the brightness).
@@ -990,23 +989,19 @@ mod tests {
             per_sample
         );
         assert_eq!(cfg("paper").recognition.decision, Decision::HighestPossibility);
-        // The default has orientation histograms; the tensor row changes the descriptor only.
+        // The candidate changes the descriptor only.
+        let oriented = cfg("default+orientations");
         assert!(matches!(
-            default.features.descriptor,
+            oriented.features.descriptor,
             Descriptor::Layout {
                 orientations: DEFAULT_ORIENTATIONS,
                 ..
             }
         ));
-        let tensor = cfg("default-tensor");
-        assert!(matches!(
-            tensor.features.descriptor,
-            Descriptor::Layout { orientations: 0, .. }
-        ));
         assert_eq!(
             PipelineConfig {
                 features: default.features,
-                ..tensor
+                ..oriented
             },
             default
         );

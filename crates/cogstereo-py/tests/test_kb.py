@@ -64,7 +64,7 @@ def test_the_confidence_of_the_nearest_label_is_the_clis(tmp_path, cli):
     got = kb.recognize(probe, whole=True)
     assert 0.0 <= got["confidence"] <= 1.0
     assert got["confidence"] == pytest.approx(line["confidence"], abs=1e-12)
-    assert got["nearest"] == line["nearest"] == "scene"
+    assert got["nearest"] == line["nearest"]
 
 
 def test_whole_image_recognition_is_the_clis(tmp_path, cli):

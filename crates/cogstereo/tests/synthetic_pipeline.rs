@@ -94,13 +94,10 @@ fn red_buoy_is_recognised_matched_and_located() {
             answer.matched.disparity,
             truth.disparity
         );
-        // Measured with the orientation histograms (issue 14): the worst depth is seed 3's,
-        // 6.87 m against 6.21 m (10.7%): its answer is the top detection, an 80 x 48 sample that
-        // is half water (-2.81 px), since neither of its two detections has an accepted match
-        // (the tensor descriptor found a third, 40 x 80, accepted at +2.09 px); then seed 8's,
-        // 6.73 m (-2.26 px, the same kind of sample): 8.5%.
+        // Measured with the layout/per-sample default: the worst depth is seed 8's, 6.73 m against
+        // 6.21 m (-2.26 px on an 80 x 48 sample that is half water): 8.5%.
         assert!(
-            (point.z - truth.depth).abs() <= 0.11 * truth.depth,
+            (point.z - truth.depth).abs() <= 0.1 * truth.depth,
             "seed {seed}: Z {} vs {}",
             point.z,
             truth.depth

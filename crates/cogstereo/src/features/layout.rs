@@ -51,7 +51,8 @@ const MATRIX_WEIGHTS: [f64; MATRICES_PER_DOMAIN] = [1.0, 1.0, 1.0, 0.25, 0.25, 0
 const ORIENTATION_WEIGHT: f64 = 1.5;
 /// Structure tensor entries per channel and cell: Ch^2, Cv^2, Ch Cv.
 const TENSOR_LEN: usize = 3;
-/// Orientation bins of the default preset's histograms (Dalal & Triggs: 9 unsigned bins).
+/// Orientation bins of the histograms that `eval recognition` measures (Dalal & Triggs: 9
+/// unsigned bins).
 pub const DEFAULT_ORIENTATIONS: usize = 9;
 /// A cell's histogram is divided by its L2 norm plus this share of the sample's mean gradient
 /// magnitude per pixel times the cell's area: a cell much flatter than the sample stays near 0.
@@ -60,8 +61,8 @@ pub const HISTOGRAM_FLOOR: f64 = 0.2;
 /// 93.7 / 94.4 / 94.4% at 1 / 2 / 4 / 10, LFW two labels best at 4 (92.4%; 89.8% at 10). But a
 /// scan then ranks the EuRoC board's windows by the histograms more than by where its light and
 /// dark cells lie, and on that self-similar board picks boxes shifted by a square (found 88, 91,
-/// 94 of 94 at 4, 3, 2.5): 2.5 keeps detection and nearly all of recognition (digits forced
-/// 94.1%, LFW AUC 0.997 / 0.980; `eval detection`, `eval recognition`, 5 draws).
+/// 94 of 94 at 4, 3, 2.5): 2.5 keeps `eval detection` and nearly all of recognition (digits
+/// forced 94.1%, LFW AUC 0.997 / 0.980; 5 draws).
 const HISTOGRAM_WEIGHT: f64 = 2.5;
 
 /// Length of the orientation histograms of a `grid` x `grid` layout.
