@@ -343,7 +343,8 @@ enum Model {
     Cognizers {
         cognizers: Vec<Cognizer>,
         recognition: RecognitionConfig,
-        /// Fitted on the learnt nodes alone (leave-one-out), never on the test vectors.
+        /// Fitted on the learnt nodes alone (leave-one-out), never on the test vectors; only for
+        /// the three answers.
         calibration: Option<Calibration>,
     },
     /// Training vectors with their label index.
@@ -392,7 +393,10 @@ impl Model {
                 if m.resolve_conflicts {
                     resolve_conflicts(&mut cognizers, &[], &cfg.cognition);
                 }
-                let calibration = Calibration::fit(&cognizers);
+                // The confidence is of the nearest label, which only the three answers force.
+                let calibration = (cfg.recognition.decision == Decision::Nearest)
+                    .then(|| Calibration::fit(&cognizers))
+                    .flatten();
                 Model::Cognizers {
                     cognizers,
                     recognition: cfg.recognition,
@@ -469,10 +473,7 @@ impl Model {
                     label: Self::label_of(set, r.label),
                     forced: Self::label_of(set, forced),
                     status: Some(r.status),
-                    // The confidence is of the nearest label, which the three answers force.
-                    confidence: calibration
-                        .filter(|_| recognition.decision == Decision::Nearest)
-                        .and_then(|c| c.confidence_of(cognizers, f)),
+                    confidence: calibration.and_then(|c| c.confidence_of(cognizers, f)),
                 }
             }
             Model::Nearest(refs) | Model::Means(refs) => {
