@@ -316,6 +316,7 @@ mod tests {
             match_rect: Some(Rect::new(30, 30, 20, 20)),
             accepted: true,
             point: Some(cogstereo::Point3 { x: 0.0, y: 0.0, z: 2.5 }),
+            turn: cogstereo::image::QuarterTurn::None,
         };
         // At the border too: nothing panics.
         let edge = TrackedDetection {

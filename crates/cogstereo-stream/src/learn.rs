@@ -18,9 +18,17 @@
 //!   frames, where the stream had none.
 //! - At most [`DEFAULT_MAX_SESSIONS`] sessions per stream, and after one is learnt the track must
 //!   be confirmed again.
+//! - The new size must be the one the track's depth predicts. A pinhole camera sees an entity's
+//!   width times its depth (w·Z, h·Z) stay the same as it comes and goes; a lesson's must be within
+//!   [`DEFAULT_SIZE_AT_DEPTH_TOLERANCE`] of the mean of the track's detections at sizes its
+//!   entity knows. A box that outgrew its entity (the buoy's water around it) is not; a track never
+//!   seen at a known size has nothing to compare with and is not learnt from.
+//! - Only an upright detection is learnt: a lesson is the box as it is, and a board found turned a
+//!   quarter (a chessboard's cells look alike turned) would teach its entity lying on its side.
 
 use crate::runner::TrackedDetection;
 use crate::stream::FrameLine;
+use cogstereo::image::QuarterTurn;
 use cogstereo::recognition::Possibility;
 use cogstereo::tracking::TrackId;
 use cogstereo::{Extent, Rect};
@@ -36,6 +44,14 @@ pub const DEFAULT_CONFIRM_FRAMES: usize = 10;
 pub const DEFAULT_CONFIDENT: f64 = 0.6;
 /// Sessions learnt over one stream, at most.
 pub const DEFAULT_MAX_SESSIONS: usize = 8;
+/// How far a lesson's size times depth may be from its track's, as a factor (each side). A
+/// scan's box is refined to about a tenth of its size, Z is good to a few percent, and an
+/// approaching entity's box takes in more of what is around it: the synthetic buoy's boxes at
+/// 10-14 m are 1.2-1.35 times as tall as its taught one at depth, and learning them keeps it found
+/// (1.25 lost 5 of its last 40 frames).
+pub const DEFAULT_SIZE_AT_DEPTH_TOLERANCE: f64 = 1.4;
+/// A track's size at depth is forgotten after this many frames without a detection of it.
+const FORGET_AFTER_FRAMES: usize = 300;
 
 /// Parameters of [`OnlineLearner`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -43,6 +59,7 @@ pub struct OnlineConfig {
     pub confirm_frames: usize,
     pub confident: f64,
     pub max_sessions: usize,
+    pub size_at_depth_tolerance: f64,
 }
 
 impl Default for OnlineConfig {
@@ -51,6 +68,7 @@ impl Default for OnlineConfig {
             confirm_frames: DEFAULT_CONFIRM_FRAMES,
             confident: DEFAULT_CONFIDENT,
             max_sessions: DEFAULT_MAX_SESSIONS,
+            size_at_depth_tolerance: DEFAULT_SIZE_AT_DEPTH_TOLERANCE,
         }
     }
 }
@@ -72,7 +90,39 @@ pub struct OnlineLearner {
     config: OnlineConfig,
     /// Each track's frames in a row seen with an accepted match (since its last lesson).
     streak: BTreeMap<TrackId, usize>,
+    /// Each track's size at depth, from its detections at known sizes.
+    sizes: BTreeMap<TrackId, SizeAtDepth>,
     chosen: usize,
+}
+
+/// The mean of ln(w·Z) and ln(h·Z) over a track's detections at known sizes.
+#[derive(Debug, Clone, Copy, Default)]
+struct SizeAtDepth {
+    ln_w: f64,
+    ln_h: f64,
+    n: usize,
+    last_frame: usize,
+}
+
+/// ln(w·Z), ln(h·Z) of a detection with a positive depth.
+fn ln_size_at_depth(d: &TrackedDetection) -> Option<(f64, f64)> {
+    let z = d.point?.z;
+    (z > 0.0 && z.is_finite()).then(|| ((d.rect.w as f64 * z).ln(), (d.rect.h as f64 * z).ln()))
+}
+
+impl SizeAtDepth {
+    fn add(&mut self, (w, h): (f64, f64), frame: usize) {
+        let n = self.n as f64;
+        self.ln_w = (self.ln_w * n + w) / (n + 1.0);
+        self.ln_h = (self.ln_h * n + h) / (n + 1.0);
+        self.n += 1;
+        self.last_frame = frame;
+    }
+
+    fn agrees(&self, (w, h): (f64, f64), tolerance: f64) -> bool {
+        let t = tolerance.ln();
+        self.n > 0 && (w - self.ln_w).abs() <= t && (h - self.ln_h).abs() <= t
+    }
 }
 
 impl OnlineLearner {
@@ -94,7 +144,27 @@ impl OnlineLearner {
         for d in line.detections.iter().filter(confident) {
             let seen = self.streak.get(&d.track).copied().unwrap_or(0) + 1;
             let novel = !knows(&d.label, Extent::new(d.rect.w, d.rect.h));
-            if seen >= self.config.confirm_frames && novel && self.chosen < self.config.max_sessions {
+            let upright = d.turn == QuarterTurn::None;
+            let size = ln_size_at_depth(d);
+            match size {
+                Some(size) if !novel && upright => self.sizes.entry(d.track).or_default().add(size, line.frame),
+                _ => {
+                    if let Some(s) = self.sizes.get_mut(&d.track) {
+                        s.last_frame = line.frame;
+                    }
+                }
+            }
+            let predicted = size.is_some_and(|size| {
+                self.sizes
+                    .get(&d.track)
+                    .is_some_and(|s| s.agrees(size, self.config.size_at_depth_tolerance))
+            });
+            if seen >= self.config.confirm_frames
+                && novel
+                && upright
+                && predicted
+                && self.chosen < self.config.max_sessions
+            {
                 self.chosen += 1;
                 learn.push(Appearance {
                     frame: line.frame,
@@ -109,6 +179,8 @@ impl OnlineLearner {
             }
         }
         self.streak = streak;
+        self.sizes
+            .retain(|_, s| line.frame.saturating_sub(s.last_frame) <= FORGET_AFTER_FRAMES);
         learn
     }
 }
@@ -123,7 +195,8 @@ mod tests {
         e.w.max(20) * 4 <= e.w.min(20) * 5 && e.h.max(20) * 4 <= e.h.min(20) * 5
     }
 
-    /// Track `track` seen at 30 x 30, a size the entity was not taught at.
+    /// Track `track` seen at 30 x 30 and 10 m, a size the entity was not taught at (at 15 m it
+    /// would be 20 x 20, the taught size).
     fn seen(track: u64, p: f64, accepted: bool) -> TrackedDetection {
         TrackedDetection {
             track: TrackId(track),
@@ -139,7 +212,29 @@ mod tests {
                 y: 0.0,
                 z: 10.0,
             }),
+            turn: QuarterTurn::None,
         }
+    }
+
+    /// Track `track` at its taught size, 20 x 20 at 15 m: what its lessons' sizes are held to.
+    fn at_taught_size(track: u64) -> TrackedDetection {
+        let d = seen(track, 0.95, true);
+        TrackedDetection {
+            rect: Rect::new(10, 10, 20, 20),
+            point: d.point.map(|p| Point3 { z: 15.0, ..p }),
+            ..d
+        }
+    }
+
+    /// A learner that saw tracks 1 and 2 at their taught size once, three frames before frame 0
+    /// (their streaks broken since).
+    fn primed(config: OnlineConfig) -> OnlineLearner {
+        let mut l = OnlineLearner::new(config);
+        assert!(l
+            .observe(&line(0, vec![at_taught_size(1), at_taught_size(2)]), &knows)
+            .is_empty());
+        assert!(l.observe(&line(0, vec![]), &knows).is_empty());
+        l
     }
 
     fn line(frame: usize, detections: Vec<TrackedDetection>) -> FrameLine {
@@ -157,12 +252,13 @@ mod tests {
             confirm_frames: 3,
             confident: 0.9,
             max_sessions: 2,
+            size_at_depth_tolerance: DEFAULT_SIZE_AT_DEPTH_TOLERANCE,
         }
     }
 
     #[test]
     fn a_track_is_learnt_once_confirmed_and_then_confirmed_again() {
-        let mut l = OnlineLearner::new(config());
+        let mut l = primed(config());
         let learnt: Vec<usize> = (0..7)
             .filter(|&f| !l.observe(&line(f, vec![seen(1, 0.95, true)]), &knows).is_empty())
             .collect();
@@ -171,7 +267,7 @@ mod tests {
 
     #[test]
     fn a_rejected_match_breaks_the_streak_and_is_never_learnt() {
-        let mut l = OnlineLearner::new(config());
+        let mut l = primed(config());
         let accepted = [true, true, false, true, true, false, true, true, true];
         let learnt: Vec<usize> = accepted
             .iter()
@@ -184,7 +280,7 @@ mod tests {
 
     #[test]
     fn a_missed_frame_breaks_the_streak() {
-        let mut l = OnlineLearner::new(config());
+        let mut l = primed(config());
         assert!(l.observe(&line(0, vec![seen(1, 0.95, true)]), &knows).is_empty());
         assert!(l.observe(&line(1, vec![seen(1, 0.95, true)]), &knows).is_empty());
         assert!(l.observe(&line(2, vec![]), &knows).is_empty());
@@ -195,18 +291,45 @@ mod tests {
 
     #[test]
     fn known_sizes_doubtful_detections_and_the_session_limit_stop_learning() {
-        let mut l = OnlineLearner::new(config());
+        let mut l = primed(config());
         let taught_size = TrackedDetection {
             rect: Rect::new(10, 10, 22, 19),
             ..seen(1, 0.95, true)
         };
         let known = (0..10).flat_map(|f| l.observe(&line(f, vec![taught_size.clone()]), &knows));
         assert_eq!(known.count(), 0);
-        let mut l = OnlineLearner::new(config());
+        let mut l = primed(config());
         let doubtful = (0..10).flat_map(|f| l.observe(&line(f, vec![seen(1, 0.8, true)]), &knows));
         assert_eq!(doubtful.count(), 0);
-        let mut l = OnlineLearner::new(config());
+        let mut l = primed(config());
         let two = |f| line(f, vec![seen(1, 0.95, true), seen(2, 0.92, true)]);
         assert_eq!((0..30).flat_map(|f| l.observe(&two(f), &knows)).count(), 2);
+    }
+
+    #[test]
+    fn a_size_the_depth_does_not_predict_a_turned_box_and_an_unknown_track_are_not_learnt() {
+        // Lessons from ten frames of `d`, on a learner that saw tracks 1 and 2 at their taught size.
+        let lessons = |d: TrackedDetection| {
+            let mut l = primed(config());
+            (0..10)
+                .flat_map(|f| l.observe(&line(f, vec![d.clone()]), &knows))
+                .count()
+        };
+        let sized = |w: usize| TrackedDetection {
+            rect: Rect::new(10, 10, w, w),
+            ..seen(1, 0.95, true)
+        };
+        // 44 x 44 at 10 m is 440 px·m, half as much again as the taught 300: the box outgrew
+        // the entity.
+        assert_eq!(lessons(sized(44)), 0);
+        // 34 x 34 is 340, within the tolerance: learnt at frames 2 and 5 (confirmed again).
+        assert_eq!(lessons(sized(34)), 2);
+        let turned = TrackedDetection {
+            turn: QuarterTurn::Clockwise,
+            ..seen(1, 0.95, true)
+        };
+        assert_eq!(lessons(turned), 0);
+        // Track 3 was never seen at a known size.
+        assert_eq!(lessons(seen(3, 0.95, true)), 0);
     }
 }

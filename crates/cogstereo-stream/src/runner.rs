@@ -4,6 +4,7 @@
 
 use cogstereo::cognition::Cognizer;
 use cogstereo::geometry::{RectifyConfig, StereoRig};
+use cogstereo::image::QuarterTurn;
 use cogstereo::matching::rig::{Rectifier, RigMatch, RigMatcher};
 use cogstereo::matching::MatchConfig;
 use cogstereo::pipeline::PipelineConfig;
@@ -62,6 +63,22 @@ pub struct TrackedDetection {
     pub accepted: bool,
     /// `[X, Y, Z]` in the raw left camera's optical frame, in the calibration's units.
     pub point: Option<Point3>,
+    /// How the entity is turned in the box, relative to how it was taught; in JSON `turned`, in
+    /// degrees anticlockwise, only when turned (as `detect` writes it).
+    #[serde(
+        rename = "turned",
+        serialize_with = "turn_degrees",
+        skip_serializing_if = "is_upright"
+    )]
+    pub turn: QuarterTurn,
+}
+
+fn turn_degrees<S: serde::Serializer>(turn: &QuarterTurn, s: S) -> std::result::Result<S::Ok, S::Error> {
+    s.serialize_i32(turn.degrees())
+}
+
+fn is_upright(turn: &QuarterTurn) -> bool {
+    *turn == QuarterTurn::None
 }
 
 /// What one frame gave.
@@ -410,6 +427,7 @@ impl<'c> Runner<'c> {
                 match_rect: m.as_ref().map(|m| m.matched.match_rect),
                 accepted: m.as_ref().is_some_and(|m| m.matched.accepted),
                 point: m.and_then(|m| m.point),
+                turn: f.detection.turn,
             })
             .collect();
         Ok(FrameReport {
@@ -417,5 +435,31 @@ impl<'c> Runner<'c> {
             full_scan,
             times,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cogstereo::tracking::TrackId;
+
+    #[test]
+    fn a_detection_says_it_was_turned_as_detect_does_and_only_then() {
+        let mut d = TrackedDetection {
+            track: TrackId(1),
+            label: "board".into(),
+            rect: Rect::new(1, 2, 3, 4),
+            possibility: Possibility(0.9),
+            disparity: None,
+            match_possibility: None,
+            match_rect: None,
+            accepted: false,
+            point: None,
+            turn: QuarterTurn::None,
+        };
+        let json = |d: &TrackedDetection| serde_json::to_value(d).unwrap_or_default();
+        assert!(json(&d).get("turned").is_none(), "{}", json(&d));
+        d.turn = QuarterTurn::Anticlockwise;
+        assert_eq!(json(&d)["turned"], 90);
     }
 }

@@ -71,7 +71,9 @@ pub struct OnlineArgs {
     /// Learn a confirmed track seen at a size its entity was not taught at into --kb as the
     /// stream runs, each as a session of its own (undo one with `kb forget --session`). A track is
     /// confirmed after --learn-confirm frames in a row recognised at P >= 0.6 and matched
-    /// (accepted, with 3D: it needs a calibration); a rejected match is never learnt from.
+    /// (accepted, with 3D: it needs a calibration); a rejected match is never learnt from. Only an
+    /// upright box is learnt, of the size its depth predicts (within 1.4x of the track's size
+    /// times depth at the sizes its entity knows).
     #[arg(long)]
     learn_online: bool,
     /// With --learn-online: frames in a row a track must be recognised and matched first.

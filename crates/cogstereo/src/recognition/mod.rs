@@ -530,13 +530,31 @@ pub fn containment(a: &Rect, b: &Rect) -> f64 {
     (w * h) as f64 / a.area().min(b.area()).max(1) as f64
 }
 
-/// Per label, greedy non-maximum suppression: a box is dropped when a more possible one of its
-/// label overlaps it by more than `iou`, or holds more than `contained` of the smaller's area.
+/// Of two overlapping boxes, one turned a quarter wins over an upright one only when it is more
+/// possible by this much. An entity is met mostly as it was taught, and a pattern that looks alike
+/// turned (a chessboard's orientation histograms) is otherwise found lying on its side, in a box
+/// of the wrong aspect. A half turn keeps the box's aspect and is not held back: on EuRoC the
+/// board found half turned is at times the better-placed box (with the margin on half turns too,
+/// one frame in 95 lost it).
+pub const TURN_MARGIN: f64 = 0.05;
+
+/// A detection's possibility as it ranks against overlapping ones: less [`TURN_MARGIN`] when
+/// turned a quarter.
+pub fn ranking_possibility(possibility: f64, turn: QuarterTurn) -> f64 {
+    if turn.transposes() {
+        possibility - TURN_MARGIN
+    } else {
+        possibility
+    }
+}
+
+/// Per label, greedy non-maximum suppression: a box is dropped when a better one of its label
+/// (more possible, [`ranking_possibility`]) overlaps it by more than `iou`, or holds more than
+/// `contained` of the smaller's area.
 pub fn suppress(mut dets: Vec<Detection>, iou: f64, contained: f64) -> Vec<Detection> {
     dets.sort_by(|a, b| {
-        b.possibility
-            .0
-            .total_cmp(&a.possibility.0)
+        ranking_possibility(b.possibility.0, b.turn)
+            .total_cmp(&ranking_possibility(a.possibility.0, a.turn))
             .then(a.sample.map(|s| s.k).cmp(&b.sample.map(|s| s.k)))
     });
     let mut kept: Vec<Detection> = Vec::new();
@@ -548,6 +566,7 @@ pub fn suppress(mut dets: Vec<Detection>, iou: f64, contained: f64) -> Vec<Detec
             kept.push(d);
         }
     }
+    kept.sort_by(|a, b| b.possibility.0.total_cmp(&a.possibility.0));
     kept
 }
 
@@ -815,5 +834,43 @@ mod tests {
         let kept = suppress_overlaps(dets, 0.5);
         let ps: Vec<f64> = kept.iter().map(|d| d.possibility.0).collect();
         assert_eq!(ps, vec![0.9, 0.8, 0.6]);
+    }
+
+    #[test]
+    fn a_box_turned_a_quarter_beats_an_upright_one_only_by_the_margin() {
+        use crate::Rect;
+        let mk = |p: f64, rect: Rect, turn: QuarterTurn| Detection {
+            label: "board".into(),
+            possibility: Possibility(p),
+            rect,
+            sample: None,
+            turn,
+        };
+        let upright = mk(0.90, Rect::new(10, 10, 52, 69), QuarterTurn::None);
+        let winner = |turned: Detection| suppress(vec![upright.clone(), turned], 0.3, DEFAULT_CONTAINMENT)[0].turn;
+        // The same board lying on its side: a 67 x 52 box about the same centre.
+        let side = Rect::new(3, 18, 67, 52);
+        assert_eq!(winner(mk(0.93, side, QuarterTurn::Clockwise)), QuarterTurn::None);
+        assert_eq!(
+            winner(mk(0.96, side, QuarterTurn::Anticlockwise)),
+            QuarterTurn::Anticlockwise
+        );
+        // A half turn keeps the aspect, and the more possible box.
+        assert_eq!(
+            winner(mk(0.91, Rect::new(12, 10, 52, 69), QuarterTurn::Half)),
+            QuarterTurn::Half
+        );
+        // Either way, the kept boxes come most possible first.
+        let kept = suppress(
+            vec![
+                mk(0.93, side, QuarterTurn::Clockwise),
+                upright.clone(),
+                mk(0.95, Rect::new(200, 0, 67, 52), QuarterTurn::Clockwise),
+            ],
+            0.3,
+            DEFAULT_CONTAINMENT,
+        );
+        let ps: Vec<f64> = kept.iter().map(|d| d.possibility.0).collect();
+        assert_eq!(ps, vec![0.95, 0.90]);
     }
 }

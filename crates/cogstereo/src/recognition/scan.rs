@@ -597,6 +597,14 @@ struct Scored {
     exponent: f64,
 }
 
+impl Scored {
+    /// How the window ranks against the others: its possibility, a turned one's less
+    /// [`super::TURN_MARGIN`].
+    fn ranking(&self) -> f64 {
+        super::ranking_possibility(self.exponent.exp(), self.window.turn)
+    }
+}
+
 /// The full descriptor of a window, turned upright, recognised by every cognizer of the group.
 fn score(img: &ColorImage, window: Window, fc: &FeatureConfig, recognizer: &Recognizer) -> Result<Option<Scored>> {
     // Resized first, then turned: the same pixels as turning the crop when U = V, and cheaper.
@@ -736,7 +744,7 @@ pub fn detect_scan(
             .flatten()
             .filter(|s| s.exponent.exp() > REFINE_FROM_P)
             .collect();
-        scored.sort_by(|a, b| b.exponent.total_cmp(&a.exponent));
+        scored.sort_by(|a, b| b.ranking().total_cmp(&a.ranking()));
         let mut starts: Vec<Scored> = Vec::new();
         for s in scored {
             // A larger window holding a start, and nearly as possible, takes its place.
