@@ -291,7 +291,7 @@ impl<'c> Runner<'c> {
             .par_iter()
             .enumerate()
             .map(|(i, r)| {
-                let found = detect_within(left, r.rect, self.own(&r.label), sampling, recognition)?;
+                let found = detect_within(left, r.rect, Some(r.last), self.own(&r.label), sampling, recognition)?;
                 Ok((i, found.into_iter().filter(|d| d.label == r.label).collect()))
             })
             .collect::<Result<_>>()?;
@@ -312,7 +312,7 @@ impl<'c> Runner<'c> {
                 let r = &regions[*i];
                 grown(r.rect, LOST_MARGIN, left.width(), left.height()).map(|wide| (r, wide))
             })
-            .map(|(r, wide)| detect_within(left, wide, self.own(&r.label), sampling, recognition))
+            .map(|(r, wide)| detect_within(left, wide, Some(r.last), self.own(&r.label), sampling, recognition))
             .collect::<Result<_>>()?;
         all.extend(widened.into_iter().flatten());
         let kept = suppress(all, recognition.nms_iou, DEFAULT_CONTAINMENT);

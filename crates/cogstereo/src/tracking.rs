@@ -125,6 +125,8 @@ pub struct SearchRegion {
     pub label: String,
     /// The last box grown by the search margin, inside the image.
     pub rect: Rect,
+    /// The last box itself.
+    pub last: Rect,
     /// The disparities to expect, when the track has an accepted one.
     pub disparity: Option<DisparityWindow>,
 }
@@ -240,6 +242,7 @@ impl Tracker {
                     track: t.id,
                     label: t.label.clone(),
                     rect: grown(t.rect, self.config.search_margin, width, height)?,
+                    last: t.rect,
                     disparity: t.disparity.map(|d| {
                         DisparityWindow::around(d, self.config.disparity_margin_px, self.config.disparity_margin_share)
                     }),

@@ -448,7 +448,7 @@ pub fn detect(
 ) -> Result<Vec<Detection>> {
     match sampling.mode {
         SamplingMode::TopDown => detect_top_down(img, cognizers, sampling, config),
-        SamplingMode::Scan => scan::detect_scan(img, cognizers, sampling, config),
+        SamplingMode::Scan => scan::detect_scan(img, cognizers, sampling, config, &[]),
     }
 }
 
@@ -457,14 +457,30 @@ pub fn detect(
 /// whole image (each window is normalised on its own; only the cheap stage's smoothing differs,
 /// on the region's outermost pixels), so this finds what a full scan finds there, in the time
 /// the region's area takes.
+///
+/// `expected`, a box of the image where the entity is expected (a track's last one), is scored
+/// and refined as a window of its own when it lies inside the region (a scan's; top-down
+/// sampling has no windows to add). The region's window grid starts at its corner and may miss
+/// the entity's box; refined from a window nearby, a self-similar entity (a chessboard) can then
+/// end on a part of itself.
 pub fn detect_within(
     img: &ColorImage,
     region: Rect,
+    expected: Option<Rect>,
     cognizers: &[Cognizer],
     sampling: &SamplingConfig,
     config: &RecognitionConfig,
 ) -> Result<Vec<Detection>> {
-    let mut found = detect(&img.crop(region)?, cognizers, sampling, config)?;
+    let crop = img.crop(region)?;
+    let seeds: Vec<Rect> = expected
+        .filter(|e| e.x >= region.x && e.y >= region.y && e.right() <= region.right() && e.bottom() <= region.bottom())
+        .map(|e| Rect::new(e.x - region.x, e.y - region.y, e.w, e.h))
+        .into_iter()
+        .collect();
+    let mut found = match sampling.mode {
+        SamplingMode::Scan => scan::detect_scan(&crop, cognizers, sampling, config, &seeds)?,
+        SamplingMode::TopDown => detect(&crop, cognizers, sampling, config)?,
+    };
     for d in &mut found {
         d.rect.x += region.x;
         d.rect.y += region.y;

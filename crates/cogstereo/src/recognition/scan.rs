@@ -686,12 +686,15 @@ fn refine(
 }
 
 /// Scene recognition by scanning (see the module documentation); the detections sorted by
-/// decreasing P. An image smaller than every taught size gives no detection.
+/// decreasing P. An image smaller than every taught size gives no detection. Each of `seeds` (a
+/// box where the entity is expected: a track's last one) is scored and refined beside the cheap
+/// stage's windows, upright and half turned (the turns that keep its aspect).
 pub fn detect_scan(
     img: &ColorImage,
     cognizers: &[Cognizer],
     sampling: &SamplingConfig,
     config: &RecognitionConfig,
+    seeds: &[Rect],
 ) -> Result<Vec<Detection>> {
     let scan = &sampling.scan;
     let (scanned, rest): (Vec<&Cognizer>, Vec<&Cognizer>) = cognizers
@@ -731,11 +734,17 @@ pub fn detect_scan(
             continue;
         }
         let recognizer = Recognizer::new(&group, config)?;
-        let windows: Vec<Window> = group
+        let mut windows: Vec<Window> = group
             .iter()
             .filter_map(|c| Prototypes::new(c, grid, tables.is_colour(), &turns).map(|p| (c, p)))
             .flat_map(|(c, p)| cheap_candidates(&tables, &p, &c.extents, scan))
             .collect();
+        let fits = |r: &Rect| r.fits(img.width(), img.height()) && r.w.min(r.h) >= MIN_WINDOW;
+        for &rect in seeds.iter().filter(|r| fits(r)) {
+            for &turn in turns.iter().filter(|t| !t.transposes()) {
+                windows.push(Window { rect, turn });
+            }
+        }
         let mut scored: Vec<Scored> = windows
             .par_iter()
             .map(|&w| score(img, w, &fc, &recognizer))
