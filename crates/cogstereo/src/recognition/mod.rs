@@ -446,9 +446,21 @@ pub fn detect(
     sampling: &SamplingConfig,
     config: &RecognitionConfig,
 ) -> Result<Vec<Detection>> {
+    detect_seeded(img, cognizers, sampling, config, &[])
+}
+
+/// [`detect`], a scan also scoring and refining each of `seeds` (top-down sampling has no windows
+/// to add them to).
+fn detect_seeded(
+    img: &ColorImage,
+    cognizers: &[Cognizer],
+    sampling: &SamplingConfig,
+    config: &RecognitionConfig,
+    seeds: &[Rect],
+) -> Result<Vec<Detection>> {
     match sampling.mode {
         SamplingMode::TopDown => detect_top_down(img, cognizers, sampling, config),
-        SamplingMode::Scan => scan::detect_scan(img, cognizers, sampling, config, &[]),
+        SamplingMode::Scan => scan::detect_scan(img, cognizers, sampling, config, seeds),
     }
 }
 
@@ -477,10 +489,7 @@ pub fn detect_within(
         .map(|e| Rect::new(e.x - region.x, e.y - region.y, e.w, e.h))
         .into_iter()
         .collect();
-    let mut found = match sampling.mode {
-        SamplingMode::Scan => scan::detect_scan(&crop, cognizers, sampling, config, &seeds)?,
-        SamplingMode::TopDown => detect(&crop, cognizers, sampling, config)?,
-    };
+    let mut found = detect_seeded(&crop, cognizers, sampling, config, &seeds)?;
     for d in &mut found {
         d.rect.x += region.x;
         d.rect.y += region.y;
