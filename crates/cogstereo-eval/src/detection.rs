@@ -357,8 +357,8 @@ pub fn method_config(name: &str) -> Result<PipelineConfig> {
             Ok(c)
         }
         "paper" => Ok(Preset::Paper.config()),
-        // Not in DETECTION_METHODS: issue 14's candidate, run on request.
-        "default+orientations" => Ok(crate::recognition::default_with_orientations()),
+        // Not in DETECTION_METHODS: issue 14's ablation (the former default), run on request.
+        "default-tensor" => Ok(crate::recognition::default_with_tensor()),
         _ => Err(EvalError::UnknownMethod {
             name: name.to_string(),
             known: DETECTION_METHODS.join(", "),

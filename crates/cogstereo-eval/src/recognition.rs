@@ -33,7 +33,6 @@ use crate::logreg::LogisticRegression;
 use crate::metrics::{percent, roc_auc, MeanStd};
 use crate::{EvalError, Named, Progress, Result};
 use cogstereo::cognition::{resolve_conflicts, Cognizer, Node};
-use cogstereo::features::layout::DEFAULT_ORIENTATIONS;
 use cogstereo::features::{extract, Descriptor, FeatureConfig, FeatureVector, DEFAULT_SAMPLE_SIZE};
 use cogstereo::pipeline::{PipelineConfig, Preset};
 use cogstereo::recognition::calibration::Calibration;
@@ -93,11 +92,12 @@ fn paper_with_layout() -> PipelineConfig {
     }
 }
 
-/// The default preset with each cell's orientation histogram instead of its structure tensor.
-pub fn default_with_orientations() -> PipelineConfig {
+/// The default preset with each cell's structure tensor instead of its orientation histogram
+/// (the default until the histograms passed the stream tests).
+pub fn default_with_tensor() -> PipelineConfig {
     let mut cfg = Preset::Default.config();
     if let Descriptor::Layout { orientations, .. } = &mut cfg.features.descriptor {
-        *orientations = DEFAULT_ORIENTATIONS;
+        *orientations = 0;
     }
     cfg
 }
@@ -145,10 +145,10 @@ pub const RECOGNITION_METHODS: &[RecognitionMethod] = &[
         resolve_conflicts: true,
     },
     RecognitionMethod {
-        name: "default+orientations",
-        summary: "candidate: the default with each cell's histogram of 9 gradient orientations instead of its \
-                  structure tensor (not the default: on the EuRoC stream the board is found turned a quarter)",
-        config: default_with_orientations,
+        name: "default-tensor",
+        summary: "ablation: the default with each cell's structure tensor (Ch^2, Cv^2, Ch Cv per channel) instead of \
+                  its histogram of 9 gradient orientations (the former default)",
+        config: default_with_tensor,
         resolve_conflicts: true,
     },
 ];
@@ -898,6 +898,7 @@ mod tests {
     use crate::dataset::LabelImages;
     use crate::NoProgress;
     use cogstereo::cognition::NodeMode;
+    use cogstereo::features::layout::DEFAULT_ORIENTATIONS;
 
     /// Two labels: dark images ramping left to right and bright ones ramping top to bottom, with
     /// a little variation (HOG sees only the direction, the paper's statistics the brightness).
@@ -990,19 +991,23 @@ mod tests {
             per_sample
         );
         assert_eq!(cfg("paper").recognition.decision, Decision::HighestPossibility);
-        // The candidate changes the descriptor only.
-        let oriented = cfg("default+orientations");
+        // The default's histograms, and the ablation that changes the descriptor only.
         assert!(matches!(
-            oriented.features.descriptor,
+            default.features.descriptor,
             Descriptor::Layout {
                 orientations: DEFAULT_ORIENTATIONS,
                 ..
             }
         ));
+        let tensor = cfg("default-tensor");
+        assert!(matches!(
+            tensor.features.descriptor,
+            Descriptor::Layout { orientations: 0, .. }
+        ));
         assert_eq!(
             PipelineConfig {
                 features: default.features,
-                ..oriented
+                ..tensor
             },
             default
         );

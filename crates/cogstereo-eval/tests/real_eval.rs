@@ -31,22 +31,23 @@ const DEFAULT_BAD2_NO_EDGE_MAX: f64 = 3.0;
 /// ... possibility AUC at least (measured 0.936) and accepted matches correct at least (measured 100.0 %).
 const DEFAULT_POSSIBILITY_AUC_MIN: f64 = 0.90;
 const DEFAULT_ACCEPTED_CORRECT_MIN: f64 = 95.0;
-/// LFW one-class faces, default preset, 20 draws (measured TPR 91.8%, FPR 2.85%, AUC 0.9929
-/// against the other label, 0.955 against background crops).
-const LFW_TPR_MIN: f64 = 90.0;
-const LFW_FPR_MAX: f64 = 3.5;
-const LFW_AUC_MIN: f64 = 0.99;
-const LFW_AUC_NEGATIVES_MIN: f64 = 0.95;
-/// Digits closed set, default preset, 3 draws (measured 84.1%; 84.1% over 20 draws): the decided
+/// LFW one-class faces, default preset, 20 draws (measured TPR 94.9%, FPR 1.0%, AUC 0.998
+/// against the other label, 0.983 against background crops; the structure tensor, before the
+/// histograms: 91.8%, 2.85%, 0.9929, 0.955).
+const LFW_TPR_MIN: f64 = 92.0;
+const LFW_FPR_MAX: f64 = 2.5;
+const LFW_AUC_MIN: f64 = 0.995;
+const LFW_AUC_NEGATIVES_MIN: f64 = 0.975;
+/// Digits closed set, default preset, 3 draws (measured 87.7%; 88.2% over 20 draws): the decided
 /// label (identified, or the nearest when uncertain).
-const DIGITS_ACCURACY_MIN: f64 = 82.0;
-/// ... its forced label, the nearest node's, is 1-NN on the same vectors (measured 93.3%; 92.7%
-/// over 20 draws), and the identified vectors are right at least this often (measured 96.5%;
-/// 96.5% over 20 draws).
-const DIGITS_FORCED_MIN: f64 = 91.0;
-const DIGITS_IDENTIFIED_ACCURACY_MIN: f64 = 94.5;
+const DIGITS_ACCURACY_MIN: f64 = 85.5;
+/// ... its forced label, the nearest node's, is 1-NN on the same vectors (measured 94.4%; 94.2%
+/// over 20 draws: issue 14's target is 93%), and the identified vectors are right at least this
+/// often (measured 97.7%; 97.3% over 20 draws).
+const DIGITS_FORCED_MIN: f64 = 93.0;
+const DIGITS_IDENTIFIED_ACCURACY_MIN: f64 = 96.0;
 /// ... and the forced label's confidence is calibrated: expected calibration error at most this
-/// many points (measured 1.7 on 3 draws, 1.2 over 20; Eq. 19's possibility: 27.4).
+/// many points (measured 2.9 on 3 draws, 1.1 over 20; Eq. 19's possibility: 30.0).
 const DIGITS_CALIBRATION_ERROR_MAX: f64 = 5.0;
 /// HOG + logistic regression on the same shots (measured 94.5% on 3 draws; 94.4% over 20).
 const DIGITS_HOG_LOGREG_MIN: f64 = 92.0;

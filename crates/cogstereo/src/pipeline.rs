@@ -2,7 +2,7 @@
 //! right, and 3D location, with named presets.
 
 use crate::cognition::{CognitionConfig, Cognizer, NodeMode, DEFAULT_FIELD_SCALE, PAPER_SIGMA_FLOOR};
-use crate::features::layout::DEFAULT_LAYOUT_GRID;
+use crate::features::layout::{DEFAULT_LAYOUT_GRID, DEFAULT_ORIENTATIONS};
 use crate::features::{Descriptor, Domain, FeatureConfig, DEFAULT_SAMPLE_SIZE};
 
 /// The default preset's sigma floor: in the normalised layout space a node narrower than this
@@ -95,17 +95,17 @@ impl Preset {
                     mode: SamplingMode::Scan,
                     ..SamplingConfig::default()
                 },
-                // The paper's statistics on a 4 x 4 sub-grid with gradient orientation (the
-                // structure tensor; the orientation histograms measure better in recognition, but
-                // on the EuRoC stream the scan then takes the board turned a quarter, a
-                // chessboard's histograms being the same: docs/EVALUATION.md), normalised per
-                // sample, plus the log-compressed frequency statistics (both domains kept).
+                // The paper's statistics on a 4 x 4 sub-grid with each cell's histogram of 9
+                // gradient orientations (better than the structure tensor in every recognition
+                // measure, and on the EuRoC stream once a track's last box is scored as a window
+                // of its own: docs/EVALUATION.md), normalised per sample, plus the
+                // log-compressed frequency statistics (both domains kept).
                 features: FeatureConfig {
                     domain: Domain::Hybrid,
                     size: Some(DEFAULT_SAMPLE_SIZE),
                     descriptor: Descriptor::Layout {
                         grid: DEFAULT_LAYOUT_GRID,
-                        orientations: 0,
+                        orientations: DEFAULT_ORIENTATIONS,
                     },
                 },
                 // A node per sample, fields from the session's own spacing, shrunk on conflict.

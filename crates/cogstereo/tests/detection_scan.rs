@@ -5,7 +5,7 @@
 
 use cogstereo::cognition::one_box;
 use cogstereo::pipeline::Preset;
-use cogstereo::recognition::detect;
+use cogstereo::recognition::{detect, detect_within};
 use cogstereo::synthetic::{DepthPath, ObjectKind, Sequence, SequenceConfig};
 use cogstereo::{ColorImage, Rect};
 
@@ -78,4 +78,54 @@ fn a_buoy_taught_from_one_box_is_found_as_it_approaches() {
     assert!(detect(&tiny, &cognizers, &config.sampling, &config.recognition)
         .unwrap()
         .is_empty());
+}
+
+/// A track's narrowed search scores the track's last box as a window of its own: with a cheap
+/// stage that hands the full descriptor no window at all, only that box can find the buoy, and
+/// it does (refined onto the buoy from a box a few pixels off).
+#[test]
+fn the_last_box_is_scored_where_the_grid_gives_no_window() {
+    let mut config = Preset::Default.config();
+    let seq = sequence();
+    let (first, rect) = buoy_box(&seq, 0);
+    let cognizers = one_box::teach(&first, rect, "red-buoy", &config)
+        .unwrap()
+        .resolved(&config.features, &config.cognition)
+        .unwrap();
+    config.sampling.scan.candidates = 0;
+    let (img, truth) = buoy_box(&seq, 4);
+    let (x0, y0) = (truth.x.saturating_sub(truth.w), truth.y.saturating_sub(truth.h));
+    let region = Rect::new(
+        x0,
+        y0,
+        (truth.right() + truth.w).min(img.width()) - x0,
+        (truth.bottom() + truth.h).min(img.height()) - y0,
+    );
+    let within = |expected| {
+        detect_within(
+            &img,
+            region,
+            expected,
+            &cognizers,
+            &config.sampling,
+            &config.recognition,
+        )
+        .unwrap()
+    };
+    assert!(within(None).is_empty(), "without windows nothing is scored");
+    let last = Rect::new(truth.x + 2, truth.y.saturating_sub(2), truth.w, truth.h);
+    let found = within(Some(last));
+    let best = found.first().expect("the last box finds the buoy");
+    eprintln!(
+        "truth {truth}, last {last}, found {} (IoU {:.2})",
+        best.rect,
+        best.rect.iou(&truth)
+    );
+    assert_eq!(best.label, "red-buoy");
+    // Measured: from IoU 0.73 to 0.86 (the box moved onto the buoy's rows).
+    assert!(best.rect.iou(&truth) >= 0.8, "{} vs {truth}", best.rect);
+    assert!(best.rect.iou(&truth) > last.iou(&truth), "the refinement moved it off");
+    // A last box that leaves the region is not scored: the search stays inside it.
+    let across = Rect::new(region.right() - truth.w / 2, truth.y, truth.w, truth.h);
+    assert!(within(Some(across)).is_empty());
 }

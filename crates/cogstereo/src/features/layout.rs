@@ -11,13 +11,15 @@
 //! - std: `cell std / sample std`;
 //! - sigma_u, sigma_v: divided by the cell's width and height (a uniform cell gives 0.29).
 //!
-//! Each cell also keeps the orientation of its gradient: the mean structure tensor
-//! `[Ch^2, Cv^2, Ch Cv]` of the paper's two Sobel responses (Eq. 4-5, before their norm), divided by
-//! the sample's mean gradient energy. The norm of Eq. 6 discards that direction, and few-shot digits
-//! showed it matters (1-NN accuracy 90.4% without, 92.7% with, on 20 draws of 10 shots).
+//! Each cell also keeps the orientation of its gradient. With `orientations` = 0 that is the mean
+//! structure tensor `[Ch^2, Cv^2, Ch Cv]` of the paper's two Sobel responses (Eq. 4-5, before their
+//! norm), divided by the sample's mean gradient energy. The norm of Eq. 6 discards that direction,
+//! and few-shot digits showed it matters (1-NN accuracy 90.4% without, 92.7% with, on 20 draws of
+//! 10 shots).
 //!
-//! With `orientations` > 0 each cell keeps a histogram of its gradient orientations instead of
-//! the tensor (as HOG, Dalal & Triggs 2005, on the paper's sub-grid): every pixel votes the magnitude of its
+//! With `orientations` > 0 (the default preset's [`DEFAULT_ORIENTATIONS`]) each cell keeps a
+//! histogram of its gradient orientations instead of the tensor (as HOG, Dalal & Triggs 2005, on
+//! the paper's sub-grid): every pixel votes the magnitude of its
 //! strongest channel's Sobel response (Eq. 4-6) into the two nearest of `orientations` unsigned
 //! bins over 0-180°; each cell's histogram is divided by its own L2 norm plus
 //! [`HISTOGRAM_FLOOR`] times the sample's mean magnitude per pixel (times the cell's area), so
@@ -51,8 +53,7 @@ const MATRIX_WEIGHTS: [f64; MATRICES_PER_DOMAIN] = [1.0, 1.0, 1.0, 0.25, 0.25, 0
 const ORIENTATION_WEIGHT: f64 = 1.5;
 /// Structure tensor entries per channel and cell: Ch^2, Cv^2, Ch Cv.
 const TENSOR_LEN: usize = 3;
-/// Orientation bins of the histograms that `eval recognition` measures (Dalal & Triggs: 9
-/// unsigned bins).
+/// Orientation bins of the default preset's histograms (Dalal & Triggs: 9 unsigned bins).
 pub const DEFAULT_ORIENTATIONS: usize = 9;
 /// A cell's histogram is divided by its L2 norm plus this share of the sample's mean gradient
 /// magnitude per pixel times the cell's area: a cell much flatter than the sample stays near 0.
