@@ -31,23 +31,23 @@ const DEFAULT_BAD2_NO_EDGE_MAX: f64 = 3.0;
 /// ... possibility AUC at least (measured 0.936) and accepted matches correct at least (measured 100.0 %).
 const DEFAULT_POSSIBILITY_AUC_MIN: f64 = 0.90;
 const DEFAULT_ACCEPTED_CORRECT_MIN: f64 = 95.0;
-/// LFW one-class faces, default preset, 20 draws (measured TPR 94.9%, FPR 1.0%, AUC 0.998
-/// against the other label, 0.983 against background crops; the structure tensor, before the
-/// histograms: 91.8%, 2.85%, 0.9929, 0.955).
+/// LFW one-class faces, default preset, 20 draws (measured TPR 94.8%, FPR 0.5%, AUC 0.999
+/// against the other label, 0.991 against background crops; the structure tensor, before the
+/// histograms and texture statistics: 91.8%, 2.85%, 0.9929, 0.955).
 const LFW_TPR_MIN: f64 = 92.0;
 const LFW_FPR_MAX: f64 = 2.5;
 const LFW_AUC_MIN: f64 = 0.995;
-const LFW_AUC_NEGATIVES_MIN: f64 = 0.975;
-/// Digits closed set, default preset, 3 draws (measured 87.7%; 88.2% over 20 draws): the decided
+const LFW_AUC_NEGATIVES_MIN: f64 = 0.985;
+/// Digits closed set, default preset, 3 draws (measured 88.1%; 88.3% over 20 draws): the decided
 /// label (identified, or the nearest when uncertain).
 const DIGITS_ACCURACY_MIN: f64 = 85.5;
-/// ... its forced label, the nearest node's, is 1-NN on the same vectors (measured 94.4%; 94.2%
+/// ... its forced label, the nearest node's, is 1-NN on the same vectors (measured 94.6%; 94.6%
 /// over 20 draws: issue 14's target is 93%), and the identified vectors are right at least this
-/// often (measured 97.7%; 97.3% over 20 draws).
+/// often (measured 97.5%; 97.5% over 20 draws).
 const DIGITS_FORCED_MIN: f64 = 93.0;
 const DIGITS_IDENTIFIED_ACCURACY_MIN: f64 = 96.0;
 /// ... and the forced label's confidence is calibrated: expected calibration error at most this
-/// many points (measured 2.9 on 3 draws, 1.1 over 20; Eq. 19's possibility: 30.0).
+/// many points (measured 3.0 on 3 draws, 1.4 over 20; Eq. 19's possibility: 30.2).
 const DIGITS_CALIBRATION_ERROR_MAX: f64 = 5.0;
 /// HOG + logistic regression on the same shots (measured 94.5% on 3 draws; 94.4% over 20).
 const DIGITS_HOG_LOGREG_MIN: f64 = 92.0;

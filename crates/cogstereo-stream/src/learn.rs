@@ -23,6 +23,11 @@
 //!   [`DEFAULT_SIZE_AT_DEPTH_TOLERANCE`] of the mean of the track's detections at sizes its
 //!   entity knows. A box that outgrew its entity (the buoy's water around it) is not; a track never
 //!   seen at a known size has nothing to compare with and is not learnt from.
+//! - The new box must keep the track's aspect: its w / h within [`DEFAULT_ASPECT_TOLERANCE`] of
+//!   the track's at known sizes. The depth does not change an entity's aspect, and each side's
+//!   size-at-depth tolerance alone lets it change by up to 1.4² (the synthetic buoy was learnt
+//!   from boxes 14 x 19 and 18 x 25, taking in its reflection, and then found as tall boxes that
+//!   miss it).
 //! - Only an upright detection is learnt: a lesson is the box as it is, and a board found turned a
 //!   quarter (a chessboard's cells look alike turned) would teach its entity lying on its side.
 
@@ -50,6 +55,10 @@ pub const DEFAULT_MAX_SESSIONS: usize = 8;
 /// 10-14 m are 1.2-1.35 times as tall as its taught one at depth, and learning them keeps it found
 /// (1.25 lost 5 of its last 40 frames).
 pub const DEFAULT_SIZE_AT_DEPTH_TOLERANCE: f64 = 1.4;
+/// How far a lesson's aspect (w / h) may be from its track's, as a factor (each side): what is
+/// left when the depth's share of the size, common to both sides, is taken out. A scan refines
+/// each side to about a tenth; on the synthetic buoy 1.2 and 1.3 learn the same sessions.
+pub const DEFAULT_ASPECT_TOLERANCE: f64 = 1.25;
 /// A track's size at depth is forgotten after this many frames without a detection of it.
 const FORGET_AFTER_FRAMES: usize = 300;
 
@@ -60,6 +69,7 @@ pub struct OnlineConfig {
     pub confident: f64,
     pub max_sessions: usize,
     pub size_at_depth_tolerance: f64,
+    pub aspect_tolerance: f64,
 }
 
 impl Default for OnlineConfig {
@@ -69,6 +79,7 @@ impl Default for OnlineConfig {
             confident: DEFAULT_CONFIDENT,
             max_sessions: DEFAULT_MAX_SESSIONS,
             size_at_depth_tolerance: DEFAULT_SIZE_AT_DEPTH_TOLERANCE,
+            aspect_tolerance: DEFAULT_ASPECT_TOLERANCE,
         }
     }
 }
@@ -119,9 +130,14 @@ impl SizeAtDepth {
         self.last_frame = frame;
     }
 
-    fn agrees(&self, (w, h): (f64, f64), tolerance: f64) -> bool {
+    /// Whether a box's size at depth is within `tolerance` of the mean on each side, and its
+    /// aspect within `aspect`.
+    fn agrees(&self, (w, h): (f64, f64), tolerance: f64, aspect: f64) -> bool {
         let t = tolerance.ln();
-        self.n > 0 && (w - self.ln_w).abs() <= t && (h - self.ln_h).abs() <= t
+        self.n > 0
+            && (w - self.ln_w).abs() <= t
+            && (h - self.ln_h).abs() <= t
+            && ((w - h) - (self.ln_w - self.ln_h)).abs() <= aspect.ln()
     }
 }
 
@@ -157,7 +173,7 @@ impl OnlineLearner {
             let predicted = size.is_some_and(|size| {
                 self.sizes
                     .get(&d.track)
-                    .is_some_and(|s| s.agrees(size, self.config.size_at_depth_tolerance))
+                    .is_some_and(|s| s.agrees(size, self.config.size_at_depth_tolerance, self.config.aspect_tolerance))
             });
             if seen >= self.config.confirm_frames
                 && novel
@@ -253,6 +269,7 @@ mod tests {
             confident: 0.9,
             max_sessions: 2,
             size_at_depth_tolerance: DEFAULT_SIZE_AT_DEPTH_TOLERANCE,
+            aspect_tolerance: DEFAULT_ASPECT_TOLERANCE,
         }
     }
 
@@ -307,7 +324,7 @@ mod tests {
     }
 
     #[test]
-    fn a_size_the_depth_does_not_predict_a_turned_box_and_an_unknown_track_are_not_learnt() {
+    fn a_size_or_aspect_the_depth_does_not_predict_a_turned_box_and_an_unknown_track_are_not_learnt() {
         // Lessons from ten frames of `d`, on a learner that saw tracks 1 and 2 at their taught size.
         let lessons = |d: TrackedDetection| {
             let mut l = primed(config());
@@ -324,6 +341,19 @@ mod tests {
         assert_eq!(lessons(sized(44)), 0);
         // 34 x 34 is 340, within the tolerance: learnt at frames 2 and 5 (confirmed again).
         assert_eq!(lessons(sized(34)), 2);
+        // 28 x 40 (280 and 400 px·m) is within it on each side, but its aspect is 0.7 where the
+        // track's is 1: a box taller than its entity.
+        let tall = TrackedDetection {
+            rect: Rect::new(10, 10, 28, 40),
+            ..seen(1, 0.95, true)
+        };
+        assert_eq!(lessons(tall), 0);
+        // 32 x 36 keeps the aspect within 1.25.
+        let near = TrackedDetection {
+            rect: Rect::new(10, 10, 32, 36),
+            ..seen(1, 0.95, true)
+        };
+        assert_eq!(lessons(near), 2);
         let turned = TrackedDetection {
             turn: QuarterTurn::Clockwise,
             ..seen(1, 0.95, true)

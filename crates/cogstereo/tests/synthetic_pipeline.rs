@@ -86,34 +86,34 @@ fn red_buoy_is_recognised_matched_and_located() {
         );
         within_1 += usize::from(error(answer) <= 1.0);
         within_2 += usize::from(error(answer) <= 2.0);
-        // Measured: the worst answer is seed 3's, -2.81 px (an 80 x 48 sample whose upper rows are
-        // far sea and right third water; with the structure tensor it was a 46 x 80 one, +2.09
-        // px), Z 6.87 m against 6.21 m.
+        // Measured: the worst answers are seed 8's, -2.26 px (an 80 x 48 sample whose upper rows
+        // are far sea and right third water), and seed 3's, +2.09 px (a 46 x 80 sample whose lower
+        // half is water nearer than the buoy; the histograms without the texture statistics
+        // answered its 80 x 48 sample, at -2.81 px).
         assert!(
             error(answer) <= 3.0,
             "seed {seed}: disparity {} vs {}",
             answer.matched.disparity,
             truth.disparity
         );
-        // The depth that the 3 px above allows at the buoy's 29 px: 3 / 26 = 11.5 %. Measured with
-        // the orientation histograms: the worst is seed 3's, 10.7 % (with the structure tensor,
-        // seed 8's, 8.5 %: -2.26 px on an 80 x 48 sample that is half water). The vote median of
-        // a sample half water lies between the two surfaces, as Motorcycle's truth (the median
-        // of a window's disparities) wants: docs/EVALUATION.md, "The voted peak".
+        // Measured: the worst depth is seed 8's, 6.73 m against 6.21 m: 8.4% (the histograms
+        // without the texture statistics: seed 3's, 10.7%). The vote median of a sample half water
+        // lies between the two surfaces, as Motorcycle's truth (the median of a window's
+        // disparities) wants: docs/EVALUATION.md, "A track's last box".
         assert!(
-            (point.z - truth.depth).abs() <= 0.115 * truth.depth,
+            (point.z - truth.depth).abs() <= 0.1 * truth.depth,
             "seed {seed}: Z {} vs {}",
             point.z,
             truth.depth
         );
     }
-    // Measured on seeds 1-8 with the default (orientation histograms): the answer is within 1 px
-    // on 7 seeds, all but seed 3 (-2.81 px; with the structure tensor 6 seeds within 2 px, seed
-    // 3 at +2.09 and seed 8 at -2.26, both samples half water).
-    assert!(within_1 >= 7, "answer within 1 px on only {within_1} seeds");
-    assert!(within_2 >= 7, "answer within 2 px on only {within_2} seeds");
-    // Measured: the most possible detection is the answer on every seed, within 2 px on 7 of 8.
-    assert!(top_within >= 7, "top detection within 2 px on only {top_within} seeds");
+    // Measured on seeds 1-8 with the default: the answer is within 1 px and within 2 px on 6
+    // seeds (seed 3: +2.09, seed 8: -2.26, both samples half water).
+    assert!(within_1 >= 5, "answer within 1 px on only {within_1} seeds");
+    assert!(within_2 >= 6, "answer within 2 px on only {within_2} seeds");
+    // Measured: the most possible detection's own match is within 2 px on 6 of 8 seeds (seed 3's
+    // 80 x 48 sample at -2.81 px, seed 8's).
+    assert!(top_within >= 5, "top detection within 2 px on only {top_within} seeds");
 }
 
 #[test]

@@ -73,7 +73,7 @@ pub struct OnlineArgs {
     /// confirmed after --learn-confirm frames in a row recognised at P >= 0.6 and matched
     /// (accepted, with 3D: it needs a calibration); a rejected match is never learnt from. Only an
     /// upright box is learnt, of the size its depth predicts (within 1.4x of the track's size
-    /// times depth at the sizes its entity knows).
+    /// times depth at the sizes its entity knows) and of the track's aspect (w / h within 1.25x).
     #[arg(long)]
     learn_online: bool,
     /// With --learn-online: frames in a row a track must be recognised and matched first.

@@ -28,6 +28,12 @@
 //! blob; the histogram can. Measured with 1-NN on the default's features (5 draws of 10 shots):
 //! digits 92.7% -> 94.4%, LFW faces against non-faces AUC 0.993 -> 0.999, against background
 //! crops 0.955 -> 0.981 (weights 1 to 10 and the tensor kept: see docs/EVALUATION.md).
+//!
+//! With the histograms come three texture statistics, one per channel: the whole sample's mean
+//! gradient magnitude over its standard deviation ([`TEXTURE_LEN`], log-compressed). The cells'
+//! statistics are each divided by the sample's own, so they cannot tell a busy texture (foliage,
+//! fur) from a face whose cells vary as much; this ratio can (LFW faces against background crops
+//! AUC 0.980 -> 0.990, 5 draws).
 
 use super::spatial::{magnitude, smooth, sobel_responses};
 use super::stats::{region_moments, MatrixStats, Moments};
@@ -65,6 +71,12 @@ pub const HISTOGRAM_FLOOR: f64 = 0.2;
 /// 94 of 94 at 4, 3, 2.5): 2.5 keeps `eval detection` and nearly all of recognition (digits
 /// forced 94.1%, LFW AUC 0.997 / 0.980; 5 draws).
 const HISTOGRAM_WEIGHT: f64 = 2.5;
+/// Texture statistics after the histograms: one per channel ([`texture`]).
+pub const TEXTURE_LEN: usize = CHANNELS;
+/// Weight of the texture statistics: a value near 1 against some 500 others needs a large one to
+/// count. Measured (5 draws of 10 shots, `eval recognition`): LFW faces against background crops
+/// AUC 0.980 / 0.988 / 0.990 / 0.992 at 0 / 8 / 12 / 16, digits 1-NN 94.1 / 94.4 / 94.4 / 94.2%.
+const TEXTURE_WEIGHT: f64 = 12.0;
 
 /// Length of the orientation histograms of a `grid` x `grid` layout.
 pub const fn histograms_len(grid: usize, orientations: usize) -> usize {
@@ -82,13 +94,22 @@ pub const fn layout_len(grid: usize) -> usize {
 }
 
 /// Length of the layout descriptor: the statistics, then the tensor (`orientations` = 0) or the
-/// orientation histograms.
+/// orientation histograms and the texture statistics.
 pub const fn descriptor_len(grid: usize, orientations: usize) -> usize {
     if orientations == 0 {
         layout_len(grid)
     } else {
-        statistics_len(grid) + histograms_len(grid, orientations)
+        statistics_len(grid) + histograms_len(grid, orientations) + TEXTURE_LEN
     }
+}
+
+/// A channel's texture statistic: ln(1 + the mean of its gradient magnitude (Eq. 6) over its
+/// standard deviation (Eq. 8)), both of the whole sample. It says how much of the sample's
+/// contrast lies in fine detail rather than in its layout, which the per-cell statistics,
+/// normalised by the sample's own, cannot: foliage or fur, whose cells vary like a face's, has
+/// several times a face's gradient for the same contrast. Independent of contrast and brightness.
+fn texture(colour: MatrixStats, gradient: MatrixStats) -> f64 {
+    (gradient.mean / (colour.std + STD_EPS)).ln_1p()
 }
 
 fn normalised(cell: MatrixStats, sample: MatrixStats, w: usize, h: usize) -> [f64; STATS_PER_MATRIX] {
@@ -153,6 +174,7 @@ pub fn layout_features(img: &ColorImage, grid: usize, orientations: usize) -> Re
         }
     } else {
         out.extend(orientation_histograms(&responses, &magnitudes, w, &cells, orientations));
+        out.extend((0..CHANNELS).map(|c| TEXTURE_WEIGHT * texture(whole[c], whole[CHANNELS + c])));
     }
     out.resize(descriptor_len(grid, orientations), 0.0);
     Ok(out)
@@ -274,6 +296,38 @@ mod tests {
     use super::*;
 
     #[test]
+    fn fine_texture_has_the_larger_texture_statistic_at_equal_contrast() {
+        // Two grey patterns of the same amplitude: stripes 32 px and 4 px apart.
+        let (w, h) = (32, 32);
+        let stripes = |period: f32| -> ColorImage {
+            let grey = (0..w * h)
+                .map(|i| 128.0 + 60.0 * (std::f32::consts::TAU * (i % w) as f32 / period).sin())
+                .collect();
+            ColorImage::from_grey(w, h, grey).unwrap()
+        };
+        // The ratio itself, the log and the weight undone.
+        let tail = |img: &ColorImage| -> Vec<f64> {
+            let f = layout_features(img, 4, 9).unwrap();
+            f[f.len() - TEXTURE_LEN..]
+                .iter()
+                .map(|v| (v / TEXTURE_WEIGHT).exp_m1())
+                .collect()
+        };
+        let (smooth, fine) = (tail(&stripes(32.0)), tail(&stripes(4.0)));
+        for c in 0..TEXTURE_LEN {
+            assert!(
+                fine[c] > 3.0 * smooth[c],
+                "channel {c}: fine {} vs smooth {}",
+                fine[c],
+                smooth[c]
+            );
+        }
+        // A flat sample has no texture, and no NaN.
+        let flat = ColorImage::from_grey(w, h, vec![90.0; w * h]).unwrap();
+        assert!(tail(&flat).iter().all(|v| *v == 0.0));
+    }
+
+    #[test]
     fn contrast_does_not_change_the_layout() {
         let (w, h) = (16, 16);
         let grey: Vec<f32> = (0..w * h)
@@ -361,7 +415,7 @@ mod tests {
             .collect();
         let img = ColorImage::from_grey(w, h, grey).unwrap();
         let f = layout_features(&img, 2, 9).unwrap();
-        let hist = &f[statistics_len(2)..];
+        let hist = &f[statistics_len(2)..f.len() - TEXTURE_LEN];
         assert_eq!(hist.len(), histograms_len(2, 9));
         let share = |cell: usize, bins: &[usize]| {
             let c = &hist[cell * 9..(cell + 1) * 9];

@@ -100,7 +100,8 @@ pub enum Descriptor {
     /// The paper's time-domain statistics on a `grid` x `grid` sub-grid of the sample, normalised
     /// per sample ([`layout`]), with each cell's gradient structure tensor, or with
     /// `orientations` > 0 its histogram of gradient orientations
-    /// ([`layout::orientation_histograms`]); with a frequency domain, followed
+    /// ([`layout::orientation_histograms`]) and the sample's texture statistics (one per
+    /// channel: gradient over contrast); with a frequency domain, followed
     /// by the whole sample's frequency statistics, log-compressed.
     Layout {
         grid: usize,

@@ -546,6 +546,14 @@ pub fn suppress_overlaps(dets: Vec<Detection>, iou: f64) -> Vec<Detection> {
 /// checkerboard) shifted by a period, as the entity again.
 pub const DEFAULT_CONTAINMENT: f64 = 0.4;
 
+/// Of two boxes of one label sharing this much of the smaller one's area, a scan reports only the
+/// more possible one: entities of one kind seldom overlap that much in an image, and a second box
+/// there is a part of the first, or a repetitive pattern shifted by a period. Lower than
+/// [`DEFAULT_CONTAINMENT`], which says when a box is a part of another: the EuRoC board taught
+/// from a box drawn by hand (626,186,52,68 on frame 3) was also found as a second, weaker box
+/// beside the first in 1 to 2 of 92 frames, sharing 0.32-0.39 of its area (docs/EVALUATION.md).
+pub const DEFAULT_SUPPRESS_CONTAINMENT: f64 = 0.3;
+
 /// The share of the smaller box's area that two boxes share.
 pub fn containment(a: &Rect, b: &Rect) -> f64 {
     let (w, h) = (

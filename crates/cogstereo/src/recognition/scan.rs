@@ -16,12 +16,16 @@
 //! 3. **Refinement.** The best `refined` of them climb on the possibility: position, size and
 //!    aspect move in steps that halve when nothing improves.
 //! 4. **Suppression.** Of overlapping boxes of one label the most possible is kept (note 8), and
-//!    of nested ones too ([`DEFAULT_CONTAINMENT`]): a scan sees parts of an entity as the entity.
+//!    of boxes sharing much of the smaller's area too ([`DEFAULT_SUPPRESS_CONTAINMENT`]): a scan
+//!    sees parts of an entity as the entity.
 //!
 //! Entities without a taught size (whole images taught) are looked for in the top-down samples,
 //! as under the paper preset.
 
-use super::{containment, suppress, Detection, Possibility, RecognitionConfig, Recognizer, DEFAULT_CONTAINMENT};
+use super::{
+    containment, suppress, Detection, Possibility, RecognitionConfig, Recognizer, DEFAULT_CONTAINMENT,
+    DEFAULT_SUPPRESS_CONTAINMENT,
+};
 use crate::cognition::Cognizer;
 use crate::features::layout::{coarse_cells, STD_EPS};
 use crate::features::spatial::{smooth, sobel_magnitude};
@@ -792,7 +796,7 @@ pub fn detect_scan(
         !all.iter()
             .any(|e| e.label == d.label && is_whole_of(e.rect, e.possibility.0, d.rect, d.possibility.0))
     });
-    Ok(suppress(found, config.nms_iou, DEFAULT_CONTAINMENT))
+    Ok(suppress(found, config.nms_iou, DEFAULT_SUPPRESS_CONTAINMENT))
 }
 
 #[cfg(test)]
