@@ -484,9 +484,17 @@ pub fn detect_within(
     config: &RecognitionConfig,
 ) -> Result<Vec<Detection>> {
     let crop = img.crop(region)?;
+    // In the crop's pixels; one that leaves the crop to the right or below is dropped by the
+    // scan, as any window that does not fit.
     let seeds: Vec<Rect> = expected
-        .filter(|e| e.x >= region.x && e.y >= region.y && e.right() <= region.right() && e.bottom() <= region.bottom())
-        .map(|e| Rect::new(e.x - region.x, e.y - region.y, e.w, e.h))
+        .and_then(|e| {
+            Some(Rect::new(
+                e.x.checked_sub(region.x)?,
+                e.y.checked_sub(region.y)?,
+                e.w,
+                e.h,
+            ))
+        })
         .into_iter()
         .collect();
     let mut found = detect_seeded(&crop, cognizers, sampling, config, &seeds)?;
