@@ -49,14 +49,7 @@ fn synthetic(out: &Path, seed: u64, size: Option<(usize, usize)>) -> AnyResult<(
         height,
         ..base
     })?;
-    let gt: Vec<f32> = scene
-        .disparity
-        .iter()
-        .zip(&scene.occluded)
-        .map(|(&d, &hidden)| if hidden { f32::INFINITY } else { d })
-        .collect();
-    let gt = DisparityMap::new(width, height, gt)?;
-    write_folder(out, &scene.left, &scene.right, &gt)
+    write_folder(out, &scene.left, &scene.right, &DisparityMap::of_scene(&scene)?)
 }
 
 /// The 2 x 2 box average of every plane.

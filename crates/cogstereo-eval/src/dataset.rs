@@ -30,6 +30,18 @@ pub struct DisparityMap {
 }
 
 impl DisparityMap {
+    /// The exact ground truth of a synthetic scene ([`cogstereo::synthetic`]), its occluded
+    /// pixels (that the right camera does not see) unknown, as in Middlebury.
+    pub fn of_scene(scene: &cogstereo::synthetic::Scene) -> Result<Self> {
+        let gt = scene
+            .disparity
+            .iter()
+            .zip(&scene.occluded)
+            .map(|(&d, &hidden)| if hidden { f32::INFINITY } else { d })
+            .collect();
+        Self::new(scene.left.width(), scene.left.height(), gt)
+    }
+
     /// Wraps `width * height` values, row-major; non-finite values mean "no ground truth".
     pub fn new(width: usize, height: usize, data: Vec<f32>) -> Result<Self> {
         if width == 0 || height == 0 || data.len() != width * height {

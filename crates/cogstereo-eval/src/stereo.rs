@@ -209,6 +209,31 @@ pub const STEREO_METHODS: &[StereoMethod] = &[
         },
     },
     StereoMethod {
+        name: "voting-window-support",
+        summary: "ablation: default voting with the window's support alone, not the lesser of the window's \
+                  and its centre's (the centre carries the 3D point's ray; issue 14)",
+        config: || {
+            voting(VotingConfig {
+                centre_support: false,
+                ..default_voting()
+            })
+        },
+    },
+    StereoMethod {
+        name: "voting-noise-votes",
+        summary: "ablation: default voting with the votes' median answering windows at the noise floor, \
+                  not the window's ZNCC peak (issue 14)",
+        config: || {
+            voting(VotingConfig {
+                texture: Some(TextureConfig {
+                    window_at_noise_floor: false,
+                    ..TextureConfig::default()
+                }),
+                ..default_voting()
+            })
+        },
+    },
+    StereoMethod {
         name: "voting-rival",
         summary: "ablation: default voting with half the share of the votes' second peak counted against the \
                   support (issue 14; off by default)",
@@ -454,7 +479,7 @@ mod tests {
             .iter()
             .filter(|m| m.name.starts_with("voting-"))
             .collect();
-        assert_eq!(ablations.len(), 11);
+        assert_eq!(ablations.len(), 13);
         for m in ablations {
             let c = (m.config)();
             assert_ne!(c, default, "{} is the default", m.name);

@@ -354,6 +354,39 @@ fn look_wider(ctx: &Context, cands: &[usize], cfg: &AmbiguityConfig) -> Option<V
     verdict
 }
 
+/// The window's own answer where its votes see only sensor noise: a window whose contrast along
+/// the rows is at the camera's noise floor ([`super::texture`]) gives its sub-samples nothing to
+/// match, so their votes are random, yet the whole window may hold structure at its own scale
+/// (soft clouds on a clear sky, which a 7 x 7 sub-sample cannot see). The window's ZNCC peak
+/// answers there, at the curve's sub-pixel vertex, when it reaches `sure_zncc`, with the votes'
+/// support of it and the usual margin; `None` below `sure_zncc` (the usual decision stands).
+/// On the synthetic maritime scenes this answers the sky right in 93 % of its windows, where
+/// the votes' median was right in 27-62 % (docs/EVALUATION.md, "Texture").
+pub fn window_answer(votes: &Votes, curve: &[f64], cfg: &AmbiguityConfig) -> Option<Evidence> {
+    let finite = |i: usize| curve.get(i).copied().filter(|v| v.is_finite());
+    let (peak, top) = (0..curve.len()).filter_map(|i| finite(i).map(|v| (i, v))).fold(
+        None,
+        |best: Option<(usize, f64)>, (i, v)| match best {
+            Some((_, b)) if b >= v => best,
+            _ => Some((i, v)),
+        },
+    )?;
+    if top < cfg.sure_zncc {
+        return None;
+    }
+    let offset = match (peak.checked_sub(1).and_then(finite), finite(peak + 1)) {
+        (Some(a), Some(c)) => super::voting::parabola3(a, top, c),
+        _ => 0.0,
+    };
+    let disparity = peak as f64 + offset;
+    Some(Evidence {
+        disparity,
+        support: votes.share(disparity),
+        margin: Some(window_margin(curve, disparity, cfg.lobe_noise).unwrap_or(cfg.full_margin)),
+        context: None,
+    })
+}
+
 /// The decision of one window from its votes and its ZNCC curve `curve[d]` (non-finite where
 /// there is no candidate); see the module docs. `context`, where given, lets an ambiguous or
 /// weak window be looked at again over a larger support.
@@ -458,6 +491,22 @@ mod tests {
     fn the_lobe_reaches_the_first_minima() {
         let c = periodic(200, 100.0, 40.0, 0.9);
         assert_eq!(lobe(&c, 100, 0.01), (80, 120));
+    }
+
+    #[test]
+    fn at_the_noise_floor_the_window_peak_answers_at_its_vertex() {
+        // Random votes; the window's curve a broad peak (soft clouds) between 3 and 4.
+        let v: Vec<f64> = (0..40).map(|i| f64::from(i % 9)).collect();
+        let c: Vec<f64> = (0..60).map(|d| 0.98 - 0.01 * (d as f64 - 3.4).powi(2)).collect();
+        let cfg = AmbiguityConfig::default();
+        let e = window_answer(&votes(&v, 4.0, 0.1), &c, &cfg).unwrap();
+        assert!((e.disparity - 3.4).abs() < 0.05, "{e:?}");
+        assert_eq!(e.support, votes(&v, 4.0, 0.1).share(e.disparity));
+        assert_eq!(e.margin, Some(cfg.full_margin), "nothing outside the lobe: {e:?}");
+        // A weak peak is no answer: the usual decision stands.
+        let weak: Vec<f64> = c.iter().map(|x| x - 0.2).collect();
+        assert!(window_answer(&votes(&v, 4.0, 0.1), &weak, &cfg).is_none());
+        assert!(window_answer(&votes(&v, 4.0, 0.1), &[f64::NAN; 4], &cfg).is_none());
     }
 
     #[test]

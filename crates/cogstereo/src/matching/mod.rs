@@ -52,7 +52,7 @@ const TIE_EPS: f64 = 1e-9;
 pub const AGREE_PX: f64 = 1.0;
 
 /// `true`, for serde defaults.
-const fn yes() -> bool {
+pub(crate) const fn yes() -> bool {
     true
 }
 
@@ -478,9 +478,12 @@ impl<'a> StereoMatcher<'a> {
     }
 
     /// Voting matching, with the window's ZNCC curve where the votes are a minority
-    /// ([`ambiguity`]); the possibility is the share of the window's pixels that support the
-    /// answer (less a share of the votes for its best rival where configured), scaled down by a
-    /// small ambiguity margin and by a texture near the noise floor ([`texture`]). With no surviving vote the ZNCC baseline answers, with possibility 0.
+    /// ([`ambiguity`]), and the window's ZNCC peak alone where its texture is at the noise floor
+    /// ([`ambiguity::window_answer`]); the possibility is the share of the window's pixels that
+    /// support the answer, or of its centre's where that is less ([`voting::VoteResult::centre_support`]),
+    /// less a share of the votes for its best rival where configured, scaled down by a small
+    /// ambiguity margin and by a texture near the noise floor ([`texture`]). With no surviving
+    /// vote the ZNCC baseline answers, with possibility 0.
     fn voting(&self, rect: Rect, range: usize) -> Match {
         let (w, h) = (self.left.img.width(), self.left.img.height());
         let max_d = range.min(rect.x + rect.w - 1);
@@ -500,6 +503,9 @@ impl<'a> StereoMatcher<'a> {
             return m;
         };
         let curve = self.config.voting.window.map(|_| self.zncc_curve(rect, max_d));
+        let contrast = self.contrast(rect);
+        let texture = self.config.voting.texture;
+        let noise_floor = texture.is_some_and(|t| t.window_answers(contrast));
         let (d, support, scale, margin) = match (&self.config.voting.window, &curve) {
             (Some(cfg), Some(curve)) => {
                 let votes = ambiguity::Votes {
@@ -523,21 +529,37 @@ impl<'a> StereoMatcher<'a> {
                     height: h,
                     zncc: &zncc,
                 };
-                let e = ambiguity::decide(&votes, curve, cfg, Some(&context));
+                let e = noise_floor
+                    .then(|| ambiguity::window_answer(&votes, curve, cfg))
+                    .flatten()
+                    .unwrap_or_else(|| ambiguity::decide(&votes, curve, cfg, Some(&context)));
                 (e.disparity, e.support, e.scale(cfg), e.margin)
             }
             _ => (v.disparity, v.support, 1.0, None),
         };
         let d = d.clamp(0.0, rect.x as f64);
-        let contrast = self.contrast(rect);
-        let texture = self.config.voting.texture;
+        let sp = self.config.voting.support_px;
+        // Dense votes decide alone, as in `ambiguity::decide`; a minority's answer must also be
+        // the centre's.
+        let minority = self
+            .config
+            .voting
+            .window
+            .map_or(ambiguity::DEFAULT_MINORITY, |w| w.minority);
+        let support = if self.config.voting.centre_support && v.survived < minority {
+            support.min(v.centre_support(d, sp))
+        } else {
+            support
+        };
         let evidence = match texture {
-            Some(t) => t.evidence(support, v.rival_share(d, self.config.voting.support_px), contrast),
+            Some(t) => t.evidence(support, v.rival_share(d, sp), contrast),
             None => support,
         };
         // A window near the left border cannot be scanned over the whole range: a median
-        // at the cut means the match may lie outside the right image.
-        let cut = rect.x < range && d >= rect.x as f64 - BORDER_CUT_PX;
+        // at the cut means the match may lie outside the right image. The border cuts how far
+        // a disparity may reach, not how small it is: an answer at the range's own near end
+        // (0, far away) is not cut short (a window at x = 0 has nothing else to answer).
+        let cut = rect.x < range && d >= rect.x as f64 - BORDER_CUT_PX && d > BORDER_CUT_PX;
         let p = Possibility(if cut { 0.0 } else { scale * evidence });
         Match {
             rect,

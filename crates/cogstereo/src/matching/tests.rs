@@ -57,6 +57,7 @@ fn without_texture(cfg: MatchConfig) -> MatchConfig {
     MatchConfig {
         voting: VotingConfig {
             texture: None,
+            centre_support: false,
             ..cfg.voting
         },
         ..cfg
@@ -95,9 +96,10 @@ fn a_pure_noise_window_is_not_accepted_and_a_textured_one_is() {
 }
 
 /// Issue 14 on the synthetic maritime scene (seed 1, 640 x 480, as `eval stereo` sees it): two
-/// windows of clear sky (ground truth 0, a smooth vertical gradient and sensor noise) that the
-/// voting matcher answered wrongly at 2.5-2.9 px and accepted without the texture term are no
-/// longer accepted.
+/// windows of clear sky (ground truth 0, a smooth vertical gradient, soft clouds and sensor
+/// noise) that the voting matcher answered wrongly at 2.5-2.9 px and accepted without the
+/// texture term (and the centre's support) are no longer accepted, and the window's own ZNCC
+/// peak, which sees the clouds, answers them within 1 px of the truth.
 #[test]
 fn sky_windows_of_the_synthetic_scene_are_no_longer_accepted() {
     let scene = crate::synthetic::generate(&crate::synthetic::SceneConfig {
@@ -121,7 +123,35 @@ fn sky_windows_of_the_synthetic_scene_are_no_longer_accepted() {
         assert!(b.accepted && b.disparity > 2.0, "{b:?}");
         assert!(!m.accepted && m.possibility.0 < cfg.accept, "{m:?}");
         assert!(m.contrast.unwrap() < texture::DEFAULT_NOISE_CONTRAST, "{m:?}");
+        assert!(m.disparity.abs() <= 1.0, "{m:?}");
     }
+}
+
+/// A window at the left border can only answer disparity 0 there. That is the range's own near
+/// end, not a cut: on a textured pair without shift the votes' support of 0 is the possibility
+/// at x = 0 (the range edge, which no scan could look beyond, still withholds acceptance), while
+/// an answer at the border's cut further right gets none.
+#[test]
+fn an_answer_at_zero_on_the_left_border_is_not_cut() {
+    let (l, r) = shifted_pair(120, 40, 0);
+    let cfg = MatchConfig {
+        max_disparity: Some(20),
+        ..MatchConfig::default()
+    };
+    let m = StereoMatcher::new(&l, &r, None, cfg).unwrap();
+    let at_border = m.match_window(Rect::new(0, 10, 40, 20), None).unwrap();
+    assert!(
+        at_border.disparity.abs() < 0.5 && at_border.possibility.0 > 0.5,
+        "{at_border:?}"
+    );
+    assert!(at_border.at_range_edge && !at_border.accepted, "{at_border:?}");
+    let (l, r) = shifted_pair(120, 40, 9);
+    let m = StereoMatcher::new(&l, &r, None, cfg).unwrap();
+    let cut = m.match_window(Rect::new(9, 10, 30, 20), None).unwrap();
+    assert!(
+        cut.disparity >= 8.0 && cut.possibility.0 == 0.0 && !cut.accepted,
+        "{cut:?}"
+    );
 }
 
 #[test]

@@ -25,6 +25,10 @@
 //! A window at or below [`DEFAULT_NOISE_CONTRAST`] keeps [`DEFAULT_NOISE_SCALE`] of its
 //! possibility, below the acceptance threshold whatever its votes say; from
 //! [`DEFAULT_FULL_CONTRAST`] the contrast leaves it as it is.
+//!
+//! At or below [`DEFAULT_NOISE_CONTRAST`] the votes are random, so the window's own ZNCC peak
+//! answers where it is sure ([`super::ambiguity::window_answer`]): a clear sky's soft clouds
+//! are structure at the window's scale, not at a sub-sample's.
 
 use crate::{Error, Rect, Result};
 use serde::{Deserialize, Serialize};
@@ -80,6 +84,9 @@ pub struct TextureConfig {
     pub noise_scale: f64,
     /// Weight of the best rival peak's votes against the support.
     pub rival_weight: f64,
+    /// At the noise floor the window's ZNCC peak answers rather than the votes' median
+    /// ([`super::ambiguity::window_answer`]); `false`: the ablation `voting-noise-votes`.
+    pub window_at_noise_floor: bool,
 }
 
 impl Default for TextureConfig {
@@ -89,6 +96,7 @@ impl Default for TextureConfig {
             full_contrast: DEFAULT_FULL_CONTRAST,
             noise_scale: DEFAULT_NOISE_SCALE,
             rival_weight: DEFAULT_RIVAL_WEIGHT,
+            window_at_noise_floor: true,
         }
     }
 }
@@ -103,6 +111,12 @@ impl TextureConfig {
         let span = (self.full_contrast - self.noise_contrast).max(f64::MIN_POSITIVE);
         let ramp = ((c - self.noise_contrast) / span).clamp(0.0, 1.0);
         self.noise_scale + (1.0 - self.noise_scale) * ramp
+    }
+
+    /// Whether a window of this row `contrast` holds only sensor noise to its sub-samples, and
+    /// the window's own ZNCC peak is to answer ([`Self::window_at_noise_floor`]).
+    pub fn window_answers(&self, contrast: Option<f64>) -> bool {
+        self.window_at_noise_floor && contrast.is_some_and(|c| c <= self.noise_contrast)
     }
 
     /// The evidence of a window's votes: its `support` less `rival_weight` times the `rival`

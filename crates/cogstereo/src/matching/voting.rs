@@ -41,6 +41,11 @@ pub struct VotingConfig {
     /// ([`super::ambiguity`]); `None`: the votes alone, their median and its support.
     #[serde(default)]
     pub window: Option<super::ambiguity::AmbiguityConfig>,
+    /// The support is the lesser of the window's and its centre's
+    /// ([`VoteResult::centre_support`]); `false`: the window's alone (the ablation
+    /// `voting-window-support`).
+    #[serde(default = "super::yes")]
+    pub centre_support: bool,
     /// Scale the possibility by the window's texture over the camera's noise floor
     /// ([`super::texture`]); `None`: no texture term (the ablation `voting-no-texture`).
     #[serde(default = "default_texture")]
@@ -63,6 +68,7 @@ impl Default for VotingConfig {
             support_px: DEFAULT_SUPPORT_PX,
             fill: true,
             window: Some(super::ambiguity::AmbiguityConfig::default()),
+            centre_support: true,
             texture: default_texture(),
         }
     }
@@ -83,6 +89,8 @@ pub struct VoteResult {
     pub centre: Vec<f64>,
     /// The window's pixel count: a share of votes is a count over it.
     pub total: usize,
+    /// The pixel count of the window's centre.
+    pub centre_total: usize,
 }
 
 /// Marks a disparity without a score: a sub-sample leaving the image, or a textureless one.
@@ -623,10 +631,20 @@ fn vote_in(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<VoteResult> 
         }
     }
     centre_votes.sort_by(f64::total_cmp);
-    summarise(votes, centre_votes, survived, total, cfg)
+    summarise(votes, centre_votes, survived, [total, centre.area()], cfg)
 }
 
 impl VoteResult {
+    /// The share of the window centre's pixels ([`super::ambiguity::centre`]) whose vote lies
+    /// within `support_px` of `d`. The 3D point is reported on the centre's ray, so an answer
+    /// the centre does not vote for (a textureless centre, or another surface's) is not the
+    /// depth that point has, however many of the window's other pixels support it.
+    pub fn centre_support(&self, d: f64, support_px: f64) -> f64 {
+        let c = &self.centre;
+        let near = c.partition_point(|a| *a <= d + support_px) - c.partition_point(|a| *a < d - support_px);
+        near as f64 / self.centre_total.max(1) as f64
+    }
+
     /// The share of the window's pixels voting for the best rival of disparity `d`: the most
     /// votes within `support_px` of any vote farther than twice `support_px` from `d` (so that
     /// the rival's votes and `d`'s support are disjoint); 0 without such a vote. The votes'
@@ -647,12 +665,12 @@ impl VoteResult {
 
 /// The window's answer from its pixels' votes: the median, the share of the `total` pixels whose
 /// vote lies within `support_px` of it, and the share (`survived` of them) that voted; `centre`
-/// are the votes of the window's centre, sorted.
+/// are the votes of the window's centre, sorted; `[total, centre_total]` the two pixel counts.
 fn summarise(
     mut votes: Vec<f64>,
     centre: Vec<f64>,
     survived: usize,
-    total: usize,
+    [total, centre_total]: [usize; 2],
     cfg: &VotingConfig,
 ) -> Option<VoteResult> {
     if votes.is_empty() {
@@ -671,6 +689,7 @@ fn summarise(
         votes,
         centre,
         total,
+        centre_total,
     })
 }
 
@@ -710,7 +729,7 @@ pub fn parabola(s: &[f32], d: usize) -> f64 {
 
 /// The vertex offset of the parabola through (-1, a), (0, b), (1, c), in [-0.5, 0.5]; 0 when a
 /// neighbour has no score or the three points are not a peak.
-fn parabola3(a: f64, b: f64, c: f64) -> f64 {
+pub fn parabola3(a: f64, b: f64, c: f64) -> f64 {
     if !(a.is_finite() && c.is_finite()) {
         return 0.0;
     }
@@ -795,6 +814,22 @@ mod tests {
                 prop_assert!((a.support - b.support).abs() <= px && (a.survived - b.survived).abs() <= px, "{:?} vs {:?}", a, b);
             }
         }
+    }
+
+    #[test]
+    fn the_centre_support_counts_over_the_centre_pixels() {
+        let (l, r) = shifted_matrices(60, 40, 7, 3);
+        let win = crate::Rect::new(20, 8, 32, 24);
+        let got = vote(&l, &r, 60, 40, win, 16, &VotingConfig::default()).unwrap();
+        assert_eq!(got.centre_total, super::super::ambiguity::centre(win).area());
+        assert!(got.centre_support(7.0, DEFAULT_SUPPORT_PX) > 0.9, "{got:?}");
+        assert_eq!(got.centre_support(14.0, DEFAULT_SUPPORT_PX), 0.0);
+        // A centre without votes supports nothing, however the rest of the window votes.
+        let silent = VoteResult {
+            centre: Vec::new(),
+            ..got
+        };
+        assert_eq!(silent.centre_support(7.0, DEFAULT_SUPPORT_PX), 0.0);
     }
 
     #[test]

@@ -241,5 +241,5 @@ pub(super) fn reference_vote(
         }
     }
     centre_votes.sort_by(f64::total_cmp);
-    super::summarise(votes, centre_votes, survived, total, cfg)
+    super::summarise(votes, centre_votes, survived, [total, centre.area()], cfg)
 }

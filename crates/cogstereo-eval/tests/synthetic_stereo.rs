@@ -1,0 +1,59 @@
+//! Issue 14 on the synthetic maritime scenes (`eval stereo` on `stereo_folders synthetic`, 640 x
+//! 480, docs/EVALUATION.md "Texture"): the voting possibility ranks right matches above wrong
+//! ones, and the clear sky is answered by the window's ZNCC peak.
+
+use cogstereo::synthetic::{generate, SceneConfig};
+use cogstereo::ColorImage;
+use cogstereo_eval::dataset::{DisparityMap, StereoDataset};
+use cogstereo_eval::stereo::{evaluate_stereo, parse_methods, MethodReport, DEFAULT_STEREO_METHOD};
+use cogstereo_eval::windows::WindowProtocol;
+use cogstereo_eval::NoProgress;
+
+/// The range `eval stereo --max-disparity 112` scans on these scenes.
+const MAX_DISPARITY: usize = 112;
+
+/// The scene of `stereo_folders synthetic OUT SEED 640 480`, its images through 8 bits as the
+/// PNGs `eval stereo` reads, occluded pixels unknown.
+fn scene(seed: u64) -> StereoDataset {
+    let (width, height) = (640, 480);
+    let s = generate(&SceneConfig {
+        seed,
+        width,
+        height,
+        ..SceneConfig::default()
+    })
+    .unwrap();
+    let eight_bit = |img: &ColorImage| ColorImage::from_rgb8(width, height, img.to_rgb8().as_raw()).unwrap();
+    StereoDataset {
+        root: format!("synthetic seed {seed}").into(),
+        left: eight_bit(&s.left),
+        right: eight_bit(&s.right),
+        ground_truth: DisparityMap::of_scene(&s).unwrap(),
+        rig: None,
+    }
+}
+
+fn default_report(seed: u64) -> MethodReport {
+    let ds = scene(seed);
+    let windows = WindowProtocol::default().windows(&ds.ground_truth, MAX_DISPARITY);
+    let methods = parse_methods(DEFAULT_STEREO_METHOD).unwrap();
+    let report = evaluate_stereo(&ds, &windows, &methods, MAX_DISPARITY, &NoProgress).unwrap();
+    *report.methods.get(DEFAULT_STEREO_METHOD).unwrap()
+}
+
+/// Measured (docs/EVALUATION.md, "Texture"): AUC 0.878 / 0.797, non-edge bad-2 12.0 / 14.8 %,
+/// accepted right 94.2 / 95.7 % on seeds 1 / 2. Before the window's answer at the noise floor,
+/// the centre's support and the border rule: AUC 0.661 / 0.559, non-edge bad-2 37.7 / 70.2 %.
+#[test]
+#[ignore = "pixel-heavy (two 640 x 480 scenes, 2300 windows): run in release by .ci/run"]
+fn the_possibility_ranks_the_synthetic_scenes_and_the_sky_is_answered() {
+    for (seed, auc_min) in [(1, 0.85), (2, 0.77)] {
+        let m = default_report(seed);
+        let auc = m.possibility_auc.unwrap();
+        assert!(auc >= auc_min, "seed {seed}: possibility AUC {auc:.3}");
+        let no_edge = m.no_edge.unwrap().bad2;
+        assert!(no_edge <= 20.0, "seed {seed}: non-edge bad-2 {no_edge:.1} %");
+        let right = m.accepted_correct.unwrap();
+        assert!(right >= 90.0, "seed {seed}: accepted right {right:.1} %");
+    }
+}
