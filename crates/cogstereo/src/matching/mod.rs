@@ -44,7 +44,8 @@ pub const DEFAULT_FREQUENCY_SIZE: SampleSize = SampleSize { u: 32, v: 32 };
 /// Self-determined sigma0 from a scan: the median candidate sits this many sigma0 away, so that it
 /// gets P = exp(-AUTO_SIGMAS^2 / 2) ~ 0.01 while a clear winner gets P near 1.
 pub const AUTO_SIGMAS: f64 = 3.0;
-/// Voting: a median disparity within this of a range cut short by the left border is not trusted.
+/// Voting: a median disparity within this of a range cut short by the left border is not trusted
+/// (unless it is within this of 0, the range's own near end).
 const BORDER_CUT_PX: f64 = 1.0;
 /// Scores this close count as tied.
 const TIE_EPS: f64 = 1e-9;
@@ -480,8 +481,8 @@ impl<'a> StereoMatcher<'a> {
     /// Voting matching, with the window's ZNCC curve where the votes are a minority
     /// ([`ambiguity`]), and the window's ZNCC peak alone where its texture is at the noise floor
     /// ([`ambiguity::window_answer`]); the possibility is the share of the window's pixels that
-    /// support the answer, or of its centre's where that is less ([`voting::VoteResult::centre_support`]),
-    /// less a share of the votes for its best rival where configured, scaled down by a small
+    /// support the answer, or, where the votes are a minority, of its centre's if that is less
+    /// ([`voting::VoteResult::centre_support`]), less a share of the votes for its best rival where configured, scaled down by a small
     /// ambiguity margin and by a texture near the noise floor ([`texture`]). With no surviving
     /// vote the ZNCC baseline answers, with possibility 0.
     fn voting(&self, rect: Rect, range: usize) -> Match {

@@ -41,9 +41,9 @@ pub struct VotingConfig {
     /// ([`super::ambiguity`]); `None`: the votes alone, their median and its support.
     #[serde(default)]
     pub window: Option<super::ambiguity::AmbiguityConfig>,
-    /// The support is the lesser of the window's and its centre's
-    /// ([`VoteResult::centre_support`]); `false`: the window's alone (the ablation
-    /// `voting-window-support`).
+    /// Where the votes are a minority ([`super::ambiguity::DEFAULT_MINORITY`] of the pixels), the
+    /// support is the lesser of the window's and its centre's ([`VoteResult::centre_support`]);
+    /// `false`: the window's alone (the ablation `voting-window-support`).
     #[serde(default = "super::yes")]
     pub centre_support: bool,
     /// Scale the possibility by the window's texture over the camera's noise floor
@@ -729,7 +729,7 @@ pub fn parabola(s: &[f32], d: usize) -> f64 {
 
 /// The vertex offset of the parabola through (-1, a), (0, b), (1, c), in [-0.5, 0.5]; 0 when a
 /// neighbour has no score or the three points are not a peak.
-pub fn parabola3(a: f64, b: f64, c: f64) -> f64 {
+pub(crate) fn parabola3(a: f64, b: f64, c: f64) -> f64 {
     if !(a.is_finite() && c.is_finite()) {
         return 0.0;
     }
