@@ -363,21 +363,13 @@ fn look_wider(ctx: &Context, cands: &[usize], cfg: &AmbiguityConfig) -> Option<V
 /// On the synthetic maritime scenes this answers the sky right in 93 % of its windows, where
 /// the votes' median was right in 27-62 % (docs/EVALUATION.md, "Texture").
 pub fn window_answer(votes: &Votes, curve: &[f64], cfg: &AmbiguityConfig) -> Option<Evidence> {
-    let finite = |i: usize| curve.get(i).copied().filter(|v| v.is_finite());
-    let (peak, top) = (0..curve.len()).filter_map(|i| finite(i).map(|v| (i, v))).fold(
-        None,
-        |best: Option<(usize, f64)>, (i, v)| match best {
-            Some((_, b)) if b >= v => best,
-            _ => Some((i, v)),
-        },
-    )?;
+    let (peak, top) = super::argmax(curve);
     if top < cfg.sure_zncc {
         return None;
     }
-    let offset = match (peak.checked_sub(1).and_then(finite), finite(peak + 1)) {
-        (Some(a), Some(c)) => super::voting::parabola3(a, top, c),
-        _ => 0.0,
-    };
+    // `parabola3` gives 0 where a neighbour has no score.
+    let at = |i: Option<usize>| i.and_then(|i| curve.get(i)).copied().unwrap_or(f64::NAN);
+    let offset = super::voting::parabola3(at(peak.checked_sub(1)), top, at(Some(peak + 1)));
     let disparity = peak as f64 + offset;
     Some(Evidence {
         disparity,
