@@ -248,6 +248,24 @@ pub const STEREO_METHODS: &[StereoMethod] = &[
         },
     },
     StereoMethod {
+        name: "voting-plain-margin",
+        summary: "ablation: default voting with the ZNCC margin measured on the plain curve, not along the \
+                  rows (a horizon or a sky's gradient then correlates at every disparity; issue 14)",
+        config: || window_config(|w| w.margin_along_rows = false),
+    },
+    StereoMethod {
+        name: "voting-weak-margin",
+        summary: "ablation: default voting with a margin also on windows whose ZNCC curve stays below the \
+                  sure correlation at its top (issue 14)",
+        config: || window_config(|w| w.sure_margin = false),
+    },
+    StereoMethod {
+        name: "voting-noise-support",
+        summary: "ablation: default voting with the window's answer at the noise floor supported by the \
+                  votes alone, not also by its curve's localisation (issue 14)",
+        config: || window_config(|w| w.curve_support = false),
+    },
+    StereoMethod {
         name: "zncc",
         summary: "baseline: grey-level ZNCC along the rows (OpenCV matchTemplate TM_CCOEFF_NORMED)",
         config: || MatchConfig {
@@ -479,7 +497,7 @@ mod tests {
             .iter()
             .filter(|m| m.name.starts_with("voting-"))
             .collect();
-        assert_eq!(ablations.len(), 13);
+        assert_eq!(ablations.len(), 16);
         for m in ablations {
             let c = (m.config)();
             assert_ne!(c, default, "{} is the default", m.name);

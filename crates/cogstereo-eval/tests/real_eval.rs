@@ -28,7 +28,8 @@ const DEFAULT_WINDOWS: usize = 200;
 /// Default matching on those windows: bad-2 all / non-edge at most (measured 10.5 / 0.0 on 38 windows).
 const DEFAULT_BAD2_ALL_MAX: f64 = 12.5;
 const DEFAULT_BAD2_NO_EDGE_MAX: f64 = 3.0;
-/// ... possibility AUC at least (measured 0.928; 0.936 before the centre's support of issue 14) and
+/// ... possibility AUC at least (measured 0.943 since the margin along the rows of issue 14; 0.928
+/// before it, 0.936 before the centre's support) and
 /// accepted matches correct at least (measured 100.0 %).
 const DEFAULT_POSSIBILITY_AUC_MIN: f64 = 0.90;
 const DEFAULT_ACCEPTED_CORRECT_MIN: f64 = 95.0;

@@ -11,6 +11,8 @@ use cogstereo_eval::NoProgress;
 
 /// The range `eval stereo --max-disparity 112` scans on these scenes.
 const MAX_DISPARITY: usize = 112;
+/// Issue 14's target: the voting possibility ranks right above wrong matches at this AUC.
+const AUC_MIN: f64 = 0.85;
 
 /// The scene of `stereo_folders synthetic OUT SEED 640 480`, its images through 8 bits as the
 /// PNGs `eval stereo` reads, occluded pixels unknown.
@@ -41,16 +43,18 @@ fn default_report(seed: u64) -> MethodReport {
     *report.methods.get(DEFAULT_STEREO_METHOD).unwrap()
 }
 
-/// Measured (docs/EVALUATION.md, "Texture"): AUC 0.878 / 0.797, non-edge bad-2 12.0 / 14.8 %,
-/// accepted right 94.2 / 95.7 % on seeds 1 / 2. Before the window's answer at the noise floor,
-/// the centre's support and the border rule: AUC 0.661 / 0.559, non-edge bad-2 37.7 / 70.2 %.
+/// Measured (docs/EVALUATION.md, "Texture"): AUC 0.908 / 0.854, non-edge bad-2 12.0 / 14.8 %,
+/// accepted right 92.7 / 92.2 % on seeds 1 / 2; the issue's bound is 0.85 on both. Before the
+/// margin along the rows, the sure curve's margin and the curve's localisation: AUC 0.878 /
+/// 0.797; before the window's answer at the noise floor, the centre's support and the border
+/// rule: AUC 0.661 / 0.559, non-edge bad-2 37.7 / 70.2 %.
 #[test]
 #[ignore = "pixel-heavy (two 640 x 480 scenes, 2300 windows): run in release by .ci/run"]
 fn the_possibility_ranks_the_synthetic_scenes_and_the_sky_is_answered() {
-    for (seed, auc_min) in [(1, 0.85), (2, 0.77)] {
+    for seed in [1, 2] {
         let m = default_report(seed);
         let auc = m.possibility_auc.unwrap();
-        assert!(auc >= auc_min, "seed {seed}: possibility AUC {auc:.3}");
+        assert!(auc >= AUC_MIN, "seed {seed}: possibility AUC {auc:.3}");
         let no_edge = m.no_edge.unwrap().bad2;
         assert!(no_edge <= 20.0, "seed {seed}: non-edge bad-2 {no_edge:.1} %");
         let right = m.accepted_correct.unwrap();

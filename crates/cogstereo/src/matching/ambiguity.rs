@@ -39,21 +39,36 @@
 //!   gives a low possibility and the match is not accepted. On dense-vote windows the margin is
 //!   not applied: Motorcycle's multi-depth windows have other ZNCC peaks as high as the right
 //!   one, and the margin on every window cut the possibility AUC from 0.882 to about 0.81.
-//! - **More context.** Where the margin is small or the curve's top is weak (below
-//!   [`DEFAULT_SURE_ZNCC`]), the candidate peaks are scored again over a support twice, then
+//! - **The margin's curve.** The margin is measured on the window's ZNCC *along its rows*
+//!   ([`super::zncc::zncc_along_rows`], each row's mean removed), the plain curve still picking
+//!   the answer and the candidates: a horizon or a sky's vertical gradient is constant along the
+//!   rows and correlates at every disparity, so on the plain curve a window across sky and sea
+//!   or a pole has a high peak for each surface it crosses, rivals that are no repeating pattern
+//!   (synthetic maritime scenes: possibility AUC 0.814 -> 0.854 on seed 2, the chessboard
+//!   unchanged). A window whose plain curve stays below [`DEFAULT_SURE_ZNCC`] at its top has no
+//!   margin of its own: it straddles depths or deforms, and its peaks are not a pattern's
+//!   periods; only a larger support that correlates surely gives it one.
+//! - **More context.** Where the plain curve's margin is small (its candidates compete) or its
+//!   top is weak (below [`DEFAULT_SURE_ZNCC`]), the candidate peaks are scored again over a support twice, then
 //!   four times the window's side around the same centre ([`grown_support`]: clipped to the
 //!   image, and to columns every candidate can still be scored at), each within
 //!   [`DEFAULT_CONTEXT_REFINE_PX`] of its peak: the adaptive-window remedy. A pattern that
 //!   repeats inside the window need not repeat over the larger support, which may see where it
 //!   ends. The larger support picks among the window's candidates (the depth stays the
 //!   centre's: the sub-pixel value still comes from the votes near the pick) and its margin,
-//!   the pick's ZNCC over the best other candidate's, replaces the window's. It is trusted only
+//!   the pick's ZNCC along the rows over the best other candidate's (each at its best plain
+//!   position), replaces the window's. It is trusted only
 //!   while it still correlates at [`DEFAULT_SURE_ZNCC`] at its best: a support that straddles
 //!   depths (the board and the wall behind) says nothing, and growing stops there, or at a
 //!   margin of [`DEFAULT_FULL_MARGIN`]. A pattern that repeats over the larger support too
 //!   keeps its small margin, a low possibility and `accepted: false`.
 
+mod context;
+
+pub use context::{grown_support, Context};
+
 use crate::Rect;
+use context::look_wider;
 use serde::{Deserialize, Serialize};
 
 /// Votes survive the left-right check in fewer than this share of the window's pixels: they are
@@ -108,6 +123,17 @@ pub struct AmbiguityConfig {
     /// How many times the support of an ambiguous or weak window is doubled; 0: the window alone.
     pub context_doublings: u32,
     pub context_refine_px: usize,
+    /// The margin is measured on the window's ZNCC along its rows
+    /// ([`super::zncc::zncc_along_rows`]) rather than on its plain curve (see the module docs);
+    /// `false`: the ablation `voting-plain-margin`.
+    pub margin_along_rows: bool,
+    /// A window whose curve stays below `sure_zncc` at its top has no margin of its own (only a
+    /// larger support's, where one correlates surely); `false`: the ablation `voting-weak-margin`.
+    pub sure_margin: bool,
+    /// At the noise floor the window's answer is supported by the better of the votes' support
+    /// and the curve's [`localisation`]; `false`: by the votes' alone (the ablation
+    /// `voting-noise-support`).
+    pub curve_support: bool,
 }
 
 impl Default for AmbiguityConfig {
@@ -123,6 +149,9 @@ impl Default for AmbiguityConfig {
             voted_peak: false,
             context_doublings: DEFAULT_CONTEXT_DOUBLINGS,
             context_refine_px: DEFAULT_CONTEXT_REFINE_PX,
+            margin_along_rows: true,
+            sure_margin: true,
+            curve_support: true,
         }
     }
 }
@@ -138,6 +167,9 @@ pub struct Evidence {
     pub margin: Option<f64>,
     /// The growth factor of the larger support that decided, where one did.
     pub context: Option<usize>,
+    /// Where the window's curve answered alone ([`window_answer`]): the share of the curve's
+    /// near-top disparities that lie within `support_px` of the answer.
+    pub localisation: Option<f64>,
 }
 
 impl Evidence {
@@ -150,6 +182,26 @@ impl Evidence {
     /// proportion below.
     pub fn scale(&self, cfg: &AmbiguityConfig) -> f64 {
         self.margin.map_or(1.0, |m| (m / cfg.full_margin).clamp(0.0, 1.0))
+    }
+}
+
+/// A window's ZNCC curves over the disparities (non-finite where there is no candidate).
+#[derive(Debug, Clone, Copy)]
+pub struct WindowCurves<'a> {
+    /// The plain ZNCC: it picks the answer.
+    pub answer: &'a [f64],
+    /// The curve the margin is measured on: the ZNCC along the rows
+    /// ([`AmbiguityConfig::margin_along_rows`]), else the plain one.
+    pub margin: &'a [f64],
+}
+
+impl<'a> WindowCurves<'a> {
+    /// One curve for both.
+    pub fn one(curve: &'a [f64]) -> Self {
+        Self {
+            answer: curve,
+            margin: curve,
+        }
     }
 }
 
@@ -274,95 +326,17 @@ pub fn candidates(curve: &[f64], drop: f64, noise: f64) -> Vec<usize> {
     kept.into_iter().map(|(p, _)| p).collect()
 }
 
-/// The window of `rect` grown `factor` times around its centre, clipped to a `width` x `height`
-/// image and to columns from `min_x` (so that every candidate disparity up to `min_x` keeps the
-/// right support inside the right image). It always holds `rect` when `min_x <= rect.x`.
-pub fn grown_support(rect: Rect, factor: usize, min_x: usize, width: usize, height: usize) -> Rect {
-    let (gx, gy) = (
-        factor.saturating_sub(1) * rect.w / 2,
-        factor.saturating_sub(1) * rect.h / 2,
-    );
-    let x0 = rect.x.saturating_sub(gx).max(min_x.min(rect.x));
-    let y0 = rect.y.saturating_sub(gy);
-    let x1 = (rect.right() + gx).min(width).max(rect.right());
-    let y1 = (rect.bottom() + gy).min(height).max(rect.bottom());
-    Rect::new(x0, y0, x1 - x0, y1 - y0)
-}
-
-/// Where a window lies, and its ZNCC over any support: what [`decide`] needs to look at an
-/// ambiguous window again over a larger support.
-pub struct Context<'a> {
-    /// The window, in the left image.
-    pub rect: Rect,
-    /// The left image's size.
-    pub width: usize,
-    pub height: usize,
-    /// The ZNCC of a left support against the right support `d` pixels to its left (that support
-    /// inside the right image).
-    pub zncc: &'a dyn Fn(Rect, usize) -> f64,
-}
-
-/// What a larger support says of the candidates.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Verdict {
-    /// Index of the candidate it picks.
-    pick: usize,
-    /// Its ZNCC over the best other candidate's.
-    margin: f64,
-    /// The growth factor.
-    factor: usize,
-}
-
-/// The candidates over supports twice, then four times the window's side (see the config):
-/// the last verdict of a support that still correlates at `sure_zncc` at its best; growing stops
-/// at a support that does not (it straddles depths) or at a margin of `full_margin`.
-fn look_wider(ctx: &Context, cands: &[usize], cfg: &AmbiguityConfig) -> Option<Verdict> {
-    let reach = cands.iter().max()? + cfg.context_refine_px;
-    let mut verdict = None;
-    for k in 1..=cfg.context_doublings {
-        let factor = 1usize << k;
-        let support = grown_support(ctx.rect, factor, reach, ctx.width, ctx.height);
-        let scores: Vec<f64> = cands
-            .iter()
-            .map(|&c| {
-                let lo = c.saturating_sub(cfg.context_refine_px);
-                (lo..=(c + cfg.context_refine_px).min(support.x))
-                    .map(|d| (ctx.zncc)(support, d))
-                    .fold(f64::NEG_INFINITY, f64::max)
-            })
-            .collect();
-        let (pick, best) = scores
-            .iter()
-            .copied()
-            .enumerate()
-            .fold((0, f64::NEG_INFINITY), |b, (i, v)| if v > b.1 { (i, v) } else { b });
-        if best.is_nan() || best < cfg.sure_zncc {
-            break;
-        }
-        let rival = scores
-            .iter()
-            .enumerate()
-            .filter(|&(i, _)| i != pick)
-            .map(|(_, v)| *v)
-            .fold(f64::NEG_INFINITY, f64::max);
-        let margin = best - rival;
-        verdict = Some(Verdict { pick, margin, factor });
-        if margin >= cfg.full_margin {
-            break;
-        }
-    }
-    verdict
-}
-
 /// The window's own answer where its votes see only sensor noise: a window whose contrast along
 /// the rows is at the camera's noise floor ([`super::texture`]) gives its sub-samples nothing to
 /// match, so their votes are random, yet the whole window may hold structure at its own scale
 /// (soft clouds on a clear sky, which a 7 x 7 sub-sample cannot see). The window's ZNCC peak
 /// answers there, at the curve's sub-pixel vertex, when it reaches `sure_zncc`, with the votes'
-/// support of it and the usual margin; `None` below `sure_zncc` (the usual decision stands).
-/// On the synthetic maritime scenes this answers the sky right in 93 % of its windows, where
-/// the votes' median was right in 27-62 % (docs/EVALUATION.md, "Texture").
-pub fn window_answer(votes: &Votes, curve: &[f64], cfg: &AmbiguityConfig) -> Option<Evidence> {
+/// support of it, the curve's own [`localisation`] of it and the usual margin; `None` below
+/// `sure_zncc` (the usual decision stands). On the synthetic maritime scenes this answers the
+/// sky right in 93 % of its windows, where the votes' median was right in 27-62 %
+/// (docs/EVALUATION.md, "Texture").
+pub fn window_answer(votes: &Votes, curves: WindowCurves, cfg: &AmbiguityConfig) -> Option<Evidence> {
+    let curve = curves.answer;
     let (peak, top) = super::argmax(curve);
     if top < cfg.sure_zncc {
         return None;
@@ -374,15 +348,30 @@ pub fn window_answer(votes: &Votes, curve: &[f64], cfg: &AmbiguityConfig) -> Opt
     Some(Evidence {
         disparity,
         support: votes.share(disparity),
-        margin: Some(window_margin(curve, disparity, cfg.lobe_noise).unwrap_or(cfg.full_margin)),
+        margin: Some(window_margin(curves.margin, disparity, cfg.lobe_noise).unwrap_or(cfg.full_margin)),
         context: None,
+        localisation: cfg
+            .curve_support
+            .then(|| localisation(curve, top - cfg.lobe_noise, votes.support_px)),
     })
+}
+
+/// How well a curve pins down its peak: the width of a support (`2 support_px + 1` disparities,
+/// those the votes' support counts) over the number of its disparities scoring at least
+/// `near_top`, at most 1: the curve's counterpart of the votes' support. A soft cloud's curve has
+/// a narrow plateau at its top (near 1), a featureless sky's a plateau over much of the range
+/// (near 0: every disparity on it is as good as the answer). Counting the plateau's width, not
+/// its disparities near the answer, treats a peak at the range's end (the sky's 0) as one inside.
+pub fn localisation(curve: &[f64], near_top: f64, support_px: f64) -> f64 {
+    let plateau = curve.iter().filter(|&&c| c >= near_top).count();
+    ((2.0 * support_px + 1.0) / plateau.max(1) as f64).min(1.0)
 }
 
 /// The decision of one window from its votes and its ZNCC curve `curve[d]` (non-finite where
 /// there is no candidate); see the module docs. `context`, where given, lets an ambiguous or
 /// weak window be looked at again over a larger support.
-pub fn decide(votes: &Votes, curve: &[f64], cfg: &AmbiguityConfig, context: Option<&Context>) -> Evidence {
+pub fn decide(votes: &Votes, curves: WindowCurves, cfg: &AmbiguityConfig, context: Option<&Context>) -> Evidence {
+    let curve = curves.answer;
     let median = votes.median;
     if votes.survived >= cfg.minority {
         return Evidence {
@@ -390,6 +379,7 @@ pub fn decide(votes: &Votes, curve: &[f64], cfg: &AmbiguityConfig, context: Opti
             support: votes.share(median),
             margin: None,
             context: None,
+            localisation: None,
         };
     }
     // The votes that support a peak of the curve give its sub-pixel value, else the peak itself.
@@ -424,10 +414,16 @@ pub fn decide(votes: &Votes, curve: &[f64], cfg: &AmbiguityConfig, context: Opti
         };
         pick.map_or(median, refined)
     };
-    let mut margin = window_margin(curve, disparity, cfg.lobe_noise).unwrap_or(cfg.full_margin);
-    let mut context_factor = None;
     let weak = top.is_nan() || top < cfg.sure_zncc;
-    if let (Some(ctx), true) = (context, margin < cfg.full_margin || weak) {
+    // A weak curve (the window straddles depths, or deforms) says nothing of a repeating
+    // pattern: its peaks are not the pattern's periods. Only a larger support that correlates
+    // surely gives such a window a margin.
+    let mut margin = (!(weak && cfg.sure_margin))
+        .then(|| window_margin(curves.margin, disparity, cfg.lobe_noise).unwrap_or(cfg.full_margin));
+    let mut context_factor = None;
+    // The plain curve's candidates compete (or it is weak): a larger support picks among them.
+    let competing = window_margin(curve, disparity, cfg.lobe_noise).is_some_and(|m| m < cfg.full_margin);
+    if let (Some(ctx), true) = (context, competing || weak) {
         // The answer's own candidate: the one whose lobe holds it, else the answer itself.
         let at = disparity.round().max(0.0) as usize;
         let own = cands.iter().position(|&c| {
@@ -444,7 +440,7 @@ pub fn decide(votes: &Votes, curve: &[f64], cfg: &AmbiguityConfig, context: Opti
                 if v.pick != own {
                     disparity = refined(all[v.pick]);
                 }
-                margin = v.margin;
+                margin = Some(v.margin);
                 context_factor = Some(v.factor);
             }
         }
@@ -452,8 +448,9 @@ pub fn decide(votes: &Votes, curve: &[f64], cfg: &AmbiguityConfig, context: Opti
     Evidence {
         disparity,
         support: votes.share(disparity),
-        margin: Some(margin),
+        margin,
         context: context_factor,
+        localisation: None,
     }
 }
 
@@ -491,14 +488,30 @@ mod tests {
         let v: Vec<f64> = (0..40).map(|i| f64::from(i % 9)).collect();
         let c: Vec<f64> = (0..60).map(|d| 0.98 - 0.01 * (d as f64 - 3.4).powi(2)).collect();
         let cfg = AmbiguityConfig::default();
-        let e = window_answer(&votes(&v, 4.0, 0.1), &c, &cfg).unwrap();
+        let e = window_answer(&votes(&v, 4.0, 0.1), WindowCurves::one(&c), &cfg).unwrap();
         assert!((e.disparity - 3.4).abs() < 0.05, "{e:?}");
         assert_eq!(e.support, votes(&v, 4.0, 0.1).share(e.disparity));
         assert_eq!(e.margin, Some(cfg.full_margin), "nothing outside the lobe: {e:?}");
+        // The curve pins its peak down: 4 disparities within 0.05 of its top, fewer than a support.
+        assert_eq!(e.localisation, Some(1.0), "{e:?}");
+        // A featureless sky correlates as well everywhere: its curve pins nothing down.
+        let flat: Vec<f64> = (0..60).map(|d| 0.99 - 1e-4 * d as f64).collect();
+        let e = window_answer(&votes(&v, 4.0, 0.1), WindowCurves::one(&flat), &cfg).unwrap();
+        assert_eq!(e.localisation, Some(7.0 / 60.0), "{e:?}");
+        let off = AmbiguityConfig {
+            curve_support: false,
+            ..cfg
+        };
+        assert_eq!(
+            window_answer(&votes(&v, 4.0, 0.1), WindowCurves::one(&flat), &off)
+                .unwrap()
+                .localisation,
+            None
+        );
         // A weak peak is no answer: the usual decision stands.
         let weak: Vec<f64> = c.iter().map(|x| x - 0.2).collect();
-        assert!(window_answer(&votes(&v, 4.0, 0.1), &weak, &cfg).is_none());
-        assert!(window_answer(&votes(&v, 4.0, 0.1), &[f64::NAN; 4], &cfg).is_none());
+        assert!(window_answer(&votes(&v, 4.0, 0.1), WindowCurves::one(&weak), &cfg).is_none());
+        assert!(window_answer(&votes(&v, 4.0, 0.1), WindowCurves::one(&[f64::NAN; 4]), &cfg).is_none());
     }
 
     #[test]
@@ -507,10 +520,28 @@ mod tests {
         let v: Vec<f64> = vec![60.0; 50];
         let c = periodic(200, 60.0, 40.0, 0.95);
         let cfg = AmbiguityConfig::default();
-        let e = decide(&votes(&v, 60.0, 0.3), &c, &cfg, None);
+        let e = decide(&votes(&v, 60.0, 0.3), WindowCurves::one(&c), &cfg, None);
         assert_eq!(e.disparity, 60.0);
         assert!(e.margin.unwrap().abs() < 1e-9, "{e:?}");
         assert_eq!(e.possibility(&cfg), 0.0);
+    }
+
+    #[test]
+    fn the_margin_is_measured_on_its_own_curve() {
+        // The plain curve peaks at every 40 px (a horizon correlates at each surface's
+        // disparity); along the rows only the answer's peak stands.
+        let v: Vec<f64> = vec![60.0; 50];
+        let plain = periodic(200, 60.0, 40.0, 0.95);
+        let rows: Vec<f64> = (0..200).map(|d| if d == 60 { 0.9 } else { 0.2 }).collect();
+        let cfg = AmbiguityConfig::default();
+        let curves = WindowCurves {
+            answer: &plain,
+            margin: &rows,
+        };
+        let e = decide(&votes(&v, 60.0, 0.3), curves, &cfg, None);
+        assert_eq!(e.disparity, 60.0);
+        assert!((e.margin.unwrap() - 0.7).abs() < 1e-9, "{e:?}");
+        assert_eq!(e.possibility(&cfg), e.support);
     }
 
     #[test]
@@ -520,12 +551,12 @@ mod tests {
         let mut c = periodic(200, 60.0, 40.0, 0.3);
         c[60] = 0.95;
         let cfg = AmbiguityConfig::default();
-        let e = decide(&votes(&v, 100.0, 0.3), &c, &cfg, None);
+        let e = decide(&votes(&v, 100.0, 0.3), WindowCurves::one(&c), &cfg, None);
         assert_eq!(e.disparity, 60.0);
         assert!((e.margin.unwrap() - 0.65).abs() < 1e-9, "{e:?}");
         assert!((e.possibility(&cfg) - 0.05).abs() < 1e-9, "{e:?}");
         // Dense votes decide alone.
-        let dense = decide(&votes(&v, 100.0, 0.9), &c, &cfg, None);
+        let dense = decide(&votes(&v, 100.0, 0.9), WindowCurves::one(&c), &cfg, None);
         assert_eq!((dense.disparity, dense.margin), (100.0, None));
         assert!((dense.possibility(&cfg) - 0.15).abs() < 1e-9);
     }
@@ -586,6 +617,8 @@ mod tests {
             width: WIDTH,
             height: 100,
             zncc,
+            // Every row of these rigs is the same: along the rows is the plain ZNCC.
+            zncc_along_rows: zncc,
         };
         (curve, wrong_period_votes(), ctx)
     }
@@ -596,11 +629,21 @@ mod tests {
         let right: Vec<f64> = (0..WIDTH).map(|x| left[x + TRUE_D]).collect();
         let zncc = |a: Rect, d: usize| zncc_1d(&left, &right, a, d);
         let (curve, v, ctx) = scene(&zncc);
-        let small = decide(&votes(&v, 70.0, 0.3), &curve, &AmbiguityConfig::default(), None);
+        let small = decide(
+            &votes(&v, 70.0, 0.3),
+            WindowCurves::one(&curve),
+            &AmbiguityConfig::default(),
+            None,
+        );
         // On the window alone the pattern repeats: the votes' period stands, with no margin.
         assert_eq!(small.disparity, 70.0, "{small:?}");
         assert!(small.margin.unwrap() < 0.01, "{small:?}");
-        decide(&votes(&v, 70.0, 0.3), &curve, &AmbiguityConfig::default(), Some(&ctx))
+        decide(
+            &votes(&v, 70.0, 0.3),
+            WindowCurves::one(&curve),
+            &AmbiguityConfig::default(),
+            Some(&ctx),
+        )
     }
 
     #[test]
@@ -640,7 +683,12 @@ mod tests {
             }
         };
         let (curve, v, ctx) = scene(&zncc);
-        let e = decide(&votes(&v, 70.0, 0.3), &curve, &AmbiguityConfig::default(), Some(&ctx));
+        let e = decide(
+            &votes(&v, 70.0, 0.3),
+            WindowCurves::one(&curve),
+            &AmbiguityConfig::default(),
+            Some(&ctx),
+        );
         assert_eq!(e.context, None, "{e:?}");
         assert_eq!(e.disparity, 70.0, "{e:?}");
         assert!(e.margin.unwrap() < 0.01, "{e:?}");
@@ -655,16 +703,6 @@ mod tests {
         let mut got = candidates(&c, 0.3, 0.05);
         got.sort_unstable();
         assert_eq!(got, vec![20, 60, 140, 180]);
-    }
-
-    #[test]
-    fn the_grown_support_stays_in_the_image_and_keeps_the_candidates() {
-        let r = Rect::new(100, 10, 20, 20);
-        assert_eq!(grown_support(r, 2, 0, 300, 200), Rect::new(90, 0, 40, 40));
-        assert_eq!(grown_support(r, 4, 95, 300, 200), Rect::new(95, 0, 55, 60));
-        assert_eq!(grown_support(r, 4, 0, 125, 35), Rect::new(70, 0, 55, 35));
-        // A candidate beyond the window's own column cannot shrink it.
-        assert_eq!(grown_support(r, 2, 150, 300, 200).x, 100);
     }
 
     /// Votes for the board at 120 and for the wall at 20, the median (60) on neither, and a
@@ -683,11 +721,16 @@ mod tests {
             voted_peak: true,
             ..AmbiguityConfig::default()
         };
-        let e = decide(&votes(&v, 60.0, 0.3), &c, &on, None);
+        let e = decide(&votes(&v, 60.0, 0.3), WindowCurves::one(&c), &on, None);
         assert_eq!(e.disparity, 120.0, "{e:?}");
-        // Two peaks as high: ambiguous, not accepted.
-        assert!(e.possibility(&on) < 0.05, "{e:?}");
-        let off = decide(&votes(&v, 60.0, 0.3), &c, &AmbiguityConfig::default(), None);
+        // The curve is weak (0.56 at its top): it has no margin, the votes' support stands.
+        assert_eq!(e.margin, None, "{e:?}");
+        let off = decide(
+            &votes(&v, 60.0, 0.3),
+            WindowCurves::one(&c),
+            &AmbiguityConfig::default(),
+            None,
+        );
         assert_eq!(off.disparity, 60.0, "{off:?}");
     }
 
@@ -697,13 +740,20 @@ mod tests {
         let cfg = AmbiguityConfig::default();
         let answer = |centre: &[f64], cfg: &AmbiguityConfig| {
             let all = votes(&v, 60.0, 0.3);
-            decide(&Votes { centre, ..all }, &c, cfg, None)
+            decide(&Votes { centre, ..all }, WindowCurves::one(&c), cfg, None)
         };
         // The window's centre lies on the board.
         let e = answer(&[119.0; 10], &cfg);
         assert_eq!(e.disparity, 120.0, "{e:?}");
-        // The two clusters' peaks are as high: still ambiguous, not accepted.
-        assert!(e.possibility(&cfg) < 0.05, "{e:?}");
+        // The two clusters' peaks are as high, but the curve is weak: it says nothing of a
+        // repeating pattern, and only the ablation `sure_margin: false` keeps its margin.
+        assert_eq!(e.margin, None, "{e:?}");
+        let weak_margin = AmbiguityConfig {
+            sure_margin: false,
+            ..cfg
+        };
+        let e = answer(&[119.0; 10], &weak_margin);
+        assert!(e.possibility(&weak_margin) < 0.05, "{e:?}");
         // A centre on the wall takes the wall, though it holds fewer votes.
         assert_eq!(answer(&[21.0; 10], &cfg).disparity, 20.0);
         // A centre on the edge itself (its votes split too) leaves the median; so does the

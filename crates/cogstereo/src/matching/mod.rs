@@ -30,6 +30,7 @@ use std::borrow::Cow;
 use std::fmt;
 use std::sync::OnceLock;
 use voting::VotingConfig;
+use zncc::GreyIntegral;
 
 /// The paper's sigma0 of Eq. 21. On a cosine distance in [0, 2] it makes every P >= 0.98 (note 1).
 pub const PAPER_SIGMA0: f64 = 10.0;
@@ -471,9 +472,20 @@ impl<'a> StereoMatcher<'a> {
     /// The window's grey ZNCC at disparities `0..=max_d`; `-inf` where the candidate would leave
     /// the right image.
     fn zncc_curve(&self, rect: Rect, max_d: usize) -> Vec<f64> {
+        self.curve_of(rect, max_d, zncc::zncc)
+    }
+
+    /// The curve of a grey correlation `score` at disparities `0..=max_d`; `-inf` where the
+    /// candidate would leave the right image.
+    fn curve_of(
+        &self,
+        rect: Rect,
+        max_d: usize,
+        score: fn(&GreyIntegral, Rect, &GreyIntegral, Rect) -> f64,
+    ) -> Vec<f64> {
         let mut curve = vec![f64::NEG_INFINITY; max_d + 1];
         for (d, cand) in self.candidates(rect).take(max_d + 1) {
-            curve[d] = zncc::zncc(self.left.grey(), rect, self.right.grey(), cand);
+            curve[d] = score(self.left.grey(), rect, self.right.grey(), cand);
         }
         curve
     }
@@ -482,9 +494,11 @@ impl<'a> StereoMatcher<'a> {
     /// ([`ambiguity`]), and the window's ZNCC peak alone where its texture is at the noise floor
     /// ([`ambiguity::window_answer`]); the possibility is the share of the window's pixels that
     /// support the answer, or, where the votes are a minority, of its centre's if that is less
-    /// ([`voting::VoteResult::centre_support`]), less a share of the votes for its best rival where configured, scaled down by a small
-    /// ambiguity margin and by a texture near the noise floor ([`texture`]). With no surviving
-    /// vote the ZNCC baseline answers, with possibility 0.
+    /// ([`voting::VoteResult::centre_support`]), or the window curve's localisation of its own
+    /// answer where that is more ([`ambiguity::localisation`]), less a share of the votes for its
+    /// best rival where configured, scaled down by a small ambiguity margin (measured along the
+    /// rows, [`zncc::zncc_along_rows`]) and by a texture near the noise floor ([`texture`]). With
+    /// no surviving vote the ZNCC baseline answers, with possibility 0.
     fn voting(&self, rect: Rect, range: usize) -> Match {
         let (w, h) = (self.left.img.width(), self.left.img.height());
         let max_d = range.min(rect.x + rect.w - 1);
@@ -507,8 +521,15 @@ impl<'a> StereoMatcher<'a> {
         let contrast = self.contrast(rect);
         let texture = self.config.voting.texture;
         let noise_floor = texture.is_some_and(|t| t.window_answers(contrast));
-        let (d, support, scale, margin) = match (&self.config.voting.window, &curve) {
+        let (d, support, localisation, scale, margin) = match (&self.config.voting.window, &curve) {
             (Some(cfg), Some(curve)) => {
+                // The margin's own curve, where a margin is measured (not on dense votes).
+                let along_rows = (cfg.margin_along_rows && (v.survived < cfg.minority || noise_floor))
+                    .then(|| self.curve_of(rect, max_d, zncc::zncc_along_rows));
+                let curves = ambiguity::WindowCurves {
+                    answer: curve,
+                    margin: along_rows.as_deref().unwrap_or(curve),
+                };
                 let votes = ambiguity::Votes {
                     sorted: &v.votes,
                     centre: &v.centre,
@@ -524,19 +545,27 @@ impl<'a> StereoMatcher<'a> {
                     };
                     zncc::zncc(self.left.grey(), support, self.right.grey(), cand)
                 };
+                let zncc_along_rows = |support: Rect, d: usize| {
+                    let cand = Rect {
+                        x: support.x - d,
+                        ..support
+                    };
+                    zncc::zncc_along_rows(self.left.grey(), support, self.right.grey(), cand)
+                };
                 let context = ambiguity::Context {
                     rect,
                     width: w,
                     height: h,
                     zncc: &zncc,
+                    zncc_along_rows: &zncc_along_rows,
                 };
                 let e = noise_floor
-                    .then(|| ambiguity::window_answer(&votes, curve, cfg))
+                    .then(|| ambiguity::window_answer(&votes, curves, cfg))
                     .flatten()
-                    .unwrap_or_else(|| ambiguity::decide(&votes, curve, cfg, Some(&context)));
-                (e.disparity, e.support, e.scale(cfg), e.margin)
+                    .unwrap_or_else(|| ambiguity::decide(&votes, curves, cfg, Some(&context)));
+                (e.disparity, e.support, e.localisation, e.scale(cfg), e.margin)
             }
-            _ => (v.disparity, v.support, 1.0, None),
+            _ => (v.disparity, v.support, None, 1.0, None),
         };
         let d = d.clamp(0.0, rect.x as f64);
         let sp = self.config.voting.support_px;
@@ -552,6 +581,8 @@ impl<'a> StereoMatcher<'a> {
         } else {
             support
         };
+        // Where the window's curve answered alone, it supports its answer as well as the votes.
+        let support = localisation.map_or(support, |l| support.max(l));
         let evidence = match texture {
             Some(t) => t.evidence(support, v.rival_share(d, sp), contrast),
             None => support,

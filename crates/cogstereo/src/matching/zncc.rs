@@ -89,6 +89,33 @@ pub fn zncc(left: &GreyIntegral, tpl: Rect, right: &GreyIntegral, cand: Rect) ->
     (cov / (lvar * rvar).sqrt()).clamp(-1.0, 1.0)
 }
 
+/// [`zncc`] with each row's own mean removed from both windows: the correlation of what varies
+/// along the rows. A disparity moves a window along its rows, so a component constant along each
+/// row (a horizon, a sky's vertical gradient, a horizontal edge) correlates equally at every
+/// disparity and says nothing of which one is right (the aperture problem); on a window that
+/// holds one, the plain curve has high peaks at the disparity of each surface it crosses. This
+/// curve has them only where something along the rows matches. 0 where either window is constant
+/// along every row.
+pub fn zncc_along_rows(left: &GreyIntegral, tpl: Rect, right: &GreyIntegral, cand: Rect) -> f64 {
+    let w = tpl.w as f64;
+    let (mut cov, mut lvar, mut rvar) = (0.0f64, 0.0f64, 0.0f64);
+    for dy in 0..tpl.h {
+        let (ls, ls2) = left.window_sums(Rect::new(tpl.x, tpl.y + dy, tpl.w, 1));
+        let (rs, rs2) = right.window_sums(Rect::new(cand.x, cand.y + dy, tpl.w, 1));
+        let lrow = &left.grey[(tpl.y + dy) * left.width + tpl.x..][..tpl.w];
+        let rrow = &right.grey[(cand.y + dy) * right.width + cand.x..][..tpl.w];
+        let cross: f32 = lrow.iter().zip(rrow).map(|(a, b)| a * b).sum();
+        cov += f64::from(cross) - ls * rs / w;
+        lvar += ls2 - ls * ls / w;
+        rvar += rs2 - rs * rs / w;
+    }
+    let n = tpl.area() as f64;
+    if lvar <= FLAT_VARIANCE * n || rvar <= FLAT_VARIANCE * n {
+        return 0.0;
+    }
+    (cov / (lvar * rvar).sqrt()).clamp(-1.0, 1.0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -103,5 +130,29 @@ mod tests {
         assert!((zncc(&ga, r, &gb, r) - 1.0).abs() < 1e-6);
         let flat = GreyIntegral::new(vec![3.0; w * h], w, h);
         assert_eq!(zncc(&ga, r, &flat, r), 0.0);
+    }
+
+    #[test]
+    fn along_the_rows_a_vertical_gradient_correlates_at_no_shift() {
+        // Rows of random texture over a strong vertical gradient, and the same shifted by 3 px.
+        let (w, h) = (40, 12);
+        let texture = |x: usize, y: usize| ((x * 7919 + y * 104_729) % 13) as f32;
+        let a: Vec<f32> = (0..w * h)
+            .map(|i| 20.0 * (i / w) as f32 + texture(i % w, i / w))
+            .collect();
+        let b: Vec<f32> = (0..w * h)
+            .map(|i| 20.0 * (i / w) as f32 + texture((i % w + 3) % w, i / w))
+            .collect();
+        let (ga, gb) = (GreyIntegral::new(a, w, h), GreyIntegral::new(b, w, h));
+        let tpl = Rect::new(10, 0, 20, h);
+        let at = |d: usize| Rect::new(tpl.x - d, 0, tpl.w, h);
+        // The plain ZNCC is high at every shift (the gradient), the one along the rows only at 3.
+        assert!((0..8).all(|d| zncc(&ga, tpl, &gb, at(d)) > 0.9));
+        assert!((zncc_along_rows(&ga, tpl, &gb, at(3)) - 1.0).abs() < 1e-6);
+        assert!((0..8)
+            .filter(|&d| d != 3)
+            .all(|d| zncc_along_rows(&ga, tpl, &gb, at(d)) < 0.5));
+        let rows_constant = GreyIntegral::new((0..w * h).map(|i| (i / w) as f32).collect(), w, h);
+        assert_eq!(zncc_along_rows(&rows_constant, tpl, &gb, at(3)), 0.0);
     }
 }
