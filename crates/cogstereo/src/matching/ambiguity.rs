@@ -49,21 +49,21 @@
 //!   margin of its own: it straddles depths or deforms, and its peaks are not a pattern's
 //!   periods; only a larger support that correlates surely gives it one.
 //! - **More context.** Where the plain curve's margin is small (its candidates compete) or its
-//!   top is weak (below [`DEFAULT_SURE_ZNCC`]), the candidate peaks are scored again over a support twice, then
-//!   four times the window's side around the same centre ([`grown_support`]: clipped to the
+//!   top is weak (below [`DEFAULT_SURE_ZNCC`]), the candidate peaks are scored again over a
+//!   support twice, then four times the window's side around the same centre
+//!   ([`grown_support`] in [`context`]: clipped to the
 //!   image, and to columns every candidate can still be scored at), each within
 //!   [`DEFAULT_CONTEXT_REFINE_PX`] of its peak: the adaptive-window remedy. A pattern that
 //!   repeats inside the window need not repeat over the larger support, which may see where it
 //!   ends. The larger support picks among the window's candidates (the depth stays the
 //!   centre's: the sub-pixel value still comes from the votes near the pick) and its margin,
 //!   the pick's ZNCC along the rows over the best other candidate's (each at its best plain
-//!   position), replaces the window's. It is trusted only
-//!   while it still correlates at [`DEFAULT_SURE_ZNCC`] at its best: a support that straddles
+//!   position), replaces the window's. It is trusted only while it still correlates at [`DEFAULT_SURE_ZNCC`] at its best: a support that straddles
 //!   depths (the board and the wall behind) says nothing, and growing stops there, or at a
 //!   margin of [`DEFAULT_FULL_MARGIN`]. A pattern that repeats over the larger support too
 //!   keeps its small margin, a low possibility and `accepted: false`.
 
-mod context;
+pub mod context;
 
 pub use context::{grown_support, Context};
 
@@ -167,8 +167,8 @@ pub struct Evidence {
     pub margin: Option<f64>,
     /// The growth factor of the larger support that decided, where one did.
     pub context: Option<usize>,
-    /// Where the window's curve answered alone ([`window_answer`]): the share of the curve's
-    /// near-top disparities that lie within `support_px` of the answer.
+    /// Where the window's curve answered alone ([`window_answer`]): how well the curve pins its
+    /// answer down ([`localisation`]).
     pub localisation: Option<f64>,
 }
 

@@ -538,20 +538,17 @@ impl<'a> StereoMatcher<'a> {
                     survived: v.survived,
                     support_px: self.config.voting.support_px,
                 };
-                let zncc = |support: Rect, d: usize| {
+                // A left support against the right one `d` pixels to its left, by `score`.
+                type Score = fn(&GreyIntegral, Rect, &GreyIntegral, Rect) -> f64;
+                let at = |score: Score, support: Rect, d: usize| {
                     let cand = Rect {
                         x: support.x - d,
                         ..support
                     };
-                    zncc::zncc(self.left.grey(), support, self.right.grey(), cand)
+                    score(self.left.grey(), support, self.right.grey(), cand)
                 };
-                let zncc_along_rows = |support: Rect, d: usize| {
-                    let cand = Rect {
-                        x: support.x - d,
-                        ..support
-                    };
-                    zncc::zncc_along_rows(self.left.grey(), support, self.right.grey(), cand)
-                };
+                let zncc = |support: Rect, d: usize| at(zncc::zncc, support, d);
+                let zncc_along_rows = |support: Rect, d: usize| at(zncc::zncc_along_rows, support, d);
                 let context = ambiguity::Context {
                     rect,
                     width: w,
