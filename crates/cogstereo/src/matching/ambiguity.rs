@@ -156,6 +156,14 @@ impl Default for AmbiguityConfig {
     }
 }
 
+impl AmbiguityConfig {
+    /// Whether a window whose plain curve peaks at `top` has a margin of its own: always without
+    /// [`Self::sure_margin`], else only from `sure_zncc` up (a weak curve has none).
+    pub fn own_margin(&self, top: f64) -> bool {
+        !self.sure_margin || top >= self.sure_zncc
+    }
+}
+
 /// What votes and window say together.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Evidence {
@@ -418,7 +426,8 @@ pub fn decide(votes: &Votes, curves: WindowCurves, cfg: &AmbiguityConfig, contex
     // A weak curve (the window straddles depths, or deforms) says nothing of a repeating
     // pattern: its peaks are not the pattern's periods. Only a larger support that correlates
     // surely gives such a window a margin.
-    let mut margin = (!(weak && cfg.sure_margin))
+    let mut margin = cfg
+        .own_margin(top)
         .then(|| window_margin(curves.margin, disparity, cfg.lobe_noise).unwrap_or(cfg.full_margin));
     let mut context_factor = None;
     // The plain curve's candidates compete (or it is weak): a larger support picks among them.

@@ -523,8 +523,10 @@ impl<'a> StereoMatcher<'a> {
         let noise_floor = texture.is_some_and(|t| t.window_answers(contrast));
         let (d, support, localisation, scale, margin) = match (&self.config.voting.window, &curve) {
             (Some(cfg), Some(curve)) => {
-                // The margin's own curve, where a margin is measured (not on dense votes).
-                let along_rows = (cfg.margin_along_rows && (v.survived < cfg.minority || noise_floor))
+                // The margin's own curve, where the window has a margin of its own (not on dense
+                // votes, nor on a weak curve).
+                let sparse = v.survived < cfg.minority && cfg.own_margin(argmax(curve).1);
+                let along_rows = (cfg.margin_along_rows && (sparse || noise_floor))
                     .then(|| self.curve_of(rect, max_d, zncc::zncc_along_rows));
                 let curves = ambiguity::WindowCurves {
                     answer: curve,
