@@ -77,16 +77,18 @@ pub fn zncc(left: &GreyIntegral, tpl: Rect, right: &GreyIntegral, cand: Rect) ->
     if lvar <= FLAT_VARIANCE * n || rvar <= FLAT_VARIANCE * n {
         return 0.0;
     }
-    let mut cross = 0.0f64;
-    for dy in 0..tpl.h {
-        let lrow = &left.grey[(tpl.y + dy) * left.width + tpl.x..][..tpl.w];
-        let rrow = &right.grey[(cand.y + dy) * right.width + cand.x..][..tpl.w];
-        // f32 products summed per row, f64 across rows: exact enough for 8-bit data.
-        let row: f32 = lrow.iter().zip(rrow).map(|(a, b)| a * b).sum();
-        cross += f64::from(row);
-    }
+    let cross: f64 = (0..tpl.h).map(|dy| row_cross(left, tpl, right, cand, dy)).sum();
     let cov = cross - ls * rs / n;
     (cov / (lvar * rvar).sqrt()).clamp(-1.0, 1.0)
+}
+
+/// The sum of products of row `dy` of `tpl` in `left` and of `cand` in `right`: f32 products
+/// summed per row, f64 across rows, exact enough for 8-bit data.
+fn row_cross(left: &GreyIntegral, tpl: Rect, right: &GreyIntegral, cand: Rect, dy: usize) -> f64 {
+    let lrow = &left.grey[(tpl.y + dy) * left.width + tpl.x..][..tpl.w];
+    let rrow = &right.grey[(cand.y + dy) * right.width + cand.x..][..tpl.w];
+    let row: f32 = lrow.iter().zip(rrow).map(|(a, b)| a * b).sum();
+    f64::from(row)
 }
 
 /// [`zncc`] with each row's own mean removed from both windows: the correlation of what varies
@@ -102,10 +104,7 @@ pub fn zncc_along_rows(left: &GreyIntegral, tpl: Rect, right: &GreyIntegral, can
     for dy in 0..tpl.h {
         let (ls, ls2) = left.window_sums(Rect::new(tpl.x, tpl.y + dy, tpl.w, 1));
         let (rs, rs2) = right.window_sums(Rect::new(cand.x, cand.y + dy, tpl.w, 1));
-        let lrow = &left.grey[(tpl.y + dy) * left.width + tpl.x..][..tpl.w];
-        let rrow = &right.grey[(cand.y + dy) * right.width + cand.x..][..tpl.w];
-        let cross: f32 = lrow.iter().zip(rrow).map(|(a, b)| a * b).sum();
-        cov += f64::from(cross) - ls * rs / w;
+        cov += row_cross(left, tpl, right, cand, dy) - ls * rs / w;
         lvar += ls2 - ls * ls / w;
         rvar += rs2 - rs * rs / w;
     }
