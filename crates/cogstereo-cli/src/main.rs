@@ -57,6 +57,18 @@ enum Command {
     /// shared with its fleet.
     #[cfg(feature = "zenoh")]
     Node(commands::node::Args),
+    /// A live ROS 2 node on Zenoh: not in this build (the cargo feature `zenoh` was off).
+    #[cfg(not(feature = "zenoh"))]
+    Node(NodeNotBuilt),
+}
+
+/// `cogstereo node` in a build without the `zenoh` feature: whatever it is given, it says how to
+/// get the node.
+#[cfg(not(feature = "zenoh"))]
+#[derive(clap::Args)]
+struct NodeNotBuilt {
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true, hide = true)]
+    _args: Vec<String>,
 }
 
 fn main() -> ExitCode {
@@ -80,6 +92,11 @@ fn main() -> ExitCode {
         Command::Serve(a) => commands::serve::run(a),
         #[cfg(feature = "zenoh")]
         Command::Node(a) => commands::node::run(a),
+        #[cfg(not(feature = "zenoh"))]
+        Command::Node(_) => Err(anyhow::anyhow!(
+            "this cogstereo was built without the robot node (the cargo feature `zenoh`): \
+             install it with `cargo install --path crates/cogstereo-cli --features zenoh`"
+        )),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,4 +1,4 @@
-//! `cogstereo bench`: the JSON layout issue 7 fixes, the synthetic stand-in without a dataset, and
+//! `cogstereo bench`: its JSON layout, the synthetic stand-in without a dataset, and
 //! a readable error for an unknown stage.
 
 use std::process::Command;
@@ -48,7 +48,7 @@ fn an_unknown_stage_is_named() {
     assert!(err.contains("unknown stage 'nope'") && err.contains("locate"), "{err}");
 }
 
-/// Issue 13's third target: `--synthetic-stream` teaches the ten entities from their boxes on
+/// `--synthetic-stream` teaches the ten entities from their boxes on
 /// the first frame and runs the frames through the stream's per-frame pipeline.
 #[test]
 fn the_synthetic_stream_teaches_ten_entities_and_finds_them_on_its_first_frames() {

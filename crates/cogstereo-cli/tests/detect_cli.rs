@@ -1,4 +1,4 @@
-//! `learn` from one box and `recognize` by scanning, through the binary (issue 11): what the
+//! `learn` from one box and `recognize` by scanning, through the binary: what the
 //! session made is stored and shown, the JSON carries the found box, and bad crops are refused.
 
 mod kb_support;

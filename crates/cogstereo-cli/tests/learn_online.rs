@@ -1,4 +1,4 @@
-//! `run --learn-online` (issue 12, learning while running): on the synthetic buoy that
+//! `run --learn-online` (learning while running): on the synthetic buoy that
 //! approaches from 24 m to 9 m (its image grows 2.7 times over 120 frames), taught from one box
 //! on the first frame, the stream learns the buoy at the sizes it grows to; the buoy is found
 //! as often at the end of the sequence as at its start, and at least as often as without

@@ -1,9 +1,9 @@
-//! `match` and `rectify` on OpenCV's real chessboard rig (issue 19).
+//! `match` and `rectify` on OpenCV's real chessboard rig.
 
 use std::process::Command;
 
 /// `match` on a raw pair and `match` on `rectify`'s output give the same JSON shape and the same
-/// point (issue 19): the raw window is matched on the rectified images, its point turned into
+/// point: the raw window is matched on the rectified images, its point turned into
 /// the raw left camera's frame.
 #[test]
 #[ignore = "needs ../shared; run by .ci/run"]
@@ -55,7 +55,7 @@ fn raw_and_rectified_match_give_the_same_point() {
     let x: Vec<f64> = serde_json::from_value(rectified["point"].clone()).unwrap();
     let back: Vec<f64> = (0..3).map(|j| (0..3).map(|i| r1[i][j] * x[i]).sum()).collect();
     let got: Vec<f64> = serde_json::from_value(raw["point"].clone()).unwrap();
-    // Left01 at 250,200: the truth is Z = 0.41-0.42 m (issue 19).
+    // Left01 at 250,200: the truth is Z = 0.41-0.42 m.
     assert!((0.40..0.43).contains(&got[2]), "{got:?}");
     // Within 1 % of depth: the two differ by the 8-bit rounding of `rectify`'s PNGs and the
     // rectified window's sub-pixel centre.

@@ -1,4 +1,4 @@
-//! `cogstereo run` on the real EuRoC sequence (issue 12), run by `.ci/run` step 2 (`--ignored`):
+//! `cogstereo run` on the real EuRoC sequence, run by `.ci/run` step 2 (`--ignored`):
 //! the board taught from one box on the first left frame is found, under one track id, and
 //! placed in 3D near OpenCV's triangulation of its corners; and the same frames, encoded at test
 //! time as a side-by-side H.264 MP4, find the board as well. The bounds are the issue's
@@ -232,7 +232,7 @@ fn the_euroc_frames_as_a_side_by_side_mp4_find_the_board() {
     assert!(pct >= 90.0, "board found in {pct:.1}% of the MP4's frames");
 }
 
-/// Issue 13: the stream on one thread (rectified through the stream's remap plans, decoded a
+/// The stream on one thread (rectified through the stream's remap plans, decoded a
 /// frame ahead) finds the board in every frame, with Z within 5% of the truth's in every frame;
 /// `bench --stream` profiles the same stream.
 #[test]

@@ -1,4 +1,4 @@
-//! `cogstereo run` through the binary (issue 12): the JSON lines and the summary, a corrupt
+//! `cogstereo run` through the binary: the JSON lines and the summary, a corrupt
 //! frame skipped with its reason, a raw source without calibration and a video without ffmpeg,
 //! without its layout or of odd width refused in one line (and a good one's overlays drawn), and
 //! Ctrl-C stopping the stream with the summary still printed.

@@ -1,4 +1,4 @@
-//! `cogstereo run --monocular` through the binary (issue 12): a camera moving sideways past the
+//! `cogstereo run --monocular` through the binary: a camera moving sideways past the
 //! buoys with its exact TUM poses, as a folder of frames named by their timestamps and in
 //! EuRoC's layout (cam0 and its sensor.yaml); the red buoy taught on frame 0 is found and its
 //! world point lies near the truth; the frames before a far enough partner have no 3D; a bad

@@ -90,7 +90,7 @@ impl DisparityMap {
                 what: "ground-truth PNG",
             });
         }
-        // The pipeline's reader, so that the pixel limit holds here too (issue 18).
+        // The pipeline's reader, so that the pixel limit holds here too.
         let img = cogstereo::image::open_stored(path).map_err(|e| EvalError::GroundTruth {
             path: path.to_path_buf(),
             reason: e.to_string(),

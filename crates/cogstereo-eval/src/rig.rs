@@ -1,4 +1,4 @@
-//! 3D on real rigs (issue 19): windows on a calibration board seen by a raw stereo rig, matched
+//! 3D on real rigs: windows on a calibration board seen by a raw stereo rig, matched
 //! on the raw pair and on its rectified form, scored by the depth of the window centre against
 //! the board's own triangulation.
 //!

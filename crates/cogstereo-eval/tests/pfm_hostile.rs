@@ -1,4 +1,4 @@
-//! PFM on hostile input (issue 18; fuzz target `pfm`): a header whose size overflows is an
+//! PFM on hostile input (fuzz target `pfm`): a header whose size overflows is an
 //! error, and a decoded image is never bigger than its file. Runs without ../shared.
 
 use cogstereo_eval::pfm::{decode_pfm, encode_pfm, PfmImage};

@@ -1,4 +1,4 @@
-//! Detection on the real sequences (issue 11), taught from one box on the first frame; run by
+//! Detection on the real sequences, taught from one box on the first frame; run by
 //! `.ci/run` step 2 (`--ignored`). The bounds sit a little below the measured numbers of
 //! docs/EVALUATION.md, "Detection".
 

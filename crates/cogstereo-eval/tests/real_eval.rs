@@ -28,8 +28,7 @@ const DEFAULT_WINDOWS: usize = 200;
 /// Default matching on those windows: bad-2 all / non-edge at most (measured 10.5 / 0.0 on 38 windows).
 const DEFAULT_BAD2_ALL_MAX: f64 = 12.5;
 const DEFAULT_BAD2_NO_EDGE_MAX: f64 = 3.0;
-/// ... possibility AUC at least (measured 0.943 since the margin along the rows of issue 14; 0.928
-/// before it, 0.936 before the centre's support) and
+/// ... possibility AUC at least (measured 0.943) and
 /// accepted matches correct at least (measured 100.0 %).
 const DEFAULT_POSSIBILITY_AUC_MIN: f64 = 0.90;
 const DEFAULT_ACCEPTED_CORRECT_MIN: f64 = 95.0;
@@ -44,7 +43,7 @@ const LFW_AUC_NEGATIVES_MIN: f64 = 0.985;
 /// label (identified, or the nearest when uncertain).
 const DIGITS_ACCURACY_MIN: f64 = 85.5;
 /// ... its forced label, the nearest node's, is 1-NN on the same vectors (measured 94.6%; 94.6%
-/// over 20 draws: issue 14's target is 93%), and the identified vectors are right at least this
+/// over 20 draws; the target is 93%), and the identified vectors are right at least this
 /// often (measured 97.5%; 97.5% over 20 draws).
 const DIGITS_FORCED_MIN: f64 = 93.0;
 const DIGITS_IDENTIFIED_ACCURACY_MIN: f64 = 96.0;
@@ -53,7 +52,7 @@ const DIGITS_IDENTIFIED_ACCURACY_MIN: f64 = 96.0;
 const DIGITS_CALIBRATION_ERROR_MAX: f64 = 5.0;
 /// HOG + logistic regression on the same shots (measured 94.5% on 3 draws; 94.4% over 20).
 const DIGITS_HOG_LOGREG_MIN: f64 = 92.0;
-/// 1-NN on pixels with 10 shots: about 90% (issue 4 measured 91.4% over 20 draws).
+/// 1-NN on pixels with 10 shots: about 90% (measured 91.4% over 20 draws).
 const DIGITS_NN_PIXELS_MIN: f64 = 80.0;
 
 fn motorcycle() -> Option<StereoDataset> {

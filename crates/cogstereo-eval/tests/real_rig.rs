@@ -1,4 +1,4 @@
-//! 3D on real rigs (issue 19), on OpenCV's chessboard rig (13 raw pairs, 52 board windows) and on
+//! 3D on real rigs, on OpenCV's chessboard rig (13 raw pairs, 52 board windows) and on
 //! EuRoC's raw pairs (50 windows on the board's centre): the protocol of `cogstereo eval rig`.
 //! The floors are the measured results on the committed code (docs/EVALUATION.md, "3D on real
 //! rigs"), so a change that loses a window fails here.

@@ -1,4 +1,4 @@
-//! Issue 14 on the synthetic maritime scenes (`eval stereo` on `stereo_folders synthetic`, 640 x
+//! Matching on the synthetic maritime scenes (`eval stereo` on `stereo_folders synthetic`, 640 x
 //! 480, docs/EVALUATION.md "Texture"): the voting possibility ranks right matches above wrong
 //! ones, and the clear sky is answered by the window's ZNCC peak.
 
@@ -11,7 +11,7 @@ use cogstereo_eval::NoProgress;
 
 /// The range `eval stereo --max-disparity 112` scans on these scenes.
 const MAX_DISPARITY: usize = 112;
-/// Issue 14's target: the voting possibility ranks right above wrong matches at this AUC.
+/// The target: the voting possibility ranks right above wrong matches at this AUC.
 const AUC_MIN: f64 = 0.85;
 
 /// The scene of `stereo_folders synthetic OUT SEED 640 480`, its images through 8 bits as the

@@ -1,4 +1,4 @@
-//! Live nodes on loopback (issue 17), no scouting: each test starts its nodes in this process,
+//! Live nodes on loopback, no scouting: each test starts its nodes in this process,
 //! each with its own Zenoh session on its own port, and teaches them as a user does, by
 //! learning into a node's knowledge base file while the node runs (`cogstereo learn --kb`).
 //!

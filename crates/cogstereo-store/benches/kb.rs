@@ -1,4 +1,4 @@
-//! Knowledge base benchmarks (issue 5 targets):
+//! Knowledge base benchmarks and their targets:
 //! - `load`: open a knowledge base of 1,000 entities x 10 nodes x 48 features (10 samples per
 //!   node) read-only and load its cognizers: target < 50 ms;
 //! - `learn`: one session of 10 samples, features included (crop, resize to 32 x 32, hybrid

@@ -2,8 +2,8 @@
 //! session (section 8, Eq. 15-17). Shared by every front end (CLI, web UI, Python, robot node),
 //! so a session is the same whoever taught it.
 //!
-//! Under the default preset one box on one image makes its own session (`cognition::one_box`,
-//! issue 11): samples made from the box, and a counter-example session of what looked like it
+//! Under the default preset one box on one image makes its own session (`cognition::one_box`):
+//! samples made from the box, and a counter-example session of what looked like it
 //! elsewhere in the same image. `--preset paper` keeps one sample per given image.
 
 use crate::error::StoreError;

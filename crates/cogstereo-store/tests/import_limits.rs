@@ -1,4 +1,4 @@
-//! Imports are bounded (issue 18): an export file over the size limit is refused by name before
+//! Imports are bounded: an export file over the size limit is refused by name before
 //! it is parsed, and nothing is imported.
 
 mod common;

@@ -27,7 +27,7 @@ fn one_box_is_learnt_and_found_again_and_an_empty_kb_says_so() {
     };
     let mut written = 0;
     let learnt = learn(&mut kb, &lesson, &mut |_| written += 1).unwrap();
-    // One box makes a session of several samples (issue 11), all written in the transaction.
+    // One box makes a session of several samples, all written in the transaction.
     assert!(learnt.samples > 1, "{learnt:?}");
     assert_eq!(written, learnt.samples);
     assert_eq!(

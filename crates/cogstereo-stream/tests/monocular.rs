@@ -1,4 +1,4 @@
-//! The monocular mode on synthetic sequences with exact poses (issue 12): one camera moving
+//! The monocular mode on synthetic sequences with exact poses: one camera moving
 //! sideways past the buoys, the red buoy taught from its box on frame 0, each frame paired with
 //! the latest earlier frame at least the minimum baseline away.
 

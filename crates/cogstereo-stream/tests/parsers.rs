@@ -1,4 +1,4 @@
-//! The stream crate's parsers of outside input on hostile input (issue 18): what the fuzz
+//! The stream crate's parsers of outside input on hostile input: what the fuzz
 //! targets `euroc`, `ffprobe` and `kitti_timestamps` found, kept as regressions, and the limits
 //! on what a video's description may cost.
 

@@ -1,5 +1,5 @@
 //! Feature extraction: one 32 x 32 sample (time domain, frequency domain, hybrid) and every
-//! top-down sample of the left image up to k = 28, resized first (issue 7 targets: 10 us, 30 us;
+//! top-down sample of the left image up to k = 28, resized first (targets: 10 us, 30 us;
 //! 8 ms, 25 ms).
 
 mod common;

@@ -1,4 +1,4 @@
-//! Matching one 64 x 64 window over 64 disparities with each method (issue 7 targets: forward
+//! Matching one 64 x 64 window over 64 disparities with each method (targets: forward
 //! 50 us, inverse 1 ms), the default voting matcher on the window shapes of the evaluation, and
 //! preparing a pair (`StereoMatcher::new`).
 

@@ -1,5 +1,5 @@
 //! The full pipeline, `locate`, on the pair: k <= 28, 10 learnt entities, every detection matched
-//! and placed in 3D (issue 7 target: 20 ms on one thread, 12 ms on two).
+//! and placed in 3D (target: 20 ms on one thread, 12 ms on two).
 
 mod common;
 

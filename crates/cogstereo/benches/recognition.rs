@@ -1,5 +1,5 @@
-//! Recognition (Eq. 18-19): one feature vector against 1, 10 and 100 entities of 10 nodes (issue 7
-//! target: 10 us for 100 x 10), and scene recognition of the left image with 10 learnt entities.
+//! Recognition (Eq. 18-19): one feature vector against 1, 10 and 100 entities of 10 nodes (target:
+//! 10 us for 100 x 10), and scene recognition of the left image with 10 learnt entities.
 
 mod common;
 

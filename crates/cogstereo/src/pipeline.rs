@@ -19,14 +19,20 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
-/// Every stage's parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+/// Every stage's parameters. `Default` is the default preset ([`Preset::Default`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PipelineConfig {
     pub sampling: SamplingConfig,
     pub features: FeatureConfig,
     pub cognition: CognitionConfig,
     pub recognition: RecognitionConfig,
     pub matching: MatchConfig,
+}
+
+impl Default for PipelineConfig {
+    fn default() -> Self {
+        Preset::Default.config()
+    }
 }
 
 /// Named configurations. `paper` is the paper-faithful one and must stay as it is.
@@ -199,5 +205,11 @@ mod tests {
         assert_eq!(p.recognition.p_min, 0.5);
         assert_eq!(p.features.size, Some(DEFAULT_SAMPLE_SIZE));
         assert_eq!(p.features.domain, Domain::Hybrid);
+    }
+
+    #[test]
+    fn the_default_config_is_the_default_preset() {
+        assert_eq!(PipelineConfig::default(), Preset::Default.config());
+        assert_ne!(PipelineConfig::default(), Preset::Paper.config());
     }
 }

@@ -1,4 +1,4 @@
-//! Detection by scanning on a synthetic sequence with exact truth (issue 11): a red buoy taught
+//! Detection by scanning on a synthetic sequence with exact truth: a red buoy taught
 //! from one box on the first frame is found in later frames while it approaches and doubles in
 //! size; nothing is found where there is no buoy, and an image smaller than the taught box gives
 //! no detection and no error.

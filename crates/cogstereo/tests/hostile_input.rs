@@ -1,4 +1,4 @@
-//! The core's readers of outside input on hostile input (issue 18): the crash inputs the fuzz
+//! The core's readers of outside input on hostile input: the crash inputs the fuzz
 //! targets found (fuzz/, docs/security.md), kept as regressions, and the limits on what a file
 //! may cost. Runs on a fresh clone, without ../shared.
 

@@ -1,4 +1,4 @@
-//! `cogstereo bench`: a quick timing table of each stage of the pipeline on a stereo pair (issue 7).
+//! `cogstereo bench`: a quick timing table of each stage of the pipeline on a stereo pair.
 //!
 //! Every stage runs `--runs` times inside a rayon pool of `--threads` threads; the table gives the
 //! median, min and max per operation, and each median as a multiple of the pixel-reading floor

@@ -1,4 +1,4 @@
-//! Knowledge shared across a fleet (issue 17): every node started with the same `--fleet NAME`
+//! Knowledge shared across a fleet: every node started with the same `--fleet NAME`
 //! learns what any of them was taught.
 //!
 //! - A session taught to one node (`cogstereo learn --kb FILE ...` on the node's own knowledge

@@ -1,4 +1,4 @@
-//! The live node (issue 17): `cogstereo node` on Zenoh, as a ROS 2 node speaking rmw_zenoh.
+//! The live node: `cogstereo node` on Zenoh, as a ROS 2 node speaking rmw_zenoh.
 //!
 //! It subscribes to a left and a right image topic (`sensor_msgs/msg/Image` or
 //! `CompressedImage`, any type hash), pairs the images by header stamp ([`Pairer`]), and hands
@@ -29,7 +29,6 @@ use crate::queue::{Latest, Pairer, Stamped};
 use crate::{cdr, rmw};
 use cogstereo::cognition::Cognizer;
 use cogstereo::geometry::StereoRig;
-use cogstereo::pipeline::Preset;
 use cogstereo::ColorImage;
 use cogstereo_stream::{Runner, StreamConfig};
 use serde::Serialize;
@@ -103,11 +102,7 @@ impl NodeConfig {
             name: DEFAULT_NODE_NAME.into(),
             namespace: "/".into(),
             fleet: None,
-            // The default preset's pipeline (`PipelineConfig::default()` is not a preset).
-            stream: StreamConfig {
-                pipeline: Preset::Default.config(),
-                ..StreamConfig::default()
-            },
+            stream: StreamConfig::default(),
             pair_tolerance_ns: DEFAULT_PAIR_TOLERANCE_NS,
             kb_poll: fleet::DEFAULT_KB_POLL,
         }

@@ -1,4 +1,4 @@
-//! The benchmark workload of issue 7, shared by the criterion benchmarks (`benches/*.rs`) and by
+//! The benchmark workload, shared by the criterion benchmarks (`benches/*.rs`) and by
 //! `cogstereo bench` (which includes this file with `#[path]`), so that both time the same thing.
 //!
 //! - The pair: a Middlebury folder (`im0.png`, `im1.png`, `calib.txt`), by default Motorcycle from

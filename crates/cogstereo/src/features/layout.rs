@@ -2,11 +2,11 @@
 //! sample, that is, the top-down sampling of section 5 applied inside the sample.
 //!
 //! The whole-sample statistics of Eq. 11 barely change when a window slides or when an entity's
-//! parts move (the accuracy issue measured it); a grid of cells keeps where the energy is. Each
+//! parts move; a grid of cells keeps where the energy is. Each
 //! cell's statistics are normalised by the sample's own, so that the descriptor does not depend on
 //! contrast or sample size, and its mean and std not on brightness either (the spreads are
-//! intensity-weighted, Eq. 9-10, so an offset flattens them) (note 7: raw features differ in scale by three orders of
-//! magnitude):
+//! intensity-weighted, Eq. 9-10, so an offset flattens them; reading note 7: raw features differ
+//! in scale by three orders of magnitude):
 //! - mean: `(cell mean - sample mean) / sample std`;
 //! - std: `cell std / sample std`;
 //! - sigma_u, sigma_v: divided by the cell's width and height (a uniform cell gives 0.29).
@@ -14,8 +14,7 @@
 //! Each cell also keeps the orientation of its gradient. With `orientations` = 0 that is the mean
 //! structure tensor `[Ch^2, Cv^2, Ch Cv]` of the paper's two Sobel responses (Eq. 4-5, before their
 //! norm), divided by the sample's mean gradient energy. The norm of Eq. 6 discards that direction,
-//! and few-shot digits showed it matters (1-NN accuracy 90.4% without, 92.7% with, on 20 draws of
-//! 10 shots).
+//! and few-shot digits need it (docs/EVALUATION.md, the ablation from `paper` to `default`).
 //!
 //! With `orientations` > 0 (the default preset's [`DEFAULT_ORIENTATIONS`]) each cell keeps a
 //! histogram of its gradient orientations instead of the tensor (as HOG, Dalal & Triggs 2005, on
@@ -25,15 +24,12 @@
 //! [`HISTOGRAM_FLOOR`] times the sample's mean magnitude per pixel (times the cell's area), so
 //! that it depends on the sample alone, and a flat cell gives almost nothing rather than
 //! amplified noise. The tensor's three numbers cannot tell a cell of two crossing strokes from a
-//! blob; the histogram can. Measured with 1-NN on the default's features (5 draws of 10 shots):
-//! digits 92.7% -> 94.4%, LFW faces against non-faces AUC 0.993 -> 0.999, against background
-//! crops 0.955 -> 0.981 (weights 1 to 10 and the tensor kept: see docs/EVALUATION.md).
+//! blob; the histogram can (docs/EVALUATION.md gives what each step buys on digits and LFW).
 //!
 //! With the histograms come three texture statistics, one per channel: the whole sample's mean
 //! gradient magnitude over its standard deviation ([`TEXTURE_LEN`], log-compressed). The cells'
 //! statistics are each divided by the sample's own, so they cannot tell a busy texture (foliage,
-//! fur) from a face whose cells vary as much; this ratio can (LFW faces against background crops
-//! AUC 0.980 -> 0.990, 5 draws).
+//! fur) from a face whose cells vary as much; this ratio can.
 
 use super::spatial::{magnitude, smooth, sobel_responses};
 use super::stats::{region_moments, MatrixStats, Moments};

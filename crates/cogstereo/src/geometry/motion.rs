@@ -1,4 +1,4 @@
-//! The stereo rig of two views of one moving camera (issue 12's monocular mode): frame t's view
+//! The stereo rig of two views of one moving camera (the monocular mode): frame t's view
 //! as the "left" camera, an earlier frame's as the "right" one, R and T from their poses. Matched
 //! on the rig's Bouguet rectification exactly as a raw stereo pair is
 //! ([`RigMatcher`](crate::matching::rig::RigMatcher)).

@@ -1,4 +1,4 @@
-//! Camera trajectories in the TUM RGB-D format (issue 12's monocular mode): one pose a line,
+//! Camera trajectories in the TUM RGB-D format (the monocular mode): one pose a line,
 //! `timestamp tx ty tz qx qy qz qw`, the camera's pose in the world (camera to world:
 //! X_world = R(q) X_camera + t), timestamps in seconds; `#` starts a comment line.
 //!

@@ -1,4 +1,4 @@
-//! A *monocular* synthetic sequence with exact poses (issue 12's monocular mode): one camera,
+//! A *monocular* synthetic sequence with exact poses (the monocular mode): one camera,
 //! the left camera of a single [`generate`](super::generate) scene, moving sideways past its
 //! buoys at a constant step per frame, never turning. Its camera-to-world poses are exact (a TUM
 //! trajectory, [`MonocularSequence::trajectory`]), and so is each object's world position.

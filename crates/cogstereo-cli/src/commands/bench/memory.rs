@@ -1,4 +1,4 @@
-//! The memory series of `cogstereo bench --scaling` (issue 20): the peak memory of matching one
+//! The memory series of `cogstereo bench --scaling`: the peak memory of matching one
 //! window with each paper method and of the paper preset's `locate`, against the image size.
 //!
 //! Each point runs in a fresh child process (this binary, `bench --memory-point OP@SCALE`): it
@@ -38,8 +38,8 @@ const WINDOW: (f64, f64, f64) = (300.0, 200.0, 64.0);
 const DISPARITIES: f64 = 64.0;
 /// Entities taught for `locate` at each size.
 const LOCATE_ENTITIES: usize = 5;
-/// The computed series: what forward and inverse matching kept before issue 20.
-const WHOLE_TABLES: &str = "both whole tables (computed; kept before issue 20)";
+/// The computed series: what forward and inverse matching would keep with both whole tables.
+const WHOLE_TABLES: &str = "both whole tables (computed)";
 /// Bytes per MB, counted as `/usr/bin/time` counts them (kB = 1024 bytes).
 const MB: f64 = 1024.0 * 1024.0;
 /// The child's glibc maps blocks from this size on their own (glibc's initial threshold, fixed).

@@ -1,6 +1,6 @@
-//! `cogstereo bench --scaling DIR`: how the cost grows (issue 7), measured and plotted with
+//! `cogstereo bench --scaling DIR`: how the cost grows, measured and plotted with
 //! plotters: time against max_k, image size, the number of entities and the number of threads,
-//! and peak memory against image size (issue 20, [`super::memory`]). Each figure is a markdown
+//! and peak memory against image size ([`super::memory`]). Each figure is a markdown
 //! table (printed, and written to `DIR/scaling.md`, or `DIR/scaling-NAMES.md` for `--series`
 //! NAMES) and a PNG.
 

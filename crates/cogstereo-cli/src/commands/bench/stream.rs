@@ -1,4 +1,4 @@
-//! `cogstereo bench --stream SOURCE` (issue 13's profile): the stream played `--runs` times as
+//! `cogstereo bench --stream SOURCE`, the stream's profile: it is played `--runs` times as
 //! `cogstereo run --json` plays it ([`run::play`], its lines thrown away), and per stage the
 //! median, min and max per frame of the times the stream loop measured ([`StageTimes`]), over
 //! every processed frame of every run; besides, the wall time per frame of each whole run

@@ -1,4 +1,4 @@
-//! `cogstereo bench --synthetic-stream` (issue 13's third target): a synthetic stereo sequence
+//! `cogstereo bench --synthetic-stream` : a synthetic stereo sequence
 //! of [`ENTITIES`] entities at EuRoC's size (752 x 480) on a swaying rig, each entity taught
 //! from its one box on the first frame under its own label, then every frame run through the
 //! stream's [`Runner`] (detection, matching, 3D, tracking: what `cogstereo run` does per

@@ -1,5 +1,5 @@
 //! `cogstereo demo --monocular DIR`: writes a monocular synthetic sequence for `cogstereo run
-//! --monocular` (issue 12): a camera moving sideways past the buoys
+//! --monocular`: a camera moving sideways past the buoys
 //! ([`MonocularSequence`]), its frames named by their timestamps, its exact poses as a TUM
 //! trajectory, its camera as an EuRoC `sensor.yaml`, and the red buoy's box on the first frame.
 
