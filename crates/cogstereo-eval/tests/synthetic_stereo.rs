@@ -1,6 +1,7 @@
-//! Matching on the synthetic maritime scenes (`eval stereo` on `stereo_folders synthetic`, 640 x
-//! 480, docs/EVALUATION.md "Texture"): the voting possibility ranks right matches above wrong
-//! ones, and the clear sky is answered by the window's ZNCC peak.
+//! Matching on the synthetic maritime scenes (`eval stereo` on `stereo_folders synthetic`,
+//! 640 x 480; docs/EVALUATION.md, "Texture: the synthetic maritime scenes"): the voting
+//! possibility ranks right matches above wrong ones, and the clear sky is answered by the
+//! window's ZNCC peak.
 
 use cogstereo::synthetic::{generate, SceneConfig};
 use cogstereo::ColorImage;
@@ -43,11 +44,8 @@ fn default_report(seed: u64) -> MethodReport {
     *report.methods.get(DEFAULT_STEREO_METHOD).unwrap()
 }
 
-/// Measured (docs/EVALUATION.md, "Texture"): AUC 0.908 / 0.854, non-edge bad-2 12.0 / 14.8 %,
-/// accepted right 92.7 / 92.2 % on seeds 1 / 2; the bound is 0.85 on both. Before the
-/// margin along the rows, the sure curve's margin and the curve's localisation: AUC 0.878 /
-/// 0.797; before the window's answer at the noise floor, the centre's support and the border
-/// rule: AUC 0.661 / 0.559, non-edge bad-2 37.7 / 70.2 %.
+/// The floors sit under what docs/EVALUATION.md ("Texture: the synthetic maritime scenes")
+/// measures on seeds 1 and 2; the AUC bound is the target itself.
 #[test]
 #[ignore = "pixel-heavy (two 640 x 480 scenes, 2300 windows): run in release by .ci/run"]
 fn the_possibility_ranks_the_synthetic_scenes_and_the_sky_is_answered() {
