@@ -1,7 +1,10 @@
 // cogstereo's page: plain JavaScript, no build step, nothing loaded from elsewhere.
 'use strict';
 
-const TOKEN = new URLSearchParams(location.search).get('token');
+// This run's token, put in the page by the server: every request of the page's scripts carries
+// it in a header, which no other site's form or image can set. The page's images and its
+// event stream carry it in the page's cookie.
+const TOKEN = document.querySelector('meta[name="cogstereo-token"]').content;
 const COLOURS = ['#e6194b', '#3cb44b', '#4363d8', '#f58231', '#911eb4', '#42d4f4', '#f032e6', '#9a6324'];
 
 const state = {
@@ -9,13 +12,8 @@ const state = {
   box: null, drag: null, images: { left: new Image(), right: new Image() }, loadedFrame: -1,
 };
 
-function url(path) {
-  if (!TOKEN) return path;
-  return path + (path.includes('?') ? '&' : '?') + 'token=' + encodeURIComponent(TOKEN);
-}
-
 async function api(path, options = {}) {
-  const res = await fetch(url(path), options);
+  const res = await fetch(path, { ...options, headers: { ...(options.headers || {}), 'x-cogstereo-token': TOKEN } });
   const text = await res.text();
   let body = null;
   try { body = text ? JSON.parse(text) : null; } catch (_) { body = text; }
@@ -48,7 +46,7 @@ function loadImages(frame) {
   if (state.loadedFrame === frame) return Promise.resolve();
   const load = (img, side) => new Promise((ok, fail) => {
     img.onload = ok; img.onerror = () => fail(new Error('frame image did not load'));
-    img.src = url(`/api/frames/${frame}.png?side=${side}`);
+    img.src = `/api/frames/${frame}.png?side=${side}`;
   });
   return Promise.all([load(state.images.left, 'left'), load(state.images.right, 'right')]).then(() => { state.loadedFrame = frame; });
 }
@@ -367,7 +365,7 @@ function entityCard(e) {
       const img = el('img');
       img.alt = 'thumbnail not available';
       img.loading = 'lazy';
-      img.src = url(`/api/sessions/${s.id}/samples/${j}`);
+      img.src = `/api/sessions/${s.id}/samples/${j}`;
       cell.appendChild(img);
       cell.appendChild(el('div', null, x.crop ? `crop ${x.crop.join(', ')}` : 'whole image'));
       cell.appendChild(el('div', null, x.source));
@@ -487,7 +485,7 @@ function drawVotes(r) {
 
 // ---- live events ----
 function listen() {
-  const events = new EventSource(url('/api/events'));
+  const events = new EventSource('/api/events');
   events.onopen = () => status();
   events.onerror = () => { $('status').textContent = 'disconnected: retrying…'; };
   events.onmessage = (m) => {

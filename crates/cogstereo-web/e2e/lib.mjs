@@ -34,15 +34,20 @@ export async function step(name, f) {
   console.log(`ok ${name} (${Date.now() - t} ms)`);
 }
 
+// Debian's Chromium, headless, with `extra` flags.
+export function launch(extra = []) {
+  return chromium.launch({
+    executablePath: '/usr/bin/chromium',
+    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking',
+      '--disable-component-update', '--disable-sync', '--no-first-run', ...extra],
+  });
+}
+
 // Serves `args`, opens a page on it and runs `test(page, url)`; exits non-zero when a step
 // throws or the page reported an error.
 export async function run(bin, args, test) {
   const { server, url } = await startServer(bin, args);
-  const browser = await chromium.launch({
-    executablePath: '/usr/bin/chromium',
-    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking',
-      '--disable-component-update', '--disable-sync', '--no-first-run'],
-  });
+  const browser = await launch();
   let failed = false;
   try {
     // The page's Content-Security-Policy forbids eval, which waitForFunction needs.

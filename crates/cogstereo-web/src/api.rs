@@ -6,9 +6,10 @@ use crate::dto::{
 };
 use crate::error::{ErrorBody, Result, WebError};
 use crate::inspect::{self, Inspection};
+use crate::security::Policy;
 use crate::state::{App, Event, Player};
 use crate::teach;
-use axum::extract::{Multipart, Path, Query, State};
+use axum::extract::{Extension, Multipart, Path, Query, State};
 use axum::http::header;
 use axum::response::sse::{KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
@@ -36,7 +37,10 @@ pub async fn blocking<T: Send + 'static>(f: impl FnOnce() -> Result<T> + Send + 
     info(
         title = "cogstereo web UI",
         description = "Teach entities by drawing a box, watch a stereo stream, see why each detection was decided. \
-                       With --allow-remote every request needs the token: `Authorization: Bearer TOKEN` or `?token=TOKEN`."
+                       Every request but the page, its assets, /api/health and this document needs the server's token \
+                       (printed at start, or written to --token-file): `X-Cogstereo-Token: TOKEN`, `Authorization: Bearer TOKEN` \
+                       or `?token=TOKEN`; with --allow-remote every request does. A write from another origin is refused (403), \
+                       as is a Host that does not name the server (421) and any OPTIONS request."
     ),
     paths(
         health,
@@ -74,7 +78,7 @@ pub async fn health() -> Json<Health> {
 
 /// What the server plays, and the thresholds the page explains.
 #[utoipa::path(get, path = "/api/source", responses((status = 200, body = SourceAnswer)))]
-pub async fn source(State(app): AppState) -> Result<Json<SourceAnswer>> {
+pub async fn source(State(app): AppState, Extension(policy): Extension<Arc<Policy>>) -> Result<Json<SourceAnswer>> {
     let a = Arc::clone(&app);
     let (left, _) = blocking(move || a.load(0)).await?;
     Ok(Json(SourceAnswer {
@@ -84,7 +88,7 @@ pub async fn source(State(app): AppState) -> Result<Json<SourceAnswer>> {
         p_min: app.config.pipeline.recognition.p_min,
         accept: app.config.pipeline.matching.accept,
         preset: app.preset.name().into(),
-        token_required: app.token_required,
+        token_required: policy.everywhere(),
     }))
 }
 

@@ -2,9 +2,11 @@
 //! CSS and JavaScript without a build step. Only these names are served; anything else, `..` or
 //! encoded traversal included, is a 404.
 
-use axum::extract::Path;
+use crate::security::{Policy, TOKEN_PLACEHOLDER};
+use axum::extract::{Extension, Path};
 use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
+use std::sync::Arc;
 
 /// One embedded file.
 pub struct Asset {
@@ -27,26 +29,37 @@ pub const ASSETS: &[Asset] = &[
     },
 ];
 
-/// The page.
+/// The page; its token goes where it says [`TOKEN_PLACEHOLDER`].
 pub const INDEX: &str = include_str!("../assets/index.html");
+
+/// The page loads nothing from elsewhere, and no other page may frame it.
+const CSP: &str =
+    "default-src 'self'; img-src 'self' blob: data:; style-src 'self'; script-src 'self'; frame-ancestors 'none'";
 
 fn respond(content_type: &'static str, body: &'static str) -> Response {
     (
         [
             (header::CONTENT_TYPE, content_type),
-            // The page loads nothing from elsewhere.
-            (
-                header::CONTENT_SECURITY_POLICY,
-                "default-src 'self'; img-src 'self' blob: data:; style-src 'self'; script-src 'self'",
-            ),
+            (header::CONTENT_SECURITY_POLICY, CSP),
         ],
         body,
     )
         .into_response()
 }
 
-pub async fn index() -> Response {
-    respond("text/html; charset=utf-8", INDEX)
+/// The page, with this run's token in its HTML (for the headers of its requests) and in its
+/// cookie (for its images and its event stream); never cached.
+pub async fn index(Extension(policy): Extension<Arc<Policy>>) -> Response {
+    (
+        [
+            (header::CONTENT_TYPE, "text/html; charset=utf-8".to_string()),
+            (header::CONTENT_SECURITY_POLICY, CSP.to_string()),
+            (header::CACHE_CONTROL, "no-store".to_string()),
+            (header::SET_COOKIE, policy.set_cookie()),
+        ],
+        INDEX.replace(TOKEN_PLACEHOLDER, policy.token()),
+    )
+        .into_response()
 }
 
 pub async fn asset(Path(name): Path<String>) -> Response {

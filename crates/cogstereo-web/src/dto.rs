@@ -175,6 +175,6 @@ pub struct SourceAnswer {
     /// A match below this possibility is not accepted.
     pub accept: f64,
     pub preset: String,
-    /// Whether requests need the token.
+    /// Whether every request, the page included, needs the token (`--allow-remote`).
     pub token_required: bool,
 }

@@ -18,6 +18,12 @@ pub enum WebError {
     NotFound(String),
     #[error("{0}")]
     Unauthorized(String),
+    /// Refused whoever asks: a write from another origin, a CORS preflight.
+    #[error("{0}")]
+    Forbidden(String),
+    /// The `Host` does not name this server (DNS rebinding).
+    #[error("{0}")]
+    MisdirectedHost(String),
     #[error("{0}")]
     TooLarge(String),
     /// Well-formed, but the pipeline or the store refuses it (a box outside the image, a label
@@ -43,6 +49,8 @@ impl WebError {
             WebError::BadRequest(_) => StatusCode::BAD_REQUEST,
             WebError::NotFound(_) => StatusCode::NOT_FOUND,
             WebError::Unauthorized(_) => StatusCode::UNAUTHORIZED,
+            WebError::Forbidden(_) => StatusCode::FORBIDDEN,
+            WebError::MisdirectedHost(_) => StatusCode::MISDIRECTED_REQUEST,
             WebError::TooLarge(_) => StatusCode::PAYLOAD_TOO_LARGE,
             WebError::Unprocessable(_) => StatusCode::UNPROCESSABLE_ENTITY,
             WebError::Conflict(_) => StatusCode::CONFLICT,

@@ -10,8 +10,10 @@
 //! The JSON API lives under `/api` ([`api`]), described by the OpenAPI 3 document at
 //! `/api/openapi.json`; live updates are server-sent events at `/api/events`. The security model
 //! ([`security`], docs/web.md): loopback by default, any other address only with
-//! `--allow-remote` and then a token on every request; no request names a file; uploads are
-//! limited in bytes and in pixels; every write is one of the store's transactions.
+//! `--allow-remote`; the `Host` must name the server, writes come only from its own page, and
+//! a per-run token guards every write and private read (with `--allow-remote`, every request);
+//! no request names a file; uploads are limited in bytes and in pixels; every write is one of
+//! the store's transactions.
 
 pub mod api;
 pub mod assets;
@@ -25,19 +27,19 @@ pub mod teach;
 
 pub use error::{Result, WebError};
 pub use frames::{Frames, Pair};
+pub use security::{Access, Policy};
 pub use state::{App, Limits, ServeConfig, DEFAULT_MAX_PIXELS, DEFAULT_MAX_UPLOAD_BYTES};
 
 use axum::extract::DefaultBodyLimit;
 use axum::routing::{get, post};
 use axum::Router;
-use std::net::SocketAddr;
 use std::sync::Arc;
 
 /// Slack above the upload limit for the multipart form's other fields and boundaries.
 const FORM_OVERHEAD_BYTES: usize = 64 * 1024;
 
-/// The whole site: the page, its assets, the API; every request through the token check.
-pub fn router(app: Arc<App>, token: Option<String>) -> Router {
+/// The whole site: the page, its assets, the API; every request through the policy's check.
+pub fn router(app: Arc<App>, policy: Policy) -> Router {
     let limit = app.limits.max_upload_bytes + FORM_OVERHEAD_BYTES;
     Router::new()
         .route("/", get(assets::index))
@@ -63,15 +65,15 @@ pub fn router(app: Arc<App>, token: Option<String>) -> Router {
         .layer(DefaultBodyLimit::max(limit))
         .with_state(Arc::clone(&app))
         .layer(axum::middleware::from_fn_with_state(
-            Arc::new(token),
-            security::require_token,
+            Arc::new(policy),
+            security::enforce,
         ))
 }
 
 /// Serves `app` on `listener` until Ctrl-C; the player runs beside it.
-pub async fn serve(app: Arc<App>, token: Option<String>, listener: tokio::net::TcpListener) -> std::io::Result<()> {
+pub async fn serve(app: Arc<App>, policy: Policy, listener: tokio::net::TcpListener) -> std::io::Result<()> {
     tokio::spawn(api::play(Arc::clone(&app)));
-    axum::serve(listener, router(app, token))
+    axum::serve(listener, router(app, policy))
         .with_graceful_shutdown(async {
             // Without a Ctrl-C handler the server runs until killed.
             if tokio::signal::ctrl_c().await.is_err() {
@@ -82,15 +84,17 @@ pub async fn serve(app: Arc<App>, token: Option<String>, listener: tokio::net::T
 }
 
 /// `cogstereo serve`: checks the address, binds it, prints `listening on http://ADDR` as the
-/// first line on stderr (then the token, when one is needed), and serves until Ctrl-C.
-pub fn run(config: ServeConfig, addr: SocketAddr, allow_remote: bool) -> Result<()> {
-    security::check_address(addr, allow_remote)?;
-    let token = config.token.clone();
+/// first line on stderr and the token on the second (written to the token file too, when
+/// asked), and serves until Ctrl-C.
+pub fn run(config: ServeConfig, access: Access) -> Result<()> {
+    access.check()?;
+    let token = access.token.clone().unwrap_or_else(security::new_token);
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
         .map_err(|e| WebError::Start(format!("cannot start the server's runtime: {e}")))?;
     let app = Arc::new(App::new(config)?);
+    let addr = access.addr;
     runtime.block_on(async move {
         let listener = tokio::net::TcpListener::bind(addr)
             .await
@@ -98,11 +102,20 @@ pub fn run(config: ServeConfig, addr: SocketAddr, allow_remote: bool) -> Result<
         let bound = listener
             .local_addr()
             .map_err(|e| WebError::Start(format!("cannot read the address bound: {e}")))?;
-        eprintln!("listening on http://{bound}");
-        if let Some(t) = &token {
-            eprintln!("every request needs the token: open http://{bound}/?token={t}");
+        if let Some(path) = &access.token_file {
+            security::write_token_file(path, &token)?;
         }
-        serve(app, token, listener)
+        eprintln!("listening on http://{bound}");
+        if access.allow_remote {
+            eprintln!("every request needs the token: open http://{bound}/?token={token}");
+        } else {
+            eprintln!(
+                "token {token}: the page gets it by itself; a script sends it as {}: TOKEN",
+                security::TOKEN_HEADER
+            );
+        }
+        let policy = Policy::new(bound, token, access.allow_remote, &access.allow_hosts);
+        serve(app, policy, listener)
             .await
             .map_err(|e| WebError::Internal(format!("the server stopped: {e}")))
     })

@@ -55,8 +55,6 @@ pub struct ServeConfig {
     pub preset: Preset,
     pub stream: StreamConfig,
     pub limits: Limits,
-    /// Required on every request when set (`--allow-remote`).
-    pub token: Option<String>,
 }
 
 /// One live event, sent to every open page (server-sent events).
@@ -102,8 +100,6 @@ pub struct App {
     pub preset: Preset,
     pub config: StreamConfig,
     pub limits: Limits,
-    /// Whether every request needs the token (checked by [`crate::security::require_token`]).
-    pub token_required: bool,
     live: Mutex<Live>,
     images: Mutex<ImageCache>,
     decoded: Mutex<VecDeque<(usize, ColorImage, ColorImage)>>,
@@ -143,7 +139,6 @@ impl App {
             preset: config.preset,
             config: config.stream,
             limits: config.limits,
-            token_required: config.token.is_some(),
             live: Mutex::new(Live {
                 cognizers,
                 version: 0,

@@ -54,11 +54,13 @@ async fn the_player_seeks_back_anywhere_in_a_video() {
             preset: cogstereo::pipeline::Preset::Default,
             stream: Default::default(),
             limits: Limits::default(),
-            token: None,
         })
         .unwrap(),
     );
-    let router = cogstereo_web::router(Arc::clone(&app), None);
+    let router = support::as_the_page(
+        cogstereo_web::router(Arc::clone(&app), support::policy(support::LOOPBACK_TOKEN, false)),
+        support::LOOPBACK_TOKEN,
+    );
 
     // Played in order, as the player does; frame 2's image as it was then.
     let mut first = Vec::new();

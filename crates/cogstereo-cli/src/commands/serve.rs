@@ -5,7 +5,7 @@ use crate::commands::run::{open_source, SourceArgs, TrackingArgs};
 use crate::inputs;
 use anyhow::Context;
 use cogstereo::pipeline::Preset;
-use cogstereo_web::{Frames, Limits, Pair, ServeConfig, DEFAULT_MAX_PIXELS, DEFAULT_MAX_UPLOAD_BYTES};
+use cogstereo_web::{Access, Frames, Limits, Pair, ServeConfig, DEFAULT_MAX_PIXELS, DEFAULT_MAX_UPLOAD_BYTES};
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 
@@ -43,12 +43,22 @@ pub struct Args {
     /// Where to listen. Only a loopback address unless --allow-remote is given.
     #[arg(long, default_value = "127.0.0.1:8080")]
     addr: SocketAddr,
-    /// Allow an address other machines can reach; every request then needs the token.
+    /// Allow an address other machines can reach; every request, the page included, then needs
+    /// the token.
     #[arg(long)]
     allow_remote: bool,
-    /// The token for --allow-remote (default: a random one, printed at start).
+    /// The token for --allow-remote (default: a random one each run, printed at start). ASCII
+    /// letters, digits and - . _ ~ only.
     #[arg(long, requires = "allow_remote")]
     token: Option<String>,
+    /// Write this run's token to PATH (mode 0600), for scripts: they send it as
+    /// `X-Cogstereo-Token: TOKEN`. Writes and private reads need it even on loopback.
+    #[arg(long, value_name = "PATH")]
+    token_file: Option<PathBuf>,
+    /// One more name the `Host` header may give (repeatable), besides the address bound and, on
+    /// loopback, localhost; any other Host is refused (DNS rebinding).
+    #[arg(long = "allow-host", value_name = "HOST")]
+    allow_hosts: Vec<String>,
     /// Largest upload, in MB.
     #[arg(long, default_value_t = DEFAULT_MAX_UPLOAD_BYTES / BYTES_PER_MB)]
     max_upload_mb: usize,
@@ -103,12 +113,16 @@ pub fn run(mut args: Args) -> anyhow::Result<()> {
     if let Some(source) = args.source_option.take() {
         args.source.source = Some(source);
     }
+    let access = Access {
+        addr: args.addr,
+        allow_remote: args.allow_remote,
+        token: args.token.clone(),
+        token_file: args.token_file.clone(),
+        allow_hosts: args.allow_hosts.clone(),
+    };
     // Refused before anything is read.
-    cogstereo_web::security::check_address(args.addr, args.allow_remote)?;
+    access.check()?;
     let preset = Preset::from_name(&args.pipeline.preset)?;
-    let token = args
-        .allow_remote
-        .then(|| args.token.clone().unwrap_or_else(cogstereo_web::security::new_token));
     let config = ServeConfig {
         kb: args.kb.clone(),
         frames: frames(&args)?,
@@ -118,7 +132,6 @@ pub fn run(mut args: Args) -> anyhow::Result<()> {
             max_upload_bytes: args.max_upload_mb.saturating_mul(BYTES_PER_MB),
             max_pixels: args.max_pixels,
         },
-        token,
     };
-    Ok(cogstereo_web::run(config, args.addr, args.allow_remote)?)
+    Ok(cogstereo_web::run(config, access)?)
 }

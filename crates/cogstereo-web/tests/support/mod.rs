@@ -4,19 +4,31 @@
 #![allow(dead_code)]
 
 use axum::body::Body;
-use axum::http::{Request, StatusCode};
+use axum::http::{HeaderValue, Method, Request, StatusCode};
 use cogstereo::synthetic::{ObjectKind, Sequence, SequenceConfig};
 use cogstereo::Rect;
-use cogstereo_web::{App, Frames, Limits, Pair, ServeConfig};
+use cogstereo_web::{App, Frames, Limits, Pair, Policy, ServeConfig};
 use http_body_util::BodyExt;
 use serde_json::Value;
 use std::sync::Arc;
 use tower::ServiceExt;
 
+/// The address the served router is told it is bound to.
+pub const HOST: &str = "127.0.0.1:8080";
+/// Its origin, that of its page.
+pub const ORIGIN: &str = "http://127.0.0.1:8080";
+/// The token of a server on loopback (where no `--token` can be given, it is random).
+pub const LOOPBACK_TOKEN: &str = "a1b2c3d4e5f6";
+
 pub struct Served {
     pub dir: tempfile::TempDir,
     pub app: Arc<App>,
+    /// Requests through it are sent as the page sends them: to its own `Host`, from its own
+    /// origin, with the token.
     pub router: axum::Router,
+    /// Requests through it are sent as they are written.
+    pub bare: axum::Router,
+    pub token: String,
     /// The red buoy's box in the left image.
     pub buoy: Rect,
     pub left_png: Vec<u8>,
@@ -47,17 +59,52 @@ pub fn serve(limits: Limits, token: Option<&str>) -> Served {
             ..Default::default()
         },
         limits,
-        token: token.map(str::to_string),
     };
     let app = Arc::new(App::new(config).unwrap());
-    let router = cogstereo_web::router(Arc::clone(&app), token.map(str::to_string));
+    let remote = token.is_some();
+    let token = token.unwrap_or(LOOPBACK_TOKEN).to_string();
+    let bare = cogstereo_web::router(Arc::clone(&app), policy(&token, remote));
     Served {
         dir,
         app,
-        router,
+        router: as_the_page(bare.clone(), &token),
+        bare,
+        token,
         buoy,
         left_png,
     }
+}
+
+/// The policy of a server bound to [`HOST`].
+pub fn policy(token: &str, remote: bool) -> Policy {
+    Policy::new(HOST.parse().unwrap(), token.to_string(), remote, &[])
+}
+
+/// `router` with every request made as the page makes it (what it leaves unset): `Host` and,
+/// for a write, `Origin` naming the server, `Sec-Fetch-Site: same-origin`, the token header.
+pub fn as_the_page(router: axum::Router, token: &str) -> axum::Router {
+    let token = HeaderValue::from_str(token).unwrap();
+    router.layer(tower::util::MapRequestLayer::new(move |mut req: Request<Body>| {
+        let write = !matches!(*req.method(), Method::GET | Method::HEAD);
+        let h = req.headers_mut();
+        h.entry("host").or_insert(HeaderValue::from_static(HOST));
+        h.entry("sec-fetch-site")
+            .or_insert(HeaderValue::from_static("same-origin"));
+        h.entry("x-cogstereo-token").or_insert(token.clone());
+        if write {
+            h.entry("origin").or_insert(HeaderValue::from_static(ORIGIN));
+        }
+        req
+    }))
+}
+
+/// A request to [`HOST`] with `headers` and nothing else.
+pub fn request(method: &str, uri: &str, headers: &[(&str, &str)], body: Body) -> Request<Body> {
+    let mut b = Request::builder().method(method).uri(uri).header("host", HOST);
+    for (k, v) in headers {
+        b = b.header(*k, *v);
+    }
+    b.body(body).unwrap()
 }
 
 pub fn rect_text(r: Rect) -> String {
