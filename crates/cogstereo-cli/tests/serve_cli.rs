@@ -43,11 +43,16 @@ fn start(args: &[&str]) -> Server {
 
 /// `GET path` over plain HTTP/1.1: the status code and the body.
 fn get(url: &str, path: &str) -> (u16, String) {
+    get_with(url, path, "")
+}
+
+/// `GET path` with `headers` (each line ending in CRLF).
+fn get_with(url: &str, path: &str, headers: &str) -> (u16, String) {
     let host = url.strip_prefix("http://").unwrap();
     let mut stream = TcpStream::connect(host).unwrap();
     write!(
         stream,
-        "GET {path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"
+        "GET {path} HTTP/1.1\r\nHost: {host}\r\n{headers}Connection: close\r\n\r\n"
     )
     .unwrap();
     let mut reply = String::new();
@@ -85,16 +90,34 @@ impl Setup {
     }
 }
 
+/// The token a server wrote to `--token-file`, as the header a script sends.
+fn token_header(file: &std::path::Path) -> String {
+    let token = std::fs::read_to_string(file).unwrap();
+    format!("X-Cogstereo-Token: {}\r\n", token.trim())
+}
+
 #[test]
 fn serves_a_pair_on_loopback_and_says_where_first() {
-    let setup = setup(&["--addr", "127.0.0.1:0"]);
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("token");
+    let setup = setup(&["--addr", "127.0.0.1:0", "--token-file", s(&file)]);
     let kb = &setup.kb;
     let server = start(&setup.args());
     assert!(server.url.starts_with("http://127.0.0.1:"), "{}", server.url);
     let (status, body) = get(&server.url, "/api/health");
     assert_eq!(status, 200);
     assert!(body.contains(r#"{"status":"ok"}"#), "{body}");
-    assert_eq!(get(&server.url, "/api/frames/0/detections").0, 200);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        assert_eq!(std::fs::metadata(&file).unwrap().permissions().mode() & 0o777, 0o600);
+    }
+    // Even on loopback, what shows the source or the knowledge base needs the token.
+    assert_eq!(get(&server.url, "/api/frames/0/detections").0, 401);
+    assert_eq!(
+        get_with(&server.url, "/api/frames/0/detections", &token_header(&file)).0,
+        200
+    );
     assert_eq!(get(&server.url, "/assets/../../etc/passwd").0, 404);
     assert!(kb.exists(), "the knowledge base is created");
 }
@@ -154,14 +177,25 @@ fn the_source_may_be_named_with_dash_dash_source() {
     }
     let kb = dir.path().join("k.db");
     let folder = s(dir.path());
-    let server = start(&["--kb", s(&kb), "--source", folder, "--addr", "127.0.0.1:0"]);
-    let (status, body) = get(&server.url, "/api/source");
+    let file = dir.path().join("token");
+    let server = start(&[
+        "--kb",
+        s(&kb),
+        "--source",
+        folder,
+        "--addr",
+        "127.0.0.1:0",
+        "--token-file",
+        s(&file),
+    ]);
+    let auth = token_header(&file);
+    let (status, body) = get_with(&server.url, "/api/source", &auth);
     assert_eq!(status, 200);
     assert!(
         body.contains(r#""kind":"left/right folder""#) && body.contains(r#""frames":3"#),
         "{body}"
     );
-    assert_eq!(get(&server.url, "/api/frames/2/detections").0, 200);
+    assert_eq!(get_with(&server.url, "/api/frames/2/detections", &auth).0, 200);
     // Both spellings at once is clap's usage error, not a guess.
     let out = bin()
         .args(["serve", "--kb", s(&kb), folder, "--source", folder])

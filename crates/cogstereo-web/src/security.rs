@@ -167,6 +167,9 @@ impl Policy {
         if ip.is_loopback() || ip.is_unspecified() {
             names.extend(["localhost", "127.0.0.1", "[::1]"].map(String::from));
         }
+        // The address bound may be one of these.
+        let mut seen = std::collections::HashSet::new();
+        names.retain(|n| seen.insert(n.clone()));
         let mut hosts: Vec<String> = names.iter().map(|n| format!("{n}:{port}")).collect();
         // A browser leaves out the default port.
         if port == 80 {
