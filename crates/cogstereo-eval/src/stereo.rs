@@ -9,10 +9,7 @@ use crate::metrics::{auc_by_label, explained_share, percent, ErrorMetrics, Windo
 use crate::windows::Window;
 use crate::{EvalError, Named, Progress, Result};
 use cogstereo::features::Domain;
-use cogstereo::matching::ambiguity::AmbiguityConfig;
-use cogstereo::matching::texture::{TextureConfig, RIVAL_WEIGHT};
-use cogstereo::matching::voting::VotingConfig;
-use cogstereo::matching::{MatchConfig, MatchMethod, StereoMatcher};
+use cogstereo::matching::{Ablation, MatchConfig, MatchMethod, StereoMatcher};
 use cogstereo::pipeline::Preset;
 use cogstereo::Rect;
 use rayon::prelude::*;
@@ -25,14 +22,6 @@ pub const DEFAULT_STEREO_METHOD: &str = "default";
 /// each position needs a resize and a DFT, so stride 1 would take about 16 times as long (seconds
 /// per window on Motorcycle).
 pub const SLOW_INVERSE_STRIDE: usize = 4;
-/// An `lr_tolerance` that no left-right disagreement exceeds: the check is off.
-pub const NO_LR_CHECK: usize = usize::MAX;
-/// Ablation `voting-support-1px`: votes within 1 px of the median support the window.
-pub const NARROW_SUPPORT_PX: f64 = 1.0;
-/// Ablation `voting-r2`: 5 x 5 sub-samples.
-pub const SMALL_SUPPORT_RADIUS: usize = 2;
-/// Ablation `voting-r5`: 11 x 11 sub-samples.
-pub const LARGE_SUPPORT_RADIUS: usize = 5;
 /// Milliseconds per second, for timings.
 const MS_PER_S: f64 = 1e3;
 
@@ -55,25 +44,10 @@ fn paper(method: MatchMethod, domain: Domain) -> MatchConfig {
     }
 }
 
-/// The default preset's matching with other voting parameters (the ablation rows).
-fn voting(voting: VotingConfig) -> MatchConfig {
-    MatchConfig {
-        voting,
-        ..Preset::Default.config().matching
-    }
-}
-
-/// The default preset's voting parameters.
-fn default_voting() -> VotingConfig {
-    Preset::Default.config().matching.voting
-}
-
-/// The default preset's matching with its window evidence ([`AmbiguityConfig`]) changed by `edit`.
-pub fn window_config(edit: impl Fn(&mut AmbiguityConfig)) -> MatchConfig {
+/// The default preset's matching with `ablation` switched back (the `voting-*` rows).
+pub fn ablated(ablation: Ablation) -> MatchConfig {
     let mut config = Preset::Default.config().matching;
-    if let Some(w) = config.voting.window.as_mut() {
-        edit(w);
-    }
+    config.ablations = config.ablations.with(ablation);
     config
 }
 
@@ -123,147 +97,90 @@ pub const STEREO_METHODS: &[StereoMethod] = &[
     StereoMethod {
         name: "voting-bare",
         summary: "ablation: default voting without left-right check and without row fill (median of all votes)",
-        config: || {
-            voting(VotingConfig {
-                lr_tolerance: NO_LR_CHECK,
-                fill: false,
-                ..default_voting()
-            })
-        },
+        config: || ablated(Ablation::Bare),
     },
     StereoMethod {
         name: "voting-no-fill",
         summary: "ablation: default voting with the left-right check but without the row fill of failed votes",
-        config: || {
-            voting(VotingConfig {
-                fill: false,
-                ..default_voting()
-            })
-        },
+        config: || ablated(Ablation::NoFill),
     },
     StereoMethod {
         name: "voting-colour",
         summary: "ablation: default voting on the three smoothed colours only (gradient weight 0)",
-        config: || {
-            voting(VotingConfig {
-                gradient_weight: 0.0,
-                ..default_voting()
-            })
-        },
+        config: || ablated(Ablation::Colour),
     },
     StereoMethod {
         name: "voting-support-1px",
         summary: "ablation: default voting, possibility = share of votes within 1 px (not 3) of the median",
-        config: || {
-            voting(VotingConfig {
-                support_px: NARROW_SUPPORT_PX,
-                ..default_voting()
-            })
-        },
+        config: || ablated(Ablation::NarrowSupport),
     },
     StereoMethod {
         name: "voting-r2",
         summary: "ablation: default voting with 5x5 sub-samples (radius 2, not 3)",
-        config: || {
-            voting(VotingConfig {
-                support_radius: SMALL_SUPPORT_RADIUS,
-                ..default_voting()
-            })
-        },
+        config: || ablated(Ablation::SmallSubSamples),
     },
     StereoMethod {
         name: "voting-r5",
         summary: "ablation: default voting with 11x11 sub-samples (radius 5, not 3)",
-        config: || {
-            voting(VotingConfig {
-                support_radius: LARGE_SUPPORT_RADIUS,
-                ..default_voting()
-            })
-        },
+        config: || ablated(Ablation::LargeSubSamples),
     },
     StereoMethod {
         name: "voting-no-context",
-        summary: "ablation: default voting without the larger supports of ambiguous windows (issue 19)",
-        config: || window_config(|w| w.context_doublings = 0),
+        summary: "ablation: default voting without the larger supports of ambiguous windows",
+        config: || ablated(Ablation::NoContext),
     },
     StereoMethod {
         name: "voting-no-centre",
         summary: "ablation: default voting keeping the votes' median where they split over depths, \
-                  not the cluster of the window's centre (issue 19)",
-        config: || window_config(|w| w.centre_agreement = None),
+                  not the cluster of the window's centre",
+        config: || ablated(Ablation::NoCentre),
     },
     StereoMethod {
         name: "voting-voted-peak",
-        summary: "ablation: default voting answering the ZNCC peak the most votes support, not their median (issue 19)",
-        config: || window_config(|w| w.voted_peak = true),
+        summary: "ablation: default voting answering the ZNCC peak the most votes support, not their median",
+        config: || ablated(Ablation::VotedPeak),
     },
     StereoMethod {
         name: "voting-no-texture",
         summary: "ablation: default voting without the texture term (colour contrast along the rows over the \
-                  camera's noise floor; issue 14)",
-        config: || {
-            voting(VotingConfig {
-                texture: None,
-                ..default_voting()
-            })
-        },
+                  camera's noise floor)",
+        config: || ablated(Ablation::NoTexture),
     },
     StereoMethod {
         name: "voting-window-support",
         summary: "ablation: default voting with the window's support alone, not the lesser of the window's \
-                  and its centre's (the centre carries the 3D point's ray; issue 14)",
-        config: || {
-            voting(VotingConfig {
-                centre_support: false,
-                ..default_voting()
-            })
-        },
+                  and its centre's (the centre carries the 3D point's ray)",
+        config: || ablated(Ablation::WindowSupport),
     },
     StereoMethod {
         name: "voting-noise-votes",
         summary: "ablation: default voting with the votes' median answering windows at the noise floor, \
-                  not the window's ZNCC peak (issue 14)",
-        config: || {
-            voting(VotingConfig {
-                texture: Some(TextureConfig {
-                    window_at_noise_floor: false,
-                    ..TextureConfig::default()
-                }),
-                ..default_voting()
-            })
-        },
+                  not the window's ZNCC peak",
+        config: || ablated(Ablation::NoiseVotes),
     },
     StereoMethod {
         name: "voting-rival",
         summary: "ablation: default voting with half the share of the votes' second peak counted against the \
-                  support (issue 14; off by default)",
-        config: || {
-            voting(VotingConfig {
-                texture: Some(TextureConfig {
-                    rival_weight: RIVAL_WEIGHT,
-                    ..TextureConfig::default()
-                }),
-                ..default_voting()
-            })
-        },
+                  support (off by default)",
+        config: || ablated(Ablation::Rival),
     },
     StereoMethod {
         name: "voting-plain-margin",
         summary: "ablation: default voting with the ZNCC margin measured on the plain curve, not along the \
-                  rows (a horizon or a sky's gradient then correlates at every disparity; issue 14)",
-        config: || window_config(|w| w.margin_along_rows = false),
+                  rows (a horizon or a sky's gradient then correlates at every disparity)",
+        config: || ablated(Ablation::PlainMargin),
     },
     StereoMethod {
         name: "voting-weak-margin",
         summary: "ablation: default voting with a margin also on windows whose ZNCC curve stays below the \
-                  sure correlation at its top (issue 14)",
-        config: || window_config(|w| w.sure_margin = false),
+                  sure correlation at its top",
+        config: || ablated(Ablation::WeakMargin),
     },
     StereoMethod {
         name: "voting-noise-support",
         summary: "ablation: default voting with the window's answer at the noise floor supported by the \
-                  votes alone, not also by its curve's localisation (issue 14)",
-        config: || window_config(|w| w.curve_support = false),
+                  votes alone, not also by its curve's localisation",
+        config: || ablated(Ablation::NoiseSupport),
     },
     StereoMethod {
         name: "zncc",
@@ -491,40 +408,33 @@ mod tests {
     }
 
     #[test]
-    fn ablation_rows_differ_from_the_default_only_in_voting() {
+    fn ablation_rows_differ_from_the_default_only_in_their_ablation() {
         let default = Preset::Default.config().matching;
         let ablations: Vec<&StereoMethod> = STEREO_METHODS
             .iter()
             .filter(|m| m.name.starts_with("voting-"))
             .collect();
         assert_eq!(ablations.len(), 16);
+        let mut seen = Vec::new();
         for m in ablations {
             let c = (m.config)();
             assert_ne!(c, default, "{} is the default", m.name);
             assert_eq!(
                 MatchConfig {
-                    voting: default.voting,
+                    ablations: default.ablations,
                     ..c
                 },
                 default,
                 "{}",
                 m.name
             );
+            assert!(!seen.contains(&c.ablations), "{} repeats a row", m.name);
+            seen.push(c.ablations);
         }
-        let bare = (stereo_method("voting-bare").unwrap().config)().voting;
-        assert_eq!((bare.lr_tolerance, bare.fill), (NO_LR_CHECK, false));
-        assert!(!(stereo_method("voting-no-fill").unwrap().config)().voting.fill);
-        assert_eq!(
-            (stereo_method("voting-support-1px").unwrap().config)()
-                .voting
-                .support_px,
-            NARROW_SUPPORT_PX
-        );
-        assert!((stereo_method("voting-no-texture").unwrap().config)()
-            .voting
-            .texture
-            .is_none());
-        assert!(default.voting.texture.is_some());
+        assert!(default.ablations.is_empty());
+        assert!((stereo_method("voting-bare").unwrap().config)()
+            .ablations
+            .has(Ablation::Bare));
     }
 
     #[test]

@@ -97,7 +97,7 @@ fn euroc_raw_pairs_give_trusted_depths() {
 #[test]
 #[ignore = "needs ../shared; run by .ci/run"]
 fn voted_peak_answers_the_board_cluster_of_a_corner_window() {
-    let config = cogstereo_eval::stereo::window_config(|w| w.voted_peak = true);
+    let config = cogstereo_eval::stereo::ablated(cogstereo::matching::Ablation::VotedPeak);
     for path in [RigPath::Raw, RigPath::Rectified] {
         let Some(s) = run_with("opencv-stereo-chessboard", path, &config) else {
             return;
@@ -113,7 +113,7 @@ fn voted_peak_answers_the_board_cluster_of_a_corner_window() {
 #[test]
 #[ignore = "needs ../shared; run by .ci/run"]
 fn split_votes_take_the_cluster_of_the_centre() {
-    let median = cogstereo_eval::stereo::window_config(|w| w.centre_agreement = None);
+    let median = cogstereo_eval::stereo::ablated(cogstereo::matching::Ablation::NoCentre);
     for path in [RigPath::Raw, RigPath::Rectified] {
         let (Some(with), Some(without)) = (
             run("opencv-stereo-chessboard", path),

@@ -3,6 +3,7 @@
 
 use crate::output;
 use anyhow::Context;
+use cogstereo::matching::Ablation;
 use cogstereo::pipeline::Preset;
 use cogstereo_eval::dataset::{GroundTruthSource, LabelledSet, StereoDataset};
 use cogstereo_eval::detection;
@@ -298,17 +299,14 @@ fn run_rig(args: RigArgs) -> anyhow::Result<()> {
     let ds = rig::RigDataset::open(&args.dataset)?;
     let mut config = crate::inputs::preset(&args.preset)?.1.matching;
     config.max_disparity = args.max_disparity;
-    if args.votes_only {
-        config.voting.window = None;
-    }
-    if let Some(w) = config.voting.window.as_mut() {
-        if args.no_context {
-            w.context_doublings = 0;
-        }
-        w.voted_peak |= args.voted_peak;
-        if args.no_centre {
-            w.centre_agreement = None;
-        }
+    let ablations = [
+        (args.votes_only, Ablation::VotesOnly),
+        (args.no_context, Ablation::NoContext),
+        (args.no_centre, Ablation::NoCentre),
+        (args.voted_peak, Ablation::VotedPeak),
+    ];
+    for (_, ablation) in ablations.into_iter().filter(|(on, _)| *on) {
+        config.ablations = config.ablations.with(ablation);
     }
     if let Some(z) = args.min_depth {
         anyhow::ensure!(

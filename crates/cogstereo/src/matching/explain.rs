@@ -2,7 +2,7 @@
 //! possibility of every candidate along the epipolar line and the histogram of the votes. These
 //! are the numbers the matcher computes when it decides; reading them changes no result.
 
-use super::{match_possibility, voting, zncc, MatchMethod, StereoMatcher};
+use super::{match_possibility, zncc, MatchMethod, StereoMatcher};
 use crate::{Rect, Result};
 use serde::{Deserialize, Serialize};
 
@@ -41,18 +41,9 @@ impl StereoMatcher<'_> {
                 Some(zncc::zncc(self.left.grey(), rect, self.right.grey(), cand)).filter(|z| z.is_finite())
             })
             .collect();
-        let (w, h) = (self.left.img.width(), self.left.img.height());
         let vote_max = max_d.min(rect.x + rect.w - 1);
         let mut votes = vec![0; vote_max + 1];
-        let result = voting::vote(
-            &self.left.matrices,
-            &self.right.matrices,
-            w,
-            h,
-            rect,
-            vote_max,
-            &self.config.voting,
-        );
+        let result = self.ballot(rect, vote_max);
         let pixels = result.as_ref().map_or(rect.w * rect.h, |v| v.total);
         for v in result.iter().flat_map(|v| v.votes.iter()) {
             // Votes are sub-pixel; the histogram bins them to the nearest disparity.

@@ -253,7 +253,7 @@ pub(super) fn scan(m: &StereoMatcher<'_>, rect: Rect, max_d: usize, tables: &Pai
                 &tables.left,
                 Rect::new(rect.x + ox, rect.y + oy, sub.w, sub.h),
                 c.domain,
-                c.frequency_size,
+                super::FREQUENCY_SIZE,
                 &mut buf,
             )?;
             set.offsets.push((ox, oy));
@@ -278,7 +278,7 @@ pub(super) fn scan(m: &StereoMatcher<'_>, rect: Rect, max_d: usize, tables: &Pai
             None => {
                 buf.clear();
                 m.right
-                    .features_into(&tables.right, r, c.domain, c.frequency_size, &mut buf)?;
+                    .features_into(&tables.right, r, c.domain, super::FREQUENCY_SIZE, &mut buf)?;
                 set.right.extend_from_slice(&buf);
                 set.right_norms.push(norm(&buf));
                 let i = set.right_norms.len() - 1;

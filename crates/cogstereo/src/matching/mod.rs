@@ -5,16 +5,19 @@
 //! the summed-area tables of [`crate::features::integral`] (time domain, native resolution) and, for
 //! the frequency domain, by resizing each candidate to a standard size before the DFT.
 
-pub mod ambiguity;
+mod ablation;
+mod ambiguity;
 pub mod epipolar;
 pub mod explain;
 mod inverse;
 pub mod range;
 pub mod rig;
 mod scan_image;
-pub mod texture;
-pub mod voting;
+mod texture;
+mod voting;
 pub mod zncc;
+
+pub use ablation::{Ablation, Ablations};
 
 use scan_image::PairTables;
 pub use scan_image::{MemoryBudget, ScanImage, ScanTables, TableConfig, DEFAULT_SHARE_AFTER, DEFAULT_TABLE_BUDGET};
@@ -40,14 +43,12 @@ pub const DEFAULT_ACCEPT: f64 = 0.5;
 pub const DEFAULT_MAX_DISPARITY: usize = 64;
 /// Inverse matching splits each candidate into this many sub-samples per side (2 x 2).
 pub const DEFAULT_INVERSE_GRID: usize = 2;
-/// Frequency-domain features of scanned windows are taken at this size.
-pub const DEFAULT_FREQUENCY_SIZE: SampleSize = SampleSize { u: 32, v: 32 };
+/// Frequency-domain features of scanned windows are taken at this size, the paper's standard
+/// sample size.
+const FREQUENCY_SIZE: SampleSize = SampleSize { u: 32, v: 32 };
 /// Self-determined sigma0 from a scan: the median candidate sits this many sigma0 away, so that it
 /// gets P = exp(-AUTO_SIGMAS^2 / 2) ~ 0.01 while a clear winner gets P near 1.
 pub const AUTO_SIGMAS: f64 = 3.0;
-/// Voting: a median disparity within this of a range cut short by the left border is not trusted
-/// (unless it is within this of 0, the range's own near end).
-const BORDER_CUT_PX: f64 = 1.0;
 /// Scores this close count as tied.
 const TIE_EPS: f64 = 1e-9;
 /// Forward and inverse "agree" when their disparities differ by at most this (px).
@@ -71,7 +72,8 @@ pub enum MatchMethod {
     /// Baseline: grey-level ZNCC (OpenCV `TM_CCOEFF_NORMED`).
     Zncc,
     /// Every pixel's sub-sample votes for its own disparity (six-channel ZNCC, left-right
-    /// checked, sub-pixel); the window takes the median: see [`voting`].
+    /// checked, sub-pixel); the window takes the median, or its own ZNCC peak where the votes
+    /// are a minority or see only sensor noise.
     Voting,
 }
 
@@ -124,11 +126,11 @@ pub enum Sigma0 {
 /// Parameters of the matching stage.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct MatchConfig {
+    /// Which matching process runs: the paper's (forward, inverse, combined), the ZNCC baseline
+    /// or voting (the default preset's).
     pub method: MatchMethod,
-    /// Feature space of the cosine distance (Eq. 20).
+    /// Feature space of the cosine distance (Eq. 20) of forward and inverse matching.
     pub domain: Domain,
-    /// Size that windows are resized to before their DFT.
-    pub frequency_size: SampleSize,
     /// Largest disparity scanned; `None`: from `min_depth`, the calibration's ndisp or the
     /// rig's geometry ([`range::max_disparity`]).
     pub max_disparity: Option<usize>,
@@ -140,18 +142,22 @@ pub struct MatchConfig {
     /// ([`range::at_far_edge`]); off in the paper preset, which accepts on the possibility alone.
     #[serde(default = "yes")]
     pub reject_range_edge: bool,
+    /// sigma0 of Eq. 21 for forward and inverse matching: fixed (the paper's 10) or from the data.
     pub sigma0: Sigma0,
-    /// Acceptance threshold on the possibility.
+    /// A match is accepted when its possibility reaches this (section 10, step 9).
     pub accept: f64,
-    /// Inverse matching: sub-samples per side of each candidate.
+    /// Inverse matching: each candidate is split into this many sub-samples per side.
     pub inverse_grid: usize,
-    /// Inverse matching: step in pixels when sliding a sub-sample over the left sample.
+    /// Inverse matching: step in pixels when sliding a sub-sample over the left sample (larger
+    /// is faster and coarser).
     pub inverse_stride: usize,
-    /// Voting matching.
-    pub voting: VotingConfig,
-    /// Forward and inverse matching: what each image's summed-area tables may keep.
+    /// Forward and inverse matching: what each image's summed-area tables may keep in memory.
     #[serde(default)]
     pub tables: TableConfig,
+    /// Voting: steps of the default switched back for measurement (`eval stereo`'s `voting-*`
+    /// methods); empty in both presets and never read from a file.
+    #[serde(skip)]
+    pub ablations: Ablations,
 }
 
 impl Default for MatchConfig {
@@ -159,7 +165,6 @@ impl Default for MatchConfig {
         Self {
             method: MatchMethod::Voting,
             domain: Domain::Time,
-            frequency_size: DEFAULT_FREQUENCY_SIZE,
             max_disparity: None,
             min_depth: None,
             reject_range_edge: true,
@@ -167,8 +172,8 @@ impl Default for MatchConfig {
             accept: DEFAULT_ACCEPT,
             inverse_grid: DEFAULT_INVERSE_GRID,
             inverse_stride: 1,
-            voting: VotingConfig::default(),
             tables: TableConfig::default(),
+            ablations: Ablations::NONE,
         }
     }
 }
@@ -196,13 +201,13 @@ pub struct Match {
     /// the true match may lie beyond it, so the match is not accepted.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub at_range_edge: bool,
-    /// Voting: the margin of the best peak of the evidence over the best other peak at least a
-    /// pattern period away ([`ambiguity`]), over a larger support where the window alone was
-    /// ambiguous and that support decided; small on repetitive patterns.
+    /// Voting: the margin of the window's ZNCC peak over the best other peak at least a pattern
+    /// period away, over a larger support where the window alone was ambiguous and that support
+    /// decided; small on repetitive patterns. `None` where the votes decide alone.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub margin: Option<f64>,
     /// Voting: the window's colour contrast along the rows over the camera's noise floor, in
-    /// noise sigmas ([`texture::row_contrast`]); near 0 on a window that holds only sensor noise.
+    /// noise sigmas; near 0 on a window that holds only sensor noise.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub contrast: Option<f64>,
 }
@@ -246,6 +251,8 @@ pub struct StereoMatcher<'a> {
     left: ScanImage<'a>,
     right: ScanImage<'a>,
     config: MatchConfig,
+    /// Voting's settings, from the config's ablations.
+    voting: VotingConfig,
     max_disparity: usize,
     /// The left camera's noise sigma per colour channel ([`texture::noise_sigma`]), estimated
     /// on the first voting window; `None` where the image is too small to estimate it.
@@ -303,6 +310,7 @@ impl<'a> StereoMatcher<'a> {
             left,
             right,
             config,
+            voting: VotingConfig::ablated(config.ablations),
             max_disparity,
             noise: OnceLock::new(),
         })
@@ -400,12 +408,12 @@ impl<'a> StereoMatcher<'a> {
         let c = &self.config;
         let fj = self
             .left
-            .features_from(&tables.left, rect, c.domain, c.frequency_size)?;
+            .features_from(&tables.left, rect, c.domain, FREQUENCY_SIZE)?;
         let mut dists = Vec::with_capacity(max_d + 1);
         for (_, cand) in self.candidates_up_to(rect, max_d) {
             let fe = self
                 .right
-                .features_from(&tables.right, cand, c.domain, c.frequency_size)?;
+                .features_from(&tables.right, cand, c.domain, FREQUENCY_SIZE)?;
             dists.push(1.0 - fj.cosine(&fe));
         }
         Ok(dists)
@@ -488,126 +496,6 @@ impl<'a> StereoMatcher<'a> {
             curve[d] = score(self.left.grey(), rect, self.right.grey(), cand);
         }
         curve
-    }
-
-    /// Voting matching, with the window's ZNCC curve where the votes are a minority
-    /// ([`ambiguity`]), and the window's ZNCC peak alone where its texture is at the noise floor
-    /// ([`ambiguity::window_answer`]); the possibility is the share of the window's pixels that
-    /// support the answer, or, where the votes are a minority, of its centre's if that is less
-    /// ([`voting::VoteResult::centre_support`]), or the window curve's localisation of its own
-    /// answer where that is more ([`ambiguity::localisation`]), less a share of the votes for its
-    /// best rival where configured, scaled down by a small ambiguity margin (measured along the
-    /// rows, [`zncc::zncc_along_rows`]) and by a texture near the noise floor ([`texture`]). With
-    /// no surviving vote the ZNCC baseline answers, with possibility 0.
-    fn voting(&self, rect: Rect, range: usize) -> Match {
-        let (w, h) = (self.left.img.width(), self.left.img.height());
-        let max_d = range.min(rect.x + rect.w - 1);
-        let Some(v) = voting::vote(
-            &self.left.matrices,
-            &self.right.matrices,
-            w,
-            h,
-            rect,
-            max_d,
-            &self.config.voting,
-        ) else {
-            let mut m = self.zncc(rect, range);
-            m.method = MatchMethod::Voting;
-            m.possibility = Possibility(0.0);
-            m.accepted = false;
-            return m;
-        };
-        let curve = self.config.voting.window.map(|_| self.zncc_curve(rect, max_d));
-        let contrast = self.contrast(rect);
-        let texture = self.config.voting.texture;
-        let noise_floor = texture.is_some_and(|t| t.window_answers(contrast));
-        let (d, support, localisation, scale, margin) = match (&self.config.voting.window, &curve) {
-            (Some(cfg), Some(curve)) => {
-                // The margin's own curve, where the window has a margin of its own (not on dense
-                // votes, nor on a weak curve).
-                let sparse = v.survived < cfg.minority && cfg.own_margin(argmax(curve).1);
-                let along_rows = (cfg.margin_along_rows && (sparse || noise_floor))
-                    .then(|| self.curve_of(rect, max_d, zncc::zncc_along_rows));
-                let curves = ambiguity::WindowCurves {
-                    answer: curve,
-                    margin: along_rows.as_deref().unwrap_or(curve),
-                };
-                let votes = ambiguity::Votes {
-                    sorted: &v.votes,
-                    centre: &v.centre,
-                    median: v.disparity,
-                    total: v.total,
-                    survived: v.survived,
-                    support_px: self.config.voting.support_px,
-                };
-                // A left support against the right one `d` pixels to its left, by `score`.
-                type Score = fn(&GreyIntegral, Rect, &GreyIntegral, Rect) -> f64;
-                let at = |score: Score, support: Rect, d: usize| {
-                    let cand = Rect {
-                        x: support.x - d,
-                        ..support
-                    };
-                    score(self.left.grey(), support, self.right.grey(), cand)
-                };
-                let zncc = |support: Rect, d: usize| at(zncc::zncc, support, d);
-                let zncc_along_rows = |support: Rect, d: usize| at(zncc::zncc_along_rows, support, d);
-                let context = ambiguity::Context {
-                    rect,
-                    width: w,
-                    height: h,
-                    zncc: &zncc,
-                    zncc_along_rows: &zncc_along_rows,
-                };
-                let e = noise_floor
-                    .then(|| ambiguity::window_answer(&votes, curves, cfg))
-                    .flatten()
-                    .unwrap_or_else(|| ambiguity::decide(&votes, curves, cfg, Some(&context)));
-                (e.disparity, e.support, e.localisation, e.scale(cfg), e.margin)
-            }
-            _ => (v.disparity, v.support, None, 1.0, None),
-        };
-        let d = d.clamp(0.0, rect.x as f64);
-        let sp = self.config.voting.support_px;
-        // Dense votes decide alone, as in `ambiguity::decide`; a minority's answer must also be
-        // the centre's.
-        let minority = self
-            .config
-            .voting
-            .window
-            .map_or(ambiguity::DEFAULT_MINORITY, |w| w.minority);
-        let support = if self.config.voting.centre_support && v.survived < minority {
-            support.min(v.centre_support(d, sp))
-        } else {
-            support
-        };
-        // Where the window's curve answered alone, it supports its answer as well as the votes.
-        let support = localisation.map_or(support, |l| support.max(l));
-        let evidence = match texture {
-            Some(t) => t.evidence(support, v.rival_share(d, sp), contrast),
-            None => support,
-        };
-        // A window near the left border cannot be scanned over the whole range: a median
-        // at the cut means the match may lie outside the right image. The border cuts how far
-        // a disparity may reach, not how small it is: an answer at the range's own near end
-        // (0, far away) is not cut short (a window at x = 0 has nothing else to answer).
-        let cut = rect.x < range && d >= rect.x as f64 - BORDER_CUT_PX && d > BORDER_CUT_PX;
-        let p = Possibility(if cut { 0.0 } else { scale * evidence });
-        Match {
-            rect,
-            match_rect: Rect {
-                x: rect.x - d.round() as usize,
-                ..rect
-            },
-            disparity: d,
-            possibility: p,
-            accepted: p.0 >= self.config.accept,
-            method: MatchMethod::Voting,
-            winner: None,
-            agree: None,
-            at_range_edge: false,
-            margin,
-            contrast,
-        }
     }
 
     /// The left camera's noise sigma per colour channel, estimated once ([`texture::noise_sigma`]).

@@ -52,14 +52,10 @@ fn blocky_pair(w: usize, h: usize, d: usize) -> (ColorImage, ColorImage) {
     (img(0), img(d))
 }
 
-/// The default matching with the texture term off (the ablation `voting-no-texture`).
+/// The default matching without the texture term and the centre's support.
 fn without_texture(cfg: MatchConfig) -> MatchConfig {
     MatchConfig {
-        voting: VotingConfig {
-            texture: None,
-            centre_support: false,
-            ..cfg.voting
-        },
+        ablations: cfg.ablations.with(Ablation::NoTexture).with(Ablation::WindowSupport),
         ..cfg
     }
 }
@@ -80,7 +76,7 @@ fn a_pure_noise_window_is_not_accepted_and_a_textured_one_is() {
     let noise = StereoMatcher::new(&l, &r, None, cfg).unwrap();
     let m = noise.match_window(rect, None).unwrap();
     assert!(m.possibility.0 < cfg.accept && !m.accepted, "{m:?}");
-    assert!(noise.contrast(rect).unwrap() < texture::DEFAULT_NOISE_CONTRAST);
+    assert!(noise.contrast(rect).unwrap() < texture::NOISE_CONTRAST);
     // One estimate per colour channel, each of sigma 2.
     for sigma in noise.noise().unwrap() {
         assert!((sigma / 2.0 - 1.0).abs() < 0.15, "{sigma}");
@@ -91,7 +87,7 @@ fn a_pure_noise_window_is_not_accepted_and_a_textured_one_is() {
     let textured = StereoMatcher::new(&tl, &tr, None, cfg).unwrap();
     let t = textured.match_window(rect, None).unwrap();
     assert!(t.accepted && (t.disparity - 9.0).abs() < 0.5, "{t:?}");
-    assert!(t.contrast.unwrap() > texture::DEFAULT_FULL_CONTRAST, "{t:?}");
+    assert!(t.contrast.unwrap() > texture::FULL_CONTRAST, "{t:?}");
     assert!(t.possibility.0 > 0.9, "{t:?}");
 }
 
@@ -122,7 +118,7 @@ fn sky_windows_of_the_synthetic_scene_are_no_longer_accepted() {
         );
         assert!(b.accepted && b.disparity > 2.0, "{b:?}");
         assert!(!m.accepted && m.possibility.0 < cfg.accept, "{m:?}");
-        assert!(m.contrast.unwrap() < texture::DEFAULT_NOISE_CONTRAST, "{m:?}");
+        assert!(m.contrast.unwrap() < texture::NOISE_CONTRAST, "{m:?}");
         assert!(m.disparity.abs() <= 1.0, "{m:?}");
     }
 }
@@ -219,12 +215,12 @@ fn reference_scan(m: &StereoMatcher, rect: Rect) -> inverse::InverseScan {
         let (mut per_sub, mut moved) = (Vec::new(), 0.0);
         for (_, sub) in grid.cells(local) {
             let r = Rect::new(cand.x + sub.x, cand.y + sub.y, sub.w, sub.h);
-            let fe = m.right.features(r, c.domain, c.frequency_size).unwrap();
+            let fe = m.right.features(r, c.domain, FREQUENCY_SIZE).unwrap();
             let (mut dmin, mut at) = (f64::INFINITY, (sub.x, sub.y));
             for oy in (0..=rect.h - sub.h).step_by(c.inverse_stride) {
                 for ox in (0..=rect.w - sub.w).step_by(c.inverse_stride) {
                     let l = Rect::new(rect.x + ox, rect.y + oy, sub.w, sub.h);
-                    let fl = m.left.features(l, c.domain, c.frequency_size).unwrap();
+                    let fl = m.left.features(l, c.domain, FREQUENCY_SIZE).unwrap();
                     let d = 1.0 - cosine(&fl.0, &fe.0);
                     if d < dmin {
                         (dmin, at) = (d, (ox, oy));

@@ -1,37 +1,29 @@
-//! Texture: how much a window holds to match, against the camera's noise floor (issue 14).
+//! Texture: how much a window holds to match, against the camera's noise floor.
 //!
 //! A window whose grey levels vary along the rows no more than the sensor noise holds nothing
 //! to match: every disparity correlates by chance, the votes of its sub-samples are random or
 //! biased by the row fill, and yet enough of them may agree to give a high possibility. Two
-//! measures flag it, and [`TextureConfig::evidence`] folds both into the voting possibility:
+//! measures flag it, both terms of the voting possibility ([`super::voting::possibility`]):
 //!
 //! - **Contrast over the noise floor.** The camera's noise sigma is estimated once per image and
 //!   colour channel ([`noise_sigma`], Immerkaer's Laplacian-difference operator with a robust
 //!   median), and the window's contrast is that of its colours *along the rows*, the only
 //!   direction a disparity is searched in ([`row_contrast`]): the RMS of the horizontal
 //!   differences with the noise's share (`2 sigma^2`) removed, in noise sigmas. A vertical
-//!   gradient (a clear sky) has a large standard deviation and no contrast along the rows: on
-//!   the synthetic maritime scene (seed 1) the wrong sky windows have a grey standard deviation
-//!   of 37 noise sigmas (median) against 8 for the right ones, and a row contrast near 0 for
-//!   both, so the window's plain standard deviation would rank them the wrong way round.
-//! - **The votes' margin over their second peak.** The support (the share of pixels voting
-//!   within `support_px` of the answer) minus `rival_weight` times the share voting for the best
-//!   rival at least twice `support_px` away ([`super::voting::VoteResult::rival_share`]).
-//!   Random votes pile on several peaks; the votes of a textured window on one. Off by default
-//!   ([`DEFAULT_RIVAL_WEIGHT`]: it also rejects right windows beside depth edges); measured as
-//!   `voting-rival`. The window's ZNCC margin over its second peak is
-//!   [`super::ambiguity`]'s, applied where the votes are a minority.
+//!   gradient (a clear sky) has a large standard deviation and no contrast along the rows, so
+//!   the window's plain standard deviation would rank such windows the wrong way round.
+//! - **The votes' margin over their second peak** (the ablation `voting-rival`): the share voting
+//!   for the best rival counts against the support. Random votes pile on several peaks; the
+//!   votes of a textured window on one. Off by default: it also rejects right windows beside
+//!   depth edges, whose second surface has votes of its own.
 //!
-//! A window at or below [`DEFAULT_NOISE_CONTRAST`] keeps [`DEFAULT_NOISE_SCALE`] of its
-//! possibility, below the acceptance threshold whatever its votes say; from
-//! [`DEFAULT_FULL_CONTRAST`] the contrast leaves it as it is.
-//!
-//! At or below [`DEFAULT_NOISE_CONTRAST`] the votes are random, so the window's own ZNCC peak
-//! answers where it is sure ([`super::ambiguity::window_answer`]): a clear sky's soft clouds
-//! are structure at the window's scale, not at a sub-sample's.
+//! A window at or below [`NOISE_CONTRAST`] keeps [`NOISE_SCALE`] of its possibility, below the
+//! acceptance threshold whatever its votes say; from [`FULL_CONTRAST`] the contrast leaves it as
+//! it is ([`TextureConfig::factor`]). At or below [`NOISE_CONTRAST`] the votes are random, so the
+//! window's own ZNCC peak answers where it is sure ([`super::ambiguity`]): a clear sky's soft
+//! clouds are structure at the window's scale, not at a sub-sample's.
 
 use crate::{Error, Rect, Result};
-use serde::{Deserialize, Serialize};
 
 /// Immerkaer's (1996) operator: the difference of two Laplacians, `[1 -2 1; -2 4 -2; 1 -2 1]`. It
 /// cancels every locally linear image (a gradient holds no noise), and on white noise of sigma its
@@ -46,90 +38,66 @@ const NORMAL_MEDIAN_ABS: f64 = 0.674_489_750_196_081_7;
 /// Noise below this (grey levels) is taken as this: rounding to 8 bits alone leaves
 /// `1 / sqrt(12) ~ 0.29`, and a synthetic image without noise must not make every window look
 /// infinitely textured.
-pub const MIN_NOISE_SIGMA: f64 = 0.29;
+const MIN_NOISE_SIGMA: f64 = 0.29;
 
 /// A window of row contrast (noise sigmas, see [`row_contrast`]) at most this holds no texture
 /// to match. Half a sigma: the contrast of pure noise, measured over a window of a few hundred
 /// pixels with a noise estimate within 15 %, stays below it.
-pub const DEFAULT_NOISE_CONTRAST: f64 = 0.5;
+pub(crate) const NOISE_CONTRAST: f64 = 0.5;
 /// From this row contrast up the texture leaves the possibility as it is; in between it is
-/// scaled in proportion. On Motorcycle 4 of 1175 windows lie below 0.5 and the 10th percentile
-/// is 5.6; on the synthetic scenes' sky most windows lie below 0.5.
-pub const DEFAULT_FULL_CONTRAST: f64 = 2.0;
+/// scaled in proportion. Richly textured scenes lie far above it, a clear sky below
+/// [`NOISE_CONTRAST`].
+pub(crate) const FULL_CONTRAST: f64 = 2.0;
 /// A window at the noise floor keeps this share of its possibility: below the acceptance
 /// threshold [`super::DEFAULT_ACCEPT`] whatever its votes say, and above 0 so that the votes
-/// still rank such windows among themselves (on the synthetic scene seed 1, scaling them to 0
-/// cut the possibility AUC from 0.75 to 0.67: some sky windows are right within 2 px by luck).
-pub const DEFAULT_NOISE_SCALE: f64 = 0.45;
-/// The share voting for the best rival peak counts against the support with this weight: 0, off
-/// by default. At 0.5 (the `voting-rival` row of `eval stereo`) the possibility AUC rises on
-/// Motorcycle and on both synthetic scenes (docs/EVALUATION.md, "Texture"), but it rejects
-/// right windows beside a depth edge, whose second surface has votes of its own: Motorcycle
-/// accepts 34 % of its windows instead of 43 %, the chessboard 23 % instead of 29 %, and the red
-/// buoy of synthetic seed 3 loses its accepted 40 x 80 sample (half water), so the pipeline's
-/// answer moves from +2.1 px to -2.8 px (tests/synthetic_pipeline.rs).
-pub const DEFAULT_RIVAL_WEIGHT: f64 = 0.0;
-/// The rival weight of the `voting-rival` evaluation row (see [`DEFAULT_RIVAL_WEIGHT`]).
-pub const RIVAL_WEIGHT: f64 = 0.5;
+/// still rank such windows among themselves (some are right by luck).
+const NOISE_SCALE: f64 = 0.45;
+/// The weight of the best rival peak's votes against the support in the ablation `voting-rival`
+/// (0 by default).
+pub(crate) const RIVAL_WEIGHT: f64 = 0.5;
 
-/// Parameters of the texture term of the voting possibility (see the module docs).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
-pub struct TextureConfig {
-    /// Row contrast (noise sigmas) at or below which a window holds no texture.
-    pub noise_contrast: f64,
-    /// Row contrast from which the texture does not lower the possibility.
-    pub full_contrast: f64,
-    /// The share of its possibility a window at the noise floor keeps.
-    pub noise_scale: f64,
-    /// Weight of the best rival peak's votes against the support.
+/// The texture terms of the voting possibility (see the module docs); the defaults, or an
+/// ablation of `eval stereo` ([`super::Ablation`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct TextureConfig {
+    /// Weight of the best rival peak's votes against the support: 0, or [`RIVAL_WEIGHT`].
     pub rival_weight: f64,
-    /// At the noise floor the window's ZNCC peak answers rather than the votes' median
-    /// ([`super::ambiguity::window_answer`]); `false`: the ablation `voting-noise-votes`.
+    /// At the noise floor the window's ZNCC peak answers rather than the votes' median.
     pub window_at_noise_floor: bool,
 }
 
 impl Default for TextureConfig {
     fn default() -> Self {
         Self {
-            noise_contrast: DEFAULT_NOISE_CONTRAST,
-            full_contrast: DEFAULT_FULL_CONTRAST,
-            noise_scale: DEFAULT_NOISE_SCALE,
-            rival_weight: DEFAULT_RIVAL_WEIGHT,
+            rival_weight: 0.0,
             window_at_noise_floor: true,
         }
     }
 }
 
 impl TextureConfig {
-    /// The contrast's scale of the possibility: `noise_scale` at or below `noise_contrast`, 1
-    /// from `full_contrast`, linear in between; 1 where the contrast is unknown.
+    /// The contrast's term of the possibility: [`NOISE_SCALE`] at or below [`NOISE_CONTRAST`], 1
+    /// from [`FULL_CONTRAST`], linear in between; 1 where the contrast is unknown.
     pub fn factor(&self, contrast: Option<f64>) -> f64 {
         let Some(c) = contrast else {
             return 1.0;
         };
-        let span = (self.full_contrast - self.noise_contrast).max(f64::MIN_POSITIVE);
-        let ramp = ((c - self.noise_contrast) / span).clamp(0.0, 1.0);
-        self.noise_scale + (1.0 - self.noise_scale) * ramp
+        let span = (FULL_CONTRAST - NOISE_CONTRAST).max(f64::MIN_POSITIVE);
+        let ramp = ((c - NOISE_CONTRAST) / span).clamp(0.0, 1.0);
+        NOISE_SCALE + (1.0 - NOISE_SCALE) * ramp
     }
 
     /// Whether a window of this row `contrast` holds only sensor noise to its sub-samples, and
     /// the window's own ZNCC peak is to answer ([`Self::window_at_noise_floor`]).
     pub fn window_answers(&self, contrast: Option<f64>) -> bool {
-        self.window_at_noise_floor && contrast.is_some_and(|c| c <= self.noise_contrast)
-    }
-
-    /// The evidence of a window's votes: its `support` less `rival_weight` times the `rival`
-    /// share (at least 0), scaled by the [`factor`](Self::factor) of its `contrast`.
-    pub fn evidence(&self, support: f64, rival: f64, contrast: Option<f64>) -> f64 {
-        (support - self.rival_weight * rival).clamp(0.0, 1.0) * self.factor(contrast)
+        self.window_at_noise_floor && contrast.is_some_and(|c| c <= NOISE_CONTRAST)
     }
 }
 
 /// The sensor noise sigma of a grey image (grey levels): Immerkaer's fast estimate with the
 /// median of the absolute response instead of its mean, `median |I * N| / (6 * 0.6745)`, over
 /// the interior pixels; at least [`MIN_NOISE_SIGMA`].
-pub fn noise_sigma(grey: &[f32], width: usize, height: usize) -> Result<f64> {
+pub(crate) fn noise_sigma(grey: &[f32], width: usize, height: usize) -> Result<f64> {
     if width < 3 || height < 3 || grey.len() != width * height {
         return Err(Error::InvalidParameter {
             name: "noise estimate",
@@ -160,7 +128,7 @@ pub fn noise_sigma(grey: &[f32], width: usize, height: usize) -> Result<f64> {
 /// colour `planes` (each `width` wide), and `n = 2 sum_c sigma_c^2` what the noise of
 /// `noise_sigma` (per plane) alone gives them. Colour, because the votes match colour: a red buoy
 /// on water of its grey level has contrast. 0 for a window narrower than 2 pixels.
-pub fn row_contrast(planes: &[Vec<f32>], width: usize, rect: Rect, noise_sigma: &[f64]) -> f64 {
+pub(crate) fn row_contrast(planes: &[Vec<f32>], width: usize, rect: Rect, noise_sigma: &[f64]) -> f64 {
     if rect.w < 2 || rect.h == 0 {
         return 0.0;
     }
@@ -239,14 +207,14 @@ pub(crate) mod tests {
             .enumerate()
             .map(|(i, n)| 60.0 + 3.0 * (i / w) as f32 + n)
             .collect();
-        assert!(row_contrast(std::slice::from_ref(&sky), w, rect, &[2.0]) < DEFAULT_NOISE_CONTRAST);
+        assert!(row_contrast(std::slice::from_ref(&sky), w, rect, &[2.0]) < NOISE_CONTRAST);
         // Vertical stripes 16 grey levels apart every 4 columns: contrast along the rows.
         let stripes: Vec<f32> = noise
             .iter()
             .enumerate()
             .map(|(i, n)| if (i % w / 4) % 2 == 0 { 100.0 } else { 116.0 } + n)
             .collect();
-        assert!(row_contrast(&[stripes], w, rect, &[2.0]) > DEFAULT_FULL_CONTRAST);
+        assert!(row_contrast(&[stripes], w, rect, &[2.0]) > FULL_CONTRAST);
         assert_eq!(row_contrast(&[sky], w, Rect::new(0, 0, 1, 5), &[2.0]), 0.0);
     }
 
@@ -254,17 +222,12 @@ pub(crate) mod tests {
     fn the_factor_keeps_noise_windows_below_acceptance() {
         let cfg = TextureConfig::default();
         assert_eq!(cfg.factor(None), 1.0);
-        assert_eq!(cfg.factor(Some(0.0)), DEFAULT_NOISE_SCALE);
-        assert_eq!(cfg.factor(Some(DEFAULT_FULL_CONTRAST)), 1.0);
-        let mid = cfg.factor(Some(0.5 * (DEFAULT_NOISE_CONTRAST + DEFAULT_FULL_CONTRAST)));
-        assert!((mid - 0.5 * (1.0 + DEFAULT_NOISE_SCALE)).abs() < 1e-12);
-        assert!(cfg.evidence(1.0, 0.0, Some(0.0)) < super::super::DEFAULT_ACCEPT);
-        assert_eq!(cfg.evidence(0.8, 0.2, Some(5.0)), 0.8);
-        let rival = TextureConfig {
-            rival_weight: RIVAL_WEIGHT,
-            ..cfg
-        };
-        assert!((rival.evidence(0.8, 0.2, Some(5.0)) - 0.7).abs() < 1e-12);
-        assert_eq!(rival.evidence(0.1, 0.9, Some(5.0)), 0.0);
+        assert_eq!(cfg.factor(Some(0.0)), NOISE_SCALE);
+        assert_eq!(cfg.factor(Some(FULL_CONTRAST)), 1.0);
+        let mid = cfg.factor(Some(0.5 * (NOISE_CONTRAST + FULL_CONTRAST)));
+        assert!((mid - 0.5 * (1.0 + NOISE_SCALE)).abs() < 1e-12);
+        assert!(cfg.factor(Some(0.0)) < super::super::DEFAULT_ACCEPT);
+        assert!(cfg.window_answers(Some(NOISE_CONTRAST)) && !cfg.window_answers(Some(1.0)));
+        assert!(!cfg.window_answers(None));
     }
 }

@@ -1,13 +1,13 @@
 //! The larger supports an ambiguous or weak window is looked at again over (see the parent
 //! module's "More context"): the adaptive-window remedy.
 
-use super::AmbiguityConfig;
+use super::{AmbiguityConfig, CONTEXT_REFINE_PX, FULL_MARGIN, SURE_ZNCC};
 use crate::Rect;
 
 /// The window of `rect` grown `factor` times around its centre, clipped to a `width` x `height`
 /// image and to columns from `min_x` (so that every candidate disparity up to `min_x` keeps the
 /// right support inside the right image). It always holds `rect` when `min_x <= rect.x`.
-pub fn grown_support(rect: Rect, factor: usize, min_x: usize, width: usize, height: usize) -> Rect {
+pub(crate) fn grown_support(rect: Rect, factor: usize, min_x: usize, width: usize, height: usize) -> Rect {
     let (gx, gy) = (
         factor.saturating_sub(1) * rect.w / 2,
         factor.saturating_sub(1) * rect.h / 2,
@@ -21,7 +21,7 @@ pub fn grown_support(rect: Rect, factor: usize, min_x: usize, width: usize, heig
 
 /// Where a window lies, and its ZNCC over any support: what [`super::decide`] needs to look at an
 /// ambiguous window again over a larger support.
-pub struct Context<'a> {
+pub(crate) struct Context<'a> {
     /// The window, in the left image.
     pub rect: Rect,
     /// The left image's size.
@@ -47,17 +47,17 @@ pub(super) struct Verdict {
 }
 
 /// The candidates over supports twice, then four times the window's side (see the config):
-/// the last verdict of a support that still correlates at `sure_zncc` at its best; growing stops
-/// at a support that does not (it straddles depths) or at a margin of `full_margin`.
+/// the last verdict of a support that still correlates at [`SURE_ZNCC`] at its best; growing
+/// stops at a support that does not (it straddles depths) or at a margin of [`FULL_MARGIN`].
 pub(super) fn look_wider(ctx: &Context, cands: &[usize], cfg: &AmbiguityConfig) -> Option<Verdict> {
-    let reach = cands.iter().max()? + cfg.context_refine_px;
+    let reach = cands.iter().max()? + CONTEXT_REFINE_PX;
     let mut verdict = None;
     for k in 1..=cfg.context_doublings {
         let factor = 1usize << k;
         let support = grown_support(ctx.rect, factor, reach, ctx.width, ctx.height);
         let best_of = |c: usize| {
-            let lo = c.saturating_sub(cfg.context_refine_px);
-            (lo..=(c + cfg.context_refine_px).min(support.x))
+            let lo = c.saturating_sub(CONTEXT_REFINE_PX);
+            (lo..=(c + CONTEXT_REFINE_PX).min(support.x))
                 .map(|d| (d, (ctx.zncc)(support, d)))
                 .fold((c, f64::NEG_INFINITY), |b, x| if x.1 > b.1 { x } else { b })
         };
@@ -83,7 +83,7 @@ pub(super) fn look_wider(ctx: &Context, cands: &[usize], cfg: &AmbiguityConfig) 
             .copied()
             .enumerate()
             .fold((0, f64::NEG_INFINITY), |b, (i, v)| if v > b.1 { (i, v) } else { b });
-        if best.is_nan() || best < cfg.sure_zncc {
+        if best.is_nan() || best < SURE_ZNCC {
             break;
         }
         let rival = rows
@@ -94,7 +94,7 @@ pub(super) fn look_wider(ctx: &Context, cands: &[usize], cfg: &AmbiguityConfig) 
             .fold(f64::NEG_INFINITY, f64::max);
         let margin = rows[pick] - rival;
         verdict = Some(Verdict { pick, margin, factor });
-        if margin >= cfg.full_margin {
+        if margin >= FULL_MARGIN {
             break;
         }
     }

@@ -1,7 +1,8 @@
 //! The straightforward vote of every pixel (whole cost volumes, no rings, no lanes): the
-//! reference that the streaming [`super::vote`] must agree with in the tests.
+//! reference that the streaming [`super::votes::vote`] must agree with in the tests.
 
-use super::{fill_row, parabola, VoteResult, VotingConfig};
+use super::ballot::{centre, summarise, Ballot};
+use super::votes::{fill_row, parabola, VoteParams};
 
 /// Running box sums of a row-major `w` x `h` plane over `(2r+1)^2` neighbourhoods; entries whose
 /// neighbourhood leaves the plane are left at 0 (callers never read them).
@@ -58,7 +59,7 @@ fn crop(mat: &[f32], width: usize, reg: Region, weight: f32) -> Vec<f32> {
     out
 }
 
-/// The first implementation of [`vote`] (one ZNCC volume per window, running box sums): the
+/// The first implementation of [`super::votes::vote`] (one ZNCC volume per window, running box sums): the
 /// reference the row-streaming one must agree with.
 ///
 /// `left` and `right` are the six time-domain matrices of each image (`width` x `height`).
@@ -71,8 +72,8 @@ pub(super) fn reference_vote(
     height: usize,
     win: crate::Rect,
     max_d: usize,
-    cfg: &VotingConfig,
-) -> Option<VoteResult> {
+    cfg: &VoteParams,
+) -> Option<Ballot> {
     let r = cfg.support_radius;
     // Left pixels whose costs are needed: the window's, plus those that its right pixels may
     // match back to (left-right check), all with their sub-sample inside the image.
@@ -212,7 +213,7 @@ pub(super) fn reference_vote(
     // Per row, the votes of every left pixel lo..hi (context beyond the window helps filling).
     let total = win.area();
     let mut votes = Vec::with_capacity(total);
-    let centre = crate::matching::ambiguity::centre(win);
+    let centre = centre(win);
     let mut centre_votes = Vec::new();
     let mut survived = 0usize;
     let mut row: Vec<Option<f64>> = vec![None; cols];
@@ -241,5 +242,5 @@ pub(super) fn reference_vote(
         }
     }
     centre_votes.sort_by(f64::total_cmp);
-    super::summarise(votes, centre_votes, survived, [total, centre.area()], cfg)
+    summarise(votes, centre_votes, survived, [total, centre.area()])
 }

@@ -1,96 +1,53 @@
-//! Voting matching: the inverse process made robust to partial views (issue on accuracy).
+//! The votes: every pixel of the left window is the centre of a small sub-sample that finds its
+//! own disparity along the row, checked left-right and made sub-pixel.
 //!
-//! Every pixel of the left sample is the centre of a small sub-sample that finds its own disparity
-//! along the row; the window takes the median of the votes that survive a left-right consistency
-//! check. The similarity is the paper's own "simple answer" of section 6: the six time-domain
-//! matrices as one vector; with each matrix's mean removed, its cosine is a six-channel ZNCC of
-//! colour and gradient. A parabola through the scores around the winner gives sub-pixel
-//! disparities.
+//! The similarity is the paper's own "simple answer" of section 6: the six time-domain matrices as
+//! one vector; with each matrix's mean removed, its cosine is a six-channel ZNCC of colour and
+//! gradient. A parabola through the scores around the winner gives sub-pixel disparities.
 
-use serde::{Deserialize, Serialize};
+use super::ballot::{centre, summarise, Ballot};
 
 /// Half-size of each pixel's sub-sample: 3 gives 7 x 7, small enough to keep the vote of a pixel
 /// near a depth edge on its own side, large enough to be distinctive.
-pub const DEFAULT_SUPPORT_RADIUS: usize = 3;
+pub(crate) const SUPPORT_RADIUS: usize = 3;
 /// Gradient magnitudes span about four times the range of the smoothed colours; this weight puts
 /// the two kinds of matrix on one scale before they are pooled.
-pub const DEFAULT_GRADIENT_WEIGHT: f32 = 0.25;
+pub(crate) const GRADIENT_WEIGHT: f32 = 0.25;
 /// A vote survives when matching its right pixel back lands within this many pixels.
-pub const DEFAULT_LR_TOLERANCE: usize = 1;
+pub(crate) const LR_TOLERANCE: usize = 1;
 /// Votes with a six-channel ZNCC below this are too weak to count.
-pub const DEFAULT_MIN_SCORE: f32 = 0.3;
+const MIN_SCORE: f32 = 0.3;
 /// Pooled variance (grey levels squared per pixel) below which a sub-sample is textureless.
-pub const DEFAULT_MIN_VARIANCE: f32 = 4.0;
-/// Votes within this many pixels of the window's disparity support it: 3 px ranks correct windows
-/// best on Motorcycle (possibility AUC 0.89 against 0.80 at 1 px), since slanted surfaces spread
-/// their votes.
-pub const DEFAULT_SUPPORT_PX: f64 = 3.0;
+const MIN_VARIANCE: f32 = 4.0;
 
-/// Parameters of voting matching.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct VotingConfig {
+/// How each pixel votes (see [`vote`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct VoteParams {
+    /// Half-size of the sub-samples.
     pub support_radius: usize,
+    /// Weight of the three gradient matrices against the colours.
     pub gradient_weight: f32,
+    /// Largest left-right disagreement a surviving vote may have.
     pub lr_tolerance: usize,
+    /// Weakest score that votes.
     pub min_score: f32,
+    /// Pooled variance per pixel below which a sub-sample is textureless.
     pub min_variance: f32,
-    pub support_px: f64,
-    /// Fill pixels without a surviving vote from their row neighbours (see [`fill_row`]).
+    /// Fill pixels without a surviving vote from their row neighbours ([`fill_row`]).
     pub fill: bool,
-    /// Combine the votes with the window's ZNCC curve and measure the ambiguity
-    /// ([`super::ambiguity`]); `None`: the votes alone, their median and its support.
-    #[serde(default)]
-    pub window: Option<super::ambiguity::AmbiguityConfig>,
-    /// Where the votes are a minority ([`super::ambiguity::DEFAULT_MINORITY`] of the pixels), the
-    /// support is the lesser of the window's and its centre's ([`VoteResult::centre_support`]);
-    /// `false`: the window's alone (the ablation `voting-window-support`).
-    #[serde(default = "super::yes")]
-    pub centre_support: bool,
-    /// Scale the possibility by the window's texture over the camera's noise floor
-    /// ([`super::texture`]); `None`: no texture term (the ablation `voting-no-texture`).
-    #[serde(default = "default_texture")]
-    pub texture: Option<super::texture::TextureConfig>,
 }
 
-/// The texture term is on unless a config says otherwise.
-fn default_texture() -> Option<super::texture::TextureConfig> {
-    Some(super::texture::TextureConfig::default())
-}
-
-impl Default for VotingConfig {
+impl Default for VoteParams {
     fn default() -> Self {
         Self {
-            support_radius: DEFAULT_SUPPORT_RADIUS,
-            gradient_weight: DEFAULT_GRADIENT_WEIGHT,
-            lr_tolerance: DEFAULT_LR_TOLERANCE,
-            min_score: DEFAULT_MIN_SCORE,
-            min_variance: DEFAULT_MIN_VARIANCE,
-            support_px: DEFAULT_SUPPORT_PX,
+            support_radius: SUPPORT_RADIUS,
+            gradient_weight: GRADIENT_WEIGHT,
+            lr_tolerance: LR_TOLERANCE,
+            min_score: MIN_SCORE,
+            min_variance: MIN_VARIANCE,
             fill: true,
-            window: Some(super::ambiguity::AmbiguityConfig::default()),
-            centre_support: true,
-            texture: default_texture(),
         }
     }
-}
-
-/// What the votes of one window say.
-#[derive(Debug, Clone, PartialEq)]
-pub struct VoteResult {
-    /// Median of the surviving votes (sub-pixel).
-    pub disparity: f64,
-    /// Share of the window's pixels whose surviving vote lies within `support_px` of `disparity`.
-    pub support: f64,
-    /// Share of the window's pixels whose vote survived.
-    pub survived: f64,
-    /// Every vote counted (surviving or filled), sorted.
-    pub votes: Vec<f64>,
-    /// The votes of the window's centre ([`super::ambiguity::centre`]), sorted.
-    pub centre: Vec<f64>,
-    /// The window's pixel count: a share of votes is a count over it.
-    pub total: usize,
-    /// The pixel count of the window's centre.
-    pub centre_total: usize,
 }
 
 /// Marks a disparity without a score: a sub-sample leaving the image, or a textureless one.
@@ -443,15 +400,15 @@ fn row_scores(
 /// It runs one image row at a time: per disparity, the last `2r + 1` rows of products boxed along
 /// the row stay in a ring, so each product is taken once, and every sum has a fixed order (no
 /// running sums), so a pixel's score does not depend on the window it is computed for.
-pub fn vote(
+pub(crate) fn vote(
     left: &[Vec<f32>; 6],
     right: &[Vec<f32>; 6],
     width: usize,
     height: usize,
     win: crate::Rect,
     max_d: usize,
-    cfg: &VotingConfig,
-) -> Option<VoteResult> {
+    cfg: &VoteParams,
+) -> Option<Ballot> {
     let sp = Span::new(width, height, win, max_d, cfg.support_radius)?;
     let input = VoteInput {
         left,
@@ -469,18 +426,18 @@ struct VoteInput<'a> {
     right: &'a [Vec<f32>; MATRICES],
     width: usize,
     win: crate::Rect,
-    cfg: &'a VotingConfig,
+    cfg: &'a VoteParams,
 }
 
 crate::avx2_dispatch! {
     /// The row loop of [`vote`], compiled for AVX2 where the CPU has it.
-    fn vote_rows(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<VoteResult> {
+    fn vote_rows(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<Ballot> {
         vote_in(s, sp, input)
     }
 }
 
 #[inline(always)]
-fn vote_in(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<VoteResult> {
+fn vote_in(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<Ballot> {
     let VoteInput {
         left,
         right,
@@ -507,7 +464,7 @@ fn vote_in(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<VoteResult> 
 
     let total = win.area();
     let mut votes = Vec::with_capacity(total);
-    let centre = super::ambiguity::centre(win);
+    let centre = centre(win);
     let mut centre_votes = Vec::with_capacity(centre.area());
     let (ca, cb) = (
         centre.x.max(sp.lo) - sp.lo,
@@ -631,72 +588,13 @@ fn vote_in(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<VoteResult> 
         }
     }
     centre_votes.sort_by(f64::total_cmp);
-    summarise(votes, centre_votes, survived, [total, centre.area()], cfg)
-}
-
-impl VoteResult {
-    /// The share of the window centre's pixels ([`super::ambiguity::centre`]) whose vote lies
-    /// within `support_px` of `d`. The 3D point is reported on the centre's ray, so an answer
-    /// the centre does not vote for (a textureless centre, or another surface's) is not the
-    /// depth that point has, however many of the window's other pixels support it.
-    pub fn centre_support(&self, d: f64, support_px: f64) -> f64 {
-        let c = &self.centre;
-        let near = c.partition_point(|a| *a <= d + support_px) - c.partition_point(|a| *a < d - support_px);
-        near as f64 / self.centre_total.max(1) as f64
-    }
-
-    /// The share of the window's pixels voting for the best rival of disparity `d`: the most
-    /// votes within `support_px` of any vote farther than twice `support_px` from `d` (so that
-    /// the rival's votes and `d`'s support are disjoint); 0 without such a vote. The votes'
-    /// second peak: random votes (a window of sensor noise) spread over many peaks of similar
-    /// height, a textured window's votes pile on one.
-    pub fn rival_share(&self, d: f64, support_px: f64) -> f64 {
-        let v = &self.votes;
-        let count = |x: f64| v.partition_point(|a| *a <= x + support_px) - v.partition_point(|a| *a < x - support_px);
-        let best = v
-            .iter()
-            .filter(|x| (**x - d).abs() > 2.0 * support_px)
-            .map(|x| count(*x))
-            .max()
-            .unwrap_or(0);
-        best as f64 / self.total.max(1) as f64
-    }
-}
-
-/// The window's answer from its pixels' votes: the median, the share of the `total` pixels whose
-/// vote lies within `support_px` of it, and the share (`survived` of them) that voted; `centre`
-/// are the votes of the window's centre, sorted; `[total, centre_total]` the two pixel counts.
-fn summarise(
-    mut votes: Vec<f64>,
-    centre: Vec<f64>,
-    survived: usize,
-    [total, centre_total]: [usize; 2],
-    cfg: &VotingConfig,
-) -> Option<VoteResult> {
-    if votes.is_empty() {
-        return None;
-    }
-    votes.sort_by(f64::total_cmp);
-    let disparity = votes[votes.len() / 2];
-    let near = votes
-        .iter()
-        .filter(|v| (*v - disparity).abs() <= cfg.support_px)
-        .count();
-    Some(VoteResult {
-        disparity,
-        support: near as f64 / total as f64,
-        survived: survived as f64 / total as f64,
-        votes,
-        centre,
-        total,
-        centre_total,
-    })
+    summarise(votes, centre_votes, survived, [total, centre.area()])
 }
 
 /// Fills the pixels of a row whose vote did not survive with the smaller of their nearest surviving
 /// neighbours' votes: a pixel that fails the left-right check is most often occluded, and occluded
 /// pixels belong to the background (the farther, smaller disparity).
-fn fill_row(row: &mut [Option<f64>], left: &mut Vec<Option<f64>>) {
+pub(crate) fn fill_row(row: &mut [Option<f64>], left: &mut Vec<Option<f64>>) {
     let n = row.len();
     reset(left, n, None);
     let mut last = None;
@@ -720,7 +618,8 @@ fn fill_row(row: &mut [Option<f64>], left: &mut Vec<Option<f64>>) {
 }
 
 /// Sub-pixel offset of the peak at `d` from a parabola through its neighbours, in [-0.5, 0.5].
-pub fn parabola(s: &[f32], d: usize) -> f64 {
+#[cfg(test)]
+pub(crate) fn parabola(s: &[f32], d: usize) -> f64 {
     if d == 0 || d + 1 >= s.len() {
         return 0.0;
     }
@@ -741,11 +640,10 @@ pub(crate) fn parabola3(a: f64, b: f64, c: f64) -> f64 {
 }
 
 #[cfg(test)]
-mod reference;
-
-#[cfg(test)]
 mod tests {
-    use super::reference::{box_sum, reference_vote};
+    use super::super::ballot::centre;
+    use super::super::reference::{box_sum, reference_vote};
+    use super::super::SUPPORT_PX;
     use super::*;
     use crate::Rect;
     use proptest::prelude::*;
@@ -787,9 +685,9 @@ mod tests {
     fn a_pure_shift_gets_its_disparity_and_full_support() {
         let (w, h) = (90, 30);
         let (l, r) = shifted_matrices(w, h, 7, 3);
-        let got = vote(&l, &r, w, h, Rect::new(40, 8, 20, 14), 16, &VotingConfig::default()).unwrap();
-        assert!((got.disparity - 7.0).abs() < 0.05, "{got:?}");
-        assert!(got.support > 0.9, "{got:?}");
+        let got = vote(&l, &r, w, h, Rect::new(40, 8, 20, 14), 16, &VoteParams::default()).unwrap();
+        assert!((got.median - 7.0).abs() < 0.05, "{got:?}");
+        assert!(got.support(got.median, SUPPORT_PX) > 0.9, "{got:?}");
     }
 
     proptest! {
@@ -805,13 +703,14 @@ mod tests {
             let (l, r) = shifted_matrices(w, h, shift, seed);
             let win = Rect::new(x, y, ww.min(w - x), wh.min(h - y));
             let max_d = max_d.min(win.right() - 1);
-            let cfg = VotingConfig { fill, ..VotingConfig::default() };
+            let cfg = VoteParams { fill, ..VoteParams::default() };
             let (a, b) = (vote(&l, &r, w, h, win, max_d, &cfg), reference_vote(&l, &r, w, h, win, max_d, &cfg));
             prop_assert_eq!(a.is_some(), b.is_some());
             if let (Some(a), Some(b)) = (a, b) {
                 let px = 1.5 / win.area() as f64;
-                prop_assert!((a.disparity - b.disparity).abs() < 1e-3, "{:?} vs {:?}", a, b);
-                prop_assert!((a.support - b.support).abs() <= px && (a.survived - b.survived).abs() <= px, "{:?} vs {:?}", a, b);
+                let support = |v: &Ballot| v.support(v.median, SUPPORT_PX);
+                prop_assert!((a.median - b.median).abs() < 1e-3, "{:?} vs {:?}", a, b);
+                prop_assert!((support(&a) - support(&b)).abs() <= px && (a.survived - b.survived).abs() <= px, "{:?} vs {:?}", a, b);
             }
         }
     }
@@ -820,16 +719,16 @@ mod tests {
     fn the_centre_support_counts_over_the_centre_pixels() {
         let (l, r) = shifted_matrices(60, 40, 7, 3);
         let win = crate::Rect::new(20, 8, 32, 24);
-        let got = vote(&l, &r, 60, 40, win, 16, &VotingConfig::default()).unwrap();
-        assert_eq!(got.centre_total, super::super::ambiguity::centre(win).area());
-        assert!(got.centre_support(7.0, DEFAULT_SUPPORT_PX) > 0.9, "{got:?}");
-        assert_eq!(got.centre_support(14.0, DEFAULT_SUPPORT_PX), 0.0);
+        let got = vote(&l, &r, 60, 40, win, 16, &VoteParams::default()).unwrap();
+        assert_eq!(got.centre_total, centre(win).area());
+        assert!(got.centre_support(7.0, SUPPORT_PX) > 0.9, "{got:?}");
+        assert_eq!(got.centre_support(14.0, SUPPORT_PX), 0.0);
         // A centre without votes supports nothing, however the rest of the window votes.
-        let silent = VoteResult {
+        let silent = Ballot {
             centre: Vec::new(),
             ..got
         };
-        assert_eq!(silent.centre_support(7.0, DEFAULT_SUPPORT_PX), 0.0);
+        assert_eq!(silent.centre_support(7.0, SUPPORT_PX), 0.0);
     }
 
     #[test]
