@@ -1,4 +1,4 @@
-//! The disparity search range, from the geometry (issue 19): the nearest depth of interest
+//! The disparity search range, from the geometry: the nearest depth of interest
 //! decides how far along the epipolar line a window may have moved, d_max = f B / Z_min - doffs,
 //! as far as the image width allows. A range that silently stops short of the truth gives a
 //! confident wrong depth, so a best match at the edge of the range is flagged, never accepted.

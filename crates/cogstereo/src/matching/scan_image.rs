@@ -1,4 +1,4 @@
-//! One image prepared for scanning, and the memory its summed-area tables may take (issue 20).
+//! One image prepared for scanning, and the memory its summed-area tables may take.
 //!
 //! Forward and inverse matching read time-domain features of windows from summed-area tables
 //! ([`crate::features::integral`]). The whole tables of an image take 288 bytes per pixel (107 MB

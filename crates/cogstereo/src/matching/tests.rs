@@ -60,7 +60,7 @@ fn without_texture(cfg: MatchConfig) -> MatchConfig {
     }
 }
 
-/// Issue 14: a pair of flat grey 128 images with independent sensor noise of sigma 2 holds no
+/// A pair of flat grey 128 images with independent sensor noise of sigma 2 holds no
 /// texture: not accepted, its contrast below the noise floor, and the noise sigma estimated
 /// within 15 %. A textured pair with the same noise still is accepted.
 #[test]
@@ -91,7 +91,7 @@ fn a_pure_noise_window_is_not_accepted_and_a_textured_one_is() {
     assert!(t.possibility.0 > 0.9, "{t:?}");
 }
 
-/// Issue 14 on the synthetic maritime scene (seed 1, 640 x 480, as `eval stereo` sees it): two
+/// On the synthetic maritime scene (seed 1, 640 x 480, as `eval stereo` sees it): two
 /// windows of clear sky (ground truth 0, a smooth vertical gradient, soft clouds and sensor
 /// noise) that the voting matcher answered wrongly at 2.5-2.9 px and accepted without the
 /// texture term (and the centre's support) are no longer accepted, and the window's own ZNCC
