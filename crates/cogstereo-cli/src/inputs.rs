@@ -97,8 +97,9 @@ pub struct SamplingArgs {
     #[arg(long)]
     pub max_k: Option<usize>,
     /// Where to look: scan (the whole image at the taught sizes, 0.5x to 2x; the default
-    /// preset's) or top-down (the paper's samples S_1..S_max_k; the paper preset's).
-    #[arg(long, value_name = "top-down|scan")]
+    /// preset's), pyramid (one feature pyramid per frame shared by every entity, windows stepped
+    /// by a cell) or top-down (the paper's samples S_1..S_max_k; the paper preset's).
+    #[arg(long, value_name = "top-down|scan|pyramid")]
     pub sampling: Option<SamplingMode>,
 }
 

@@ -357,6 +357,15 @@ pub fn method_config(name: &str) -> Result<PipelineConfig> {
             Ok(c)
         }
         "paper" => Ok(Preset::Paper.config()),
+        // Not in DETECTION_METHODS: the default preset with each scan, to compare them.
+        "scan" | "pyramid" => {
+            let mut c = Preset::Default.config();
+            c.sampling.mode = name.parse().map_err(|_| EvalError::UnknownMethod {
+                name: name.to_string(),
+                known: DETECTION_METHODS.join(", "),
+            })?;
+            Ok(c)
+        }
         // Not in DETECTION_METHODS: issue 14's ablation (the former default), run on request.
         "default-tensor" => Ok(crate::recognition::default_with_tensor()),
         _ => Err(EvalError::UnknownMethod {

@@ -8,7 +8,7 @@ use cogstereo::image::QuarterTurn;
 use cogstereo::matching::rig::{Rectifier, RigMatch, RigMatcher};
 use cogstereo::matching::MatchConfig;
 use cogstereo::pipeline::PipelineConfig;
-use cogstereo::recognition::{detect, detect_within, suppress, Detection, Possibility, DEFAULT_SUPPRESS_CONTAINMENT};
+use cogstereo::recognition::{detect, detect_within, Detection, Possibility, Suppression};
 use cogstereo::tracking::{grown, DisparityWindow, Observation, SearchRegion, TrackId, Tracker, TrackerConfig};
 use cogstereo::{ColorImage, Error, Point3, Rect, Result};
 use rayon::prelude::*;
@@ -315,7 +315,7 @@ impl<'c> Runner<'c> {
             .map(|(r, wide)| detect_within(left, wide, Some(r.last), self.own(&r.label), sampling, recognition))
             .collect::<Result<_>>()?;
         all.extend(widened.into_iter().flatten());
-        let kept = suppress(all, recognition.nms_iou, DEFAULT_SUPPRESS_CONTAINMENT);
+        let kept = Suppression::scan(recognition).apply(all);
         let found = kept
             .into_iter()
             .map(|detection| {

@@ -90,7 +90,8 @@ impl Preset {
             },
             // Each setting and its reason: docs/EVALUATION.md, "The default preset".
             Preset::Default => PipelineConfig {
-                // A scan at the taught sizes finds an entity anywhere (issue 11).
+                // A scan at the taught sizes finds an entity anywhere; the pyramid scan
+                // (`--sampling pyramid`) is not yet as good (docs/EVALUATION.md, "Detection").
                 sampling: SamplingConfig {
                     mode: SamplingMode::Scan,
                     ..SamplingConfig::default()

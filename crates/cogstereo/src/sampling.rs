@@ -107,9 +107,12 @@ pub enum SamplingMode {
     /// a cell of some grid.
     #[default]
     TopDown,
-    /// A scan of the whole image at the sizes each entity was taught at
-    /// ([`crate::recognition::scan`]), with the top-down samples as a first look.
+    /// A scan of the whole image at the sizes each entity was taught at, each entity on its
+    /// own at each size ([`crate::recognition::scan`]).
     Scan,
+    /// A scan of one feature pyramid per frame shared by every entity, windows stepped by a
+    /// cell ([`crate::recognition::pyramid`], [`crate::recognition::scan`]).
+    Pyramid,
 }
 
 impl SamplingMode {
@@ -117,6 +120,7 @@ impl SamplingMode {
         match self {
             SamplingMode::TopDown => "top-down",
             SamplingMode::Scan => "scan",
+            SamplingMode::Pyramid => "pyramid",
         }
     }
 }
@@ -127,67 +131,13 @@ impl std::str::FromStr for SamplingMode {
         match s {
             "top-down" => Ok(SamplingMode::TopDown),
             "scan" => Ok(SamplingMode::Scan),
-            _ => Err(format!("unknown sampling '{s}': expected top-down or scan")),
+            "pyramid" => Ok(SamplingMode::Pyramid),
+            _ => Err(format!("unknown sampling '{s}': expected top-down, scan or pyramid")),
         }
     }
 }
 
-/// How a scan looks for an entity ([`SamplingMode::Scan`], [`crate::recognition::scan`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct ScanConfig {
-    /// The smallest window, in percent of a taught size.
-    pub min_scale_pct: u32,
-    /// The largest window, in percent of a taught size.
-    pub max_scale_pct: u32,
-    /// Window sizes per doubling (geometric steps of 2^(1/n)).
-    pub scales_per_octave: u32,
-    /// Windows step by 1/`stride_div` of their shorter side.
-    pub stride_div: u32,
-    /// Windows per entity that the cheap stage hands to the full descriptor.
-    pub candidates: usize,
-    /// Of those, how many are refined locally (position, size, aspect).
-    pub refined: usize,
-    /// Rounds of the local refinement.
-    pub refine_rounds: usize,
-    /// Also look for the entity turned by a quarter or a half (a board held sideways).
-    pub quarter_turns: bool,
-}
-
-/// 0.5x to 2x a taught size, the range issue 11 asks for.
-pub const DEFAULT_SCAN: ScanConfig = ScanConfig {
-    min_scale_pct: 50,
-    max_scale_pct: 200,
-    scales_per_octave: 3,
-    stride_div: 5,
-    candidates: 16,
-    refined: 4,
-    refine_rounds: 4,
-    quarter_turns: true,
-};
-
-impl Default for ScanConfig {
-    fn default() -> Self {
-        DEFAULT_SCAN
-    }
-}
-
-impl ScanConfig {
-    /// The window scales, smallest first.
-    pub fn scales(&self) -> Vec<f64> {
-        let (lo, hi) = (
-            f64::from(self.min_scale_pct) / 100.0,
-            f64::from(self.max_scale_pct) / 100.0,
-        );
-        let step = 2f64.powf(1.0 / f64::from(self.scales_per_octave.max(1)));
-        let mut out = Vec::new();
-        let mut s = lo;
-        while s <= hi * (1.0 + 1e-9) && lo > 0.0 {
-            out.push(s);
-            s *= step;
-        }
-        out
-    }
-}
+pub use crate::recognition::scan::{ScanConfig, DEFAULT_SCAN};
 
 /// Parameters of the sampling stage.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -318,10 +318,12 @@ fn counter_examples(
 ) -> Result<Vec<CounterExample>> {
     let rect = taught.rect;
     let (cognizer, _) = taught.cognizers(features, cognition)?;
-    let sampling = SamplingConfig {
-        mode: SamplingMode::Scan,
-        ..*sampling
+    // A scan as configured; the top-down samples (the paper's) scan the windows.
+    let mode = match sampling.mode {
+        SamplingMode::TopDown => SamplingMode::Scan,
+        m => m,
     };
+    let sampling = SamplingConfig { mode, ..*sampling };
     let found = detect_scan(img, std::slice::from_ref(&cognizer), &sampling, recognition, &[])?;
     found
         .into_iter()

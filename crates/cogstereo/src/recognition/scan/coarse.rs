@@ -1,60 +1,33 @@
-//! Detection by scanning: a taught entity is found anywhere in the image, at 0.5x to 2x the sizes
-//! it was taught at, and turned by quarters when [`ScanConfig::quarter_turns`] asks.
-//!
-//! The top-down samples of section 5 see an entity only when it fills a cell of some grid. A scan
-//! looks at every window instead, as a cascade, cheapest first:
-//! 1. **Cheap stage.** Every window of every size (each taught size times each scale, taught and
-//!    turned aspect), stepping by 1/`stride_div` of its shorter side, gets the coarse part of the
-//!    default descriptor from summed-area tables: per cell of the layout grid, the normalised
-//!    mean of each smoothed channel (one for a grey image, three for a colour one: a red buoy on
-//!    blue water is only seen per channel), their normalised std and the normalised mean of the
-//!    grey gradient magnitude (the time-domain statistics of Eq. 7-8, O(1) per cell). Each node's own
-//!    coarse values are read from its layout centre ([`coarse_cells`]), so nothing new is stored.
-//!    Windows are ranked by their distance to the nearest node.
-//! 2. **Full descriptor.** The best `candidates` windows of each entity (near-duplicates
-//!    suppressed) are cut out, turned back upright, and recognised with Eq. 18-19.
-//! 3. **Refinement.** The best `refined` of them climb on the possibility: position, size and
-//!    aspect move in steps that halve when nothing improves.
-//! 4. **Suppression.** Of overlapping boxes of one label the most possible is kept (note 8), and
-//!    of boxes sharing much of the smaller's area too ([`DEFAULT_SUPPRESS_CONTAINMENT`]): a scan
-//!    sees parts of an entity as the entity.
-//!
-//! Entities without a taught size (whole images taught) are looked for in the top-down samples,
-//! as under the paper preset.
+//! The cheap stage of a window scan ([`super::ScanMethod::Windows`]): every window of every
+//! size (each taught size times each scale, taught and turned aspect), stepping by
+//! 1/`stride_div` of its shorter side, gets the coarse part of the default descriptor from
+//! summed-area tables: per cell of the layout grid, the normalised mean of each smoothed channel
+//! (one for a grey image, three for a colour one: a red buoy on blue water is only seen per
+//! channel), their normalised std and the normalised mean of the grey gradient magnitude (the
+//! time-domain statistics of Eq. 7-8, O(1) per cell). Each node's own coarse values are read
+//! from its layout centre ([`coarse_cells`]), so nothing new is stored. Windows are ranked by
+//! their distance to the nearest node. Each entity scans on its own, at each of its sizes.
 
-use super::{
-    containment, suppress, Detection, Possibility, RecognitionConfig, Recognizer, DEFAULT_CONTAINMENT,
-    DEFAULT_SUPPRESS_CONTAINMENT,
-};
+use super::{ScanConfig, Window, MIN_WINDOW};
 use crate::cognition::Cognizer;
 use crate::features::layout::{coarse_cells, STD_EPS};
 use crate::features::spatial::{smooth, sobel_magnitude};
-use crate::features::{extract, Descriptor, FeatureConfig};
 use crate::image::{ColorImage, QuarterTurn, CHANNELS};
-use crate::sampling::{resize, SamplingConfig, ScanConfig};
-use crate::{Extent, Rect, Result};
+use crate::{Extent, Rect};
 use rayon::prelude::*;
 
-/// The smallest window side a scan looks at, in pixels (as the smallest crop `learn` takes).
-pub const MIN_WINDOW: usize = 8;
 /// Weights of the coarse values (each channel's mean, the std, the gradient mean), as the layout
 /// weighs them against each other (mean 1, std 0.5; gradients a quarter per channel, here one
 /// grey gradient).
-const COARSE_WEIGHTS: [f64; 3] = [1.0, 0.5, 0.5];
+pub(super) const COARSE_WEIGHTS: [f64; 3] = [1.0, 0.5, 0.5];
 /// Nodes of one entity compared in the cheap stage: the most spread-out ones (farthest-point
 /// order), since the nodes of one box's session lie close together.
 const COARSE_PROTOTYPES: usize = 2;
 /// The cheap stage keeps this many windows per candidate before near-duplicates are suppressed.
-const KEEP_PER_CANDIDATE: usize = 12;
+pub(super) const KEEP_PER_CANDIDATE: usize = 12;
 /// Candidates overlapping a better one by more than this IoU are near-duplicates.
-const CANDIDATE_IOU: f64 = 0.5;
+pub(super) const CANDIDATE_IOU: f64 = 0.5;
 /// A candidate is refined only from this possibility up: below it the window is not the entity.
-const REFINE_FROM_P: f64 = 0.2;
-/// Of two windows one inside the other, the larger wins unless it is this much less possible
-/// (see [`is_whole_of`]). On the EuRoC board, without it, two frames' best box was a 0.87x part
-/// shifted by a square (P 0.94); with it EuRoC goes from 92 to 94 of 94 frames and the chessboard
-/// sequence from 6 to 9 of 12, at any tolerance from 0.03 to 0.06 (0.01: 7 of 12).
-const PART_TOLERANCE: f64 = 0.05;
 /// The cheap stage asks for the corners of the window this many steps ahead of the one it
 /// computes (see [`Tables::prefetch`]).
 const PREFETCH_AHEAD: usize = 4;
@@ -62,12 +35,11 @@ const PREFETCH_AHEAD: usize = 4;
 /// register of f64.
 const PAIR_LANES: usize = 4;
 /// The first refinement step, as a share of the window's side; it halves when nothing improves.
-const REFINE_STEP: f64 = 1.0 / 12.0;
 
 /// Summed-area tables of the cheap stage: for each of `C` smoothed channels (Eq. 2) its sum and
 /// sum of squares, then the sum and sum of squares of the grey level's gradient magnitude
 /// (Eq. 6), `K = 2 C + 2` values per corner. A grey image (R = G = B) needs one channel.
-struct Tables<const K: usize> {
+pub(super) struct Tables<const K: usize> {
     width: usize,
     height: usize,
     sums: Vec<[f64; K]>,
@@ -217,13 +189,13 @@ fn moments(sum: f64, sq: f64, inv: f64) -> (f64, f64) {
 }
 
 /// The cheap stage's tables of one image: one channel for a grey image, three for a colour one.
-enum CoarseTables {
+pub(super) enum CoarseTables {
     Grey(Tables<4>),
     Colour(Tables<8>),
 }
 
 impl CoarseTables {
-    fn new(img: &ColorImage) -> Self {
+    pub(super) fn new(img: &ColorImage) -> Self {
         let grey = img.plane(0) == img.plane(1) && img.plane(1) == img.plane(2);
         if grey {
             CoarseTables::Grey(Tables::new(img))
@@ -232,7 +204,7 @@ impl CoarseTables {
         }
     }
 
-    fn is_colour(&self) -> bool {
+    pub(super) fn is_colour(&self) -> bool {
         matches!(self, CoarseTables::Colour(_))
     }
 
@@ -253,7 +225,7 @@ impl CoarseTables {
 }
 
 /// The largest layout grid the cheap stage handles; finer layouts are looked for top-down.
-const MAX_GRID: usize = 4;
+pub(super) const MAX_GRID: usize = 4;
 
 /// Where the cells of every window of one size lie, relative to the window (as
 /// [`crate::sampling::Grid`] bounds them), with their reciprocal pixel counts.
@@ -286,13 +258,6 @@ impl CellLayout {
     }
 }
 
-/// One window of a scan: where, and which turn brings it upright.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Window {
-    rect: Rect,
-    turn: QuarterTurn,
-}
-
 /// A window with its cheap-stage distance (smaller is better).
 #[derive(Debug, Clone, Copy)]
 struct Ranked {
@@ -302,13 +267,13 @@ struct Ranked {
 
 /// The coarse prototypes of one entity, in window cell order for each turn: a window turned by
 /// `turn` is upright, so its cell (r, c) holds the upright sample's cell that `turn` moves there.
-struct Prototypes {
+pub(super) struct Prototypes {
     grid: usize,
     by_turn: Vec<(QuarterTurn, Vec<Vec<f64>>)>,
 }
 
 impl Prototypes {
-    fn new(cognizer: &Cognizer, grid: usize, colour: bool, turns: &[QuarterTurn]) -> Option<Self> {
+    pub(super) fn new(cognizer: &Cognizer, grid: usize, colour: bool, turns: &[QuarterTurn]) -> Option<Self> {
         let per_cell = if colour { CHANNELS + 2 } else { 3 };
         // Each channel's mean, then the std and the gradient, with their weights.
         let weight = |k: usize| COARSE_WEIGHTS[(k + 3).saturating_sub(per_cell).min(2)];
@@ -423,7 +388,7 @@ fn group_distances(group: &[[f64; PAIR_LANES]], v: &[f64]) -> [f64; PAIR_LANES] 
 /// The coarse values `upright` of an upright sample (`per_cell` a cell on a `grid` x `grid`
 /// grid), in the cell order of a window that `turn` brings upright: the upright cell (row, col)
 /// comes from the window's cell that [`QuarterTurn::source`] names.
-fn in_window_order(upright: &[f64], grid: usize, per_cell: usize, turn: QuarterTurn) -> Vec<f64> {
+pub(super) fn in_window_order(upright: &[f64], grid: usize, per_cell: usize, turn: QuarterTurn) -> Vec<f64> {
     let mut out = vec![0.0; upright.len()];
     for row in 0..grid {
         for col in 0..grid {
@@ -436,7 +401,7 @@ fn in_window_order(upright: &[f64], grid: usize, per_cell: usize, turn: QuarterT
 }
 
 /// Up to `k` indices of `points`, the first, then each the farthest from those chosen.
-fn farthest_points(points: &[Vec<f64>], k: usize) -> Vec<usize> {
+pub(super) fn farthest_points(points: &[Vec<f64>], k: usize) -> Vec<usize> {
     let mut chosen: Vec<usize> = Vec::new();
     if points.is_empty() || k == 0 {
         return chosen;
@@ -494,7 +459,7 @@ fn window_sizes(
 }
 
 /// Step 1: the cheap stage for one entity: the best windows, near-duplicates suppressed.
-fn cheap_candidates(
+pub(super) fn cheap_candidates(
     tables: &CoarseTables,
     protos: &Prototypes,
     extents: &[Extent],
@@ -593,216 +558,10 @@ fn keep_best(v: &mut Vec<Ranked>, k: usize) {
     }
 }
 
-/// A window recognised with the full descriptor: the best cognizer and its exponent of Eq. 18.
-#[derive(Debug, Clone, Copy)]
-struct Scored {
-    window: Window,
-    cognizer: usize,
-    exponent: f64,
-}
-
-impl Scored {
-    /// How the window ranks against the others: its possibility, a turned one's less
-    /// [`super::TURN_MARGIN`].
-    fn ranking(&self) -> f64 {
-        super::ranking_possibility(self.exponent.exp(), self.window.turn)
-    }
-}
-
-/// The full descriptor of a window, turned upright, recognised by every cognizer of the group.
-fn score(img: &ColorImage, window: Window, fc: &FeatureConfig, recognizer: &Recognizer) -> Result<Option<Scored>> {
-    // Resized first, then turned: the same pixels as turning the crop when U = V, and cheaper.
-    let f = match fc.size {
-        Some(size) => extract(&resize(img, window.rect, size)?.turned(window.turn), fc)?,
-        None => extract(&img.crop(window.rect)?.turned(window.turn), fc)?,
-    };
-    Ok(recognizer.best_exponent(&f)?.map(|(cognizer, exponent)| Scored {
-        window,
-        cognizer,
-        exponent,
-    }))
-}
-
-/// Whether `whole` (possibility `p_whole`) is the whole of which `part` is a part: larger, holding
-/// more than [`DEFAULT_CONTAINMENT`] of it, and less possible by at most [`PART_TOLERANCE`]. A
-/// part of an entity, or a periodic one shifted by a period, resembles the whole about as much
-/// as the whole does, and the whole explains more of the image.
-fn is_whole_of(whole: Rect, p_whole: f64, part: Rect, p_part: f64) -> bool {
-    whole.area() > part.area() && containment(&whole, &part) > DEFAULT_CONTAINMENT && p_whole >= p_part - PART_TOLERANCE
-}
-
-/// Step 3: hill-climbing on the exponent of the cognizer that recognised the window.
-fn refine(
-    img: &ColorImage,
-    start: Scored,
-    fc: &FeatureConfig,
-    recognizer: &Recognizer,
-    rounds: usize,
-) -> Result<Scored> {
-    let (w, h) = (img.width(), img.height());
-    let mut best = start;
-    let mut step = REFINE_STEP;
-    for _ in 0..rounds {
-        let r = best.window.rect;
-        let (dx, dy) = (
-            ((r.w as f64 * step).round() as isize).max(1),
-            ((r.h as f64 * step).round() as isize).max(1),
-        );
-        let moves: [(isize, isize, isize, isize); 10] = [
-            (-dx, 0, 0, 0),
-            (dx, 0, 0, 0),
-            (0, -dy, 0, 0),
-            (0, dy, 0, 0),
-            (-dx, -dy, 2 * dx, 2 * dy),
-            (dx, dy, -2 * dx, -2 * dy),
-            (-dx, 0, 2 * dx, 0),
-            (dx, 0, -2 * dx, 0),
-            (0, -dy, 0, 2 * dy),
-            (0, dy, 0, -2 * dy),
-        ];
-        let mut improved = false;
-        for (mx, my, mw, mh) in moves {
-            let (x, y) = (r.x as isize + mx, r.y as isize + my);
-            let (nw, nh) = (r.w as isize + mw, r.h as isize + mh);
-            if x < 0 || y < 0 || nw < MIN_WINDOW as isize || nh < MIN_WINDOW as isize {
-                continue;
-            }
-            let rect = Rect::new(x as usize, y as usize, nw as usize, nh as usize);
-            if !rect.fits(w, h) {
-                continue;
-            }
-            let window = Window { rect, ..best.window };
-            if let Some(s) = score(img, window, fc, recognizer)? {
-                if s.cognizer == best.cognizer && s.exponent > best.exponent {
-                    best = s;
-                    improved = true;
-                }
-            }
-        }
-        if !improved {
-            step /= 2.0;
-            if (r.w as f64 * step) < 0.5 && (r.h as f64 * step) < 0.5 {
-                break;
-            }
-        }
-    }
-    Ok(best)
-}
-
-/// Scene recognition by scanning (see the module documentation); the detections sorted by
-/// decreasing P. An image smaller than every taught size gives no detection. Each of `seeds` (a
-/// box where the entity is expected: a track's last one) is scored and refined beside the cheap
-/// stage's windows, upright and half turned (the turns that keep its aspect).
-pub fn detect_scan(
-    img: &ColorImage,
-    cognizers: &[Cognizer],
-    sampling: &SamplingConfig,
-    config: &RecognitionConfig,
-    seeds: &[Rect],
-) -> Result<Vec<Detection>> {
-    let scan = &sampling.scan;
-    let (scanned, rest): (Vec<&Cognizer>, Vec<&Cognizer>) = cognizers
-        .iter()
-        .partition(|c| !c.extents.is_empty() && matches!(c.features.descriptor, Descriptor::Layout { .. }));
-    let mut found = Vec::new();
-    if !rest.is_empty() {
-        let rest: Vec<Cognizer> = rest.into_iter().cloned().collect();
-        found.extend(super::detect_top_down(img, &rest, sampling, config)?);
-    }
-    if scanned.is_empty() {
-        return Ok(suppress(found, config.nms_iou, DEFAULT_CONTAINMENT));
-    }
-    let tables = CoarseTables::new(img);
-    let turns: Vec<QuarterTurn> = if scan.quarter_turns {
-        QuarterTurn::ALL.to_vec()
-    } else {
-        vec![QuarterTurn::None]
-    };
-    let mut configs: Vec<FeatureConfig> = Vec::new();
-    for c in &scanned {
-        if !configs.contains(&c.features) {
-            configs.push(c.features);
-        }
-    }
-    for fc in configs {
-        let Descriptor::Layout { grid, .. } = fc.descriptor else {
-            continue;
-        };
-        let group: Vec<Cognizer> = scanned
-            .iter()
-            .filter(|c| c.features == fc)
-            .map(|c| (*c).clone())
-            .collect();
-        if grid > MAX_GRID {
-            found.extend(super::detect_top_down(img, &group, sampling, config)?);
-            continue;
-        }
-        let recognizer = Recognizer::new(&group, config)?;
-        let mut windows: Vec<Window> = group
-            .iter()
-            .filter_map(|c| Prototypes::new(c, grid, tables.is_colour(), &turns).map(|p| (c, p)))
-            .flat_map(|(c, p)| cheap_candidates(&tables, &p, &c.extents, scan))
-            .collect();
-        let fits = |r: &Rect| r.fits(img.width(), img.height()) && r.w.min(r.h) >= MIN_WINDOW;
-        for &rect in seeds.iter().filter(|r| fits(r)) {
-            for &turn in turns.iter().filter(|t| !t.transposes()) {
-                windows.push(Window { rect, turn });
-            }
-        }
-        let mut scored: Vec<Scored> = windows
-            .par_iter()
-            .map(|&w| score(img, w, &fc, &recognizer))
-            .collect::<Result<Vec<_>>>()?
-            .into_iter()
-            .flatten()
-            .filter(|s| s.exponent.exp() > REFINE_FROM_P)
-            .collect();
-        scored.sort_by(|a, b| b.ranking().total_cmp(&a.ranking()));
-        let mut starts: Vec<Scored> = Vec::new();
-        for s in scored {
-            // A larger window holding a start, and nearly as possible, takes its place.
-            if let Some(i) = starts.iter().position(|x| {
-                x.cognizer == s.cognizer
-                    && is_whole_of(s.window.rect, s.exponent.exp(), x.window.rect, x.exponent.exp())
-            }) {
-                starts[i] = s;
-                continue;
-            }
-            let per_label = starts.iter().filter(|x| x.cognizer == s.cognizer).count();
-            let dup = starts
-                .iter()
-                .any(|x| x.cognizer == s.cognizer && containment(&x.window.rect, &s.window.rect) > DEFAULT_CONTAINMENT);
-            if per_label < scan.refined && !dup {
-                starts.push(s);
-            }
-        }
-        let refined: Vec<Scored> = starts
-            .par_iter()
-            .map(|&s| refine(img, s, &fc, &recognizer, scan.refine_rounds))
-            .collect::<Result<Vec<_>>>()?;
-        found.extend(refined.into_iter().filter_map(|s| {
-            let p = s.exponent.exp();
-            (p > config.p_min).then(|| Detection {
-                label: group[s.cognizer].label.clone(),
-                possibility: Possibility(p),
-                rect: s.window.rect,
-                sample: None,
-                turn: s.window.turn,
-            })
-        }));
-    }
-    let all = found.clone();
-    found.retain(|d| {
-        !all.iter()
-            .any(|e| e.label == d.label && is_whole_of(e.rect, e.possibility.0, d.rect, d.possibility.0))
-    });
-    Ok(suppress(found, config.nms_iou, DEFAULT_SUPPRESS_CONTAINMENT))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::features::extract_sample;
+    use crate::features::{extract_sample, Descriptor, FeatureConfig};
 
     #[test]
     fn coarse_values_of_a_window_follow_its_layout_descriptor() {
