@@ -59,6 +59,12 @@ JSON shape, OpenCV as one more entry of ``methods``, plus ``opencv`` with the ve
 ``--per-frame`` adds a table of every frame's truth and boxes; ``--overlay DIR`` writes one PNG per
 evaluated frame (truth green, OpenCV red, ours blue); ``--threads`` sets OpenCV's threads (1).
 
+``--annotations FILE --teach-frames A-B [--test-frames C-D] [--min-size 12]`` (code and its protocol
+in ``bench/annotations_opencv.py``): HOG + linear SVM with mined negatives and multi-scale template
+matching, trained on every box of the teaching frames of a COCO file, scored as ``cogstereo eval
+detection --annotations`` scores (COCO AP50, AP50:95, recall at one false box per frame);
+``--ours`` runs that command on the same split, ``--ours-json FILE`` reads its saved ``--json``.
+
 ``--rig`` (issue 19), with a chessboard or EuRoC folder as ``--dataset`` and no windows file:
 OpenCV's NCC and SGBM median on the windows of ``cogstereo eval rig``, rebuilt from the data with
 OpenCV alone, scored by the depth of the window centre; ``--ours`` adds ``cogstereo eval rig``'s
@@ -347,8 +353,14 @@ def run_timing(args):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument(
-        "--dataset", required=True, help="Middlebury 2014 folder (im0.png, im1.png, disp0.pfm); a sequence with --detection"
+        "--dataset", help="Middlebury 2014 folder (im0.png, im1.png, disp0.pfm); a sequence with --detection"
     )
+    ap.add_argument(
+        "--annotations", help="COCO JSON: HOG + linear SVM and template matching on labelled frames (bench/annotations_opencv.py)"
+    )
+    ap.add_argument("--teach-frames", help="--annotations: the teaching frames A-B (numbered from 1)")
+    ap.add_argument("--test-frames", help="--annotations: the test frames C-D (default: every frame after the teaching ones)")
+    ap.add_argument("--min-size", type=int, default=12, help="--annotations: truth boxes under this many px a side are ignored")
     ap.add_argument(
         "--windows", help="windows JSON from `cogstereo eval stereo --export-windows` (not with --timing, --detection)"
     )
@@ -373,6 +385,14 @@ def main():
     ap.add_argument("--overlay", help="--detection: write one PNG per frame here (truth green, OpenCV red, ours blue)")
     ap.add_argument("--rig", action="store_true", help="3D on a raw rig (chessboard or EuRoC folder, issue 19): see bench/rig_opencv.py")
     args = ap.parse_args()
+    if args.annotations:
+        if not args.teach_frames:
+            ap.error("--annotations needs --teach-frames A-B")
+        import annotations_opencv
+
+        return annotations_opencv.main(args)
+    if not args.dataset:
+        ap.error("--dataset is required (except with --annotations)")
     if args.timing and args.detection:
         ap.error("--timing and --detection are separate modes")
     if args.timing:

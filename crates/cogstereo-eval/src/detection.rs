@@ -1,5 +1,6 @@
-//! Detection on sequences whose truth box is known (issue 11): an entity is taught from one box on
-//! the first frame and looked for in every other frame.
+//! Detection on sequences whose truth box is known: an entity is taught from one box on the first
+//! frame and looked for in every other frame. Labelled frames (an annotation file, every instance
+//! boxed) are evaluated by [`annotated`], with COCO's [`average_precision`].
 //!
 //! Sequences:
 //! - the EuRoC board (`euroc-micro`: `board_truth.json` gives the box of the 7 x 6 inner corners
@@ -25,6 +26,9 @@ use cogstereo::{ColorImage, Rect};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+pub mod annotated;
+pub mod average_precision;
 
 /// A box counts as the entity from this IoU with the truth up (the PASCAL VOC rule).
 pub const FOUND_IOU: f64 = 0.5;
@@ -381,7 +385,7 @@ pub fn teach(img: &ColorImage, rect: Rect, config: &PipelineConfig) -> Result<(V
     Ok((positives, taught.made.len(), taught.counter.len()))
 }
 
-fn percentile(sorted: &[f64], q: f64) -> f64 {
+pub(crate) fn percentile(sorted: &[f64], q: f64) -> f64 {
     if sorted.is_empty() {
         return f64::NAN;
     }

@@ -297,47 +297,55 @@ impl KnowledgeBase {
         session: &NewSession,
         observer: &mut dyn FnMut(usize),
     ) -> Result<SessionId, StoreError> {
-        self.require_writable("learn")?;
-        validate_session(
-            &session.label,
-            &session.features,
-            &session.node,
-            session.samples.iter().map(|p| (&p.features, p.content_hash.as_str())),
-        )?;
-        let created = Timestamp::now();
-        let nanos = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.subsec_nanos())
-            .unwrap_or(0);
-        let uid = schema::session_uid(
-            &session.label,
-            created.unix_ms(),
-            &[
-                &std::process::id().to_le_bytes(),
-                &UID_COUNTER.fetch_add(1, Ordering::Relaxed).to_le_bytes(),
-                &nanos.to_le_bytes(),
-                &vector_to_blob(&session.node.centre),
-            ],
-        );
-        let record = SessionRecord {
-            label: &session.label,
-            entity_created: created,
-            entity_notes: "",
-            uid: &uid,
-            created,
-            preset: &session.preset,
-            features: &session.features,
-            negative: session.negative,
-            node: &session.node,
-            samples: session.samples.iter().map(|p| (p, created)).collect(),
-        };
-        let (tx, path) = self.write_transaction("learn")?;
-        let id = insert_session(&tx, path, &record, observer)?.ok_or_else(|| StoreError::InvalidSession {
+        let ids = self.learn_sessions_observed(std::slice::from_ref(session), observer)?;
+        ids.into_iter().next().ok_or_else(|| StoreError::InvalidSession {
             label: session.label.clone(),
-            reason: format!("a session with uid {uid} is already stored"),
-        })?;
+            reason: "the session was not stored".into(),
+        })
+    }
+
+    /// Learns many sessions in one transaction: all are stored, or none (an annotation file's
+    /// every box and its mined counter-examples). Returns their ids in order; `observer(j)` is
+    /// called after sample j of each session is written.
+    pub fn learn_sessions_observed(
+        &mut self,
+        sessions: &[NewSession],
+        observer: &mut dyn FnMut(usize),
+    ) -> Result<Vec<SessionId>, StoreError> {
+        self.require_writable("learn")?;
+        for session in sessions {
+            validate_session(
+                &session.label,
+                &session.features,
+                &session.node,
+                session.samples.iter().map(|p| (&p.features, p.content_hash.as_str())),
+            )?;
+        }
+        let created = Timestamp::now();
+        let uids: Vec<String> = sessions.iter().map(|s| new_uid(s, created)).collect();
+        let (tx, path) = self.write_transaction("learn")?;
+        let mut ids = Vec::with_capacity(sessions.len());
+        for (session, uid) in sessions.iter().zip(&uids) {
+            let record = SessionRecord {
+                label: &session.label,
+                entity_created: created,
+                entity_notes: "",
+                uid,
+                created,
+                preset: &session.preset,
+                features: &session.features,
+                negative: session.negative,
+                node: &session.node,
+                samples: session.samples.iter().map(|p| (p, created)).collect(),
+            };
+            let id = insert_session(&tx, path, &record, observer)?.ok_or_else(|| StoreError::InvalidSession {
+                label: session.label.clone(),
+                reason: format!("a session with uid {uid} is already stored"),
+            })?;
+            ids.push(id);
+        }
         tx.commit().map_err(sql_err(path, "commit the session"))?;
-        Ok(id)
+        Ok(ids)
     }
 
     /// One cognizer per label from the positive sessions as stored (one node per session), labels
@@ -633,6 +641,24 @@ impl KnowledgeBase {
     pub(crate) fn connection(&self) -> &Connection {
         &self.conn
     }
+}
+
+/// A new session's uid: unique across processes and within one (a counter), and tied to its node.
+fn new_uid(session: &NewSession, created: Timestamp) -> String {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.subsec_nanos())
+        .unwrap_or(0);
+    schema::session_uid(
+        &session.label,
+        created.unix_ms(),
+        &[
+            &std::process::id().to_le_bytes(),
+            &UID_COUNTER.fetch_add(1, Ordering::Relaxed).to_le_bytes(),
+            &nanos.to_le_bytes(),
+            &vector_to_blob(&session.node.centre),
+        ],
+    )
 }
 
 /// Opens read-only. A WAL database needs its `-shm` file; where the folder is not writable and

@@ -2,14 +2,17 @@
 //! session (section 8, Eq. 15-17). Shared by every front end (CLI, web UI, Python, robot node),
 //! so a session is the same whoever taught it.
 //!
-//! Under the default preset one box on one image makes its own session (`cognition::one_box`,
-//! issue 11): samples made from the box, and a counter-example session of what looked like it
-//! elsewhere in the same image. `--preset paper` keeps one sample per given image.
+//! Under the default preset one box on one image makes its own session (`teaching::one_box`):
+//! samples made from the box, and a counter-example session of what looked like it elsewhere in
+//! the same image. `--preset paper` keeps one sample per given image. Labelled frames (an
+//! annotation file) make a session per box and counter-example sessions mined from the frames
+//! ([`learn_frames`]), all in one transaction.
 
 use crate::error::StoreError;
 use crate::model::{content_hash, validate_label, NewSession, SampleProvenance, SessionId};
 use crate::KnowledgeBase;
-use cogstereo::cognition::{one_box, Node};
+use cogstereo::cognition::Node;
+use cogstereo::teaching::{self, annotations::LabelledBox, frames::{LabelledFrame, MiningConfig, Round}, one_box};
 use cogstereo::features::{extract_sample, FeatureConfig, FeatureVector};
 use cogstereo::pipeline::Preset;
 use cogstereo::{ColorImage, Rect};
@@ -280,5 +283,167 @@ fn sample(img: &LessonImage, features: &FeatureConfig) -> Result<SampleProvenanc
         crop: img.crop,
         content_hash: img.content_hash.clone(),
         features: vector,
+    })
+}
+
+/// Labelled frames to learn from: every box teaches its label, and counter-examples are mined
+/// from the same frames ([`cogstereo::teaching::frames`]).
+#[derive(Debug, Clone)]
+pub struct FramesLesson {
+    pub preset: Preset,
+    pub frames: Vec<(LessonImage, Vec<LabelledBox>)>,
+    pub mining: MiningConfig,
+}
+
+/// What one label of a frames lesson learnt.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LabelLearnt {
+    pub label: String,
+    /// Boxes taught, one session each.
+    pub boxes: usize,
+    /// Mined counter-examples, in `counter_sessions` sessions (one per round).
+    pub counter_examples: usize,
+    pub counter_sessions: usize,
+}
+
+/// What a frames lesson did, as `learn --annotations --json` prints it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FramesLearnt {
+    pub preset: String,
+    pub frames: usize,
+    pub labels: Vec<LabelLearnt>,
+    /// The false boxes each mining round's scan found, before its counter-examples were learnt.
+    pub rounds: Vec<Round>,
+    /// The sessions stored, in order: every box's, then the counter-examples'.
+    pub sessions: Vec<SessionId>,
+}
+
+impl FramesLearnt {
+    /// The text `learn --annotations` prints: a line per label, then the mining rounds.
+    pub fn text(&self, kb: &std::path::Path) -> String {
+        let mut lines = vec![format!(
+            "learnt {} session(s) from {} frame(s) into {} (one transaction), preset {}",
+            self.sessions.len(),
+            self.frames,
+            kb.display(),
+            self.preset
+        )];
+        for l in &self.labels {
+            lines.push(format!(
+                "  '{}': {} box(es), {} counter-example(s) in {} counter-example session(s)",
+                l.label, l.boxes, l.counter_examples, l.counter_sessions
+            ));
+        }
+        for r in &self.rounds {
+            let per: Vec<String> = r.false_boxes.iter().map(|(l, n)| format!("'{l}' {n}")).collect();
+            lines.push(format!(
+                "  mining round {}: {} false box(es) in the teaching frames ({})",
+                r.round,
+                r.total(),
+                per.join(", ")
+            ));
+        }
+        lines.join("\n")
+    }
+}
+
+/// Learns labelled frames into `kb`: every box's session and every mined counter-example
+/// session, all in one transaction (nothing is stored on any error).
+pub fn learn_frames(
+    kb: &mut KnowledgeBase,
+    lesson: &FramesLesson,
+    observer: &mut dyn FnMut(usize),
+) -> Result<FramesLearnt, StoreError> {
+    for (_, boxes) in &lesson.frames {
+        for b in boxes {
+            validate_label(&b.label)?;
+        }
+    }
+    let config = lesson.preset.config();
+    kb.check_features(&config.features)?;
+    let frames: Vec<LabelledFrame> = lesson
+        .frames
+        .iter()
+        .map(|(img, boxes)| LabelledFrame {
+            name: img.source.clone(),
+            image: img.image.clone(),
+            boxes: boxes.clone(),
+        })
+        .collect();
+    let taught = teaching::frames::teach_frames(&frames, &config, &lesson.mining).map_err(|error| {
+        StoreError::Lesson {
+            input: format!("{} labelled frame(s)", frames.len()),
+            error: Box::new(error),
+        }
+    })?;
+    let source = |frame: usize| &lesson.frames[frame].0;
+    let provenance = |frame: usize, rect: Rect, what: String, features: FeatureVector| SampleProvenance {
+        source: format!("{} ({what})", source(frame).source),
+        crop: Some(rect),
+        content_hash: source(frame).content_hash.clone(),
+        features,
+    };
+    let mut sessions = Vec::new();
+    for b in &taught.boxes {
+        let vectors: Vec<FeatureVector> = b.made.iter().map(|m| m.features.clone()).collect();
+        sessions.push(NewSession {
+            label: b.label.clone(),
+            preset: lesson.preset.name().to_string(),
+            features: config.features,
+            node: node(&b.label, &vectors, lesson.preset)?,
+            negative: false,
+            samples: b
+                .made
+                .iter()
+                .map(|m| provenance(b.frame, m.rect, format!("made: {}", m.variation), m.features.clone()))
+                .collect(),
+        });
+    }
+    for s in &taught.mined {
+        let vectors: Vec<FeatureVector> = s.samples.iter().map(|m| m.counter.features.clone()).collect();
+        sessions.push(NewSession {
+            label: s.label.clone(),
+            preset: lesson.preset.name().to_string(),
+            features: config.features,
+            node: node(&s.label, &vectors, lesson.preset)?,
+            negative: true,
+            samples: s
+                .samples
+                .iter()
+                .map(|m| {
+                    let turn = match m.counter.turn.degrees() {
+                        0 => String::new(),
+                        d => format!(", turned {d:+} deg"),
+                    };
+                    provenance(
+                        m.frame,
+                        m.counter.rect,
+                        format!("counter-example: mined in round {}, P {:.2}{turn}", s.round, m.possibility),
+                        m.counter.features.clone(),
+                    )
+                })
+                .collect(),
+        });
+    }
+    let ids = kb.learn_sessions_observed(&sessions, observer)?;
+    let labels = taught
+        .labels()
+        .into_iter()
+        .map(|label| {
+            let mined: Vec<_> = taught.mined.iter().filter(|s| s.label == label).collect();
+            LabelLearnt {
+                label: label.to_string(),
+                boxes: taught.boxes.iter().filter(|b| b.label == label).count(),
+                counter_examples: mined.iter().map(|s| s.samples.len()).sum(),
+                counter_sessions: mined.len(),
+            }
+        })
+        .collect();
+    Ok(FramesLearnt {
+        preset: lesson.preset.name().to_string(),
+        frames: frames.len(),
+        labels,
+        rounds: taught.rounds,
+        sessions: ids,
     })
 }

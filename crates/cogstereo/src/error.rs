@@ -65,6 +65,11 @@ pub enum Error {
     #[error("poses {path}{}: {reason}", line_of(*.line))]
     Poses { path: PathBuf, line: usize, reason: String },
 
+    /// An annotation file (COCO, YOLO, Pascal VOC) that cannot be taught from; `entry` names the
+    /// image, box or line within it, empty for the whole file.
+    #[error("annotations {path}{}: {reason}", entry_of(.entry))]
+    Annotations { path: PathBuf, entry: String, reason: String },
+
     #[error("invalid parameter {name}: {reason}")]
     InvalidParameter { name: &'static str, reason: String },
 
@@ -93,6 +98,15 @@ fn line_of(line: usize) -> String {
         String::new()
     } else {
         format!(" line {line}")
+    }
+}
+
+/// ", ENTRY" of an annotation file's entry, nothing for the whole file.
+fn entry_of(entry: &str) -> String {
+    if entry.is_empty() {
+        String::new()
+    } else {
+        format!(", {entry}")
     }
 }
 

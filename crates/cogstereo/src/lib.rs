@@ -12,7 +12,9 @@
 //!    Eq. 20-21);
 //! 6. [`geometry`]: disparity, depth and 3D position from the calibration;
 //! 7. [`pipeline`]: the stages put together, with named presets;
-//! 8. [`tracking`]: entities followed from frame to frame of a stream.
+//! 8. [`tracking`]: entities followed from frame to frame of a stream;
+//! 9. [`teaching`]: sessions made from boxes drawn on images (one box, or a labelling tool's
+//!    annotation file) and counter-examples mined from the same frames.
 //!
 //! [`report`] holds what every front end prints of the results.
 //!
@@ -30,6 +32,7 @@ pub mod pipeline;
 pub mod recognition;
 pub mod report;
 pub mod sampling;
+pub mod teaching;
 pub mod tracking;
 
 pub mod synthetic;

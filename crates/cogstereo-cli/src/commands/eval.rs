@@ -5,7 +5,10 @@ use crate::output;
 use anyhow::Context;
 use cogstereo::pipeline::Preset;
 use cogstereo_eval::dataset::{GroundTruthSource, LabelledSet, StereoDataset};
+use cogstereo::teaching::annotations::{Annotations, FrameRange};
+use cogstereo::teaching::frames::{MiningConfig, DEFAULT_ROUNDS};
 use cogstereo_eval::detection;
+use cogstereo_eval::detection::annotated;
 use cogstereo_eval::recognition::{self, RecognitionEvalConfig, DEFAULT_DRAWS, DEFAULT_SHOTS, RECOGNITION_METHODS};
 use cogstereo_eval::stereo::{self, STEREO_METHODS};
 use cogstereo_eval::windows::{limit_windows, load_windows, save_windows, WindowProtocol};
@@ -144,11 +147,33 @@ pub struct RecognitionArgs {
     reliability_plot: Option<PathBuf>,
 }
 
+/// `eval detection --methods` by default (one box); with --annotations only `default` of them runs
+/// unless --methods is given.
+const DEFAULT_DETECTION_METHODS: &str = "default,top-down,paper";
+
 #[derive(clap::Args)]
 pub struct DetectionArgs {
     /// The sequence folder (euroc-micro or opencv-stereo-chessboard layout).
-    #[arg(long, required_unless_present = "synthetic")]
+    #[arg(long, required_unless_present_any = ["synthetic", "annotations"])]
     dataset: Option<PathBuf>,
+    /// Labelled frames instead (COCO `.json`, Pascal VOC `.xml` or folder, YOLO folder): teach
+    /// from every box of --teach-frames, mine counter-examples there, and report per label COCO's
+    /// AP50, AP50:95 and the recall at one false box per frame on --test-frames.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["dataset", "synthetic"], requires = "teach_frames")]
+    annotations: Option<PathBuf>,
+    /// With --annotations: the frames to teach from, A-B (numbered from 1 in the file's order).
+    #[arg(long, value_name = "A-B", requires = "annotations")]
+    teach_frames: Option<FrameRange>,
+    /// With --annotations: the frames to test on (default: every frame after the teaching ones).
+    #[arg(long, value_name = "C-D", requires = "annotations")]
+    test_frames: Option<FrameRange>,
+    /// With --annotations: truth boxes under this many pixels on a side are ignored (neither
+    /// found nor missed).
+    #[arg(long, default_value_t = annotated::DEFAULT_MIN_SIZE)]
+    min_size: usize,
+    /// With --annotations: rounds of mining counter-examples from the teaching frames (0: none).
+    #[arg(long, default_value_t = DEFAULT_ROUNDS)]
+    rounds: usize,
     /// A synthetic sequence instead: drifting-buoys (a red buoy approaching from 16 to 8 m,
     /// doubling in size) or harbour (the green buoy, a post passing in front of it).
     #[arg(long, conflicts_with = "dataset")]
@@ -158,7 +183,7 @@ pub struct DetectionArgs {
     step: usize,
     /// Comma-separated methods: default (scan), top-down (the default descriptor on top-down
     /// samples), paper.
-    #[arg(long, default_value = "default,top-down,paper")]
+    #[arg(long, default_value = DEFAULT_DETECTION_METHODS)]
     methods: String,
     /// Print the results as JSON (with every frame) instead of markdown.
     #[arg(long)]
@@ -339,6 +364,32 @@ fn run_rig(args: RigArgs) -> anyhow::Result<()> {
 
 fn run_detection(args: DetectionArgs) -> anyhow::Result<()> {
     let start = Instant::now();
+    if let (Some(file), Some(teach)) = (&args.annotations, args.teach_frames) {
+        let annotations = Annotations::open(file)?;
+        let mut reports = Vec::new();
+        for name in args.methods.split(',').map(str::trim) {
+            // The one-box methods' list is the default; labelled frames are taught by the scan.
+            if args.methods == DEFAULT_DETECTION_METHODS && name != "default" {
+                continue;
+            }
+            let config = annotated::AnnotatedConfig {
+                teach,
+                test: args.test_frames,
+                min_size: args.min_size,
+                mining: MiningConfig {
+                    rounds: args.rounds,
+                    ..MiningConfig::default()
+                },
+                method: name.to_string(),
+                pipeline: detection::method_config(name)?,
+            };
+            reports.push(annotated::evaluate_annotated(&annotations, &config)?);
+        }
+        let text: Vec<String> = reports.iter().map(annotated::markdown).collect();
+        emit(&reports, &text.join("\n"), args.json, args.report.as_deref())?;
+        eprintln!("evaluated {} in {:.1} s", file.display(), start.elapsed().as_secs_f64());
+        return Ok(());
+    }
     let seq = match (&args.dataset, args.synthetic.as_deref()) {
         (Some(dir), _) => detection::DetectionSequence::open(dir)?,
         (None, Some(name)) => {

@@ -1,11 +1,15 @@
 //! `cogstereo learn`: learn one training session of an entity (section 8, Eq. 15-17) into a
-//! knowledge base: every sample given makes one session, which commits one node.
+//! knowledge base: every sample given makes one session, which commits one node. With
+//! `--annotations`, every box of a labelling tool's file teaches its label and counter-examples
+//! are mined from the same frames, all in one transaction.
 
 use crate::output;
 use anyhow::{Context, Result};
 use cogstereo::pipeline::Preset;
+use cogstereo::teaching::annotations::{Annotations, FrameRange};
+use cogstereo::teaching::frames::{MiningConfig, DEFAULT_ROUNDS};
 use cogstereo::Rect;
-use cogstereo_store::teach::{self, Learnt, Lesson, LessonImage};
+use cogstereo_store::teach::{self, FramesLearnt, FramesLesson, Learnt, Lesson, LessonImage};
 use cogstereo_store::{validate_label, KnowledgeBase};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
@@ -27,8 +31,20 @@ pub struct Args {
     #[arg(long)]
     kb: PathBuf,
     /// The entity's label.
-    #[arg(long)]
-    label: String,
+    #[arg(long, required_unless_present = "annotations")]
+    label: Option<String>,
+    /// A labelling tool's annotation file (COCO `.json`, Pascal VOC `.xml` or a folder of them, a
+    /// YOLO folder with `classes.txt`, `obj.names` or `data.yaml`): every box teaches its label,
+    /// then counter-examples are mined from the frames; nothing is learnt on any error.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["label", "crops", "negative", "dir", "images", "notes"])]
+    annotations: Option<PathBuf>,
+    /// With --annotations: teach from frames A-B only (numbered from 1 in the file's order).
+    #[arg(long, value_name = "A-B", requires = "annotations")]
+    frames: Option<FrameRange>,
+    /// With --annotations: rounds of scanning the frames for false boxes and learning them as
+    /// counter-examples (0: none).
+    #[arg(long, default_value_t = DEFAULT_ROUNDS)]
+    rounds: usize,
     /// A sample rectangle x,y,w,h: one per image in order, or one for all images; without it each
     /// image is one whole sample.
     #[arg(long = "crop", value_name = "X,Y,W,H")]
@@ -61,7 +77,11 @@ struct Printed<'a> {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    validate_label(&args.label)?;
+    if let Some(file) = &args.annotations {
+        return run_annotations(&args, file);
+    }
+    let label = args.label.clone().unwrap_or_default();
+    validate_label(&label)?;
     let paths = image_list(&args.images, args.dir.as_deref())?;
     let crops = pair_crops(&args.crops, paths.len())?;
     let preset = Preset::from_name(&args.preset)?;
@@ -81,18 +101,69 @@ pub fn run(args: Args) -> Result<()> {
         .collect::<Result<Vec<_>, _>>()?;
     bar.finish_and_clear();
     let lesson = Lesson {
-        label: args.label.clone(),
+        label: label.clone(),
         preset,
         negative: args.negative,
         images,
     };
     let learnt = teach::learn(&mut kb, &lesson, &mut test_pause()?)?;
     if let Some(notes) = &args.notes {
-        kb.set_notes(&args.label, notes)?;
+        kb.set_notes(&label, notes)?;
     }
     if args.json {
         output::json_line(&Printed {
             kb: &args.kb,
+            learnt: &learnt,
+        })
+    } else {
+        println!("{}", learnt.text(&args.kb));
+        Ok(())
+    }
+}
+
+/// What `learn --annotations --json` prints.
+#[derive(Serialize)]
+struct PrintedFrames<'a> {
+    kb: &'a Path,
+    annotations: &'a Path,
+    #[serde(flatten)]
+    learnt: &'a FramesLearnt,
+}
+
+/// `learn --annotations FILE [--frames A-B]`.
+fn run_annotations(args: &Args, file: &Path) -> Result<()> {
+    let annotations = Annotations::open(file)?;
+    let range = args.frames.unwrap_or(FrameRange {
+        first: 1,
+        last: annotations.images.len(),
+    });
+    let chosen = annotations.frames(range)?;
+    let preset = Preset::from_name(&args.preset)?;
+    let mut kb = KnowledgeBase::open(&args.kb)?;
+    kb.check_features(&preset.features())?;
+    let bar = progress(chosen.len() as u64, args.json);
+    let frames = chosen
+        .par_iter()
+        .map(|(_, img)| {
+            let decoded = LessonImage::open(&img.path, None).map(|l| (l, img.boxes.clone()));
+            bar.inc(1);
+            decoded
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    bar.finish_and_clear();
+    let lesson = FramesLesson {
+        preset,
+        frames,
+        mining: MiningConfig {
+            rounds: args.rounds,
+            ..MiningConfig::default()
+        },
+    };
+    let learnt = teach::learn_frames(&mut kb, &lesson, &mut test_pause()?)?;
+    if args.json {
+        output::json_line(&PrintedFrames {
+            kb: &args.kb,
+            annotations: file,
             learnt: &learnt,
         })
     } else {

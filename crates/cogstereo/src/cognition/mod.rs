@@ -14,7 +14,8 @@
 //! as in NeuroMem: with one learnt label and no counter-example nothing else bounds a field,
 //! and the vectors' scale differs between descriptors.
 
-pub mod one_box;
+/// Teaching from one box lives in [`crate::teaching::one_box`]; kept here for existing callers.
+pub use crate::teaching::one_box;
 
 use crate::features::{FeatureConfig, FeatureVector};
 use crate::{Error, Extent, Result};

@@ -13,7 +13,7 @@ use crate::cognition::{CognitionConfig, Cognizer};
 use crate::features::{extract, FeatureConfig, FeatureVector};
 use crate::image::{ColorImage, QuarterTurn};
 use crate::pipeline::PipelineConfig;
-use crate::recognition::{containment, scan::detect_scan, RecognitionConfig};
+use crate::recognition::{containment, scan::detect_scan, Detection, RecognitionConfig};
 use crate::sampling::{SamplingConfig, SamplingMode};
 use crate::{Rect, Result};
 use serde::{Deserialize, Serialize};
@@ -226,7 +226,7 @@ pub fn samples_from_box(img: &ColorImage, rect: Rect, features: &FeatureConfig) 
 
 /// Whether `found` lies elsewhere than `taught`: they share less than [`ELSEWHERE_OVERLAP`] of
 /// either's area.
-fn elsewhere(found: Rect, taught: Rect) -> bool {
+pub fn elsewhere(found: Rect, taught: Rect) -> bool {
     containment(&found, &taught) < ELSEWHERE_OVERLAP
 }
 
@@ -274,12 +274,12 @@ impl TaughtBox {
     }
 
     /// The entity's cognizer, its fields shrunk against the counter-examples
-    /// ([`resolve_conflicts`](super::resolve_conflicts)): ready to recognise, as a knowledge base
+    /// ([`resolve_conflicts`](crate::cognition::resolve_conflicts)): ready to recognise, as a knowledge base
     /// holding these two sessions gives it.
     pub fn resolved(&self, features: &FeatureConfig, cognition: &CognitionConfig) -> Result<Vec<Cognizer>> {
         let (positive, negative) = self.cognizers(features, cognition)?;
         let mut cognizers = vec![positive];
-        super::resolve_conflicts(&mut cognizers, &negative.into_iter().collect::<Vec<_>>(), cognition);
+        crate::cognition::resolve_conflicts(&mut cognizers, &negative.into_iter().collect::<Vec<_>>(), cognition);
         Ok(cognizers)
     }
 }
@@ -327,15 +327,19 @@ fn counter_examples(
         .into_iter()
         .filter(|d| elsewhere(d.rect, rect) && d.possibility.0 < INSTANCE_P)
         .take(MAX_COUNTER_EXAMPLES)
-        .map(|d| {
-            let upright = img.crop(d.rect)?.turned(d.turn);
-            Ok(CounterExample {
-                rect: d.rect,
-                turn: d.turn,
-                features: extract(&upright, features)?,
-            })
-        })
+        .map(|d| counter_example(img, &d, features))
         .collect()
+}
+
+/// A found box as a counter-example: its pixels turned upright as the detection says, and their
+/// features.
+pub fn counter_example(img: &ColorImage, found: &Detection, features: &FeatureConfig) -> Result<CounterExample> {
+    let upright = img.crop(found.rect)?.turned(found.turn);
+    Ok(CounterExample {
+        rect: found.rect,
+        turn: found.turn,
+        features: extract(&upright, features)?,
+    })
 }
 
 #[cfg(test)]

@@ -1,0 +1,318 @@
+//! Teaching from labelled frames, and learning against the background.
+//!
+//! Every box of every frame teaches its label: one session of the samples made from it
+//! ([`one_box::samples_from_box`]), so a box is what one box drawn in the UI is. A labelled frame
+//! also says what is *not* any label: everything outside its boxes. So the frames are then scanned
+//! with the new knowledge ([`crate::recognition::detect`]) and every box found that covers no box
+//! of its label (it shares less than [`one_box::ELSEWHERE_OVERLAP`] of either's area with each)
+//! becomes a counter-example of that label; the fields shrink against them (Eq. 17 bounded by the
+//! nearest "not this label", as RCE's cognition does), and the scan is repeated, a few rounds,
+//! until at most [`MiningConfig::few`] such boxes remain: Dalal and Triggs' bootstrapping of hard
+//! negatives, with the RCE counter-example sessions of NeuroMem's knowledge builders.
+//!
+//! The mined counter-examples of one round and label are one counter-example session, so a
+//! knowledge base holding these sessions recognises exactly as [`FramesTaught::cognizers`] does.
+
+use super::annotations::LabelledBox;
+use super::one_box::{self, CounterExample, MadeSample};
+use crate::cognition::{resolve_conflicts, CognitionConfig, Cognizer};
+use crate::features::FeatureConfig;
+use crate::image::ColorImage;
+use crate::pipeline::PipelineConfig;
+use crate::recognition::{detect, Detection};
+use crate::{Error, Rect, Result};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// Rounds of mining by default: Dalal and Triggs stop after one; a second catches what the first
+/// round's shrunk fields let through.
+pub const DEFAULT_ROUNDS: usize = 2;
+/// At most this many counter-examples are taken per label from one frame in one round (the most
+/// possible first).
+pub const MAX_MINED_PER_FRAME: usize = 16;
+
+/// How counter-examples are mined from the teaching frames.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MiningConfig {
+    /// Rounds of scan-and-retrain; 0 teaches the boxes only.
+    pub rounds: usize,
+    /// Mining stops once a scan finds at most this many false boxes in all frames.
+    pub few: usize,
+    /// A found box counts as confident, and may be mined, from this possibility up (the decision
+    /// threshold p_min when lower).
+    pub min_possibility: f64,
+    /// At most this many counter-examples per label, frame and round.
+    pub max_per_frame: usize,
+}
+
+impl Default for MiningConfig {
+    fn default() -> Self {
+        Self {
+            rounds: DEFAULT_ROUNDS,
+            few: 0,
+            min_possibility: 0.0,
+            max_per_frame: MAX_MINED_PER_FRAME,
+        }
+    }
+}
+
+/// One frame and every box drawn on it (none: background only).
+#[derive(Debug, Clone)]
+pub struct LabelledFrame {
+    /// Where it came from (a path), for provenance.
+    pub name: String,
+    pub image: ColorImage,
+    pub boxes: Vec<LabelledBox>,
+}
+
+/// The session one drawn box teaches.
+#[derive(Debug, Clone)]
+pub struct BoxSession {
+    /// Index of its frame in the frames taught.
+    pub frame: usize,
+    pub label: String,
+    pub rect: Rect,
+    pub made: Vec<MadeSample>,
+}
+
+/// One mined counter-example.
+#[derive(Debug, Clone)]
+pub struct MinedSample {
+    /// Index of its frame in the frames taught.
+    pub frame: usize,
+    /// How possible the scan found it.
+    pub possibility: f64,
+    pub counter: CounterExample,
+}
+
+/// The counter-example session of one label mined in one round.
+#[derive(Debug, Clone)]
+pub struct MinedSession {
+    pub label: String,
+    /// From 1.
+    pub round: usize,
+    pub samples: Vec<MinedSample>,
+}
+
+/// What one round's scan found: the false boxes (covering no box of their label) per label,
+/// before that round's counter-examples were learnt.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Round {
+    pub round: usize,
+    pub false_boxes: BTreeMap<String, usize>,
+}
+
+impl Round {
+    pub fn total(&self) -> usize {
+        self.false_boxes.values().sum()
+    }
+}
+
+/// Everything labelled frames taught.
+#[derive(Debug, Clone)]
+pub struct FramesTaught {
+    pub boxes: Vec<BoxSession>,
+    pub mined: Vec<MinedSession>,
+    pub rounds: Vec<Round>,
+}
+
+impl FramesTaught {
+    /// The labels taught, in order.
+    pub fn labels(&self) -> Vec<&str> {
+        let mut labels: Vec<&str> = self.boxes.iter().map(|b| b.label.as_str()).collect();
+        labels.sort_unstable();
+        labels.dedup();
+        labels
+    }
+
+    /// One cognizer per label, its fields shrunk against the mined counter-examples: what a
+    /// knowledge base holding these sessions gives to recognise.
+    pub fn cognizers(&self, features: &FeatureConfig, cognition: &CognitionConfig) -> Result<Vec<Cognizer>> {
+        let mut positives = Vec::new();
+        let mut negatives = Vec::new();
+        for label in self.labels() {
+            let mut c = Cognizer::new(label, *features);
+            for b in self.boxes.iter().filter(|b| b.label == label) {
+                let vectors: Vec<_> = b.made.iter().map(|m| m.features.clone()).collect();
+                c.learn_session(&vectors, cognition)?;
+                for m in &b.made {
+                    c.add_extent(m.rect.extent());
+                }
+            }
+            positives.push(c);
+            let mut n = Cognizer::new(label, *features);
+            for s in self.mined.iter().filter(|s| s.label == label) {
+                let vectors: Vec<_> = s.samples.iter().map(|m| m.counter.features.clone()).collect();
+                n.learn_session(&vectors, cognition)?;
+            }
+            if !n.nodes.is_empty() {
+                negatives.push(n);
+            }
+        }
+        resolve_conflicts(&mut positives, &negatives, cognition);
+        Ok(positives)
+    }
+}
+
+/// Whether `found` covers no box of its own label in `boxes`.
+fn is_false(found: &Detection, boxes: &[LabelledBox]) -> bool {
+    boxes
+        .iter()
+        .filter(|b| b.label == found.label)
+        .all(|b| one_box::elsewhere(found.rect, b.rect))
+}
+
+/// Teaches every box of `frames`, then mines counter-examples from them (module documentation).
+pub fn teach_frames(frames: &[LabelledFrame], config: &PipelineConfig, mining: &MiningConfig) -> Result<FramesTaught> {
+    if frames.iter().all(|f| f.boxes.is_empty()) {
+        return Err(Error::InvalidParameter {
+            name: "frames",
+            reason: format!("none of the {} frame(s) to teach from holds a box", frames.len()),
+        });
+    }
+    let jobs: Vec<(usize, &LabelledBox)> = frames
+        .iter()
+        .enumerate()
+        .flat_map(|(i, f)| f.boxes.iter().map(move |b| (i, b)))
+        .collect();
+    let boxes = jobs
+        .par_iter()
+        .map(|&(frame, b)| {
+            let made = one_box::samples_from_box(&frames[frame].image, b.rect, &config.features).map_err(|e| {
+                Error::InvalidParameter {
+                    name: "box",
+                    reason: format!("{} of '{}' in {}: {e}", b.rect, b.label, frames[frame].name),
+                }
+            })?;
+            Ok(BoxSession {
+                frame,
+                label: b.label.clone(),
+                rect: b.rect,
+                made,
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let mut taught = FramesTaught {
+        boxes,
+        mined: Vec::new(),
+        rounds: Vec::new(),
+    };
+    let floor = mining.min_possibility.max(config.recognition.p_min);
+    for round in 1..=mining.rounds {
+        let cognizers = taught.cognizers(&config.features, &config.cognition)?;
+        let mut found: BTreeMap<String, Vec<MinedSample>> = BTreeMap::new();
+        for (i, frame) in frames.iter().enumerate() {
+            let dets = detect(&frame.image, &cognizers, &config.sampling, &config.recognition)?;
+            let mut per_label: BTreeMap<&str, usize> = BTreeMap::new();
+            for d in dets.iter().filter(|d| d.possibility.0 >= floor && is_false(d, &frame.boxes)) {
+                let n = per_label.entry(d.label.as_str()).or_default();
+                if *n >= mining.max_per_frame {
+                    continue;
+                }
+                *n += 1;
+                found.entry(d.label.clone()).or_default().push(MinedSample {
+                    frame: i,
+                    possibility: d.possibility.0,
+                    counter: one_box::counter_example(&frame.image, d, &config.features)?,
+                });
+            }
+        }
+        let record = Round {
+            round,
+            false_boxes: taught
+                .labels()
+                .into_iter()
+                .map(|l| (l.to_string(), found.get(l).map_or(0, Vec::len)))
+                .collect(),
+        };
+        let done = record.total() <= mining.few;
+        taught.rounds.push(record);
+        if done {
+            break;
+        }
+        taught.mined.extend(
+            found
+                .into_iter()
+                .filter(|(_, s)| !s.is_empty())
+                .map(|(label, samples)| MinedSession { label, round, samples }),
+        );
+    }
+    Ok(taught)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pipeline::Preset;
+    use crate::synthetic::{ObjectKind, Sequence, SequenceConfig};
+
+    /// A harbour frame with every red buoy boxed; the green buoy (the same shape in another
+    /// colour), the dock and the water are left unlabelled.
+    fn harbour_frame() -> LabelledFrame {
+        let mut c = SequenceConfig::harbour();
+        (c.width, c.height, c.supersampling, c.frames) = (480, 360, 1, 2);
+        let seq = Sequence::new(c).unwrap();
+        let f = seq.frame(0).unwrap();
+        let boxes = f
+            .truth
+            .iter()
+            .filter(|t| t.kind == ObjectKind::RedBuoy)
+            .filter_map(|t| t.rect_left)
+            .filter(|r| r.w >= 8 && r.h >= 8)
+            .map(|rect| LabelledBox {
+                label: "red-buoy".into(),
+                rect,
+            })
+            .collect();
+        LabelledFrame {
+            name: "harbour frame 0".into(),
+            image: f.scene.left,
+            boxes,
+        }
+    }
+
+    fn false_boxes(frame: &LabelledFrame, cognizers: &[Cognizer], config: &PipelineConfig) -> Vec<Detection> {
+        detect(&frame.image, cognizers, &config.sampling, &config.recognition)
+            .unwrap()
+            .into_iter()
+            .filter(|d| is_false(d, &frame.boxes))
+            .collect()
+    }
+
+    #[test]
+    fn mining_removes_the_false_boxes_and_keeps_the_taught_ones() {
+        let config = Preset::Default.config();
+        let frames = [harbour_frame()];
+        assert!(!frames[0].boxes.is_empty());
+        let plain = teach_frames(&frames, &config, &MiningConfig { rounds: 0, ..MiningConfig::default() }).unwrap();
+        let plain_cognizers = plain.cognizers(&config.features, &config.cognition).unwrap();
+        let before = false_boxes(&frames[0], &plain_cognizers, &config);
+        eprintln!("before mining: {:?}", before.iter().map(|d| (d.rect, d.possibility.0)).collect::<Vec<_>>());
+        assert!(!before.is_empty(), "the scene must give a false box to mine");
+
+        let mined = teach_frames(&frames, &config, &MiningConfig::default()).unwrap();
+        eprintln!("rounds: {:?}", mined.rounds);
+        assert_eq!(mined.rounds[0].total(), before.len());
+        assert!(!mined.mined.is_empty());
+        let cognizers = mined.cognizers(&config.features, &config.cognition).unwrap();
+        let after = false_boxes(&frames[0], &cognizers, &config);
+        eprintln!("after mining: {:?}", after.iter().map(|d| (d.rect, d.possibility.0)).collect::<Vec<_>>());
+        assert!(after.len() < before.len(), "{} false boxes before, {} after", before.len(), after.len());
+        // The labelled buoys are still found.
+        let dets = detect(&frames[0].image, &cognizers, &config.sampling, &config.recognition).unwrap();
+        for b in &frames[0].boxes {
+            assert!(dets.iter().any(|d| d.rect.iou(&b.rect) >= 0.5), "{} lost: {dets:?}", b.rect);
+        }
+    }
+
+    #[test]
+    fn frames_without_a_box_are_refused() {
+        let mut frame = harbour_frame();
+        frame.boxes.clear();
+        let err = teach_frames(&[frame], &Preset::Default.config(), &MiningConfig::default())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("holds a box"), "{err}");
+    }
+}
