@@ -143,7 +143,7 @@ def evaluate(dataset, sgbm_params, fixed_point):
 
 
 def run_ours(cogstereo, dataset):
-    out = subprocess.run([cogstereo, "eval", "rig", "--dataset", dataset, "--json"], check=True, capture_output=True, text=True)
+    out = subprocess.run([cogstereo, "eval", "rig", "--dataset", dataset, "--chosen", "--json"], check=True, capture_output=True, text=True)
     return json.loads(out.stdout)
 
 

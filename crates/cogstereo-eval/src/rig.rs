@@ -17,6 +17,19 @@
 //!   depths span 2.21-2.35 m, +-3 % of the centre's), so a window anywhere but on the centre has
 //!   no truth to 3 %. One 32 x 32 window per frame, centred on the centre's projection into the
 //!   raw left image, in 50 frames spread evenly over the sequence; the truth is the centre.
+//!
+//! Those are the *chosen* windows ([`RigProtocol::Chosen`]). The *corner* protocol
+//! ([`RigProtocol::Corners`]) centres windows of several sizes on every inner corner of every
+//! pair, split into the board's border (the outer ring of the corner grid, where the wall
+//! beside the board breaks the pattern) and its interior (only the repeating squares); the
+//! truth of each is its own triangulation. On EuRoC the corners come from
+//! `board_corners.json` (written by `bench/euroc_corners.py` with OpenCV's
+//! `findChessboardCorners(img, (7, 6))`, the data's own recipe), as the data ships none.
+
+pub mod curve;
+pub mod split;
+
+pub use split::{BoardSplit, SplitRow};
 
 use crate::{EvalError, Result};
 use cogstereo::geometry::{
@@ -39,6 +52,27 @@ pub const CHESSBOARD_WINDOW: usize = 48;
 pub const EUROC_WINDOW: usize = 32;
 /// EuRoC: frames evaluated, spread evenly over the sequence.
 pub const EUROC_FRAMES: usize = 50;
+/// The corner protocol's window sides in pixels.
+pub const CORNER_WINDOW_SIZES: [usize; 3] = [32, 48, 64];
+/// EuRoC: the board's corners per frame and camera (see the module docs).
+pub const EUROC_CORNERS_FILE: &str = "board_corners.json";
+
+/// Which windows a [`RigDataset`] holds.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum RigProtocol {
+    /// The chosen windows: four corner windows per chessboard pair, the centre per EuRoC frame.
+    Chosen,
+    /// A window of each of these sides on every inner corner of every pair.
+    Corners { sizes: Vec<usize> },
+}
+
+impl Default for RigProtocol {
+    fn default() -> Self {
+        Self::Corners {
+            sizes: CORNER_WINDOW_SIZES.to_vec(),
+        }
+    }
+}
 
 /// One query: a window of the raw left image of pair `pair`, and the true 3D point of its
 /// centre in the raw left camera's frame.
@@ -51,6 +85,10 @@ pub struct RigWindow {
     pub truth: Point3,
     /// The centre's point on the board plane (chessboard layout only; see the module docs).
     pub plane_truth: Option<Point3>,
+    /// The inner corner the window is centred on (OpenCV's order), when it is one.
+    pub corner: Option<usize>,
+    /// Whether that corner is on the grid's outer ring.
+    pub split: Option<BoardSplit>,
 }
 
 /// A raw stereo rig, its image pairs and the query windows.
@@ -95,13 +133,114 @@ fn window_at(c: Point2, size: usize, width: usize, height: usize) -> Option<Rect
     fits.then(|| Rect::new(x as usize, y as usize, size, size))
 }
 
+/// The `[cols, rows]` inner-corner pattern of a corners file.
+fn pattern(doc: &serde_json::Value, path: &Path) -> Result<(usize, usize)> {
+    let (cols, rows) = match doc["pattern_inner_corners"].as_array().map(Vec::as_slice) {
+        Some([c, r]) => (c.as_u64().unwrap_or(0) as usize, r.as_u64().unwrap_or(0) as usize),
+        _ => return Err(bad(path, "no 'pattern_inner_corners' [cols, rows]")),
+    };
+    if cols < 2 || rows < 2 {
+        return Err(bad(path, format!("pattern {cols} x {rows}: expected at least 2 x 2")));
+    }
+    Ok((cols, rows))
+}
+
+/// The corners of image `name` in a corners file: exactly `count` `[x, y]` points.
+fn corner_list(doc: &serde_json::Value, name: &str, count: usize, path: &Path) -> Result<Vec<Point2>> {
+    let list = doc["corners"][name]
+        .as_array()
+        .ok_or_else(|| bad(path, format!("no corners of {name}")))?;
+    if list.len() != count {
+        return Err(bad(path, format!("{name}: {} corners, expected {count}", list.len())));
+    }
+    list.iter()
+        .map(|p| match (p[0].as_f64(), p[1].as_f64()) {
+            (Some(x), Some(y)) => Ok(Point2::new(x, y)),
+            _ => Err(bad(path, format!("{name}: a corner is not [x, y]"))),
+        })
+        .collect()
+}
+
+/// One pair's board: its corners in both raw images and their triangulation.
+struct Board {
+    left: Vec<Point2>,
+    points: Vec<Point3>,
+    plane: Option<Plane>,
+    cols: usize,
+    rows: usize,
+}
+
+impl Board {
+    fn triangulated(rig: &StereoRig, left: Vec<Point2>, right: &[Point2], cols: usize, rows: usize) -> Result<Self> {
+        let tri = TriangulationConfig {
+            method: TriangulationMethod::Dlt,
+            ..TriangulationConfig::default()
+        };
+        let points: Vec<Point3> = left
+            .iter()
+            .zip(right)
+            .map(|(a, b)| Ok(triangulate(rig, *a, *b, &tri)?.point))
+            .collect::<Result<_>>()?;
+        Ok(Self {
+            plane: Plane::fit(&points),
+            left,
+            points,
+            cols,
+            rows,
+        })
+    }
+
+    /// A window of side `size` on corner `i`, if it fits the image.
+    fn window(&self, pair: usize, i: usize, size: usize, rig: &StereoRig) -> Option<RigWindow> {
+        let rect = window_at(self.left[i], size, rig.width, rig.height)?;
+        Some(RigWindow {
+            pair,
+            rect,
+            centre: self.left[i],
+            truth: self.points[i],
+            plane_truth: self.plane.and_then(|p| p.along_ray(self.points[i])),
+            corner: Some(i),
+            split: Some(BoardSplit::of(i, self.cols, self.rows)),
+        })
+    }
+
+    /// The protocol's windows on this board: the four outermost corners at
+    /// [`CHESSBOARD_WINDOW`], or every corner at every size.
+    fn windows(&self, pair: usize, protocol: &RigProtocol, rig: &StereoRig) -> Vec<RigWindow> {
+        let (c, r) = (self.cols, self.rows);
+        match protocol {
+            RigProtocol::Chosen => [0, c - 1, c * (r - 1), c * r - 1]
+                .into_iter()
+                .filter_map(|i| self.window(pair, i, CHESSBOARD_WINDOW, rig))
+                .collect(),
+            RigProtocol::Corners { sizes } => sizes
+                .iter()
+                .flat_map(|&size| (0..c * r).filter_map(move |i| self.window(pair, i, size, rig)))
+                .collect(),
+        }
+    }
+}
+
 impl RigDataset {
-    /// Reads a folder of either layout (see the module docs).
+    /// Reads a folder of either layout (see the module docs) with the chosen windows.
     pub fn open(dir: &Path) -> Result<Self> {
+        Self::open_with(dir, &RigProtocol::Chosen)
+    }
+
+    /// Reads a folder of either layout with the windows of `protocol`.
+    pub fn open_with(dir: &Path, protocol: &RigProtocol) -> Result<Self> {
+        if let RigProtocol::Corners { sizes } = protocol {
+            if sizes.is_empty() || sizes.contains(&0) {
+                return Err(EvalError::InvalidParameter {
+                    name: "window sizes",
+                    reason: format!("{sizes:?}: expected one or more positive sides"),
+                });
+            }
+        }
         if dir.join("corners.json").is_file() {
-            Self::chessboard(dir)
+            Self::chessboard(dir, protocol)
         } else if dir.join("board_truth.json").is_file() {
-            Self::euroc(dir)
+            Self::euroc(dir, protocol)
         } else {
             Err(EvalError::MissingFile {
                 path: dir.join("corners.json"),
@@ -110,65 +249,25 @@ impl RigDataset {
         }
     }
 
-    fn chessboard(dir: &Path) -> Result<Self> {
+    fn chessboard(dir: &Path, protocol: &RigProtocol) -> Result<Self> {
         let rig = read_calibration(&[dir.join("intrinsics.yml"), dir.join("extrinsics.yml")])?;
         let path = dir.join("corners.json");
         let doc = read_json(&path)?;
         let corners = doc["corners"]
             .as_object()
             .ok_or_else(|| bad(&path, "no 'corners' object"))?;
-        let (cols, rows) = match doc["pattern_inner_corners"].as_array().map(Vec::as_slice) {
-            Some([c, r]) => (c.as_u64().unwrap_or(0) as usize, r.as_u64().unwrap_or(0) as usize),
-            _ => return Err(bad(&path, "no 'pattern_inner_corners' [cols, rows]")),
-        };
-        let points = |name: &str| -> Result<Vec<Point2>> {
-            let list = corners[name]
-                .as_array()
-                .ok_or_else(|| bad(&path, format!("no corners of {name}")))?;
-            list.iter()
-                .map(|p| match (p[0].as_f64(), p[1].as_f64()) {
-                    (Some(x), Some(y)) => Ok(Point2::new(x, y)),
-                    _ => Err(bad(&path, format!("{name}: a corner is not [x, y]"))),
-                })
-                .collect()
-        };
+        let (cols, rows) = pattern(&doc, &path)?;
         let mut lefts: Vec<&String> = corners.keys().filter(|k| k.starts_with("left")).collect();
         lefts.sort();
         let (mut pairs, mut windows) = (Vec::new(), Vec::new());
-        let tri = TriangulationConfig {
-            method: TriangulationMethod::Dlt,
-            ..TriangulationConfig::default()
-        };
         for left in lefts {
             let right = left.replacen("left", "right", 1);
-            let (l, r) = (points(left)?, points(&right)?);
-            if l.len() != cols * rows || r.len() != l.len() {
-                return Err(bad(
-                    &path,
-                    format!("{left}/{right}: expected {} corners each", cols * rows),
-                ));
-            }
+            let l = corner_list(&doc, left, cols * rows, &path)?;
+            let r = corner_list(&doc, &right, cols * rows, &path)?;
             let first = ColorImage::open(dir.join(left))?;
-            let rig = rig.clone().with_image_size(first.width(), first.height())?;
-            let pair = pairs.len();
-            let points: Vec<Point3> = l
-                .iter()
-                .zip(&r)
-                .map(|(a, b)| Ok(triangulate(&rig, *a, *b, &tri)?.point))
-                .collect::<Result<_>>()?;
-            let plane = Plane::fit(&points);
-            // The four outermost inner corners.
-            for i in [0, cols - 1, cols * (rows - 1), cols * rows - 1] {
-                if let Some(rect) = window_at(l[i], CHESSBOARD_WINDOW, rig.width, rig.height) {
-                    windows.push(RigWindow {
-                        pair,
-                        rect,
-                        centre: l[i],
-                        truth: points[i],
-                        plane_truth: plane.and_then(|p| p.along_ray(points[i])),
-                    });
-                }
-            }
+            let sized = rig.clone().with_image_size(first.width(), first.height())?;
+            let board = Board::triangulated(&sized, l, &r, cols, rows)?;
+            windows.extend(board.windows(pairs.len(), protocol, &sized));
             pairs.push((dir.join(left), dir.join(&right)));
         }
         Ok(Self {
@@ -179,7 +278,7 @@ impl RigDataset {
         })
     }
 
-    fn euroc(dir: &Path) -> Result<Self> {
+    fn euroc(dir: &Path, protocol: &RigProtocol) -> Result<Self> {
         let cam = |i: usize| dir.join(format!("mav0/cam{i}"));
         let rig = read_calibration(&[cam(0).join("sensor.yaml"), cam(1).join("sensor.yaml")])?;
         let path = dir.join("board_truth.json");
@@ -188,6 +287,21 @@ impl RigDataset {
         if frames.is_empty() {
             return Err(bad(&path, "no frames"));
         }
+        let corners_path = dir.join(EUROC_CORNERS_FILE);
+        let corners = match protocol {
+            RigProtocol::Chosen => None,
+            RigProtocol::Corners { .. } if !corners_path.is_file() => {
+                return Err(EvalError::MissingFile {
+                    path: corners_path,
+                    what: "board corners (write them with bench/euroc_corners.py)",
+                })
+            }
+            RigProtocol::Corners { .. } => {
+                let doc = read_json(&corners_path)?;
+                let pattern = pattern(&doc, &corners_path)?;
+                Some((doc, pattern))
+            }
+        };
         let count = EUROC_FRAMES.min(frames.len());
         let (mut pairs, mut windows) = (Vec::new(), Vec::new());
         for k in 0..count {
@@ -195,25 +309,15 @@ impl RigDataset {
             let name = f["frame"]
                 .as_str()
                 .ok_or_else(|| bad(&path, "a frame without 'frame'"))?;
-            let c: Vec<f64> = f["centre_m"]
-                .as_array()
-                .map(|a| a.iter().filter_map(serde_json::Value::as_f64).collect())
-                .unwrap_or_default();
-            let [x, y, z] = <[f64; 3]>::try_from(c.as_slice())
-                .map_err(|_| bad(&path, format!("{name}: 'centre_m' is not [x, y, z]")))?;
-            let centre = rig
-                .left
-                .project(&Vector3::new(x, y, z))
-                .ok_or_else(|| bad(&path, format!("{name}: the centre is behind the camera")))?;
             let pair = pairs.len();
-            if let Some(rect) = window_at(centre, EUROC_WINDOW, rig.width, rig.height) {
-                windows.push(RigWindow {
-                    pair,
-                    rect,
-                    centre,
-                    truth: Point3 { x, y, z },
-                    plane_truth: None,
-                });
+            if let Some((doc, (cols, rows))) = &corners {
+                let n = cols * rows;
+                let l = corner_list(doc, &format!("cam0/{name}"), n, &corners_path)?;
+                let r = corner_list(doc, &format!("cam1/{name}"), n, &corners_path)?;
+                let board = Board::triangulated(&rig, l, &r, *cols, *rows)?;
+                windows.extend(board.windows(pair, protocol, &rig));
+            } else {
+                windows.extend(Self::euroc_centre(f, name, pair, &rig, &path)?);
             }
             pairs.push((cam(0).join("data").join(name), cam(1).join("data").join(name)));
         }
@@ -223,6 +327,35 @@ impl RigDataset {
             pairs,
             windows,
         })
+    }
+
+    /// The chosen EuRoC window: on the projection of the frame's `centre_m`.
+    fn euroc_centre(
+        f: &serde_json::Value,
+        name: &str,
+        pair: usize,
+        rig: &StereoRig,
+        path: &Path,
+    ) -> Result<Option<RigWindow>> {
+        let c: Vec<f64> = f["centre_m"]
+            .as_array()
+            .map(|a| a.iter().filter_map(serde_json::Value::as_f64).collect())
+            .unwrap_or_default();
+        let [x, y, z] = <[f64; 3]>::try_from(c.as_slice())
+            .map_err(|_| bad(path, format!("{name}: 'centre_m' is not [x, y, z]")))?;
+        let centre = rig
+            .left
+            .project(&Vector3::new(x, y, z))
+            .ok_or_else(|| bad(path, format!("{name}: the centre is behind the camera")))?;
+        Ok(window_at(centre, EUROC_WINDOW, rig.width, rig.height).map(|rect| RigWindow {
+            pair,
+            rect,
+            centre,
+            truth: Point3 { x, y, z },
+            plane_truth: None,
+            corner: None,
+            split: None,
+        }))
     }
 }
 
@@ -300,27 +433,25 @@ pub struct RigOutcome {
     pub right: bool,
     /// Right against the board plane.
     pub right_on_plane: Option<bool>,
+    /// The inner corner the window is centred on, and its split.
+    pub corner: Option<usize>,
+    pub split: Option<BoardSplit>,
+    /// The window's cost curve, for the windows that are wrong and accepted.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub curve: Option<curve::CostCurve>,
 }
 
 /// The table row of one path.
 #[derive(Debug, Clone, Serialize)]
 pub struct RigSummary {
     pub path: RigPath,
-    pub windows: usize,
-    /// Windows whose Z is within [`DEPTH_TOLERANCE`] of the truth, in %.
-    pub within: f64,
-    /// The same against the board plane, where the layout has one.
-    pub within_plane: Option<f64>,
-    /// Windows with a wrong (or no) Z that were accepted.
-    pub wrong_accepted: usize,
-    /// Windows accepted, in %.
-    pub accepted: f64,
-    /// Right windows that were accepted, in % of the right ones.
-    pub right_accepted: f64,
-    /// Median |Z - Z_true| / Z_true, in %.
-    pub median_error: f64,
+    #[serde(flatten)]
+    pub tally: split::Tally,
     /// The disparity range scanned (the rectified rig's, from the geometry unless given).
     pub max_disparity: usize,
+    /// The corner windows by size and split ([`split::rows`]).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub splits: Vec<SplitRow>,
     pub outcomes: Vec<RigOutcome>,
 }
 
@@ -340,6 +471,9 @@ fn outcome(w: &RigWindow, truth_z: f64, plane_truth_z: Option<f64>, m: Option<&R
         right: near(truth_z),
         plane_truth_z,
         right_on_plane: plane_truth_z.map(near),
+        corner: w.corner,
+        split: w.split,
+        curve: None,
     }
 }
 
@@ -352,7 +486,8 @@ fn quantised(img: ColorImage) -> Result<ColorImage> {
     Ok(ColorImage::from_planes(img.width(), img.height(), planes)?)
 }
 
-/// Matches every window of `ds` on one path with `config`.
+/// Matches every window of `ds` on one path with `config`; the windows that are wrong and
+/// accepted get their cost curve ([`curve::CostCurve`]).
 pub fn evaluate(ds: &RigDataset, path: RigPath, config: &MatchConfig) -> Result<RigSummary> {
     let first = ColorImage::open(&ds.pairs[0].0)?;
     let rectifier = Arc::new(Rectifier::new(
@@ -366,68 +501,66 @@ pub fn evaluate(ds: &RigDataset, path: RigPath, config: &MatchConfig) -> Result<
     let mut rectified_rig = rect.rectified_rig.clone();
     rectified_rig.ndisp = Some(range::max_disparity(config, Some(&rectified_rig), rectified_rig.width).0);
     let max_disparity = rectified_rig.ndisp.unwrap_or(0);
+    let turned = |p: Point3| (rect.r1 * Vector3::new(p.x, p.y, p.z)).z;
     let outcomes: Vec<Vec<RigOutcome>> = ds
         .pairs
         .par_iter()
         .enumerate()
         .map(|(i, (lp, rp))| -> Result<Vec<RigOutcome>> {
             let (left, right) = (ColorImage::open(lp)?, ColorImage::open(rp)?);
-            let windows = ds.windows.iter().filter(|w| w.pair == i);
-            match path {
+            let windows: Vec<&RigWindow> = ds.windows.iter().filter(|w| w.pair == i).collect();
+            let (l, r) = rectifier.rectify_pair(&left, &right)?;
+            // The images the matcher sees (and the cost curves are measured on).
+            let (l, r) = match path {
+                RigPath::Raw => (l, r),
+                RigPath::Rectified => (quantised(l)?, quantised(r)?),
+            };
+            let mut outcomes: Vec<RigOutcome> = match path {
                 RigPath::Raw => {
-                    let m = RigMatcher::raw(&left, &right, rectifier.clone(), *config)?;
-                    Ok(windows
+                    let m = RigMatcher::rectified(l.clone(), r.clone(), rectifier.clone(), *config)?;
+                    windows
+                        .iter()
                         .map(|w| {
                             let plane_z = w.plane_truth.map(|p| p.z);
                             outcome(w, w.truth.z, plane_z, m.match_window(w.rect, None).ok().as_ref())
                         })
-                        .collect())
+                        .collect()
                 }
                 RigPath::Rectified => {
-                    let (l, r) = rectifier.rectify_pair(&left, &right)?;
-                    let (l, r) = (quantised(l)?, quantised(r)?);
                     let m = RigMatcher::new(&l, &r, Some(&rectified_rig), *config)?;
-                    Ok(windows
+                    windows
+                        .iter()
                         .map(|w| {
-                            let turned = |p: Point3| (rect.r1 * Vector3::new(p.x, p.y, p.z)).z;
                             let c = rectifier.rectified_left(w.centre);
                             let found = c
                                 .and_then(|c| window_inside(c, w.rect.w, l.width(), l.height()))
                                 .and_then(|r| m.match_window(r, None).ok());
                             outcome(w, turned(w.truth), w.plane_truth.map(turned), found.as_ref())
                         })
-                        .collect())
+                        .collect()
                 }
+            };
+            let mut grey = None;
+            for (o, w) in outcomes.iter_mut().zip(&windows) {
+                let (Some(at), Some(d), true, false) = (o.rectified_rect, o.disparity, o.accepted, o.right) else {
+                    continue;
+                };
+                let pair = grey.get_or_insert_with(|| curve::GreyPair::new(&l, &r));
+                let truth_d = curve::disparity_of(&rectified_rig, turned(w.truth));
+                o.curve = Some(curve::CostCurve::measure(pair, at, max_disparity, d, truth_d));
             }
+            Ok(outcomes)
         })
         .collect::<Result<_>>()?;
     Ok(summarise(path, max_disparity, outcomes.into_iter().flatten().collect()))
 }
 
 fn summarise(path: RigPath, max_disparity: usize, outcomes: Vec<RigOutcome>) -> RigSummary {
-    let n = outcomes.len().max(1) as f64;
-    let right = outcomes.iter().filter(|o| o.right).count();
-    let accepted = outcomes.iter().filter(|o| o.accepted).count();
-    let right_accepted = outcomes.iter().filter(|o| o.right && o.accepted).count();
-    let mut errors: Vec<f64> = outcomes
-        .iter()
-        .map(|o| o.z.map_or(f64::INFINITY, |z| (z - o.truth_z).abs() / o.truth_z))
-        .collect();
-    errors.sort_by(f64::total_cmp);
     RigSummary {
         path,
-        windows: outcomes.len(),
-        within: 100.0 * right as f64 / n,
-        within_plane: outcomes
-            .iter()
-            .map(|o| o.right_on_plane)
-            .collect::<Option<Vec<bool>>>()
-            .map(|r| 100.0 * r.iter().filter(|&&x| x).count() as f64 / n),
-        wrong_accepted: outcomes.iter().filter(|o| !o.right && o.accepted).count(),
-        accepted: 100.0 * accepted as f64 / n,
-        right_accepted: 100.0 * right_accepted as f64 / right.max(1) as f64,
-        median_error: errors.get(errors.len() / 2).map_or(f64::NAN, |e| 100.0 * e),
+        tally: split::Tally::of(&outcomes),
         max_disparity,
+        splits: split::rows(&outcomes),
         outcomes,
     }
 }
@@ -444,14 +577,14 @@ pub fn table(dataset: &str, rows: &[RigSummary]) -> String {
                 RigPath::Raw => "raw pair",
                 RigPath::Rectified => "rectify, then match",
             },
-            r.windows,
+            r.tally.windows,
             r.max_disparity,
-            r.within,
-            r.within_plane.map_or("n/a".to_string(), |v| format!("{v:.1} %")),
-            r.wrong_accepted,
-            r.accepted,
-            r.right_accepted,
-            r.median_error
+            r.tally.within,
+            r.tally.within_plane.map_or("n/a".to_string(), |v| format!("{v:.1} %")),
+            r.tally.wrong_accepted,
+            r.tally.accepted,
+            r.tally.right_accepted,
+            r.tally.median_error
         ));
     }
     out
@@ -495,6 +628,9 @@ mod tests {
             margin: None,
             right: z.is_some_and(|z: f64| (z - 1.0).abs() <= DEPTH_TOLERANCE),
             right_on_plane: None,
+            corner: None,
+            split: None,
+            curve: None,
         };
         let s = summarise(
             RigPath::Raw,
@@ -506,11 +642,12 @@ mod tests {
                 o(Some(0.99), false),
             ],
         );
-        assert_eq!(s.within, 50.0);
-        assert_eq!(s.wrong_accepted, 1);
-        assert_eq!(s.accepted, 50.0);
-        assert_eq!(s.right_accepted, 50.0);
-        assert_eq!(s.within_plane, None);
+        assert_eq!(s.tally.within, 50.0);
+        assert_eq!(s.tally.wrong_accepted, 1);
+        assert_eq!(s.tally.accepted, 50.0);
+        assert_eq!(s.tally.right_accepted, 50.0);
+        assert_eq!(s.tally.within_plane, None);
+        assert!(s.splits.is_empty());
     }
 
     #[test]

@@ -4,7 +4,7 @@
 //! rigs"), so a change that loses a window fails here.
 
 use cogstereo::matching::MatchConfig;
-use cogstereo_eval::rig::{evaluate, RigDataset, RigPath, RigSummary};
+use cogstereo_eval::rig::{evaluate, BoardSplit, RigDataset, RigPath, RigProtocol, RigSummary};
 
 fn run(name: &str, path: RigPath) -> Option<RigSummary> {
     run_with(name, path, &MatchConfig::default())
@@ -23,12 +23,12 @@ fn run_with(name: &str, path: RigPath, config: &MatchConfig) -> Option<RigSummar
 /// squares. Against the board plane (the first of those corners is 2.7 px of disparity off the
 /// plane through the other 53) 51 of 52.
 fn check_chessboard(s: &RigSummary) {
-    assert_eq!(s.windows, 52);
-    assert!(s.within >= 96.0, "{:.1} % within 3 %", s.within);
-    let plane = s.within_plane.unwrap_or(0.0);
+    assert_eq!(s.tally.windows, 52);
+    assert!(s.tally.within >= 96.0, "{:.1} % within 3 %", s.tally.within);
+    let plane = s.tally.within_plane.unwrap_or(0.0);
     assert!(plane >= 98.0, "{plane:.1} % within 3 % of the board plane");
     assert_eq!(
-        s.wrong_accepted,
+        s.tally.wrong_accepted,
         0,
         "{:?}",
         s.outcomes.iter().filter(|o| o.accepted && !o.right).collect::<Vec<_>>()
@@ -84,9 +84,9 @@ fn raw_and_rectified_paths_agree() {
 #[ignore = "needs ../shared; run by .ci/run"]
 fn euroc_raw_pairs_give_trusted_depths() {
     if let Some(s) = run("euroc-micro", RigPath::Raw) {
-        assert_eq!(s.windows, 50);
-        assert!(s.within >= 95.0, "{:.1} % within 3 %", s.within);
-        assert_eq!(s.wrong_accepted, 0);
+        assert_eq!(s.tally.windows, 50);
+        assert!(s.tally.within >= 95.0, "{:.1} % within 3 %", s.tally.within);
+        assert_eq!(s.tally.wrong_accepted, 0);
     }
 }
 
@@ -102,8 +102,8 @@ fn voted_peak_answers_the_board_cluster_of_a_corner_window() {
         let Some(s) = run_with("opencv-stereo-chessboard", path, &config) else {
             return;
         };
-        assert!(s.within >= 95.0, "{path:?}: {:.1} % within 3 %", s.within);
-        assert_eq!(s.wrong_accepted, 0, "{path:?}");
+        assert!(s.tally.within >= 95.0, "{path:?}: {:.1} % within 3 %", s.tally.within);
+        assert_eq!(s.tally.wrong_accepted, 0, "{path:?}");
     }
 }
 
@@ -129,5 +129,59 @@ fn split_votes_take_the_cluster_of_the_centre() {
             .collect();
         assert_eq!(changed.len(), 1, "{path:?}: {changed:?}");
         assert!(changed[0].0.right && changed[0].0.pair == 1, "{path:?}: {changed:?}");
+    }
+}
+
+/// Every corner of every pair, at one set of window sizes, on one path.
+fn corners(name: &str, path: RigPath, sizes: &[usize]) -> Option<RigSummary> {
+    let dir = cogstereo_testdata::dataset(name)?;
+    let protocol = RigProtocol::Corners { sizes: sizes.to_vec() };
+    let ds = RigDataset::open_with(&dir, &protocol).unwrap();
+    Some(evaluate(&ds, path, &MatchConfig::default()).unwrap())
+}
+
+/// Checks each split against its measured floor (% within 3 %) and the windows that are
+/// accepted though wrong against the known ones, `(size, pair, corner)`: any other fails.
+fn check_splits(s: &RigSummary, floors: &[(usize, BoardSplit, usize, f64)], known_wrong: &[(usize, usize, usize)]) {
+    assert_eq!(s.splits.len(), floors.len(), "{:?}", s.splits.iter().map(|r| (r.size, r.split)).collect::<Vec<_>>());
+    for (r, &(size, split, windows, floor)) in s.splits.iter().zip(floors) {
+        assert_eq!((r.size, r.split, r.tally.windows), (size, split, windows), "{:?}", s.path);
+        assert!(
+            r.tally.within >= floor,
+            "{:?} {size} {split:?}: {:.1} % within 3 % (floor {floor})",
+            s.path,
+            r.tally.within
+        );
+        for o in &r.wrong_accepted_windows {
+            let key = (size, o.pair, o.corner.unwrap_or(usize::MAX));
+            assert!(known_wrong.contains(&key), "{:?}: a new wrong answer accepted: {o:?}", s.path);
+            // Every wrong and accepted window carries its cost curve.
+            assert!(o.curve.is_some(), "{o:?}");
+        }
+    }
+}
+
+/// The chessboard's 54 corners x 13 pairs at 32, 48 and 64 px, both paths: the floors are the
+/// measured results. Accepted and wrong: left01's corner 45 at 32 px (right against the board
+/// plane: OpenCV's corner is off, see the module docs of `rig`) and left02's corner 30 at
+/// 48 px, a periodic window answered one period off (docs/EVALUATION.md, "3D on real rigs").
+#[test]
+#[ignore = "needs ../shared; run by .ci/run"]
+fn chessboard_every_corner_by_split() {
+    use BoardSplit::{Border, Interior};
+    let floors = [
+        (32, Border, 338, 94.0),
+        (32, Interior, 364, 87.0),
+        (48, Border, 338, 94.0),
+        (48, Interior, 364, 82.5),
+        (64, Border, 338, 88.0),
+        (64, Interior, 364, 76.0),
+    ];
+    for path in [RigPath::Raw, RigPath::Rectified] {
+        let Some(s) = corners("opencv-stereo-chessboard", path, &[32, 48, 64]) else {
+            return;
+        };
+        check_splits(&s, &floors, &[(32, 0, 45), (48, 1, 30)]);
+        assert!(s.tally.wrong_accepted <= 2, "{path:?}: {}", s.tally.wrong_accepted);
     }
 }

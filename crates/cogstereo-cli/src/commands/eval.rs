@@ -95,6 +95,13 @@ pub struct RigArgs {
     /// Ablation: answer the ZNCC peak the most votes support rather than the centre's.
     #[arg(long)]
     voted_peak: bool,
+    /// The chosen windows (four 48 x 48 corner windows per chessboard pair, the board centre per
+    /// EuRoC frame) instead of every corner at every size.
+    #[arg(long)]
+    chosen: bool,
+    /// Corner windows: comma-separated window sides in pixels.
+    #[arg(long, default_value = "32,48,64", conflicts_with = "chosen")]
+    sizes: String,
     /// Print the results (with every window's outcome) as JSON instead of markdown.
     #[arg(long)]
     json: bool,
@@ -295,7 +302,18 @@ fn run_recognition(args: RecognitionArgs) -> anyhow::Result<()> {
 
 fn run_rig(args: RigArgs) -> anyhow::Result<()> {
     let start = Instant::now();
-    let ds = rig::RigDataset::open(&args.dataset)?;
+    let protocol = if args.chosen {
+        rig::RigProtocol::Chosen
+    } else {
+        let sizes = args
+            .sizes
+            .split(',')
+            .map(|s| s.trim().parse::<usize>())
+            .collect::<Result<Vec<_>, _>>()
+            .with_context(|| format!("--sizes {}: expected comma-separated window sides in pixels", args.sizes))?;
+        rig::RigProtocol::Corners { sizes }
+    };
+    let ds = rig::RigDataset::open_with(&args.dataset, &protocol)?;
     let mut config = crate::inputs::preset(&args.preset)?.1.matching;
     config.max_disparity = args.max_disparity;
     if args.votes_only {
@@ -327,7 +345,11 @@ fn run_rig(args: RigArgs) -> anyhow::Result<()> {
         .into_iter()
         .map(|p| rig::evaluate(&ds, p, &config))
         .collect::<Result<Vec<_>, _>>()?;
-    emit(&rows, &rig::table(&ds.name, &rows), args.json, args.report.as_deref())?;
+    let markdown = match protocol {
+        rig::RigProtocol::Chosen => rig::table(&ds.name, &rows),
+        rig::RigProtocol::Corners { .. } => rig::split::table(&ds.name, &rows),
+    };
+    emit(&rows, &markdown, args.json, args.report.as_deref())?;
     eprintln!(
         "evaluated {} windows of {} pairs in {:.1} s",
         ds.windows.len(),
