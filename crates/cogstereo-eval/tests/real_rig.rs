@@ -185,3 +185,18 @@ fn chessboard_every_corner_by_split() {
         assert!(s.tally.wrong_accepted <= 2, "{path:?}: {}", s.tally.wrong_accepted);
     }
 }
+
+/// EuRoC's 42 corners in the 50 evaluated frames (from `bench/euroc_corners.py`), raw pairs at
+/// 48 px: all within 3 % and accepted, none wrong (the board, 52 x 69 px at 2.28 m, never fills a
+/// window, so its surroundings break the period). The other sizes and the rectified path
+/// measured the same (docs/EVALUATION.md); one size keeps the test short.
+#[test]
+#[ignore = "needs ../shared and bench/euroc_corners.py's board_corners.json; run by .ci/run"]
+fn euroc_every_corner_by_split() {
+    use BoardSplit::{Border, Interior};
+    if let Some(s) = corners("euroc-micro", RigPath::Raw, &[48]) {
+        check_splits(&s, &[(48, Border, 1100, 99.0), (48, Interior, 1000, 99.0)], &[]);
+        assert_eq!(s.tally.wrong_accepted, 0);
+        assert!(s.tally.accepted >= 99.0, "{:.1} % accepted", s.tally.accepted);
+    }
+}
