@@ -347,15 +347,17 @@ impl RigDataset {
             .left
             .project(&Vector3::new(x, y, z))
             .ok_or_else(|| bad(path, format!("{name}: the centre is behind the camera")))?;
-        Ok(window_at(centre, EUROC_WINDOW, rig.width, rig.height).map(|rect| RigWindow {
-            pair,
-            rect,
-            centre,
-            truth: Point3 { x, y, z },
-            plane_truth: None,
-            corner: None,
-            split: None,
-        }))
+        Ok(
+            window_at(centre, EUROC_WINDOW, rig.width, rig.height).map(|rect| RigWindow {
+                pair,
+                rect,
+                centre,
+                truth: Point3 { x, y, z },
+                plane_truth: None,
+                corner: None,
+                split: None,
+            }),
+        )
     }
 }
 

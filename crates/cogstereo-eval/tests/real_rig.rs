@@ -143,9 +143,19 @@ fn corners(name: &str, path: RigPath, sizes: &[usize]) -> Option<RigSummary> {
 /// Checks each split against its measured floor (% within 3 %) and the windows that are
 /// accepted though wrong against the known ones, `(size, pair, corner)`: any other fails.
 fn check_splits(s: &RigSummary, floors: &[(usize, BoardSplit, usize, f64)], known_wrong: &[(usize, usize, usize)]) {
-    assert_eq!(s.splits.len(), floors.len(), "{:?}", s.splits.iter().map(|r| (r.size, r.split)).collect::<Vec<_>>());
+    assert_eq!(
+        s.splits.len(),
+        floors.len(),
+        "{:?}",
+        s.splits.iter().map(|r| (r.size, r.split)).collect::<Vec<_>>()
+    );
     for (r, &(size, split, windows, floor)) in s.splits.iter().zip(floors) {
-        assert_eq!((r.size, r.split, r.tally.windows), (size, split, windows), "{:?}", s.path);
+        assert_eq!(
+            (r.size, r.split, r.tally.windows),
+            (size, split, windows),
+            "{:?}",
+            s.path
+        );
         assert!(
             r.tally.within >= floor,
             "{:?} {size} {split:?}: {:.1} % within 3 % (floor {floor})",
@@ -154,7 +164,11 @@ fn check_splits(s: &RigSummary, floors: &[(usize, BoardSplit, usize, f64)], know
         );
         for o in &r.wrong_accepted_windows {
             let key = (size, o.pair, o.corner.unwrap_or(usize::MAX));
-            assert!(known_wrong.contains(&key), "{:?}: a new wrong answer accepted: {o:?}", s.path);
+            assert!(
+                known_wrong.contains(&key),
+                "{:?}: a new wrong answer accepted: {o:?}",
+                s.path
+            );
             // Every wrong and accepted window carries its cost curve.
             assert!(o.curve.is_some(), "{o:?}");
         }

@@ -310,7 +310,12 @@ fn run_rig(args: RigArgs) -> anyhow::Result<()> {
             .split(',')
             .map(|s| s.trim().parse::<usize>())
             .collect::<Result<Vec<_>, _>>()
-            .with_context(|| format!("--sizes {}: expected comma-separated window sides in pixels", args.sizes))?;
+            .with_context(|| {
+                format!(
+                    "--sizes {}: expected comma-separated window sides in pixels",
+                    args.sizes
+                )
+            })?;
         rig::RigProtocol::Corners { sizes }
     };
     let ds = rig::RigDataset::open_with(&args.dataset, &protocol)?;

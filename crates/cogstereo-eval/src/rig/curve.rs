@@ -92,16 +92,19 @@ fn curve(a: &GreyIntegral, tpl: Rect, b: &GreyIntegral, max_d: usize) -> Vec<f64
 fn peaks(c: &[f64]) -> Vec<Peak> {
     let mut out: Vec<Peak> = (0..c.len())
         .filter(|&d| (d == 0 || c[d] > c[d - 1]) && (d + 1 == c.len() || c[d] >= c[d + 1]))
-        .map(|d| Peak { disparity: d, zncc: c[d] })
+        .map(|d| Peak {
+            disparity: d,
+            zncc: c[d],
+        })
         .collect();
     out.sort_by(|p, q| q.zncc.total_cmp(&p.zncc));
     out
 }
 
 fn equal_to_best(peaks: &[Peak]) -> usize {
-    peaks
-        .first()
-        .map_or(0, |best| peaks.iter().filter(|p| p.zncc >= best.zncc - EQUAL_PEAK).count())
+    peaks.first().map_or(0, |best| {
+        peaks.iter().filter(|p| p.zncc >= best.zncc - EQUAL_PEAK).count()
+    })
 }
 
 /// The best of `c` within 1 px of `d`.
@@ -150,7 +153,10 @@ impl CostCurve {
             .collect();
         Self {
             truth_disparity,
-            best: all.first().copied().unwrap_or(Peak { disparity: 0, zncc: 0.0 }),
+            best: all.first().copied().unwrap_or(Peak {
+                disparity: 0,
+                zncc: 0.0,
+            }),
             at_answer: near(&c, answer),
             at_truth: near(&c, truth_disparity),
             period,
@@ -171,7 +177,13 @@ mod tests {
         let (w, h) = (200, 140);
         let view = |shift: usize| {
             let g = (0..w * h)
-                .map(|i| if ((i % w + shift) / 8) % 2 == 0 { 40.0 } else { 200.0 })
+                .map(|i| {
+                    if ((i % w + shift) / 8).is_multiple_of(2) {
+                        40.0
+                    } else {
+                        200.0
+                    }
+                })
                 .collect();
             GreyIntegral::new(g, w, h)
         };
@@ -203,6 +215,9 @@ mod tests {
         assert_eq!(centred(r, 64, 200, 140), Some(Rect::new(104, 34, 64, 64)));
         assert_eq!(centred(r, 128, 200, 140), Some(Rect::new(72, 2, 128, 128)));
         assert_eq!(centred(r, 256, 200, 140), None);
-        assert_eq!(centred(Rect::new(0, 0, 10, 10), 20, 200, 140), Some(Rect::new(0, 0, 20, 20)));
+        assert_eq!(
+            centred(Rect::new(0, 0, 10, 10), 20, 200, 140),
+            Some(Rect::new(0, 0, 20, 20))
+        );
     }
 }

@@ -107,11 +107,7 @@ pub fn rows(outcomes: &[RigOutcome]) -> Vec<SplitRow> {
                 size,
                 split,
                 tally: Tally::of(group.iter().copied()),
-                wrong_accepted_windows: group
-                    .into_iter()
-                    .filter(|o| o.accepted && !o.right)
-                    .cloned()
-                    .collect(),
+                wrong_accepted_windows: group.into_iter().filter(|o| o.accepted && !o.right).cloned().collect(),
             }
         })
         .collect()
@@ -152,7 +148,11 @@ pub fn table(dataset: &str, summaries: &[RigSummary]) -> String {
     }
     let wrong: Vec<(RigPath, &RigOutcome)> = summaries
         .iter()
-        .flat_map(|s| s.splits.iter().flat_map(move |r| r.wrong_accepted_windows.iter().map(move |o| (s.path, o))))
+        .flat_map(|s| {
+            s.splits
+                .iter()
+                .flat_map(move |r| r.wrong_accepted_windows.iter().map(move |o| (s.path, o)))
+        })
         .collect();
     if wrong.is_empty() {
         return out;
@@ -209,7 +209,12 @@ mod tests {
             assert_eq!(splits[i], BoardSplit::Interior, "corner {i}");
         }
         // 7 x 6: 5 x 4 = 20 interior of 42.
-        assert_eq!((0..42).filter(|&i| BoardSplit::of(i, 7, 6) == BoardSplit::Interior).count(), 20);
+        assert_eq!(
+            (0..42)
+                .filter(|&i| BoardSplit::of(i, 7, 6) == BoardSplit::Interior)
+                .count(),
+            20
+        );
     }
 
     fn outcome(size: usize, split: BoardSplit, z: Option<f64>, accepted: bool) -> RigOutcome {
