@@ -62,14 +62,16 @@ pub const EUROC_CORNERS_FILE: &str = "board_corners.json";
 pub enum RigProtocol {
     /// The chosen windows: four corner windows per chessboard pair, the centre per EuRoC frame.
     Chosen,
-    /// A window of each of these sides on every inner corner of every pair.
-    Corners { sizes: Vec<usize> },
+    /// A window of each of these sides on every inner corner of every pair. EuRoC's corners
+    /// come from `corners`, or without it from [`EUROC_CORNERS_FILE`] in the dataset's folder.
+    Corners { sizes: Vec<usize>, corners: Option<PathBuf> },
 }
 
 impl Default for RigProtocol {
     fn default() -> Self {
         Self::Corners {
             sizes: CORNER_WINDOW_SIZES.to_vec(),
+            corners: None,
         }
     }
 }
@@ -213,7 +215,7 @@ impl Board {
                 .into_iter()
                 .filter_map(|i| self.window(pair, i, CHESSBOARD_WINDOW, rig))
                 .collect(),
-            RigProtocol::Corners { sizes } => sizes
+            RigProtocol::Corners { sizes, .. } => sizes
                 .iter()
                 .flat_map(|&size| (0..c * r).filter_map(move |i| self.window(pair, i, size, rig)))
                 .collect(),
@@ -229,7 +231,7 @@ impl RigDataset {
 
     /// Reads a folder of either layout with the windows of `protocol`.
     pub fn open_with(dir: &Path, protocol: &RigProtocol) -> Result<Self> {
-        if let RigProtocol::Corners { sizes } = protocol {
+        if let RigProtocol::Corners { sizes, .. } = protocol {
             if sizes.is_empty() || sizes.contains(&0) {
                 return Err(EvalError::InvalidParameter {
                     name: "window sizes",
@@ -287,7 +289,12 @@ impl RigDataset {
         if frames.is_empty() {
             return Err(bad(&path, "no frames"));
         }
-        let corners_path = dir.join(EUROC_CORNERS_FILE);
+        let corners_path = match protocol {
+            RigProtocol::Corners {
+                corners: Some(path), ..
+            } => path.clone(),
+            _ => dir.join(EUROC_CORNERS_FILE),
+        };
         let corners = match protocol {
             RigProtocol::Chosen => None,
             RigProtocol::Corners { .. } if !corners_path.is_file() => {

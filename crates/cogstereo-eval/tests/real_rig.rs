@@ -132,10 +132,18 @@ fn split_votes_take_the_cluster_of_the_centre() {
     }
 }
 
+/// The file of EuRoC's board corners, when not in the dataset's folder.
+const EUROC_CORNERS_ENV: &str = "COGSTEREO_EUROC_CORNERS";
+
 /// Every corner of every pair, at one set of window sizes, on one path.
 fn corners(name: &str, path: RigPath, sizes: &[usize]) -> Option<RigSummary> {
     let dir = cogstereo_testdata::dataset(name)?;
-    let protocol = RigProtocol::Corners { sizes: sizes.to_vec() };
+    // Where the data's folder is read-only (CI), `bench/euroc_corners.py --out` writes elsewhere.
+    let corners = std::env::var_os(EUROC_CORNERS_ENV).map(std::path::PathBuf::from);
+    let protocol = RigProtocol::Corners {
+        sizes: sizes.to_vec(),
+        corners,
+    };
     let ds = RigDataset::open_with(&dir, &protocol).unwrap();
     Some(evaluate(&ds, path, &MatchConfig::default()).unwrap())
 }

@@ -106,6 +106,10 @@ pub struct RigArgs {
     /// Corner windows: comma-separated window sides in pixels.
     #[arg(long, default_value = "32,48,64", conflicts_with = "chosen")]
     sizes: String,
+    /// Corner windows on EuRoC: the board's corners as `bench/euroc_corners.py` writes them
+    /// (default: `board_corners.json` in the dataset's folder).
+    #[arg(long, value_name = "FILE", conflicts_with = "chosen")]
+    corners: Option<PathBuf>,
     /// Print the results (with every window's outcome) as JSON instead of markdown.
     #[arg(long)]
     json: bool,
@@ -342,7 +346,10 @@ fn run_rig(args: RigArgs) -> anyhow::Result<()> {
                     args.sizes
                 )
             })?;
-        rig::RigProtocol::Corners { sizes }
+        rig::RigProtocol::Corners {
+            sizes,
+            corners: args.corners.clone(),
+        }
     };
     let ds = rig::RigDataset::open_with(&args.dataset, &protocol)?;
     let mut config = crate::inputs::preset(&args.preset)?.1.matching;
