@@ -370,7 +370,7 @@ pub fn method_config(name: &str) -> Result<PipelineConfig> {
             })?;
             Ok(c)
         }
-        // Not in DETECTION_METHODS: issue 14's ablation (the former default), run on request.
+        // Not in DETECTION_METHODS: the structure tensor's ablation (the former default), run on request.
         "default-tensor" => Ok(crate::recognition::default_with_tensor()),
         _ => Err(EvalError::UnknownMethod {
             name: name.to_string(),

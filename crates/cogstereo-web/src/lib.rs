@@ -1,6 +1,6 @@
 //! # cogstereo-web
 //!
-//! cogstereo's local web UI (issue 15), served by the binary itself: `cogstereo serve`. Four
+//! cogstereo's local web UI, served by the binary itself: `cogstereo serve`. Four
 //! pages in one embedded document (no CDN, no Node at run time): **Live** plays the source with
 //! each detection's box, label, track, possibility and Z over the left image, the matched box
 //! over the right one, a bird's-eye plot of the 3D points and the ms per frame; **Teach** learns

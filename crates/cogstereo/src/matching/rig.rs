@@ -1,4 +1,4 @@
-//! One matcher for raw and rectified pairs (issue 19). A raw pair is rectified first, with the
+//! One matcher for raw and rectified pairs. A raw pair is rectified first, with the
 //! rig's Bouguet rectification ([`stereo_rectify`], the one `cogstereo rectify` computes) and
 //! remap tables built once per rig ([`Rectifier`]); each raw window is then matched exactly as
 //! a rectified one, on the rectified images, and its 3D point is turned back into the raw left

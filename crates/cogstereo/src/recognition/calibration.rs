@@ -1,8 +1,7 @@
 //! A confidence that means what it says: the probability that the nearest label is right.
 //!
 //! Eq. 18's possibility says how deep a vector lies in a node's field, not how often the label
-//! is right: on 10-shot digits a P of 0.65 was right 97% of the time (`eval recognition`,
-//! issue 14). What tells a right label from a wrong one is how much nearer the nearest node is
+//! is right (docs/EVALUATION.md, "is the possibility calibrated?"). What tells a right label from a wrong one is how much nearer the nearest node is
 //! than the nearest node of any other label. So each vector gets the margin
 //! `z = ln(d_other^2 / d_nearest^2)`, and a logistic curve `1 / (1 + exp(-(a + b z)))` turns it
 //! into a confidence (Platt 1999, with the targets and the Newton steps of Lin, Lin & Weng 2007).
