@@ -371,6 +371,9 @@ def main():
     ap.add_argument("--detection", action="store_true", help="detection on a sequence instead (issue 11)")
     ap.add_argument("--per-frame", action="store_true", help="--detection: also print a table of every frame's boxes")
     ap.add_argument("--overlay", help="--detection: write one PNG per frame here (truth green, OpenCV red, ours blue)")
+    ap.add_argument(
+        "--tracking", action="store_true", help="OpenCV's MIL/KCF/CSRT trackers on a video with a box per frame: see bench/tracking_opencv.py"
+    )
     ap.add_argument("--rig", action="store_true", help="3D on a raw rig (chessboard or EuRoC folder, issue 19): see bench/rig_opencv.py")
     args = ap.parse_args()
     if args.timing and args.detection:
@@ -381,6 +384,10 @@ def main():
         import rig_opencv
 
         return rig_opencv.main(args, SGBM_PARAMS, SGBM_FIXED_POINT, emit)
+    if args.tracking:
+        import tracking_opencv
+
+        return tracking_opencv.main(args)
     if args.detection:
         import detection_opencv
 

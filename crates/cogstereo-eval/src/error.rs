@@ -52,6 +52,9 @@ pub enum EvalError {
 
     #[error(transparent)]
     Core(#[from] cogstereo::Error),
+
+    #[error(transparent)]
+    Stream(#[from] cogstereo_stream::StreamError),
 }
 
 /// Result with the evaluation crate's [`EvalError`].

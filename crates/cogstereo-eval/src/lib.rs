@@ -9,6 +9,7 @@
 //! - [`metrics`]: bad-t rates, errors, "explained" share, ROC AUC with midranks;
 //! - [`stereo`]: the method table and the stereo evaluation;
 //! - [`detection`]: an entity taught from one box, found again in the frames of a sequence;
+//! - [`tracking`]: an entity taught from one box, followed through a video with a box per frame;
 //! - [`recognition`]: closed-set and one-class recognition with baselines on the same draws;
 //! - [`hog`], [`logreg`]: HOG and multinomial logistic regression, the few-shot baseline;
 //! - [`report`]: markdown tables;
@@ -25,6 +26,7 @@ pub mod recognition;
 pub mod report;
 pub mod rig;
 pub mod stereo;
+pub mod tracking;
 pub mod windows;
 
 pub use crate::error::{EvalError, Result};

@@ -151,13 +151,14 @@ pub fn run(
         max_disparity,
         table_budget,
     };
-    let config = StreamConfig {
+    let mut config = StreamConfig {
         pipeline: options.config()?,
         tracker: TrackerConfig {
             patience,
             ..TrackerConfig::default()
         },
         full_scan_every: FullScanEvery(full_scan_every),
+        appearance: None,
     };
     let video = match (right_video, layout) {
         (Some(right), _) => Some(VideoInput::Pair {
@@ -181,6 +182,9 @@ pub fn run(
     })?;
     if let Some(n) = max_frames {
         opened.frames.truncate(n);
+    }
+    if opened.monocular {
+        config = config.monocular();
     }
     let (tx, rx) = sync_channel(QUEUE_FRAMES);
     let stop = Arc::new(AtomicBool::new(false));
@@ -215,9 +219,10 @@ fn parse_layout(name: &str) -> Result<Layout> {
     match name {
         "side-by-side" => Ok(Layout::SideBySide),
         "top-bottom" => Ok(Layout::TopBottom),
+        "mono" => Ok(Layout::Mono),
         other => Err(BindError::argument(
             "layout",
-            format!("unknown layout '{other}': expected side-by-side or top-bottom"),
+            format!("unknown layout '{other}': expected side-by-side, top-bottom or mono"),
         )),
     }
 }

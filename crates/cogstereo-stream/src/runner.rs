@@ -9,7 +9,11 @@ use cogstereo::matching::rig::{Rectifier, RigMatch, RigMatcher};
 use cogstereo::matching::MatchConfig;
 use cogstereo::pipeline::PipelineConfig;
 use cogstereo::recognition::{detect, detect_within, suppress, Detection, Possibility, DEFAULT_SUPPRESS_CONTAINMENT};
-use cogstereo::tracking::{grown, DisparityWindow, Observation, SearchRegion, TrackId, Tracker, TrackerConfig};
+use cogstereo::matching::zncc::GreyIntegral;
+use cogstereo::tracking::{
+    grown, Appearance, AppearanceConfig, DisparityWindow, Followed, Observation, SearchRegion, TrackId, Tracker,
+    TrackerConfig,
+};
 use cogstereo::{ColorImage, Error, Point3, Rect, Result};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -26,6 +30,10 @@ pub const DEFAULT_FULL_SCAN_EVERY: usize = 10;
 /// its size on every side (three times as wide and high), before the periodic full scan.
 pub const LOST_MARGIN: f64 = 1.0;
 
+/// A detection overlapping a box a track's appearance found (IoU at least this, same label) is
+/// that track's entity seen again: the followed box stands for it.
+pub const FOLLOWED_OVERLAP: f64 = 0.3;
+
 /// The stream's parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct StreamConfig {
@@ -33,6 +41,18 @@ pub struct StreamConfig {
     pub tracker: TrackerConfig,
     /// See [`DEFAULT_FULL_SCAN_EVERY`]; 0 or 1: a full scan on every frame.
     pub full_scan_every: FullScanEvery,
+    /// Tracks follow their own appearance where no detection continues them
+    /// ([`cogstereo::tracking::appearance`]); `None`: a track is seen only where it is detected.
+    pub appearance: Option<AppearanceConfig>,
+}
+
+impl StreamConfig {
+    /// The configuration for a monocular source (no 3D to confirm a detection with): tracks
+    /// follow their appearance, with its defaults unless set.
+    pub fn monocular(mut self) -> Self {
+        self.appearance.get_or_insert_with(AppearanceConfig::default);
+        self
+    }
 }
 
 /// How often a full scan runs although the tracks were found where they were.
@@ -71,6 +91,10 @@ pub struct TrackedDetection {
         skip_serializing_if = "is_upright"
     )]
     pub turn: QuarterTurn,
+    /// Found by its track's appearance, not by detection (`possibility` is then the window's
+    /// correlation with the track's template); in JSON only when true.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub followed: bool,
 }
 
 fn turn_degrees<S: serde::Serializer>(turn: &QuarterTurn, s: S) -> std::result::Result<S::Ok, S::Error> {
@@ -137,6 +161,8 @@ pub struct Runner<'c> {
     since_full: usize,
     /// New cognizers handed in while the stream runs, taken before the next frame.
     updates: CognizerUpdates,
+    /// Each live track's appearance, where [`StreamConfig::appearance`] is set.
+    appearances: BTreeMap<TrackId, Appearance>,
 }
 
 /// Where a caller that learns while the stream runs (`--learn-online`) puts the knowledge base's
@@ -218,6 +244,7 @@ impl<'c> Runner<'c> {
             rectifier: None,
             since_full: 0,
             updates: CognizerUpdates::default(),
+            appearances: BTreeMap::new(),
         }
     }
 
@@ -359,6 +386,48 @@ impl<'c> Runner<'c> {
         })
     }
 
+    /// The pipeline on one frame of a monocular source: detection and tracking, no 3D.
+    pub fn process_monocular(&mut self, image: &ColorImage) -> Result<FrameReport> {
+        self.prepare(image)?;
+        self.process_with(image, || Ok((None::<RigMatcher<'_>>, Duration::ZERO)))
+    }
+
+    /// Where each live track's appearance finds it in `frame`, with the track's label.
+    fn follow(&self, frame: &GreyIntegral, size: (usize, usize)) -> Vec<(String, Followed)> {
+        let Some(config) = self.config.appearance else {
+            return Vec::new();
+        };
+        self.tracker
+            .tracks()
+            .par_iter()
+            .filter_map(|t| {
+                let a = self.appearances.get(&t.id)?;
+                let region = grown(t.rect, config.margin, size.0, size.1)?;
+                a.follow(frame, size, region, t.rect, &config).map(|f| (t.label.clone(), f))
+            })
+            .collect()
+    }
+
+    /// Blends each detection's box into its track's appearance (a new track's is made from
+    /// it), and forgets the appearances of ended tracks.
+    fn adapt(&mut self, frame: &GreyIntegral, size: (usize, usize), detections: &[TrackedDetection]) {
+        let Some(config) = self.config.appearance else {
+            return;
+        };
+        for d in detections {
+            match self.appearances.get_mut(&d.track) {
+                Some(a) => a.adapt(frame.grey(), size.0, size.1, d.rect, config.rate),
+                None => {
+                    if let Ok(a) = Appearance::of_grey(frame.grey(), size.0, size.1, d.rect) {
+                        self.appearances.insert(d.track, a);
+                    }
+                }
+            }
+        }
+        let live: Vec<TrackId> = self.tracker.tracks().iter().map(|t| t.id).collect();
+        self.appearances.retain(|id, _| live.contains(id));
+    }
+
     /// The pipeline on one frame whose windows `matcher` matches, built beside the detection
     /// (with the time of its rectification); no matcher: the detections have no match and no
     /// 3D. The frame's size must have been checked ([`Runner::check_size`]).
@@ -394,7 +463,20 @@ impl<'c> Runner<'c> {
         };
         let matched = start.elapsed();
         let start = Instant::now();
-        let observations: Vec<Observation> = found
+        let size = (left.width(), left.height());
+        let frame = self.config.appearance.map(|_| GreyIntegral::new(left.grey(), size.0, size.1));
+        let followed = frame.as_ref().map(|g| self.follow(g, size)).unwrap_or_default();
+        // A track its appearance found keeps that box: a detection on it would only move it.
+        let (found, matches): (Vec<Found>, Vec<Option<RigMatch>>) = found
+            .into_iter()
+            .zip(matches)
+            .filter(|(f, _)| {
+                !followed
+                    .iter()
+                    .any(|(label, fw)| *label == f.detection.label && fw.rect.iou(&f.detection.rect) >= FOLLOWED_OVERLAP)
+            })
+            .unzip();
+        let mut observations: Vec<Observation> = found
             .iter()
             .zip(&matches)
             .map(|(f, m)| Observation {
@@ -403,6 +485,15 @@ impl<'c> Runner<'c> {
                 disparity: m.as_ref().filter(|m| m.matched.accepted).map(|m| m.matched.disparity),
             })
             .collect();
+        let followed_matches: Vec<Option<RigMatch>> = followed
+            .iter()
+            .map(|(_, f)| matcher.as_ref().and_then(|m| m.match_window(f.rect).ok()))
+            .collect();
+        observations.extend(followed.iter().zip(&followed_matches).map(|((label, f), m)| Observation {
+            label: label.clone(),
+            rect: f.rect,
+            disparity: m.as_ref().filter(|m| m.matched.accepted).map(|m| m.matched.disparity),
+        }));
         let ids = self.tracker.update(&observations);
         self.since_full = if full_scan { 0 } else { self.since_full + 1 };
         let times = StageTimes {
@@ -413,23 +504,34 @@ impl<'c> Runner<'c> {
             track_ms: ms(start.elapsed()),
             ..StageTimes::default()
         };
-        let detections = found
+        let detected = found.into_iter().map(|f| {
+            let d = f.detection;
+            (d.label, d.rect, d.possibility, d.turn, false)
+        });
+        let followed = followed
             .into_iter()
-            .zip(matches)
+            .map(|(label, f)| (label, f.rect, Possibility(f.score.clamp(0.0, 1.0)), QuarterTurn::None, true));
+        let detections: Vec<TrackedDetection> = detected
+            .chain(followed)
+            .zip(matches.into_iter().chain(followed_matches))
             .zip(ids)
-            .map(|((f, m), track)| TrackedDetection {
+            .map(|(((label, rect, possibility, turn, followed), m), track)| TrackedDetection {
                 track,
-                label: f.detection.label,
-                rect: f.detection.rect,
-                possibility: f.detection.possibility,
+                label,
+                rect,
+                possibility,
                 disparity: m.as_ref().map(|m| m.matched.disparity),
                 match_possibility: m.as_ref().map(|m| m.matched.possibility),
                 match_rect: m.as_ref().map(|m| m.matched.match_rect),
                 accepted: m.as_ref().is_some_and(|m| m.matched.accepted),
                 point: m.and_then(|m| m.point),
-                turn: f.detection.turn,
+                turn,
+                followed,
             })
             .collect();
+        if let Some(frame) = &frame {
+            self.adapt(frame, size, &detections);
+        }
         Ok(FrameReport {
             detections,
             full_scan,
@@ -456,6 +558,7 @@ mod tests {
             accepted: false,
             point: None,
             turn: QuarterTurn::None,
+            followed: false,
         };
         let json = |d: &TrackedDetection| serde_json::to_value(d).unwrap_or_default();
         assert!(json(&d).get("turned").is_none(), "{}", json(&d));

@@ -6,8 +6,12 @@
 //! | `image_02/data/` and `image_03/data/` | KITTI raw drive | paired by file name; `image_02/timestamps.txt` | `calib_cam_to_cam.txt` in the drive folder or its parent (cameras 02-03) |
 //! | `image_2/` and `image_3/` (or `image_0/` and `image_1/`) | KITTI odometry sequence | paired by file name; `times.txt` | `calib.txt` (P2/P3, or P0/P1) |
 //! | `left/` and `right/` | a plain pair folder | pairs in name order | given by the caller (else none: no 3D) |
+//! | images only | one camera's frames (monocular: no 3D) | in name order | none |
 //! | a video file, or two ([`crate::video`]) | stereo video | decoded in order; time = index / fps | given by the caller (else none: no 3D) |
 //! | a camera ([`crate::camera`]) | live stereo camera | not listed: read as they come; time = seconds since the first | given by the caller (else none: no 3D) |
+//!
+//! A video or camera of [`Layout::Mono`] and a folder of images are *monocular*
+//! ([`Source::monocular`]): each frame is one view, detected and tracked with no 3D.
 //!
 //! A calibration the caller gives replaces the source's own. Listing a source never reads an
 //! image; each frame is read when it is asked for ([`Source::load`]), so a bad frame (a row
@@ -16,7 +20,7 @@
 
 use crate::camera::{self, CameraInput};
 use crate::error::{Result, StreamError};
-use crate::video::{self, VideoInput};
+use crate::video::{self, Layout, VideoInput};
 use cogstereo::geometry::{read_euroc_pair, read_kitti, read_kitti_odometry, KittiPair, Rectification, StereoRig};
 use cogstereo::image::image_files;
 use cogstereo::ColorImage;
@@ -27,6 +31,14 @@ use std::sync::{Arc, Mutex};
 
 /// Nanoseconds per second (EuRoC timestamps are in ns).
 const NS_PER_S: f64 = 1e9;
+
+/// Why a monocular source's detections have no 3D (a frame line's `no_3d`).
+pub const MONOCULAR_NO_3D: &str = "monocular source: no 3D";
+
+/// The right view of a monocular frame: none (an empty image, never processed).
+pub(crate) fn no_view() -> ColorImage {
+    ColorImage::filled(0, 0, [0.0; 3])
+}
 
 /// What kind of source a folder is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -139,6 +151,9 @@ pub struct Source {
     pub rig: Option<StereoRig>,
     /// Set for a live source (a camera), whose frames come as they are read.
     pub live: Option<Live>,
+    /// One view per frame (a folder of images, a [`Layout::Mono`] video or camera): detected
+    /// and tracked, no 3D; the right view [`Source::load`] gives is empty.
+    pub monocular: bool,
     /// A video's decoder or a bag's reader; its frames are read in order, through `&self`.
     reader: Option<Arc<Mutex<dyn FrameReader>>>,
 }
@@ -164,10 +179,20 @@ impl Source {
                 pair_by_name(&root.join(l), &root.join(r), times.as_deref())?
             }
             SourceKind::LeftRight => pair_in_order(&root.join("left"), &root.join("right"))?,
-            // `recognise` finds stereo folders; a video is opened by `open_video`, a bag by its
-            // reader, an image folder by `MonoSource::open`, a camera by
-            // `open_camera`.
-            SourceKind::Video | SourceKind::RosBag | SourceKind::Images | SourceKind::Camera => {
+            SourceKind::Images => image_files(&root)?
+                .into_iter()
+                .enumerate()
+                .map(|(index, p)| FrameEntry {
+                    index,
+                    time: None,
+                    left: p.clone(),
+                    right: p,
+                    problem: None,
+                })
+                .collect(),
+            // `recognise` finds folders; a video is opened by `open_video`, a bag by its reader,
+            // a camera by `open_camera`.
+            SourceKind::Video | SourceKind::RosBag | SourceKind::Camera => {
                 return Err(StreamError::NotASource {
                     path: root,
                     reason: "a video is opened with its layout (Source::open_video)".into(),
@@ -182,6 +207,7 @@ impl Source {
             None => own_calibration(kind, &root)?,
         };
         Ok(Self {
+            monocular: kind == SourceKind::Images,
             kind,
             root,
             frames,
@@ -211,6 +237,7 @@ impl Source {
             frames,
             rig: calibration,
             live: None,
+            monocular: matches!(input, VideoInput::Stacked { layout: Layout::Mono, .. }),
             reader: Some(Arc::new(Mutex::new(opened.decoder))),
         })
     }
@@ -225,6 +252,7 @@ impl Source {
             frames: Vec::new(),
             rig: calibration,
             live: Some(Live::default()),
+            monocular: input.layout == Layout::Mono,
             reader: Some(Arc::new(Mutex::new(opened.frames))),
         })
     }
@@ -258,6 +286,7 @@ impl Source {
             frames,
             rig,
             live: None,
+            monocular: false,
             reader: Some(Arc::new(Mutex::new(reader))),
         }
     }
@@ -274,6 +303,9 @@ impl Source {
             return frames.frame(entry.index);
         }
         let read = |p: &Path| ColorImage::open(p).map_err(|e| SkipReason::Unreadable(e.to_string()));
+        if self.monocular {
+            return Ok((read(&entry.left)?, no_view()));
+        }
         let (left, right) = (read(&entry.left)?, read(&entry.right)?);
         left.check_same_size(&right)
             .map_err(|e| SkipReason::SizeMismatch(e.to_string()))?;
@@ -322,9 +354,12 @@ fn recognise(path: &Path) -> Result<(SourceKind, PathBuf)> {
     if path.join("left").is_dir() && path.join("right").is_dir() {
         return Ok((SourceKind::LeftRight, path.into()));
     }
+    if image_files(path).is_ok_and(|f| !f.is_empty()) {
+        return Ok((SourceKind::Images, path.into()));
+    }
     Err(StreamError::NotASource {
         path: path.into(),
-        reason: "expected mav0/ (EuRoC/ASL), image_02/data and image_03/data (KITTI raw), image_2/ and image_3/ (KITTI odometry), or left/ and right/".into(),
+        reason: "expected mav0/ (EuRoC/ASL), image_02/data and image_03/data (KITTI raw), image_2/ and image_3/ (KITTI odometry), left/ and right/, or images (one camera's frames)".into(),
     })
 }
 

@@ -2,7 +2,7 @@
 //! skipped with its reason, and a summary at the end, also when the caller stops early.
 
 use crate::runner::{ms, Runner, StageTimes, TrackedDetection};
-use crate::source::{FrameEntry, Live, SkipReason, Source};
+use crate::source::{FrameEntry, Live, SkipReason, Source, MONOCULAR_NO_3D};
 use cogstereo::ColorImage;
 use serde::Serialize;
 use std::borrow::Cow;
@@ -32,7 +32,8 @@ pub struct FrameLine {
     /// A monocular stream's pair: the earlier frame matched against (absent for a stereo stream).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub partner: Option<Partner>,
-    /// A monocular frame without 3D, and why (no partner far enough yet, forward motion).
+    /// A monocular frame without 3D, and why (a source without poses, no partner far enough
+    /// yet, forward motion).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub no_3d: Option<String>,
 }
@@ -234,8 +235,15 @@ pub fn run(
         Frames::of(source),
         |entry| source.load(entry),
         |entry, (l, r)| {
-            let report = runner.process(&l, &r).map_err(|e| SkipReason::Failed(e.to_string()))?;
-            let line = FrameLine::new(entry, report.detections);
+            let report = match source.monocular {
+                true => runner.process_monocular(&l),
+                false => runner.process(&l, &r),
+            }
+            .map_err(|e| SkipReason::Failed(e.to_string()))?;
+            let line = FrameLine {
+                no_3d: source.monocular.then(|| MONOCULAR_NO_3D.to_string()),
+                ..FrameLine::new(entry, report.detections)
+            };
             Ok((line, report.times, l))
         },
         stop,

@@ -40,6 +40,8 @@ pub enum Layout {
     SideBySide,
     /// Left view in the top half, right view in the bottom half.
     TopBottom,
+    /// One view: a monocular video or camera, whose frames are detected and tracked without 3D.
+    Mono,
 }
 
 impl fmt::Display for Layout {
@@ -47,6 +49,7 @@ impl fmt::Display for Layout {
         f.write_str(match self {
             Layout::SideBySide => "side-by-side",
             Layout::TopBottom => "top-bottom",
+            Layout::Mono => "mono",
         })
     }
 }
@@ -412,6 +415,7 @@ pub(crate) fn split(
 ) -> std::result::Result<(ColorImage, ColorImage), SkipReason> {
     let (w, h) = (info.width, info.height);
     let (left, right) = match layout {
+        Layout::Mono => return Ok((whole(rgb, info)?, crate::source::no_view())),
         Layout::SideBySide => (region(rgb, w, 0..w / 2, 0..h), region(rgb, w, w / 2..w, 0..h)),
         Layout::TopBottom => (region(rgb, w, 0..w, 0..h / 2), region(rgb, w, 0..w, h / 2..h)),
     };
@@ -497,6 +501,7 @@ pub(crate) fn check_split(path: &Path, info: &VideoInfo, layout: Layout) -> Resu
     let odd = match layout {
         Layout::SideBySide => (info.width % 2 == 1).then(|| format!("width {}", info.width)),
         Layout::TopBottom => (info.height % 2 == 1).then(|| format!("height {}", info.height)),
+        Layout::Mono => None,
     };
     match odd {
         Some(what) => Err(StreamError::NotASource {

@@ -6,6 +6,7 @@ use anyhow::Context;
 use cogstereo::pipeline::Preset;
 use cogstereo_eval::dataset::{GroundTruthSource, LabelledSet, StereoDataset};
 use cogstereo_eval::detection;
+use cogstereo_eval::tracking;
 use cogstereo_eval::recognition::{self, RecognitionEvalConfig, DEFAULT_DRAWS, DEFAULT_SHOTS, RECOGNITION_METHODS};
 use cogstereo_eval::stereo::{self, STEREO_METHODS};
 use cogstereo_eval::windows::{limit_windows, load_windows, save_windows, WindowProtocol};
@@ -146,7 +147,8 @@ pub struct RecognitionArgs {
 
 #[derive(clap::Args)]
 pub struct DetectionArgs {
-    /// The sequence folder (euroc-micro or opencv-stereo-chessboard layout).
+    /// The sequence folder (euroc-micro or opencv-stereo-chessboard layout), or a video with a
+    /// box per frame (OTB: img/ and groundtruth_rect.txt), followed through `run`'s tracking.
     #[arg(long, required_unless_present = "synthetic")]
     dataset: Option<PathBuf>,
     /// A synthetic sequence instead: drifting-buoys (a red buoy approaching from 16 to 8 m,
@@ -337,8 +339,28 @@ fn run_rig(args: RigArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// `eval detection` on a video with a box per frame: taught from the first box, run through the
+/// stream runner's tracking.
+fn run_tracking(dir: &Path, args: &DetectionArgs) -> anyhow::Result<()> {
+    let start = Instant::now();
+    let video = tracking::TruthVideo::open(dir)?;
+    let methods: Vec<&str> = args.methods.split(',').map(str::trim).collect();
+    let rep = tracking::evaluate(&video, &methods)?;
+    emit(&rep, &tracking::markdown(&rep), args.json, args.report.as_deref())?;
+    eprintln!(
+        "tracked {} frames x {} methods in {:.1} s",
+        video.truth.len(),
+        methods.len(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
 fn run_detection(args: DetectionArgs) -> anyhow::Result<()> {
     let start = Instant::now();
+    if let Some(dir) = args.dataset.as_deref().filter(|d| tracking::is_truth_video(d)) {
+        return run_tracking(dir, &args);
+    }
     let seq = match (&args.dataset, args.synthetic.as_deref()) {
         (Some(dir), _) => detection::DetectionSequence::open(dir)?,
         (None, Some(name)) => {

@@ -186,9 +186,10 @@ pub struct SourceArgs {
     /// The stream: an EuRoC/ASL folder (holding mav0/, or mav0/ itself), a KITTI raw drive
     /// (image_02/data, image_03/data), a KITTI odometry sequence (image_2/, image_3/, calib.txt),
     /// a folder with left/ and right/, a stereo video file with --layout, or a ROS 2 bag
-    /// (BAG.mcap) with --left-topic and --right-topic.
+    /// (BAG.mcap) with --left-topic and --right-topic. One camera without poses: a folder of
+    /// images or a video file without --layout (detected and tracked, no 3D).
     pub source: Option<PathBuf>,
-    /// How a video file holds the two views (decoded with ffmpeg).
+    /// How a video file holds the two views (decoded with ffmpeg); mono: one view.
     #[arg(long, value_enum)]
     layout: Option<LayoutArg>,
     /// The left camera's video file (with --right-video), instead of SOURCE.
@@ -204,7 +205,7 @@ pub struct SourceArgs {
     #[arg(long, requires = "left_topic")]
     right_topic: Option<String>,
     /// A live stereo camera instead of SOURCE: a V4L2 device (/dev/videoN) whose frames hold both
-    /// views (--layout, side-by-side unless given), read through ffmpeg until it ends, --max-frames
+    /// views (--layout, side-by-side unless given; --layout mono: one camera, no 3D), read through ffmpeg until it ends, --max-frames
     /// or Ctrl-C.
     #[arg(long, value_name = "DEVICE", conflicts_with_all = ["source", "left_video"])]
     pub camera: Option<PathBuf>,
@@ -393,6 +394,7 @@ impl TrackingArgs {
                 ..TrackerConfig::default()
             },
             full_scan_every: FullScanEvery(self.full_scan_every),
+            appearance: None,
         }
     }
 }
@@ -402,6 +404,8 @@ impl TrackingArgs {
 enum LayoutArg {
     SideBySide,
     TopBottom,
+    /// One view: a monocular video or camera (detected and tracked, no 3D).
+    Mono,
 }
 
 impl From<LayoutArg> for Layout {
@@ -409,6 +413,7 @@ impl From<LayoutArg> for Layout {
         match l {
             LayoutArg::SideBySide => Layout::SideBySide,
             LayoutArg::TopBottom => Layout::TopBottom,
+            LayoutArg::Mono => Layout::Mono,
         }
     }
 }
@@ -458,6 +463,11 @@ fn open_stream(args: &SourceArgs, calibration: Option<StereoRig>) -> anyhow::Res
         (_, _, Some(path), Some(layout)) => Some(VideoInput::Stacked {
             path: path.clone(),
             layout: layout.into(),
+        }),
+        // A video file without a layout holds one view.
+        (_, _, Some(path), None) if path.is_file() => Some(VideoInput::Stacked {
+            path: path.clone(),
+            layout: Layout::Mono,
         }),
         _ => None,
     };
@@ -586,7 +596,10 @@ pub fn play(args: &Args, out: &mut dyn Write, stop: &AtomicBool) -> anyhow::Resu
     }
     let mono = args.mono.config()?;
     let cognizers = inputs::cognizers(&args.kb)?;
-    let config = args.tracking.config(args.pipeline.config()?);
+    let mut config = args.tracking.config(args.pipeline.config()?);
+    if matches!(&opened, Opened::Stereo(s, _) if s.monocular) {
+        config = config.monocular();
+    }
     if let Some(dir) = &args.overlay_dir {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
@@ -625,7 +638,11 @@ pub fn play(args: &Args, out: &mut dyn Write, stop: &AtomicBool) -> anyhow::Resu
             } else {
                 ", no calibration (no 3D)"
             },
-            if args.mono.monocular { ", monocular" } else { "" }
+            match &opened {
+                Opened::Mono(_) => ", monocular",
+                Opened::Stereo(s, _) if s.monocular => ", monocular (no poses: no 3D)",
+                Opened::Stereo(..) => "",
+            }
         );
         // A live source has no length: a spinner counts its frames.
         let (bar, template) = match live {

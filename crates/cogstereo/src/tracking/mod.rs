@@ -1,4 +1,4 @@
-//! Tracking entities from frame to frame (issue 12): each detection of a stream is given a track
+//! Tracking entities from frame to frame: each detection of a stream is given a track
 //! id that stays with the entity while it is seen, and the last box and disparity of every live
 //! track narrow the next frame's search.
 //!
@@ -12,6 +12,10 @@
 //! **Patience.** A track not seen in a frame is *missed*; after more than
 //! [`TrackerConfig::patience`] missed frames in a row it ends. An entity hidden for fewer frames
 //! (an occluder passing) comes back to its own track, since the track keeps its last box.
+
+pub mod appearance;
+
+pub use appearance::{Appearance, AppearanceConfig, Followed};
 
 use crate::Rect;
 use serde::{Deserialize, Serialize};
