@@ -56,6 +56,10 @@ percentile). ``--ours`` runs ``cogstereo eval detection --dataset DIR --json`` a
 taught on the same frame and box and evaluated the same frames; ``--ours-json FILE`` reads a saved
 run; both print one table with our methods and OpenCV's row (``--json``: the combined result in our
 JSON shape, OpenCV as one more entry of ``methods``, plus ``opencv`` with the version and scales).
+``--tracking`` (code in ``bench/tracking_opencv.py``) runs OpenCV's MIL, KCF and CSRT trackers (those the
+installed OpenCV has) on a video with a box per frame (OTB: ``img/`` and ``groundtruth_rect.txt``),
+initialised on frame 1's box, beside ``cogstereo eval detection --dataset DIR`` (``--ours``).
+
 ``--per-frame`` adds a table of every frame's truth and boxes; ``--overlay DIR`` writes one PNG per
 evaluated frame (truth green, OpenCV red, ours blue); ``--threads`` sets OpenCV's threads (1).
 

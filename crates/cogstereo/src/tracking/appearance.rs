@@ -77,13 +77,19 @@ pub struct Appearance {
     grey: Vec<f32>,
 }
 
-/// `grey` (`width` x `height`) resized to `w` x `h`, bilinear.
+/// The largest grey level of an 8-bit image.
+const GREY_MAX: f32 = 255.0;
+
+/// `grey` (`width` x `height`, levels 0..=255) resized to `w` x `h`, bilinear. The `image` crate
+/// clamps a float image to 0..=1: the levels are brought there and back.
 fn resized(grey: &[f32], width: usize, height: usize, w: usize, h: usize) -> Option<Vec<f32>> {
     if (w, h) == (width, height) {
         return Some(grey.to_vec());
     }
-    let buf: ImageBuffer<Luma<f32>, Vec<f32>> = ImageBuffer::from_raw(width as u32, height as u32, grey.to_vec())?;
-    Some(imageops::resize(&buf, w as u32, h as u32, imageops::FilterType::Triangle).into_raw())
+    let unit: Vec<f32> = grey.iter().map(|g| g / GREY_MAX).collect();
+    let buf: ImageBuffer<Luma<f32>, Vec<f32>> = ImageBuffer::from_raw(width as u32, height as u32, unit)?;
+    let out = imageops::resize(&buf, w as u32, h as u32, imageops::FilterType::Triangle);
+    Some(out.into_raw().into_iter().map(|g| g * GREY_MAX).collect())
 }
 
 /// The grey levels of `rect` in `frame` (a frame's [`ColorImage::grey`], `width` wide).
@@ -210,6 +216,13 @@ mod tests {
         assert!(f.score > 0.95, "{f:?}");
         let flat = GreyIntegral::new(vec![5.0; w * h], w, h);
         assert_eq!(a.follow(&flat, (w, h), region, first, &AppearanceConfig::default()), None);
+    }
+
+    #[test]
+    fn a_resized_template_keeps_its_grey_levels() {
+        let grey: Vec<f32> = (0..20 * 10).map(|i| (i % 200) as f32 + 30.0).collect();
+        let r = resized(&grey, 20, 10, 21, 11).unwrap();
+        assert!(r.iter().cloned().fold(0.0, f32::max) > 100.0, "{r:?}");
     }
 
     #[test]
