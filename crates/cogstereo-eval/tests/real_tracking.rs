@@ -5,8 +5,8 @@
 use cogstereo_eval::tracking::{evaluate, TruthVideo};
 use cogstereo_testdata::dataset;
 
-/// Measured 84.9% (101 of 119 frames); the target is 90%.
-const FLOOR_PCT: f64 = 80.0;
+/// Measured 87.4% (104 of 119 frames); the target is 90%.
+const FLOOR_PCT: f64 = 85.0;
 
 #[test]
 #[ignore = "real data: run by .ci/run"]
