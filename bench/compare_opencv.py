@@ -56,6 +56,10 @@ percentile). ``--ours`` runs ``cogstereo eval detection --dataset DIR --json`` a
 taught on the same frame and box and evaluated the same frames; ``--ours-json FILE`` reads a saved
 run; both print one table with our methods and OpenCV's row (``--json``: the combined result in our
 JSON shape, OpenCV as one more entry of ``methods``, plus ``opencv`` with the version and scales).
+``--tracking`` (code in ``bench/tracking_opencv.py``) runs OpenCV's MIL, KCF and CSRT trackers (those the
+installed OpenCV has) on a video with a box per frame (OTB: ``img/`` and ``groundtruth_rect.txt``),
+initialised on frame 1's box, beside ``cogstereo eval detection --dataset DIR`` (``--ours``).
+
 ``--per-frame`` adds a table of every frame's truth and boxes; ``--overlay DIR`` writes one PNG per
 evaluated frame (truth green, OpenCV red, ours blue); ``--threads`` sets OpenCV's threads (1).
 
@@ -383,6 +387,9 @@ def main():
     ap.add_argument("--detection", action="store_true", help="detection on a sequence instead (issue 11)")
     ap.add_argument("--per-frame", action="store_true", help="--detection: also print a table of every frame's boxes")
     ap.add_argument("--overlay", help="--detection: write one PNG per frame here (truth green, OpenCV red, ours blue)")
+    ap.add_argument(
+        "--tracking", action="store_true", help="OpenCV's MIL/KCF/CSRT trackers on a video with a box per frame: see bench/tracking_opencv.py"
+    )
     ap.add_argument("--rig", action="store_true", help="3D on a raw rig (chessboard or EuRoC folder, issue 19): see bench/rig_opencv.py")
     args = ap.parse_args()
     if args.annotations:
@@ -401,6 +408,10 @@ def main():
         import rig_opencv
 
         return rig_opencv.main(args, SGBM_PARAMS, SGBM_FIXED_POINT, emit)
+    if args.tracking:
+        import tracking_opencv
+
+        return tracking_opencv.main(args)
     if args.detection:
         import detection_opencv
 

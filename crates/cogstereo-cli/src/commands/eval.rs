@@ -10,6 +10,7 @@ use cogstereo::teaching::annotations::{Annotations, FrameRange};
 use cogstereo::teaching::frames::{MiningConfig, DEFAULT_ROUNDS};
 use cogstereo_eval::detection;
 use cogstereo_eval::detection::annotated;
+use cogstereo_eval::tracking;
 use cogstereo_eval::recognition::{self, RecognitionEvalConfig, DEFAULT_DRAWS, DEFAULT_SHOTS, RECOGNITION_METHODS};
 use cogstereo_eval::stereo::{self, STEREO_METHODS};
 use cogstereo_eval::windows::{limit_windows, load_windows, save_windows, WindowProtocol};
@@ -165,7 +166,8 @@ const DEFAULT_DETECTION_METHODS: &str = "default,top-down,paper";
 
 #[derive(clap::Args)]
 pub struct DetectionArgs {
-    /// The sequence folder (euroc-micro or opencv-stereo-chessboard layout).
+    /// The sequence folder (euroc-micro or opencv-stereo-chessboard layout), or a video with a
+    /// box per frame (OTB: img/ and groundtruth_rect.txt), followed through `run`'s tracking.
     #[arg(long, required_unless_present_any = ["synthetic", "annotations"])]
     dataset: Option<PathBuf>,
     /// Labelled frames instead (COCO `.json`, Pascal VOC `.xml` or folder, YOLO folder): teach
@@ -394,8 +396,27 @@ fn run_rig(args: RigArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// `eval detection` on a video with a box per frame: taught from the first box, run through the
+/// stream runner's tracking.
+fn run_tracking(dir: &Path, args: &DetectionArgs) -> anyhow::Result<()> {
+    let start = Instant::now();
+    let video = tracking::TruthVideo::open(dir)?;
+    let methods: Vec<&str> = args.methods.split(',').map(str::trim).collect();
+    let rep = tracking::evaluate(&video, &methods)?;
+    emit(&rep, &tracking::markdown(&rep), args.json, args.report.as_deref())?;
+    eprintln!(
+        "tracked {} frames x {} methods in {:.1} s",
+        video.truth.len(),
+        methods.len(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
 fn run_detection(args: DetectionArgs) -> anyhow::Result<()> {
     let start = Instant::now();
+    if let Some(dir) = args.dataset.as_deref().filter(|d| tracking::is_truth_video(d)) {
+        return run_tracking(dir, &args);
     if let (Some(file), Some(teach)) = (&args.annotations, args.teach_frames) {
         let annotations = Annotations::open(file)?;
         let mut reports = Vec::new();
