@@ -423,6 +423,7 @@ fn decide(votes: &Votes, curves: &WindowCurves, cfg: &AmbiguityConfig, context: 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Rect;
 
     /// A periodic ZNCC curve: peaks of height `h` every `period` px from `first`.
     fn periodic(n: usize, first: f64, period: f64, h: f64) -> Vec<f64> {
