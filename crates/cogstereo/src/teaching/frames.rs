@@ -252,6 +252,7 @@ mod tests {
     fn harbour_frame() -> LabelledFrame {
         let mut c = SequenceConfig::harbour();
         (c.width, c.height, c.supersampling, c.frames) = (480, 360, 1, 2);
+        c.occluder = None;
         let seq = Sequence::new(c).unwrap();
         let f = seq.frame(0).unwrap();
         let boxes = f
