@@ -317,6 +317,7 @@ mod tests {
             accepted: true,
             point: Some(cogstereo::Point3 { x: 0.0, y: 0.0, z: 2.5 }),
             turn: cogstereo::image::QuarterTurn::None,
+            followed: false,
         };
         // At the border too: nothing panics.
         let edge = TrackedDetection {

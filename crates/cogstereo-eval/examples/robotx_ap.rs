@@ -10,7 +10,6 @@
 use cogstereo::cognition::{one_box, resolve_conflicts, Cognizer};
 use cogstereo::pipeline::Preset;
 use cogstereo::recognition::detect;
-use cogstereo::sampling::SamplingMode;
 use cogstereo::{ColorImage, Rect};
 use serde::Deserialize;
 use std::collections::BTreeMap;

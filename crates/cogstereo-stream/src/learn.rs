@@ -229,6 +229,7 @@ mod tests {
                 z: 10.0,
             }),
             turn: QuarterTurn::None,
+            followed: false,
         }
     }
 

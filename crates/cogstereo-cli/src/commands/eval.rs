@@ -417,6 +417,7 @@ fn run_detection(args: DetectionArgs) -> anyhow::Result<()> {
     let start = Instant::now();
     if let Some(dir) = args.dataset.as_deref().filter(|d| tracking::is_truth_video(d)) {
         return run_tracking(dir, &args);
+    }
     if let (Some(file), Some(teach)) = (&args.annotations, args.teach_frames) {
         let annotations = Annotations::open(file)?;
         let mut reports = Vec::new();

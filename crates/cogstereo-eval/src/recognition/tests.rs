@@ -3,6 +3,7 @@ use crate::dataset::LabelImages;
 use crate::NoProgress;
 use cogstereo::cognition::NodeMode;
 use cogstereo::features::layout::DEFAULT_ORIENTATIONS;
+use cogstereo::features::Descriptor;
 
 /// Two labels: dark images ramping left to right and bright ones ramping top to bottom, with
 /// a little variation (HOG sees only the direction, the paper's statistics the brightness).
