@@ -117,8 +117,10 @@ fn a_raw_source_without_calibration_and_a_non_source_are_one_clear_error() {
     }
     let e = fails(&["run", "--kb", &kb, &s(&dir.path().join("euroc"))]);
     assert!(e.contains("no calibration") && e.contains("sensor.yaml"), "{e}");
-    let e = fails(&["run", "--kb", &kb, &s(&dir.path().join("stream/left"))]);
-    assert!(e.contains("not a stereo source"), "{e}");
+    let empty = dir.path().join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let e = fails(&["run", "--kb", &kb, &s(&empty)]);
+    assert!(e.contains("not a stereo source") && e.contains("empty"), "{e}");
     // Every frame unreadable: the summary, then one error line.
     std::fs::write(mav0.join("cam0/data.csv"), "#timestamp [ns],filename\n1,missing.png\n").unwrap();
     let calib = s(&dir.path().join("calib.txt"));
@@ -187,11 +189,12 @@ fn a_bad_video_is_one_clear_error_and_a_good_one_draws_its_overlays() {
     let out = bin().env("PATH", empty.path()).args(args).output().unwrap();
     let e = kb_support::assert_clean_failure(&out, "run without ffmpeg");
     assert!(e.contains("ffprobe") && e.contains("apt-get install ffmpeg"), "{e}");
-    let e = fails(&["run", "--kb", &kb, &s(&video)]);
-    assert!(e.contains("--layout"), "{e}");
     if !cogstereo_testdata::program("ffmpeg", "apt-get install ffmpeg") {
         return;
     }
+    // Without --layout a video is one camera's; one that does not decode is one error naming it.
+    let e = fails(&["run", "--kb", &kb, &s(&video)]);
+    assert!(e.contains("stereo.avi"), "{e}");
     let status = std::process::Command::new("ffmpeg")
         .args(["-y", "-v", "error", "-f", "lavfi", "-i", "testsrc=size=321x100:rate=5"])
         .args(["-frames:v", "3", "-c:v", "mjpeg", "-pix_fmt", "yuvj444p"])

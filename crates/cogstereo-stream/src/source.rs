@@ -679,7 +679,13 @@ mod tests {
         assert!(s.rig.is_none());
         // The files are not images: loading says so, it does not panic.
         assert!(matches!(s.load(&s.frames[0]), Err(SkipReason::Unreadable(_))));
-        assert!(Source::open(&dir.path().join("left"), None).is_err());
+        // One side's folder alone is one camera's frames: a monocular source.
+        let one = Source::open(&dir.path().join("left"), None).unwrap();
+        assert!(one.monocular && one.kind == SourceKind::Images && one.rig.is_none());
+        // A folder of neither kind is one error naming it.
+        let nothing = tempfile::tempdir().unwrap();
+        let e = Source::open(nothing.path(), None).unwrap_err().to_string();
+        assert!(e.contains("not a stereo source") && e.contains("one camera's frames"), "{e}");
     }
 
     #[test]

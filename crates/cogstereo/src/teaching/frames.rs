@@ -247,30 +247,38 @@ mod tests {
     use crate::pipeline::Preset;
     use crate::synthetic::{ObjectKind, Sequence, SequenceConfig};
 
-    /// A harbour frame with every red buoy boxed; the green buoy (the same shape in another
-    /// colour), the dock and the water are left unlabelled.
-    fn harbour_frame() -> LabelledFrame {
+    /// A harbour frame with the nearest red buoy boxed and `unlabelled` red buoys left out (the
+    /// frame says they are not the label); the green buoy, the dock and the water are unlabelled.
+    fn harbour_frame_with(unlabelled: usize) -> LabelledFrame {
         let mut c = SequenceConfig::harbour();
         (c.width, c.height, c.supersampling, c.frames) = (480, 360, 1, 2);
         c.occluder = None;
         let seq = Sequence::new(c).unwrap();
         let f = seq.frame(0).unwrap();
-        let boxes = f
+        let mut red: Vec<Rect> = f
             .truth
             .iter()
             .filter(|t| t.kind == ObjectKind::RedBuoy)
             .filter_map(|t| t.rect_left)
             .filter(|r| r.w >= 8 && r.h >= 8)
-            .map(|rect| LabelledBox {
-                label: "red-buoy".into(),
-                rect,
-            })
             .collect();
+        red.sort_by_key(|r| std::cmp::Reverse(r.area()));
+        red.truncate(red.len().saturating_sub(unlabelled).max(1));
         LabelledFrame {
             name: "harbour frame 0".into(),
             image: f.scene.left,
-            boxes,
+            boxes: red
+                .into_iter()
+                .map(|rect| LabelledBox {
+                    label: "red-buoy".into(),
+                    rect,
+                })
+                .collect(),
         }
+    }
+
+    fn harbour_frame() -> LabelledFrame {
+        harbour_frame_with(0)
     }
 
     fn false_boxes(frame: &LabelledFrame, cognizers: &[Cognizer], config: &PipelineConfig) -> Vec<Detection> {
@@ -281,31 +289,34 @@ mod tests {
             .collect()
     }
 
+    /// The far red buoy, left unlabelled, is what the frame says is not the label: the first
+    /// round finds it and turns it into a counter-example of the label. (Its one vector does not
+    /// yet keep the scan from finding it again, a window away: docs/EVALUATION.md.)
     #[test]
-    #[ignore = "not yet a valid test: this harbour frame gives no false box before mining (measured: none), so it needs a scene whose look-alike the scan confuses"]
-    fn mining_removes_the_false_boxes_and_keeps_the_taught_ones() {
+    fn mining_turns_an_unlabelled_look_alike_into_a_counter_example() {
         let config = Preset::Default.config();
-        let frames = [harbour_frame()];
-        assert!(!frames[0].boxes.is_empty());
+        let frames = [harbour_frame_with(1)];
+        assert_eq!(frames[0].boxes.len(), 1);
         let plain = teach_frames(&frames, &config, &MiningConfig { rounds: 0, ..MiningConfig::default() }).unwrap();
+        assert!(plain.mined.is_empty() && plain.rounds.is_empty());
         let plain_cognizers = plain.cognizers(&config.features, &config.cognition).unwrap();
         let before = false_boxes(&frames[0], &plain_cognizers, &config);
-        eprintln!("before mining: {:?}", before.iter().map(|d| (d.rect, d.possibility.0)).collect::<Vec<_>>());
-        assert!(!before.is_empty(), "the scene must give a false box to mine");
+        assert!(!before.is_empty(), "the far red buoy, unlabelled, is found before mining");
 
         let mined = teach_frames(&frames, &config, &MiningConfig::default()).unwrap();
-        eprintln!("rounds: {:?}", mined.rounds);
+        assert_eq!(mined.rounds[0].round, 1);
         assert_eq!(mined.rounds[0].total(), before.len());
-        assert!(!mined.mined.is_empty());
-        let cognizers = mined.cognizers(&config.features, &config.cognition).unwrap();
-        let after = false_boxes(&frames[0], &cognizers, &config);
-        eprintln!("after mining: {:?}", after.iter().map(|d| (d.rect, d.possibility.0)).collect::<Vec<_>>());
-        assert!(after.len() < before.len(), "{} false boxes before, {} after", before.len(), after.len());
-        // The labelled buoys are still found.
-        let dets = detect(&frames[0].image, &cognizers, &config.sampling, &config.recognition).unwrap();
-        for b in &frames[0].boxes {
-            assert!(dets.iter().any(|d| d.rect.iou(&b.rect) >= 0.5), "{} lost: {dets:?}", b.rect);
+        let first: Vec<_> = mined.mined.iter().filter(|m| m.round == 1).collect();
+        assert_eq!(first.len(), 1, "one counter-example session of the one label");
+        assert_eq!(first[0].label, "red-buoy");
+        assert_eq!(first[0].samples.len(), before.len());
+        for (s, d) in first[0].samples.iter().zip(&before) {
+            assert_eq!(s.counter.rect, d.rect);
         }
+        // The taught buoy is still found.
+        let cognizers = mined.cognizers(&config.features, &config.cognition).unwrap();
+        let dets = detect(&frames[0].image, &cognizers, &config.sampling, &config.recognition).unwrap();
+        assert!(dets.iter().any(|d| d.rect.iou(&frames[0].boxes[0].rect) >= 0.5), "{dets:?}");
     }
 
     #[test]

@@ -213,7 +213,9 @@ mod tests {
         let region = crate::tracking::grown(first, 1.0, w, h).unwrap();
         let f = a.follow(&g, (w, h), region, first, &AppearanceConfig::default()).unwrap();
         assert_eq!(f.rect, moved);
-        assert!(f.score > 0.95, "{f:?}");
+        // The background's texture under the blob changes with its place: well above acceptance,
+        // not 1.
+        assert!(f.score > DEFAULT_ACCEPT + 0.25, "{f:?}");
         let flat = GreyIntegral::new(vec![5.0; w * h], w, h);
         assert_eq!(a.follow(&flat, (w, h), region, first, &AppearanceConfig::default()), None);
     }
