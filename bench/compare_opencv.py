@@ -27,7 +27,7 @@ telling correct (error <= 2 px) from wrong matches (midranks for ties), ms per w
 ``--ours`` also runs ``cogstereo eval stereo --windows ... --json`` in the same run and prints
 one table with our methods and OpenCV's side by side (``--json`` prints it as JSON instead);
 ``--ours-json FILE`` reads a saved run of it instead of running it again.
-``--timing`` (issue 7) times instead of scoring, with no windows file: in one run it times
+``--timing`` times instead of scoring, with no windows file: in one run it times
 OpenCV's SGBM dense map of the pair and ``matchTemplate`` (``TM_CCOEFF_NORMED``) of one 64 x 64
 window over its band of 64 disparities (the window ``cogstereo bench`` matches: the image centre,
 moved right until all 64 disparities fit), then runs ``cogstereo bench --json`` on the same
@@ -35,7 +35,7 @@ folder, and prints each of our stages beside the OpenCV figure it compares with 
 (``--runs``, ``--threads``; ``--json`` prints it all as JSON). OpenCV runs on one thread
 (``cv2.setNumThreads``) unless ``--threads`` says otherwise, like ours.
 
-``--detection`` (issue 11; code in ``bench/detection_opencv.py``) evaluates detection on a sequence
+``--detection`` (code in ``bench/detection_opencv.py``) evaluates detection on a sequence
 instead, with no windows file, like ``cogstereo eval detection --dataset DIR``: an entity is taught
 from ONE box on the first frame and searched for in every other frame. The sequence is told by the
 folder's contents: ``euroc-board`` (EuRoC ``mav0/cam0/data.csv`` + ``board_truth.json``; truth = each
@@ -69,7 +69,7 @@ matching, trained on every box of the teaching frames of a COCO file, scored as 
 detection --annotations`` scores (COCO AP50, AP50:95, recall at one false box per frame);
 ``--ours`` runs that command on the same split, ``--ours-json FILE`` reads its saved ``--json``.
 
-``--rig`` (issue 19), with a chessboard or EuRoC folder as ``--dataset`` and no windows file:
+``--rig``, with a chessboard or EuRoC folder as ``--dataset`` and no windows file:
 OpenCV's NCC and SGBM median on the windows of ``cogstereo eval rig``, rebuilt from the data with
 OpenCV alone, scored by the depth of the window centre; ``--ours`` adds ``cogstereo eval rig``'s
 rows (see ``bench/rig_opencv.py``).
@@ -381,16 +381,16 @@ def main():
     ap.add_argument("--methods", default="all", help="our methods for --ours (comma-separated)")
     ap.add_argument("--json", action="store_true", help="print JSON instead of a markdown table")
     ap.add_argument("--report", help="also write the markdown table to this file")
-    ap.add_argument("--timing", action="store_true", help="time OpenCV and `cogstereo bench` instead (issue 7)")
+    ap.add_argument("--timing", action="store_true", help="time OpenCV and `cogstereo bench` instead")
     ap.add_argument("--runs", type=int, default=TIMING_RUNS, help="--timing: timed runs per measurement")
     ap.add_argument("--threads", type=int, default=1, help="--timing, --detection: threads for OpenCV (and ours, --timing)")
-    ap.add_argument("--detection", action="store_true", help="detection on a sequence instead (issue 11)")
+    ap.add_argument("--detection", action="store_true", help="detection on a sequence instead")
     ap.add_argument("--per-frame", action="store_true", help="--detection: also print a table of every frame's boxes")
     ap.add_argument("--overlay", help="--detection: write one PNG per frame here (truth green, OpenCV red, ours blue)")
     ap.add_argument(
         "--tracking", action="store_true", help="OpenCV's MIL/KCF/CSRT trackers on a video with a box per frame: see bench/tracking_opencv.py"
     )
-    ap.add_argument("--rig", action="store_true", help="3D on a raw rig (chessboard or EuRoC folder, issue 19): see bench/rig_opencv.py")
+    ap.add_argument("--rig", action="store_true", help="3D on a raw rig (chessboard or EuRoC folder): see bench/rig_opencv.py")
     args = ap.parse_args()
     if args.annotations:
         if not args.teach_frames:

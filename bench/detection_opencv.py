@@ -1,4 +1,4 @@
-"""The ``--detection`` mode of compare_opencv.py (issue 11): OpenCV's baseline for
+"""The ``--detection`` mode of compare_opencv.py: OpenCV's baseline for
 ``cogstereo eval detection`` and the side-by-side table. Documented in compare_opencv.py's docstring.
 
 An entity is taught from ONE box on the first frame of a sequence and searched for in the other
@@ -178,7 +178,7 @@ def run_ours(args):
     done = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     if done.returncode != 0:
         if "unrecognized subcommand" in done.stderr and "detection" in done.stderr:
-            fail(f"{args.cogstereo} has no `eval detection` (issue 11): build one that has it, or pass --ours-json FILE")
+            fail(f"{args.cogstereo} has no `eval detection`: build one that has it, or pass --ours-json FILE")
         last = (done.stderr.strip().splitlines() or ["(no message)"])[-1]
         fail(f"`{' '.join(cmd)}` failed (exit {done.returncode}): {last}")
     try:

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Peak memory and wall time of `cogstereo match` and `cogstereo locate --preset paper` on Middlebury
-# Motorcycle scaled up (issue 20), measured with `/usr/bin/time -v` (maximum resident set size,
+# Motorcycle scaled up, measured with `/usr/bin/time -v` (maximum resident set size,
 # elapsed wall clock), the median of --runs runs of each command, for the binary under test and,
 # when given, a baseline binary in the same run: their ratios, and whether both printed the same.
 #

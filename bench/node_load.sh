@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 17, the live node under load: PyPI's eclipse-zenoh publishes EuRoC's pairs to
+# The live node under load: PyPI's eclipse-zenoh publishes EuRoC's pairs to
 # `cogstereo node` at RATE Hz for SECONDS s over loopback (crates/cogstereo-ros/python/live_node.py
 # load), and the node's summary tells what it processed, dropped (the slot of one replaced: the
 # pipeline was behind) and the most images that ever waited. The baseline, in the same script:

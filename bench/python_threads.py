@@ -1,4 +1,4 @@
-"""Four Python threads calling cogstereo.features at once against one thread (issue 16).
+"""Four Python threads calling cogstereo.features at once against one thread.
 
 The same calls are made by one thread, then split over four threads started together. With the
 GIL released during the computation the four threads use both cores of a 2-core machine, so the

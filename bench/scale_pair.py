@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Writes a Middlebury folder scaled up by a factor, for the memory bench of issue 20.
+"""Writes a Middlebury folder scaled up by a factor, for the memory bench.
 
     bench/.venv/bin/python bench/scale_pair.py --dataset ../shared/data/middlebury-motorcycle \
         --scale 3 --out /tmp/motorcycle-x3

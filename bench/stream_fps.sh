@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 13, streams: `cogstereo run` on the EuRoC folder with one taught entity (the board from
+# Streams: `cogstereo run` on the EuRoC folder with one taught entity (the board from
 # one box on the first left frame, as the tests teach it), one thread, BEFORE and NOW back to
 # back in the same script, RUNS times each (interleaved, so that both see the same load); then
 # NOW's per-stage profile (`bench --stream`). Prints each run's summary median, its wall time and

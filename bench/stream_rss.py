@@ -1,4 +1,4 @@
-"""Memory of a long stream (issue 12): the peak RSS of `cogstereo run` must stay flat over a
+"""Memory of a long stream: the peak RSS of `cogstereo run` must stay flat over a
 10,000-frame stream. Not a test: a benchmark, as the issue asks.
 
 The stream is a left/ + right/ folder of symbolic links that cycle through the 95 real EuRoC micro

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""How much the EuRoC board's detection depends on the box it was taught from (issue 14).
+"""How much the EuRoC board's detection depends on the box it was taught from.
 
 Teaches the board from its box on the first left frame (627,186,52,69) and from 15 boxes drawn
 off by up to 2 px on each of x, y, w and h (a hand-drawn box), then recognises every 6th frame

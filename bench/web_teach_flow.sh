@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The web UI's teaching flow on EuRoC through its API (issue 14): `cogstereo serve` on the
+# The web UI's teaching flow on EuRoC through its API: `cogstereo serve` on the
 # folder, frames 0-2 shown, the board taught from RECT on frame 2 (626,186,52,68 is the box
 # the e2e test's mouse draws), then frames 3-94 in order. Prints the frames where the board is
 # not found exactly once at IoU >= 0.5 with board_truth.json's box.

@@ -1,4 +1,4 @@
-//! Live stereo cameras (issue 12), read by the `ffmpeg` program through its input devices, as
+//! Live stereo cameras, read by the `ffmpeg` program through its input devices, as
 //! video files are ([`crate::video`]): `ffmpeg -f v4l2 -i /dev/videoN` on Linux. A UVC stereo
 //! camera gives both views in one frame, side by side (the usual) or top and bottom.
 //!

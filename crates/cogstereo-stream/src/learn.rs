@@ -1,4 +1,4 @@
-//! Learning while running (issue 12; the paper's entities "learnt by a cognition process
+//! Learning while running (the paper's entities "learnt by a cognition process
 //! incrementally in real-time"): which of a stream's detections are learnt as new appearances
 //! of their entity. The caller commits each as a training session of its knowledge base (one
 //! transaction, undone with `kb forget --session`) and hands the runner the new cognizers

@@ -1,6 +1,6 @@
 //! # cogstereo-stream
 //!
-//! cogstereo on stereo *streams* (issue 12): [`source`] lists the frames of an EuRoC/ASL folder,
+//! cogstereo on stereo *streams*: [`source`] lists the frames of an EuRoC/ASL folder,
 //! a KITTI raw drive, a folder of left/right pairs or a stereo video ([`video`]), or reads a live camera ([`camera`]), and finds the calibration; [`runner`] runs
 //! detection, matching and 3D on every frame, with the tracks of [`cogstereo::tracking`]
 //! narrowing the search; [`stream`] drives a runner over a source, skipping bad frames with

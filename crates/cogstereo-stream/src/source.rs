@@ -1,4 +1,4 @@
-//! Frame sources, recognised from what they hold (issue 12):
+//! Frame sources, recognised from what they hold:
 //!
 //! | folder holds | source | frames | calibration |
 //! |---|---|---|---|

@@ -1,4 +1,4 @@
-//! Stereo video files, decoded by the `ffmpeg` program through a pipe (issue 12).
+//! Stereo video files, decoded by the `ffmpeg` program through a pipe.
 //!
 //! A source is one file holding both views, side by side or top and bottom ([`Layout`]), or
 //! two files, one per camera. `ffprobe -of json` gives the size, the frame rate and the frame

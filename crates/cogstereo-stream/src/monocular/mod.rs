@@ -1,4 +1,4 @@
-//! Monocular streams (issue 12's monocular mode): one moving camera with known poses.
+//! Monocular streams: one moving camera with known poses.
 //!
 //! Each frame takes the pose at its timestamp from a TUM trajectory
 //! ([`cogstereo::geometry::Trajectory::pose_at`]: the pose of that stamp, or the interpolation of
