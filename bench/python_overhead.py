@@ -1,4 +1,4 @@
-"""The overhead of cogstereo's Python binding against the Rust library (issue 16; target < 5%).
+"""The overhead of cogstereo's Python binding against the Rust library (target < 5%).
 
 Work: the hybrid features (Eq. 1-14, 32 x 32) of every top-down sample (max_k 28: 1651 samples)
 of Middlebury Motorcycle's left image. Rust: the library call `extract_each` on a ColorImage,

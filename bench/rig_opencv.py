@@ -1,4 +1,4 @@
-"""`compare_opencv.py --rig`: OpenCV on the windows of `cogstereo eval rig` (issue 19).
+"""`compare_opencv.py --rig`: OpenCV on the windows of `cogstereo eval rig`.
 
 The protocol is rebuilt here from the data with OpenCV alone, as `crates/cogstereo-eval/src/rig.rs`
 documents it:
