@@ -45,7 +45,12 @@ fn range(s: &str) -> (u64, u64) {
 }
 
 fn rect(b: &[f64; 4]) -> Rect {
-    Rect::new(b[0].round() as usize, b[1].round() as usize, b[2].round() as usize, b[3].round() as usize)
+    Rect::new(
+        b[0].round() as usize,
+        b[1].round() as usize,
+        b[2].round() as usize,
+        b[3].round() as usize,
+    )
 }
 
 /// COCO's 101-point interpolated AP from (score, true positive) pairs and the number of truths.
@@ -145,7 +150,11 @@ fn main() {
         let img = ColorImage::open(dir.join(&im.file_name)).unwrap();
         if oracle {
             // The full descriptor on the truth boxes themselves: how many the decision accepts.
-            for b in coco.annotations.iter().filter(|a| a.image_id == im.id && a.bbox[2] >= ignore && a.bbox[3] >= ignore) {
+            for b in coco
+                .annotations
+                .iter()
+                .filter(|a| a.image_id == im.id && a.bbox[2] >= ignore && a.bbox[3] >= ignore)
+            {
                 let r = rect(&b.bbox);
                 if !r.fits(img.width(), img.height()) {
                     continue;

@@ -64,7 +64,10 @@ pub enum RigProtocol {
     Chosen,
     /// A window of each of these sides on every inner corner of every pair. EuRoC's corners
     /// come from `corners`, or without it from [`EUROC_CORNERS_FILE`] in the dataset's folder.
-    Corners { sizes: Vec<usize>, corners: Option<PathBuf> },
+    Corners {
+        sizes: Vec<usize>,
+        corners: Option<PathBuf>,
+    },
 }
 
 impl Default for RigProtocol {

@@ -54,15 +54,26 @@ pub fn parse_truth(text: &str, path: &Path) -> Result<Vec<Rect>> {
         let values: Vec<f64> = line
             .split(|c: char| c == ',' || c.is_whitespace())
             .filter(|v| !v.is_empty())
-            .map(|v| v.parse::<f64>().map_err(|_| bad(i + 1, format!("'{v}' is not a number"))))
+            .map(|v| {
+                v.parse::<f64>()
+                    .map_err(|_| bad(i + 1, format!("'{v}' is not a number")))
+            })
             .collect::<Result<_>>()?;
         let [x, y, w, h] = values[..] else {
             return Err(bad(i + 1, format!("expected x y w h, got {} values", values.len())));
         };
         if !(x >= 0.0 && y >= 0.0 && w >= 1.0 && h >= 1.0) || ![x, y, w, h].iter().all(|v| v.is_finite()) {
-            return Err(bad(i + 1, format!("box [{x}, {y}, {w}, {h}] is empty or off the image")));
+            return Err(bad(
+                i + 1,
+                format!("box [{x}, {y}, {w}, {h}] is empty or off the image"),
+            ));
         }
-        boxes.push(Rect::new(x.round() as usize, y.round() as usize, w.round() as usize, h.round() as usize));
+        boxes.push(Rect::new(
+            x.round() as usize,
+            y.round() as usize,
+            w.round() as usize,
+            h.round() as usize,
+        ));
     }
     if boxes.is_empty() {
         return Err(EvalError::GroundTruth {
@@ -192,7 +203,13 @@ pub fn track(video: &TruthVideo, method: &str) -> Result<TrackingResult> {
     let evaluated = video.truth.len() - 1;
     let later: Vec<&TrackedFrame> = answers.iter().filter(|a| a.frame > 0).collect();
     let found: Vec<&&TrackedFrame> = later.iter().filter(|a| a.iou >= FOUND_IOU).collect();
-    let pct = |n: usize| if evaluated == 0 { 0.0 } else { 100.0 * n as f64 / evaluated as f64 };
+    let pct = |n: usize| {
+        if evaluated == 0 {
+            0.0
+        } else {
+            100.0 * n as f64 / evaluated as f64
+        }
+    };
     Ok(TrackingResult {
         method: method.into(),
         evaluated,
@@ -243,7 +260,14 @@ mod tests {
     fn truth_lines_parse_with_tabs_commas_or_spaces_and_bad_ones_are_named() {
         let p = Path::new("groundtruth_rect.txt");
         let boxes = parse_truth("205\t151\t17\t50\n202,150,19,49\n\n1 2 3.4 4\n", p).unwrap();
-        assert_eq!(boxes, [Rect::new(205, 151, 17, 50), Rect::new(202, 150, 19, 49), Rect::new(1, 2, 3, 4)]);
+        assert_eq!(
+            boxes,
+            [
+                Rect::new(205, 151, 17, 50),
+                Rect::new(202, 150, 19, 49),
+                Rect::new(1, 2, 3, 4)
+            ]
+        );
         let e = parse_truth("1 2 3 4\n1 2 x 4\n", p).unwrap_err().to_string();
         assert!(e.contains("line 2") && e.contains("'x'"), "{e}");
         let e = parse_truth("1 2 3\n", p).unwrap_err().to_string();

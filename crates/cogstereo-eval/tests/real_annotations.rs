@@ -31,7 +31,10 @@ fn robotx_boxes_are_read_as_labelled() {
     // The teaching split of the issue: 46 buoys and 9 posts in frames 1-10.
     let teach = FrameRange { first: 1, last: 10 };
     assert_eq!((count(&a, teach, "buoy"), count(&a, teach, "post")), (46, 9));
-    assert!(a.images.iter().all(|i| (i.width, i.height) == (1280, 960) && i.path.is_file()));
+    assert!(a
+        .images
+        .iter()
+        .all(|i| (i.width, i.height) == (1280, 960) && i.path.is_file()));
     // The first box of the file, as written: [405, 471, 21, 22].
     assert_eq!(a.images[0].boxes[0].rect, cogstereo::Rect::new(405, 471, 21, 22));
 }

@@ -17,5 +17,10 @@ fn otb_crossing_pedestrian_is_followed_through_the_video() {
     let rep = evaluate(&video, &["default"]).unwrap();
     let r = &rep.results[0];
     assert_eq!(r.evaluated, 119);
-    assert!(r.found_pct >= FLOOR_PCT, "found in {:.1}% of frames: {:?}", r.found_pct, r.frames);
+    assert!(
+        r.found_pct >= FLOOR_PCT,
+        "found in {:.1}% of frames: {:?}",
+        r.found_pct,
+        r.frames
+    );
 }

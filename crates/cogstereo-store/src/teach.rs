@@ -12,9 +12,14 @@ use crate::error::StoreError;
 use crate::model::{content_hash, validate_label, NewSession, SampleProvenance, SessionId};
 use crate::KnowledgeBase;
 use cogstereo::cognition::Node;
-use cogstereo::teaching::{self, annotations::LabelledBox, frames::{LabelledFrame, MiningConfig, Round}, one_box};
 use cogstereo::features::{extract_sample, FeatureConfig, FeatureVector};
 use cogstereo::pipeline::Preset;
+use cogstereo::teaching::{
+    self,
+    annotations::LabelledBox,
+    frames::{LabelledFrame, MiningConfig, Round},
+    one_box,
+};
 use cogstereo::{ColorImage, Rect};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -370,12 +375,11 @@ pub fn learn_frames(
             boxes: boxes.clone(),
         })
         .collect();
-    let taught = teaching::frames::teach_frames(&frames, &config, &lesson.mining).map_err(|error| {
-        StoreError::Lesson {
+    let taught =
+        teaching::frames::teach_frames(&frames, &config, &lesson.mining).map_err(|error| StoreError::Lesson {
             input: format!("{} labelled frame(s)", frames.len()),
             error: Box::new(error),
-        }
-    })?;
+        })?;
     let source = |frame: usize| &lesson.frames[frame].0;
     let provenance = |frame: usize, rect: Rect, what: String, features: FeatureVector| SampleProvenance {
         source: format!("{} ({what})", source(frame).source),
@@ -418,7 +422,10 @@ pub fn learn_frames(
                     provenance(
                         m.frame,
                         m.counter.rect,
-                        format!("counter-example: mined in round {}, P {:.2}{turn}", s.round, m.possibility),
+                        format!(
+                            "counter-example: mined in round {}, P {:.2}{turn}",
+                            s.round, m.possibility
+                        ),
                         m.counter.features.clone(),
                     )
                 })

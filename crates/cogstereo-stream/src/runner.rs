@@ -6,9 +6,9 @@ use cogstereo::cognition::Cognizer;
 use cogstereo::geometry::{RectifyConfig, StereoRig};
 use cogstereo::image::QuarterTurn;
 use cogstereo::matching::rig::{Rectifier, RigMatch, RigMatcher};
+use cogstereo::matching::zncc::GreyIntegral;
 use cogstereo::matching::MatchConfig;
 use cogstereo::pipeline::PipelineConfig;
-use cogstereo::matching::zncc::GreyIntegral;
 use cogstereo::recognition::{detect, detect_within, Detection, Possibility, Suppression};
 use cogstereo::tracking::{
     grown, Appearance, AppearanceConfig, DisparityWindow, Followed, Observation, SearchRegion, TrackId, Tracker,
@@ -403,7 +403,8 @@ impl<'c> Runner<'c> {
             .filter_map(|t| {
                 let a = self.appearances.get(&t.id)?;
                 let region = grown(t.rect, config.margin, size.0, size.1)?;
-                a.follow(frame, size, region, t.rect, &config).map(|f| (t.label.clone(), f))
+                a.follow(frame, size, region, t.rect, &config)
+                    .map(|f| (t.label.clone(), f))
             })
             .collect()
     }
@@ -464,16 +465,19 @@ impl<'c> Runner<'c> {
         let matched = start.elapsed();
         let start = Instant::now();
         let size = (left.width(), left.height());
-        let frame = self.config.appearance.map(|_| GreyIntegral::new(left.grey(), size.0, size.1));
+        let frame = self
+            .config
+            .appearance
+            .map(|_| GreyIntegral::new(left.grey(), size.0, size.1));
         let followed = frame.as_ref().map(|g| self.follow(g, size)).unwrap_or_default();
         // A track its appearance found keeps that box: a detection on it would only move it.
         let (found, matches): (Vec<Found>, Vec<Option<RigMatch>>) = found
             .into_iter()
             .zip(matches)
             .filter(|(f, _)| {
-                !followed
-                    .iter()
-                    .any(|(label, fw)| *label == f.detection.label && fw.rect.iou(&f.detection.rect) >= FOLLOWED_OVERLAP)
+                !followed.iter().any(|(label, fw)| {
+                    *label == f.detection.label && fw.rect.iou(&f.detection.rect) >= FOLLOWED_OVERLAP
+                })
             })
             .unzip();
         let mut observations: Vec<Observation> = found
@@ -489,11 +493,16 @@ impl<'c> Runner<'c> {
             .iter()
             .map(|(_, f)| matcher.as_ref().and_then(|m| m.match_window(f.rect).ok()))
             .collect();
-        observations.extend(followed.iter().zip(&followed_matches).map(|((label, f), m)| Observation {
-            label: label.clone(),
-            rect: f.rect,
-            disparity: m.as_ref().filter(|m| m.matched.accepted).map(|m| m.matched.disparity),
-        }));
+        observations.extend(
+            followed
+                .iter()
+                .zip(&followed_matches)
+                .map(|((label, f), m)| Observation {
+                    label: label.clone(),
+                    rect: f.rect,
+                    disparity: m.as_ref().filter(|m| m.matched.accepted).map(|m| m.matched.disparity),
+                }),
+        );
         let ids = self.tracker.update(&observations);
         self.since_full = if full_scan { 0 } else { self.since_full + 1 };
         let times = StageTimes {
@@ -508,26 +517,34 @@ impl<'c> Runner<'c> {
             let d = f.detection;
             (d.label, d.rect, d.possibility, d.turn, false)
         });
-        let followed = followed
-            .into_iter()
-            .map(|(label, f)| (label, f.rect, Possibility(f.score.clamp(0.0, 1.0)), QuarterTurn::None, true));
+        let followed = followed.into_iter().map(|(label, f)| {
+            (
+                label,
+                f.rect,
+                Possibility(f.score.clamp(0.0, 1.0)),
+                QuarterTurn::None,
+                true,
+            )
+        });
         let detections: Vec<TrackedDetection> = detected
             .chain(followed)
             .zip(matches.into_iter().chain(followed_matches))
             .zip(ids)
-            .map(|(((label, rect, possibility, turn, followed), m), track)| TrackedDetection {
-                track,
-                label,
-                rect,
-                possibility,
-                disparity: m.as_ref().map(|m| m.matched.disparity),
-                match_possibility: m.as_ref().map(|m| m.matched.possibility),
-                match_rect: m.as_ref().map(|m| m.matched.match_rect),
-                accepted: m.as_ref().is_some_and(|m| m.matched.accepted),
-                point: m.and_then(|m| m.point),
-                turn,
-                followed,
-            })
+            .map(
+                |(((label, rect, possibility, turn, followed), m), track)| TrackedDetection {
+                    track,
+                    label,
+                    rect,
+                    possibility,
+                    disparity: m.as_ref().map(|m| m.matched.disparity),
+                    match_possibility: m.as_ref().map(|m| m.matched.possibility),
+                    match_rect: m.as_ref().map(|m| m.matched.match_rect),
+                    accepted: m.as_ref().is_some_and(|m| m.matched.accepted),
+                    point: m.and_then(|m| m.point),
+                    turn,
+                    followed,
+                },
+            )
             .collect();
         if let Some(frame) = &frame {
             self.adapt(frame, size, &detections);

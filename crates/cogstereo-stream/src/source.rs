@@ -237,7 +237,13 @@ impl Source {
             frames,
             rig: calibration,
             live: None,
-            monocular: matches!(input, VideoInput::Stacked { layout: Layout::Mono, .. }),
+            monocular: matches!(
+                input,
+                VideoInput::Stacked {
+                    layout: Layout::Mono,
+                    ..
+                }
+            ),
             reader: Some(Arc::new(Mutex::new(opened.decoder))),
         })
     }
@@ -685,7 +691,10 @@ mod tests {
         // A folder of neither kind is one error naming it.
         let nothing = tempfile::tempdir().unwrap();
         let e = Source::open(nothing.path(), None).unwrap_err().to_string();
-        assert!(e.contains("not a stereo source") && e.contains("one camera's frames"), "{e}");
+        assert!(
+            e.contains("not a stereo source") && e.contains("one camera's frames"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -31,7 +31,10 @@ fn a_folder_of_frames_is_detected_and_tracked_with_no_3d_and_the_reason() {
     let cognizers = taught.resolved(&config.features, &config.cognition).unwrap();
 
     let source = Source::open(dir.path(), None).unwrap();
-    assert_eq!((source.kind, source.monocular, source.frames.len()), (SourceKind::Images, true, FRAMES));
+    assert_eq!(
+        (source.kind, source.monocular, source.frames.len()),
+        (SourceKind::Images, true, FRAMES)
+    );
     let stream = StreamConfig {
         pipeline: config,
         ..StreamConfig::default()
@@ -49,14 +52,21 @@ fn a_folder_of_frames_is_detected_and_tracked_with_no_3d_and_the_reason() {
     let mut found = 0;
     for (line, truth) in lines.iter().zip(&truths) {
         assert_eq!(line.no_3d.as_deref(), Some(MONOCULAR_NO_3D));
-        assert!(line.detections.iter().all(|d| d.point.is_none() && d.disparity.is_none()));
+        assert!(line
+            .detections
+            .iter()
+            .all(|d| d.point.is_none() && d.disparity.is_none()));
         let json = serde_json::to_value(line).unwrap();
         assert_eq!(json["no_3d"], MONOCULAR_NO_3D);
         if let Some(d) = line.detections.iter().find(|d| d.rect.iou(truth) >= 0.5) {
             found += 1;
             // One track follows the buoy from the first frame to the last.
             assert_eq!(*track.get_or_insert(d.track), d.track, "frame {}", line.frame);
-            assert!(json["detections"].as_array().unwrap().iter().all(|d| d["point"].is_null()));
+            assert!(json["detections"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .all(|d| d["point"].is_null()));
         }
     }
     assert_eq!(found, FRAMES, "the buoy is found in every frame: {lines:?}");

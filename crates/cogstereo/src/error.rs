@@ -68,7 +68,11 @@ pub enum Error {
     /// An annotation file (COCO, YOLO, Pascal VOC) that cannot be taught from; `entry` names the
     /// image, box or line within it, empty for the whole file.
     #[error("annotations {path}{}: {reason}", entry_of(.entry))]
-    Annotations { path: PathBuf, entry: String, reason: String },
+    Annotations {
+        path: PathBuf,
+        entry: String,
+        reason: String,
+    },
 
     #[error("invalid parameter {name}: {reason}")]
     InvalidParameter { name: &'static str, reason: String },

@@ -111,7 +111,12 @@ pub fn evaluate_annotated(annotations: &Annotations, config: &AnnotatedConfig) -
     for (_, a) in &test_images {
         let t = Instant::now();
         let img = decode(&a.path)?;
-        let dets = detect(&img, &cognizers, &config.pipeline.sampling, &config.pipeline.recognition)?;
+        let dets = detect(
+            &img,
+            &cognizers,
+            &config.pipeline.sampling,
+            &config.pipeline.recognition,
+        )?;
         ms.push(t.elapsed().as_secs_f64() * 1e3);
         let small = |r: &Rect| r.w.min(r.h) < config.min_size;
         for (l, label) in labels.iter().enumerate() {

@@ -174,7 +174,10 @@ pub struct LabelAp {
 
 /// COCO's AP50 and AP50:95 of one label over `images`.
 pub fn label_ap(images: &[ImageBoxes]) -> LabelAp {
-    let aps: Vec<Option<f64>> = COCO_IOUS.iter().map(|&t| match_all(images, t).average_precision()).collect();
+    let aps: Vec<Option<f64>> = COCO_IOUS
+        .iter()
+        .map(|&t| match_all(images, t).average_precision())
+        .collect();
     let ap50_95 = aps
         .iter()
         .copied()

@@ -33,11 +33,11 @@ mod metrics;
 
 pub use methods::{
     default_with_tensor, parse_recognition_methods, preset_method, preset_methods, recognition_method,
-    recognition_method_names, RecognitionMethod, BASELINES, DEFAULT_RECOGNITION_METHOD, HOG_LOGREG,
-    NEAREST_MEAN, NN_FEATURES, NN_PIXELS, RECOGNITION_METHODS,
+    recognition_method_names, RecognitionMethod, BASELINES, DEFAULT_RECOGNITION_METHOD, HOG_LOGREG, NEAREST_MEAN,
+    NN_FEATURES, NN_PIXELS, RECOGNITION_METHODS,
 };
-pub use metrics::{ClosedSetMetrics, OneClassMetrics, RecognitionMetrics, RecognitionReport, ReliabilityBin};
 use metrics::{bin_of, reliability, BinCounts};
+pub use metrics::{ClosedSetMetrics, OneClassMetrics, RecognitionMetrics, RecognitionReport, ReliabilityBin};
 
 use crate::dataset::{read_images, LabelledSet};
 use crate::logreg::LogisticRegression;

@@ -447,12 +447,27 @@ mod tests {
 
     /// [`decide`] on `ballot`.
     fn decide_on_votes(ballot: Ballot, curves: WindowCurves, cfg: &AmbiguityConfig, ctx: Option<&Context>) -> Answer {
-        decide(&Votes { ballot: &ballot, support_px: SUPPORT_PX }, &curves, cfg, ctx)
+        decide(
+            &Votes {
+                ballot: &ballot,
+                support_px: SUPPORT_PX,
+            },
+            &curves,
+            cfg,
+            ctx,
+        )
     }
 
     /// [`window_answer`] on `ballot`.
     fn window_answer_on(ballot: Ballot, curves: WindowCurves, cfg: &AmbiguityConfig) -> Option<Answer> {
-        window_answer(&Votes { ballot: &ballot, support_px: SUPPORT_PX }, &curves, cfg)
+        window_answer(
+            &Votes {
+                ballot: &ballot,
+                support_px: SUPPORT_PX,
+            },
+            &curves,
+            cfg,
+        )
     }
 
     #[test]
@@ -530,7 +545,10 @@ mod tests {
         assert_eq!(e.disparity, 60.0);
         assert!((e.margin.unwrap() - 0.65).abs() < 1e-9, "{e:?}");
         assert_eq!(e.margin_scale(), 1.0);
-        assert!((votes(&v, 100.0, 0.3).support(e.disparity, SUPPORT_PX) - 0.05).abs() < 1e-9, "{e:?}");
+        assert!(
+            (votes(&v, 100.0, 0.3).support(e.disparity, SUPPORT_PX) - 0.05).abs() < 1e-9,
+            "{e:?}"
+        );
         // Dense votes decide alone.
         let dense = decide_on_votes(votes(&v, 100.0, 0.9), WindowCurves::one(&c), &cfg, None);
         assert_eq!((dense.disparity, dense.margin), (100.0, None));

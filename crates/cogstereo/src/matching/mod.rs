@@ -406,9 +406,7 @@ impl<'a> StereoMatcher<'a> {
     /// candidate e = 0..=max_d along the epipolar line (Eq. 20-21 take it).
     fn forward_distances(&self, rect: Rect, max_d: usize, tables: &PairTables) -> Result<Vec<f64>> {
         let c = &self.config;
-        let fj = self
-            .left
-            .features_from(&tables.left, rect, c.domain, FREQUENCY_SIZE)?;
+        let fj = self.left.features_from(&tables.left, rect, c.domain, FREQUENCY_SIZE)?;
         let mut dists = Vec::with_capacity(max_d + 1);
         for (_, cand) in self.candidates_up_to(rect, max_d) {
             let fe = self

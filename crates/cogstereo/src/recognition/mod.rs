@@ -161,4 +161,3 @@ pub fn detect_top_down(
     }
     Ok(suppress_overlaps(found, config.nms_iou))
 }
-

@@ -396,8 +396,8 @@ impl<'a> Recognizer<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::features::FeatureConfig;
     use crate::cognition::{CognitionConfig, P_HALF_SIGMAS};
+    use crate::features::FeatureConfig;
 
     fn fv(v: &[f64]) -> FeatureVector {
         FeatureVector::new(v.to_vec()).unwrap()
@@ -632,5 +632,4 @@ mod tests {
         assert_eq!(r.best(&fv(&[1.0, 0.0, 0.0])).unwrap(), None);
         assert_eq!(r.recognize(&fv(&[1.0])).unwrap().possibility, Possibility(config.p_min));
     }
-
 }

@@ -111,7 +111,11 @@ pub fn orientation_bin(gh: f32, gv: f32) -> usize {
     const T30: f32 = 0.577_350_3;
     const T60: f32 = 1.732_050_8;
     // Fold the angle into [0, 180]: (gh, gv) and (-gh, -gv) are one orientation.
-    let (y, x) = if gh < 0.0 || (gh == 0.0 && gv < 0.0) { (-gh, -gv) } else { (gh, gv) };
+    let (y, x) = if gh < 0.0 || (gh == 0.0 && gv < 0.0) {
+        (-gh, -gv)
+    } else {
+        (gh, gv)
+    };
     let ax = x.abs();
     if x > 0.0 {
         if y < T30 * ax {
@@ -332,12 +336,7 @@ mod tests {
             let n = ((i as u64 * 2654435761 + seed * 97 + k * 7919) % 61) as f32;
             80.0 + 50.0 * (x / 7.0 + k as f32).sin() * (y / 5.0).cos() + n
         };
-        ColorImage::from_planes(
-            w,
-            h,
-            [0, 1, 2].map(|k| (0..w * h).map(|i| v(i, k)).collect()),
-        )
-        .unwrap()
+        ColorImage::from_planes(w, h, [0, 1, 2].map(|k| (0..w * h).map(|i| v(i, k)).collect())).unwrap()
     }
 
     #[test]
@@ -364,7 +363,9 @@ mod tests {
         let level = cell_channels(&img);
         assert_eq!((level.cols, level.rows), (9, 5));
         let planes: Vec<Vec<f32>> = (0..CHANNELS).map(|c| smooth(img.plane(c), w, h)).collect();
-        let grey: Vec<f32> = (0..w * h).map(|i| (planes[0][i] + planes[1][i] + planes[2][i]) / 3.0).collect();
+        let grey: Vec<f32> = (0..w * h)
+            .map(|i| (planes[0][i] + planes[1][i] + planes[2][i]) / 3.0)
+            .collect();
         let (gh, gv) = sobel_responses(&grey, w, h);
         for row in 0..level.rows {
             for col in 0..level.cols {
@@ -379,7 +380,9 @@ mod tests {
                         let m = f64::from(gh[i]).hypot(f64::from(gv[i]));
                         plain[GRADIENT] += m;
                         plain[GRADIENT_SQUARES] += m * m;
-                        let angle = f64::from(gh[i]).atan2(f64::from(gv[i])).rem_euclid(std::f64::consts::PI);
+                        let angle = f64::from(gh[i])
+                            .atan2(f64::from(gv[i]))
+                            .rem_euclid(std::f64::consts::PI);
                         if m > 0.0 {
                             plain[ORIENTATION + ((angle / (std::f64::consts::PI / 6.0)) as usize).min(5)] += m;
                         }
@@ -387,7 +390,10 @@ mod tests {
                 }
                 for (k, (a, b)) in level.cell(col, row).iter().zip(&plain).enumerate() {
                     let tol = 1e-4 * b.abs().max(1.0);
-                    assert!((f64::from(*a) - b).abs() < tol, "cell ({col}, {row}) channel {k}: {a} vs {b}");
+                    assert!(
+                        (f64::from(*a) - b).abs() < tol,
+                        "cell ({col}, {row}) channel {k}: {a} vs {b}"
+                    );
                 }
             }
         }
@@ -400,7 +406,9 @@ mod tests {
         let small = resample(&level, 11, 9, 0.7);
         for k in 0..CELL_CHANNELS {
             let mean = |lv: &Level| {
-                (0..lv.rows * lv.cols).map(|i| f64::from(lv.cells[i * CELL_CHANNELS + k])).sum::<f64>()
+                (0..lv.rows * lv.cols)
+                    .map(|i| f64::from(lv.cells[i * CELL_CHANNELS + k]))
+                    .sum::<f64>()
                     / (lv.rows * lv.cols) as f64
             };
             let (a, b) = (mean(&level), mean(&small));
@@ -429,7 +437,11 @@ mod tests {
             assert!((a.scale - 2f64.powf(-(i as f64) / 4.0)).abs() < 1e-12);
             assert_eq!((a.cols, a.rows), (b.cols, b.rows), "level {i}");
             // The mean colour agrees closely (area sums), whatever the way.
-            let mean = |lv: &Level| (0..lv.rows * lv.cols).map(|j| f64::from(lv.cells[j * CELL_CHANNELS])).sum::<f64>();
+            let mean = |lv: &Level| {
+                (0..lv.rows * lv.cols)
+                    .map(|j| f64::from(lv.cells[j * CELL_CHANNELS]))
+                    .sum::<f64>()
+            };
             let (ma, mb) = (mean(a), mean(b));
             assert!((ma - mb).abs() < 0.02 * mb, "level {i}: {ma} vs {mb}");
         }

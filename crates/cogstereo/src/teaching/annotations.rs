@@ -102,7 +102,11 @@ impl FromStr for FrameRange {
             name: "frames",
             reason: format!("'{s}': {reason}"),
         };
-        let number = |t: &str| t.trim().parse::<usize>().map_err(|_| bad("expected A-B, frame numbers from 1"));
+        let number = |t: &str| {
+            t.trim()
+                .parse::<usize>()
+                .map_err(|_| bad("expected A-B, frame numbers from 1"))
+        };
         let (first, last) = match s.split_once('-') {
             Some((a, b)) => (number(a)?, number(b)?),
             None => (number(s)?, number(s)?),
@@ -128,7 +132,10 @@ impl Annotations {
                 _ if YOLO_CLASS_FILES.iter().any(|n| file_name(path) == *n) => {
                     Self::read_yolo(path.parent().unwrap_or(Path::new(".")))
                 }
-                _ => Err(whole(path, "not an annotation file: expected COCO .json, Pascal VOC .xml, or a YOLO folder")),
+                _ => Err(whole(
+                    path,
+                    "not an annotation file: expected COCO .json, Pascal VOC .xml, or a YOLO folder",
+                )),
             };
         }
         if path.is_dir() {
@@ -167,14 +174,22 @@ impl Annotations {
             let &i = index
                 .get(&a.image_id)
                 .ok_or_else(|| at(path, &entry, "names an image that is not in `images`"))?;
-            let label = *categories
-                .get(&a.category_id)
-                .ok_or_else(|| at(path, &entry, &format!("names category {} that is not in `categories`", a.category_id)))?;
+            let label = *categories.get(&a.category_id).ok_or_else(|| {
+                at(
+                    path,
+                    &entry,
+                    &format!("names category {} that is not in `categories`", a.category_id),
+                )
+            })?;
             let bbox = match a.bbox.as_deref() {
                 None | Some([]) => return Err(at(path, &entry, &format!("label '{label}' has no box"))),
                 Some(&[x, y, w, h]) => [x, y, w, h],
                 Some(other) => {
-                    return Err(at(path, &entry, &format!("bbox has {} numbers, expected [x, y, w, h]", other.len())))
+                    return Err(at(
+                        path,
+                        &entry,
+                        &format!("bbox has {} numbers, expected [x, y, w, h]", other.len()),
+                    ))
                 }
             };
             let img = &mut images[i];
@@ -195,8 +210,16 @@ impl Annotations {
     /// `dir/labels`), the class names from the first of [`YOLO_CLASS_FILES`] in `dir`.
     pub fn read_yolo(dir: &Path) -> Result<Self> {
         let classes = yolo_classes(dir)?;
-        let images_dir = if dir.join("images").is_dir() { dir.join("images") } else { dir.to_path_buf() };
-        let labels_dir = if dir.join("labels").is_dir() { dir.join("labels") } else { images_dir.clone() };
+        let images_dir = if dir.join("images").is_dir() {
+            dir.join("images")
+        } else {
+            dir.to_path_buf()
+        };
+        let labels_dir = if dir.join("labels").is_dir() {
+            dir.join("labels")
+        } else {
+            images_dir.clone()
+        };
         let mut image_files: Vec<PathBuf> = list(&images_dir)?
             .into_iter()
             .filter(|p| IMAGE_EXTENSIONS.contains(&extension(p).as_str()))
@@ -220,7 +243,10 @@ impl Annotations {
         label_files.sort();
         for txt in &label_files {
             let Some(&i) = stems.get(&stem(txt)) else {
-                return Err(whole(txt, "names a missing image: no PNG or JPEG of this name beside it"));
+                return Err(whole(
+                    txt,
+                    "names a missing image: no PNG or JPEG of this name beside it",
+                ));
             };
             let text = read_text(txt)?;
             let img = &mut images[i];
@@ -234,7 +260,11 @@ impl Annotations {
                     .parse()
                     .map_err(|_| at(txt, &entry, &format!("class '{}' is not an index", fields[0])))?;
                 let label = classes.get(class).ok_or_else(|| {
-                    at(txt, &entry, &format!("class {class} is not among the {} class names", classes.len()))
+                    at(
+                        txt,
+                        &entry,
+                        &format!("class {class} is not among the {} class names", classes.len()),
+                    )
                 })?;
                 let numbers = fields[1..]
                     .iter()
@@ -347,14 +377,21 @@ fn yolo_classes(dir: &Path) -> Result<Vec<String>> {
     let Some(file) = YOLO_CLASS_FILES.iter().map(|n| dir.join(n)).find(|p| p.is_file()) else {
         return Err(whole(
             dir,
-            &format!("a YOLO folder needs its class names: none of {} found", YOLO_CLASS_FILES.join(", ")),
+            &format!(
+                "a YOLO folder needs its class names: none of {} found",
+                YOLO_CLASS_FILES.join(", ")
+            ),
         ));
     };
     let text = read_text(&file)?;
     let names: Vec<String> = if extension(&file) == "yaml" {
         yaml_names(&file, &text)?
     } else {
-        text.lines().map(str::trim).filter(|l| !l.is_empty()).map(String::from).collect()
+        text.lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty())
+            .map(String::from)
+            .collect()
     };
     if names.is_empty() {
         return Err(whole(&file, "names no class"));
@@ -376,7 +413,11 @@ fn yaml_names(file: &Path, text: &str) -> Result<Vec<String>> {
             let mut out = Vec::new();
             for (i, key) in map.keys().enumerate() {
                 if key.parse::<usize>().ok() != Some(i) {
-                    return Err(at(file, "names", &format!("key '{key}': expected the indices 0, 1, ... in order")));
+                    return Err(at(
+                        file,
+                        "names",
+                        &format!("key '{key}': expected the indices 0, 1, ... in order"),
+                    ));
                 }
                 out.push(map.text(key).map_err(|e| at(file, "names", &e))?.to_string());
             }
@@ -407,7 +448,13 @@ fn voc_file(file: &Path) -> Result<AnnotatedImage> {
         .flatten()
         .find(|p| p.is_file())
         .cloned()
-        .ok_or_else(|| at(file, &entry, "names a missing image (looked beside the file and in ../JPEGImages)"))?;
+        .ok_or_else(|| {
+            at(
+                file,
+                &entry,
+                "names a missing image (looked beside the file and in ../JPEGImages)",
+            )
+        })?;
     let declared = child(root, "size").and_then(|s| {
         let w = text_of(s, "width")?.parse().ok()?;
         let h = text_of(s, "height")?.parse().ok()?;
@@ -459,14 +506,22 @@ fn text_of<'a>(n: roxmltree::Node<'a, '_>, name: &str) -> Option<&'a str> {
 fn pixel_box(file: &Path, entry: &str, [x, y, w, h]: [f64; 4], width: usize, height: usize) -> Result<Rect> {
     let shown = format!("[{x}, {y}, {w}, {h}]");
     if ![x, y, w, h].iter().all(|v| v.is_finite()) {
-        return Err(at(file, entry, &format!("box {shown} has a value that is not a number")));
+        return Err(at(
+            file,
+            entry,
+            &format!("box {shown} has a value that is not a number"),
+        ));
     }
     if w <= 0.0 || h <= 0.0 {
         return Err(at(file, entry, &format!("empty box {shown}")));
     }
     let (fw, fh) = (width as f64, height as f64);
     if x < -EDGE_TOLERANCE || y < -EDGE_TOLERANCE || x + w > fw + EDGE_TOLERANCE || y + h > fh + EDGE_TOLERANCE {
-        return Err(at(file, entry, &format!("box {shown} lies outside the {width}x{height} image")));
+        return Err(at(
+            file,
+            entry,
+            &format!("box {shown} lies outside the {width}x{height} image"),
+        ));
     }
     let edge = |v: f64, max: f64| v.round().clamp(0.0, max) as usize;
     let (x0, y0, x1, y1) = (edge(x, fw), edge(y, fh), edge(x + w, fw), edge(y + h, fh));
@@ -520,7 +575,10 @@ fn read_text(path: &Path) -> Result<String> {
 
 fn list(dir: &Path) -> Result<Vec<PathBuf>> {
     let entries = std::fs::read_dir(dir).map_err(|e| whole(dir, &format!("cannot list: {e}")))?;
-    Ok(entries.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.is_file()).collect())
+    Ok(entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_file())
+        .collect())
 }
 
 fn has_any(dir: &Path, extensions: &[&str]) -> bool {
@@ -528,15 +586,21 @@ fn has_any(dir: &Path, extensions: &[&str]) -> bool {
 }
 
 fn extension(p: &Path) -> String {
-    p.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default()
+    p.extension()
+        .map(|e| e.to_string_lossy().to_lowercase())
+        .unwrap_or_default()
 }
 
 fn stem(p: &Path) -> String {
-    p.file_stem().map(|e| e.to_string_lossy().into_owned()).unwrap_or_default()
+    p.file_stem()
+        .map(|e| e.to_string_lossy().into_owned())
+        .unwrap_or_default()
 }
 
 fn file_name(p: &Path) -> String {
-    p.file_name().map(|e| e.to_string_lossy().into_owned()).unwrap_or_default()
+    p.file_name()
+        .map(|e| e.to_string_lossy().into_owned())
+        .unwrap_or_default()
 }
 
 #[cfg(test)]
@@ -615,25 +679,50 @@ mod tests {
 
     fn coco_error(edit: impl Fn(String) -> String) -> String {
         let dir = edited("coco", "annotations.json", edit);
-        Annotations::open(dir.path().join("annotations.json")).unwrap_err().to_string()
+        Annotations::open(dir.path().join("annotations.json"))
+            .unwrap_err()
+            .to_string()
     }
 
     #[test]
     fn coco_errors_name_the_file_and_the_entry() {
         let err = coco_error(|t| t.replace("\"images\"", "\"images\" x"));
-        assert!(err.contains("annotations.json") && err.contains("not COCO JSON"), "{err}");
+        assert!(
+            err.contains("annotations.json") && err.contains("not COCO JSON"),
+            "{err}"
+        );
         let err = coco_error(|t| t.replace("b.png", "missing.png"));
-        assert!(err.contains("image 2 (missing.png)") && err.contains("missing image"), "{err}");
+        assert!(
+            err.contains("image 2 (missing.png)") && err.contains("missing image"),
+            "{err}"
+        );
         let err = coco_error(|t| t.replace("[20, 20, 16, 16]", "[50, 20, 16, 16]"));
-        assert!(err.contains("annotation 3") && err.contains("outside the 64x48 image"), "{err}");
+        assert!(
+            err.contains("annotation 3") && err.contains("outside the 64x48 image"),
+            "{err}"
+        );
         let err = coco_error(|t| t.replace("[20, 20, 16, 16]", "[20, 20, 0, 16]"));
         assert!(err.contains("annotation 3") && err.contains("empty box"), "{err}");
         let err = coco_error(|t| t.replace("[20, 20, 16, 16]", "[20, 20, 7, 16]"));
-        assert!(err.contains("annotation 3") && err.contains("smaller than 8 x 8"), "{err}");
+        assert!(
+            err.contains("annotation 3") && err.contains("smaller than 8 x 8"),
+            "{err}"
+        );
         let err = coco_error(|t| t.replace(", \"bbox\": [20, 20, 16, 16]", ""));
-        assert!(err.contains("annotation 3") && err.contains("'buoy' has no box"), "{err}");
-        let err = coco_error(|t| t.replace("\"width\": 64, \"height\": 48}, {\"id\": 2", "\"width\": 60, \"height\": 48}, {\"id\": 2"));
-        assert!(err.contains("image 1 (a.png)") && err.contains("declares 60x48"), "{err}");
+        assert!(
+            err.contains("annotation 3") && err.contains("'buoy' has no box"),
+            "{err}"
+        );
+        let err = coco_error(|t| {
+            t.replace(
+                "\"width\": 64, \"height\": 48}, {\"id\": 2",
+                "\"width\": 60, \"height\": 48}, {\"id\": 2",
+            )
+        });
+        assert!(
+            err.contains("image 1 (a.png)") && err.contains("declares 60x48"),
+            "{err}"
+        );
     }
 
     #[test]
@@ -645,9 +734,15 @@ mod tests {
         let err = yolo(&|t| format!("{t}0 0.95 0.5 0.2 0.2\n"));
         assert!(err.contains("a.txt, line 3") && err.contains("outside"), "{err}");
         let err = yolo(&|t| format!("{t}1\n"));
-        assert!(err.contains("a.txt, line 3") && err.contains("'post' has no box"), "{err}");
+        assert!(
+            err.contains("a.txt, line 3") && err.contains("'post' has no box"),
+            "{err}"
+        );
         let err = yolo(&|t| format!("{t}7 0.5 0.5 0.2 0.2\n"));
-        assert!(err.contains("line 3") && err.contains("class 7 is not among the 2"), "{err}");
+        assert!(
+            err.contains("line 3") && err.contains("class 7 is not among the 2"),
+            "{err}"
+        );
         let err = yolo(&|t| format!("{t}0 0.5 0.5 0.05 0.2\n"));
         assert!(err.contains("line 3") && err.contains("smaller than 8"), "{err}");
         let err = yolo(&|t| format!("{t}0 0.5 oops 0.2 0.2\n"));
@@ -673,7 +768,10 @@ mod tests {
         let err = voc(&|t| t.replace("</annotation>", ""));
         assert!(err.contains("a.xml") && err.contains("not XML"), "{err}");
         let err = voc(&|t| t.replace("<filename>a.png", "<filename>gone.png"));
-        assert!(err.contains("a.xml, image gone.png") && err.contains("missing image"), "{err}");
+        assert!(
+            err.contains("a.xml, image gone.png") && err.contains("missing image"),
+            "{err}"
+        );
         let err = voc(&|t| t.replace("<xmax>50</xmax>", "<xmax>70</xmax>"));
         assert!(err.contains("object 2 ('post')") && err.contains("outside"), "{err}");
         let err = voc(&|t| t.replace("<xmax>50</xmax>", "<xmax>40</xmax>"));
@@ -691,7 +789,10 @@ mod tests {
     #[test]
     fn data_yaml_names_may_be_a_map_from_index() {
         let file = Path::new("data.yaml");
-        assert_eq!(yaml_names(file, "names:\n  0: buoy\n  1: post\n").unwrap(), ["buoy", "post"]);
+        assert_eq!(
+            yaml_names(file, "names:\n  0: buoy\n  1: post\n").unwrap(),
+            ["buoy", "post"]
+        );
         let err = yaml_names(file, "names:\n  1: buoy\n").unwrap_err().to_string();
         assert!(err.contains("indices 0, 1"), "{err}");
         assert!(yaml_names(file, "nc: 2\n").is_err());

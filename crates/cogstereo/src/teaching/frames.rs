@@ -205,7 +205,10 @@ pub fn teach_frames(frames: &[LabelledFrame], config: &PipelineConfig, mining: &
         for (i, frame) in frames.iter().enumerate() {
             let dets = detect(&frame.image, &cognizers, &config.sampling, &config.recognition)?;
             let mut per_label: BTreeMap<&str, usize> = BTreeMap::new();
-            for d in dets.iter().filter(|d| d.possibility.0 >= floor && is_false(d, &frame.boxes)) {
+            for d in dets
+                .iter()
+                .filter(|d| d.possibility.0 >= floor && is_false(d, &frame.boxes))
+            {
                 let n = per_label.entry(d.label.as_str()).or_default();
                 if *n >= mining.max_per_frame {
                     continue;
@@ -297,11 +300,22 @@ mod tests {
         let config = Preset::Default.config();
         let frames = [harbour_frame_with(1)];
         assert_eq!(frames[0].boxes.len(), 1);
-        let plain = teach_frames(&frames, &config, &MiningConfig { rounds: 0, ..MiningConfig::default() }).unwrap();
+        let plain = teach_frames(
+            &frames,
+            &config,
+            &MiningConfig {
+                rounds: 0,
+                ..MiningConfig::default()
+            },
+        )
+        .unwrap();
         assert!(plain.mined.is_empty() && plain.rounds.is_empty());
         let plain_cognizers = plain.cognizers(&config.features, &config.cognition).unwrap();
         let before = false_boxes(&frames[0], &plain_cognizers, &config);
-        assert!(!before.is_empty(), "the far red buoy, unlabelled, is found before mining");
+        assert!(
+            !before.is_empty(),
+            "the far red buoy, unlabelled, is found before mining"
+        );
 
         let mined = teach_frames(&frames, &config, &MiningConfig::default()).unwrap();
         assert_eq!(mined.rounds[0].round, 1);
@@ -316,7 +330,10 @@ mod tests {
         // The taught buoy is still found.
         let cognizers = mined.cognizers(&config.features, &config.cognition).unwrap();
         let dets = detect(&frames[0].image, &cognizers, &config.sampling, &config.recognition).unwrap();
-        assert!(dets.iter().any(|d| d.rect.iou(&frames[0].boxes[0].rect) >= 0.5), "{dets:?}");
+        assert!(
+            dets.iter().any(|d| d.rect.iou(&frames[0].boxes[0].rect) >= 0.5),
+            "{dets:?}"
+        );
     }
 
     #[test]

@@ -128,10 +128,20 @@ impl Appearance {
 
     /// The best window of the template in `region` of the frame, at `last`'s size times each of
     /// the configured scales; `None` below [`AppearanceConfig::accept`] or when no window fits.
-    pub fn follow(&self, frame: &GreyIntegral, size: (usize, usize), region: Rect, last: Rect, config: &AppearanceConfig) -> Option<Followed> {
+    pub fn follow(
+        &self,
+        frame: &GreyIntegral,
+        size: (usize, usize),
+        region: Rect,
+        last: Rect,
+        config: &AppearanceConfig,
+    ) -> Option<Followed> {
         let mut best: Option<Followed> = None;
         for &s in &config.scales {
-            let (w, h) = ((last.w as f64 * s).round() as usize, (last.h as f64 * s).round() as usize);
+            let (w, h) = (
+                (last.w as f64 * s).round() as usize,
+                (last.h as f64 * s).round() as usize,
+            );
             if w < MIN_SIDE_PX || h < MIN_SIDE_PX || w > region.w || h > region.h {
                 continue;
             }
@@ -140,7 +150,11 @@ impl Appearance {
             };
             let tpl = GreyIntegral::new(tpl, w, h);
             let at = Rect::new(0, 0, w, h);
-            let penalty = if (s - 1.0).abs() > f64::EPSILON { config.scale_penalty } else { 0.0 };
+            let penalty = if (s - 1.0).abs() > f64::EPSILON {
+                config.scale_penalty
+            } else {
+                0.0
+            };
             for y in region.y..=region.bottom() - h {
                 for x in region.x..=region.right() - w {
                     let cand = Rect::new(x, y, w, h);
@@ -163,7 +177,11 @@ impl Appearance {
         if !rect.fits(size.0, size.1) || rect.w < MIN_SIDE_PX || rect.h < MIN_SIDE_PX {
             return None;
         }
-        let tpl = GreyIntegral::new(resized(&self.grey, self.width, self.height, rect.w, rect.h)?, rect.w, rect.h);
+        let tpl = GreyIntegral::new(
+            resized(&self.grey, self.width, self.height, rect.w, rect.h)?,
+            rect.w,
+            rect.h,
+        );
         Some(zncc(&tpl, Rect::new(0, 0, rect.w, rect.h), frame, rect))
     }
 
@@ -211,13 +229,18 @@ mod tests {
         let moved = Rect::new(26, 23, 12, 16);
         let g = GreyIntegral::new(frame(w, h, moved), w, h);
         let region = crate::tracking::grown(first, 1.0, w, h).unwrap();
-        let f = a.follow(&g, (w, h), region, first, &AppearanceConfig::default()).unwrap();
+        let f = a
+            .follow(&g, (w, h), region, first, &AppearanceConfig::default())
+            .unwrap();
         assert_eq!(f.rect, moved);
         // The background's texture under the blob changes with its place: well above acceptance,
         // not 1.
         assert!(f.score > DEFAULT_ACCEPT + 0.25, "{f:?}");
         let flat = GreyIntegral::new(vec![5.0; w * h], w, h);
-        assert_eq!(a.follow(&flat, (w, h), region, first, &AppearanceConfig::default()), None);
+        assert_eq!(
+            a.follow(&flat, (w, h), region, first, &AppearanceConfig::default()),
+            None
+        );
     }
 
     #[test]

@@ -148,6 +148,10 @@ mod tests {
         // The best rival farther than 6 px: 1 and 2 (the votes near 2.0: 1.0 and 2.0).
         assert_eq!(ballot.rival_share(10.0, 3.0), 0.2);
         assert!(ballot.is_minority());
-        assert!(!Ballot { survived: 0.75, ..ballot }.is_minority());
+        assert!(!Ballot {
+            survived: 0.75,
+            ..ballot
+        }
+        .is_minority());
     }
 }

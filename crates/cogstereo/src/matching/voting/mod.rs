@@ -69,9 +69,17 @@ impl VotingConfig {
             } else {
                 defaults.support_radius
             },
-            gradient_weight: if has(Ablation::Colour) { 0.0 } else { defaults.gradient_weight },
+            gradient_weight: if has(Ablation::Colour) {
+                0.0
+            } else {
+                defaults.gradient_weight
+            },
             // No left-right disagreement exceeds `usize::MAX`: the check is off.
-            lr_tolerance: if has(Ablation::Bare) { usize::MAX } else { defaults.lr_tolerance },
+            lr_tolerance: if has(Ablation::Bare) {
+                usize::MAX
+            } else {
+                defaults.lr_tolerance
+            },
             fill: !(has(Ablation::Bare) || has(Ablation::NoFill)),
             ..defaults
         };
@@ -89,7 +97,11 @@ impl VotingConfig {
         });
         Self {
             votes,
-            support_px: if has(Ablation::NarrowSupport) { NARROW_SUPPORT_PX } else { SUPPORT_PX },
+            support_px: if has(Ablation::NarrowSupport) {
+                NARROW_SUPPORT_PX
+            } else {
+                SUPPORT_PX
+            },
             window,
             centre_support: !has(Ablation::WindowSupport),
             texture,

@@ -45,7 +45,11 @@ impl Evidence {
             Some(t) => (support - t.rival_weight * t.rival_share).clamp(0.0, 1.0) * t.factor,
             None => support,
         };
-        Possibility(if self.border_cut { 0.0 } else { self.margin_scale * evidence })
+        Possibility(if self.border_cut {
+            0.0
+        } else {
+            self.margin_scale * evidence
+        })
     }
 }
 

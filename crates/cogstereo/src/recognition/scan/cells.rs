@@ -103,7 +103,11 @@ fn prototype(coarse: &[f64]) -> Vec<f64> {
 /// Every entity's entries: per taught aspect's shape and turn, the levels whose windows are
 /// `config`'s scale range of a taught size.
 fn entries(cognizers: &[&Cognizer], grid: usize, pyramid: &ChannelPyramid, config: &ScanConfig) -> Vec<Entry> {
-    let turns: &[QuarterTurn] = if config.quarter_turns { &QuarterTurn::ALL } else { &[QuarterTurn::None] };
+    let turns: &[QuarterTurn] = if config.quarter_turns {
+        &QuarterTurn::ALL
+    } else {
+        &[QuarterTurn::None]
+    };
     let (lo, hi) = (
         f64::from(config.min_scale_pct) / 100.0,
         f64::from(config.max_scale_pct) / 100.0,
@@ -136,17 +140,21 @@ fn entries(cognizers: &[&Cognizer], grid: usize, pyramid: &ChannelPyramid, confi
             if counts.iter().any(|(s, n)| *s == upright && *n * SHAPE_SHARE < most) {
                 // A rare shape: the nearest usual one looks for it.
                 let aspect = |s: Shape| (s.b as f64 / s.a as f64).ln();
-                let Some((usual, _)) = counts
-                    .iter()
-                    .filter(|(_, n)| *n * SHAPE_SHARE >= most)
-                    .min_by(|a, b| (aspect(a.0) - aspect(upright)).abs().total_cmp(&(aspect(b.0) - aspect(upright)).abs()))
-                else {
+                let Some((usual, _)) = counts.iter().filter(|(_, n)| *n * SHAPE_SHARE >= most).min_by(|a, b| {
+                    (aspect(a.0) - aspect(upright))
+                        .abs()
+                        .total_cmp(&(aspect(b.0) - aspect(upright)).abs())
+                }) else {
                     continue;
                 };
                 upright = *usual;
             }
             for &turn in turns {
-                let shape = if turn.transposes() { upright.transposed() } else { upright };
+                let shape = if turn.transposes() {
+                    upright.transposed()
+                } else {
+                    upright
+                };
                 // The window's width in the image at a level of scale s is G a CELL / s; the
                 // taught width (turned) times lo..hi.
                 let width = (if turn.transposes() { e.h } else { e.w }) as f64;
@@ -196,7 +204,10 @@ struct Blocks {
 
 impl Blocks {
     fn new(level: &Level, shape: Shape) -> Self {
-        let (cols, rows) = (level.cols + 1 - shape.a.min(level.cols), level.rows + 1 - shape.b.min(level.rows));
+        let (cols, rows) = (
+            level.cols + 1 - shape.a.min(level.cols),
+            level.rows + 1 - shape.b.min(level.rows),
+        );
         let planes = READ
             .iter()
             .map(|&ch| {
@@ -407,7 +418,17 @@ pub fn cell_candidates(
                     for x in 0..n {
                         if nearest[x] <= limits[*c] {
                             let turn = pairs[which[x]].0.turn;
-                            push(&mut best, &mut limits, Some((*c, turn, nearest[x])), level, x, y, ww, wh, keep);
+                            push(
+                                &mut best,
+                                &mut limits,
+                                Some((*c, turn, nearest[x])),
+                                level,
+                                x,
+                                y,
+                                ww,
+                                wh,
+                                keep,
+                            );
                         }
                     }
                 }

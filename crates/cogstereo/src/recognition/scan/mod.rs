@@ -23,9 +23,7 @@
 pub mod cells;
 mod coarse;
 
-use super::{
-    containment, Detection, Possibility, RecognitionConfig, Recognizer, Suppression, DEFAULT_CONTAINMENT,
-};
+use super::{containment, Detection, Possibility, RecognitionConfig, Recognizer, Suppression, DEFAULT_CONTAINMENT};
 use crate::cognition::Cognizer;
 use crate::features::{extract, Descriptor, FeatureConfig};
 use crate::image::{ColorImage, QuarterTurn};
@@ -252,7 +250,11 @@ fn refine(
 
 /// The windows of `candidates` nearest first, of which a window is dropped when a nearer one of
 /// its entity overlaps it by more than [`CANDIDATE_IOU`]: `per_entity` at most per entity.
-fn distinct<T: Copy>(mut ranked: Vec<(usize, Window, T)>, per_entity: usize, nearer: impl Fn(&T, &T) -> std::cmp::Ordering) -> Vec<Window> {
+fn distinct<T: Copy>(
+    mut ranked: Vec<(usize, Window, T)>,
+    per_entity: usize,
+    nearer: impl Fn(&T, &T) -> std::cmp::Ordering,
+) -> Vec<Window> {
     ranked.sort_by(|a, b| nearer(&a.2, &b.2));
     let mut out: Vec<(usize, Window)> = Vec::new();
     for (c, w, _) in ranked {
@@ -278,7 +280,13 @@ impl Candidates {
     }
 
     /// Stage 2 on summed-area tables: each entity on its own, at each of its sizes.
-    fn from_tables(tables: &CoarseTables, group: &[&Cognizer], grid: usize, turns: &[QuarterTurn], scan: &ScanConfig) -> Self {
+    fn from_tables(
+        tables: &CoarseTables,
+        group: &[&Cognizer],
+        grid: usize,
+        turns: &[QuarterTurn],
+        scan: &ScanConfig,
+    ) -> Self {
         Self {
             windows: group
                 .iter()
@@ -323,7 +331,8 @@ impl ScoredBoxes {
         let mut starts: Vec<Scored> = Vec::new();
         for s in self.boxes {
             if let Some(i) = starts.iter().position(|x| {
-                x.cognizer == s.cognizer && is_whole_of(s.window.rect, s.exponent.exp(), x.window.rect, x.exponent.exp())
+                x.cognizer == s.cognizer
+                    && is_whole_of(s.window.rect, s.exponent.exp(), x.window.rect, x.exponent.exp())
             }) {
                 starts[i] = s;
                 continue;
@@ -340,7 +349,13 @@ impl ScoredBoxes {
     }
 
     /// Stage 4: each box climbs on its cognizer's possibility for `rounds` rounds.
-    pub fn refine(&self, img: &ColorImage, fc: &FeatureConfig, recognizer: &Recognizer, rounds: usize) -> Result<RefinedBoxes> {
+    pub fn refine(
+        &self,
+        img: &ColorImage,
+        fc: &FeatureConfig,
+        recognizer: &Recognizer,
+        rounds: usize,
+    ) -> Result<RefinedBoxes> {
         Ok(RefinedBoxes {
             boxes: self
                 .boxes
