@@ -387,32 +387,32 @@ pub fn learn_frames(
         content_hash: source(frame).content_hash.clone(),
         features,
     };
+    // One session of a label's samples: its node is learnt from the samples' own vectors.
+    let session = |label: &str, negative: bool, samples: Vec<SampleProvenance>| -> Result<NewSession, StoreError> {
+        let vectors: Vec<FeatureVector> = samples.iter().map(|p| p.features.clone()).collect();
+        Ok(NewSession {
+            label: label.to_string(),
+            preset: lesson.preset.name().to_string(),
+            features: config.features,
+            node: node(label, &vectors, lesson.preset)?,
+            negative,
+            samples,
+        })
+    };
     let mut sessions = Vec::new();
     for b in &taught.boxes {
-        let vectors: Vec<FeatureVector> = b.made.iter().map(|m| m.features.clone()).collect();
-        sessions.push(NewSession {
-            label: b.label.clone(),
-            preset: lesson.preset.name().to_string(),
-            features: config.features,
-            node: node(&b.label, &vectors, lesson.preset)?,
-            negative: false,
-            samples: b
-                .made
-                .iter()
-                .map(|m| provenance(b.frame, m.rect, format!("made: {}", m.variation), m.features.clone()))
-                .collect(),
-        });
+        let samples = b
+            .made
+            .iter()
+            .map(|m| provenance(b.frame, m.rect, format!("made: {}", m.variation), m.features.clone()))
+            .collect();
+        sessions.push(session(&b.label, false, samples)?);
     }
     for s in &taught.mined {
-        let vectors: Vec<FeatureVector> = s.samples.iter().map(|m| m.counter.features.clone()).collect();
-        sessions.push(NewSession {
-            label: s.label.clone(),
-            preset: lesson.preset.name().to_string(),
-            features: config.features,
-            node: node(&s.label, &vectors, lesson.preset)?,
-            negative: true,
-            samples: s
-                .samples
+        sessions.push(session(
+            &s.label,
+            true,
+            s.samples
                 .iter()
                 .map(|m| {
                     let turn = match m.counter.turn.degrees() {
@@ -430,7 +430,7 @@ pub fn learn_frames(
                     )
                 })
                 .collect(),
-        });
+        )?);
     }
     let ids = kb.learn_sessions_observed(&sessions, observer)?;
     let labels = taught
