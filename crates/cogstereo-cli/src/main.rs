@@ -5,6 +5,7 @@ mod commands;
 mod inputs;
 mod output;
 mod overlay;
+mod plot;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

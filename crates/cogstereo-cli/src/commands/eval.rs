@@ -472,48 +472,47 @@ const RELIABILITY_PLOT_SIZE: (u32, u32) = (560, 520);
 /// size grows with its share of the vectors), beside the diagonal of perfect calibration.
 fn reliability_plot(bins: &[recognition::ReliabilityBin], title: &str, path: &Path) -> anyhow::Result<()> {
     use plotters::prelude::*;
-    let root = BitMapBackend::new(path, RELIABILITY_PLOT_SIZE).into_drawing_area();
-    root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(format!("Reliability, {title}"), ("sans-serif", 18))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(55)
-        .build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
-    chart
-        .configure_mesh()
-        .x_desc("confidence of the nearest label")
-        .y_desc("share correct")
-        .draw()?;
-    chart
-        .draw_series(LineSeries::new(
-            [(0.0, 0.0), (1.0, 1.0)],
-            BLACK.mix(0.5).stroke_width(1),
-        ))?
-        .label("perfectly calibrated")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.5)));
-    let total: usize = bins.iter().map(|b| b.count).sum();
-    let points: Vec<(f64, f64, usize)> = bins
-        .iter()
-        .filter_map(|b| Some((b.mean_confidence?, b.accuracy? / 100.0, b.count)))
-        .collect();
-    chart
-        .draw_series(LineSeries::new(points.iter().map(|p| (p.0, p.1)), BLUE.stroke_width(2)))?
-        .label("measured (dot area: share of vectors)")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(2)));
-    chart.draw_series(points.iter().map(|&(x, y, n)| {
-        let share = n as f64 / total.max(1) as f64;
-        Circle::new((x, y), (3.0 + 25.0 * share.sqrt()) as i32, BLUE.mix(0.6).filled())
-    }))?;
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
-    root.present()
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    Ok(())
+    crate::plot::write_png(path, RELIABILITY_PLOT_SIZE, |root| {
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(root)
+            .caption(format!("Reliability, {title}"), ("sans-serif", 18))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(55)
+            .build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
+        chart
+            .configure_mesh()
+            .x_desc("confidence of the nearest label")
+            .y_desc("share correct")
+            .draw()?;
+        chart
+            .draw_series(LineSeries::new(
+                [(0.0, 0.0), (1.0, 1.0)],
+                BLACK.mix(0.5).stroke_width(1),
+            ))?
+            .label("perfectly calibrated")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.5)));
+        let total: usize = bins.iter().map(|b| b.count).sum();
+        let points: Vec<(f64, f64, usize)> = bins
+            .iter()
+            .filter_map(|b| Some((b.mean_confidence?, b.accuracy? / 100.0, b.count)))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(points.iter().map(|p| (p.0, p.1)), BLUE.stroke_width(2)))?
+            .label("measured (dot area: share of vectors)")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(2)));
+        chart.draw_series(points.iter().map(|&(x, y, n)| {
+            let share = n as f64 / total.max(1) as f64;
+            Circle::new((x, y), (3.0 + 25.0 * share.sqrt()) as i32, BLUE.mix(0.6).filled())
+        }))?;
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()?;
+        Ok(())
+    })
 }
 
 pub fn run(cmd: EvalCommand) -> anyhow::Result<()> {

@@ -293,47 +293,50 @@ fn trim(v: f64) -> String {
 /// Draws the figure's timing series (not counts) as lines, ms on a log axis.
 fn plot(f: &Figure, dir: &Path) -> anyhow::Result<()> {
     let path = dir.join(f.file);
-    let root = BitMapBackend::new(&path, PLOT_SIZE).into_drawing_area();
-    root.fill(&WHITE)?;
-    let timed: Vec<&Series> = f.series.iter().filter(|s| !s.name.contains("count")).collect();
-    let pts = || timed.iter().flat_map(|s| s.points.iter());
-    let (x0, x1) = pts().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0), b.max(p.0)));
-    let (y0, y1) = pts().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
-    let (y0, y1) = (y0.max(1e-4) / 1.5, y1 * 1.5);
-    let mut builder = ChartBuilder::on(&root);
-    builder
-        .caption(f.title, ("sans-serif", 20))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(70);
-    macro_rules! draw {
-        ($chart:expr) => {{
-            let mut chart = $chart;
-            chart.configure_mesh().x_desc(f.x_label).y_desc(f.y_label).draw()?;
-            for (s, colour) in timed.iter().zip(COLOURS.iter().cycle()) {
+    crate::plot::write_png(&path, PLOT_SIZE, |root| {
+        root.fill(&WHITE)?;
+        let timed: Vec<&Series> = f.series.iter().filter(|s| !s.name.contains("count")).collect();
+        let pts = || timed.iter().flat_map(|s| s.points.iter());
+        let (x0, x1) = pts().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0), b.max(p.0)));
+        let (y0, y1) = pts().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
+        let (y0, y1) = (y0.max(1e-4) / 1.5, y1 * 1.5);
+        let mut builder = ChartBuilder::on(root);
+        builder
+            .caption(f.title, ("sans-serif", 20))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(70);
+        macro_rules! draw {
+            ($chart:expr) => {{
+                let mut chart = $chart;
                 chart
-                    .draw_series(LineSeries::new(s.points.iter().copied(), colour.stroke_width(2)))?
-                    .label(s.name)
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
-                chart.draw_series(s.points.iter().map(|p| Circle::new(*p, 3, colour.filled())))?;
-            }
-            chart
-                .configure_series_labels()
-                .position(f.legend.clone())
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()?;
-        }};
-    }
-    if f.log_x {
-        draw!(builder.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?);
-    } else {
-        let pad = (x1 - x0).max(1.0) * 0.03;
-        draw!(builder.build_cartesian_2d((x0 - pad)..(x1 + pad), (y0..y1).log_scale())?);
-    }
-    root.present()
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    Ok(())
+                    .configure_mesh()
+                    .x_desc(f.x_label)
+                    .y_desc(f.y_label)
+                    .draw()?;
+                for (s, colour) in timed.iter().zip(COLOURS.iter().cycle()) {
+                    chart
+                        .draw_series(LineSeries::new(s.points.iter().copied(), colour.stroke_width(2)))?
+                        .label(s.name)
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+                    chart.draw_series(s.points.iter().map(|p| Circle::new(*p, 3, colour.filled())))?;
+                }
+                chart
+                    .configure_series_labels()
+                    .position(f.legend.clone())
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK)
+                    .draw()?;
+            }};
+        }
+        if f.log_x {
+            draw!(builder.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?);
+        } else {
+            let pad = (x1 - x0).max(1.0) * 0.03;
+            draw!(builder.build_cartesian_2d((x0 - pad)..(x1 + pad), (y0..y1).log_scale())?);
+        }
+        Ok(())
+    })
 }
 
 /// Runs the figures `names` (of [`FIGURES`]; all without), writes their PNGs and tables under
