@@ -184,27 +184,29 @@ fn check_splits(s: &RigSummary, floors: &[(usize, BoardSplit, usize, f64)], know
 }
 
 /// The chessboard's 54 corners x 13 pairs at 32, 48 and 64 px, both paths: the floors are the
-/// measured results. Accepted and wrong: left01's corner 45 at 32 px (right against the board
-/// plane: OpenCV's corner is off, see the module docs of `rig`) and left02's corner 30 at
-/// 48 px, a periodic window answered one period off (docs/EVALUATION.md, "3D on real rigs").
+/// measured results, and no window is accepted wrong. Most windows see only the repeating squares:
+/// the matcher finds the window's own period (its self-correlation along the rows), answers the
+/// best peak of its curve or of a support along the row that breaks the period, and accepts only
+/// with a clear margin of the window's own curve over the peak a period away (docs/EVALUATION.md,
+/// "Every corner, border and interior").
 #[test]
 #[ignore = "needs ../shared; run by .ci/run"]
 fn chessboard_every_corner_by_split() {
     use BoardSplit::{Border, Interior};
     let floors = [
-        (32, Border, 338, 94.0),
-        (32, Interior, 364, 87.0),
-        (48, Border, 338, 94.0),
-        (48, Interior, 364, 82.5),
-        (64, Border, 338, 88.0),
-        (64, Interior, 364, 76.0),
+        (32, Border, 338, 95.0),
+        (32, Interior, 364, 95.0),
+        (48, Border, 338, 95.0),
+        (48, Interior, 364, 94.5),
+        (64, Border, 338, 93.0),
+        (64, Interior, 364, 91.5),
     ];
     for path in [RigPath::Raw, RigPath::Rectified] {
         let Some(s) = corners("opencv-stereo-chessboard", path, &[32, 48, 64]) else {
             return;
         };
-        check_splits(&s, &floors, &[(32, 0, 45), (48, 1, 30)]);
-        assert!(s.tally.wrong_accepted <= 2, "{path:?}: {}", s.tally.wrong_accepted);
+        check_splits(&s, &floors, &[]);
+        assert_eq!(s.tally.wrong_accepted, 0, "{path:?}");
     }
 }
 

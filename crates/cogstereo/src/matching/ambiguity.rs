@@ -50,10 +50,12 @@
 //!   there ([`window_answer`]).
 
 pub(crate) mod context;
+pub(crate) mod period;
 
 use super::voting::ballot::Ballot;
 use super::voting::votes::parabola3;
 use context::{look_wider, Context};
+use period::{Period, PeriodMargin};
 use std::cell::OnceCell;
 
 /// On split votes, the candidate peak that at least this share of the centre's votes support
@@ -122,6 +124,9 @@ pub(crate) struct Answer {
     /// Where the window's curve answered alone ([`window_answer`]): how well the curve pins its
     /// answer down ([`localisation`]).
     pub localisation: Option<f64>,
+    /// Where the window's own pattern repeats within the range ([`period`]): the answer's margin
+    /// over the best peak a period away.
+    pub period: Option<PeriodMargin>,
 }
 
 impl Answer {
@@ -132,13 +137,23 @@ impl Answer {
             margin: None,
             context: None,
             localisation: None,
+            period: None,
         }
     }
 
     /// The margin's term of the possibility: 1 from [`FULL_MARGIN`] (or without a margin), in
-    /// proportion below.
+    /// proportion below; 1 on a periodic window, whose margin is the period's term.
     pub fn margin_scale(&self) -> f64 {
+        if self.period.is_some() {
+            return 1.0;
+        }
         self.margin.map_or(1.0, |m| (m / FULL_MARGIN).clamp(0.0, 1.0))
+    }
+
+    /// The period's term of the possibility ([`PeriodMargin::scale`]); 1 on a window whose
+    /// pattern does not repeat within the range.
+    pub fn period_scale(&self) -> f64 {
+        self.period.map_or(1.0, |p| p.scale())
     }
 }
 
@@ -287,17 +302,39 @@ fn candidates(curve: &[f64], drop: f64, noise: f64) -> Vec<usize> {
 
 /// The window's answer (see the module docs): at the `noise_floor` its own ZNCC peak where that
 /// is sure ([`window_answer`]), else the votes and the curve together ([`decide`]).
+///
+/// A `period` of the window's own pattern within the range makes it ambiguous by construction:
+/// [`period::resolve`] then has the last word on the answer and measures its margin.
 pub(crate) fn answer(
     votes: &Votes,
     curves: &WindowCurves,
     cfg: &AmbiguityConfig,
     noise_floor: bool,
     context: Option<&Context>,
+    period: Option<Period>,
 ) -> Answer {
-    noise_floor
+    let usual = noise_floor
         .then(|| window_answer(votes, curves, cfg))
         .flatten()
-        .unwrap_or_else(|| decide(votes, curves, cfg, context))
+        .unwrap_or_else(|| decide(votes, curves, cfg, context));
+    let Some(period) = period else {
+        return usual;
+    };
+    let along_row = context.map(|c| (c.rect, c.width, c.zncc_along_rows));
+    let (disparity, margin) = period::resolve(
+        usual.disparity,
+        votes,
+        curves.answer,
+        curves.margin(),
+        period,
+        along_row,
+    );
+    Answer {
+        disparity,
+        margin: Some(margin.margin),
+        period: Some(margin),
+        ..usual
+    }
 }
 
 /// The window's own answer where its votes see only sensor noise: a window whose contrast along
@@ -324,6 +361,7 @@ fn window_answer(votes: &Votes, curves: &WindowCurves, cfg: &AmbiguityConfig) ->
         localisation: cfg
             .curve_support
             .then(|| localisation(curve, top - LOBE_NOISE, votes.support_px)),
+        period: None,
     })
 }
 
@@ -417,6 +455,7 @@ fn decide(votes: &Votes, curves: &WindowCurves, cfg: &AmbiguityConfig, context: 
         margin,
         context: context_factor,
         localisation: None,
+        period: None,
     }
 }
 

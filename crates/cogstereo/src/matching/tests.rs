@@ -334,3 +334,73 @@ fn windows_outside_and_size_mismatch_are_errors() {
         Err(Error::SizeMismatch { .. })
     ));
 }
+
+/// The period along the rows of [`checker_pair`]'s squares (two squares).
+const CHECKER_PERIOD: usize = 24;
+
+/// A checker of 12 px squares (grey 60 and 190) over the scene columns `checker`, hashed
+/// texture elsewhere, seen by a left view and a right one `d` pixels further along the scene.
+fn checker_pair(w: usize, h: usize, d: usize, checker: std::ops::Range<usize>) -> (ColorImage, ColorImage) {
+    let (tex, _) = shifted_pair(w + d, h, 0);
+    let square = CHECKER_PERIOD / 2;
+    let scene = |x: usize, y: usize, c: usize| -> f32 {
+        if checker.contains(&x) {
+            if (x / square + y / square).is_multiple_of(2) {
+                60.0
+            } else {
+                190.0
+            }
+        } else {
+            tex.plane(c)[y * (w + d) + x]
+        }
+    };
+    let view = |shift: usize| {
+        let planes = std::array::from_fn(|c| (0..w * h).map(|i| scene(i % w + shift, i / w, c)).collect());
+        ColorImage::from_planes(w, h, planes).unwrap()
+    };
+    (view(0), view(d))
+}
+
+/// A window inside a checker that fills the image repeats within the range (periods at 6, 30,
+/// 54 and 78 px): its cost curve has equal peaks a period apart, nothing in any support breaks
+/// the period, so the match is ambiguous by construction and not accepted, whatever the votes
+/// say.
+#[test]
+fn a_window_on_a_pattern_repeating_everywhere_is_not_accepted() {
+    let (w, h, d) = (320, 80, 30);
+    let (l, r) = checker_pair(w, h, d, 0..w + d);
+    let cfg = MatchConfig {
+        max_disparity: Some(80),
+        ..MatchConfig::default()
+    };
+    let m = StereoMatcher::new(&l, &r, None, cfg).unwrap();
+    let rect = Rect::new(180, 24, 32, 32);
+    let own = ambiguity::period::period(&m.self_curve(rect, 80)).unwrap();
+    assert_eq!(own.lag, CHECKER_PERIOD, "{own:?}");
+    let got = m.match_window(rect, None).unwrap();
+    assert!(!got.accepted && got.possibility.0 < 0.05, "{got:?}");
+    assert!(got.margin.is_some_and(|m| m < 0.05), "{got:?}");
+    // The same window on a random texture is no period's.
+    let (l, r) = shifted_pair(w, h, d);
+    let m = StereoMatcher::new(&l, &r, None, cfg).unwrap();
+    assert_eq!(ambiguity::period::period(&m.self_curve(rect, 80)), None);
+}
+
+/// The same window where the checker ends a period beside it (texture beyond): the window alone
+/// still repeats within the range, a support widened along its row reaches the texture, which
+/// matches at the true disparity only: it answers the truth.
+#[test]
+fn a_break_in_the_support_lets_a_periodic_window_decide() {
+    let (w, h, d) = (320, 80, 30);
+    let rect = Rect::new(180, 24, 32, 32);
+    // The checker covers the window and one period to its left, in scene columns.
+    let (l, r) = checker_pair(w, h, d, rect.x - CHECKER_PERIOD - 4..rect.right() + 4);
+    let cfg = MatchConfig {
+        max_disparity: Some(80),
+        ..MatchConfig::default()
+    };
+    let m = StereoMatcher::new(&l, &r, None, cfg).unwrap();
+    assert!(ambiguity::period::period(&m.self_curve(rect, 80)).is_some());
+    let got = m.match_window(rect, None).unwrap();
+    assert!((got.disparity - d as f64).abs() < 1.0, "{got:?}");
+}

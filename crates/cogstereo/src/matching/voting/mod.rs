@@ -18,7 +18,9 @@ mod possibility;
 mod reference;
 pub(crate) mod votes;
 
-use super::ambiguity::{self, context::Context, AmbiguityConfig, Answer, Votes, WindowCurves, CONTEXT_DOUBLINGS};
+use super::ambiguity::{
+    self, context::Context, period, AmbiguityConfig, Answer, Votes, WindowCurves, CONTEXT_DOUBLINGS,
+};
 use super::texture::{TextureConfig, RIVAL_WEIGHT};
 use super::zncc::{self, GreyIntegral};
 use super::{Ablation, Ablations, Match, MatchMethod, StereoMatcher};
@@ -203,7 +205,27 @@ impl StereoMatcher<'_> {
             support_px: self.voting.support_px,
         };
         let noise_floor = self.voting.texture.is_some_and(|t| t.window_answers(contrast));
-        ambiguity::answer(&votes, &curves, window, noise_floor, Some(&context))
+        let period = period::period(&self.self_curve(rect, max_d));
+        ambiguity::answer(&votes, &curves, window, noise_floor, Some(&context), period)
+    }
+
+    /// The window's self-correlation along the rows ([`zncc::zncc_along_rows`]) at lags
+    /// `0..=max_d`: the window against its own image moved that far along the row, to the left
+    /// or to the right, the better of the two where both fit; `-inf` where neither does.
+    pub(super) fn self_curve(&self, rect: Rect, max_d: usize) -> Vec<f64> {
+        let grey = self.left.grey();
+        let width = self.left.img.width();
+        (0..=max_d)
+            .map(|lag| {
+                let moved = |x: usize| zncc::zncc_along_rows(grey, rect, grey, Rect { x, ..rect });
+                let left = rect.x.checked_sub(lag).map(moved);
+                let right = (rect.right() + lag <= width).then(|| moved(rect.x + lag));
+                match (left, right) {
+                    (Some(a), Some(b)) => a.max(b),
+                    (a, b) => a.or(b).unwrap_or(f64::NEG_INFINITY),
+                }
+            })
+            .collect()
     }
 
     /// Stage 4: the terms of the possibility of the answer, at `d` (the answer within the
@@ -230,6 +252,7 @@ impl StereoMatcher<'_> {
                 factor: t.factor(contrast),
             }),
             margin_scale: answer.margin_scale(),
+            period_scale: answer.period_scale(),
             // A window near the left border cannot be scanned over the whole range: an answer
             // at the cut means the match may lie outside the right image. The border cuts how
             // far a disparity may reach, not how small it is: an answer at the range's own near

@@ -29,6 +29,11 @@ pub(crate) struct Evidence {
     pub texture: Option<TextureTerms>,
     /// The margin's term: 1, or less where the answer has a close rival a pattern period away.
     pub margin_scale: f64,
+    /// The period's term: where the window's own pattern repeats within the range, the share of
+    /// a clear margin its answer has over the best peak a period away (0 where it has none); 1
+    /// elsewhere. A periodic window is ambiguous by construction: only this margin, not the
+    /// votes, can make its possibility high.
+    pub period_scale: f64,
     /// The answer lies at a range cut short by the left border: the match may lie outside the
     /// right image.
     pub border_cut: bool,
@@ -36,8 +41,8 @@ pub(crate) struct Evidence {
 
 impl Evidence {
     /// The possibility: the support, bounded by the centre's and raised to the curve's
-    /// localisation, less the rival's weighted share, times the texture's factor and the margin's
-    /// term; 0 at a border cut.
+    /// localisation, less the rival's weighted share, times the texture's factor, the margin's
+    /// term and the period's; 0 at a border cut.
     pub fn possibility(&self) -> Possibility {
         let support = self.centre_support.map_or(self.support, |c| self.support.min(c));
         let support = self.localisation.map_or(support, |l| support.max(l));
@@ -48,7 +53,7 @@ impl Evidence {
         Possibility(if self.border_cut {
             0.0
         } else {
-            self.margin_scale * evidence
+            self.margin_scale * self.period_scale * evidence
         })
     }
 }
@@ -64,6 +69,7 @@ mod tests {
             localisation: None,
             texture: None,
             margin_scale: 1.0,
+            period_scale: 1.0,
             border_cut: false,
         }
     }
@@ -106,6 +112,11 @@ mod tests {
             ..plain(0.8)
         };
         assert_eq!(ambiguous.possibility().0, 0.4);
+        let periodic = Evidence {
+            period_scale: 0.0,
+            ..plain(0.8)
+        };
+        assert_eq!(periodic.possibility().0, 0.0);
         let cut = Evidence {
             border_cut: true,
             ..plain(0.8)
