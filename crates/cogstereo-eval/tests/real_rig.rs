@@ -16,17 +16,16 @@ fn run_with(name: &str, path: RigPath, config: &MatchConfig) -> Option<RigSummar
     Some(evaluate(&ds, path, config).unwrap())
 }
 
-/// Chessboard: 50 of 52 windows within 3 % (OpenCV's NCC on the same windows gets 48: it also
-/// misses right02's corner 0, whose votes split between the board and the wall behind and whose
-/// centre lies on the board), and none of the misses accepted: a corner whose whole window
-/// matches 3.5 % off the corner's own disparity, and one whose window sees only the repeating
-/// squares. Against the board plane (the first of those corners is 2.7 px of disparity off the
-/// plane through the other 53) 51 of 52.
+/// Chessboard: 49 of 52 windows within 3 % (OpenCV's NCC on the same windows gets 48), and none
+/// of the misses accepted: a corner whose whole window matches 3.5 % off the corner's own
+/// disparity (right against the board plane: that corner is 2.7 px of disparity off the plane
+/// through the other 53), and the corner 45 of left09 and left11, periodic windows answered a
+/// period off since the period's rule and rejected by it. Against the board plane 50 of 52.
 fn check_chessboard(s: &RigSummary) {
     assert_eq!(s.tally.windows, 52);
-    assert!(s.tally.within >= 96.0, "{:.1} % within 3 %", s.tally.within);
+    assert!(s.tally.within >= 94.0, "{:.1} % within 3 %", s.tally.within);
     let plane = s.tally.within_plane.unwrap_or(0.0);
-    assert!(plane >= 98.0, "{plane:.1} % within 3 % of the board plane");
+    assert!(plane >= 96.0, "{plane:.1} % within 3 % of the board plane");
     assert_eq!(
         s.tally.wrong_accepted,
         0,
@@ -219,8 +218,8 @@ fn chessboard_every_corner_by_split() {
 fn euroc_every_corner_by_split() {
     use BoardSplit::{Border, Interior};
     if let Some(s) = corners("euroc-micro", RigPath::Raw, &[48]) {
-        check_splits(&s, &[(48, Border, 1100, 99.0), (48, Interior, 1000, 99.0)], &[]);
+        check_splits(&s, &[(48, Border, 1100, 99.5), (48, Interior, 1000, 99.5)], &[]);
         assert_eq!(s.tally.wrong_accepted, 0);
-        assert!(s.tally.accepted >= 99.0, "{:.1} % accepted", s.tally.accepted);
+        assert!(s.tally.accepted >= 99.5, "{:.1} % accepted", s.tally.accepted);
     }
 }
