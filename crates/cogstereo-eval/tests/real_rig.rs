@@ -91,8 +91,7 @@ fn euroc_raw_pairs_give_trusted_depths() {
 
 /// The voted-peak ablation (`eval rig --voted-peak`, off by default because on Motorcycle the
 /// largest cluster is often not the window's median nor the centre's): on the chessboard it
-/// answers right02's corner 0 as the default does, with the board's cluster, 50 of 52 within
-/// 3 %, still none wrong accepted (that window's ZNCC margin stays negative).
+/// answers as the default does, 49 of 52 within 3 %, still none wrong accepted.
 #[test]
 #[ignore = "needs ../shared; run by .ci/run"]
 fn voted_peak_answers_the_board_cluster_of_a_corner_window() {
@@ -101,14 +100,16 @@ fn voted_peak_answers_the_board_cluster_of_a_corner_window() {
         let Some(s) = run_with("opencv-stereo-chessboard", path, &config) else {
             return;
         };
-        assert!(s.tally.within >= 95.0, "{path:?}: {:.1} % within 3 %", s.tally.within);
+        assert!(s.tally.within >= 94.0, "{path:?}: {:.1} % within 3 %", s.tally.within);
         assert_eq!(s.tally.wrong_accepted, 0, "{path:?}");
     }
 }
 
-/// The centre's cluster is what answers right02's corner 0: without it (`eval rig --no-centre`)
-/// the votes' median, between the board's cluster and the wall's, is 6 % off, and no other
-/// window changes.
+/// right02's corner 0, whose votes split between the board and the wall behind, was answered by
+/// the centre's cluster (without it the votes' median, between the two, is 6 % off). Its window
+/// repeats within the range, and the period's rule now answers it with the window's best peak, the
+/// board's, with or without the centre's cluster (`eval rig --no-centre`): the ablation changes
+/// no window of the chessboard.
 #[test]
 #[ignore = "needs ../shared; run by .ci/run"]
 fn split_votes_take_the_cluster_of_the_centre() {
@@ -126,8 +127,14 @@ fn split_votes_take_the_cluster_of_the_centre() {
             .zip(&without.outcomes)
             .filter(|(a, b)| a.right != b.right)
             .collect();
-        assert_eq!(changed.len(), 1, "{path:?}: {changed:?}");
-        assert!(changed[0].0.right && changed[0].0.pair == 1, "{path:?}: {changed:?}");
+        assert!(changed.is_empty(), "{path:?}: {changed:?}");
+        // right02 is the second pair.
+        let corner0 = with
+            .outcomes
+            .iter()
+            .find(|o| o.pair == 1 && o.corner == Some(0))
+            .map(|o| o.right);
+        assert_eq!(corner0, Some(true), "{path:?}");
     }
 }
 
