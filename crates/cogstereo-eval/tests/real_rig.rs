@@ -16,17 +16,16 @@ fn run_with(name: &str, path: RigPath, config: &MatchConfig) -> Option<RigSummar
     Some(evaluate(&ds, path, config).unwrap())
 }
 
-/// Chessboard: 50 of 52 windows within 3 % (OpenCV's NCC on the same windows gets 48: it also
-/// misses right02's corner 0, whose votes split between the board and the wall behind and whose
-/// centre lies on the board), and none of the misses accepted: a corner whose whole window
-/// matches 3.5 % off the corner's own disparity, and one whose window sees only the repeating
-/// squares. Against the board plane (the first of those corners is 2.7 px of disparity off the
-/// plane through the other 53) 51 of 52.
+/// Chessboard: 49 of 52 windows within 3 % (OpenCV's NCC on the same windows gets 48), and none
+/// of the misses accepted: a corner whose whole window matches 3.5 % off the corner's own
+/// disparity (right against the board plane: that corner is 2.7 px of disparity off the plane
+/// through the other 53), and the corner 45 of left09 and left11, periodic windows answered a
+/// period off since the period's rule and rejected by it. Against the board plane 50 of 52.
 fn check_chessboard(s: &RigSummary) {
     assert_eq!(s.tally.windows, 52);
-    assert!(s.tally.within >= 96.0, "{:.1} % within 3 %", s.tally.within);
+    assert!(s.tally.within >= 94.0, "{:.1} % within 3 %", s.tally.within);
     let plane = s.tally.within_plane.unwrap_or(0.0);
-    assert!(plane >= 98.0, "{plane:.1} % within 3 % of the board plane");
+    assert!(plane >= 96.0, "{plane:.1} % within 3 % of the board plane");
     assert_eq!(
         s.tally.wrong_accepted,
         0,
@@ -92,8 +91,7 @@ fn euroc_raw_pairs_give_trusted_depths() {
 
 /// The voted-peak ablation (`eval rig --voted-peak`, off by default because on Motorcycle the
 /// largest cluster is often not the window's median nor the centre's): on the chessboard it
-/// answers right02's corner 0 as the default does, with the board's cluster, 50 of 52 within
-/// 3 %, still none wrong accepted (that window's ZNCC margin stays negative).
+/// answers as the default does, 49 of 52 within 3 %, still none wrong accepted.
 #[test]
 #[ignore = "needs ../shared; run by .ci/run"]
 fn voted_peak_answers_the_board_cluster_of_a_corner_window() {
@@ -102,14 +100,16 @@ fn voted_peak_answers_the_board_cluster_of_a_corner_window() {
         let Some(s) = run_with("opencv-stereo-chessboard", path, &config) else {
             return;
         };
-        assert!(s.tally.within >= 95.0, "{path:?}: {:.1} % within 3 %", s.tally.within);
+        assert!(s.tally.within >= 94.0, "{path:?}: {:.1} % within 3 %", s.tally.within);
         assert_eq!(s.tally.wrong_accepted, 0, "{path:?}");
     }
 }
 
-/// The centre's cluster is what answers right02's corner 0: without it (`eval rig --no-centre`)
-/// the votes' median, between the board's cluster and the wall's, is 6 % off, and no other
-/// window changes.
+/// right02's corner 0, whose votes split between the board and the wall behind, was answered by
+/// the centre's cluster (without it the votes' median, between the two, is 6 % off). Its window
+/// repeats within the range, and the period's rule now answers it with the window's best peak, the
+/// board's, with or without the centre's cluster (`eval rig --no-centre`): the ablation changes
+/// no window of the chessboard.
 #[test]
 #[ignore = "needs ../shared; run by .ci/run"]
 fn split_votes_take_the_cluster_of_the_centre() {
@@ -127,8 +127,14 @@ fn split_votes_take_the_cluster_of_the_centre() {
             .zip(&without.outcomes)
             .filter(|(a, b)| a.right != b.right)
             .collect();
-        assert_eq!(changed.len(), 1, "{path:?}: {changed:?}");
-        assert!(changed[0].0.right && changed[0].0.pair == 1, "{path:?}: {changed:?}");
+        assert!(changed.is_empty(), "{path:?}: {changed:?}");
+        // right02 is the second pair.
+        let corner0 = with
+            .outcomes
+            .iter()
+            .find(|o| o.pair == 1 && o.corner == Some(0))
+            .map(|o| o.right);
+        assert_eq!(corner0, Some(true), "{path:?}");
     }
 }
 
@@ -184,27 +190,29 @@ fn check_splits(s: &RigSummary, floors: &[(usize, BoardSplit, usize, f64)], know
 }
 
 /// The chessboard's 54 corners x 13 pairs at 32, 48 and 64 px, both paths: the floors are the
-/// measured results. Accepted and wrong: left01's corner 45 at 32 px (right against the board
-/// plane: OpenCV's corner is off, see the module docs of `rig`) and left02's corner 30 at
-/// 48 px, a periodic window answered one period off (docs/EVALUATION.md, "3D on real rigs").
+/// measured results, and no window is accepted wrong. Most windows see only the repeating squares:
+/// the matcher finds the window's own period (its self-correlation along the rows), answers the
+/// best peak of its curve or of a support along the row that breaks the period, and accepts only
+/// with a clear margin of the window's own curve over the peak a period away (docs/EVALUATION.md,
+/// "Every corner, border and interior").
 #[test]
 #[ignore = "needs ../shared; run by .ci/run"]
 fn chessboard_every_corner_by_split() {
     use BoardSplit::{Border, Interior};
     let floors = [
-        (32, Border, 338, 94.0),
-        (32, Interior, 364, 87.0),
-        (48, Border, 338, 94.0),
-        (48, Interior, 364, 82.5),
-        (64, Border, 338, 88.0),
-        (64, Interior, 364, 76.0),
+        (32, Border, 338, 95.0),
+        (32, Interior, 364, 95.0),
+        (48, Border, 338, 95.0),
+        (48, Interior, 364, 94.5),
+        (64, Border, 338, 93.0),
+        (64, Interior, 364, 91.5),
     ];
     for path in [RigPath::Raw, RigPath::Rectified] {
         let Some(s) = corners("opencv-stereo-chessboard", path, &[32, 48, 64]) else {
             return;
         };
-        check_splits(&s, &floors, &[(32, 0, 45), (48, 1, 30)]);
-        assert!(s.tally.wrong_accepted <= 2, "{path:?}: {}", s.tally.wrong_accepted);
+        check_splits(&s, &floors, &[]);
+        assert_eq!(s.tally.wrong_accepted, 0, "{path:?}");
     }
 }
 
@@ -217,8 +225,8 @@ fn chessboard_every_corner_by_split() {
 fn euroc_every_corner_by_split() {
     use BoardSplit::{Border, Interior};
     if let Some(s) = corners("euroc-micro", RigPath::Raw, &[48]) {
-        check_splits(&s, &[(48, Border, 1100, 99.0), (48, Interior, 1000, 99.0)], &[]);
+        check_splits(&s, &[(48, Border, 1100, 99.5), (48, Interior, 1000, 99.5)], &[]);
         assert_eq!(s.tally.wrong_accepted, 0);
-        assert!(s.tally.accepted >= 99.0, "{:.1} % accepted", s.tally.accepted);
+        assert!(s.tally.accepted >= 99.5, "{:.1} % accepted", s.tally.accepted);
     }
 }
