@@ -5,10 +5,11 @@ use cogstereo::cognition::Cognizer;
 use cogstereo::geometry::{
     read_calibration_with, read_camera, read_ros_pair, CalibrationOptions, CameraCalibration, KittiPair, StereoRig,
 };
-use cogstereo::matching::{MatchConfig, MemoryBudget};
+use cogstereo::matching::MemoryBudget;
 use cogstereo::pipeline::{PipelineConfig, Preset};
 use cogstereo::sampling::SamplingMode;
 use cogstereo::ColorImage;
+use cogstereo_stream::PipelineOverrides;
 use std::path::{Path, PathBuf};
 
 /// Reads one image; the error names the file.
@@ -82,11 +83,9 @@ pub struct TableArgs {
 }
 
 impl TableArgs {
-    /// Sets what was given on `config`.
-    pub fn apply(&self, config: &mut MatchConfig) {
-        if let Some(mib) = self.table_budget {
-            config.tables.budget = MemoryBudget::from_mib(mib);
-        }
+    /// Sets what was given over the preset.
+    pub fn apply(&self, overrides: &mut PipelineOverrides) {
+        overrides.table_budget = self.table_budget.map(MemoryBudget::from_mib);
     }
 }
 
@@ -104,14 +103,9 @@ pub struct SamplingArgs {
 }
 
 impl SamplingArgs {
-    /// Sets what was given on `config`.
-    pub fn apply(&self, config: &mut PipelineConfig) {
-        if let Some(k) = self.max_k {
-            config.sampling.max_k = k;
-        }
-        if let Some(mode) = self.sampling {
-            config.sampling.mode = mode;
-        }
+    /// Sets what was given over the preset.
+    pub fn apply(&self, overrides: &mut PipelineOverrides) {
+        (overrides.max_k, overrides.sampling) = (self.max_k, self.sampling);
     }
 }
 
@@ -119,6 +113,11 @@ impl SamplingArgs {
 pub fn preset(name: &str) -> Result<(Preset, PipelineConfig)> {
     let p = Preset::from_name(name)?;
     Ok((p, p.config()))
+}
+
+/// The preset of a name, with nothing set over it yet.
+pub fn overrides(name: &str) -> Result<PipelineOverrides> {
+    Ok(PipelineOverrides::of(Preset::from_name(name)?))
 }
 
 /// The pipeline options of `locate` and `run`: the preset, where to look, the disparity range.
@@ -138,13 +137,11 @@ pub struct PipelineArgs {
 impl PipelineArgs {
     /// The preset's configuration with the options given.
     pub fn config(&self) -> Result<PipelineConfig> {
-        let (_, mut config) = preset(&self.preset)?;
-        self.sampling.apply(&mut config);
-        if self.max_disparity.is_some() {
-            config.matching.max_disparity = self.max_disparity;
-        }
-        self.tables.apply(&mut config.matching);
-        Ok(config)
+        let mut overrides = overrides(&self.preset)?;
+        self.sampling.apply(&mut overrides);
+        overrides.max_disparity = self.max_disparity;
+        self.tables.apply(&mut overrides);
+        Ok(overrides.config())
     }
 }
 

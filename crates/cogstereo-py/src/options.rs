@@ -5,6 +5,7 @@ use crate::error::{BindError, Result};
 use cogstereo::matching::MemoryBudget;
 use cogstereo::pipeline::{PipelineConfig, Preset};
 use cogstereo::sampling::SamplingMode;
+use cogstereo_stream::PipelineOverrides;
 
 /// The CLI's pipeline options; `None` keeps the preset's value.
 #[derive(Debug, Clone, Default)]
@@ -19,21 +20,20 @@ pub struct PipelineOptions<'a> {
 impl PipelineOptions<'_> {
     /// The preset's configuration with the options given, as `PipelineArgs::config` builds it.
     pub fn config(&self) -> Result<PipelineConfig> {
-        let mut config = Preset::from_name(self.preset)?.config();
-        if let Some(k) = self.max_k {
-            config.sampling.max_k = k;
-        }
-        if let Some(mode) = self.sampling {
-            config.sampling.mode = mode
-                .parse::<SamplingMode>()
-                .map_err(|e| BindError::argument("sampling", e))?;
-        }
-        if self.max_disparity.is_some() {
-            config.matching.max_disparity = self.max_disparity;
-        }
-        if let Some(mib) = self.table_budget {
-            config.matching.tables.budget = MemoryBudget::from_mib(mib);
-        }
-        Ok(config)
+        let sampling = self
+            .sampling
+            .map(|mode| {
+                mode.parse::<SamplingMode>()
+                    .map_err(|e| BindError::argument("sampling", e))
+            })
+            .transpose()?;
+        let overrides = PipelineOverrides {
+            preset: Preset::from_name(self.preset)?,
+            max_k: self.max_k,
+            sampling,
+            max_disparity: self.max_disparity,
+            table_budget: self.table_budget.map(MemoryBudget::from_mib),
+        };
+        Ok(overrides.config())
     }
 }

@@ -10,9 +10,9 @@ use crate::error::{BindError, Result};
 use crate::json;
 use crate::kb::KnowledgeBase;
 use crate::options::PipelineOptions;
-use cogstereo::tracking::{TrackerConfig, DEFAULT_PATIENCE};
-use cogstereo_stream::runner::{FullScanEvery, DEFAULT_FULL_SCAN_EVERY};
-use cogstereo_stream::{Event, Layout, Runner, Source, StreamConfig, Summary, VideoInput};
+use cogstereo::tracking::DEFAULT_PATIENCE;
+use cogstereo_stream::runner::DEFAULT_FULL_SCAN_EVERY;
+use cogstereo_stream::{Event, Layout, Runner, SourceSpec, Summary, TrackingOptions};
 use pyo3::prelude::*;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -58,16 +58,8 @@ impl RunIter {
             Some(Message::Frame(line)) => Ok(Some(json::to_py(py, &line)?)),
             Some(Message::Done(summary)) => {
                 self.finish();
-                let nothing_read = summary.processed == 0 && !summary.stopped;
                 self.summary = Some(serde_json::to_value(&*summary).map_err(BindError::from)?);
-                if nothing_read {
-                    let reason = summary.skipped.first().map_or("none", |s| s.reason.as_str());
-                    return Err(BindError::argument(
-                        self.source.display().to_string(),
-                        format!("no frame could be read (first reason: {reason})"),
-                    )
-                    .into());
-                }
+                summary.check_read(&self.source).map_err(BindError::from)?;
                 Ok(None)
             }
             Some(Message::Failed(e)) => {
@@ -122,6 +114,8 @@ impl Drop for RunIter {
 /// Runs every frame of a stereo stream, as `cogstereo run --json`: `source` is an EuRoC/ASL
 /// folder, a KITTI raw drive, a folder with left/ and right/, or a stereo video file with
 /// `layout` ("side-by-side" or "top-bottom"; or the left camera's video with `right_video`).
+/// One camera (a folder of images, a video without `layout` or with "mono") is detected and
+/// tracked with no 3D, as `cogstereo run` does it.
 /// Detection (Eq. 18-19), matching (Eq. 20-21) and 3D on every frame, with tracks.
 #[pyfunction]
 #[pyo3(signature = (source, kb, calib = None, *, layout = None, right_video = None, preset = "default",
@@ -151,38 +145,27 @@ pub fn run(
         max_disparity,
         table_budget,
     };
-    let mut config = StreamConfig {
-        pipeline: options.config()?,
-        tracker: TrackerConfig {
-            patience,
-            ..TrackerConfig::default()
-        },
-        full_scan_every: FullScanEvery(full_scan_every),
-        appearance: None,
-    };
-    let video = match (right_video, layout) {
-        (Some(right), _) => Some(VideoInput::Pair {
-            left: source.clone(),
-            right,
-        }),
-        (None, Some(l)) => Some(VideoInput::Stacked {
-            path: source.clone(),
-            layout: parse_layout(l)?,
-        }),
-        (None, None) => None,
-    };
-    let rig = calib::rig(calib.as_deref());
-    let kb_path = kb.path.clone();
-    let (mut opened, cognizers) = py.detach(|| -> Result<_> {
-        let opened = match &video {
-            Some(input) => Source::open_video(input, rig)?,
-            None => Source::open(&source, rig)?,
-        };
-        Ok((opened, KnowledgeBase::cognizers_of(&kb_path)?))
-    })?;
-    if let Some(n) = max_frames {
-        opened.frames.truncate(n);
+    let mut config = TrackingOptions {
+        patience,
+        full_scan_every,
     }
+    .config(options.config()?);
+    let spec = SourceSpec {
+        path: Some(source.clone()),
+        right_video,
+        layout: layout
+            .map(|l| {
+                l.parse::<Layout>()
+                    .map_err(|e| BindError::argument("layout", e.to_string()))
+            })
+            .transpose()?,
+        calibration: calib::rig(calib.as_deref()),
+        max_frames,
+        ..SourceSpec::default()
+    };
+    let kb_path = kb.path.clone();
+    let (opened, cognizers) =
+        py.detach(|| -> Result<_> { Ok((spec.open()?, KnowledgeBase::cognizers_of(&kb_path)?)) })?;
     if opened.monocular {
         config = config.monocular();
     }
@@ -212,17 +195,4 @@ pub fn run(
         summary: None,
         source,
     })
-}
-
-/// A video layout name.
-fn parse_layout(name: &str) -> Result<Layout> {
-    match name {
-        "side-by-side" => Ok(Layout::SideBySide),
-        "top-bottom" => Ok(Layout::TopBottom),
-        "mono" => Ok(Layout::Mono),
-        other => Err(BindError::argument(
-            "layout",
-            format!("unknown layout '{other}': expected side-by-side, top-bottom or mono"),
-        )),
-    }
 }

@@ -2,8 +2,8 @@
 
 use std::path::PathBuf;
 
-/// What stops a stream before its first frame. A bad *frame* is not an error: it is skipped
-/// with its [`crate::SkipReason`] and the stream goes on.
+/// What stops a stream before its first frame, or makes one that read none a failure. A bad
+/// *frame* is not an error: it is skipped with its [`crate::SkipReason`] and the stream goes on.
 #[derive(Debug, thiserror::Error)]
 pub enum StreamError {
     #[error("{path}: not a stereo source: {reason}")]
@@ -23,6 +23,16 @@ pub enum StreamError {
 
     #[error("{path}: no frames")]
     Empty { path: PathBuf },
+
+    #[error("unknown layout '{name}': expected {accepted}")]
+    UnknownLayout { name: String, accepted: String },
+
+    #[error("no source given: {hint}")]
+    NoSource { hint: &'static str },
+
+    /// The stream ran to its end and not one frame could be processed.
+    #[error("no frame of {path} could be read (first reason: {reason})")]
+    NothingRead { path: PathBuf, reason: String },
 
     #[error(transparent)]
     Core(#[from] cogstereo::Error),

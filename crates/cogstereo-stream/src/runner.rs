@@ -264,9 +264,25 @@ impl<'c> Runner<'c> {
         // A caller that panicked while holding the slot handed in nothing usable.
         let new = self.updates.lock().ok().and_then(|mut slot| slot.take());
         if let Some(cognizers) = new {
-            self.by_label = by_label(&cognizers);
-            self.cognizers = Cow::Owned(cognizers);
+            self.update(cognizers);
         }
+    }
+
+    /// Swaps in the knowledge base's new cognizers, the one way a stream's knowledge changes
+    /// (directly, or through [`Runner::taking_updates`]'s slot before the next frame). The tracks
+    /// go on and their ids continue; a track of a label the new cognizers lack ends.
+    pub fn update(&mut self, cognizers: Vec<Cognizer>) {
+        self.by_label = by_label(&cognizers);
+        let known = &self.by_label;
+        self.tracker.retain_labels(|label| known.contains_key(label));
+        let live: Vec<TrackId> = self.tracker.tracks().iter().map(|t| t.id).collect();
+        self.appearances.retain(|id, _| live.contains(id));
+        self.cognizers = Cow::Owned(cognizers);
+    }
+
+    /// The cognizers the runner detects with.
+    pub fn cognizers(&self) -> &[Cognizer] {
+        &self.cognizers
     }
 
     /// The matcher's configuration.

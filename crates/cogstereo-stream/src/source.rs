@@ -615,10 +615,11 @@ pub fn pair_euroc(mav0: &Path, left_csv: &str, right_csv: &str, is_file: &dyn Fn
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn touch(p: &Path) {
+    /// A file at `p` (its folders made) holding one byte: listed, but not an image.
+    pub(crate) fn touch(p: &Path) {
         std::fs::create_dir_all(p.parent().unwrap()).unwrap();
         std::fs::write(p, b"x").unwrap();
     }

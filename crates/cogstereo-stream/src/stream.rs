@@ -1,6 +1,7 @@
 //! Running a [`Runner`] over a [`Source`]: every frame read, processed and timed, a bad frame
 //! skipped with its reason, and a summary at the end, also when the caller stops early.
 
+use crate::error::{Result, StreamError};
 use crate::runner::{ms, Runner, StageTimes, TrackedDetection};
 use crate::source::{FrameEntry, Live, SkipReason, Source, MONOCULAR_NO_3D};
 use cogstereo::ColorImage;
@@ -97,6 +98,20 @@ pub struct Summary {
     /// Each processed frame's stage times, in stream order (not printed).
     #[serde(skip)]
     pub stages: Vec<StageTimes>,
+}
+
+impl Summary {
+    /// The stream's own check once it ended: one that ran to its end without processing a single
+    /// frame is an error naming `source` and the first frame's reason.
+    pub fn check_read(&self, source: &Path) -> Result<()> {
+        if self.processed > 0 || self.stopped {
+            return Ok(());
+        }
+        Err(StreamError::NothingRead {
+            path: source.into(),
+            reason: self.skipped.first().map_or("none", |s| s.reason.as_str()).into(),
+        })
+    }
 }
 
 /// The `p`th percentile (nearest rank) of `values`; 0 when empty.
@@ -352,5 +367,28 @@ mod tests {
         assert_eq!(percentile(&v, 95.0), 19.0);
         assert_eq!(percentile(&[], 50.0), 0.0);
         assert_eq!(percentile(&[3.0], 95.0), 3.0);
+    }
+
+    #[test]
+    fn a_stream_that_read_nothing_says_so_with_the_first_reason() {
+        let mut summary = Summary {
+            frames: 2,
+            processed: 0,
+            skipped: vec![Skipped {
+                frame: 0,
+                reason: "missing file a.png".into(),
+            }],
+            ms_per_frame: Default::default(),
+            tracks: 0,
+            stopped: false,
+            stages: Vec::new(),
+        };
+        let e = summary.check_read(Path::new("frames")).unwrap_err().to_string();
+        assert_eq!(e, "no frame of frames could be read (first reason: missing file a.png)");
+        summary.stopped = true;
+        assert!(summary.check_read(Path::new("frames")).is_ok());
+        summary.stopped = false;
+        summary.processed = 1;
+        assert!(summary.check_read(Path::new("frames")).is_ok());
     }
 }

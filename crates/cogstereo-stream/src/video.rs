@@ -22,6 +22,7 @@ use std::fmt;
 use std::io::{ErrorKind, Read};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdout, Command, Stdio};
+use std::str::FromStr;
 use std::thread::JoinHandle;
 
 /// The decoder program.
@@ -44,13 +45,39 @@ pub enum Layout {
     Mono,
 }
 
+impl Layout {
+    pub const ALL: [Layout; 3] = [Layout::SideBySide, Layout::TopBottom, Layout::Mono];
+    /// The names [`Layout::from_str`] takes, in the order of [`Layout::ALL`].
+    pub const NAMES: [&'static str; 3] = ["side-by-side", "top-bottom", "mono"];
+
+    /// The name a user gives it (`--layout`, Python's `layout=`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Layout::SideBySide => Self::NAMES[0],
+            Layout::TopBottom => Self::NAMES[1],
+            Layout::Mono => Self::NAMES[2],
+        }
+    }
+}
+
 impl fmt::Display for Layout {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Layout::SideBySide => "side-by-side",
-            Layout::TopBottom => "top-bottom",
-            Layout::Mono => "mono",
-        })
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Layout {
+    type Err = StreamError;
+
+    /// A layout by its name; an unknown name is an error naming it and the accepted ones.
+    fn from_str(name: &str) -> Result<Self> {
+        Layout::ALL
+            .into_iter()
+            .find(|l| l.name() == name)
+            .ok_or_else(|| StreamError::UnknownLayout {
+                name: name.into(),
+                accepted: format!("{}, {} or {}", Self::NAMES[0], Self::NAMES[1], Self::NAMES[2]),
+            })
     }
 }
 
@@ -581,6 +608,19 @@ impl crate::source::FrameReader for VideoFrames {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_layout_is_read_by_its_name_and_an_unknown_one_is_named_with_the_accepted_ones() {
+        for l in Layout::ALL {
+            assert_eq!(l.name().parse::<Layout>().unwrap(), l);
+            assert_eq!(l.to_string(), l.name());
+        }
+        let e = "diagonal".parse::<Layout>().unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "unknown layout 'diagonal': expected side-by-side, top-bottom or mono"
+        );
+    }
 
     #[test]
     fn rates_parse_as_ffprobe_writes_them() {

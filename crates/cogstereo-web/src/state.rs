@@ -181,8 +181,9 @@ impl App {
         Ok(lock(&self.live)?.cognizers.clone())
     }
 
-    /// Frame `i` through the pipeline, with the tracks of frame `i - 1` when that was the last
-    /// one processed; a frame already processed with this knowledge gives its result again.
+    /// Frame `i` through the pipeline, with the tracks of frame `i - 1` (or of frame `i`, looked
+    /// at again after the knowledge changed) when that was the last one processed; a frame
+    /// already processed with this knowledge gives its result again.
     pub fn process(&self, i: usize) -> Result<FrameResult> {
         let mut live = lock(&self.live)?;
         if let Some(r) = live.results.get(&i).cloned() {
@@ -196,7 +197,7 @@ impl App {
         let report = if live.cognizers.is_empty() {
             cogstereo_stream::FrameReport::default()
         } else {
-            let continues = matches!(live.runner, Some((_, last)) if last + 1 == i);
+            let continues = matches!(live.runner, Some((_, last)) if last + 1 == i || last == i);
             if !continues {
                 let runner = Runner::owned(live.cognizers.clone(), self.frames.rig().cloned(), self.config);
                 live.runner = Some((runner, i));
@@ -227,14 +228,17 @@ impl App {
         }
     }
 
-    /// After a write: the cognizers rebuilt, the results and tracks dropped (the next frames are
-    /// looked at with what was learnt), every page told.
+    /// After a write: the cognizers rebuilt and handed to the runner, whose tracks go on (a
+    /// track of a label forgotten ends); the results dropped (the next frames are looked at with
+    /// what was learnt); every page told.
     pub fn reload(&self) -> Result<u64> {
         let cognizers = load_cognizers(&self.kb)?;
         let mut live = lock(&self.live)?;
+        if let Some((runner, _)) = live.runner.as_mut() {
+            runner.update(cognizers.clone());
+        }
         live.cognizers = cognizers;
         live.version += 1;
-        live.runner = None;
         live.results.clear();
         let version = live.version;
         drop(live);

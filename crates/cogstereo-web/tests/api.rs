@@ -6,7 +6,7 @@ mod support;
 use axum::http::StatusCode;
 use cogstereo_web::Limits;
 use serde_json::{json, Value};
-use support::{get, iou, post_form, rect_text, send_json, serve};
+use support::{get, iou, learn_on_frame, post_form, rect_text, send_json, serve};
 
 #[tokio::test]
 async fn health_and_the_openapi_document() {
@@ -76,16 +76,7 @@ async fn frames_by_index_only() {
 #[tokio::test]
 async fn a_box_drawn_on_a_frame_is_learnt_and_found_at_once() {
     let s = serve(Limits::default(), None);
-    let rect = rect_text(s.buoy);
-    let r = post_form(
-        &s.router,
-        "/api/learn",
-        &[("frame", "0"), ("label", "red buoy"), ("rect", &rect)],
-        &[],
-    )
-    .await;
-    assert_eq!(r.status, StatusCode::OK, "{}", String::from_utf8_lossy(&r.bytes));
-    let a = r.json();
+    let a = learn_on_frame(&s.router, 0, "red buoy", s.buoy).await;
     assert_eq!(a["learnt"]["label"], "red buoy");
     assert!(a["learnt"]["samples"].as_u64().unwrap() >= 10, "{a}");
     let dets = a["detections"]["detections"].as_array().unwrap();
@@ -248,15 +239,7 @@ async fn uploads_are_learnt_and_recognised() {
 #[tokio::test]
 async fn rename_forget_and_export() {
     let s = serve(Limits::default(), None);
-    let rect = rect_text(s.buoy);
-    let r = post_form(
-        &s.router,
-        "/api/learn",
-        &[("frame", "0"), ("label", "buoy"), ("rect", &rect)],
-        &[],
-    )
-    .await;
-    assert_eq!(r.status, StatusCode::OK);
+    learn_on_frame(&s.router, 0, "buoy", s.buoy).await;
     let renamed = send_json(
         &s.router,
         "POST",
@@ -339,4 +322,39 @@ async fn the_player_steps_seeks_and_refuses_frames_past_the_end() {
         .await
         .json();
     assert_eq!(step["frame"], 0, "one frame: step stays on it");
+}
+
+/// The track id of the red buoy among a frame's `detections`, found where the truth has it.
+fn buoy_track(detections: &Value, truth: cogstereo::Rect) -> u64 {
+    let found = detections
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|d| d["label"] == "red buoy" && iou(&d["rect"], truth) > 0.5)
+        .unwrap_or_else(|| panic!("the buoy at {truth:?} in {detections}"));
+    found["track"].as_u64().unwrap()
+}
+
+#[tokio::test]
+async fn lessons_during_a_stream_keep_the_tracks_and_their_ids_go_on() {
+    let (s, boxes) = support::serve_stream(4);
+    let learn = |i: usize| learn_on_frame(&s.router, i, "red buoy", boxes[i]);
+    let frame = |i: usize| {
+        let router = s.router.clone();
+        async move { get(&router, &format!("/api/frames/{i}/detections")).await.json()["detections"].clone() }
+    };
+    let first = buoy_track(&learn(0).await["detections"]["detections"], boxes[0]);
+    assert_eq!(buoy_track(&frame(1).await, boxes[1]), first);
+    // Forgetting the label ends its track; taught again, the buoy gets a new track, numbered on
+    // from the stream's (a runner made afresh would start at 1 again).
+    let u = send_json(&s.router, "POST", "/api/undo", Value::Null).await;
+    assert_eq!(u.status, StatusCode::OK, "{}", String::from_utf8_lossy(&u.bytes));
+    let second = buoy_track(&learn(2).await["detections"]["detections"], boxes[2]);
+    assert_eq!(second, first + 1);
+    assert_eq!(buoy_track(&frame(3).await, boxes[3]), second);
+    // A lesson of a label already followed, on the frame shown: the track goes on.
+    assert_eq!(
+        buoy_track(&learn(3).await["detections"]["detections"], boxes[3]),
+        second
+    );
 }

@@ -110,15 +110,7 @@ fn export(s: &support::Served) -> String {
 
 /// Teaches the buoy as the page does; the knowledge base then holds one lesson to undo.
 async fn teach_the_buoy(s: &support::Served) {
-    let rect = rect_text(s.buoy);
-    let r = post_form(
-        &s.router,
-        "/api/learn",
-        &[("frame", "0"), ("label", "buoy"), ("rect", &rect)],
-        &[],
-    )
-    .await;
-    assert_eq!(r.status, StatusCode::OK, "{}", String::from_utf8_lossy(&r.bytes));
+    support::learn_on_frame(&s.router, 0, "buoy", s.buoy).await;
 }
 
 #[tokio::test]

@@ -50,14 +50,13 @@ fn read_rects(path: &PathBuf) -> anyhow::Result<Vec<Rect>> {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let (left, right) = inputs::pair(&args.left, &args.right)?;
     let rig = inputs::calibration(&args.calib)?;
-    let (_, mut config) = inputs::preset(&args.preset)?;
+    let mut overrides = inputs::overrides(&args.preset)?;
+    overrides.max_disparity = args.max_disparity;
+    args.tables.apply(&mut overrides);
+    let mut config = overrides.config();
     if let Some(m) = args.method {
         config.matching.method = m;
     }
-    if args.max_disparity.is_some() {
-        config.matching.max_disparity = args.max_disparity;
-    }
-    args.tables.apply(&mut config.matching);
     if let Some(z) = args.min_depth {
         anyhow::ensure!(
             z.is_finite() && z > 0.0,

@@ -42,8 +42,9 @@ struct SceneLine<'a> {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let cognizers = inputs::cognizers(&args.kb)?;
-    let (_, mut config) = inputs::preset(&args.preset)?;
-    args.sampling.apply(&mut config);
+    let mut overrides = inputs::overrides(&args.preset)?;
+    args.sampling.apply(&mut overrides);
+    let config = overrides.config();
     // Fitted once on the knowledge (leave-one-out), for every image.
     let calibration = args.whole.then(|| Calibration::fit(&cognizers)).flatten();
     for path in &args.images {

@@ -4,18 +4,19 @@ use crate::commands::online::{Lessoned, Online};
 use crate::{inputs, output, overlay};
 use anyhow::Context;
 use cogstereo::geometry::{read_tum, CameraCalibration, StereoRig, Trajectory, DEFAULT_POSE_TOLERANCE_S};
-use cogstereo::tracking::{TrackerConfig, DEFAULT_PATIENCE};
+use cogstereo::tracking::DEFAULT_PATIENCE;
 use cogstereo_ros::msg::{Header, Time};
 use cogstereo_ros::{bag, output::McapOut};
 use cogstereo_stream::camera::DEFAULT_CAMERA_FORMAT;
 use cogstereo_stream::encode::DEFAULT_FPS;
 use cogstereo_stream::learn::{DEFAULT_CONFIRM_FRAMES, DEFAULT_MAX_SESSIONS};
 use cogstereo_stream::monocular::DEFAULT_MIN_BASELINE_M;
-use cogstereo_stream::runner::{FullScanEvery, DEFAULT_FULL_SCAN_EVERY};
+use cogstereo_stream::runner::DEFAULT_FULL_SCAN_EVERY;
 use cogstereo_stream::source::frame_rate;
 use cogstereo_stream::{
     run_monocular, CameraInput, CognizerUpdates, Event, FrameLine, FrameSize, Layout, MonoConfig, MonoRunner,
-    MonoSource, OnlineConfig, Runner, Source, SourceKind, StreamConfig, Summary, VideoInput, VideoWriter,
+    MonoSource, OnlineConfig, Runner, Source, SourceKind, SourceSpec, StreamConfig, Summary, TrackingOptions,
+    VideoWriter,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
@@ -106,8 +107,8 @@ pub struct StreamBenchArgs {
     #[arg(long, requires = "stream")]
     kb: Option<PathBuf>,
     /// With --stream: how a video file holds the two views.
-    #[arg(long, value_enum, requires = "stream")]
-    layout: Option<LayoutArg>,
+    #[arg(long, requires = "stream", value_parser = layout_parser())]
+    layout: Option<Layout>,
     /// With --stream: a bag's left image topic.
     #[arg(long, requires = "right_topic")]
     left_topic: Option<String>,
@@ -190,8 +191,8 @@ pub struct SourceArgs {
     /// images or a video file without --layout (detected and tracked, no 3D).
     pub source: Option<PathBuf>,
     /// How a video file holds the two views (decoded with ffmpeg); mono: one view.
-    #[arg(long, value_enum)]
-    layout: Option<LayoutArg>,
+    #[arg(long, value_parser = layout_parser())]
+    layout: Option<Layout>,
     /// The left camera's video file (with --right-video), instead of SOURCE.
     #[arg(long, requires = "right_video", conflicts_with_all = ["source", "layout"])]
     pub left_video: Option<PathBuf>,
@@ -387,35 +388,24 @@ pub struct TrackingArgs {
 impl TrackingArgs {
     /// The stream's configuration with `pipeline`.
     pub fn config(&self, pipeline: cogstereo::pipeline::PipelineConfig) -> StreamConfig {
-        StreamConfig {
-            pipeline,
-            tracker: TrackerConfig {
-                patience: self.patience,
-                ..TrackerConfig::default()
-            },
-            full_scan_every: FullScanEvery(self.full_scan_every),
-            appearance: None,
+        TrackingOptions {
+            patience: self.patience,
+            full_scan_every: self.full_scan_every,
         }
+        .config(pipeline)
     }
 }
 
-/// `--layout`: how one video file holds both views.
-#[derive(Clone, Copy, clap::ValueEnum)]
-enum LayoutArg {
-    SideBySide,
-    TopBottom,
-    /// One view: a monocular video or camera (detected and tracked, no 3D).
-    Mono,
-}
-
-impl From<LayoutArg> for Layout {
-    fn from(l: LayoutArg) -> Self {
-        match l {
-            LayoutArg::SideBySide => Layout::SideBySide,
-            LayoutArg::TopBottom => Layout::TopBottom,
-            LayoutArg::Mono => Layout::Mono,
+/// `--layout`: one of the stream crate's layout names, read by its parser.
+fn layout_parser() -> impl clap::builder::TypedValueParser<Value = Layout> {
+    use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+    let values = Layout::ALL.map(|l| match l {
+        Layout::Mono => {
+            PossibleValue::new(l.name()).help("One view: a monocular video or camera (detected and tracked, no 3D)")
         }
-    }
+        _ => PossibleValue::new(l.name()),
+    });
+    PossibleValuesParser::new(values).try_map(|name| name.parse::<Layout>())
 }
 
 /// The source the arguments name: a video (a file with --layout, or --left-video and
@@ -440,41 +430,30 @@ fn open_source_with_headers(
         let opened = bag::open(path, &topics, calibration)?;
         return Ok((opened.source, Some(opened.headers)));
     }
-    open_stream(args, calibration).map(|s| (s, None))
+    Ok((args.spec(calibration)?.open()?, None))
 }
 
-/// A camera, video or folder source.
-fn open_stream(args: &SourceArgs, calibration: Option<StereoRig>) -> anyhow::Result<Source> {
-    if let Some(device) = &args.camera {
-        let input = CameraInput {
-            device: device.clone(),
-            format: args.camera_format.clone(),
-            layout: args.layout.map_or(Layout::SideBySide, Into::into),
-            size: args.camera_size,
-            fps: args.camera_fps,
-        };
-        return Ok(Source::open_camera(&input, calibration)?);
-    }
-    let video = match (&args.left_video, &args.right_video, &args.source, args.layout) {
-        (Some(left), Some(right), _, _) => Some(VideoInput::Pair {
-            left: left.clone(),
-            right: right.clone(),
-        }),
-        (_, _, Some(path), Some(layout)) => Some(VideoInput::Stacked {
-            path: path.clone(),
-            layout: layout.into(),
-        }),
-        // A video file without a layout holds one view.
-        (_, _, Some(path), None) if path.is_file() => Some(VideoInput::Stacked {
-            path: path.clone(),
-            layout: Layout::Mono,
-        }),
-        _ => None,
-    };
-    match (video, &args.source) {
-        (Some(input), _) => Ok(Source::open_video(&input, calibration)?),
-        (None, Some(path)) => Ok(Source::open(path, calibration)?),
-        (None, None) => anyhow::bail!("give a SOURCE, --left-video and --right-video, or --camera"),
+impl SourceArgs {
+    /// The camera, video or folder source the arguments name.
+    fn spec(&self, calibration: Option<StereoRig>) -> anyhow::Result<SourceSpec> {
+        let path = self.left_video.as_ref().or(self.source.as_ref());
+        if path.is_none() && self.camera.is_none() {
+            anyhow::bail!("give a SOURCE, --left-video and --right-video, or --camera");
+        }
+        Ok(SourceSpec {
+            path: path.cloned(),
+            right_video: self.right_video.clone(),
+            camera: self.camera.as_ref().map(|device| CameraInput {
+                device: device.clone(),
+                format: self.camera_format.clone(),
+                layout: self.layout.unwrap_or(Layout::SideBySide),
+                size: self.camera_size,
+                fps: self.camera_fps,
+            }),
+            layout: self.layout,
+            calibration,
+            max_frames: None,
+        })
     }
 }
 
@@ -754,12 +733,6 @@ pub fn play(args: &Args, out: &mut dyn Write, stop: &AtomicBool) -> anyhow::Resu
             writeln!(out, "learnt online: {ok} session(s) into {}", args.kb.display())?;
         }
     }
-    if summary.processed == 0 && !summary.stopped {
-        anyhow::bail!(
-            "no frame of {} could be read (first reason: {})",
-            root.display(),
-            summary.skipped.first().map_or("none", |s| s.reason.as_str())
-        );
-    }
+    summary.check_read(root)?;
     Ok(summary)
 }

@@ -30,7 +30,7 @@ use crate::{cdr, rmw};
 use cogstereo::cognition::Cognizer;
 use cogstereo::geometry::StereoRig;
 use cogstereo::ColorImage;
-use cogstereo_stream::{Runner, StreamConfig};
+use cogstereo_stream::{CognizerUpdates, Runner, StreamConfig};
 use serde::Serialize;
 use std::collections::VecDeque;
 use std::path::PathBuf;
@@ -213,8 +213,9 @@ pub(crate) struct Shared {
     /// not read.
     rig_set: AtomicBool,
     log: Mutex<VecDeque<String>>,
-    /// The cognizers to switch to (the knowledge base changed).
-    cognizers: Mutex<Option<Vec<Cognizer>>>,
+    /// The cognizers to switch to (the knowledge base changed), taken by the runner before its
+    /// next pair: the tracks go on.
+    cognizers: CognizerUpdates,
     /// The labels the pipeline recognises now.
     labels: Mutex<Vec<String>>,
     /// The rig from `camera_info`, once both arrived (taken by the processing thread).
@@ -375,7 +376,7 @@ impl Node {
             stop: AtomicBool::new(false),
             rig_set: AtomicBool::new(config.calibration.is_some()),
             log: Mutex::new(VecDeque::new()),
-            cognizers: Mutex::new(None),
+            cognizers: CognizerUpdates::default(),
             labels: Mutex::new(cognizers.iter().map(|c| c.label.clone()).collect()),
             rig: Mutex::new(None),
             camera_info: Mutex::new([None, None]),
@@ -484,8 +485,9 @@ struct Publishers {
     d2: RosPublisher,
 }
 
-/// The processing thread: the newest pair, the pipeline, the two arrays; the cognizers and the
-/// rig switched when the knowledge base or the `camera_info` changed.
+/// The processing thread: the newest pair, the pipeline, the two arrays. The runner takes the
+/// knowledge base's new cognizers itself, keeping its tracks; a new rig (from `camera_info`)
+/// makes a new runner.
 fn process(
     shared: &Shared,
     cognizers: Vec<Cognizer>,
@@ -493,19 +495,16 @@ fn process(
     stream: StreamConfig,
     mut publishers: Publishers,
 ) {
-    let mut runner = Runner::owned(cognizers.clone(), rig.clone(), stream);
-    let mut cognizers = cognizers;
+    let updates = &shared.cognizers;
+    let mut runner = Runner::owned(cognizers, rig.clone(), stream).taking_updates(updates.clone());
     while !shared.stop.load(Ordering::Relaxed) {
         let Some(frame) = shared.slot.take(TAKE_TIMEOUT) else {
             continue;
         };
-        let new_cognizers = lock(&shared.cognizers).take();
-        let new_rig = lock(&shared.rig).take();
-        if new_cognizers.is_some() || new_rig.is_some() {
-            // The tracks start again with the new knowledge or calibration.
-            cognizers = new_cognizers.unwrap_or(cognizers);
-            rig = new_rig.or(rig);
-            runner = Runner::owned(cognizers.clone(), rig.clone(), stream);
+        if let Some(new_rig) = lock(&shared.rig).take() {
+            // The tracks start again: their boxes and disparities were of the old calibration.
+            rig = Some(new_rig);
+            runner = Runner::owned(runner.cognizers().to_vec(), rig.clone(), stream).taking_updates(updates.clone());
         }
         let report = match runner.process(&frame.left, &frame.right) {
             Ok(r) => r,

@@ -187,11 +187,7 @@ fn image_folder(dir: &Path) -> Result<Vec<Listed>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn touch(p: &Path) {
-        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
-        std::fs::write(p, b"x").unwrap();
-    }
+    use crate::source::tests::touch;
 
     #[test]
     fn a_folder_is_listed_in_timestamp_order_and_euroc_by_cam0_alone() {

@@ -1,5 +1,5 @@
-//! A served synthetic stereo pair (a red buoy on the sea, with its calibration) and requests
-//! through the router without a socket.
+//! A served synthetic stereo pair (a red buoy on the sea, with its calibration) or the first
+//! frames of its stream, and requests through the router without a socket.
 
 #![allow(dead_code)]
 
@@ -34,25 +34,73 @@ pub struct Served {
     pub left_png: Vec<u8>,
 }
 
+/// The drifting buoy at 480 x 360 in a sequence of `length` frames, and the buoy's box in each
+/// of the first `frames` left ones.
+fn buoy_frames(length: usize, frames: usize) -> (Sequence, Vec<Rect>) {
+    let mut c = SequenceConfig::drifting_buoys();
+    (c.width, c.height, c.supersampling, c.frames) = (480, 360, 1, length);
+    let seq = Sequence::new(c).unwrap();
+    let boxes = (0..frames)
+        .map(|i| {
+            let f = seq.frame(i).unwrap();
+            f.truth
+                .iter()
+                .find(|t| t.kind == ObjectKind::RedBuoy)
+                .and_then(|t| t.rect_left)
+                .unwrap()
+        })
+        .collect();
+    (seq, boxes)
+}
+
+/// One synthetic pair served.
 pub fn serve(limits: Limits, token: Option<&str>) -> Served {
     let dir = tempfile::tempdir().unwrap();
-    let mut c = SequenceConfig::drifting_buoys();
-    (c.width, c.height, c.supersampling, c.frames) = (480, 360, 1, 1);
-    let seq = Sequence::new(c).unwrap();
+    let (seq, boxes) = buoy_frames(1, 1);
     let f = seq.frame(0).unwrap();
     let (left, right) = (dir.path().join("left.png"), dir.path().join("right.png"));
     f.scene.left.save(&left).unwrap();
     f.scene.right.save(&right).unwrap();
-    let buoy = f
-        .truth
-        .iter()
-        .find(|t| t.kind == ObjectKind::RedBuoy)
-        .and_then(|t| t.rect_left)
-        .unwrap();
     let left_png = std::fs::read(&left).unwrap();
+    let frames = Frames::Pair(Pair::open(left, right, Some(f.scene.rig.clone())).unwrap());
+    served(dir, frames, boxes[0], left_png, limits, token)
+}
+
+/// The drifting buoy's first `frames` frames (of its 120: it approaches slowly) served as a
+/// stream (a left/right folder), and the buoy's box in each.
+pub fn serve_stream(frames: usize) -> (Served, Vec<Rect>) {
+    let dir = tempfile::tempdir().unwrap();
+    let (seq, boxes) = buoy_frames(SequenceConfig::drifting_buoys().frames, frames);
+    for side in ["left", "right"] {
+        std::fs::create_dir(dir.path().join(side)).unwrap();
+    }
+    for i in 0..frames {
+        let f = seq.frame(i).unwrap();
+        f.scene.left.save(dir.path().join(format!("left/{i:03}.png"))).unwrap();
+        f.scene
+            .right
+            .save(dir.path().join(format!("right/{i:03}.png")))
+            .unwrap();
+    }
+    let rig = seq.frame(0).unwrap().scene.rig;
+    let source = cogstereo_stream::Source::open(dir.path(), Some(rig)).unwrap();
+    let left_png = std::fs::read(dir.path().join("left/000.png")).unwrap();
+    let served = served(dir, Frames::Stream(source), boxes[0], left_png, Limits::default(), None);
+    (served, boxes)
+}
+
+/// `frames` served from a knowledge base in `dir`, with the default preset.
+fn served(
+    dir: tempfile::TempDir,
+    frames: Frames,
+    buoy: Rect,
+    left_png: Vec<u8>,
+    limits: Limits,
+    token: Option<&str>,
+) -> Served {
     let config = ServeConfig {
         kb: dir.path().join("kb.db"),
-        frames: Frames::Pair(Pair::open(left, right, Some(f.scene.rig.clone())).unwrap()),
+        frames,
         preset: cogstereo::pipeline::Preset::Default,
         stream: cogstereo_stream::StreamConfig {
             pipeline: cogstereo::pipeline::Preset::Default.config(),
@@ -180,6 +228,15 @@ pub async fn post_form(
             .unwrap(),
     )
     .await
+}
+
+/// Teaches `label` from `rect` on frame `frame`, as the page does: the answer, which must be OK.
+pub async fn learn_on_frame(router: &axum::Router, frame: usize, label: &str, rect: Rect) -> Value {
+    let (frame, rect) = (frame.to_string(), rect_text(rect));
+    let texts = [("frame", frame.as_str()), ("label", label), ("rect", rect.as_str())];
+    let r = post_form(router, "/api/learn", &texts, &[]).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", String::from_utf8_lossy(&r.bytes));
+    r.json()
 }
 
 pub async fn send_json(router: &axum::Router, method: &str, uri: &str, body: Value) -> Reply {

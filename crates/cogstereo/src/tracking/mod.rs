@@ -237,6 +237,12 @@ impl Tracker {
         ids
     }
 
+    /// Ends the tracks whose label `keep` refuses (a label the knowledge base no longer has); the
+    /// others go on, with their ids.
+    pub fn retain_labels(&mut self, keep: impl Fn(&str) -> bool) {
+        self.tracks.retain(|t| keep(&t.label));
+    }
+
     /// Where to look for each live track in the next `width` x `height` frame.
     pub fn search_regions(&self, width: usize, height: usize) -> Vec<SearchRegion> {
         self.tracks
