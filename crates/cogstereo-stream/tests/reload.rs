@@ -2,6 +2,7 @@
 //! `run --learn-online`, the web UI and the node do): the tracks go on with their ids; a track of
 //! a label no longer taught ends, and ids go on counting.
 
+#[allow(dead_code)]
 mod support;
 
 use cogstereo::cognition::one_box;
