@@ -237,6 +237,14 @@ def pyramid(grey, largest):
     return levels
 
 
+def best_after_nms(boxes, scores, keep_factor):
+    """Greedy NMS over the `keep_factor * MAX_DETECTIONS` best boxes; at most MAX_DETECTIONS."""
+    if not boxes:
+        return []
+    order = np.argsort(-np.asarray(scores))[: keep_factor * MAX_DETECTIONS]
+    return nms([boxes[i] for i in order], [scores[i] for i in order])[:MAX_DETECTIONS]
+
+
 def hog_detect(levels, model, threshold=0.0):
     """Every window scoring above `threshold`, greedy NMS, at most MAX_DETECTIONS."""
     rows, cols = model["cells"]
@@ -255,10 +263,7 @@ def hog_detect(levels, model, threshold=0.0):
         for y, x in zip(ys, xs):
             boxes.append([round(x * HOG_CELL / scale), round(y * HOG_CELL / scale), round(cols * HOG_CELL / scale), round(rows * HOG_CELL / scale)])
             scores.append(float(score[y, x]))
-    if not boxes:
-        return []
-    order = np.argsort(-np.asarray(scores))[: 50 * MAX_DETECTIONS]
-    return nms([boxes[i] for i in order], [scores[i] for i in order])[:MAX_DETECTIONS]
+    return best_after_nms(boxes, scores, 50)
 
 
 def train_hog(label, teach, greys, levels, rng):
@@ -330,10 +335,7 @@ def tm_detect(grey, templates):
         for y, x in zip(ys, xs):
             boxes.append([int(x), int(y), tw, th])
             scores.append(float(r[y, x]))
-    if not boxes:
-        return []
-    order = np.argsort(-np.asarray(scores))[: 20 * MAX_DETECTIONS]
-    return nms([boxes[i] for i in order], [scores[i] for i in order])[:MAX_DETECTIONS]
+    return best_after_nms(boxes, scores, 20)
 
 
 # --- The evaluation.
@@ -403,7 +405,7 @@ def ours_rows(reports):
     return rows
 
 
-def main(args):
+def main(args, emit):
     cv2.setNumThreads(args.threads)
     frames, labels = load(args.annotations)
     a, b = frame_range(args.teach_frames, len(frames))
@@ -451,10 +453,4 @@ def main(args):
         f"{args.annotations}: taught on frames {a}-{b}, tested on {c}-{d}, boxes under {args.min_size} px ignored; "
         f"OpenCV {cv2.__version__}, {args.threads} thread(s)\n\n" + table(methods)
     )
-    if args.json:
-        print(json.dumps(result))
-    else:
-        print(md, end="")
-    if args.report:
-        with open(args.report, "w") as f:
-            f.write(md)
+    emit(args, result, md)

@@ -397,7 +397,7 @@ def main():
             ap.error("--annotations needs --teach-frames A-B")
         import annotations_opencv
 
-        return annotations_opencv.main(args)
+        return annotations_opencv.main(args, emit)
     if not args.dataset:
         ap.error("--dataset is required (except with --annotations)")
     if args.timing and args.detection:
@@ -415,7 +415,7 @@ def main():
     if args.detection:
         import detection_opencv
 
-        return detection_opencv.main(args)
+        return detection_opencv.main(args, emit)
     if not args.windows:
         ap.error("--windows is required (except with --timing, --detection, --rig)")
 

@@ -282,7 +282,7 @@ def write_overlays(out_dir, frames, methods):
         cv2.imwrite(os.path.join(out_dir, f"{stem}.png"), img)
 
 
-def main(args):
+def main(args, emit):
     cv2.setNumThreads(args.threads)
     kind, frames, truth = load_sequence(args.dataset)
     teach_name = frames[0][0]
@@ -319,10 +319,4 @@ def main(args):
         md += "\n" + per_frame_table(result["methods"])
     if args.overlay:
         write_overlays(args.overlay, frames, result["methods"])
-    if args.json:
-        print(json.dumps(result))
-    else:
-        print(md, end="")
-    if args.report:
-        with open(args.report, "w") as f:
-            f.write(md)
+    emit(args, result, md)

@@ -7,9 +7,7 @@
 set -euo pipefail
 data="${1:?usage: check_bags.sh EUROC_DIR}"
 here="$(cd "$(dirname "$0")" && pwd)"
-venv="${ROS_VENV:-.venv-ros}"
-[ -x "$venv/bin/python" ] || python3 -m venv "$venv"
-"$venv/bin/pip" install -q -r "$here/requirements.txt"
+source "$here/venv.sh"
 py="$venv/bin/python"
 bin=target/release/cogstereo
 work=$(mktemp -d)

@@ -7,9 +7,7 @@
 set -euo pipefail
 data="${1:?usage: check_node.sh EUROC_DIR}"
 here="$(cd "$(dirname "$0")" && pwd)"
-venv="${ROS_VENV:-.venv-ros}"
-[ -x "$venv/bin/python" ] || python3 -m venv "$venv"
-"$venv/bin/pip" install -q -r "$here/requirements.txt"
+source "$here/venv.sh"
 bin=${COGSTEREO_BIN:-target/release/cogstereo}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT

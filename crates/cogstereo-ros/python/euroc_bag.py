@@ -25,15 +25,16 @@ from PIL import Image as PilImage
 
 HEADER = """std_msgs/Header header
 """
-DEPS = """================================================================================
-MSG: std_msgs/Header
-builtin_interfaces/Time stamp
-string frame_id
-================================================================================
-MSG: builtin_interfaces/Time
-int32 sec
-uint32 nanosec
-"""
+
+
+def dependency(name, fields):
+    """A type a definition uses, as a `ros2msg` schema lists it after the message's own fields."""
+    return "=" * 80 + f"\nMSG: {name}\n{fields}"
+
+
+DEPS = dependency("std_msgs/Header", "builtin_interfaces/Time stamp\nstring frame_id\n") + dependency(
+    "builtin_interfaces/Time", "int32 sec\nuint32 nanosec\n"
+)
 IMAGE_DEF = HEADER + """uint32 height
 uint32 width
 string encoding

@@ -42,75 +42,42 @@ IMAGE_HASH = "RIHS01_d31d41a9a4c4bc8eae9be757b0beed306564f7526c88ea6a4588fb95825
 
 # The Header and Time definitions that the bag tests' Image definition depends on.
 HEADER_DEFS = euroc_bag.DEPS
-HYPOTHESIS_DEFS = """================================================================================
-MSG: vision_msgs/ObjectHypothesisWithPose
-vision_msgs/ObjectHypothesis hypothesis
-geometry_msgs/PoseWithCovariance pose
-================================================================================
-MSG: vision_msgs/ObjectHypothesis
-string class_id
-float64 score
-================================================================================
-MSG: geometry_msgs/PoseWithCovariance
-geometry_msgs/Pose pose
-float64[36] covariance
-================================================================================
-MSG: geometry_msgs/Pose
-geometry_msgs/Point position
-geometry_msgs/Quaternion orientation
-================================================================================
-MSG: geometry_msgs/Point
-float64 x
-float64 y
-float64 z
-================================================================================
-MSG: geometry_msgs/Quaternion
-float64 x
-float64 y
-float64 z
-float64 w
-"""
-# vision_msgs 4.x, as in its .msg files.
-DET2D_DEF = """std_msgs/Header header
-vision_msgs/Detection2D[] detections
-================================================================================
-MSG: vision_msgs/Detection2D
-std_msgs/Header header
-vision_msgs/ObjectHypothesisWithPose[] results
-vision_msgs/BoundingBox2D bbox
-string id
-================================================================================
-MSG: vision_msgs/BoundingBox2D
-vision_msgs/Pose2D center
-float64 size_x
-float64 size_y
-================================================================================
-MSG: vision_msgs/Pose2D
-vision_msgs/Point2D position
-float64 theta
-================================================================================
-MSG: vision_msgs/Point2D
-float64 x
-float64 y
-""" + HYPOTHESIS_DEFS + HEADER_DEFS
-DET3D_DEF = """std_msgs/Header header
-vision_msgs/Detection3D[] detections
-================================================================================
-MSG: vision_msgs/Detection3D
-std_msgs/Header header
-vision_msgs/ObjectHypothesisWithPose[] results
-vision_msgs/BoundingBox3D bbox
-string id
-================================================================================
-MSG: vision_msgs/BoundingBox3D
-geometry_msgs/Pose center
-geometry_msgs/Vector3 size
-================================================================================
-MSG: geometry_msgs/Vector3
-float64 x
-float64 y
-float64 z
-""" + HYPOTHESIS_DEFS + HEADER_DEFS
+dep = euroc_bag.dependency
+XYZ = "float64 x\nfloat64 y\nfloat64 z\n"
+HYPOTHESIS_DEFS = (
+    dep("vision_msgs/ObjectHypothesisWithPose", "vision_msgs/ObjectHypothesis hypothesis\ngeometry_msgs/PoseWithCovariance pose\n")
+    + dep("vision_msgs/ObjectHypothesis", "string class_id\nfloat64 score\n")
+    + dep("geometry_msgs/PoseWithCovariance", "geometry_msgs/Pose pose\nfloat64[36] covariance\n")
+    + dep("geometry_msgs/Pose", "geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n")
+    + dep("geometry_msgs/Point", XYZ)
+    + dep("geometry_msgs/Quaternion", XYZ + "float64 w\n")
+)
+
+
+def detection_array(dim, bbox_fields, bbox_deps):
+    """vision_msgs 4.x's DetectionNDArray for dim "2D" or "3D", as in its .msg files."""
+    return (
+        f"std_msgs/Header header\nvision_msgs/Detection{dim}[] detections\n"
+        + dep(
+            f"vision_msgs/Detection{dim}",
+            f"std_msgs/Header header\nvision_msgs/ObjectHypothesisWithPose[] results\nvision_msgs/BoundingBox{dim} bbox\nstring id\n",
+        )
+        + dep(f"vision_msgs/BoundingBox{dim}", bbox_fields)
+        + bbox_deps
+        + HYPOTHESIS_DEFS
+        + HEADER_DEFS
+    )
+
+
+DET2D_DEF = detection_array(
+    "2D",
+    "vision_msgs/Pose2D center\nfloat64 size_x\nfloat64 size_y\n",
+    dep("vision_msgs/Pose2D", "vision_msgs/Point2D position\nfloat64 theta\n")
+    + dep("vision_msgs/Point2D", "float64 x\nfloat64 y\n"),
+)
+DET3D_DEF = detection_array(
+    "3D", "geometry_msgs/Pose center\ngeometry_msgs/Vector3 size\n", dep("geometry_msgs/Vector3", XYZ)
+)
 
 DECODE_2D = generate_dynamic("vision_msgs/msg/Detection2DArray", DET2D_DEF)["vision_msgs/msg/Detection2DArray"]
 DECODE_3D = generate_dynamic("vision_msgs/msg/Detection3DArray", DET3D_DEF)["vision_msgs/msg/Detection3DArray"]

@@ -10,17 +10,12 @@
 //
 // node e2e-attack.mjs BINARY PAIR_DIR OUT_DIR
 import { spawnSync } from 'node:child_process';
-import { mkdirSync } from 'node:fs';
 import { createServer } from 'node:http';
 import { join } from 'node:path';
-import { drawBox, launch, startServer, step, TIMEOUT } from './lib.mjs';
+import { cliArgs, drawBox, HEADLIGHT, launch, startServer, step, TIMEOUT } from './lib.mjs';
 
-const [bin, pair, out] = process.argv.slice(2);
-if (!bin || !pair || !out) { console.error('usage: node e2e-attack.mjs BINARY PAIR_DIR OUT_DIR'); process.exit(2); }
-mkdirSync(out, { recursive: true });
-const LABEL = 'headlight';
-const BOX = [505, 118, 62, 70]; // the motorcycle's headlight in im0.png (741 x 500)
-const WIDTH = 741;
+const [bin, pair, out] = cliArgs('e2e-attack.mjs', 'PAIR_DIR');
+const { label: LABEL, box: BOX, width: WIDTH } = HEADLIGHT;
 // A name of the attacker's own that Chromium resolves to 127.0.0.1, as a rebinding DNS would.
 const REBIND = 'rebind.test';
 

@@ -7,13 +7,11 @@
 // point on the bird's-eye plot, and the ms per frame. Screenshots go to OUT.
 //
 // node e2e-stream.mjs BINARY EUROC_DIR OUT_DIR
-import { mkdirSync, readFileSync } from 'node:fs';
+import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
-import { drawBox, run, step } from './lib.mjs';
+import { cliArgs, drawBox, run, step } from './lib.mjs';
 
-const [bin, euroc, out] = process.argv.slice(2);
-if (!bin || !euroc || !out) { console.error('usage: node e2e-stream.mjs BINARY EUROC_DIR OUT_DIR'); process.exit(2); }
-mkdirSync(out, { recursive: true });
+const [bin, euroc, out] = cliArgs('e2e-stream.mjs', 'EUROC_DIR');
 const LABEL = 'board';
 const BOX = [627, 186, 52, 69]; // the checkerboard in the first left frame (752 x 480)
 const WIDTH = 752;

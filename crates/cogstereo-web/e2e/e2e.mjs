@@ -3,16 +3,11 @@
 // checks the Knowledge page, marks a counter-example and undoes it. Screenshots go to OUT.
 //
 // node e2e.mjs BINARY PAIR_DIR OUT_DIR
-import { mkdirSync } from 'node:fs';
 import { join } from 'node:path';
-import { drawBox, run, step } from './lib.mjs';
+import { cliArgs, drawBox, HEADLIGHT, run, step } from './lib.mjs';
 
-const [bin, pair, out] = process.argv.slice(2);
-if (!bin || !pair || !out) { console.error('usage: node e2e.mjs BINARY PAIR_DIR OUT_DIR'); process.exit(2); }
-mkdirSync(out, { recursive: true });
-const LABEL = 'headlight';
-const BOX = [505, 118, 62, 70]; // the motorcycle's headlight in im0.png (741 x 500)
-const WIDTH = 741;
+const [bin, pair, out] = cliArgs('e2e.mjs', 'PAIR_DIR');
+const { label: LABEL, box: BOX, width: WIDTH } = HEADLIGHT;
 
 await run(bin, [pair], async (page, url) => {
   await step('open the page on a served pair', async () => {

@@ -2,11 +2,26 @@
 // headless, timing each step, and failing on any page error or request outside the server.
 import { chromium } from 'playwright-core';
 import { spawn } from 'node:child_process';
-import { mkdtempSync } from 'node:fs';
+import { mkdirSync, mkdtempSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 
 export const TIMEOUT = 120_000;
+
+// The motorcycle's headlight in im0.png (741 x 500): the box the pair scripts teach.
+export const HEADLIGHT = { label: 'headlight', box: [505, 118, 62, 70], width: 741 };
+
+// `node SCRIPT BINARY DIR OUT_DIR`: the three, OUT_DIR made; the usage line and exit 2 when one
+// is missing.
+export function cliArgs(script, dirName) {
+  const [bin, dir, out] = process.argv.slice(2);
+  if (!bin || !dir || !out) {
+    console.error(`usage: node ${script} BINARY ${dirName} OUT_DIR`);
+    process.exit(2);
+  }
+  mkdirSync(out, { recursive: true });
+  return [bin, dir, out];
+}
 
 // `cogstereo serve --kb (a new file) ARGS --addr 127.0.0.1:0`; resolves with the URL its first
 // stderr line gives.
