@@ -42,6 +42,25 @@ pub struct CalibArgs {
     pub kitti_cameras: Option<KittiPair>,
 }
 
+/// A stereo pair and its calibration, as `match` and `locate` take them.
+#[derive(clap::Args, Debug)]
+pub struct PairArgs {
+    #[arg(long)]
+    pub left: PathBuf,
+    #[arg(long)]
+    pub right: PathBuf,
+    #[command(flatten)]
+    pub calib: CalibArgs,
+}
+
+impl PairArgs {
+    /// The two images (checked to have one size), then the calibration, if any.
+    pub fn read(&self) -> Result<(ColorImage, ColorImage, Option<StereoRig>)> {
+        let (left, right) = pair(&self.left, &self.right)?;
+        Ok((left, right, calibration(&self.calib)?))
+    }
+}
+
 /// Reads the calibration the options name, if any.
 pub fn calibration(args: &CalibArgs) -> Result<Option<StereoRig>> {
     if let (Some(l), Some(r)) = (&args.calib_left, &args.calib_right) {

@@ -1,4 +1,5 @@
 //! Bad input: each case gives one clear error line naming the input, a non-zero exit, no panic.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -1,5 +1,6 @@
 //! `cogstereo bench`: its JSON layout, the synthetic stand-in without a dataset, and
 //! a readable error for an unknown stage.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::process::Command;
 

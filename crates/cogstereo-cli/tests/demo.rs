@@ -1,4 +1,5 @@
 //! `cogstereo demo` end to end: no data, no arguments beyond where to write.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::process::Command;
 

@@ -22,12 +22,7 @@ fn one_box_learn_then_scan_recognize() {
         let f = seq.frame(i).unwrap();
         let path = dir.path().join(format!("frame{i}.png"));
         f.scene.left.save(&path).unwrap();
-        let rect = f
-            .truth
-            .iter()
-            .find(|t| t.kind == ObjectKind::RedBuoy)
-            .and_then(|t| t.rect_left)
-            .unwrap();
+        let rect = f.rect_of(ObjectKind::RedBuoy).unwrap();
         (path, rect)
     };
     let (first, rect) = frame(0);

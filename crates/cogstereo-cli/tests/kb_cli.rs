@@ -1,4 +1,5 @@
 //! The learn / inspect / undo / export cycle through the `cogstereo` binary, and its errors.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod kb_support;
 

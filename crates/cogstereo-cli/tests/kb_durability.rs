@@ -6,6 +6,7 @@
 //! To land kills inside the transaction, the learns run with the test hook
 //! `COGSTEREO_TEST_LEARN_PAUSE_MS` (see `commands/learn.rs`): it sleeps after each sample row is
 //! written, inside the transaction, and prints a marker on stderr when the transaction has begun.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod kb_support;
 

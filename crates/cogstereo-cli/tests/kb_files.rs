@@ -1,6 +1,7 @@
 //! Bad knowledge base files through the CLI: a clear one-line error, no panic, and not a byte of
 //! the folder changed. Also permission failures, run as an unprivileged user when the tests run
 //! as root (where permissions do not bind).
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod kb_support;
 

@@ -4,6 +4,7 @@
 //! as often at the end of the sequence as at its start, and at least as often as without
 //! learning; each learnt session is in the knowledge base, and `kb forget --session` undoes it.
 //! Pixel-heavy: `.ci/run` step 2 runs it in `--release` (`--ignored`).
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod kb_support;
 

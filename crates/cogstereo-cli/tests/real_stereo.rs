@@ -1,4 +1,5 @@
 //! Matching on real data: Middlebury Motorcycle with its ground truth.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cogstereo_testdata as common;
 

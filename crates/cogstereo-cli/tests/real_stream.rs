@@ -3,6 +3,7 @@
 //! placed in 3D near OpenCV's triangulation of its corners; and the same frames, encoded at test
 //! time as a side-by-side H.264 MP4, find the board as well. The bounds are the issue's
 //! targets; the measured numbers are in docs/EVALUATION.md, "Streams".
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use serde_json::Value;
 use std::collections::HashMap;

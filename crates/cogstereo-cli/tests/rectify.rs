@@ -1,5 +1,6 @@
 //! `cogstereo rectify` on OpenCV's chessboard calibration (fixtures copied from OpenCV 5.1's
 //! output, see crates/cogstereo/tests/data/calib/README.md), then `match` on its output.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

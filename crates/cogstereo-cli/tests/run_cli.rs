@@ -2,6 +2,7 @@
 //! frame skipped with its reason, a raw source without calibration and a video without ffmpeg,
 //! without its layout or of odd width refused in one line (and a good one's overlays drawn), and
 //! Ctrl-C stopping the stream with the summary still printed.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod kb_support;
 

@@ -3,6 +3,7 @@
 //! EuRoC's layout (cam0 and its sensor.yaml); the red buoy taught on frame 0 is found and its
 //! world point lies near the truth; the frames before a far enough partner have no 3D; a bad
 //! poses file is one clear error.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod kb_support;
 
@@ -129,51 +130,36 @@ fn monocular_runs_on_a_folder_of_frames_and_on_euroc_cam0_with_world_points() {
     let seq = write_sequence(dir.path());
     let d = |p: &str| s(&dir.path().join(p));
     let (kb, yaml) = (d("k.db"), d("flight/mav0/cam0/sensor.yaml"));
-    let folder = ok(&[
-        "run",
-        "--monocular",
-        "--poses",
+    // `run --monocular --poses POSES --min-baseline M --kb KB`, then `rest`.
+    let run = |poses: &str, min_baseline: &str, rest: &[&str]| {
+        let mut args = vec![
+            "run",
+            "--monocular",
+            "--poses",
+            poses,
+            "--min-baseline",
+            min_baseline,
+            "--kb",
+            kb.as_str(),
+        ];
+        args.extend_from_slice(rest);
+        ok(&args)
+    };
+    let folder = run(
         &d("poses.txt"),
-        "--min-baseline",
         MIN_BASELINE,
-        "--kb",
-        &kb,
-        "--calib",
-        &yaml,
-        "--json",
-        &d("frames"),
-    ]);
+        &["--calib", &yaml, "--json", &d("frames")],
+    );
     check(&seq, &folder);
     // EuRoC: cam0's csv and sensor.yaml; the poses on its clock.
-    let euroc = ok(&[
-        "run",
-        "--monocular",
-        "--poses",
-        &d("poses_euroc.txt"),
-        "--min-baseline",
-        MIN_BASELINE,
-        "--kb",
-        &kb,
-        "--json",
-        &d("flight"),
-    ]);
+    let euroc = run(&d("poses_euroc.txt"), MIN_BASELINE, &["--json", &d("flight")]);
     check(&seq, &euroc);
     // The text view says which frame each was paired with.
-    let text = ok(&[
-        "run",
-        "--monocular",
-        "--poses",
+    let text = run(
         &d("poses.txt"),
-        "--min-baseline",
         "0.09",
-        "--kb",
-        &kb,
-        "--calib",
-        &yaml,
-        "--max-frames",
-        "3",
-        &d("frames"),
-    ]);
+        &["--calib", &yaml, "--max-frames", "3", &d("frames")],
+    );
     assert!(
         text.contains("paired with frame 0") && text.contains("no 3D:"),
         "{text}"

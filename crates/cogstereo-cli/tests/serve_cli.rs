@@ -1,5 +1,6 @@
 //! `cogstereo serve` through the binary: the first stderr line, the loopback rule and its
 //! refusal, the token with --allow-remote, and a missing source.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod kb_support;
 

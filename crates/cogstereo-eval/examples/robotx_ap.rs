@@ -6,6 +6,7 @@
 //! `cargo run --release -p cogstereo-eval --example robotx_ap -- DIR [--teach 1-10] [--test 20-96]
 //! [--mode scan|pyramid] [--labels N]` (`--labels N` copies the taught labels to N in all, or keeps the
 //! first N, to time many entities).
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cogstereo::cognition::{one_box, resolve_conflicts, Cognizer};
 use cogstereo::pipeline::Preset;
@@ -82,6 +83,8 @@ fn average_precision(mut hits: Vec<(f64, bool)>, truths: usize) -> f64 {
         / 101.0
 }
 
+// `u64::is_multiple_of` is newer than the workspace's rust-version.
+#[allow(clippy::manual_is_multiple_of)]
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let dir = PathBuf::from(args.first().expect("DIR"));

@@ -1,5 +1,6 @@
 //! Datasets with ground truth: a Middlebury 2014 stereo folder, and a folder of labelled images.
 
+use crate::error::require;
 use crate::pfm::{read_pfm, PfmChannels, PfmImage};
 use crate::{EvalError, Result};
 use cogstereo::geometry::{read_middlebury, StereoRig};
@@ -84,12 +85,7 @@ impl DisparityMap {
                 reason: format!("{scale} must be a positive number (disparity = pixel value / scale)"),
             });
         }
-        if !path.exists() {
-            return Err(EvalError::MissingFile {
-                path: path.to_path_buf(),
-                what: "ground-truth PNG",
-            });
-        }
+        require(path, "ground-truth PNG")?;
         // The pipeline's reader, so that the pixel limit holds here too.
         let img = cogstereo::image::open_stored(path).map_err(|e| EvalError::GroundTruth {
             path: path.to_path_buf(),
@@ -171,14 +167,6 @@ pub struct StereoDataset {
     pub ground_truth: DisparityMap,
     /// The calibration, when `calib.txt` exists.
     pub rig: Option<StereoRig>,
-}
-
-fn require(path: PathBuf, what: &'static str) -> Result<PathBuf> {
-    if path.exists() {
-        Ok(path)
-    } else {
-        Err(EvalError::MissingFile { path, what })
-    }
 }
 
 impl StereoDataset {

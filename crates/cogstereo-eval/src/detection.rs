@@ -242,7 +242,7 @@ impl DetectionSequence {
         let mut frames = Vec::new();
         for i in (0..sequence.len()).step_by(step.max(1)) {
             let frame = sequence.frame(i)?;
-            let Some(rect) = frame.truth.iter().find(|t| t.kind == kind).and_then(|t| t.rect_left) else {
+            let Some(rect) = frame.rect_of(kind) else {
                 continue;
             };
             frames.push((format!("frame {i}"), frame.scene.left, TruthBox::from(rect)));

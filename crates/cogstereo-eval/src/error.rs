@@ -1,6 +1,6 @@
 //! The one error type of the evaluation crate.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Everything that can go wrong while evaluating. Each variant names the file and the problem.
 #[derive(Debug, thiserror::Error)]
@@ -59,3 +59,45 @@ pub enum EvalError {
 
 /// Result with the evaluation crate's [`EvalError`].
 pub type Result<T, E = EvalError> = std::result::Result<T, E>;
+
+/// `path` back, or [`EvalError::MissingFile`] naming it as `what` when it does not exist.
+pub(crate) fn require<P: AsRef<Path>>(path: P, what: &'static str) -> Result<P> {
+    if path.as_ref().exists() {
+        Ok(path)
+    } else {
+        Err(EvalError::MissingFile {
+            path: path.as_ref().to_path_buf(),
+            what,
+        })
+    }
+}
+
+/// The row of a method table named `name`, or [`EvalError::UnknownMethod`] listing the table's
+/// names.
+pub(crate) fn find_method<T>(table: &'static [T], name: &str, name_of: fn(&T) -> &'static str) -> Result<&'static T> {
+    table
+        .iter()
+        .find(|m| name_of(m) == name)
+        .ok_or_else(|| EvalError::UnknownMethod {
+            name: name.to_string(),
+            known: names_of(table, name_of),
+        })
+}
+
+/// The names of a method table, comma-separated, for messages.
+pub(crate) fn names_of<T>(table: &[T], name_of: fn(&T) -> &'static str) -> String {
+    table.iter().map(name_of).collect::<Vec<_>>().join(", ")
+}
+
+/// What `read` reads from `path` (`std::fs::read`, `read_to_string`): a missing file is
+/// [`EvalError::MissingFile`] naming it as `what`, a failed read [`EvalError::Io`].
+pub(crate) fn read_existing<'p, T>(
+    path: &'p Path,
+    what: &'static str,
+    read: impl FnOnce(&'p Path) -> std::io::Result<T>,
+) -> Result<T> {
+    read(require(path, what)?).map_err(|e| EvalError::Io {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })
+}

@@ -13,6 +13,7 @@
 //! (see [`crate::dataset::DisparityMap`] for what counts as valid). In memory, rows run top to
 //! bottom like every other image of the project.
 
+use crate::error::read_existing;
 use crate::{EvalError, Result};
 use std::path::Path;
 
@@ -80,16 +81,7 @@ impl PfmImage {
 /// Reads a PFM file. The error names the file and what is wrong with it.
 pub fn read_pfm(path: impl AsRef<Path>) -> Result<PfmImage> {
     let path = path.as_ref();
-    if !path.exists() {
-        return Err(EvalError::MissingFile {
-            path: path.to_path_buf(),
-            what: "PFM file",
-        });
-    }
-    let bytes = std::fs::read(path).map_err(|e| EvalError::Io {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
-    })?;
+    let bytes = read_existing(path, "PFM file", std::fs::read)?;
     decode_pfm(&bytes).map_err(|reason| EvalError::Pfm {
         path: path.to_path_buf(),
         reason,

@@ -5,6 +5,7 @@
 //! its ground truth by the definitions of [`crate::metrics`].
 
 use crate::dataset::StereoDataset;
+use crate::error::{find_method, names_of};
 use crate::metrics::{auc_by_label, explained_share, percent, ErrorMetrics, WindowScore, CORRECT_PX};
 use crate::windows::Window;
 use crate::{EvalError, Named, Progress, Result};
@@ -194,18 +195,12 @@ pub const STEREO_METHODS: &[StereoMethod] = &[
 
 /// The names of the table, comma-separated, for messages.
 pub fn method_names() -> String {
-    STEREO_METHODS.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")
+    names_of(STEREO_METHODS, |m| m.name)
 }
 
 /// Looks a method up by name.
 pub fn stereo_method(name: &str) -> Result<&'static StereoMethod> {
-    STEREO_METHODS
-        .iter()
-        .find(|m| m.name == name)
-        .ok_or_else(|| EvalError::UnknownMethod {
-            name: name.to_string(),
-            known: method_names(),
-        })
+    find_method(STEREO_METHODS, name, |m| m.name)
 }
 
 /// Parses a comma-separated list of method names; `all` (or an empty list) is the whole table.

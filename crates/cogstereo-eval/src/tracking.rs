@@ -62,7 +62,7 @@ pub fn parse_truth(text: &str, path: &Path) -> Result<Vec<Rect>> {
         let [x, y, w, h] = values[..] else {
             return Err(bad(i + 1, format!("expected x y w h, got {} values", values.len())));
         };
-        if !(x >= 0.0 && y >= 0.0 && w >= 1.0 && h >= 1.0) || ![x, y, w, h].iter().all(|v| v.is_finite()) {
+        if !(x >= 0.0 && y >= 0.0 && w >= 1.0 && h >= 1.0 && [x, y, w, h].iter().all(|v| v.is_finite())) {
             return Err(bad(
                 i + 1,
                 format!("box [{x}, {y}, {w}, {h}] is empty or off the image"),

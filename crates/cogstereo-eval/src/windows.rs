@@ -16,6 +16,7 @@
 //! other tools (`bench/compare_opencv.py`) run on exactly the same windows.
 
 use crate::dataset::DisparityMap;
+use crate::error::read_existing;
 use crate::metrics::quantile_sorted;
 use crate::{EvalError, Result};
 use cogstereo::sampling::{top_down, SamplingConfig};
@@ -170,16 +171,7 @@ pub fn save_windows(path: impl AsRef<Path>, windows: &[Window]) -> Result<()> {
 /// against the image size.
 pub fn load_windows(path: impl AsRef<Path>, width: usize, height: usize) -> Result<Vec<Window>> {
     let path = path.as_ref();
-    if !path.exists() {
-        return Err(EvalError::MissingFile {
-            path: path.to_path_buf(),
-            what: "window list",
-        });
-    }
-    let text = std::fs::read_to_string(path).map_err(|e| EvalError::Io {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
-    })?;
+    let text = read_existing(path, "window list", std::fs::read_to_string)?;
     let windows: Vec<Window> = serde_json::from_str(&text).map_err(|e| EvalError::Windows {
         path: path.to_path_buf(),
         reason: e.to_string(),

@@ -2,6 +2,7 @@
 //! --annotations` end to end on a few frames; run by `.ci/run` step 2 (`--ignored`, release). The
 //! floors sit below the numbers measured on these frames (docs/EVALUATION.md, "Detection on
 //! labelled frames").
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cogstereo::pipeline::Preset;
 use cogstereo::teaching::annotations::{Annotations, Format, FrameRange};

@@ -3,6 +3,7 @@
 //! default preset must stay a little above its measured figures (regression bounds; the
 //! measurements are in `docs/EVALUATION.md`).
 //! Run by `.ci/run` with `cargo test -- --ignored` and `COGSTEREO_REQUIRE_DATA=1`.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cogstereo_testdata as common;
 

@@ -2,6 +2,7 @@
 //! EuRoC's raw pairs (50 windows on the board's centre): the protocol of `cogstereo eval rig`.
 //! The floors are the measured results on the committed code (docs/EVALUATION.md, "3D on real
 //! rigs"), so a change that loses a window fails here.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cogstereo::matching::MatchConfig;
 use cogstereo_eval::rig::{evaluate, BoardSplit, RigDataset, RigPath, RigProtocol, RigSummary};

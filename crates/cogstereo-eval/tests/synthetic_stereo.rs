@@ -2,6 +2,7 @@
 //! 640 x 480; docs/EVALUATION.md, "Texture: the synthetic maritime scenes"): the voting
 //! possibility ranks right matches above wrong ones, and the clear sky is answered by the
 //! window's ZNCC peak.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cogstereo::synthetic::{generate, SceneConfig};
 use cogstereo::ColorImage;

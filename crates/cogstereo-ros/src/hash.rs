@@ -257,7 +257,7 @@ pub fn type_hash<M: RosMessage>() -> Result<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::msg::{foxglove, sensor, vision};
+    use crate::msg::{dependency, foxglove, header_definitions, quaternion_definition, sensor, vision};
 
     /// rmw_zenoh's design document gives this hash for `std_msgs/msg/String`.
     #[test]
@@ -272,33 +272,19 @@ mod tests {
     /// keys carry it (Jazzy).
     #[test]
     fn the_hash_of_sensor_msgs_imu() {
-        let imu = "std_msgs/Header header
+        let imu = concat!(
+            "std_msgs/Header header
 geometry_msgs/Quaternion orientation
 float64[9] orientation_covariance # Row major about x, y, z axes
 geometry_msgs/Vector3 angular_velocity
 float64[9] angular_velocity_covariance
 geometry_msgs/Vector3 linear_acceleration
 float64[9] linear_acceleration_covariance
-================================================================================
-MSG: std_msgs/Header
-builtin_interfaces/Time stamp
-string frame_id
-================================================================================
-MSG: builtin_interfaces/Time
-int32 sec
-uint32 nanosec
-================================================================================
-MSG: geometry_msgs/Quaternion
-float64 x 0
-float64 y 0
-float64 z 0
-float64 w 1
-================================================================================
-MSG: geometry_msgs/Vector3
-float64 x
-float64 y
-float64 z
-";
+",
+            header_definitions!(),
+            quaternion_definition!(),
+            dependency!("geometry_msgs/Vector3", "float64 x\nfloat64 y\nfloat64 z\n")
+        );
         assert_eq!(
             rihs01("sensor_msgs/msg/Imu", imu).unwrap(),
             "RIHS01_7d9a00ff131080897a5ec7e26e315954b8eae3353c3f995c55faf71574000b5b"

@@ -1,5 +1,6 @@
 //! Bags written here with the `mcap` crate and our CDR encoder, read back as stream sources:
 //! the pairing, the calibration from `camera_info`, and the bad input the issue lists.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cogstereo::geometry::{read_euroc_pair, stereo_rectify, RectifyConfig, StereoRig};
 use cogstereo::ColorImage;

@@ -1,4 +1,5 @@
 //! Inputs the fuzzers found (fuzz/, docs/security.md), kept as regressions.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::Path;
 

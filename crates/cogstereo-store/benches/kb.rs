@@ -5,6 +5,7 @@
 //!   features), committed durably (WAL, synchronous = FULL): target < 20 ms.
 //!
 //! Run with `cargo bench -p cogstereo-store --bench kb`.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cogstereo::cognition::{CognitionConfig, Node};
 use cogstereo::features::{extract_sample, FeatureConfig, FeatureVector};

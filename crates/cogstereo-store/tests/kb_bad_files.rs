@@ -1,5 +1,6 @@
 //! Damaged, foreign and inaccessible files give a clear error, never a panic, and are never
 //! written: each test compares every byte of the folder before and after.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod common;
 

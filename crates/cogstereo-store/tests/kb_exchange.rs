@@ -1,4 +1,5 @@
 //! Export, import and merge: exact round trips, and bad files rejected whole.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod common;
 

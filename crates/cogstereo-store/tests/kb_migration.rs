@@ -1,4 +1,5 @@
 //! A database of the previous schema version (v1) opens, migrates and keeps its data.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod common;
 

@@ -1,6 +1,7 @@
 //! The monocular mode on synthetic sequences with exact poses: one camera moving
 //! sideways past the buoys, the red buoy taught from its box on frame 0, each frame paired with
 //! the latest earlier frame at least the minimum baseline away.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cogstereo::cognition::{one_box, Cognizer};
 use cogstereo::geometry::{format_tum, CameraCalibration, CameraPose, Trajectory};

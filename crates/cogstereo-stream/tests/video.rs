@@ -4,6 +4,7 @@
 //! lists the lost frames as skipped. Without ffmpeg the test says so and passes, unless
 //! `COGSTEREO_REQUIRE_DATA=1` (set by `.ci/run`) makes it a failure. A live camera is fed the
 //! same frames as an MJPEG stream.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod support;
 

@@ -3,7 +3,11 @@
 //! Tests on real data are `#[ignore]`d so that `cargo test` passes on a fresh clone; `.ci/run` runs
 //! them with `--ignored` and `COGSTEREO_REQUIRE_DATA=1`, which turns a missing dataset into a
 //! failure instead of a skip. The data is `$COGSTEREO_DATA`, else `../shared/data` beside the
-//! checkout (see the README, "Data").
+//! checkout (see the README, "Data"). Also the tests' small deterministic generator, [`Rng`].
+
+mod rng;
+
+pub use rng::Rng;
 
 use std::path::PathBuf;
 

@@ -6,7 +6,7 @@ mod support;
 use axum::http::StatusCode;
 use cogstereo_web::Limits;
 use serde_json::{json, Value};
-use support::{get, iou, post_form, rect_text, send_json, serve};
+use support::{get, iou, post_form, rect_text, send_json, serve, teach_buoy};
 
 #[tokio::test]
 async fn health_and_the_openapi_document() {
@@ -76,16 +76,7 @@ async fn frames_by_index_only() {
 #[tokio::test]
 async fn a_box_drawn_on_a_frame_is_learnt_and_found_at_once() {
     let s = serve(Limits::default(), None);
-    let rect = rect_text(s.buoy);
-    let r = post_form(
-        &s.router,
-        "/api/learn",
-        &[("frame", "0"), ("label", "red buoy"), ("rect", &rect)],
-        &[],
-    )
-    .await;
-    assert_eq!(r.status, StatusCode::OK, "{}", String::from_utf8_lossy(&r.bytes));
-    let a = r.json();
+    let a = teach_buoy(&s, "red buoy").await.json();
     assert_eq!(a["learnt"]["label"], "red buoy");
     assert!(a["learnt"]["samples"].as_u64().unwrap() >= 10, "{a}");
     let dets = a["detections"]["detections"].as_array().unwrap();
@@ -248,15 +239,7 @@ async fn uploads_are_learnt_and_recognised() {
 #[tokio::test]
 async fn rename_forget_and_export() {
     let s = serve(Limits::default(), None);
-    let rect = rect_text(s.buoy);
-    let r = post_form(
-        &s.router,
-        "/api/learn",
-        &[("frame", "0"), ("label", "buoy"), ("rect", &rect)],
-        &[],
-    )
-    .await;
-    assert_eq!(r.status, StatusCode::OK);
+    teach_buoy(&s, "buoy").await;
     let renamed = send_json(
         &s.router,
         "POST",

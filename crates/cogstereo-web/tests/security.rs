@@ -3,13 +3,14 @@
 //! a preflight each refused with its reason, and the page's own requests let through; the
 //! token on every request with --allow-remote; uploads limited in bytes and in pixels; and two
 //! tabs teaching at once losing nothing.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod support;
 
 use axum::body::Body;
 use axum::http::{Request, StatusCode};
 use cogstereo_web::Limits;
-use support::{get, multipart, post_form, rect_text, request, send, serve};
+use support::{get, multipart, post_form, rect_text, request, send, serve, teach_buoy};
 
 #[tokio::test]
 async fn only_the_embedded_assets_are_served() {
@@ -108,19 +109,6 @@ fn export(s: &support::Served) -> String {
         .unwrap()
 }
 
-/// Teaches the buoy as the page does; the knowledge base then holds one lesson to undo.
-async fn teach_the_buoy(s: &support::Served) {
-    let rect = rect_text(s.buoy);
-    let r = post_form(
-        &s.router,
-        "/api/learn",
-        &[("frame", "0"), ("label", "buoy"), ("rect", &rect)],
-        &[],
-    )
-    .await;
-    assert_eq!(r.status, StatusCode::OK, "{}", String::from_utf8_lossy(&r.bytes));
-}
-
 #[tokio::test]
 async fn a_host_that_does_not_name_the_server_is_refused() {
     let s = serve(Limits::default(), None);
@@ -159,7 +147,7 @@ async fn a_host_that_does_not_name_the_server_is_refused() {
 #[tokio::test]
 async fn writes_from_another_origin_are_refused_and_change_nothing() {
     let s = serve(Limits::default(), None);
-    teach_the_buoy(&s).await;
+    teach_buoy(&s, "buoy").await;
     let before = export(&s);
     let rect = rect_text(s.buoy);
     let token = s.token.clone();
@@ -227,7 +215,7 @@ async fn writes_from_another_origin_are_refused_and_change_nothing() {
 #[tokio::test]
 async fn without_the_token_nothing_private_is_read_or_written() {
     let s = serve(Limits::default(), None);
-    teach_the_buoy(&s).await;
+    teach_buoy(&s, "buoy").await;
     let before = export(&s);
     let rect = rect_text(s.buoy);
     let session = get(&s.router, "/api/entities/buoy").await.json()["sessions"][0]["id"]

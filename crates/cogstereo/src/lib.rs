@@ -20,6 +20,9 @@
 //!
 //! Where the paper contradicts itself the code follows `READING-NOTES.md` (cited as "note N").
 
+#[macro_use]
+mod named;
+
 pub mod error;
 pub mod image;
 pub mod types;

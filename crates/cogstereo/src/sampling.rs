@@ -116,6 +116,8 @@ pub enum SamplingMode {
 }
 
 impl SamplingMode {
+    pub const ALL: [SamplingMode; 3] = [SamplingMode::TopDown, SamplingMode::Scan, SamplingMode::Pyramid];
+
     pub const fn name(self) -> &'static str {
         match self {
             SamplingMode::TopDown => "top-down",
@@ -125,17 +127,9 @@ impl SamplingMode {
     }
 }
 
-impl std::str::FromStr for SamplingMode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "top-down" => Ok(SamplingMode::TopDown),
-            "scan" => Ok(SamplingMode::Scan),
-            "pyramid" => Ok(SamplingMode::Pyramid),
-            _ => Err(format!("unknown sampling '{s}': expected top-down, scan or pyramid")),
-        }
-    }
-}
+display_and_parse_by_name!(SamplingMode, name, SamplingMode::ALL, |s| format!(
+    "unknown sampling '{s}': expected top-down, scan or pyramid"
+));
 
 pub use crate::recognition::scan::{ScanConfig, DEFAULT_SCAN};
 

@@ -1,5 +1,6 @@
 //! The calibration readers on the fixtures of `tests/data/calib` (see its README), and their
 //! errors on malformed files. Runs on a fresh clone, without ../shared.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cogstereo::geometry::{
     read_calibration, read_calibration_with, read_kitti, read_middlebury, read_opencv, read_ros_pair, stereo_rectify,

@@ -2,6 +2,7 @@
 //! calibrated by OpenCV 5.1 itself): after our undistortion and rectification, corresponding
 //! corners lie on the same row. (That our R1, R2, P1, P2 match OpenCV's is checked on the copied
 //! fixture files in `calibration.rs`, without ../shared.)
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cogstereo_testdata as common;
 

@@ -2,6 +2,7 @@
 //! from one box on the first frame is found in later frames while it approaches and doubles in
 //! size; nothing is found where there is no buoy, and an image smaller than the taught box gives
 //! no detection and no error.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cogstereo::cognition::one_box;
 use cogstereo::pipeline::Preset;
@@ -22,12 +23,7 @@ fn sequence() -> Sequence {
 
 fn buoy_box(seq: &Sequence, i: usize) -> (ColorImage, Rect) {
     let f = seq.frame(i).unwrap();
-    let rect = f
-        .truth
-        .iter()
-        .find(|t| t.kind == ObjectKind::RedBuoy)
-        .and_then(|t| t.rect_left)
-        .unwrap();
+    let rect = f.rect_of(ObjectKind::RedBuoy).unwrap();
     (f.scene.left, rect)
 }
 

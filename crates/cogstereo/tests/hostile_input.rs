@@ -11,14 +11,7 @@ fn fixture(name: &str) -> PathBuf {
         .join(name)
 }
 
-const MOTORCYCLE: &str = "cam0=[994.978 0 311.193; 0 994.978 254.877; 0 0 1]
-cam1=[994.978 0 342.279; 0 994.978 254.877; 0 0 1]
-doffs=31.086
-baseline=193.001
-width=741
-height=500
-ndisp=64
-";
+const MOTORCYCLE: &str = include_str!("data/calib/middlebury-motorcycle.txt");
 
 #[test]
 fn a_calibration_claiming_a_huge_image_is_refused_naming_the_limit() {

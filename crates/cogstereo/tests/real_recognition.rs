@@ -1,4 +1,5 @@
 //! Recognition on real data: a face cognizer learnt from 10 LFW faces (paper preset).
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cogstereo_testdata as common;
 

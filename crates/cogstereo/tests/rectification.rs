@@ -2,6 +2,7 @@
 //! is turned by a known small rotation (and shifted a little off the baseline), with lens
 //! distortion, is rectified back; matching points then share rows to within 0.5 px (the issue's
 //! bound), checked on projected 3D points and on rendered, remapped images.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cogstereo::geometry::sample_window;
 use cogstereo::geometry::{

@@ -1,5 +1,6 @@
 //! Feature values against an independent numpy/OpenCV implementation of Eq. 2-14
 //! (`../shared/reference/features.json`).
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cogstereo_testdata as common;
 

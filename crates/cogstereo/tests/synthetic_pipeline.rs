@@ -2,6 +2,7 @@
 //! ten samples of other scenes, find it in new scenes, match it and place it in 3D. Needs no data.
 //!
 //! Numbers in the comments were measured with the default preset (voting matching) on seeds 1-8.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cogstereo::cognition::Cognizer;
 use cogstereo::features::extract_sample;

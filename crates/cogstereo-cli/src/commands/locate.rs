@@ -13,12 +13,8 @@ pub struct Args {
     /// The knowledge base (SQLite file).
     #[arg(long)]
     kb: PathBuf,
-    #[arg(long)]
-    left: PathBuf,
-    #[arg(long)]
-    right: PathBuf,
     #[command(flatten)]
-    calib: inputs::CalibArgs,
+    pair: inputs::PairArgs,
     #[command(flatten)]
     pipeline: inputs::PipelineArgs,
     /// Write an annotated side-by-side PNG.
@@ -37,16 +33,15 @@ struct Output<'a> {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let (left, right) = inputs::pair(&args.left, &args.right)?;
-    let rig = inputs::calibration(&args.calib)?;
+    let (left, right, rig) = args.pair.read()?;
     let cognizers = inputs::cognizers(&args.kb)?;
     let config = args.pipeline.config()?;
     let found = locate(&left, &right, rig.as_ref(), &cognizers, &config)?;
     let out: Vec<LocatedReport> = found.iter().map(LocatedReport::from).collect();
     if args.json {
         output::json_line(&Output {
-            left: &args.left.display().to_string(),
-            right: &args.right.display().to_string(),
+            left: &args.pair.left.display().to_string(),
+            right: &args.pair.right.display().to_string(),
             detections: out,
         })?;
     } else {

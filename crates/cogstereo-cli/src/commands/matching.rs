@@ -9,12 +9,8 @@ use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct Args {
-    #[arg(long)]
-    left: PathBuf,
-    #[arg(long)]
-    right: PathBuf,
     #[command(flatten)]
-    calib: inputs::CalibArgs,
+    pair: inputs::PairArgs,
     #[command(flatten)]
     tables: inputs::TableArgs,
     /// Largest disparity scanned (default: from --min-depth, else the calibration's ndisp, else
@@ -48,8 +44,7 @@ fn read_rects(path: &PathBuf) -> anyhow::Result<Vec<Rect>> {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let (left, right) = inputs::pair(&args.left, &args.right)?;
-    let rig = inputs::calibration(&args.calib)?;
+    let (left, right, rig) = args.pair.read()?;
     let (_, mut config) = inputs::preset(&args.preset)?;
     if let Some(m) = args.method {
         config.matching.method = m;

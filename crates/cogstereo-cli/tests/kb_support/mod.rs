@@ -1,5 +1,5 @@
 //! Helpers of the knowledge-base CLI tests: the built binary, synthetic images, snapshots.
-#![allow(dead_code)]
+#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -101,23 +101,9 @@ pub fn export(kb: &Path) -> serde_json::Value {
     serde_json::from_str(&ok(&["kb", "export", "--kb", s(kb), "-"])).expect("the export is JSON")
 }
 
-/// A small deterministic generator (SplitMix64) for kill points and delays.
-pub struct Rng(pub u64);
-
-impl Rng {
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `0..n`.
-    pub fn below(&mut self, n: u64) -> u64 {
-        self.next_u64() % n.max(1)
-    }
-}
+/// The deterministic generator of the kill points and delays.
+#[allow(unused_imports)]
+pub use cogstereo_testdata::Rng;
 
 /// The first `frames` frames of the drifting buoy (it approaches slowly) as
 /// `DIR/stream/left/%03d.png` and `DIR/stream/right/%03d.png`, its `DIR/calib.txt`, and the red
@@ -143,10 +129,7 @@ pub fn drifting_buoy(dir: &Path, frames: usize) -> Vec<Option<cogstereo::Rect>> 
             if i == 0 {
                 cogstereo::geometry::write_middlebury(dir.join("calib.txt"), &f.scene.rig).unwrap();
             }
-            f.truth
-                .iter()
-                .find(|t| t.kind == ObjectKind::RedBuoy)
-                .and_then(|t| t.rect_left)
+            f.rect_of(ObjectKind::RedBuoy)
         })
         .collect()
 }

@@ -1,7 +1,8 @@
 //! The named recognition methods: the presets, the ablation steps between them, and how a list
 //! of names is parsed.
 
-use crate::{EvalError, Result};
+use crate::error::{find_method, names_of};
+use crate::Result;
 use cogstereo::features::Descriptor;
 use cogstereo::pipeline::{PipelineConfig, Preset};
 use cogstereo::recognition::Decision;
@@ -101,22 +102,12 @@ pub const RECOGNITION_METHODS: &[RecognitionMethod] = &[
 
 /// The names of the table, comma-separated, for messages.
 pub fn recognition_method_names() -> String {
-    RECOGNITION_METHODS
-        .iter()
-        .map(|m| m.name)
-        .collect::<Vec<_>>()
-        .join(", ")
+    names_of(RECOGNITION_METHODS, |m| m.name)
 }
 
 /// Looks a method up by name.
 pub fn recognition_method(name: &str) -> Result<&'static RecognitionMethod> {
-    RECOGNITION_METHODS
-        .iter()
-        .find(|m| m.name == name)
-        .ok_or_else(|| EvalError::UnknownMethod {
-            name: name.to_string(),
-            known: recognition_method_names(),
-        })
+    find_method(RECOGNITION_METHODS, name, |m| m.name)
 }
 
 /// The row that evaluates `preset` as `cogstereo recognize --preset` runs it.

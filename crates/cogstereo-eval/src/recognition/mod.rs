@@ -253,6 +253,19 @@ struct Decided {
     confidence: Option<f64>,
 }
 
+impl Decided {
+    /// A baseline's answer: one label, decided and forced alike, with nothing else to say.
+    fn baseline(label: Option<usize>) -> Self {
+        Self {
+            label,
+            forced: label,
+            status: None,
+            possibility: None,
+            confidence: None,
+        }
+    }
+}
+
 impl Model {
     /// Trains on `learnt` labels of `draw`.
     fn train(kind: Kind, space: &Space, set: &LabelledSet, draw: &Draw, learnt: &[usize]) -> Result<Self> {
@@ -353,26 +366,14 @@ impl Model {
             }
             Model::Nearest(refs) | Model::Means(refs) => {
                 let l = Self::nearest(refs, f).map(|(l, _)| l);
-                Decided {
-                    label: l,
-                    forced: l,
-                    status: None,
-                    possibility: None,
-                    confidence: None,
-                }
+                Decided::baseline(l)
             }
             Model::Logistic { model, classes, refs } => {
                 let l = match model {
                     Some(m) => classes.get(m.predict(f.as_slice())?).copied(),
                     None => Self::nearest(refs, f).map(|(l, _)| l),
                 };
-                Decided {
-                    label: l,
-                    forced: l,
-                    status: None,
-                    possibility: None,
-                    confidence: None,
-                }
+                Decided::baseline(l)
             }
         })
     }

@@ -7,6 +7,15 @@ use cogstereo::features::Descriptor;
 
 /// Two labels: dark images ramping left to right and bright ones ramping top to bottom, with
 /// a little variation (HOG sees only the direction, the paper's statistics the brightness).
+/// Three shots, two draws: enough for the synthetic sets of these tests.
+fn quick() -> RecognitionEvalConfig {
+    RecognitionEvalConfig {
+        shots: 3,
+        draws: 2,
+        ..Default::default()
+    }
+}
+
 fn two_labels(n: usize) -> LabelledSet {
     let mk = |base: f32| -> Vec<ColorImage> {
         (0..n)
@@ -122,10 +131,8 @@ fn the_method_table_has_the_presets_and_one_change_per_step() {
 fn every_row_runs_beside_the_baselines() {
     let set = two_labels(6);
     let cfg = RecognitionEvalConfig {
-        shots: 3,
-        draws: 2,
         methods: parse_recognition_methods("all").unwrap(),
-        ..Default::default()
+        ..quick()
     };
     let r = evaluate_recognition(&set, None, &cfg, &NoProgress).unwrap();
     assert_eq!(r.methods.0.len(), RECOGNITION_METHODS.len() + BASELINES);
@@ -151,11 +158,7 @@ fn draws_are_deterministic_disjoint_and_sized() {
 #[test]
 fn separable_labels_are_recognised_by_every_method() {
     let set = two_labels(6);
-    let cfg = RecognitionEvalConfig {
-        shots: 3,
-        draws: 2,
-        ..Default::default()
-    };
+    let cfg = quick();
     let r = evaluate_recognition(&set, None, &cfg, &NoProgress).unwrap();
     assert_eq!(r.methods.0.len(), Preset::ALL.len() + BASELINES);
     for (name, m) in &r.methods.0 {
@@ -181,10 +184,8 @@ fn separable_labels_are_recognised_by_every_method() {
 fn one_class_reports_rates_and_aucs() {
     let set = two_labels(6);
     let cfg = RecognitionEvalConfig {
-        shots: 3,
-        draws: 2,
         one_class: Some("dark".into()),
-        ..Default::default()
+        ..quick()
     };
     let r = evaluate_recognition(&set, None, &cfg, &NoProgress).unwrap();
     for (name, m) in &r.methods.0 {

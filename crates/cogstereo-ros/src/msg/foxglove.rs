@@ -1,6 +1,6 @@
 //! `foxglove_msgs/msg/ImageAnnotations`: boxes and labels Foxglove draws over an image.
 
-use super::{RosMessage, Time};
+use super::{dependency, time_definition, RosMessage, Time};
 use crate::cdr::{Seq, Text};
 use serde::{Deserialize, Serialize};
 
@@ -69,7 +69,8 @@ pub struct ImageAnnotations {
 
 impl RosMessage for ImageAnnotations {
     const TYPE_NAME: &'static str = "foxglove_msgs/msg/ImageAnnotations";
-    const DEFINITION: &'static str = "foxglove_msgs/CircleAnnotation[] circles
+    const DEFINITION: &'static str = concat!(
+        "foxglove_msgs/CircleAnnotation[] circles
 foxglove_msgs/PointsAnnotation[] points
 foxglove_msgs/TextAnnotation[] texts
 ================================================================================
@@ -102,19 +103,9 @@ string text
 float64 font_size
 foxglove_msgs/Color text_color
 foxglove_msgs/Color background_color
-================================================================================
-MSG: foxglove_msgs/Point2
-float64 x
-float64 y
-================================================================================
-MSG: foxglove_msgs/Color
-float64 r
-float64 g
-float64 b
-float64 a
-================================================================================
-MSG: builtin_interfaces/Time
-int32 sec
-uint32 nanosec
-";
+",
+        dependency!("foxglove_msgs/Point2", "float64 x\nfloat64 y\n"),
+        dependency!("foxglove_msgs/Color", "float64 r\nfloat64 g\nfloat64 b\nfloat64 a\n"),
+        time_definition!()
+    );
 }

@@ -22,9 +22,24 @@ pub trait RosMessage: Serialize + DeserializeOwned {
     const DEFINITION: &'static str;
 }
 
+/// The line that separates definitions in a `ros2msg` schema (a macro, so that `concat!` takes it).
+macro_rules! separator {
+    () => {
+        "================================================================================"
+    };
+}
+
 /// The line that separates definitions in a `ros2msg` schema.
-pub const DEFINITION_SEPARATOR: &str =
-    "================================================================================";
+pub const DEFINITION_SEPARATOR: &str = separator!();
+
+/// A type a definition uses, as a `ros2msg` schema lists it after the message's own fields:
+/// the separator, `MSG: pkg/Type`, then the type's fields.
+macro_rules! dependency {
+    ($name:expr, $fields:expr) => {
+        concat!($crate::msg::separator!(), "\nMSG: ", $name, "\n", $fields)
+    };
+}
+pub(crate) use {dependency, separator};
 
 /// `builtin_interfaces/msg/Time`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize)]
@@ -62,18 +77,32 @@ pub struct Header {
 /// The definitions of the types every header message uses (a macro, so that `concat!` takes it).
 macro_rules! header_definitions {
     () => {
-        "================================================================================
-MSG: std_msgs/Header
-builtin_interfaces/Time stamp
-string frame_id
-================================================================================
-MSG: builtin_interfaces/Time
-int32 sec
-uint32 nanosec
-"
+        concat!(
+            $crate::msg::dependency!("std_msgs/Header", "builtin_interfaces/Time stamp\nstring frame_id\n"),
+            $crate::msg::time_definition!()
+        )
     };
 }
 pub(crate) use header_definitions;
+
+/// The definition of `builtin_interfaces/Time`, as a dependency.
+macro_rules! time_definition {
+    () => {
+        $crate::msg::dependency!("builtin_interfaces/Time", "int32 sec\nuint32 nanosec\n")
+    };
+}
+pub(crate) use time_definition;
+
+/// The definition of `geometry_msgs/Quaternion` (the identity by default), as a dependency.
+macro_rules! quaternion_definition {
+    () => {
+        $crate::msg::dependency!(
+            "geometry_msgs/Quaternion",
+            "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n"
+        )
+    };
+}
+pub(crate) use quaternion_definition;
 
 /// A fixed-size CDR array of more elements than serde's own arrays take (`float64[36]`).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -1,6 +1,6 @@
 //! `sensor_msgs`: the images and camera calibrations a bag or a camera driver sends.
 
-use super::{header_definitions, Header, RosMessage};
+use super::{dependency, header_definitions, Header, RosMessage};
 use crate::cdr::{Seq, Text};
 use serde::{Deserialize, Serialize};
 
@@ -94,13 +94,9 @@ uint32 binning_y
 sensor_msgs/RegionOfInterest roi
 ",
         header_definitions!(),
-        "================================================================================
-MSG: sensor_msgs/RegionOfInterest
-uint32 x_offset
-uint32 y_offset
-uint32 height
-uint32 width
-bool do_rectify
-"
+        dependency!(
+            "sensor_msgs/RegionOfInterest",
+            "uint32 x_offset\nuint32 y_offset\nuint32 height\nuint32 width\nbool do_rectify\n"
+        )
     );
 }

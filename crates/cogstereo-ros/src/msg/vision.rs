@@ -1,6 +1,6 @@
 //! `vision_msgs` (ROS 2, 4.x) and the `geometry_msgs` they use: what cogstereo publishes.
 
-use super::{header_definitions, Array, Header, RosMessage};
+use super::{dependency, Array, Header, RosMessage};
 use crate::cdr::{Seq, Text};
 use serde::{Deserialize, Serialize};
 
@@ -128,89 +128,67 @@ pub struct Detection3DArray {
 /// The definitions every detection uses after its own.
 macro_rules! hypothesis_definitions {
     () => {
-        "================================================================================
-MSG: vision_msgs/ObjectHypothesisWithPose
-vision_msgs/ObjectHypothesis hypothesis
-geometry_msgs/PoseWithCovariance pose
-================================================================================
-MSG: vision_msgs/ObjectHypothesis
-string class_id
-float64 score
-================================================================================
-MSG: geometry_msgs/PoseWithCovariance
-geometry_msgs/Pose pose
-float64[36] covariance
-================================================================================
-MSG: geometry_msgs/Pose
-geometry_msgs/Point position
-geometry_msgs/Quaternion orientation
-================================================================================
-MSG: geometry_msgs/Point
-float64 x
-float64 y
-float64 z
-================================================================================
-MSG: geometry_msgs/Quaternion
-float64 x 0
-float64 y 0
-float64 z 0
-float64 w 1
-"
+        concat!(
+            $crate::msg::dependency!(
+                "vision_msgs/ObjectHypothesisWithPose",
+                "vision_msgs/ObjectHypothesis hypothesis\ngeometry_msgs/PoseWithCovariance pose\n"
+            ),
+            $crate::msg::dependency!("vision_msgs/ObjectHypothesis", "string class_id\nfloat64 score\n"),
+            $crate::msg::dependency!(
+                "geometry_msgs/PoseWithCovariance",
+                "geometry_msgs/Pose pose\nfloat64[36] covariance\n"
+            ),
+            $crate::msg::dependency!(
+                "geometry_msgs/Pose",
+                "geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n"
+            ),
+            $crate::msg::dependency!("geometry_msgs/Point", "float64 x\nfloat64 y\nfloat64 z\n"),
+            $crate::msg::quaternion_definition!()
+        )
+    };
+}
+
+/// A `vision_msgs/DetectionNDArray` definition for `$n` "2" or "3": the array, the detection,
+/// its box (`$bbox` fields, `$bbox_deps` the types they use), then the hypotheses and the header.
+macro_rules! detection_array_definition {
+    ($n:literal, $bbox:literal, $bbox_deps:expr) => {
+        concat!(
+            "std_msgs/Header header\nvision_msgs/Detection",
+            $n,
+            "D[] detections\n",
+            $crate::msg::dependency!(
+                concat!("vision_msgs/Detection", $n, "D"),
+                concat!(
+                    "std_msgs/Header header\nvision_msgs/ObjectHypothesisWithPose[] results\nvision_msgs/BoundingBox",
+                    $n,
+                    "D bbox\nstring id\n"
+                )
+            ),
+            $crate::msg::dependency!(concat!("vision_msgs/BoundingBox", $n, "D"), $bbox),
+            $bbox_deps,
+            hypothesis_definitions!(),
+            $crate::msg::header_definitions!()
+        )
     };
 }
 
 impl RosMessage for Detection2DArray {
     const TYPE_NAME: &'static str = "vision_msgs/msg/Detection2DArray";
-    const DEFINITION: &'static str = concat!(
-        "std_msgs/Header header
-vision_msgs/Detection2D[] detections
-================================================================================
-MSG: vision_msgs/Detection2D
-std_msgs/Header header
-vision_msgs/ObjectHypothesisWithPose[] results
-vision_msgs/BoundingBox2D bbox
-string id
-================================================================================
-MSG: vision_msgs/BoundingBox2D
-vision_msgs/Pose2D center
-float64 size_x
-float64 size_y
-================================================================================
-MSG: vision_msgs/Pose2D
-vision_msgs/Point2D position
-float64 theta
-================================================================================
-MSG: vision_msgs/Point2D
-float64 x
-float64 y
-",
-        hypothesis_definitions!(),
-        header_definitions!()
+    const DEFINITION: &'static str = detection_array_definition!(
+        "2",
+        "vision_msgs/Pose2D center\nfloat64 size_x\nfloat64 size_y\n",
+        concat!(
+            dependency!("vision_msgs/Pose2D", "vision_msgs/Point2D position\nfloat64 theta\n"),
+            dependency!("vision_msgs/Point2D", "float64 x\nfloat64 y\n")
+        )
     );
 }
 
 impl RosMessage for Detection3DArray {
     const TYPE_NAME: &'static str = "vision_msgs/msg/Detection3DArray";
-    const DEFINITION: &'static str = concat!(
-        "std_msgs/Header header
-vision_msgs/Detection3D[] detections
-================================================================================
-MSG: vision_msgs/Detection3D
-std_msgs/Header header
-vision_msgs/ObjectHypothesisWithPose[] results
-vision_msgs/BoundingBox3D bbox
-string id
-================================================================================
-MSG: vision_msgs/BoundingBox3D
-geometry_msgs/Pose center
-geometry_msgs/Vector3 size
-================================================================================
-MSG: geometry_msgs/Vector3
-float64 x
-float64 y
-float64 z
-",
-        hypothesis_definitions!(),
-        header_definitions!()
+    const DEFINITION: &'static str = detection_array_definition!(
+        "3",
+        "geometry_msgs/Pose center\ngeometry_msgs/Vector3 size\n",
+        dependency!("geometry_msgs/Vector3", "float64 x\nfloat64 y\nfloat64 z\n")
     );
 }

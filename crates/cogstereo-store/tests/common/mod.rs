@@ -1,5 +1,5 @@
 //! Shared helpers of the store's integration tests: synthetic sessions, no images needed.
-#![allow(dead_code)]
+#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
 use cogstereo::cognition::{CognitionConfig, Node};
 use cogstereo::features::{FeatureConfig, FeatureVector};
@@ -7,23 +7,7 @@ use cogstereo::Rect;
 use cogstereo_store::{content_hash, KnowledgeBase, NewSession, SampleProvenance};
 use std::path::{Path, PathBuf};
 
-/// A small deterministic generator (SplitMix64), so that the tests need no RNG crate.
-pub struct Rng(pub u64);
-
-impl Rng {
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    pub fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
+pub use cogstereo_testdata::Rng;
 
 /// A session of `n` samples of `config`'s length, scattered around a centre set by `seed`.
 pub fn session(label: &str, n: usize, seed: u64, config: FeatureConfig) -> NewSession {

@@ -1,6 +1,7 @@
 //! What the stream tests share: the drifting buoy's first frames as a left/right folder with the
 //! buoy taught from its box on the first frame, a run over a source, and the check that the buoy
 //! is found and tracked.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cogstereo::cognition::{one_box, Cognizer};
 use cogstereo::geometry::StereoRig;

@@ -1,7 +1,7 @@
 //! A served synthetic stereo pair (a red buoy on the sea, with its calibration) and requests
 //! through the router without a socket.
 
-#![allow(dead_code)]
+#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
 use axum::body::Body;
 use axum::http::{HeaderValue, Method, Request, StatusCode};
@@ -43,12 +43,7 @@ pub fn serve(limits: Limits, token: Option<&str>) -> Served {
     let (left, right) = (dir.path().join("left.png"), dir.path().join("right.png"));
     f.scene.left.save(&left).unwrap();
     f.scene.right.save(&right).unwrap();
-    let buoy = f
-        .truth
-        .iter()
-        .find(|t| t.kind == ObjectKind::RedBuoy)
-        .and_then(|t| t.rect_left)
-        .unwrap();
+    let buoy = f.rect_of(ObjectKind::RedBuoy).unwrap();
     let left_png = std::fs::read(&left).unwrap();
     let config = ServeConfig {
         kb: dir.path().join("kb.db"),
@@ -180,6 +175,20 @@ pub async fn post_form(
             .unwrap(),
     )
     .await
+}
+
+/// Teaches the buoy of frame 0 as `label`, as the page does; the reply must be 200.
+pub async fn teach_buoy(s: &Served, label: &str) -> Reply {
+    let rect = rect_text(s.buoy);
+    let r = post_form(
+        &s.router,
+        "/api/learn",
+        &[("frame", "0"), ("label", label), ("rect", &rect)],
+        &[],
+    )
+    .await;
+    assert_eq!(r.status, StatusCode::OK, "{}", String::from_utf8_lossy(&r.bytes));
+    r
 }
 
 pub async fn send_json(router: &axum::Router, method: &str, uri: &str, body: Value) -> Reply {

@@ -38,6 +38,8 @@ pub enum Domain {
 }
 
 impl Domain {
+    pub const ALL: [Domain; 3] = [Domain::Time, Domain::Frequency, Domain::Hybrid];
+
     /// Length of a vector of this domain.
     pub const fn len(self) -> usize {
         match self {
@@ -68,23 +70,9 @@ impl Domain {
     }
 }
 
-impl fmt::Display for Domain {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for Domain {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "time" => Ok(Domain::Time),
-            "frequency" => Ok(Domain::Frequency),
-            "hybrid" => Ok(Domain::Hybrid),
-            _ => Err(format!("unknown domain '{s}': expected time, frequency or hybrid")),
-        }
-    }
-}
+display_and_parse_by_name!(Domain, name, Domain::ALL, |s| format!(
+    "unknown domain '{s}': expected time, frequency or hybrid"
+));
 
 /// The standard sample size the paper leaves open (note 6). 32 x 32 measured as good as 16 and
 /// better than 64 in the prototype.

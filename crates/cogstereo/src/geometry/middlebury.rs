@@ -134,14 +134,7 @@ pub fn parse_middlebury(text: &str) -> Result<StereoRig, String> {
 mod tests {
     use super::*;
 
-    const MOTORCYCLE: &str = "cam0=[994.978 0 311.193; 0 994.978 254.877; 0 0 1]
-cam1=[994.978 0 342.279; 0 994.978 254.877; 0 0 1]
-doffs=31.086
-baseline=193.001
-width=741
-height=500
-ndisp=64
-";
+    const MOTORCYCLE: &str = include_str!("../../tests/data/calib/middlebury-motorcycle.txt");
 
     #[test]
     fn parses_the_motorcycle_calibration() {

@@ -193,7 +193,7 @@ impl<'a> WindowCurves<'a> {
             MarginCurve::Plain => self.answer,
             #[cfg(test)]
             MarginCurve::Given(c) => c,
-            MarginCurve::AlongRows(cell, curve) => cell.get_or_init(|| curve()),
+            MarginCurve::AlongRows(cell, curve) => cell.get_or_init(curve),
         }
     }
 }

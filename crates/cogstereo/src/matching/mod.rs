@@ -30,7 +30,6 @@ use crate::sampling::SampleSize;
 use crate::{Error, Point3, Rect, Result};
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
-use std::fmt;
 use std::sync::OnceLock;
 use voting::VotingConfig;
 use zncc::GreyIntegral;
@@ -97,20 +96,9 @@ impl MatchMethod {
     }
 }
 
-impl fmt::Display for MatchMethod {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for MatchMethod {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        MatchMethod::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| {
-            format!("unknown matching method '{s}': expected forward, inverse, combined, zncc or voting")
-        })
-    }
-}
+display_and_parse_by_name!(MatchMethod, name, MatchMethod::ALL, |s| format!(
+    "unknown matching method '{s}': expected forward, inverse, combined, zncc or voting"
+));
 
 /// sigma0 of Eq. 21.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

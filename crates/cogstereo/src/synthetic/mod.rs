@@ -34,7 +34,6 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use render::{Billboard, Eye, Water, World};
 use serde::{Deserialize, Serialize};
-use std::fmt;
 
 pub use monocular::{MonocularConfig, MonocularFrame, MonocularObject, MonocularSequence};
 pub use sequence::{
@@ -131,21 +130,10 @@ impl ObjectKind {
     }
 }
 
-impl fmt::Display for ObjectKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.label())
-    }
-}
-
-impl std::str::FromStr for ObjectKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        ObjectKind::ALL.into_iter().find(|k| k.label() == s).ok_or_else(|| {
-            let names: Vec<&str> = ObjectKind::ALL.iter().map(|k| k.label()).collect();
-            format!("unknown object '{s}': expected one of {}", names.join(", "))
-        })
-    }
-}
+display_and_parse_by_name!(ObjectKind, label, ObjectKind::ALL, |s| {
+    let names: Vec<&str> = ObjectKind::ALL.iter().map(|k| k.label()).collect();
+    format!("unknown object '{s}': expected one of {}", names.join(", "))
+});
 
 /// How a scene is generated. The layout (positions and depths) follows from `seed`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

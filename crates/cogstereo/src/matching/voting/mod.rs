@@ -156,15 +156,13 @@ impl StereoMatcher<'_> {
     /// Stage 2: the votes of `rect`'s pixels over disparities `0..=max_d`; `None` without any.
     pub(super) fn ballot(&self, rect: Rect, max_d: usize) -> Option<Ballot> {
         let (w, h) = (self.left.img.width(), self.left.img.height());
-        votes::vote(
-            &self.left.matrices,
-            &self.right.matrices,
-            w,
-            h,
-            rect,
-            max_d,
-            &self.voting.votes,
-        )
+        let matrices = votes::Matrices {
+            left: &self.left.matrices,
+            right: &self.right.matrices,
+            width: w,
+            height: h,
+        };
+        votes::vote(matrices, rect, max_d, &self.voting.votes)
     }
 
     /// Stage 3: the window's answer from its votes and, unless the votes answer alone, its ZNCC

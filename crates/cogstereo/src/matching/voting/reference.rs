@@ -2,7 +2,7 @@
 //! reference that the streaming [`super::votes::vote`] must agree with in the tests.
 
 use super::ballot::{centre, summarise, Ballot};
-use super::votes::{fill_row, parabola, VoteParams};
+use super::votes::{fill_row, parabola, Matrices, VoteParams};
 
 /// Running box sums of a row-major `w` x `h` plane over `(2r+1)^2` neighbourhoods; entries whose
 /// neighbourhood leaves the plane are left at 0 (callers never read them).
@@ -62,18 +62,14 @@ fn crop(mat: &[f32], width: usize, reg: Region, weight: f32) -> Vec<f32> {
 /// The first implementation of [`super::votes::vote`] (one ZNCC volume per window, running box sums): the
 /// reference the row-streaming one must agree with.
 ///
-/// `left` and `right` are the six time-domain matrices of each image (`width` x `height`).
 /// Returns `None` when no vote survives.
-#[allow(clippy::too_many_arguments)]
-pub(super) fn reference_vote(
-    left: &[Vec<f32>; 6],
-    right: &[Vec<f32>; 6],
-    width: usize,
-    height: usize,
-    win: crate::Rect,
-    max_d: usize,
-    cfg: &VoteParams,
-) -> Option<Ballot> {
+pub(super) fn reference_vote(m: Matrices<'_>, win: crate::Rect, max_d: usize, cfg: &VoteParams) -> Option<Ballot> {
+    let Matrices {
+        left,
+        right,
+        width,
+        height,
+    } = m;
     let r = cfg.support_radius;
     // Left pixels whose costs are needed: the window's, plus those that its right pixels may
     // match back to (left-right check), all with their sub-sample inside the image.
@@ -99,14 +95,7 @@ pub(super) fn reference_vote(
         w: lreg.x0 + lreg.w - rx0,
         h: lreg.h,
     };
-    let weights = [
-        1.0,
-        1.0,
-        1.0,
-        cfg.gradient_weight,
-        cfg.gradient_weight,
-        cfg.gradient_weight,
-    ];
+    let weights = cfg.weights();
     let lm: Vec<Vec<f32>> = (0..6).map(|c| crop(&left[c], width, lreg, weights[c])).collect();
     let rm: Vec<Vec<f32>> = (0..6).map(|c| crop(&right[c], width, rreg, weights[c])).collect();
     let n = ((2 * r + 1) * (2 * r + 1)) as f32;

@@ -37,6 +37,24 @@ pub(crate) struct VoteParams {
     pub fill: bool,
 }
 
+impl VoteParams {
+    /// The weight of each matrix: 1 for the colours, `gradient_weight` for the gradients.
+    pub(crate) fn weights(&self) -> [f32; MATRICES] {
+        let gw = self.gradient_weight;
+        [1.0, 1.0, 1.0, gw, gw, gw]
+    }
+}
+
+/// The six time-domain matrices of the left and of the right image, `width` x `height` each:
+/// what the pixels vote on.
+#[derive(Clone, Copy)]
+pub(crate) struct Matrices<'a> {
+    pub left: &'a [Vec<f32>; MATRICES],
+    pub right: &'a [Vec<f32>; MATRICES],
+    pub width: usize,
+    pub height: usize,
+}
+
 impl Default for VoteParams {
     fn default() -> Self {
         Self {
@@ -400,20 +418,12 @@ fn row_scores(
 /// It runs one image row at a time: per disparity, the last `2r + 1` rows of products boxed along
 /// the row stay in a ring, so each product is taken once, and every sum has a fixed order (no
 /// running sums), so a pixel's score does not depend on the window it is computed for.
-pub(crate) fn vote(
-    left: &[Vec<f32>; 6],
-    right: &[Vec<f32>; 6],
-    width: usize,
-    height: usize,
-    win: crate::Rect,
-    max_d: usize,
-    cfg: &VoteParams,
-) -> Option<Ballot> {
-    let sp = Span::new(width, height, win, max_d, cfg.support_radius)?;
+pub(crate) fn vote(m: Matrices<'_>, win: crate::Rect, max_d: usize, cfg: &VoteParams) -> Option<Ballot> {
+    let sp = Span::new(m.width, m.height, win, max_d, cfg.support_radius)?;
     let input = VoteInput {
-        left,
-        right,
-        width,
+        left: m.left,
+        right: m.right,
+        width: m.width,
         win,
         cfg,
     };
@@ -447,8 +457,7 @@ fn vote_in(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<Ballot> {
     } = *input;
     let (k, nd, cols) = (sp.k, sp.nd, sp.cols);
     let r = k / 2;
-    let gw = cfg.gradient_weight;
-    let weights = [1.0, 1.0, 1.0, gw, gw, gw];
+    let weights = cfg.weights();
     let rn = sp.right_count();
     let backs = sp.hi - sp.back0;
     reset(&mut s.left_rows, k * MATRICES * sp.lw, 0.0);
@@ -650,6 +659,15 @@ mod tests {
 
     /// Six matrices of a textured `w` x `h` image and of its view shifted by `shift` pixels, with
     /// a flat patch (textureless) and noise from `seed`.
+    fn mats<'a>(l: &'a [Vec<f32>; 6], r: &'a [Vec<f32>; 6], width: usize, height: usize) -> Matrices<'a> {
+        Matrices {
+            left: l,
+            right: r,
+            width,
+            height,
+        }
+    }
+
     fn shifted_matrices(w: usize, h: usize, shift: usize, seed: u64) -> ([Vec<f32>; 6], [Vec<f32>; 6]) {
         let hash = |x: usize, y: usize, c: usize| -> f32 {
             let mut v = (x as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
@@ -685,7 +703,7 @@ mod tests {
     fn a_pure_shift_gets_its_disparity_and_full_support() {
         let (w, h) = (90, 30);
         let (l, r) = shifted_matrices(w, h, 7, 3);
-        let got = vote(&l, &r, w, h, Rect::new(40, 8, 20, 14), 16, &VoteParams::default()).unwrap();
+        let got = vote(mats(&l, &r, w, h), Rect::new(40, 8, 20, 14), 16, &VoteParams::default()).unwrap();
         assert!((got.median - 7.0).abs() < 0.05, "{got:?}");
         assert!(got.support(got.median, SUPPORT_PX) > 0.9, "{got:?}");
     }
@@ -704,7 +722,7 @@ mod tests {
             let win = Rect::new(x, y, ww.min(w - x), wh.min(h - y));
             let max_d = max_d.min(win.right() - 1);
             let cfg = VoteParams { fill, ..VoteParams::default() };
-            let (a, b) = (vote(&l, &r, w, h, win, max_d, &cfg), reference_vote(&l, &r, w, h, win, max_d, &cfg));
+            let (a, b) = (vote(mats(&l, &r, w, h), win, max_d, &cfg), reference_vote(mats(&l, &r, w, h), win, max_d, &cfg));
             prop_assert_eq!(a.is_some(), b.is_some());
             if let (Some(a), Some(b)) = (a, b) {
                 let px = 1.5 / win.area() as f64;
@@ -719,7 +737,7 @@ mod tests {
     fn the_centre_support_counts_over_the_centre_pixels() {
         let (l, r) = shifted_matrices(60, 40, 7, 3);
         let win = crate::Rect::new(20, 8, 32, 24);
-        let got = vote(&l, &r, 60, 40, win, 16, &VoteParams::default()).unwrap();
+        let got = vote(mats(&l, &r, 60, 40), win, 16, &VoteParams::default()).unwrap();
         assert_eq!(got.centre_total, centre(win).area());
         assert!(got.centre_support(7.0, SUPPORT_PX) > 0.9, "{got:?}");
         assert_eq!(got.centre_support(14.0, SUPPORT_PX), 0.0);

@@ -27,14 +27,12 @@ const COARSE_PROTOTYPES: usize = 2;
 pub(super) const KEEP_PER_CANDIDATE: usize = 12;
 /// Candidates overlapping a better one by more than this IoU are near-duplicates.
 pub(super) const CANDIDATE_IOU: f64 = 0.5;
-/// A candidate is refined only from this possibility up: below it the window is not the entity.
 /// The cheap stage asks for the corners of the window this many steps ahead of the one it
 /// computes (see [`Tables::prefetch`]).
 const PREFETCH_AHEAD: usize = 4;
 /// (turn, prototype) pairs whose distances to a window are computed side by side: one AVX2
 /// register of f64.
 const PAIR_LANES: usize = 4;
-/// The first refinement step, as a share of the window's side; it halves when nothing improves.
 
 /// Summed-area tables of the cheap stage: for each of `C` smoothed channels (Eq. 2) its sum and
 /// sum of squares, then the sum and sum of squares of the grey level's gradient magnitude

@@ -245,9 +245,6 @@ fn refine(
     Ok(best)
 }
 
-/// Scene recognition by scanning (see the module documentation); the detections sorted by
-/// decreasing P. An image smaller than every taught size gives no detection. Each of `seeds` (a
-
 /// The windows of `candidates` nearest first, of which a window is dropped when a nearer one of
 /// its entity overlaps it by more than [`CANDIDATE_IOU`]: `per_entity` at most per entity.
 fn distinct<T: Copy>(

@@ -53,7 +53,7 @@ use crate::synthetic::{
     shoot, Geometry, ObjectKind, Scene, SceneConfig, Staged, BASELINE_M, CAMERA_HEIGHT_M, CLEARANCE_PX,
     PLACEMENT_TRIES, POST_TOP_M, POST_WIDTH_M, SUBMERGED_M,
 };
-use crate::{Error, Point3, Result};
+use crate::{Error, Point3, Rect, Result};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::TAU;
@@ -107,6 +107,14 @@ pub struct SequenceFrame {
     pub scene: Scene,
     /// One entry per object, in id order (`truth[i].id == TrackId(i)`).
     pub truth: Vec<TrackTruth>,
+}
+
+impl SequenceFrame {
+    /// The left-image box of the first object of `kind`; `None` when there is none or it shows
+    /// no pixel.
+    pub fn rect_of(&self, kind: ObjectKind) -> Option<Rect> {
+        self.truth.iter().find(|t| t.kind == kind).and_then(|t| t.rect_left)
+    }
 }
 
 /// How an entity moves: its offsets from its first-frame place at time t.
