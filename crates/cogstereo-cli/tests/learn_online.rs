@@ -27,12 +27,7 @@ fn found(out: &str, truths: &[Option<Rect>]) -> (Vec<Option<f64>>, Value) {
         let i = line["frame"].as_u64().unwrap() as usize;
         let Some(truth) = truths[i] else { continue };
         hit[i] = line["detections"].as_array().unwrap().iter().find_map(|d| {
-            let r: Vec<usize> = d["rect"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|v| v.as_u64().unwrap() as usize)
-                .collect();
+            let r: Vec<usize> = serde_json::from_value(d["rect"].clone()).unwrap();
             (Rect::new(r[0], r[1], r[2], r[3]).iou(&truth) >= 0.5).then(|| d["possibility"].as_f64().unwrap())
         });
     }

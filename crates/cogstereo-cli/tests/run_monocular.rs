@@ -76,12 +76,7 @@ fn write_sequence(dir: &Path) -> MonocularSequence {
 }
 
 fn rect_of(v: &Value) -> Rect {
-    let n: Vec<usize> = v
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_u64().unwrap() as usize)
-        .collect();
+    let n: Vec<usize> = serde_json::from_value(v.clone()).unwrap();
     Rect::new(n[0], n[1], n[2], n[3])
 }
 
@@ -187,29 +182,24 @@ fn a_bad_poses_file_or_a_missing_calibration_is_one_clear_error() {
         "# t x y z qx qy qz qw\n0.0 0 0 0 0 0 0 1\n0.1 0 0 0 0 0 1\n",
     )
     .unwrap();
-    let e = fails(&[
-        "run",
-        "--monocular",
-        "--poses",
-        &d("poses.txt"),
-        "--kb",
-        &d("k.db"),
-        &d("frames"),
-    ]);
+    let bad_run = || {
+        fails(&[
+            "run",
+            "--monocular",
+            "--poses",
+            &d("poses.txt"),
+            "--kb",
+            &d("k.db"),
+            &d("frames"),
+        ])
+    };
+    let e = bad_run();
     assert!(
         e.contains("poses.txt line 3") && e.contains("expected 8 numbers"),
         "{e}"
     );
     std::fs::write(d("poses.txt"), "0.0 0 0 0 0 0 0 1\n").unwrap();
-    let e = fails(&[
-        "run",
-        "--monocular",
-        "--poses",
-        &d("poses.txt"),
-        "--kb",
-        &d("k.db"),
-        &d("frames"),
-    ]);
+    let e = bad_run();
     assert!(e.contains("--calib"), "{e}");
     // --monocular without --poses is refused by the argument parser.
     let out = kb_support::run(&["run", "--monocular", "--kb", &d("k.db"), &d("frames")]);

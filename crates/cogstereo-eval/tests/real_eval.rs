@@ -174,25 +174,15 @@ fn digits_closed_set_with_baselines() {
     };
     let r = evaluate_recognition(&set, None, &cfg, &NoProgress).expect("closed-set eval runs");
     assert_finite(&r);
-    let RecognitionMetrics::ClosedSet(px) = r.methods.get("1nn-pixels").unwrap() else {
-        panic!()
+    let closed_set = |name: &str| match r.methods.get(name) {
+        Some(RecognitionMetrics::ClosedSet(m)) => m,
+        other => panic!("{name}: {other:?}"),
     };
-    assert!(
-        px.accuracy.mean > DIGITS_NN_PIXELS_MIN,
-        "1-NN pixels {:.1}%",
-        px.accuracy.mean
-    );
-    let RecognitionMetrics::ClosedSet(hog) = r.methods.get(HOG_LOGREG).unwrap() else {
-        panic!()
-    };
-    assert!(
-        hog.accuracy.mean >= DIGITS_HOG_LOGREG_MIN,
-        "HOG + logistic regression {:.1}%",
-        hog.accuracy.mean
-    );
-    let RecognitionMetrics::ClosedSet(d) = r.methods.get(DEFAULT_RECOGNITION_METHOD).unwrap() else {
-        panic!()
-    };
+    let px = closed_set("1nn-pixels").accuracy.mean;
+    assert!(px > DIGITS_NN_PIXELS_MIN, "1-NN pixels {px:.1}%");
+    let hog = closed_set(HOG_LOGREG).accuracy.mean;
+    assert!(hog >= DIGITS_HOG_LOGREG_MIN, "HOG + logistic regression {hog:.1}%");
+    let d = closed_set(DEFAULT_RECOGNITION_METHOD);
     assert!(
         d.accuracy.mean >= DIGITS_ACCURACY_MIN,
         "default {:.1}%",

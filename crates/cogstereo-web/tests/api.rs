@@ -105,12 +105,7 @@ async fn a_box_drawn_on_a_frame_is_learnt_and_found_at_once() {
         heat["cols"].as_u64().unwrap() as usize,
         heat["step"].as_u64().unwrap() as usize,
     );
-    let values: Vec<f64> = heat["values"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_f64().unwrap())
-        .collect();
+    let values: Vec<f64> = serde_json::from_value(heat["values"].clone()).unwrap();
     assert_eq!(values.len(), cols * heat["rows"].as_u64().unwrap() as usize);
     let best = (0..values.len())
         .max_by(|&a, &b| values[a].total_cmp(&values[b]))
@@ -127,12 +122,7 @@ async fn a_box_drawn_on_a_frame_is_learnt_and_found_at_once() {
         scan["forward"].as_array().unwrap().len(),
         scan["max_disparity"].as_u64().unwrap() as usize + 1
     );
-    let votes: Vec<u64> = scan["votes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_u64().unwrap())
-        .collect();
+    let votes: Vec<u64> = serde_json::from_value(scan["votes"].clone()).unwrap();
     let peak = (0..votes.len()).max_by_key(|&d| votes[d]).unwrap();
     let d = ins["detection"]["disparity"].as_f64().unwrap();
     assert!((peak as f64 - d).abs() <= 1.5, "votes peak at {peak}, disparity {d}");

@@ -66,12 +66,7 @@ fn full_image_windows_match_the_reference() {
     let img = ColorImage::open(data.join(w["image"].as_str().unwrap())).unwrap();
     let sat = TimeIntegrals::new(&img);
     for win in w["windows"].as_array().unwrap() {
-        let r: Vec<usize> = win["rect"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|v| v.as_u64().unwrap() as usize)
-            .collect();
+        let r: Vec<usize> = serde_json::from_value(win["rect"].clone()).unwrap();
         let rect = Rect::new(r[0], r[1], r[2], r[3]);
         let got = sat.window_features(rect).unwrap();
         let want = floats(&win["time_features"]);

@@ -205,11 +205,6 @@ pub async fn send_json(router: &axum::Router, method: &str, uri: &str, body: Val
 }
 
 pub fn iou(a: &Value, b: Rect) -> f64 {
-    let v: Vec<usize> = a
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_u64().unwrap() as usize)
-        .collect();
+    let v: Vec<usize> = serde_json::from_value(a.clone()).unwrap();
     Rect::new(v[0], v[1], v[2], v[3]).iou(&b)
 }
