@@ -25,6 +25,13 @@ fn many_page_kb(path: &Path) {
     assert!(std::fs::metadata(path).unwrap().len() > 20 * 4096);
 }
 
+/// [`assert_refused`], both errors of the kind `is` accepts.
+fn assert_refused_as(path: &Path, what: &str, is: fn(&StoreError) -> bool) {
+    let (rw, ro) = assert_refused(path, what);
+    assert!(is(&rw), "{rw}");
+    assert!(is(&ro), "{ro}");
+}
+
 /// Opening `path` both ways fails with a message naming the file, and changes nothing.
 fn assert_refused(path: &Path, what: &str) -> (StoreError, StoreError) {
     let dir = path.parent().unwrap();
@@ -52,9 +59,7 @@ fn assert_refused(path: &Path, what: &str) -> (StoreError, StoreError) {
 fn a_text_file_is_not_sqlite() {
     let (_dir, path) = temp_kb();
     std::fs::write(&path, "label,feature\nbuoy,1.0\n").unwrap();
-    let (rw, ro) = assert_refused(&path, "text file");
-    assert!(matches!(rw, StoreError::NotSqlite { .. }), "{rw}");
-    assert!(matches!(ro, StoreError::NotSqlite { .. }), "{ro}");
+    assert_refused_as(&path, "text file", |e| matches!(e, StoreError::NotSqlite { .. }));
 }
 
 #[test]
@@ -133,9 +138,9 @@ fn a_foreign_sqlite_database_is_not_touched() {
     )
     .unwrap();
     drop(c);
-    let (rw, ro) = assert_refused(&path, "foreign database");
-    assert!(matches!(rw, StoreError::NotAKnowledgeBase { .. }), "{rw}");
-    assert!(matches!(ro, StoreError::NotAKnowledgeBase { .. }), "{ro}");
+    assert_refused_as(&path, "foreign database", |e| {
+        matches!(e, StoreError::NotAKnowledgeBase { .. })
+    });
 }
 
 #[test]
@@ -145,9 +150,9 @@ fn a_newer_schema_is_not_touched() {
     let c = rusqlite::Connection::open(&path).unwrap();
     c.pragma_update(None, "user_version", 99).unwrap();
     drop(c);
-    let (rw, ro) = assert_refused(&path, "newer schema");
-    assert!(matches!(rw, StoreError::TooNew { found: 99, .. }), "{rw}");
-    assert!(matches!(ro, StoreError::TooNew { found: 99, .. }), "{ro}");
+    assert_refused_as(&path, "newer schema", |e| {
+        matches!(e, StoreError::TooNew { found: 99, .. })
+    });
 }
 
 #[test]

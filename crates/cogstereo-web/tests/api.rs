@@ -6,7 +6,7 @@ mod support;
 use axum::http::StatusCode;
 use cogstereo_web::Limits;
 use serde_json::{json, Value};
-use support::{get, iou, post_form, rect_text, send_json, serve, teach_buoy};
+use support::{get, iou, learn_upload, not_found, post_form, rect_text, send_json, serve, teach_buoy};
 
 #[tokio::test]
 async fn health_and_the_openapi_document() {
@@ -56,14 +56,13 @@ async fn frames_by_index_only() {
     let right = get(&s.router, "/api/frames/0.png?side=right").await;
     assert_eq!(right.status, StatusCode::OK);
     assert_ne!(right.bytes, r.bytes, "the right image is another image");
-    for missing in [
+    let missing = [
         "/api/frames/1.png",
         "/api/frames/x.png",
         "/api/frames/0",
         "/api/frames/7/detections",
-    ] {
-        let r = get(&s.router, missing).await;
-        assert_eq!(r.status, StatusCode::NOT_FOUND, "{missing}");
+    ];
+    for r in not_found(&s.router, &missing).await {
         assert!(r.json()["error"].is_string());
     }
     // Nothing learnt yet: the frame plays and shows nothing.
@@ -163,13 +162,7 @@ async fn uploads_are_learnt_and_recognised() {
     let s = serve(Limits::default(), None);
     let rect = rect_text(s.buoy);
     let png = s.left_png.clone();
-    let r = post_form(
-        &s.router,
-        "/api/learn",
-        &[("label", "buoy"), ("rect", &rect)],
-        &[("image", "a.png", &png)],
-    )
-    .await;
+    let r = learn_upload(&s, "buoy").await;
     assert_eq!(r.status, StatusCode::OK, "{}", String::from_utf8_lossy(&r.bytes));
     assert!(r.json()["detections"].is_null());
     let found = post_form(&s.router, "/api/recognize", &[], &[("image", "a.png", &png)]).await;

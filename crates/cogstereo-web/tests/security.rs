@@ -10,7 +10,7 @@ mod support;
 use axum::body::Body;
 use axum::http::{Request, StatusCode};
 use cogstereo_web::Limits;
-use support::{get, multipart, post_form, rect_text, request, send, serve, teach_buoy};
+use support::{get, learn_upload, multipart, not_found, post_form, rect_text, request, send, serve, teach_buoy};
 
 #[tokio::test]
 async fn only_the_embedded_assets_are_served() {
@@ -28,7 +28,7 @@ async fn only_the_embedded_assets_are_served() {
             "{asset} loads nothing from elsewhere"
         );
     }
-    for path in [
+    let outside = [
         "/assets/../Cargo.toml",
         "/assets/..%2f..%2fCargo.toml",
         "/assets/%2e%2e%2fsrc%2flib.rs",
@@ -39,10 +39,8 @@ async fn only_the_embedded_assets_are_served() {
         "/api/frames/..%2f..%2fetc%2fpasswd",
         "/etc/passwd",
         "/src/lib.rs",
-    ] {
-        let r = get(&s.router, path).await;
-        assert_eq!(r.status, StatusCode::NOT_FOUND, "{path}");
-    }
+    ];
+    not_found(&s.router, &outside).await;
 }
 
 #[tokio::test]
@@ -160,6 +158,7 @@ async fn writes_from_another_origin_are_refused_and_change_nothing() {
     ] {
         // Even with the token: another site's page must not write through a user's browser.
         let (ct, body) = multipart(&[("frame", "0"), ("label", "evil"), ("rect", &rect)], &[]);
+        let empty = |method, uri| request(method, uri, &[from, ("x-cogstereo-token", &token)], Body::empty());
         let writes = [
             request(
                 "POST",
@@ -167,18 +166,8 @@ async fn writes_from_another_origin_are_refused_and_change_nothing() {
                 &[from, ("content-type", &ct), ("x-cogstereo-token", &token)],
                 Body::from(body),
             ),
-            request(
-                "POST",
-                "/api/undo",
-                &[from, ("x-cogstereo-token", &token)],
-                Body::empty(),
-            ),
-            request(
-                "DELETE",
-                "/api/entities/buoy",
-                &[from, ("x-cogstereo-token", &token)],
-                Body::empty(),
-            ),
+            empty("POST", "/api/undo"),
+            empty("DELETE", "/api/entities/buoy"),
             request(
                 "POST",
                 "/api/entities/buoy/rename",
@@ -189,18 +178,8 @@ async fn writes_from_another_origin_are_refused_and_change_nothing() {
                 ],
                 Body::from(r#"{"to":"evil"}"#),
             ),
-            request(
-                "PUT",
-                "/api/player",
-                &[from, ("x-cogstereo-token", &token)],
-                Body::empty(),
-            ),
-            request(
-                "PATCH",
-                "/api/player",
-                &[from, ("x-cogstereo-token", &token)],
-                Body::empty(),
-            ),
+            empty("PUT", "/api/player"),
+            empty("PATCH", "/api/player"),
         ];
         for req in writes {
             let what = format!("{} {}", req.method(), req.uri());
@@ -449,17 +428,10 @@ async fn uploads_are_limited_in_bytes_and_pixels() {
         s.left_png.len() > 10_000 + 64 * 1024,
         "the test image must exceed the limit and its slack"
     );
-    let rect = rect_text(s.buoy);
     let png = s.left_png.clone();
     let r = post_form(&s.router, "/api/recognize", &[], &[("image", "a.png", &png)]).await;
     assert_eq!(r.status, StatusCode::PAYLOAD_TOO_LARGE);
-    let r = post_form(
-        &s.router,
-        "/api/learn",
-        &[("label", "x"), ("rect", &rect)],
-        &[("image", "a.png", &png)],
-    )
-    .await;
+    let r = learn_upload(&s, "x").await;
     assert_eq!(r.status, StatusCode::PAYLOAD_TOO_LARGE);
 
     let few_pixels = Limits {

@@ -177,6 +177,29 @@ pub async fn post_form(
     .await
 }
 
+/// GETs each of `paths`, which must be 404; returns the replies.
+pub async fn not_found(router: &axum::Router, paths: &[&str]) -> Vec<Reply> {
+    let mut out = Vec::new();
+    for path in paths {
+        let r = get(router, path).await;
+        assert_eq!(r.status, StatusCode::NOT_FOUND, "{path}");
+        out.push(r);
+    }
+    out
+}
+
+/// Teaches the buoy as `label` from an upload of the served left image, as the page does.
+pub async fn learn_upload(s: &Served, label: &str) -> Reply {
+    let rect = rect_text(s.buoy);
+    post_form(
+        &s.router,
+        "/api/learn",
+        &[("label", label), ("rect", &rect)],
+        &[("image", "a.png", &s.left_png)],
+    )
+    .await
+}
+
 /// Teaches the buoy of frame 0 as `label`, as the page does; the reply must be 200.
 pub async fn teach_buoy(s: &Served, label: &str) -> Reply {
     let rect = rect_text(s.buoy);
