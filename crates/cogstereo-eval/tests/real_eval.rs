@@ -13,7 +13,7 @@ use cogstereo_eval::recognition::{
     HOG_LOGREG,
 };
 use cogstereo_eval::stereo::{evaluate_stereo, parse_methods, DEFAULT_STEREO_METHOD, STEREO_METHODS};
-use cogstereo_eval::windows::{limit_windows, WindowProtocol};
+use cogstereo_eval::windows::{limit_windows, Window, WindowProtocol};
 use cogstereo_eval::NoProgress;
 
 /// Windows of the short run of every method (an even subset of the protocol's windows).
@@ -56,17 +56,19 @@ const DIGITS_HOG_LOGREG_MIN: f64 = 92.0;
 /// 1-NN on pixels with 10 shots: about 90% (measured 91.4% over 20 draws).
 const DIGITS_NN_PIXELS_MIN: f64 = 80.0;
 
-fn motorcycle() -> Option<StereoDataset> {
+/// The Motorcycle pair, its disparity range and the protocol's windows on it.
+fn motorcycle() -> Option<(StereoDataset, usize, Vec<Window>)> {
     let dir = common::dataset("middlebury-motorcycle")?;
-    Some(StereoDataset::open(dir, &GroundTruthSource::MiddleburyPfm).expect("motorcycle opens"))
+    let ds = StereoDataset::open(dir, &GroundTruthSource::MiddleburyPfm).expect("motorcycle opens");
+    let max_d = ds.max_disparity(None);
+    let windows = WindowProtocol::default().windows(&ds.ground_truth, max_d);
+    Some((ds, max_d, windows))
 }
 
 #[test]
 #[ignore = "needs ../shared; run by .ci/run"]
 fn every_stereo_method_runs_on_a_subset_with_finite_metrics() {
-    let Some(ds) = motorcycle() else { return };
-    let max_d = ds.max_disparity(None);
-    let all = WindowProtocol::default().windows(&ds.ground_truth, max_d);
+    let Some((ds, max_d, all)) = motorcycle() else { return };
     assert!(all.len() > 1000, "the protocol keeps {} windows", all.len());
     let windows = limit_windows(&all, SHORT_WINDOWS);
     let methods: Vec<_> = STEREO_METHODS.iter().collect();
@@ -82,9 +84,9 @@ fn every_stereo_method_runs_on_a_subset_with_finite_metrics() {
 #[test]
 #[ignore = "needs ../shared; run by .ci/run"]
 fn in_project_zncc_agrees_with_opencv_on_all_windows() {
-    let Some(ds) = motorcycle() else { return };
-    let max_d = ds.max_disparity(None);
-    let windows = WindowProtocol::default().windows(&ds.ground_truth, max_d);
+    let Some((ds, max_d, windows)) = motorcycle() else {
+        return;
+    };
     let report = evaluate_stereo(&ds, &windows, &parse_methods("zncc").unwrap(), max_d, &NoProgress).unwrap();
     let bad2 = report.methods.get("zncc").and_then(|m| m.all).map(|a| a.bad2).unwrap();
     assert!(
@@ -96,9 +98,7 @@ fn in_project_zncc_agrees_with_opencv_on_all_windows() {
 #[test]
 #[ignore = "needs ../shared; run by .ci/run"]
 fn default_matching_stays_above_its_measured_accuracy() {
-    let Some(ds) = motorcycle() else { return };
-    let max_d = ds.max_disparity(None);
-    let all = WindowProtocol::default().windows(&ds.ground_truth, max_d);
+    let Some((ds, max_d, all)) = motorcycle() else { return };
     let windows = limit_windows(&all, DEFAULT_WINDOWS);
     let methods = parse_methods(DEFAULT_STEREO_METHOD).unwrap();
     let report = evaluate_stereo(&ds, &windows, &methods, max_d, &NoProgress).unwrap();
