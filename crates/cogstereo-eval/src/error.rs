@@ -84,6 +84,15 @@ pub(crate) fn find_method<T>(table: &'static [T], name: &str, name_of: fn(&T) ->
         })
 }
 
+/// Whether no two rows of a method table share a name.
+#[cfg(test)]
+pub(crate) fn names_are_distinct<T>(table: &[T], name_of: fn(&T) -> &'static str) -> bool {
+    let mut names: Vec<&str> = table.iter().map(name_of).collect();
+    names.sort();
+    names.dedup();
+    names.len() == table.len()
+}
+
 /// The names of a method table, comma-separated, for messages.
 pub(crate) fn names_of<T>(table: &[T], name_of: fn(&T) -> &'static str) -> String {
     table.iter().map(name_of).collect::<Vec<_>>().join(", ")

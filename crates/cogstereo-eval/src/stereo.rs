@@ -382,10 +382,7 @@ mod tests {
 
     #[test]
     fn the_table_has_every_method_once_and_the_default() {
-        let mut names: Vec<&str> = STEREO_METHODS.iter().map(|m| m.name).collect();
-        names.sort();
-        names.dedup();
-        assert_eq!(names.len(), STEREO_METHODS.len());
+        assert!(crate::error::names_are_distinct(STEREO_METHODS, |m| m.name));
         assert!(stereo_method(DEFAULT_STEREO_METHOD).is_ok());
         assert_eq!((stereo_method("zncc").unwrap().config)().method, MatchMethod::Zncc);
         assert_eq!(

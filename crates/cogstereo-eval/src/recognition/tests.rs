@@ -47,10 +47,7 @@ fn two_labels(n: usize) -> LabelledSet {
 
 #[test]
 fn the_method_table_has_the_presets_and_one_change_per_step() {
-    let mut names: Vec<&str> = RECOGNITION_METHODS.iter().map(|m| m.name).collect();
-    names.sort();
-    names.dedup();
-    assert_eq!(names.len(), RECOGNITION_METHODS.len());
+    assert!(crate::error::names_are_distinct(RECOGNITION_METHODS, |m| m.name));
     for p in Preset::ALL {
         assert_eq!((preset_method(p).unwrap().config)(), p.config(), "{p}");
     }
