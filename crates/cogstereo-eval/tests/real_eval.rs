@@ -3,6 +3,7 @@
 //! default preset must stay a little above its measured figures (regression bounds; the
 //! measurements are in `docs/EVALUATION.md`).
 //! Run by `.ci/run` with `cargo test -- --ignored` and `COGSTEREO_REQUIRE_DATA=1`.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cogstereo_testdata as common;
 
@@ -12,7 +13,7 @@ use cogstereo_eval::recognition::{
     HOG_LOGREG,
 };
 use cogstereo_eval::stereo::{evaluate_stereo, parse_methods, DEFAULT_STEREO_METHOD, STEREO_METHODS};
-use cogstereo_eval::windows::{limit_windows, WindowProtocol};
+use cogstereo_eval::windows::{limit_windows, Window, WindowProtocol};
 use cogstereo_eval::NoProgress;
 
 /// Windows of the short run of every method (an even subset of the protocol's windows).
@@ -55,17 +56,19 @@ const DIGITS_HOG_LOGREG_MIN: f64 = 92.0;
 /// 1-NN on pixels with 10 shots: about 90% (measured 91.4% over 20 draws).
 const DIGITS_NN_PIXELS_MIN: f64 = 80.0;
 
-fn motorcycle() -> Option<StereoDataset> {
+/// The Motorcycle pair, its disparity range and the protocol's windows on it.
+fn motorcycle() -> Option<(StereoDataset, usize, Vec<Window>)> {
     let dir = common::dataset("middlebury-motorcycle")?;
-    Some(StereoDataset::open(dir, &GroundTruthSource::MiddleburyPfm).expect("motorcycle opens"))
+    let ds = StereoDataset::open(dir, &GroundTruthSource::MiddleburyPfm).expect("motorcycle opens");
+    let max_d = ds.max_disparity(None);
+    let windows = WindowProtocol::default().windows(&ds.ground_truth, max_d);
+    Some((ds, max_d, windows))
 }
 
 #[test]
 #[ignore = "needs ../shared; run by .ci/run"]
 fn every_stereo_method_runs_on_a_subset_with_finite_metrics() {
-    let Some(ds) = motorcycle() else { return };
-    let max_d = ds.max_disparity(None);
-    let all = WindowProtocol::default().windows(&ds.ground_truth, max_d);
+    let Some((ds, max_d, all)) = motorcycle() else { return };
     assert!(all.len() > 1000, "the protocol keeps {} windows", all.len());
     let windows = limit_windows(&all, SHORT_WINDOWS);
     let methods: Vec<_> = STEREO_METHODS.iter().collect();
@@ -81,9 +84,9 @@ fn every_stereo_method_runs_on_a_subset_with_finite_metrics() {
 #[test]
 #[ignore = "needs ../shared; run by .ci/run"]
 fn in_project_zncc_agrees_with_opencv_on_all_windows() {
-    let Some(ds) = motorcycle() else { return };
-    let max_d = ds.max_disparity(None);
-    let windows = WindowProtocol::default().windows(&ds.ground_truth, max_d);
+    let Some((ds, max_d, windows)) = motorcycle() else {
+        return;
+    };
     let report = evaluate_stereo(&ds, &windows, &parse_methods("zncc").unwrap(), max_d, &NoProgress).unwrap();
     let bad2 = report.methods.get("zncc").and_then(|m| m.all).map(|a| a.bad2).unwrap();
     assert!(
@@ -95,9 +98,7 @@ fn in_project_zncc_agrees_with_opencv_on_all_windows() {
 #[test]
 #[ignore = "needs ../shared; run by .ci/run"]
 fn default_matching_stays_above_its_measured_accuracy() {
-    let Some(ds) = motorcycle() else { return };
-    let max_d = ds.max_disparity(None);
-    let all = WindowProtocol::default().windows(&ds.ground_truth, max_d);
+    let Some((ds, max_d, all)) = motorcycle() else { return };
     let windows = limit_windows(&all, DEFAULT_WINDOWS);
     let methods = parse_methods(DEFAULT_STEREO_METHOD).unwrap();
     let report = evaluate_stereo(&ds, &windows, &methods, max_d, &NoProgress).unwrap();
@@ -173,25 +174,15 @@ fn digits_closed_set_with_baselines() {
     };
     let r = evaluate_recognition(&set, None, &cfg, &NoProgress).expect("closed-set eval runs");
     assert_finite(&r);
-    let RecognitionMetrics::ClosedSet(px) = r.methods.get("1nn-pixels").unwrap() else {
-        panic!()
+    let closed_set = |name: &str| match r.methods.get(name) {
+        Some(RecognitionMetrics::ClosedSet(m)) => m,
+        other => panic!("{name}: {other:?}"),
     };
-    assert!(
-        px.accuracy.mean > DIGITS_NN_PIXELS_MIN,
-        "1-NN pixels {:.1}%",
-        px.accuracy.mean
-    );
-    let RecognitionMetrics::ClosedSet(hog) = r.methods.get(HOG_LOGREG).unwrap() else {
-        panic!()
-    };
-    assert!(
-        hog.accuracy.mean >= DIGITS_HOG_LOGREG_MIN,
-        "HOG + logistic regression {:.1}%",
-        hog.accuracy.mean
-    );
-    let RecognitionMetrics::ClosedSet(d) = r.methods.get(DEFAULT_RECOGNITION_METHOD).unwrap() else {
-        panic!()
-    };
+    let px = closed_set("1nn-pixels").accuracy.mean;
+    assert!(px > DIGITS_NN_PIXELS_MIN, "1-NN pixels {px:.1}%");
+    let hog = closed_set(HOG_LOGREG).accuracy.mean;
+    assert!(hog >= DIGITS_HOG_LOGREG_MIN, "HOG + logistic regression {hog:.1}%");
+    let d = closed_set(DEFAULT_RECOGNITION_METHOD);
     assert!(
         d.accuracy.mean >= DIGITS_ACCURACY_MIN,
         "default {:.1}%",

@@ -6,7 +6,7 @@ mod support;
 use axum::http::StatusCode;
 use cogstereo_web::Limits;
 use serde_json::{json, Value};
-use support::{get, iou, learn_on_frame, post_form, rect_text, send_json, serve};
+use support::{get, iou, learn_on_frame, learn_upload, not_found, post_form, rect_text, send_json, serve};
 
 #[tokio::test]
 async fn health_and_the_openapi_document() {
@@ -56,14 +56,13 @@ async fn frames_by_index_only() {
     let right = get(&s.router, "/api/frames/0.png?side=right").await;
     assert_eq!(right.status, StatusCode::OK);
     assert_ne!(right.bytes, r.bytes, "the right image is another image");
-    for missing in [
+    let missing = [
         "/api/frames/1.png",
         "/api/frames/x.png",
         "/api/frames/0",
         "/api/frames/7/detections",
-    ] {
-        let r = get(&s.router, missing).await;
-        assert_eq!(r.status, StatusCode::NOT_FOUND, "{missing}");
+    ];
+    for r in not_found(&s.router, &missing).await {
         assert!(r.json()["error"].is_string());
     }
     // Nothing learnt yet: the frame plays and shows nothing.
@@ -105,12 +104,7 @@ async fn a_box_drawn_on_a_frame_is_learnt_and_found_at_once() {
         heat["cols"].as_u64().unwrap() as usize,
         heat["step"].as_u64().unwrap() as usize,
     );
-    let values: Vec<f64> = heat["values"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_f64().unwrap())
-        .collect();
+    let values: Vec<f64> = serde_json::from_value(heat["values"].clone()).unwrap();
     assert_eq!(values.len(), cols * heat["rows"].as_u64().unwrap() as usize);
     let best = (0..values.len())
         .max_by(|&a, &b| values[a].total_cmp(&values[b]))
@@ -127,12 +121,7 @@ async fn a_box_drawn_on_a_frame_is_learnt_and_found_at_once() {
         scan["forward"].as_array().unwrap().len(),
         scan["max_disparity"].as_u64().unwrap() as usize + 1
     );
-    let votes: Vec<u64> = scan["votes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_u64().unwrap())
-        .collect();
+    let votes: Vec<u64> = serde_json::from_value(scan["votes"].clone()).unwrap();
     let peak = (0..votes.len()).max_by_key(|&d| votes[d]).unwrap();
     let d = ins["detection"]["disparity"].as_f64().unwrap();
     assert!((peak as f64 - d).abs() <= 1.5, "votes peak at {peak}, disparity {d}");
@@ -173,13 +162,7 @@ async fn uploads_are_learnt_and_recognised() {
     let s = serve(Limits::default(), None);
     let rect = rect_text(s.buoy);
     let png = s.left_png.clone();
-    let r = post_form(
-        &s.router,
-        "/api/learn",
-        &[("label", "buoy"), ("rect", &rect)],
-        &[("image", "a.png", &png)],
-    )
-    .await;
+    let r = learn_upload(&s, "buoy").await;
     assert_eq!(r.status, StatusCode::OK, "{}", String::from_utf8_lossy(&r.bytes));
     assert!(r.json()["detections"].is_null());
     let found = post_form(&s.router, "/api/recognize", &[], &[("image", "a.png", &png)]).await;

@@ -1,7 +1,7 @@
 //! A served synthetic stereo pair (a red buoy on the sea, with its calibration) or the first
 //! frames of its stream, and requests through the router without a socket.
 
-#![allow(dead_code)]
+#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
 use axum::body::Body;
 use axum::http::{HeaderValue, Method, Request, StatusCode};
@@ -239,6 +239,29 @@ pub async fn learn_on_frame(router: &axum::Router, frame: usize, label: &str, re
     r.json()
 }
 
+/// GETs each of `paths`, which must be 404; returns the replies.
+pub async fn not_found(router: &axum::Router, paths: &[&str]) -> Vec<Reply> {
+    let mut out = Vec::new();
+    for path in paths {
+        let r = get(router, path).await;
+        assert_eq!(r.status, StatusCode::NOT_FOUND, "{path}");
+        out.push(r);
+    }
+    out
+}
+
+/// Teaches the buoy as `label` from an upload of the served left image, as the page does.
+pub async fn learn_upload(s: &Served, label: &str) -> Reply {
+    let rect = rect_text(s.buoy);
+    post_form(
+        &s.router,
+        "/api/learn",
+        &[("label", label), ("rect", &rect)],
+        &[("image", "a.png", &s.left_png)],
+    )
+    .await
+}
+
 pub async fn send_json(router: &axum::Router, method: &str, uri: &str, body: Value) -> Reply {
     send(
         router,
@@ -253,11 +276,6 @@ pub async fn send_json(router: &axum::Router, method: &str, uri: &str, body: Val
 }
 
 pub fn iou(a: &Value, b: Rect) -> f64 {
-    let v: Vec<usize> = a
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_u64().unwrap() as usize)
-        .collect();
+    let v: Vec<usize> = serde_json::from_value(a.clone()).unwrap();
     Rect::new(v[0], v[1], v[2], v[3]).iou(&b)
 }
