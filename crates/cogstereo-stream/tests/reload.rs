@@ -2,6 +2,8 @@
 //! `run --learn-online`, the web UI and the node do): the tracks go on with their ids; a track of
 //! a label no longer taught ends, and ids go on counting.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 #[allow(dead_code)]
 mod support;
 
@@ -70,7 +72,7 @@ fn a_label_taught_again_mid_stream_keeps_its_track() {
     // One track follows the buoy over the reload: its id does not change, no other starts.
     stream.check_tracked("taught again", &lines);
     assert_eq!(started, 1, "{lines:?}");
-    assert_eq!(alive, [label.clone()]);
+    assert_eq!(alive, std::slice::from_ref(label));
 }
 
 #[test]

@@ -1,6 +1,8 @@
 //! The API through the router: health, the OpenAPI document, frames, teaching a box and
 //! finding it at once, recognising an upload, Inspect, and the Knowledge page's edits.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod support;
 
 use axum::http::StatusCode;
