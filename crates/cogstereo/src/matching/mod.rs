@@ -530,5 +530,14 @@ fn argmax(v: &[f64]) -> (usize, f64) {
     )
 }
 
+/// The largest element other than `v[pick]` (the pick's rival); -inf when there is none.
+fn best_other(v: &[f64], pick: usize) -> f64 {
+    v.iter()
+        .enumerate()
+        .filter(|&(i, _)| i != pick)
+        .map(|(_, x)| *x)
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
 #[cfg(test)]
 mod tests;

@@ -86,12 +86,7 @@ pub(super) fn look_wider(ctx: &Context, cands: &[usize], cfg: &AmbiguityConfig) 
         if best.is_nan() || best < SURE_ZNCC {
             break;
         }
-        let rival = rows
-            .iter()
-            .enumerate()
-            .filter(|&(i, _)| i != pick)
-            .map(|(_, v)| *v)
-            .fold(f64::NEG_INFINITY, f64::max);
+        let rival = super::super::best_other(&rows, pick);
         let margin = rows[pick] - rival;
         verdict = Some(Verdict { pick, margin, factor });
         if margin >= FULL_MARGIN {

@@ -152,12 +152,7 @@ fn widest_verdict(
                 })
                 .collect();
             let (pick, top) = super::super::argmax(&scores);
-            let rival = scores
-                .iter()
-                .enumerate()
-                .filter(|&(i, _)| i != pick)
-                .map(|(_, v)| *v)
-                .fold(f64::NEG_INFINITY, f64::max);
+            let rival = super::super::best_other(&scores, pick);
             let margin = top - rival;
             if margin.is_finite() && best.is_none_or(|b| margin > b.1) {
                 best = Some((pick, margin, (support.w / rect.w).max(1)));
