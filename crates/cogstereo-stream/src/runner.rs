@@ -9,6 +9,7 @@ use cogstereo::matching::rig::{Rectifier, RigMatch, RigMatcher};
 use cogstereo::matching::zncc::GreyIntegral;
 use cogstereo::matching::MatchConfig;
 use cogstereo::pipeline::PipelineConfig;
+use cogstereo::recognition::scan::{place, PlaceConfig};
 use cogstereo::recognition::{detect, detect_within, Detection, Possibility, Suppression};
 use cogstereo::tracking::{
     grown, Appearance, AppearanceConfig, DisparityWindow, Followed, Observation, SearchRegion, TrackId, Tracker,
@@ -425,6 +426,47 @@ impl<'c> Runner<'c> {
             .collect()
     }
 
+    /// Places the box of each detection whose track has no appearance yet where it best matches
+    /// its label's taught samples ([`place`]), before the track adopts it as its template: a
+    /// detection's box is only as exact as the scan's steps, and a template keeps whatever offset
+    /// it starts with. The placed box is matched again.
+    fn place_new<M: WindowMatcher>(
+        &mut self,
+        left: &ColorImage,
+        found: &mut [Found],
+        matches: &mut [Option<RigMatch>],
+        ids: &[TrackId],
+        matcher: Option<&M>,
+    ) -> Result<()> {
+        if self.config.appearance.is_none() {
+            return Ok(());
+        }
+        for ((f, m), id) in found.iter_mut().zip(matches.iter_mut()).zip(ids) {
+            if self.appearances.contains_key(id) {
+                continue;
+            }
+            let d = &f.detection;
+            let placed = place(
+                left,
+                d.rect,
+                d.turn,
+                self.own(&d.label),
+                &self.config.pipeline.recognition,
+                &PlaceConfig::default(),
+            )?;
+            let Some(p) = placed.filter(|p| p.rect != d.rect) else {
+                continue;
+            };
+            f.detection.rect = p.rect;
+            f.detection.possibility = p.possibility;
+            self.tracker.place(*id, p.rect);
+            if let Some(matcher) = matcher {
+                *m = Self::locate(matcher, f);
+            }
+        }
+        Ok(())
+    }
+
     /// Blends each detection's box into its track's appearance (a new track's is made from
     /// it), and forgets the appearances of ended tracks.
     fn adapt(&mut self, frame: &GreyIntegral, size: (usize, usize), detections: &[TrackedDetection]) {
@@ -487,7 +529,7 @@ impl<'c> Runner<'c> {
             .map(|_| GreyIntegral::new(left.grey(), size.0, size.1));
         let followed = frame.as_ref().map(|g| self.follow(g, size)).unwrap_or_default();
         // A track its appearance found keeps that box: a detection on it would only move it.
-        let (found, matches): (Vec<Found>, Vec<Option<RigMatch>>) = found
+        let (mut found, mut matches): (Vec<Found>, Vec<Option<RigMatch>>) = found
             .into_iter()
             .zip(matches)
             .filter(|(f, _)| {
@@ -520,6 +562,7 @@ impl<'c> Runner<'c> {
                 }),
         );
         let ids = self.tracker.update(&observations);
+        self.place_new(left, &mut found, &mut matches, &ids, matcher.as_ref())?;
         self.since_full = if full_scan { 0 } else { self.since_full + 1 };
         let times = StageTimes {
             rectify_ms: ms(rectify),

@@ -377,6 +377,33 @@ impl<'a> Recognizer<'a> {
         Ok(best)
     }
 
+    /// The cognizers, in the order their indices refer to.
+    pub fn cognizers(&self) -> &'a [Cognizer] {
+        self.cognizers
+    }
+
+    /// The logarithm of the mean of Eq. 18 over every node of cognizer `i`: how well `f` matches
+    /// all of that entity's taught samples, not only the nearest (a kernel density of the
+    /// samples, each node's field its kernel). Where the nearest node's possibility is flat (a
+    /// window shifted onto a made sample matches that sample as well as the original matches
+    /// itself), this still peaks where the samples agree. `None` for a cognizer without nodes or
+    /// an index past the last.
+    pub fn log_mean_possibility(&self, i: usize, f: &FeatureVector) -> Result<Option<f64>> {
+        self.check(f)?;
+        let Some(range) = self.nodes.get(i).filter(|r| !r.is_empty()) else {
+            return Ok(None);
+        };
+        let dim = self.dim;
+        let exponents: Vec<f64> = range
+            .clone()
+            .map(|r| log_possibility(squared_distance(&self.centres[r * dim..(r + 1) * dim], f.as_slice()), self.sigmas[r]))
+            .collect();
+        // Log-sum-exp about the largest: far nodes underflow without losing the near ones.
+        let top = exponents.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let sum: f64 = exponents.iter().map(|e| (e - top).exp()).sum();
+        Ok(Some(top + (sum / exponents.len() as f64).ln()))
+    }
+
     /// [`recognize`] with the prepared nodes.
     pub fn recognize(&self, f: &FeatureVector) -> Result<Recognition> {
         self.check(f)?;

@@ -237,6 +237,14 @@ impl Tracker {
         ids
     }
 
+    /// Moves track `id`'s last box to `rect`: the same sighting, better placed (see
+    /// [`crate::recognition::scan::place`]). An unknown id changes nothing.
+    pub fn place(&mut self, id: TrackId, rect: Rect) {
+        if let Some(t) = self.tracks.iter_mut().find(|t| t.id == id) {
+            t.rect = rect;
+        }
+    }
+
     /// Ends the tracks whose label `keep` refuses (a label the knowledge base no longer has); the
     /// others go on, with their ids.
     pub fn retain_labels(&mut self, keep: impl Fn(&str) -> bool) {

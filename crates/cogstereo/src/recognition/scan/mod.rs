@@ -22,14 +22,17 @@
 
 pub mod cells;
 mod coarse;
+pub mod refine;
 
 use super::{containment, Detection, Possibility, RecognitionConfig, Recognizer, Suppression, DEFAULT_CONTAINMENT};
 use crate::cognition::Cognizer;
-use crate::features::{extract, Descriptor, FeatureConfig};
+use crate::features::{extract, Descriptor, FeatureConfig, FeatureVector};
 use crate::image::{ColorImage, QuarterTurn};
 use crate::recognition::pyramid::{ChannelPyramid, PyramidConfig, CELL, DEFAULT_SCALES_PER_OCTAVE};
 use crate::sampling::{resize, SamplingConfig, SamplingMode};
 use crate::{Rect, Result};
+pub use refine::{place, PlaceConfig, Placed};
+use refine::refine;
 use coarse::{cheap_candidates, CoarseTables, Prototypes, CANDIDATE_IOU, KEEP_PER_CANDIDATE, MAX_GRID};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -45,8 +48,6 @@ const PART_TOLERANCE: f64 = 0.05;
 /// A pyramid scan hands this many times [`ScanConfig::candidates`] windows per entity to the
 /// full descriptor: every instance in a frame needs its own.
 const PYRAMID_CANDIDATES: usize = 3;
-/// The first refinement step, as a share of the window's side; it halves when nothing improves.
-const REFINE_STEP: f64 = 1.0 / 12.0;
 
 /// How a scan looks for an entity ([`SamplingMode::Scan`] and [`SamplingMode::Pyramid`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -165,13 +166,18 @@ impl Scored {
     }
 }
 
+/// The full descriptor of a window, turned upright.
+fn window_features(img: &ColorImage, window: Window, fc: &FeatureConfig) -> Result<FeatureVector> {
+    // Resized first, then turned: the same pixels as turning the crop when U = V, and cheaper.
+    match fc.size {
+        Some(size) => extract(&resize(img, window.rect, size)?.turned(window.turn), fc),
+        None => extract(&img.crop(window.rect)?.turned(window.turn), fc),
+    }
+}
+
 /// The full descriptor of a window, turned upright, recognised by every cognizer of the group.
 fn score(img: &ColorImage, window: Window, fc: &FeatureConfig, recognizer: &Recognizer) -> Result<Option<Scored>> {
-    // Resized first, then turned: the same pixels as turning the crop when U = V, and cheaper.
-    let f = match fc.size {
-        Some(size) => extract(&resize(img, window.rect, size)?.turned(window.turn), fc)?,
-        None => extract(&img.crop(window.rect)?.turned(window.turn), fc)?,
-    };
+    let f = window_features(img, window, fc)?;
     Ok(recognizer.best_exponent(&f)?.map(|(cognizer, exponent)| Scored {
         window,
         cognizer,
@@ -185,64 +191,6 @@ fn score(img: &ColorImage, window: Window, fc: &FeatureConfig, recognizer: &Reco
 /// as the whole does, and the whole explains more of the image.
 fn is_whole_of(whole: Rect, p_whole: f64, part: Rect, p_part: f64) -> bool {
     whole.area() > part.area() && containment(&whole, &part) > DEFAULT_CONTAINMENT && p_whole >= p_part - PART_TOLERANCE
-}
-
-/// Hill-climbing on the exponent of the cognizer that recognised the window.
-fn refine(
-    img: &ColorImage,
-    start: Scored,
-    fc: &FeatureConfig,
-    recognizer: &Recognizer,
-    rounds: usize,
-) -> Result<Scored> {
-    let (w, h) = (img.width(), img.height());
-    let mut best = start;
-    let mut step = REFINE_STEP;
-    for _ in 0..rounds {
-        let r = best.window.rect;
-        let (dx, dy) = (
-            ((r.w as f64 * step).round() as isize).max(1),
-            ((r.h as f64 * step).round() as isize).max(1),
-        );
-        let moves: [(isize, isize, isize, isize); 10] = [
-            (-dx, 0, 0, 0),
-            (dx, 0, 0, 0),
-            (0, -dy, 0, 0),
-            (0, dy, 0, 0),
-            (-dx, -dy, 2 * dx, 2 * dy),
-            (dx, dy, -2 * dx, -2 * dy),
-            (-dx, 0, 2 * dx, 0),
-            (dx, 0, -2 * dx, 0),
-            (0, -dy, 0, 2 * dy),
-            (0, dy, 0, -2 * dy),
-        ];
-        let mut improved = false;
-        for (mx, my, mw, mh) in moves {
-            let (x, y) = (r.x as isize + mx, r.y as isize + my);
-            let (nw, nh) = (r.w as isize + mw, r.h as isize + mh);
-            if x < 0 || y < 0 || nw < MIN_WINDOW as isize || nh < MIN_WINDOW as isize {
-                continue;
-            }
-            let rect = Rect::new(x as usize, y as usize, nw as usize, nh as usize);
-            if !rect.fits(w, h) {
-                continue;
-            }
-            let window = Window { rect, ..best.window };
-            if let Some(s) = score(img, window, fc, recognizer)? {
-                if s.cognizer == best.cognizer && s.exponent > best.exponent {
-                    best = s;
-                    improved = true;
-                }
-            }
-        }
-        if !improved {
-            step /= 2.0;
-            if (r.w as f64 * step) < 0.5 && (r.h as f64 * step) < 0.5 {
-                break;
-            }
-        }
-    }
-    Ok(best)
 }
 
 /// The windows of `candidates` nearest first, of which a window is dropped when a nearer one of
