@@ -463,6 +463,25 @@ mod tests {
     }
 
     #[test]
+    fn the_log_mean_possibility_averages_eq18_over_the_nodes_and_survives_underflow() {
+        // Nodes: centre 1, sigma 1 and centre 12, sigma 2. F = 13: exp(-72) and exp(-1/8).
+        let c = cognizer("a", &[&[&[0.0, 0.0], &[2.0, 0.0]], &[&[10.0, 0.0], &[14.0, 0.0]]]);
+        let cs = [c];
+        let r = Recognizer::new(&cs, &RecognitionConfig::default()).unwrap();
+        let v = r.log_mean_possibility(0, &fv(&[13.0, 0.0])).unwrap().unwrap();
+        let want = (((-72.0f64).exp() + (-0.125f64).exp()) / 2.0).ln();
+        assert!((v - want).abs() < 1e-12, "{v} {want}");
+        // Far from both, where every exp underflows: still finite, and ranked by distance.
+        let (far, farther) = (
+            r.log_mean_possibility(0, &fv(&[1e4, 0.0])).unwrap().unwrap(),
+            r.log_mean_possibility(0, &fv(&[2e4, 0.0])).unwrap().unwrap(),
+        );
+        assert!(far.is_finite() && farther < far, "{far} {farther}");
+        assert_eq!(r.log_mean_possibility(1, &fv(&[13.0, 0.0])).unwrap(), None);
+        assert!(r.log_mean_possibility(0, &fv(&[13.0])).is_err());
+    }
+
+    #[test]
     fn best_label_survives_underflow() {
         let a = cognizer("a", &[&[&[0.0, 0.0], &[0.002, 0.0]]]);
         let b = cognizer("b", &[&[&[10.0, 0.0], &[10.002, 0.0]]]);

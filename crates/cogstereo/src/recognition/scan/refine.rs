@@ -196,3 +196,91 @@ pub fn place(
         log_mean,
     }))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pipeline::Preset;
+    use crate::teaching::one_box::teach;
+
+    /// A grey image with a tall textured patch (hash noise, repeating nowhere else) at `at`.
+    fn scene(at: Rect) -> ColorImage {
+        let mut img = ColorImage::filled(160, 110, [120.0; 3]);
+        let width = img.width();
+        for c in 0..3 {
+            for y in at.y..at.bottom() {
+                for x in at.x..at.right() {
+                    let v = ((x - at.x) as u32 * 7 + (y - at.y) as u32 * 13 + c as u32).wrapping_mul(2654435761) >> 24;
+                    img.plane_mut(c)[y * width + x] = if v > 127 { 230.0 } else { 20.0 };
+                }
+            }
+        }
+        img
+    }
+
+    /// The label's cognizers, taught from `rect` of `img` as `learn --crop` does (the box, its
+    /// made copies shifted, scaled and turned, and the counter-examples of the image).
+    fn taught(img: &ColorImage, rect: Rect) -> Vec<Cognizer> {
+        let config = Preset::Default.config();
+        teach(img, rect, "patch", &config)
+            .unwrap()
+            .resolved(&config.features, &config.cognition)
+            .unwrap()
+    }
+
+    #[test]
+    fn a_box_off_by_a_few_pixels_or_a_size_is_placed_on_the_taught_one() {
+        let truth = Rect::new(60, 30, 20, 48);
+        let img = scene(truth);
+        let cognizers = taught(&img, truth);
+        let recognition = RecognitionConfig::default();
+        for start in [
+            Rect::new(60, 33, 20, 48),
+            Rect::new(58, 29, 20, 48),
+            Rect::new(59, 28, 22, 52),
+            Rect::new(61, 32, 18, 44),
+        ] {
+            let p = place(&img, start, QuarterTurn::None, &cognizers, &recognition, &PlaceConfig::default())
+                .unwrap()
+                .unwrap();
+            assert!(p.rect.iou(&truth) > start.iou(&truth), "from {start}: {p:?}");
+            assert!(p.rect.iou(&truth) >= 0.9, "from {start}: {p:?}");
+            assert!(p.possibility.0 > recognition.p_min, "{p:?}");
+        }
+        // From the taught box itself it stays.
+        let p = place(&img, truth, QuarterTurn::None, &cognizers, &recognition, &PlaceConfig::default())
+            .unwrap()
+            .unwrap();
+        assert_eq!(p.rect, truth);
+    }
+
+    #[test]
+    fn the_nearest_sample_cannot_tell_a_shifted_box_the_samples_can() {
+        // Under the made copies a box three pixels low matches its nearest copy about as well as
+        // the drawn box matches itself; the mean over every sample prefers the drawn box.
+        let truth = Rect::new(60, 30, 20, 48);
+        let img = scene(truth);
+        let cognizers = taught(&img, truth);
+        let config = Preset::Default.config();
+        let recognizer = Recognizer::new(&cognizers, &config.recognition).unwrap();
+        let at = |rect: Rect| window_features(&img, Window { rect, turn: QuarterTurn::None }, &config.features).unwrap();
+        let (low, f_truth) = (at(Rect::new(60, 33, 20, 48)), at(truth));
+        let nearest = |f: &crate::features::FeatureVector| recognizer.best_exponent(f).unwrap().unwrap().1.exp();
+        let mean = |f: &crate::features::FeatureVector| recognizer.log_mean_possibility(0, f).unwrap().unwrap();
+        assert!(nearest(&low) > 0.9, "{}", nearest(&low));
+        assert!(mean(&f_truth) > mean(&low), "{} {}", mean(&f_truth), mean(&low));
+    }
+
+    #[test]
+    fn a_box_the_label_does_not_recognise_or_outside_the_image_is_not_placed() {
+        let truth = Rect::new(60, 30, 20, 48);
+        let img = scene(truth);
+        let cognizers = taught(&img, truth);
+        let (recognition, config) = (RecognitionConfig::default(), PlaceConfig::default());
+        let flat = Rect::new(100, 40, 20, 48);
+        assert_eq!(place(&img, flat, QuarterTurn::None, &cognizers, &recognition, &config).unwrap(), None);
+        let outside = Rect::new(150, 30, 20, 48);
+        assert_eq!(place(&img, outside, QuarterTurn::None, &cognizers, &recognition, &config).unwrap(), None);
+        assert_eq!(place(&img, truth, QuarterTurn::None, &[], &recognition, &config).unwrap(), None);
+    }
+}
