@@ -16,6 +16,7 @@
 use crate::detection::{method_config, teach};
 use crate::error::{EvalError, Result};
 use cogstereo::image::image_files;
+use cogstereo::tracking::AppearanceConfig;
 use cogstereo::{ColorImage, Rect};
 use cogstereo_stream::{Event, FrameLine, Runner, Source, StreamConfig};
 use serde::Serialize;
@@ -164,6 +165,11 @@ fn answer<'a>(line: &'a FrameLine, hits: &BTreeMap<u64, usize>) -> Option<&'a co
 
 /// Teaches from the first box and runs the video through the runner under `method`.
 pub fn track(video: &TruthVideo, method: &str) -> Result<TrackingResult> {
+    track_with(video, method, AppearanceConfig::default())
+}
+
+/// [`track`] with the tracks' appearance configured as `appearance` says.
+pub fn track_with(video: &TruthVideo, method: &str, appearance: AppearanceConfig) -> Result<TrackingResult> {
     let config = method_config(method)?;
     let frames_dir = video.root.join(FRAMES_DIR);
     let source = Source::open(&frames_dir, None)?;
@@ -176,9 +182,9 @@ pub fn track(video: &TruthVideo, method: &str) -> Result<TrackingResult> {
     let (cognizers, _, _) = teach(&teach_img, teach_rect, &config)?;
     let stream = StreamConfig {
         pipeline: config,
+        appearance: Some(appearance),
         ..StreamConfig::default()
-    }
-    .monocular();
+    };
     let mut runner = Runner::owned(cognizers, None, stream);
     let mut hits: BTreeMap<u64, usize> = BTreeMap::new();
     let mut answers: Vec<TrackedFrame> = Vec::new();

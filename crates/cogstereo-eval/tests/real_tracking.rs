@@ -5,8 +5,9 @@
 use cogstereo_eval::tracking::{evaluate, TruthVideo};
 use cogstereo_testdata::dataset;
 
-/// Measured 87.4% (104 of 119 frames); the target is 90%.
-const FLOOR_PCT: f64 = 85.0;
+/// Measured 98.3% (117 of 119 frames), the new track's box placed on the taught samples; the
+/// target is 90%.
+const FLOOR_PCT: f64 = 95.0;
 
 #[test]
 #[ignore = "real data: run by .ci/run"]

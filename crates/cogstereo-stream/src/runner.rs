@@ -438,9 +438,9 @@ impl<'c> Runner<'c> {
         ids: &[TrackId],
         matcher: Option<&M>,
     ) -> Result<()> {
-        if self.config.appearance.is_none() {
+        let Some(rounds) = self.config.appearance.map(|a| a.place_rounds).filter(|&r| r > 0) else {
             return Ok(());
-        }
+        };
         for ((f, m), id) in found.iter_mut().zip(matches.iter_mut()).zip(ids) {
             if self.appearances.contains_key(id) {
                 continue;
@@ -452,7 +452,7 @@ impl<'c> Runner<'c> {
                 d.turn,
                 self.own(&d.label),
                 &self.config.pipeline.recognition,
-                &PlaceConfig::default(),
+                &PlaceConfig { rounds },
             )?;
             let Some(p) = placed.filter(|p| p.rect != d.rect) else {
                 continue;

@@ -2,7 +2,8 @@
 //! and changes of size where the taught cognizers no longer recognise it.
 //!
 //! A track keeps a grey template of its entity, [`Appearance::size`] pixels, made from the box
-//! it was first seen in. In every frame the template is looked for around the track's last box
+//! it was first seen in, placed first where it best matches the label's taught samples
+//! ([`crate::recognition::scan::place`]): a template keeps whatever offset it starts with. In every frame the template is looked for around the track's last box
 //! ([`AppearanceConfig::margin`]) at that box's size and at [`AppearanceConfig::scales`] of it (a
 //! zero-mean normalised cross-correlation, OpenCV's `TM_CCOEFF_NORMED`, at every pixel); the best
 //! window at or above [`AppearanceConfig::accept`] is the track's box in that frame. Where it
@@ -47,6 +48,10 @@ pub struct AppearanceConfig {
     pub scale_penalty: f64,
     /// See [`DEFAULT_MARGIN`].
     pub margin: f64,
+    /// Rounds of [`crate::recognition::scan::place`] on a detection's box before a new track
+    /// makes its template from it ([`crate::recognition::scan::DEFAULT_PLACE_ROUNDS`]); 0: the
+    /// template is the detection's box as found.
+    pub place_rounds: usize,
 }
 
 impl Default for AppearanceConfig {
@@ -57,6 +62,7 @@ impl Default for AppearanceConfig {
             scales: DEFAULT_SCALES,
             scale_penalty: DEFAULT_SCALE_PENALTY,
             margin: DEFAULT_MARGIN,
+            place_rounds: crate::recognition::scan::DEFAULT_PLACE_ROUNDS,
         }
     }
 }
