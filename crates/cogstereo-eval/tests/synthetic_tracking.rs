@@ -1,12 +1,13 @@
 //! A video made from the synthetic drifting buoy (it approaches from 24 m to 9 m, its box growing
 //! 2.7 times, while it bobs and drifts), written in OTB's layout and followed as
-//! `eval detection --dataset` follows a real one: with the new track's box placed on the taught
-//! samples, and without.
+//! `eval detection --dataset` follows a real one: as the runner does by default (the new track's
+//! box placed on the taught samples, and re-anchored where a confident detection agrees with the
+//! template), without the re-anchoring, and with neither.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cogstereo::synthetic::sequence::{Sequence, SequenceConfig};
 use cogstereo::tracking::AppearanceConfig;
-use cogstereo_eval::tracking::{track_with, TruthVideo, FRAMES_DIR, TRUTH_FILE};
+use cogstereo_eval::tracking::{track_with, TrackingResult, TruthVideo, FRAMES_DIR, TRUTH_FILE};
 use std::fmt::Write;
 
 /// Frames of the video: every other frame of the sequence's 120.
@@ -35,27 +36,39 @@ fn buoy_video(dir: &std::path::Path) -> TruthVideo {
     TruthVideo::open(dir).unwrap()
 }
 
+fn followed(video: &TruthVideo, what: &str, appearance: AppearanceConfig) -> TrackingResult {
+    let r = track_with(video, "default", appearance).unwrap();
+    eprintln!("{what}: {}/{} (mean IoU {:.3})", r.found, r.evaluated, r.mean_iou);
+    r
+}
+
 #[test]
-fn placing_the_first_box_follows_the_approaching_buoy_no_worse() {
+fn the_approaching_buoy_is_followed_through_its_growth_once_its_track_re_anchors() {
     let dir = tempfile::tempdir().unwrap();
     let video = buoy_video(dir.path());
-    let placed = track_with(&video, "default", AppearanceConfig::default()).unwrap();
-    let as_found = track_with(
+    let default = AppearanceConfig::default();
+    let runner = followed(&video, "placed and re-anchored", default);
+    let placed = followed(
         &video,
-        "default",
+        "placed",
+        AppearanceConfig {
+            reanchor: false,
+            ..default
+        },
+    );
+    let as_found = followed(
+        &video,
+        "as found",
         AppearanceConfig {
             place_rounds: 0,
-            ..AppearanceConfig::default()
+            ..default
         },
-    )
-    .unwrap();
-    eprintln!(
-        "placed: {}/{} (mean IoU {:.3}); as found: {}/{} (mean IoU {:.3})",
-        placed.found, placed.evaluated, placed.mean_iou, as_found.found, as_found.evaluated, as_found.mean_iou
     );
-    assert_eq!(placed.evaluated, FRAMES - 1);
+    assert_eq!(runner.evaluated, FRAMES - 1);
+    // Measured 59, 26 and 22 of 59. A template alone keeps its first size as the buoy doubles
+    // (the IoU falls under 0.5 past frame 25); the confident detections at the new sizes,
+    // placed, bring the box back.
     assert!(placed.found >= as_found.found, "{placed:?}\n{as_found:?}");
-    // Measured 26 of 59 placed, 22 as found: the template keeps the first size as the buoy
-    // doubles, and the IoU falls under 0.5 past frame 25 either way.
-    assert!(placed.found >= 24, "{placed:?}");
+    assert!(runner.found >= placed.found, "{runner:?}\n{placed:?}");
+    assert!(runner.found_pct >= 90.0, "{runner:?}");
 }

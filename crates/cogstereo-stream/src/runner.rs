@@ -2,6 +2,7 @@
 //! where that finds nothing, and a periodic full scan), matching on the pair rectified with maps computed once
 //! per stream, 3D, and the tracker.
 
+use crate::learn::{DEFAULT_ASPECT_TOLERANCE, DEFAULT_CONFIDENT};
 use cogstereo::cognition::Cognizer;
 use cogstereo::geometry::{RectifyConfig, StereoRig};
 use cogstereo::image::QuarterTurn;
@@ -9,7 +10,7 @@ use cogstereo::matching::rig::{Rectifier, RigMatch, RigMatcher};
 use cogstereo::matching::zncc::GreyIntegral;
 use cogstereo::matching::MatchConfig;
 use cogstereo::pipeline::PipelineConfig;
-use cogstereo::recognition::scan::{place, PlaceConfig};
+use cogstereo::recognition::scan::{place, PlaceConfig, Placed};
 use cogstereo::recognition::{detect, detect_within, Detection, Possibility, Suppression};
 use cogstereo::tracking::{
     grown, Appearance, AppearanceConfig, DisparityWindow, Followed, Observation, SearchRegion, TrackId, Tracker,
@@ -34,6 +35,10 @@ pub const LOST_MARGIN: f64 = 1.0;
 /// A detection overlapping a box a track's appearance found (IoU at least this, same label) is
 /// that track's entity seen again: the followed box stands for it.
 pub const FOLLOWED_OVERLAP: f64 = 0.3;
+
+/// A detection re-anchors a track only where the track's template correlates with its placed
+/// box at most this much less than with the template's own best box.
+pub const REANCHOR_TOLERANCE: f64 = 0.05;
 
 /// The stream's parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -222,6 +227,9 @@ fn stereo_matcher<'a>(
 struct Found {
     detection: Detection,
     expected: Option<DisparityWindow>,
+    /// Placed on the taught samples where a track's template also found the entity: it stands
+    /// for the entity in the template's place ([`AppearanceConfig::reanchor`]).
+    anchors: bool,
 }
 
 impl<'c> Runner<'c> {
@@ -370,7 +378,11 @@ impl<'c> Runner<'c> {
                             .any(|d| d.rect == detection.rect && d.label == detection.label)
                     })
                     .and_then(|(i, _)| regions[*i].disparity);
-                Found { detection, expected }
+                Found {
+                    detection,
+                    expected,
+                    anchors: false,
+                }
             })
             .collect();
         Ok((found, full))
@@ -409,8 +421,8 @@ impl<'c> Runner<'c> {
         self.process_with(image, || Ok((None::<RigMatcher<'_>>, Duration::ZERO)))
     }
 
-    /// Where each live track's appearance finds it in `frame`, with the track's label.
-    fn follow(&self, frame: &GreyIntegral, size: (usize, usize)) -> Vec<(String, Followed)> {
+    /// Where each live track's appearance finds it in `frame`, with the track's label and id.
+    fn follow(&self, frame: &GreyIntegral, size: (usize, usize)) -> Vec<(String, Followed, TrackId)> {
         let Some(config) = self.config.appearance else {
             return Vec::new();
         };
@@ -421,9 +433,82 @@ impl<'c> Runner<'c> {
                 let a = self.appearances.get(&t.id)?;
                 let region = grown(t.rect, config.margin, size.0, size.1)?;
                 a.follow(frame, size, region, t.rect, &config)
-                    .map(|f| (t.label.clone(), f))
+                    .map(|f| (t.label.clone(), f, t.id))
             })
             .collect()
+    }
+
+    /// Where a track's template and a detection of its label found the entity at once (the boxes
+    /// overlap by [`FOLLOWED_OVERLAP`]), the most possible such detection, placed on the taught
+    /// samples ([`place`]), stands for the entity instead of the template's box (the template
+    /// blends it in as it does any detection): a template's box keeps its first size and drifts
+    /// with every box it is given, the taught samples do not. Only a placed box that is
+    /// recognised confidently ([`DEFAULT_CONFIDENT`]), keeps the track's aspect
+    /// ([`DEFAULT_ASPECT_TOLERANCE`]) and that the template sees about as well as its own box
+    /// ([`REANCHOR_TOLERANCE`]) does; otherwise the template's box stays.
+    fn reanchor<M: WindowMatcher>(
+        &self,
+        left: &ColorImage,
+        frame: &GreyIntegral,
+        followed: &mut Vec<(String, Followed, TrackId)>,
+        found: &mut [Found],
+        matches: &mut [Option<RigMatch>],
+        matcher: Option<&M>,
+    ) -> Result<()> {
+        let Some(config) = self.config.appearance.filter(|a| a.reanchor && a.place_rounds > 0) else {
+            return Ok(());
+        };
+        let mut kept = Vec::with_capacity(followed.len());
+        let size = (left.width(), left.height());
+        for (label, fw, id) in followed.drain(..) {
+            let best = found
+                .iter_mut()
+                .zip(matches.iter_mut())
+                .filter(|(f, _)| {
+                    !f.anchors && f.detection.label == label && fw.rect.iou(&f.detection.rect) >= FOLLOWED_OVERLAP
+                })
+                .max_by(|a, b| a.0.detection.possibility.0.total_cmp(&b.0.detection.possibility.0));
+            let placed = match &best {
+                Some((f, _)) => place(
+                    left,
+                    f.detection.rect,
+                    f.detection.turn,
+                    self.own(&label),
+                    &self.config.pipeline.recognition,
+                    &PlaceConfig {
+                        rounds: config.place_rounds,
+                    },
+                )?,
+                None => None,
+            };
+            // The placed box must keep the track's aspect (an entity's aspect does not change
+            // with its distance; a box that lost half the entity has changed it), and the
+            // template must see the entity there about as well as in its own box.
+            let aspect = |r: Rect| r.w as f64 / r.h.max(1) as f64;
+            let agrees = |p: &Placed| {
+                let r = aspect(p.rect) / aspect(fw.rect);
+                p.possibility.0 >= DEFAULT_CONFIDENT
+                    && r.max(1.0 / r) <= DEFAULT_ASPECT_TOLERANCE
+                    && self
+                        .appearances
+                        .get(&id)
+                        .and_then(|a| a.score(frame, size, p.rect))
+                        .is_some_and(|s| s >= fw.score - REANCHOR_TOLERANCE)
+            };
+            match (best, placed.filter(agrees)) {
+                (Some((f, m)), Some(p)) => {
+                    f.detection.rect = p.rect;
+                    f.detection.possibility = p.possibility;
+                    f.anchors = true;
+                    if let Some(matcher) = matcher {
+                        *m = Self::locate(matcher, f);
+                    }
+                }
+                _ => kept.push((label, fw, id)),
+            }
+        }
+        *followed = kept;
+        Ok(())
     }
 
     /// Places the box of each detection whose track has no appearance yet where it best matches
@@ -442,6 +527,9 @@ impl<'c> Runner<'c> {
             return Ok(());
         };
         for ((f, m), id) in found.iter_mut().zip(matches.iter_mut()).zip(ids) {
+            if f.anchors {
+                continue;
+            }
             if self.appearances.contains_key(id) {
                 continue;
             }
@@ -527,13 +615,18 @@ impl<'c> Runner<'c> {
             .config
             .appearance
             .map(|_| GreyIntegral::new(left.grey(), size.0, size.1));
-        let followed = frame.as_ref().map(|g| self.follow(g, size)).unwrap_or_default();
+        let mut followed = frame.as_ref().map(|g| self.follow(g, size)).unwrap_or_default();
+        let mut found = found;
+        let mut matches = matches;
+        if let Some(g) = &frame {
+            self.reanchor(left, g, &mut followed, &mut found, &mut matches, matcher.as_ref())?;
+        }
         // A track its appearance found keeps that box: a detection on it would only move it.
         let (mut found, mut matches): (Vec<Found>, Vec<Option<RigMatch>>) = found
             .into_iter()
             .zip(matches)
             .filter(|(f, _)| {
-                !followed.iter().any(|(label, fw)| {
+                !followed.iter().any(|(label, fw, _)| {
                     *label == f.detection.label && fw.rect.iou(&f.detection.rect) >= FOLLOWED_OVERLAP
                 })
             })
@@ -549,13 +642,13 @@ impl<'c> Runner<'c> {
             .collect();
         let followed_matches: Vec<Option<RigMatch>> = followed
             .iter()
-            .map(|(_, f)| matcher.as_ref().and_then(|m| m.match_window(f.rect).ok()))
+            .map(|(_, f, _)| matcher.as_ref().and_then(|m| m.match_window(f.rect).ok()))
             .collect();
         observations.extend(
             followed
                 .iter()
                 .zip(&followed_matches)
-                .map(|((label, f), m)| Observation {
+                .map(|((label, f, _), m)| Observation {
                     label: label.clone(),
                     rect: f.rect,
                     disparity: m.as_ref().filter(|m| m.matched.accepted).map(|m| m.matched.disparity),
@@ -576,7 +669,7 @@ impl<'c> Runner<'c> {
             let d = f.detection;
             (d.label, d.rect, d.possibility, d.turn, false)
         });
-        let followed = followed.into_iter().map(|(label, f)| {
+        let followed = followed.into_iter().map(|(label, f, _)| {
             (
                 label,
                 f.rect,

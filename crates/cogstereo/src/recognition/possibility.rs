@@ -396,7 +396,12 @@ impl<'a> Recognizer<'a> {
         let dim = self.dim;
         let exponents: Vec<f64> = range
             .clone()
-            .map(|r| log_possibility(squared_distance(&self.centres[r * dim..(r + 1) * dim], f.as_slice()), self.sigmas[r]))
+            .map(|r| {
+                log_possibility(
+                    squared_distance(&self.centres[r * dim..(r + 1) * dim], f.as_slice()),
+                    self.sigmas[r],
+                )
+            })
             .collect();
         // Log-sum-exp about the largest: far nodes underflow without losing the near ones.
         let top = exponents.iter().copied().fold(f64::NEG_INFINITY, f64::max);

@@ -8,6 +8,10 @@
 //! zero-mean normalised cross-correlation, OpenCV's `TM_CCOEFF_NORMED`, at every pixel); the best
 //! window at or above [`AppearanceConfig::accept`] is the track's box in that frame. Where it
 //! finds nothing, detection continues the track or, once the track ended, finds the entity again.
+//! Where a confident detection ([`AppearanceConfig::reanchor`]) and the template find the entity
+//! at once, the detection's box placed on the taught samples stands for it: the template's
+//! size follows only what it sees and drifts with every box it is given, the taught samples do
+//! not (an approaching entity outgrows its first box). The stream runner does this.
 //! Every box the track is given, by detection or by its appearance, is blended into the
 //! template at the rate [`AppearanceConfig::rate`] (a running average: the template follows slow
 //! changes of view and forgets a passing occluder). The template is kept in memory only; a
@@ -52,6 +56,9 @@ pub struct AppearanceConfig {
     /// makes its template from it ([`crate::recognition::scan::DEFAULT_PLACE_ROUNDS`]); 0: the
     /// template is the detection's box as found.
     pub place_rounds: usize,
+    /// Where a confident detection and the template find the entity at once, the detection's
+    /// placed box stands for it (see the module docs).
+    pub reanchor: bool,
 }
 
 impl Default for AppearanceConfig {
@@ -63,6 +70,7 @@ impl Default for AppearanceConfig {
             scale_penalty: DEFAULT_SCALE_PENALTY,
             margin: DEFAULT_MARGIN,
             place_rounds: crate::recognition::scan::DEFAULT_PLACE_ROUNDS,
+            reanchor: true,
         }
     }
 }

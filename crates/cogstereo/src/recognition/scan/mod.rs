@@ -31,10 +31,10 @@ use crate::image::{ColorImage, QuarterTurn};
 use crate::recognition::pyramid::{ChannelPyramid, PyramidConfig, CELL, DEFAULT_SCALES_PER_OCTAVE};
 use crate::sampling::{resize, SamplingConfig, SamplingMode};
 use crate::{Rect, Result};
-pub use refine::{place, PlaceConfig, Placed, DEFAULT_PLACE_ROUNDS};
-use refine::refine;
 use coarse::{cheap_candidates, CoarseTables, Prototypes, CANDIDATE_IOU, KEEP_PER_CANDIDATE, MAX_GRID};
 use rayon::prelude::*;
+use refine::refine;
+pub use refine::{place, PlaceConfig, Placed, DEFAULT_PLACE_ROUNDS};
 use serde::{Deserialize, Serialize};
 
 /// The smallest window side a scan looks at, in pixels (as the smallest crop `learn` takes).

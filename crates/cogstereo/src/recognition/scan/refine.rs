@@ -234,23 +234,31 @@ mod tests {
         let img = scene(truth);
         let cognizers = taught(&img, truth);
         let recognition = RecognitionConfig::default();
+        let placed = |start: Rect| {
+            place(
+                &img,
+                start,
+                QuarterTurn::None,
+                &cognizers,
+                &recognition,
+                &PlaceConfig::default(),
+            )
+            .unwrap()
+            .unwrap()
+        };
         for start in [
             Rect::new(60, 33, 20, 48),
             Rect::new(58, 29, 20, 48),
             Rect::new(59, 28, 22, 52),
             Rect::new(61, 32, 18, 44),
         ] {
-            let p = place(&img, start, QuarterTurn::None, &cognizers, &recognition, &PlaceConfig::default())
-                .unwrap()
-                .unwrap();
+            let p = placed(start);
             assert!(p.rect.iou(&truth) > start.iou(&truth), "from {start}: {p:?}");
             assert!(p.rect.iou(&truth) >= 0.9, "from {start}: {p:?}");
             assert!(p.possibility.0 > recognition.p_min, "{p:?}");
         }
         // From the taught box itself it stays.
-        let p = place(&img, truth, QuarterTurn::None, &cognizers, &recognition, &PlaceConfig::default())
-            .unwrap()
-            .unwrap();
+        let p = placed(truth);
         assert_eq!(p.rect, truth);
     }
 
@@ -263,7 +271,17 @@ mod tests {
         let cognizers = taught(&img, truth);
         let config = Preset::Default.config();
         let recognizer = Recognizer::new(&cognizers, &config.recognition).unwrap();
-        let at = |rect: Rect| window_features(&img, Window { rect, turn: QuarterTurn::None }, &config.features).unwrap();
+        let at = |rect: Rect| {
+            window_features(
+                &img,
+                Window {
+                    rect,
+                    turn: QuarterTurn::None,
+                },
+                &config.features,
+            )
+            .unwrap()
+        };
         let (low, f_truth) = (at(Rect::new(60, 33, 20, 48)), at(truth));
         let nearest = |f: &crate::features::FeatureVector| recognizer.best_exponent(f).unwrap().unwrap().1.exp();
         let mean = |f: &crate::features::FeatureVector| recognizer.log_mean_possibility(0, f).unwrap().unwrap();
@@ -278,9 +296,18 @@ mod tests {
         let cognizers = taught(&img, truth);
         let (recognition, config) = (RecognitionConfig::default(), PlaceConfig::default());
         let flat = Rect::new(100, 40, 20, 48);
-        assert_eq!(place(&img, flat, QuarterTurn::None, &cognizers, &recognition, &config).unwrap(), None);
+        assert_eq!(
+            place(&img, flat, QuarterTurn::None, &cognizers, &recognition, &config).unwrap(),
+            None
+        );
         let outside = Rect::new(150, 30, 20, 48);
-        assert_eq!(place(&img, outside, QuarterTurn::None, &cognizers, &recognition, &config).unwrap(), None);
-        assert_eq!(place(&img, truth, QuarterTurn::None, &[], &recognition, &config).unwrap(), None);
+        assert_eq!(
+            place(&img, outside, QuarterTurn::None, &cognizers, &recognition, &config).unwrap(),
+            None
+        );
+        assert_eq!(
+            place(&img, truth, QuarterTurn::None, &[], &recognition, &config).unwrap(),
+            None
+        );
     }
 }
