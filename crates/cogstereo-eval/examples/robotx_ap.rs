@@ -101,6 +101,9 @@ fn main() {
     let coco: Coco = serde_json::from_slice(&std::fs::read(dir.join("annotations.json")).unwrap()).unwrap();
     let names: BTreeMap<u64, String> = coco.categories.iter().map(|c| (c.id, c.name.clone())).collect();
     let mut cognizers: BTreeMap<String, Cognizer> = BTreeMap::new();
+    // Each label's sessions, as ranges of its nodes.
+    let mut sessions: BTreeMap<String, Vec<std::ops::Range<usize>>> = BTreeMap::new();
+    let label_fields = opt("--label-fields").map(|s| s.parse::<f64>().expect("--label-fields SCALE"));
     let t0 = Instant::now();
     for im in coco.images.iter().filter(|i| (teach.0..=teach.1).contains(&i.id)) {
         let img = ColorImage::open(dir.join(&im.file_name)).unwrap();
@@ -115,9 +118,46 @@ fn main() {
                 .entry(label.clone())
                 .or_insert_with(|| Cognizer::new(label, config.features));
             let v: Vec<_> = made.iter().map(|m| m.features.clone()).collect();
+            let first = c.nodes.len();
             c.learn_session(&v, &config.cognition).unwrap();
+            sessions.entry(label.clone()).or_default().push(first..c.nodes.len());
             for m in &made {
                 c.add_extent(m.rect.extent());
+            }
+        }
+    }
+    if let Some(scale) = label_fields {
+        // A node's field from the label's spread across its examples: `scale` times the RMS
+        // distance from each session's samples to the nearest sample of another session of the
+        // label (a session's made copies are one example; another example shows how far the label
+        // varies), where another session exists.
+        for (label, c) in cognizers.iter_mut() {
+            let ranges = &sessions[label];
+            if ranges.len() < 2 {
+                continue;
+            }
+            let mut sum = 0.0;
+            let mut n = 0usize;
+            for (k, r) in ranges.iter().enumerate() {
+                for i in r.clone() {
+                    let nn = ranges
+                        .iter()
+                        .enumerate()
+                        .filter(|(j, _)| *j != k)
+                        .flat_map(|(_, o)| o.clone())
+                        .map(|j| c.nodes[i].centre.distance_sq(&c.nodes[j].centre))
+                        .min_by(f64::total_cmp);
+                    if let Some(d) = nn {
+                        sum += d;
+                        n += 1;
+                    }
+                }
+            }
+            let sigma = scale * (sum / n.max(1) as f64).sqrt();
+            eprintln!("{label}: label-wide sigma {sigma:.4} over {n} nodes");
+            for node in &mut c.nodes {
+                node.sigma = node.sigma.max(sigma);
+                node.degenerated = false;
             }
         }
     }
