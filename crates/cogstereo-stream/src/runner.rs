@@ -12,6 +12,7 @@ use cogstereo::matching::MatchConfig;
 use cogstereo::pipeline::PipelineConfig;
 use cogstereo::recognition::scan::{place, PlaceConfig, Placed};
 use cogstereo::recognition::{detect, detect_within, Detection, Possibility, Suppression};
+use cogstereo::sampling::SamplingMode;
 use cogstereo::tracking::{
     grown, Appearance, AppearanceConfig, DisparityWindow, Followed, Observation, SearchRegion, TrackId, Tracker,
     TrackerConfig,
@@ -438,6 +439,14 @@ impl<'c> Runner<'c> {
             .collect()
     }
 
+    /// The rounds of [`place`] on a box a track adopts; `None` where boxes are not placed: without
+    /// appearances, with 0 rounds, or under the paper's top-down samples (the paper reports a
+    /// sample's box as its grid has it).
+    fn place_rounds(&self) -> Option<usize> {
+        let rounds = self.config.appearance.map(|a| a.place_rounds).filter(|&r| r > 0)?;
+        (self.config.pipeline.sampling.mode != SamplingMode::TopDown).then_some(rounds)
+    }
+
     /// Where a track's template and a detection of its label found the entity at once (the boxes
     /// overlap by [`FOLLOWED_OVERLAP`]), the most possible such detection, placed on the taught
     /// samples ([`place`]), stands for the entity instead of the template's box (the template
@@ -455,7 +464,10 @@ impl<'c> Runner<'c> {
         matches: &mut [Option<RigMatch>],
         matcher: Option<&M>,
     ) -> Result<()> {
-        let Some(config) = self.config.appearance.filter(|a| a.reanchor && a.place_rounds > 0) else {
+        let Some(rounds) = self
+            .place_rounds()
+            .filter(|_| self.config.appearance.is_some_and(|a| a.reanchor))
+        else {
             return Ok(());
         };
         let mut kept = Vec::with_capacity(followed.len());
@@ -475,9 +487,7 @@ impl<'c> Runner<'c> {
                     f.detection.turn,
                     self.own(&label),
                     &self.config.pipeline.recognition,
-                    &PlaceConfig {
-                        rounds: config.place_rounds,
-                    },
+                    &PlaceConfig { rounds },
                 )?,
                 None => None,
             };
@@ -523,7 +533,7 @@ impl<'c> Runner<'c> {
         ids: &[TrackId],
         matcher: Option<&M>,
     ) -> Result<()> {
-        let Some(rounds) = self.config.appearance.map(|a| a.place_rounds).filter(|&r| r > 0) else {
+        let Some(rounds) = self.place_rounds() else {
             return Ok(());
         };
         for ((f, m), id) in found.iter_mut().zip(matches.iter_mut()).zip(ids) {
@@ -713,6 +723,36 @@ impl<'c> Runner<'c> {
 mod tests {
     use super::*;
     use cogstereo::tracking::TrackId;
+
+    #[test]
+    fn boxes_are_placed_on_a_scan_s_monocular_tracks_only() {
+        use cogstereo::pipeline::Preset;
+        let rounds = |pipeline, appearance| {
+            Runner::owned(
+                Vec::new(),
+                None,
+                StreamConfig {
+                    pipeline,
+                    appearance,
+                    ..StreamConfig::default()
+                },
+            )
+            .place_rounds()
+        };
+        let follow = Some(AppearanceConfig::default());
+        assert_eq!(
+            rounds(Preset::Default.config(), follow),
+            Some(cogstereo::recognition::scan::DEFAULT_PLACE_ROUNDS)
+        );
+        // The paper's top-down samples keep their boxes; a stereo stream follows no appearance.
+        assert_eq!(rounds(Preset::Paper.config(), follow), None);
+        assert_eq!(rounds(Preset::Default.config(), None), None);
+        let unplaced = Some(AppearanceConfig {
+            place_rounds: 0,
+            ..AppearanceConfig::default()
+        });
+        assert_eq!(rounds(Preset::Default.config(), unplaced), None);
+    }
 
     #[test]
     fn a_detection_says_it_was_turned_as_detect_does_and_only_then() {
