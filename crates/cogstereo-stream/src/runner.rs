@@ -2,7 +2,6 @@
 //! where that finds nothing, and a periodic full scan), matching on the pair rectified with maps computed once
 //! per stream, 3D, and the tracker.
 
-use crate::learn::{DEFAULT_ASPECT_TOLERANCE, DEFAULT_CONFIDENT};
 use cogstereo::cognition::Cognizer;
 use cogstereo::geometry::{RectifyConfig, StereoRig};
 use cogstereo::image::QuarterTurn;
@@ -10,12 +9,9 @@ use cogstereo::matching::rig::{Rectifier, RigMatch, RigMatcher};
 use cogstereo::matching::zncc::GreyIntegral;
 use cogstereo::matching::MatchConfig;
 use cogstereo::pipeline::PipelineConfig;
-use cogstereo::recognition::scan::{place, PlaceConfig, Placed};
 use cogstereo::recognition::{detect, detect_within, Detection, Possibility, Suppression};
-use cogstereo::sampling::SamplingMode;
 use cogstereo::tracking::{
-    grown, Appearance, AppearanceConfig, DisparityWindow, Followed, Observation, SearchRegion, TrackId, Tracker,
-    TrackerConfig,
+    grown, Appearance, AppearanceConfig, DisparityWindow, Observation, SearchRegion, TrackId, Tracker, TrackerConfig,
 };
 use cogstereo::{ColorImage, Error, Point3, Rect, Result};
 use rayon::prelude::*;
@@ -24,6 +20,10 @@ use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
+
+mod appearance;
+
+pub use appearance::REANCHOR_TOLERANCE;
 
 /// A full scan runs at least every this many frames, to find entities that no track follows
 /// yet (a second buoy of a tracked label coming into view).
@@ -36,10 +36,6 @@ pub const LOST_MARGIN: f64 = 1.0;
 /// A detection overlapping a box a track's appearance found (IoU at least this, same label) is
 /// that track's entity seen again: the followed box stands for it.
 pub const FOLLOWED_OVERLAP: f64 = 0.3;
-
-/// A detection re-anchors a track only where the track's template correlates with its placed
-/// box at most this much less than with the template's own best box.
-pub const REANCHOR_TOLERANCE: f64 = 0.05;
 
 /// The stream's parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -422,169 +418,6 @@ impl<'c> Runner<'c> {
         self.process_with(image, || Ok((None::<RigMatcher<'_>>, Duration::ZERO)))
     }
 
-    /// Where each live track's appearance finds it in `frame`, with the track's label and id.
-    fn follow(&self, frame: &GreyIntegral, size: (usize, usize)) -> Vec<(String, Followed, TrackId)> {
-        let Some(config) = self.config.appearance else {
-            return Vec::new();
-        };
-        self.tracker
-            .tracks()
-            .par_iter()
-            .filter_map(|t| {
-                let a = self.appearances.get(&t.id)?;
-                let region = grown(t.rect, config.margin, size.0, size.1)?;
-                a.follow(frame, size, region, t.rect, &config)
-                    .map(|f| (t.label.clone(), f, t.id))
-            })
-            .collect()
-    }
-
-    /// The rounds of [`place`] on a box a track adopts; `None` where boxes are not placed: without
-    /// appearances, with 0 rounds, or under the paper's top-down samples (the paper reports a
-    /// sample's box as its grid has it).
-    fn place_rounds(&self) -> Option<usize> {
-        let rounds = self.config.appearance.map(|a| a.place_rounds).filter(|&r| r > 0)?;
-        (self.config.pipeline.sampling.mode != SamplingMode::TopDown).then_some(rounds)
-    }
-
-    /// Where a track's template and a detection of its label found the entity at once (the boxes
-    /// overlap by [`FOLLOWED_OVERLAP`]), the most possible such detection, placed on the taught
-    /// samples ([`place`]), stands for the entity instead of the template's box (the template
-    /// blends it in as it does any detection): a template's box keeps its first size and drifts
-    /// with every box it is given, the taught samples do not. Only a placed box that is
-    /// recognised confidently ([`DEFAULT_CONFIDENT`]), keeps the track's aspect
-    /// ([`DEFAULT_ASPECT_TOLERANCE`]) and that the template sees about as well as its own box
-    /// ([`REANCHOR_TOLERANCE`]) does; otherwise the template's box stays.
-    fn reanchor<M: WindowMatcher>(
-        &self,
-        left: &ColorImage,
-        frame: &GreyIntegral,
-        followed: &mut Vec<(String, Followed, TrackId)>,
-        found: &mut [Found],
-        matches: &mut [Option<RigMatch>],
-        matcher: Option<&M>,
-    ) -> Result<()> {
-        let Some(rounds) = self
-            .place_rounds()
-            .filter(|_| self.config.appearance.is_some_and(|a| a.reanchor))
-        else {
-            return Ok(());
-        };
-        let mut kept = Vec::with_capacity(followed.len());
-        let size = (left.width(), left.height());
-        for (label, fw, id) in followed.drain(..) {
-            let best = found
-                .iter_mut()
-                .zip(matches.iter_mut())
-                .filter(|(f, _)| {
-                    !f.anchors && f.detection.label == label && fw.rect.iou(&f.detection.rect) >= FOLLOWED_OVERLAP
-                })
-                .max_by(|a, b| a.0.detection.possibility.0.total_cmp(&b.0.detection.possibility.0));
-            let placed = match &best {
-                Some((f, _)) => place(
-                    left,
-                    f.detection.rect,
-                    f.detection.turn,
-                    self.own(&label),
-                    &self.config.pipeline.recognition,
-                    &PlaceConfig { rounds },
-                )?,
-                None => None,
-            };
-            // The placed box must keep the track's aspect (an entity's aspect does not change
-            // with its distance; a box that lost half the entity has changed it), and the
-            // template must see the entity there about as well as in its own box.
-            let aspect = |r: Rect| r.w as f64 / r.h.max(1) as f64;
-            let agrees = |p: &Placed| {
-                let r = aspect(p.rect) / aspect(fw.rect);
-                p.possibility.0 >= DEFAULT_CONFIDENT
-                    && r.max(1.0 / r) <= DEFAULT_ASPECT_TOLERANCE
-                    && self
-                        .appearances
-                        .get(&id)
-                        .and_then(|a| a.score(frame, size, p.rect))
-                        .is_some_and(|s| s >= fw.score - REANCHOR_TOLERANCE)
-            };
-            match (best, placed.filter(agrees)) {
-                (Some((f, m)), Some(p)) => {
-                    f.detection.rect = p.rect;
-                    f.detection.possibility = p.possibility;
-                    f.anchors = true;
-                    if let Some(matcher) = matcher {
-                        *m = Self::locate(matcher, f);
-                    }
-                }
-                _ => kept.push((label, fw, id)),
-            }
-        }
-        *followed = kept;
-        Ok(())
-    }
-
-    /// Places the box of each detection whose track has no appearance yet where it best matches
-    /// its label's taught samples ([`place`]), before the track adopts it as its template: a
-    /// detection's box is only as exact as the scan's steps, and a template keeps whatever offset
-    /// it starts with. The placed box is matched again.
-    fn place_new<M: WindowMatcher>(
-        &mut self,
-        left: &ColorImage,
-        found: &mut [Found],
-        matches: &mut [Option<RigMatch>],
-        ids: &[TrackId],
-        matcher: Option<&M>,
-    ) -> Result<()> {
-        let Some(rounds) = self.place_rounds() else {
-            return Ok(());
-        };
-        for ((f, m), id) in found.iter_mut().zip(matches.iter_mut()).zip(ids) {
-            if f.anchors {
-                continue;
-            }
-            if self.appearances.contains_key(id) {
-                continue;
-            }
-            let d = &f.detection;
-            let placed = place(
-                left,
-                d.rect,
-                d.turn,
-                self.own(&d.label),
-                &self.config.pipeline.recognition,
-                &PlaceConfig { rounds },
-            )?;
-            let Some(p) = placed.filter(|p| p.rect != d.rect) else {
-                continue;
-            };
-            f.detection.rect = p.rect;
-            f.detection.possibility = p.possibility;
-            self.tracker.place(*id, p.rect);
-            if let Some(matcher) = matcher {
-                *m = Self::locate(matcher, f);
-            }
-        }
-        Ok(())
-    }
-
-    /// Blends each detection's box into its track's appearance (a new track's is made from
-    /// it), and forgets the appearances of ended tracks.
-    fn adapt(&mut self, frame: &GreyIntegral, size: (usize, usize), detections: &[TrackedDetection]) {
-        let Some(config) = self.config.appearance else {
-            return;
-        };
-        for d in detections {
-            match self.appearances.get_mut(&d.track) {
-                Some(a) => a.adapt(frame.grey(), size.0, size.1, d.rect, config.rate),
-                None => {
-                    if let Ok(a) = Appearance::of_grey(frame.grey(), size.0, size.1, d.rect) {
-                        self.appearances.insert(d.track, a);
-                    }
-                }
-            }
-        }
-        let live: Vec<TrackId> = self.tracker.tracks().iter().map(|t| t.id).collect();
-        self.appearances.retain(|id, _| live.contains(id));
-    }
-
     /// The pipeline on one frame whose windows `matcher` matches, built beside the detection
     /// (with the time of its rectification); no matcher: the detections have no match and no
     /// 3D. The frame's size must have been checked ([`Runner::check_size`]).
@@ -626,12 +459,12 @@ impl<'c> Runner<'c> {
             .appearance
             .map(|_| GreyIntegral::new(left.grey(), size.0, size.1));
         let mut followed = frame.as_ref().map(|g| self.follow(g, size)).unwrap_or_default();
-        let mut found = found;
-        let mut matches = matches;
+        let (mut found, mut matches) = (found, matches);
         if let Some(g) = &frame {
             self.reanchor(left, g, &mut followed, &mut found, &mut matches, matcher.as_ref())?;
         }
-        // A track its appearance found keeps that box: a detection on it would only move it.
+        // A track its appearance found keeps that box (unless a detection re-anchored it,
+        // above): a detection on it would only move it.
         let (mut found, mut matches): (Vec<Found>, Vec<Option<RigMatch>>) = found
             .into_iter()
             .zip(matches)
@@ -723,36 +556,6 @@ impl<'c> Runner<'c> {
 mod tests {
     use super::*;
     use cogstereo::tracking::TrackId;
-
-    #[test]
-    fn boxes_are_placed_on_a_scan_s_monocular_tracks_only() {
-        use cogstereo::pipeline::Preset;
-        let rounds = |pipeline, appearance| {
-            Runner::owned(
-                Vec::new(),
-                None,
-                StreamConfig {
-                    pipeline,
-                    appearance,
-                    ..StreamConfig::default()
-                },
-            )
-            .place_rounds()
-        };
-        let follow = Some(AppearanceConfig::default());
-        assert_eq!(
-            rounds(Preset::Default.config(), follow),
-            Some(cogstereo::recognition::scan::DEFAULT_PLACE_ROUNDS)
-        );
-        // The paper's top-down samples keep their boxes; a stereo stream follows no appearance.
-        assert_eq!(rounds(Preset::Paper.config(), follow), None);
-        assert_eq!(rounds(Preset::Default.config(), None), None);
-        let unplaced = Some(AppearanceConfig {
-            place_rounds: 0,
-            ..AppearanceConfig::default()
-        });
-        assert_eq!(rounds(Preset::Default.config(), unplaced), None);
-    }
 
     #[test]
     fn a_detection_says_it_was_turned_as_detect_does_and_only_then() {
