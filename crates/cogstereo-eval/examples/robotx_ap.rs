@@ -1,11 +1,12 @@
 //! Average precision at IoU 0.5 on a COCO-annotated folder: every box of frames `A..=B` teaches
-//! its label (the made samples of each box, one session a box, no mined counter-examples), every
-//! frame of `C..=D` is searched, boxes under `--ignore-under` px on a side are neither found nor
-//! missed.
+//! its label (the made samples of each box, one session a box, no mined counter-examples unless
+//! `--mine`), every frame of `C..=D` is searched, boxes under `--ignore-under` px on a side are
+//! neither found nor missed.
 //!
 //! `cargo run --release -p cogstereo-eval --example robotx_ap -- DIR [--teach 1-10] [--test 20-96]
-//! [--mode scan|pyramid] [--labels N]` (`--labels N` copies the taught labels to N in all, or keeps the
-//! first N, to time many entities).
+//! [--mode scan|pyramid] [--labels N] [--label-fields SCALE] [--mine N]` (`--labels N` copies the
+//! taught labels to N in all, or keeps the first N, to time many entities; `--label-fields` and
+//! `--mine` are described where they act).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cogstereo::cognition::{one_box, resolve_conflicts, Cognizer};
@@ -165,6 +166,39 @@ fn main() {
     resolve_conflicts(&mut cognizers, &[], &config.cognition);
     if copies > 0 && copies < cognizers.len() {
         cognizers.truncate(copies);
+    }
+    // `--mine N`: N rounds of hard negatives: every box a scan of a teaching frame finds that
+    // shares less than a quarter of its area with each truth box of its label becomes a
+    // counter-example of that label, and the fields shrink away from them.
+    let rounds: usize = opt("--mine").map_or(0, |s| s.parse().expect("--mine N"));
+    let mut counters: BTreeMap<String, Vec<cogstereo::features::FeatureVector>> = BTreeMap::new();
+    for round in 0..rounds {
+        let mut mined = 0usize;
+        for im in coco.images.iter().filter(|i| (teach.0..=teach.1).contains(&i.id)) {
+            let img = ColorImage::open(dir.join(&im.file_name)).unwrap();
+            for d in detect(&img, &cognizers, &config.sampling, &config.recognition).unwrap() {
+                let on_truth = coco.annotations.iter().any(|a| {
+                    a.image_id == im.id
+                        && names[&a.category_id] == d.label
+                        && cogstereo::recognition::containment(&d.rect, &rect(&a.bbox)) >= 0.25
+                });
+                if !on_truth {
+                    let f = cogstereo::features::extract_sample(&img, d.rect, &config.features).unwrap();
+                    counters.entry(d.label.clone()).or_default().push(f);
+                    mined += 1;
+                }
+            }
+        }
+        let negatives: Vec<Cognizer> = counters
+            .iter()
+            .map(|(label, v)| {
+                let mut n = Cognizer::new(label, config.features);
+                n.learn_session(v, &config.cognition).unwrap();
+                n
+            })
+            .collect();
+        resolve_conflicts(&mut cognizers, &negatives, &config.cognition);
+        eprintln!("mining round {round}: {mined} counter-examples");
     }
     let base = cognizers.clone();
     for k in 0..copies.saturating_sub(base.len()) {
