@@ -1,11 +1,12 @@
 //! Average precision at IoU 0.5 on a COCO-annotated folder: every box of frames `A..=B` teaches
-//! its label (the made samples of each box, one session a box, no mined counter-examples), every
-//! frame of `C..=D` is searched, boxes under `--ignore-under` px on a side are neither found nor
-//! missed.
+//! its label (the made samples of each box, one session a box, no mined counter-examples unless
+//! `--mine`), every frame of `C..=D` is searched, boxes under `--ignore-under` px on a side are
+//! neither found nor missed.
 //!
 //! `cargo run --release -p cogstereo-eval --example robotx_ap -- DIR [--teach 1-10] [--test 20-96]
-//! [--mode scan|pyramid] [--labels N]` (`--labels N` copies the taught labels to N in all, or keeps the
-//! first N, to time many entities).
+//! [--mode scan|pyramid] [--labels N] [--label-fields SCALE] [--mine N]` (`--labels N` copies the
+//! taught labels to N in all, or keeps the first N, to time many entities; `--label-fields` and
+//! `--mine` are described where they act).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use cogstereo::cognition::{one_box, resolve_conflicts, Cognizer};
@@ -101,6 +102,9 @@ fn main() {
     let coco: Coco = serde_json::from_slice(&std::fs::read(dir.join("annotations.json")).unwrap()).unwrap();
     let names: BTreeMap<u64, String> = coco.categories.iter().map(|c| (c.id, c.name.clone())).collect();
     let mut cognizers: BTreeMap<String, Cognizer> = BTreeMap::new();
+    // Each label's sessions, as ranges of its nodes.
+    let mut sessions: BTreeMap<String, Vec<std::ops::Range<usize>>> = BTreeMap::new();
+    let label_fields = opt("--label-fields").map(|s| s.parse::<f64>().expect("--label-fields SCALE"));
     let t0 = Instant::now();
     for im in coco.images.iter().filter(|i| (teach.0..=teach.1).contains(&i.id)) {
         let img = ColorImage::open(dir.join(&im.file_name)).unwrap();
@@ -115,9 +119,46 @@ fn main() {
                 .entry(label.clone())
                 .or_insert_with(|| Cognizer::new(label, config.features));
             let v: Vec<_> = made.iter().map(|m| m.features.clone()).collect();
+            let first = c.nodes.len();
             c.learn_session(&v, &config.cognition).unwrap();
+            sessions.entry(label.clone()).or_default().push(first..c.nodes.len());
             for m in &made {
                 c.add_extent(m.rect.extent());
+            }
+        }
+    }
+    if let Some(scale) = label_fields {
+        // A node's field from the label's spread across its examples: `scale` times the RMS
+        // distance from each session's samples to the nearest sample of another session of the
+        // label (a session's made copies are one example; another example shows how far the label
+        // varies), where another session exists.
+        for (label, c) in cognizers.iter_mut() {
+            let ranges = &sessions[label];
+            if ranges.len() < 2 {
+                continue;
+            }
+            let mut sum = 0.0;
+            let mut n = 0usize;
+            for (k, r) in ranges.iter().enumerate() {
+                for i in r.clone() {
+                    let nn = ranges
+                        .iter()
+                        .enumerate()
+                        .filter(|(j, _)| *j != k)
+                        .flat_map(|(_, o)| o.clone())
+                        .map(|j| c.nodes[i].centre.distance_sq(&c.nodes[j].centre))
+                        .min_by(f64::total_cmp);
+                    if let Some(d) = nn {
+                        sum += d;
+                        n += 1;
+                    }
+                }
+            }
+            let sigma = scale * (sum / n.max(1) as f64).sqrt();
+            eprintln!("{label}: label-wide sigma {sigma:.4} over {n} nodes");
+            for node in &mut c.nodes {
+                node.sigma = node.sigma.max(sigma);
+                node.degenerated = false;
             }
         }
     }
@@ -125,6 +166,39 @@ fn main() {
     resolve_conflicts(&mut cognizers, &[], &config.cognition);
     if copies > 0 && copies < cognizers.len() {
         cognizers.truncate(copies);
+    }
+    // `--mine N`: N rounds of hard negatives: every box a scan of a teaching frame finds that
+    // shares less than a quarter of its area with each truth box of its label becomes a
+    // counter-example of that label, and the fields shrink away from them.
+    let rounds: usize = opt("--mine").map_or(0, |s| s.parse().expect("--mine N"));
+    let mut counters: BTreeMap<String, Vec<cogstereo::features::FeatureVector>> = BTreeMap::new();
+    for round in 0..rounds {
+        let mut mined = 0usize;
+        for im in coco.images.iter().filter(|i| (teach.0..=teach.1).contains(&i.id)) {
+            let img = ColorImage::open(dir.join(&im.file_name)).unwrap();
+            for d in detect(&img, &cognizers, &config.sampling, &config.recognition).unwrap() {
+                let on_truth = coco.annotations.iter().any(|a| {
+                    a.image_id == im.id
+                        && names[&a.category_id] == d.label
+                        && cogstereo::recognition::containment(&d.rect, &rect(&a.bbox)) >= 0.25
+                });
+                if !on_truth {
+                    let f = cogstereo::features::extract_sample(&img, d.rect, &config.features).unwrap();
+                    counters.entry(d.label.clone()).or_default().push(f);
+                    mined += 1;
+                }
+            }
+        }
+        let negatives: Vec<Cognizer> = counters
+            .iter()
+            .map(|(label, v)| {
+                let mut n = Cognizer::new(label, config.features);
+                n.learn_session(v, &config.cognition).unwrap();
+                n
+            })
+            .collect();
+        resolve_conflicts(&mut cognizers, &negatives, &config.cognition);
+        eprintln!("mining round {round}: {mined} counter-examples");
     }
     let base = cognizers.clone();
     for k in 0..copies.saturating_sub(base.len()) {

@@ -11,8 +11,7 @@ use cogstereo::matching::MatchConfig;
 use cogstereo::pipeline::PipelineConfig;
 use cogstereo::recognition::{detect, detect_within, Detection, Possibility, Suppression};
 use cogstereo::tracking::{
-    grown, Appearance, AppearanceConfig, DisparityWindow, Followed, Observation, SearchRegion, TrackId, Tracker,
-    TrackerConfig,
+    grown, Appearance, AppearanceConfig, DisparityWindow, Observation, SearchRegion, TrackId, Tracker, TrackerConfig,
 };
 use cogstereo::{ColorImage, Error, Point3, Rect, Result};
 use rayon::prelude::*;
@@ -21,6 +20,10 @@ use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
+
+mod appearance;
+
+pub use appearance::REANCHOR_TOLERANCE;
 
 /// A full scan runs at least every this many frames, to find entities that no track follows
 /// yet (a second buoy of a tracked label coming into view).
@@ -221,6 +224,9 @@ fn stereo_matcher<'a>(
 struct Found {
     detection: Detection,
     expected: Option<DisparityWindow>,
+    /// Placed on the taught samples where a track's template also found the entity: it stands
+    /// for the entity in the template's place ([`AppearanceConfig::reanchor`]).
+    anchors: bool,
 }
 
 impl<'c> Runner<'c> {
@@ -369,7 +375,11 @@ impl<'c> Runner<'c> {
                             .any(|d| d.rect == detection.rect && d.label == detection.label)
                     })
                     .and_then(|(i, _)| regions[*i].disparity);
-                Found { detection, expected }
+                Found {
+                    detection,
+                    expected,
+                    anchors: false,
+                }
             })
             .collect();
         Ok((found, full))
@@ -406,43 +416,6 @@ impl<'c> Runner<'c> {
     pub fn process_monocular(&mut self, image: &ColorImage) -> Result<FrameReport> {
         self.prepare(image)?;
         self.process_with(image, || Ok((None::<RigMatcher<'_>>, Duration::ZERO)))
-    }
-
-    /// Where each live track's appearance finds it in `frame`, with the track's label.
-    fn follow(&self, frame: &GreyIntegral, size: (usize, usize)) -> Vec<(String, Followed)> {
-        let Some(config) = self.config.appearance else {
-            return Vec::new();
-        };
-        self.tracker
-            .tracks()
-            .par_iter()
-            .filter_map(|t| {
-                let a = self.appearances.get(&t.id)?;
-                let region = grown(t.rect, config.margin, size.0, size.1)?;
-                a.follow(frame, size, region, t.rect, &config)
-                    .map(|f| (t.label.clone(), f))
-            })
-            .collect()
-    }
-
-    /// Blends each detection's box into its track's appearance (a new track's is made from
-    /// it), and forgets the appearances of ended tracks.
-    fn adapt(&mut self, frame: &GreyIntegral, size: (usize, usize), detections: &[TrackedDetection]) {
-        let Some(config) = self.config.appearance else {
-            return;
-        };
-        for d in detections {
-            match self.appearances.get_mut(&d.track) {
-                Some(a) => a.adapt(frame.grey(), size.0, size.1, d.rect, config.rate),
-                None => {
-                    if let Ok(a) = Appearance::of_grey(frame.grey(), size.0, size.1, d.rect) {
-                        self.appearances.insert(d.track, a);
-                    }
-                }
-            }
-        }
-        let live: Vec<TrackId> = self.tracker.tracks().iter().map(|t| t.id).collect();
-        self.appearances.retain(|id, _| live.contains(id));
     }
 
     /// The pipeline on one frame whose windows `matcher` matches, built beside the detection
@@ -485,13 +458,18 @@ impl<'c> Runner<'c> {
             .config
             .appearance
             .map(|_| GreyIntegral::new(left.grey(), size.0, size.1));
-        let followed = frame.as_ref().map(|g| self.follow(g, size)).unwrap_or_default();
-        // A track its appearance found keeps that box: a detection on it would only move it.
-        let (found, matches): (Vec<Found>, Vec<Option<RigMatch>>) = found
+        let mut followed = frame.as_ref().map(|g| self.follow(g, size)).unwrap_or_default();
+        let (mut found, mut matches) = (found, matches);
+        if let Some(g) = &frame {
+            self.reanchor(left, g, &mut followed, &mut found, &mut matches, matcher.as_ref())?;
+        }
+        // A track its appearance found keeps that box (unless a detection re-anchored it,
+        // above): a detection on it would only move it.
+        let (mut found, mut matches): (Vec<Found>, Vec<Option<RigMatch>>) = found
             .into_iter()
             .zip(matches)
             .filter(|(f, _)| {
-                !followed.iter().any(|(label, fw)| {
+                !followed.iter().any(|(label, fw, _)| {
                     *label == f.detection.label && fw.rect.iou(&f.detection.rect) >= FOLLOWED_OVERLAP
                 })
             })
@@ -507,19 +485,20 @@ impl<'c> Runner<'c> {
             .collect();
         let followed_matches: Vec<Option<RigMatch>> = followed
             .iter()
-            .map(|(_, f)| matcher.as_ref().and_then(|m| m.match_window(f.rect).ok()))
+            .map(|(_, f, _)| matcher.as_ref().and_then(|m| m.match_window(f.rect).ok()))
             .collect();
         observations.extend(
             followed
                 .iter()
                 .zip(&followed_matches)
-                .map(|((label, f), m)| Observation {
+                .map(|((label, f, _), m)| Observation {
                     label: label.clone(),
                     rect: f.rect,
                     disparity: m.as_ref().filter(|m| m.matched.accepted).map(|m| m.matched.disparity),
                 }),
         );
         let ids = self.tracker.update(&observations);
+        self.place_new(left, &mut found, &mut matches, &ids, matcher.as_ref())?;
         self.since_full = if full_scan { 0 } else { self.since_full + 1 };
         let times = StageTimes {
             rectify_ms: ms(rectify),
@@ -533,7 +512,7 @@ impl<'c> Runner<'c> {
             let d = f.detection;
             (d.label, d.rect, d.possibility, d.turn, false)
         });
-        let followed = followed.into_iter().map(|(label, f)| {
+        let followed = followed.into_iter().map(|(label, f, _)| {
             (
                 label,
                 f.rect,

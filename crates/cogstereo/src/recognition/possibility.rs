@@ -377,6 +377,38 @@ impl<'a> Recognizer<'a> {
         Ok(best)
     }
 
+    /// The cognizers, in the order their indices refer to.
+    pub fn cognizers(&self) -> &'a [Cognizer] {
+        self.cognizers
+    }
+
+    /// The logarithm of the mean of Eq. 18 over every node of cognizer `i`: how well `f` matches
+    /// all of that entity's taught samples, not only the nearest (a kernel density of the
+    /// samples, each node's field its kernel). Where the nearest node's possibility is flat (a
+    /// window shifted onto a made sample matches that sample as well as the original matches
+    /// itself), this still peaks where the samples agree. `None` for a cognizer without nodes or
+    /// an index past the last.
+    pub fn log_mean_possibility(&self, i: usize, f: &FeatureVector) -> Result<Option<f64>> {
+        self.check(f)?;
+        let Some(range) = self.nodes.get(i).filter(|r| !r.is_empty()) else {
+            return Ok(None);
+        };
+        let dim = self.dim;
+        let exponents: Vec<f64> = range
+            .clone()
+            .map(|r| {
+                log_possibility(
+                    squared_distance(&self.centres[r * dim..(r + 1) * dim], f.as_slice()),
+                    self.sigmas[r],
+                )
+            })
+            .collect();
+        // Log-sum-exp about the largest: far nodes underflow without losing the near ones.
+        let top = exponents.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let sum: f64 = exponents.iter().map(|e| (e - top).exp()).sum();
+        Ok(Some(top + (sum / exponents.len() as f64).ln()))
+    }
+
     /// [`recognize`] with the prepared nodes.
     pub fn recognize(&self, f: &FeatureVector) -> Result<Recognition> {
         self.check(f)?;
@@ -433,6 +465,25 @@ mod tests {
         assert!((p.0 - (-0.125f64).exp()).abs() < 1e-12);
         // Far from both: the floor.
         assert_eq!(cognizer_possibility(&c, &fv(&[100.0, 0.0]), 0.5).0, 0.5);
+    }
+
+    #[test]
+    fn the_log_mean_possibility_averages_eq18_over_the_nodes_and_survives_underflow() {
+        // Nodes: centre 1, sigma 1 and centre 12, sigma 2. F = 13: exp(-72) and exp(-1/8).
+        let c = cognizer("a", &[&[&[0.0, 0.0], &[2.0, 0.0]], &[&[10.0, 0.0], &[14.0, 0.0]]]);
+        let cs = [c];
+        let r = Recognizer::new(&cs, &RecognitionConfig::default()).unwrap();
+        let v = r.log_mean_possibility(0, &fv(&[13.0, 0.0])).unwrap().unwrap();
+        let want = (((-72.0f64).exp() + (-0.125f64).exp()) / 2.0).ln();
+        assert!((v - want).abs() < 1e-12, "{v} {want}");
+        // Far from both, where every exp underflows: still finite, and ranked by distance.
+        let (far, farther) = (
+            r.log_mean_possibility(0, &fv(&[1e4, 0.0])).unwrap().unwrap(),
+            r.log_mean_possibility(0, &fv(&[2e4, 0.0])).unwrap().unwrap(),
+        );
+        assert!(far.is_finite() && farther < far, "{far} {farther}");
+        assert_eq!(r.log_mean_possibility(1, &fv(&[13.0, 0.0])).unwrap(), None);
+        assert!(r.log_mean_possibility(0, &fv(&[13.0])).is_err());
     }
 
     #[test]
