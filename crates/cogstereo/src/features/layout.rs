@@ -176,62 +176,87 @@ pub fn layout_features(img: &ColorImage, grid: usize, orientations: usize) -> Re
     Ok(out)
 }
 
-/// Each cell's histogram of gradient orientations (see the module's documentation), row by row,
-/// `orientations` values a cell. `magnitudes` are the responses' norms (Eq. 6).
-pub fn orientation_histograms(
-    responses: &[(Vec<f32>, Vec<f32>); CHANNELS],
-    magnitudes: &[Vec<f32>; CHANNELS],
-    w: usize,
-    cells: &[Rect],
-    orientations: usize,
-) -> Vec<f64> {
-    let n = responses[0].0.len();
-    // Each pixel's strongest channel (the first of equals): its magnitude and unsigned angle. One
-    // arctangent a pixel, of that channel only.
-    let mut magnitude = vec![0.0f64; n];
-    let mut angle = vec![0.0f64; n];
-    for i in 0..n {
-        let mut best = 0;
-        for c in 1..CHANNELS {
-            if magnitudes[c][i] > magnitudes[best][i] {
-                best = c;
-            }
-        }
-        let m = f64::from(magnitudes[best][i]);
-        if m > 0.0 {
-            // C_h differentiates across rows (d/dy), C_v across columns (d/dx).
-            let (gh, gv) = &responses[best];
-            magnitude[i] = m;
-            angle[i] = f64::from(gh[i])
-                .atan2(f64::from(gv[i]))
-                .rem_euclid(std::f64::consts::PI);
-        }
-    }
-    let mean = magnitude.iter().sum::<f64>() / n.max(1) as f64;
-    let bin_width = std::f64::consts::PI / orientations as f64;
-    let mut out = Vec::with_capacity(cells.len() * orientations);
-    let mut hist = vec![0.0f64; orientations];
-    for cell in cells {
-        hist.iter_mut().for_each(|h| *h = 0.0);
-        for y in cell.y..cell.bottom() {
-            for i in y * w + cell.x..y * w + cell.right() {
-                if magnitude[i] == 0.0 {
-                    continue;
+crate::avx2_dispatch! {
+    /// Each cell's histogram of gradient orientations (see the module's documentation), row by row,
+    /// `orientations` values a cell. `magnitudes` are the responses' norms (Eq. 6). Compiled for
+    /// AVX2 where the CPU has it: the floors of the bin positions are then one instruction.
+    pub fn orientation_histograms(
+        responses: &[(Vec<f32>, Vec<f32>); CHANNELS],
+        magnitudes: &[Vec<f32>; CHANNELS],
+        w: usize,
+        cells: &[Rect],
+        orientations: usize,
+    ) -> Vec<f64> {
+        let n = responses[0].0.len();
+        // Each pixel's strongest channel (the first of equals): its magnitude and unsigned angle. One
+        // arctangent a pixel, of that channel only.
+        let mut magnitude = vec![0.0f64; n];
+        let mut angle = vec![0.0f64; n];
+        for i in 0..n {
+            let mut best = 0;
+            for c in 1..CHANNELS {
+                if magnitudes[c][i] > magnitudes[best][i] {
+                    best = c;
                 }
-                // Split between the two nearest bin centres.
-                let pos = angle[i] / bin_width - 0.5;
-                let lo = pos.floor();
-                let frac = pos - lo;
-                let b0 = (lo as i64).rem_euclid(orientations as i64) as usize;
-                hist[b0] += magnitude[i] * (1.0 - frac);
-                hist[(b0 + 1) % orientations] += magnitude[i] * frac;
+            }
+            let m = f64::from(magnitudes[best][i]);
+            if m > 0.0 {
+                // C_h differentiates across rows (d/dy), C_v across columns (d/dx).
+                let (gh, gv) = &responses[best];
+                magnitude[i] = m;
+                angle[i] = half_turn(f64::from(gh[i]).atan2(f64::from(gv[i])));
             }
         }
-        let norm = hist.iter().map(|h| h * h).sum::<f64>().sqrt();
-        let scale = HISTOGRAM_WEIGHT / (norm + HISTOGRAM_FLOOR * mean * cell.area() as f64 + STD_EPS);
-        out.extend(hist.iter().map(|h| h * scale));
+        let mean = magnitude.iter().sum::<f64>() / n.max(1) as f64;
+        let bin_width = std::f64::consts::PI / orientations as f64;
+        let bins = orientations as i64;
+        let mut out = Vec::with_capacity(cells.len() * orientations);
+        let mut hist = vec![0.0f64; orientations];
+        for cell in cells {
+            hist.iter_mut().for_each(|h| *h = 0.0);
+            for y in cell.y..cell.bottom() {
+                for i in y * w + cell.x..y * w + cell.right() {
+                    if magnitude[i] == 0.0 {
+                        continue;
+                    }
+                    // Split between the two nearest bin centres.
+                    let pos = angle[i] / bin_width - 0.5;
+                    let lo = pos.floor();
+                    let frac = pos - lo;
+                    // The bin below, wrapped: a bin from -1 (an angle under half a bin) to
+                    // `orientations` - 1 without a division.
+                    let li = lo as i64;
+                    let b0 = if (0..bins).contains(&li) {
+                        li as usize
+                    } else if li == -1 {
+                        orientations - 1
+                    } else {
+                        li.rem_euclid(bins) as usize
+                    };
+                    let b1 = if b0 + 1 == orientations { 0 } else { b0 + 1 };
+                    hist[b0] += magnitude[i] * (1.0 - frac);
+                    hist[b1] += magnitude[i] * frac;
+                }
+            }
+            let norm = hist.iter().map(|h| h * h).sum::<f64>().sqrt();
+            let scale = HISTOGRAM_WEIGHT / (norm + HISTOGRAM_FLOOR * mean * cell.area() as f64 + STD_EPS);
+            out.extend(hist.iter().map(|h| h * scale));
+        }
+        out
     }
-    out
+}
+
+/// `a.rem_euclid(PI)` for an angle `a` of `atan2` (in [-PI, PI]): the same value without the
+/// library remainder, which is exact and the identity below PI in magnitude.
+#[inline(always)]
+fn half_turn(a: f64) -> f64 {
+    let pi = std::f64::consts::PI;
+    let r = if a.abs() < pi { a } else { a % pi };
+    if r < 0.0 {
+        r + pi
+    } else {
+        r
+    }
 }
 
 /// The coarse part of a layout descriptor, per cell (row by row): the normalised mean of each
@@ -290,6 +315,21 @@ crate::avx2_dispatch! {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn half_turn_is_the_euclidean_remainder_of_every_arctangent() {
+        let pi = std::f64::consts::PI;
+        let mut angles = vec![pi, -pi, 0.0, -0.0, 1e-300, -1e-300, -1e-17, pi - 1e-15, -pi + 1e-15];
+        // Arctangents over a grid of responses, both signs of each.
+        for gy in -20..=20 {
+            for gx in -20..=20 {
+                angles.push(f64::from(gy as f32 * 0.37).atan2(f64::from(gx as f32 * 1.3)));
+            }
+        }
+        for a in angles {
+            assert_eq!(half_turn(a).to_bits(), a.rem_euclid(pi).to_bits(), "{a}");
+        }
+    }
 
     #[test]
     fn fine_texture_has_the_larger_texture_statistic_at_equal_contrast() {

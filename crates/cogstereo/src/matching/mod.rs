@@ -32,7 +32,7 @@ use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
 use std::sync::OnceLock;
 use voting::VotingConfig;
-use zncc::GreyIntegral;
+use zncc::Correlation;
 
 /// The paper's sigma0 of Eq. 21. On a cosine distance in [0, 2] it makes every P >= 0.98 (note 1).
 pub const PAPER_SIGMA0: f64 = 10.0;
@@ -455,10 +455,16 @@ impl<'a> StereoMatcher<'a> {
 
     /// ZNCC baseline; the possibility is the correlation clamped to [0, 1].
     fn zncc(&self, rect: Rect, max_d: usize) -> Match {
-        let scores: Vec<f64> = self
-            .candidates_up_to(rect, max_d)
-            .map(|(_, cand)| zncc::zncc(self.left.grey(), rect, self.right.grey(), cand))
-            .collect();
+        let mut scores = vec![0.0; max_d.min(rect.x) + 1];
+        zncc::scores_leftward(
+            Correlation::Plain,
+            self.left.grey(),
+            rect,
+            self.right.grey(),
+            rect.y,
+            rect.x,
+            &mut scores,
+        );
         let (best_d, best) = argmax(&scores);
         self.finish(rect, best_d, Possibility(best.max(0.0)), MatchMethod::Zncc)
     }
@@ -466,21 +472,23 @@ impl<'a> StereoMatcher<'a> {
     /// The window's grey ZNCC at disparities `0..=max_d`; `-inf` where the candidate would leave
     /// the right image.
     fn zncc_curve(&self, rect: Rect, max_d: usize) -> Vec<f64> {
-        self.curve_of(rect, max_d, zncc::zncc)
+        self.curve_of(rect, max_d, Correlation::Plain)
     }
 
-    /// The curve of a grey correlation `score` at disparities `0..=max_d`; `-inf` where the
-    /// candidate would leave the right image.
-    fn curve_of(
-        &self,
-        rect: Rect,
-        max_d: usize,
-        score: fn(&GreyIntegral, Rect, &GreyIntegral, Rect) -> f64,
-    ) -> Vec<f64> {
+    /// The curve of a grey correlation `kind` at disparities `0..=max_d`; `-inf` where the
+    /// candidate would leave the right image (or lies beyond the matcher's range).
+    fn curve_of(&self, rect: Rect, max_d: usize, kind: Correlation) -> Vec<f64> {
         let mut curve = vec![f64::NEG_INFINITY; max_d + 1];
-        for (d, cand) in self.candidates(rect).take(max_d + 1) {
-            curve[d] = score(self.left.grey(), rect, self.right.grey(), cand);
-        }
+        let scored = self.max_disparity.min(rect.x).min(max_d) + 1;
+        zncc::scores_leftward(
+            kind,
+            self.left.grey(),
+            rect,
+            self.right.grey(),
+            rect.y,
+            rect.x,
+            &mut curve[..scored],
+        );
         curve
     }
 

@@ -70,15 +70,20 @@ impl GreyIntegral {
 /// `right` at `cand`. Both windows must lie inside their images.
 pub fn zncc(left: &GreyIntegral, tpl: Rect, right: &GreyIntegral, cand: Rect) -> f64 {
     let n = tpl.area() as f64;
-    let (ls, ls2) = left.window_sums(tpl);
-    let (rs, rs2) = right.window_sums(cand);
+    let cross = || (0..tpl.h).map(|dy| row_cross(left, tpl, right, cand, dy)).sum();
+    normalised(n, left.window_sums(tpl), right.window_sums(cand), cross)
+}
+
+/// The correlation of two windows of `n` pixels from their sums `(sum g, sum g^2)` and their sum of
+/// products (`cross`, asked for only where neither window is flat).
+#[inline(always)]
+fn normalised(n: f64, (ls, ls2): (f64, f64), (rs, rs2): (f64, f64), cross: impl FnOnce() -> f64) -> f64 {
     let lvar = ls2 - ls * ls / n;
     let rvar = rs2 - rs * rs / n;
     if lvar <= FLAT_VARIANCE * n || rvar <= FLAT_VARIANCE * n {
         return 0.0;
     }
-    let cross: f64 = (0..tpl.h).map(|dy| row_cross(left, tpl, right, cand, dy)).sum();
-    let cov = cross - ls * rs / n;
+    let cov = cross() - ls * rs / n;
     (cov / (lvar * rvar).sqrt()).clamp(-1.0, 1.0)
 }
 
@@ -108,16 +113,160 @@ pub fn zncc_along_rows(left: &GreyIntegral, tpl: Rect, right: &GreyIntegral, can
         lvar += ls2 - ls * ls / w;
         rvar += rs2 - rs * rs / w;
     }
-    let n = tpl.area() as f64;
+    along_rows_normalised(tpl.area() as f64, cov, lvar, rvar)
+}
+
+/// [`zncc_along_rows`] from its sums over the rows.
+#[inline(always)]
+fn along_rows_normalised(n: f64, cov: f64, lvar: f64, rvar: f64) -> f64 {
     if lvar <= FLAT_VARIANCE * n || rvar <= FLAT_VARIANCE * n {
         return 0.0;
     }
     (cov / (lvar * rvar).sqrt()).clamp(-1.0, 1.0)
 }
 
+/// A grey correlation of two windows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Correlation {
+    /// [`zncc`].
+    Plain,
+    /// [`zncc_along_rows`].
+    AlongRows,
+}
+
+impl Correlation {
+    /// The correlation of `tpl` in `left` and `cand` in `right`.
+    pub fn score(self, left: &GreyIntegral, tpl: Rect, right: &GreyIntegral, cand: Rect) -> f64 {
+        match self {
+            Self::Plain => zncc(left, tpl, right, cand),
+            Self::AlongRows => zncc_along_rows(left, tpl, right, cand),
+        }
+    }
+}
+
+/// Candidates scored side by side by [`scores_leftward`]: one AVX2 register of `f32` row sums.
+const LANES: usize = 8;
+
+/// `out[i] = kind.score(left, tpl, right, cand_i)` for every `i` of `out`, where `cand_i` is `tpl`'s
+/// size at column `x0 - i` of row `cand_y` (every one inside `right`): a curve over disparities.
+/// [`LANES`] candidates at a time, each lane summing its products in the order the single score
+/// does, so every value is the single score's, bit for bit.
+pub fn scores_leftward(
+    kind: Correlation,
+    left: &GreyIntegral,
+    tpl: Rect,
+    right: &GreyIntegral,
+    cand_y: usize,
+    x0: usize,
+    out: &mut [f64],
+) {
+    let mut done = 0;
+    if tpl.w > 0 && tpl.h > 0 {
+        while done + LANES <= out.len() {
+            let lanes = score_lanes(kind, left, tpl, right, cand_y, x0 - (done + LANES - 1));
+            for (j, o) in out[done..done + LANES].iter_mut().enumerate() {
+                *o = lanes[LANES - 1 - j];
+            }
+            done += LANES;
+        }
+    }
+    for (i, o) in out.iter_mut().enumerate().skip(done) {
+        *o = kind.score(left, tpl, right, Rect::new(x0 - i, cand_y, tpl.w, tpl.h));
+    }
+}
+
+crate::avx2_dispatch! {
+    /// [`Correlation::score`] of `tpl` against the [`LANES`] candidates at columns `x_low + j` of
+    /// row `cand_y` (lane `j`), every row's products summed in each lane in [`row_cross`]'s order
+    /// (`tpl` neither empty nor thin: at least one row and one column).
+    fn score_lanes(
+        kind: Correlation,
+        left: &GreyIntegral,
+        tpl: Rect,
+        right: &GreyIntegral,
+        cand_y: usize,
+        x_low: usize,
+    ) -> [f64; LANES] {
+        let w = tpl.w;
+        let wf = w as f64;
+        let mut cross = [0.0f64; LANES];
+        let mut rvar = [0.0f64; LANES];
+        let mut lvar = 0.0f64;
+        for dy in 0..tpl.h {
+            let lrow = &left.grey[(tpl.y + dy) * left.width + tpl.x..][..w];
+            let start = (cand_y + dy) * right.width + x_low;
+            let rrow = &right.grey[start..start + w + LANES - 1];
+            // The first product starts each sum, as `Sum` does from -0.
+            let mut acc = [0.0f32; LANES];
+            for (a, r) in acc.iter_mut().zip(&rrow[..LANES]) {
+                *a = lrow[0] * r;
+            }
+            for t in 1..w {
+                let l = lrow[t];
+                for (a, r) in acc.iter_mut().zip(&rrow[t..t + LANES]) {
+                    *a += l * r;
+                }
+            }
+            match kind {
+                Correlation::Plain => {
+                    for (c, &a) in cross.iter_mut().zip(&acc) {
+                        *c = if dy == 0 { f64::from(a) } else { *c + f64::from(a) };
+                    }
+                }
+                Correlation::AlongRows => {
+                    let (ls, ls2) = left.window_sums(Rect::new(tpl.x, tpl.y + dy, w, 1));
+                    lvar += ls2 - ls * ls / wf;
+                    for (j, &a) in acc.iter().enumerate() {
+                        let (rs, rs2) = right.window_sums(Rect::new(x_low + j, cand_y + dy, w, 1));
+                        cross[j] += f64::from(a) - ls * rs / wf;
+                        rvar[j] += rs2 - rs * rs / wf;
+                    }
+                }
+            }
+        }
+        let n = tpl.area() as f64;
+        std::array::from_fn(|j| match kind {
+            Correlation::Plain => {
+                let cand = Rect::new(x_low + j, cand_y, w, tpl.h);
+                normalised(n, left.window_sums(tpl), right.window_sums(cand), || cross[j])
+            }
+            Correlation::AlongRows => along_rows_normalised(n, cross[j], lvar, rvar[j]),
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// The curve scored side by side is every single score, bit for bit.
+        #[test]
+        fn scores_side_by_side_are_the_single_scores(
+            seed in 0u64..1000, x in 0usize..40, y in 0usize..10, w in 1usize..24, h in 1usize..9,
+            count in 0usize..30, along in any::<bool>(), flat in any::<bool>(),
+        ) {
+            let (iw, ih) = (64, 20);
+            let value = |i: usize, k: u64| {
+                let v = (i as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ seed.wrapping_mul(k);
+                ((v >> 40) % 256) as f32 - 3.5
+            };
+            let a: Vec<f32> = (0..iw * ih).map(|i| value(i, 7)).collect();
+            let b: Vec<f32> = (0..iw * ih).map(|i| if flat && i % iw < 20 { 9.0 } else { value(i, 11) }).collect();
+            let (ga, gb) = (GreyIntegral::new(a, iw, ih), GreyIntegral::new(b, iw, ih));
+            let tpl = Rect::new(x.min(iw - w), y.min(ih - h), w, h);
+            let count = count.min(tpl.x + 1);
+            let kind = if along { Correlation::AlongRows } else { Correlation::Plain };
+            let mut out = vec![0.0; count];
+            scores_leftward(kind, &ga, tpl, &gb, tpl.y, tpl.x, &mut out);
+            for (i, v) in out.iter().enumerate() {
+                let single = kind.score(&ga, tpl, &gb, Rect { x: tpl.x - i, ..tpl });
+                prop_assert_eq!(v.to_bits(), single.to_bits(), "candidate {}: {} vs {}", i, v, single);
+            }
+        }
+    }
 
     #[test]
     fn identical_windows_correlate_fully_and_gain_offset_is_ignored() {

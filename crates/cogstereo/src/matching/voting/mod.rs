@@ -175,7 +175,7 @@ impl StereoMatcher<'_> {
             return Answer::votes_alone(ballot);
         };
         let curve = self.zncc_curve(rect, max_d);
-        let along_rows = || self.curve_of(rect, max_d, zncc::zncc_along_rows);
+        let along_rows = || self.curve_of(rect, max_d, zncc::Correlation::AlongRows);
         let curves = if window.margin_along_rows {
             WindowCurves::along_rows(&curve, &along_rows)
         } else {
@@ -213,11 +213,22 @@ impl StereoMatcher<'_> {
     pub(super) fn self_curve(&self, rect: Rect, max_d: usize) -> Vec<f64> {
         let grey = self.left.grey();
         let width = self.left.img.width();
+        let kind = zncc::Correlation::AlongRows;
+        // Moved left by each lag up to the image's edge; moved right likewise, scored from the
+        // farthest lag back (`right[i]`: lag `right_lags - i`).
+        let mut left = vec![0.0; max_d.min(rect.x) + 1];
+        zncc::scores_leftward(kind, grey, rect, grey, rect.y, rect.x, &mut left);
+        let right_lags = (rect.right() <= width).then(|| max_d.min(width - rect.right()));
+        let mut right = vec![0.0; right_lags.map_or(0, |l| l + 1)];
+        if let Some(lags) = right_lags {
+            zncc::scores_leftward(kind, grey, rect, grey, rect.y, rect.x + lags, &mut right);
+        }
         (0..=max_d)
             .map(|lag| {
-                let moved = |x: usize| zncc::zncc_along_rows(grey, rect, grey, Rect { x, ..rect });
-                let left = rect.x.checked_sub(lag).map(moved);
-                let right = (rect.right() + lag <= width).then(|| moved(rect.x + lag));
+                let left = left.get(lag).copied();
+                let right = right_lags
+                    .filter(|&l| lag <= l)
+                    .map(|l| right[l - lag]);
                 match (left, right) {
                     (Some(a), Some(b)) => a.max(b),
                     (a, b) => a.or(b).unwrap_or(f64::NEG_INFINITY),
