@@ -94,6 +94,8 @@ pub struct StageTiming {
     pub ops_per_run: usize,
     /// The median as a multiple of the floor's median.
     pub floor_ratio: f64,
+    /// The median as a share of `locate`'s (the whole frame), where it was timed.
+    pub locate_share: Option<f64>,
     /// What one operation is.
     pub what: &'static str,
 }
@@ -456,6 +458,7 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
     }
     bar.finish_and_clear();
     let floor_ms = timed.iter().find(|t| t.0.name == FLOOR).map_or(f64::NAN, |t| t.1);
+    let locate_ms = timed.iter().find(|t| t.0.name == LOCATE).map(|t| t.1);
     let table: BTreeMap<&'static str, StageTiming> = timed
         .iter()
         .map(|(s, median, min, max, reps)| {
@@ -466,6 +469,7 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
                 runs: args.runs,
                 ops_per_run: *reps,
                 floor_ratio: median / floor_ms,
+                locate_share: locate_ms.map(|l| median / l),
                 what: s.what,
             };
             (s.name, t)
@@ -498,13 +502,14 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
         report.entities,
         report.detections
     );
-    println!("| stage | median ms | min ms | max ms | x floor | one operation |");
-    println!("|---|---:|---:|---:|---:|---|");
+    println!("| stage | median ms | min ms | max ms | x floor | of locate | one operation |");
+    println!("|---|---:|---:|---:|---:|---:|---|");
     for (s, ..) in &timed {
         let t = &report.stages[s.name];
+        let share = t.locate_share.map_or_else(String::new, |v| format!("{:.1}%", 100.0 * v));
         println!(
-            "| {} | {:.4} | {:.4} | {:.4} | {:.2} | {} |",
-            s.name, t.median_ms, t.min_ms, t.max_ms, t.floor_ratio, t.what
+            "| {} | {:.4} | {:.4} | {:.4} | {:.2} | {} | {} |",
+            s.name, t.median_ms, t.min_ms, t.max_ms, t.floor_ratio, share, t.what
         );
     }
     Ok(())

@@ -6,6 +6,9 @@
 //! gradient. A parabola through the scores around the winner gives sub-pixel disparities.
 
 use super::ballot::{centre, summarise, Ballot};
+use alone::RowView;
+
+mod alone;
 
 /// Half-size of each pixel's sub-sample: 3 gives 7 x 7, small enough to keep the vote of a pixel
 /// near a depth edge on its own side, large enough to be distinctive.
@@ -186,6 +189,8 @@ struct Scratch {
     fill: Vec<Option<f64>>,
     /// The ring slot of each row of the current sub-samples, top to bottom.
     slots: Vec<usize>,
+    /// Per disparity, the pixels scored ([`VoteInput::scored`]).
+    ranges: Vec<std::ops::Range<usize>>,
 }
 
 thread_local! {
@@ -295,17 +300,26 @@ fn load_row(
 }
 
 /// One row's six-channel products `sum_c L_c(x) R_c(x - d)` at disparity `d`, boxed along the row:
-/// `out[j]`, for `j` from `sp.first_scored(d)`, sums left columns `lo + j - r ..= lo + j + r`.
+/// `out[j]`, for `j` in `cols` (within `sp.first_scored(d)..sp.cols`), sums left columns
+/// `lo + j - r ..= lo + j + r`.
 #[inline(always)]
-fn boxed_products(sp: &Span, d: usize, left: &[f32], right: &[f32], row: &mut [f32], out: &mut [f32]) {
-    let first = sp.first_scored(d);
-    if first >= sp.cols {
+fn boxed_products(
+    sp: &Span,
+    d: usize,
+    cols: std::ops::Range<usize>,
+    left: &[f32],
+    right: &[f32],
+    row: &mut [f32],
+    out: &mut [f32],
+) {
+    let first = cols.start;
+    if first >= cols.end {
         return;
     }
     // Left column index i (image column lx0 + i) meets right image column lx0 + i - d.
-    let len = sp.lw - first;
+    let len = cols.end - first + sp.k - 1;
     let rs = sp.lx0 + first - d - sp.rx0;
-    let l = |c: usize| &left[c * sp.lw + first..(c + 1) * sp.lw];
+    let l = |c: usize| &left[c * sp.lw + first..c * sp.lw + first + len];
     let r = |c: usize| &right[c * sp.rw + rs..c * sp.rw + rs + len];
     let (l0, l1, l2, l3, l4, l5) = (l(0), l(1), l(2), l(3), l(4), l(5));
     let (r0, r1, r2, r3, r4, r5) = (r(0), r(1), r(2), r(3), r(4), r(5));
@@ -313,7 +327,7 @@ fn boxed_products(sp: &Span, d: usize, left: &[f32], right: &[f32], row: &mut [f
     for i in 0..len {
         row[i] = l0[i] * r0[i] + l1[i] * r1[i] + l2[i] * r2[i] + l3[i] * r3[i] + l4[i] * r4[i] + l5[i] * r5[i];
     }
-    box_along_row(row, sp.k, &mut out[first..sp.cols]);
+    box_along_row(row, sp.k, &mut out[cols]);
 }
 
 /// The sub-sample statistics of one row from a ring of `k` rows of `len` columns (`top`: the slot
@@ -369,13 +383,14 @@ fn sub_sample_stats(
     }
 }
 
-/// The six-channel ZNCC of one row at disparity `d` (see [`vote`]); pixels before
-/// `sp.first_scored(d)` or textureless ones get [`NO_SCORE`].
+/// The six-channel ZNCC of one row at disparity `d` (see [`vote`]) for the pixels `cols` (within
+/// `sp.first_scored(d)..sp.cols`); textureless ones get [`NO_SCORE`].
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn row_scores(
     sp: &Span,
     d: usize,
+    cols: std::ops::Range<usize>,
     boxed: &[f32],
     left_mean: &[f32],
     left_inv: &[f32],
@@ -383,18 +398,17 @@ fn row_scores(
     right_inv: &[f32],
     out: &mut [f32],
 ) {
-    let (cols, first) = (sp.cols, sp.first_scored(d));
-    out[..first].fill(NO_SCORE);
-    let len = cols - first;
+    let (n, first) = (sp.cols, cols.start);
+    let len = cols.end - first;
     // Left pixel lo + j sees right pixel lo + j - d, at index lo + j - d - rp0.
     let rs = (sp.lo + first - d).saturating_sub(sp.rp0);
     let rn = sp.right_count();
-    let lm = |c: usize| &left_mean[c * cols + first..(c + 1) * cols];
+    let lm = |c: usize| &left_mean[c * n + first..c * n + cols.end];
     let rm = |c: usize| &right_sum[c * rn + rs..c * rn + rs + len];
     let (l0, l1, l2, l3, l4, l5) = (lm(0), lm(1), lm(2), lm(3), lm(4), lm(5));
     let (r0, r1, r2, r3, r4, r5) = (rm(0), rm(1), rm(2), rm(3), rm(4), rm(5));
-    let (li, ri, b) = (&left_inv[first..cols], &right_inv[rs..rs + len], &boxed[first..cols]);
-    let out = &mut out[first..cols];
+    let (li, ri, b) = (&left_inv[cols.clone()], &right_inv[rs..rs + len], &boxed[cols.clone()]);
+    let out = &mut out[cols];
     for j in 0..len {
         let cross =
             b[j] - l0[j] * r0[j] - l1[j] * r1[j] - l2[j] * r2[j] - l3[j] * r3[j] - l4[j] * r4[j] - l5[j] * r5[j];
@@ -418,14 +432,33 @@ fn row_scores(
 /// It runs one image row at a time: per disparity, the last `2r + 1` rows of products boxed along
 /// the row stay in a ring, so each product is taken once, and every sum has a fixed order (no
 /// running sums), so a pixel's score does not depend on the window it is computed for.
+///
+/// Only the scores a window's answer can depend on are taken: at disparity `d`, the left pixels
+/// that the right partners of the window's pixels (and of those within [`MARGIN`] of it) see in
+/// the left-right check. A pixel farther out votes only when the filling reaches it (no vote from
+/// the window's first or last pixel of a row through the margin), its missing scores then taken
+/// one by one in the same order of sums: the ballot is the one of scoring every pixel.
 pub(crate) fn vote(m: Matrices<'_>, win: crate::Rect, max_d: usize, cfg: &VoteParams) -> Option<Ballot> {
+    vote_with(m, win, max_d, cfg, false)
+}
+
+/// [`vote`] scoring every pixel of the span at every disparity: what the skipped scores would
+/// have been, for the tests.
+#[cfg(test)]
+pub(crate) fn vote_every_score(m: Matrices<'_>, win: crate::Rect, max_d: usize, cfg: &VoteParams) -> Option<Ballot> {
+    vote_with(m, win, max_d, cfg, true)
+}
+
+fn vote_with(m: Matrices<'_>, win: crate::Rect, max_d: usize, cfg: &VoteParams, every: bool) -> Option<Ballot> {
     let sp = Span::new(m.width, m.height, win, max_d, cfg.support_radius)?;
     let input = VoteInput {
         left: m.left,
         right: m.right,
         width: m.width,
         win,
+        max_d,
         cfg,
+        every,
     };
     SCRATCH.with(|scratch| vote_rows(&mut scratch.borrow_mut(), &sp, &input))
 }
@@ -436,7 +469,46 @@ struct VoteInput<'a> {
     right: &'a [Vec<f32>; MATRICES],
     width: usize,
     win: crate::Rect,
+    max_d: usize,
     cfg: &'a VoteParams,
+    /// Score every pixel of the span at every disparity.
+    every: bool,
+}
+
+/// Pixels on each side of the window scored like its own (every disparity, from the rows'
+/// arg-max): the filling most often stops within them, and each pixel beyond costs its missing
+/// scores one by one.
+const MARGIN: usize = 2 * LANES;
+
+impl VoteInput<'_> {
+    /// The window's columns widened by [`MARGIN`] on each side.
+    fn widened(&self) -> std::ops::Range<usize> {
+        self.win.x.saturating_sub(MARGIN)..self.win.right() + MARGIN
+    }
+
+    /// The pixels (index from `sp.lo`) scored at disparity `d`: those whose right partner at `d`
+    /// is the right partner of a pixel of the widened window at some disparity
+    /// ([`Self::checked_right`]), and whose partner's sub-sample lies inside the image.
+    fn scored(&self, sp: &Span, d: usize) -> std::ops::Range<usize> {
+        let first = sp.first_scored(d);
+        if self.every {
+            return first..sp.cols;
+        }
+        let right = self.checked_right(sp);
+        let lo = (right.start + d).saturating_sub(sp.lo).max(first);
+        let hi = (right.end + d).saturating_sub(sp.lo).min(sp.cols);
+        lo..hi.max(lo)
+    }
+
+    /// Right pixels whose best left partner the scored pixels give exactly: those of the widened
+    /// window's pixels at every disparity.
+    fn checked_right(&self, sp: &Span) -> std::ops::Range<usize> {
+        if self.every {
+            return sp.back0..sp.hi;
+        }
+        let w = self.widened();
+        w.start.saturating_sub(self.max_d)..w.end
+    }
 }
 
 crate::avx2_dispatch! {
@@ -454,6 +526,7 @@ fn vote_in(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<Ballot> {
         width,
         win,
         cfg,
+        ..
     } = *input;
     let (k, nd, cols) = (sp.k, sp.nd, sp.cols);
     let r = k / 2;
@@ -470,6 +543,8 @@ fn vote_in(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<Ballot> {
     reset(&mut s.right_inv, rn, 0.0);
     reset(&mut s.scores, nd * sp.stride, NO_SCORE);
     reset(&mut s.boxed, cols, 0.0);
+    s.ranges.clear();
+    s.ranges.extend((0..nd).map(|d| input.scored(sp, d)));
 
     let total = win.area();
     let mut votes = Vec::with_capacity(total);
@@ -481,6 +556,15 @@ fn vote_in(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<Ballot> {
     );
     let mut survived = 0usize;
     let (a, b) = (win.x.max(sp.lo) - sp.lo, win.right().min(sp.hi).saturating_sub(sp.lo));
+    // Pixels whose vote is taken from the rows' arg-max: every one with all scores taken, else the
+    // window's; the others vote only when the filling needs them.
+    let (va, vb) = if input.every {
+        (0, cols)
+    } else {
+        let w = input.widened();
+        let va = w.start.max(sp.lo) - sp.lo;
+        (va.min(cols), w.end.saturating_sub(sp.lo).min(cols).max(va.min(cols)))
+    };
     for y in sp.ylo..sp.yhi {
         // New rows enter the rings: all 2r + 1 at the first row, then the one below.
         let first_new = if y == sp.ylo { y - r } else { y + r };
@@ -494,7 +578,7 @@ fn vote_in(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<Ballot> {
             let rslot = &s.right_rows[slot * MATRICES * sp.rw..(slot + 1) * MATRICES * sp.rw];
             for d in 0..nd {
                 let out = &mut s.products[(d * k + slot) * cols..(d * k + slot + 1) * cols];
-                boxed_products(sp, d, lslot, rslot, &mut s.product_row, out);
+                boxed_products(sp, d, s.ranges[d].clone(), lslot, rslot, &mut s.product_row, out);
             }
         }
         let top = (y - r) % k;
@@ -526,19 +610,23 @@ fn vote_in(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<Ballot> {
         s.slots.clear();
         s.slots.extend((0..k).map(|t| (top + t) % k));
         for d in 0..nd {
-            let first = sp.first_scored(d);
+            let range = s.ranges[d].clone();
+            if range.is_empty() {
+                continue;
+            }
             let ring = &s.products[d * k * cols..(d + 1) * k * cols];
             let slots = &s.slots;
             sum_rows(
                 k,
-                |t| &ring[slots[t] * cols + first..(slots[t] + 1) * cols],
-                &mut s.boxed[first..],
+                |t| &ring[slots[t] * cols + range.start..slots[t] * cols + range.end],
+                &mut s.boxed[range.clone()],
             );
             let o = d * sp.stride + sp.pad;
             let out = &mut s.scores[o..o + cols];
             row_scores(
                 sp,
                 d,
+                range,
                 &s.boxed,
                 &s.left_mean,
                 &s.left_inv,
@@ -551,7 +639,7 @@ fn vote_in(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<Ballot> {
         // Best disparity of each left pixel (the first of equal scores).
         reset(&mut s.left_best, cols.div_ceil(LANES) * LANES, NO_SCORE);
         reset(&mut s.left_arg, cols.div_ceil(LANES) * LANES, NO_DISPARITY);
-        for j0 in (0..cols).step_by(LANES) {
+        for j0 in (va / LANES * LANES..vb).step_by(LANES) {
             let (best, arg) = lanes_argmax(&s.scores, sp.stride, nd, sp.pad + j0);
             s.left_best[j0..j0 + LANES].copy_from_slice(&best);
             s.left_arg[j0..j0 + LANES].copy_from_slice(&arg);
@@ -559,13 +647,18 @@ fn vote_in(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<Ballot> {
         // Right-to-left: the best left partner of right pixel xr is the d maximising the score of
         // left pixel xr + d at disparity d; outside lo..hi the padding's NO_SCORE never wins.
         reset(&mut s.right_arg, backs.div_ceil(LANES) * LANES, NO_DISPARITY);
-        for q0 in (0..backs).step_by(LANES) {
+        let checked = input.checked_right(sp);
+        let (qa, qb) = (
+            checked.start.max(sp.back0) - sp.back0,
+            checked.end.min(sp.hi).saturating_sub(sp.back0),
+        );
+        for q0 in (qa / LANES * LANES..qb).step_by(LANES) {
             let (_, arg) = lanes_argmax(&s.scores, sp.stride + 1, nd, sp.pad + sp.back0 + q0 - sp.lo);
             s.right_arg[q0..q0 + LANES].copy_from_slice(&arg);
         }
-        // The votes of every pixel lo..hi (context beyond the window helps filling).
+        // The votes of the pixels va..vb.
         reset(&mut s.row_votes, cols, None);
-        for j in 0..cols {
+        for j in va..vb {
             let d = s.left_arg[j];
             if d == NO_DISPARITY || s.left_best[j] < cfg.min_score {
                 continue;
@@ -587,6 +680,22 @@ fn vote_in(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<Ballot> {
             survived += s.row_votes[a..b].iter().filter(|v| v.is_some()).count();
         }
         if cfg.fill {
+            if !input.every && a < b {
+                // The window's first (last) pixels without a vote take the nearest vote to the
+                // left (right) of the window: only that one is needed.
+                // Beside the window, the pixels va..vb have voted already.
+                let view = RowView { sp, input, s };
+                let mut found = [None, None];
+                if s.row_votes[va..=a].iter().all(Option::is_none) {
+                    found[0] = (0..va).rev().find_map(|j| view.vote(j).map(|v| (j, v)));
+                }
+                if s.row_votes[b - 1..vb].iter().all(Option::is_none) {
+                    found[1] = (vb..cols).find_map(|j| view.vote(j).map(|v| (j, v)));
+                }
+                for (j, v) in found.into_iter().flatten() {
+                    s.row_votes[j] = Some(v);
+                }
+            }
             fill_row(&mut s.row_votes, &mut s.fill);
         }
         if a < b {
@@ -649,111 +758,4 @@ pub(crate) fn parabola3(a: f64, b: f64, c: f64) -> f64 {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::super::ballot::centre;
-    use super::super::reference::{box_sum, reference_vote};
-    use super::super::SUPPORT_PX;
-    use super::*;
-    use crate::Rect;
-    use proptest::prelude::*;
-
-    /// Six matrices of a textured `w` x `h` image and of its view shifted by `shift` pixels, with
-    /// a flat patch (textureless) and noise from `seed`.
-    fn mats<'a>(l: &'a [Vec<f32>; 6], r: &'a [Vec<f32>; 6], width: usize, height: usize) -> Matrices<'a> {
-        Matrices {
-            left: l,
-            right: r,
-            width,
-            height,
-        }
-    }
-
-    fn shifted_matrices(w: usize, h: usize, shift: usize, seed: u64) -> ([Vec<f32>; 6], [Vec<f32>; 6]) {
-        let hash = |x: usize, y: usize, c: usize| -> f32 {
-            let mut v = (x as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
-                ^ (y as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
-                ^ (c as u64 + 1).wrapping_mul(seed | 1);
-            v ^= v >> 29;
-            v = v.wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            v ^= v >> 32;
-            (v % 256) as f32
-        };
-        let tex = |x: usize, y: usize, c: usize| -> f32 {
-            if (10..18).contains(&x) && (5..12).contains(&y) {
-                return 90.0;
-            }
-            0.6 * hash(x / 3, y / 3, c) + 0.4 * hash(x, y, c)
-        };
-        let left = std::array::from_fn(|c| (0..w * h).map(|i| tex(i % w, i / w, c)).collect());
-        let right = std::array::from_fn(|c| (0..w * h).map(|i| tex(i % w + shift, i / w, c)).collect());
-        (left, right)
-    }
-
-    #[test]
-    fn box_sum_of_ones_counts_the_neighbourhood() {
-        let (w, h, r) = (7, 5, 1);
-        let mut out = Vec::new();
-        box_sum(&vec![1.0; w * h], w, h, r, &mut out);
-        assert_eq!(out[2 * w + 3], 9.0);
-        assert_eq!(out[w + 1], 9.0);
-        assert_eq!(out[0], 0.0);
-    }
-
-    #[test]
-    fn a_pure_shift_gets_its_disparity_and_full_support() {
-        let (w, h) = (90, 30);
-        let (l, r) = shifted_matrices(w, h, 7, 3);
-        let got = vote(mats(&l, &r, w, h), Rect::new(40, 8, 20, 14), 16, &VoteParams::default()).unwrap();
-        assert!((got.median - 7.0).abs() < 0.05, "{got:?}");
-        assert!(got.support(got.median, SUPPORT_PX) > 0.9, "{got:?}");
-    }
-
-    proptest! {
-        #![proptest_config(ProptestConfig::with_cases(40))]
-        /// The row-streaming vote agrees with the first implementation: the same disparity (the
-        /// two differ only in f32 rounding), support and survival within a few pixels' share.
-        #[test]
-        fn streaming_vote_agrees_with_the_reference(
-            seed in 0u64..1000, shift in 0usize..12, x in 0usize..70, y in 0usize..26,
-            ww in 1usize..30, wh in 1usize..14, max_d in 0usize..20, fill in any::<bool>(),
-        ) {
-            let (w, h) = (97, 37);
-            let (l, r) = shifted_matrices(w, h, shift, seed);
-            let win = Rect::new(x, y, ww.min(w - x), wh.min(h - y));
-            let max_d = max_d.min(win.right() - 1);
-            let cfg = VoteParams { fill, ..VoteParams::default() };
-            let (a, b) = (vote(mats(&l, &r, w, h), win, max_d, &cfg), reference_vote(mats(&l, &r, w, h), win, max_d, &cfg));
-            prop_assert_eq!(a.is_some(), b.is_some());
-            if let (Some(a), Some(b)) = (a, b) {
-                let px = 1.5 / win.area() as f64;
-                let support = |v: &Ballot| v.support(v.median, SUPPORT_PX);
-                prop_assert!((a.median - b.median).abs() < 1e-3, "{:?} vs {:?}", a, b);
-                prop_assert!((support(&a) - support(&b)).abs() <= px && (a.survived - b.survived).abs() <= px, "{:?} vs {:?}", a, b);
-            }
-        }
-    }
-
-    #[test]
-    fn the_centre_support_counts_over_the_centre_pixels() {
-        let (l, r) = shifted_matrices(60, 40, 7, 3);
-        let win = crate::Rect::new(20, 8, 32, 24);
-        let got = vote(mats(&l, &r, 60, 40), win, 16, &VoteParams::default()).unwrap();
-        assert_eq!(got.centre_total, centre(win).area());
-        assert!(got.centre_support(7.0, SUPPORT_PX) > 0.9, "{got:?}");
-        assert_eq!(got.centre_support(14.0, SUPPORT_PX), 0.0);
-        // A centre without votes supports nothing, however the rest of the window votes.
-        let silent = Ballot {
-            centre: Vec::new(),
-            ..got
-        };
-        assert_eq!(silent.centre_support(7.0, SUPPORT_PX), 0.0);
-    }
-
-    #[test]
-    fn parabola_finds_the_vertex() {
-        // Samples of -(x - 2.3)^2 at 1, 2, 3.
-        let f = |x: f64| -((x - 2.3) * (x - 2.3)) as f32;
-        let s = [f(0.0), f(1.0), f(2.0), f(3.0)];
-        assert!((parabola(&s, 2) - 0.3).abs() < 1e-6);
-    }
-}
+mod tests;
