@@ -75,13 +75,19 @@ impl Ballot {
     /// votes and `d`'s support are disjoint); 0 without such a vote. Random votes (a window of
     /// sensor noise) spread over many peaks of similar height, a textured window's pile on one.
     pub fn rival_share(&self, d: f64, support_px: f64) -> f64 {
-        let best = self
-            .votes
-            .iter()
-            .filter(|x| (**x - d).abs() > 2.0 * support_px)
-            .map(|x| self.near(*x, support_px).len())
-            .max()
-            .unwrap_or(0);
+        // The votes are sorted: the bounds of each vote's neighbourhood only move right, so two
+        // cursors give every count `near` would, in one pass.
+        let votes = &self.votes;
+        let (mut lo, mut hi, mut best) = (0, 0, 0);
+        for &x in votes.iter().filter(|x| (**x - d).abs() > 2.0 * support_px) {
+            while lo < votes.len() && votes[lo] < x - support_px {
+                lo += 1;
+            }
+            while hi < votes.len() && votes[hi] <= x + support_px {
+                hi += 1;
+            }
+            best = best.max(hi - lo);
+        }
         share(best, self.total)
     }
 }
@@ -110,7 +116,8 @@ pub(crate) fn summarise(
     if votes.is_empty() {
         return None;
     }
-    votes.sort_by(f64::total_cmp);
+    // Votes equal in this order are the same bits: an unstable sort gives the same list.
+    votes.sort_unstable_by(f64::total_cmp);
     Some(Ballot {
         median: votes[votes.len() / 2],
         survived: survived as f64 / total as f64,
@@ -124,6 +131,27 @@ pub(crate) fn summarise(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The one-pass rival share counts as the neighbourhood of each vote does.
+        #[test]
+        fn the_rival_share_is_the_largest_neighbourhood_of_a_far_vote(
+            mut votes in proptest::collection::vec((0u32..400).prop_map(|v| f64::from(v) / 8.0), 0..200),
+            d in 0.0f64..50.0, support in 0.5f64..4.0,
+        ) {
+            votes.sort_by(f64::total_cmp);
+            let ballot = Ballot { median: 0.0, survived: 1.0, votes, centre: Vec::new(), total: 300, centre_total: 1 };
+            let plain = ballot
+                .votes
+                .iter()
+                .filter(|x| (**x - d).abs() > 2.0 * support)
+                .map(|x| ballot.near(*x, support).len())
+                .max()
+                .unwrap_or(0);
+            prop_assert_eq!(ballot.rival_share(d, support).to_bits(), share(plain, 300).to_bits());
+        }
+    }
 
     #[test]
     fn the_centre_is_the_middle_quarter_around_the_centre_pixel() {
