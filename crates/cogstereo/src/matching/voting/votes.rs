@@ -208,9 +208,29 @@ fn reset<T: Clone>(v: &mut Vec<T>, len: usize, value: T) {
 const MAX_SIDE: usize = 15;
 
 /// `out[j] = row(0)[j] + row(1)[j] + .. + row(k - 1)[j]`, added in that order: [`LANES`] pixels
-/// at a time in registers, one store per output instead of one per term.
+/// at a time in registers, one store per output instead of one per term. The sides of the default
+/// and of the ablations' sub-samples have their own copy, whose loop over the rows is unrolled.
 #[inline(always)]
 fn sum_rows<'a>(k: usize, row: impl Fn(usize) -> &'a [f32], out: &mut [f32]) {
+    match k {
+        5 => sum_fixed_rows::<5>(row, out),
+        7 => sum_fixed_rows::<7>(row, out),
+        11 => sum_fixed_rows::<11>(row, out),
+        _ => sum_any_rows(k, row, out),
+    }
+}
+
+/// [`sum_rows`] of `K` rows.
+#[inline(always)]
+fn sum_fixed_rows<'a, const K: usize>(row: impl Fn(usize) -> &'a [f32], out: &mut [f32]) {
+    let n = out.len();
+    let rows: [&[f32]; K] = std::array::from_fn(|t| &row(t)[..n]);
+    lanes_of_rows(&rows, out);
+}
+
+/// [`sum_rows`] of any number of rows.
+#[inline(always)]
+fn sum_any_rows<'a>(k: usize, row: impl Fn(usize) -> &'a [f32], out: &mut [f32]) {
     let n = out.len();
     if k > MAX_SIDE {
         out.copy_from_slice(&row(0)[..n]);
@@ -225,7 +245,14 @@ fn sum_rows<'a>(k: usize, row: impl Fn(usize) -> &'a [f32], out: &mut [f32]) {
     for (t, r) in rows.iter_mut().take(k).enumerate() {
         *r = &row(t)[..n];
     }
-    let rows = &rows[..k];
+    lanes_of_rows(&rows[..k], out);
+}
+
+/// `out[j] = rows[0][j] + rows[1][j] + ..`, in that order, [`LANES`] at a time (every row as long
+/// as `out`).
+#[inline(always)]
+fn lanes_of_rows(rows: &[&[f32]], out: &mut [f32]) {
+    let n = out.len();
     let mut chunks = out.chunks_exact_mut(LANES);
     for (c, o) in chunks.by_ref().enumerate() {
         let j = c * LANES;
@@ -705,7 +732,7 @@ fn vote_in(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<Ballot> {
             centre_votes.extend(s.row_votes[ca..cb].iter().flatten());
         }
     }
-    centre_votes.sort_by(f64::total_cmp);
+    centre_votes.sort_unstable_by(f64::total_cmp);
     summarise(votes, centre_votes, survived, [total, centre.area()])
 }
 
