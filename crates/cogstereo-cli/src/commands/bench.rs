@@ -506,7 +506,9 @@ fn bench(args: &Args, work: &workload::Workload) -> anyhow::Result<()> {
     println!("|---|---:|---:|---:|---:|---:|---|");
     for (s, ..) in &timed {
         let t = &report.stages[s.name];
-        let share = t.locate_share.map_or_else(String::new, |v| format!("{:.1}%", 100.0 * v));
+        let share = t
+            .locate_share
+            .map_or_else(String::new, |v| format!("{:.1}%", 100.0 * v));
         println!(
             "| {} | {:.4} | {:.4} | {:.4} | {:.2} | {} | {} |",
             s.name, t.median_ms, t.min_ms, t.max_ms, t.floor_ratio, share, t.what

@@ -226,9 +226,7 @@ impl StereoMatcher<'_> {
         (0..=max_d)
             .map(|lag| {
                 let left = left.get(lag).copied();
-                let right = right_lags
-                    .filter(|&l| lag <= l)
-                    .map(|l| right[l - lag]);
+                let right = right_lags.filter(|&l| lag <= l).map(|l| right[l - lag]);
                 match (left, right) {
                     (Some(a), Some(b)) => a.max(b),
                     (a, b) => a.or(b).unwrap_or(f64::NEG_INFINITY),

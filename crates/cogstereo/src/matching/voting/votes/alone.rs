@@ -103,4 +103,3 @@ impl RowView<'_> {
         Some(d as f64 + offset)
     }
 }
-
