@@ -448,7 +448,7 @@ pub struct RigOutcome {
     /// The inner corner the window is centred on, and its split.
     pub corner: Option<usize>,
     pub split: Option<BoardSplit>,
-    /// The window's cost curve, for the windows that are wrong and accepted.
+    /// The window's cost curve, for the windows that are wrong (accepted or not).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub curve: Option<curve::CostCurve>,
 }
@@ -498,8 +498,8 @@ fn quantised(img: ColorImage) -> Result<ColorImage> {
     Ok(ColorImage::from_planes(img.width(), img.height(), planes)?)
 }
 
-/// Matches every window of `ds` on one path with `config`; the windows that are wrong and
-/// accepted get their cost curve ([`curve::CostCurve`]).
+/// Matches every window of `ds` on one path with `config`; the windows that are wrong get their
+/// cost curve ([`curve::CostCurve`]), accepted or not.
 pub fn evaluate(ds: &RigDataset, path: RigPath, config: &MatchConfig) -> Result<RigSummary> {
     let first = ColorImage::open(&ds.pairs[0].0)?;
     let rectifier = Arc::new(Rectifier::new(
@@ -554,7 +554,7 @@ pub fn evaluate(ds: &RigDataset, path: RigPath, config: &MatchConfig) -> Result<
             };
             let mut grey = None;
             for (o, w) in outcomes.iter_mut().zip(&windows) {
-                let (Some(at), Some(d), true, false) = (o.rectified_rect, o.disparity, o.accepted, o.right) else {
+                let (Some(at), Some(d), false) = (o.rectified_rect, o.disparity, o.right) else {
                     continue;
                 };
                 let pair = grey.get_or_insert_with(|| curve::GreyPair::new(&l, &r));

@@ -303,21 +303,32 @@ fn candidates(curve: &[f64], drop: f64, noise: f64) -> Vec<usize> {
 /// The window's answer (see the module docs): at the `noise_floor` its own ZNCC peak where that
 /// is sure ([`window_answer`]), else the votes and the curve together ([`decide`]).
 ///
-/// A `period` of the window's own pattern within the range makes it ambiguous by construction:
-/// [`period::resolve`] then has the last word on the answer and measures its margin.
+/// A period of the window's own pattern within the range (`period()`, taken only where it is
+/// needed) makes it ambiguous by construction: [`period::resolve`] then has the last
+/// word on the answer and measures its margin. Where the curve has several candidate peaks, the
+/// period must explain them ([`period::explains`]): peaks at other spacings come from other
+/// depths, not from the pattern. Where it has a single clear peak there is no rival a period
+/// away: dense votes then stand without the period being looked for (it could change
+/// nothing), and a minority of votes still yields to the window's peak on a periodic window
+/// (their sub-samples see less than a period).
 pub(crate) fn answer(
     votes: &Votes,
     curves: &WindowCurves,
     cfg: &AmbiguityConfig,
     noise_floor: bool,
     context: Option<&Context>,
-    period: Option<Period>,
+    period: &dyn Fn() -> Option<Period>,
 ) -> Answer {
     let usual = noise_floor
         .then(|| window_answer(votes, curves, cfg))
         .flatten()
         .unwrap_or_else(|| decide(votes, curves, cfg, context));
-    let Some(period) = period else {
+    let cands = candidates(curves.answer, CANDIDATE_DROP, LOBE_NOISE);
+    let single = cands.len() < 2;
+    if single && !votes.ballot.is_minority() {
+        return usual;
+    }
+    let Some(period) = period().filter(|p| single || period::explains(p, &cands)) else {
         return usual;
     };
     let along_row = context.map(|c| (c.rect, c.width, c.zncc_along_rows));

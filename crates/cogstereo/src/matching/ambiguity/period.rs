@@ -12,11 +12,18 @@
 //! - **The votes do not choose the period.** Each vote's 7 x 7 sub-sample sees less than a
 //!   period; where they are a minority, the window's own curve, which sees the whole window,
 //!   picks among its candidate peaks.
-//! - **Whatever in the support breaks the period picks the answer.** The window is widened along
-//!   its row, by one period then two, to the left, to the right and both ways: a support that
-//!   reaches the pattern's end (a board's edge, other texture) holds something that matches at one
-//!   candidate only. The support whose candidates part most picks, when they part more than on
-//!   the window.
+//! - **Whatever in the row breaks the period picks the answer.** Each candidate is followed along
+//!   the row, a window-sized tile half a window at a time, to the right and to the left, its
+//!   disparity free to drift by [`FOLLOW_SLANT`] per pixel (a slanted board's disparity changes
+//!   along the row, and one disparity over a wide support would blur it) and kept within the
+//!   range: a candidate is the surface the window sees, continued. Where the pattern ends (a
+//!   board's edge, its frame, other texture), the true surface goes on matching and one a period
+//!   off does not: a candidate that has broken ([`FOLLOW_BROKEN`]) at a tile where another still
+//!   matches ([`FOLLOW_MATCH`]) is refuted. A side stops where every candidate has broken (the
+//!   row has left the surface) or where fewer than two can still be seen. The one candidate
+//!   neither side refutes answers; where several stand (nothing breaks the period) or none, a
+//!   support widened by one or two periods along the row whose candidates part more than on the
+//!   window picks, as a fallback.
 //! - **The window's own margin must be clear.** The answer's margin is the window's ZNCC along
 //!   the rows at the answer over the best peak at least half a period away; the possibility is
 //!   scaled by its share of [`PERIOD_MARGIN`] ([`PeriodMargin::scale`]), 0 for an answer that is
@@ -42,6 +49,14 @@ pub(crate) const PERIOD_MARGIN: f64 = 0.3;
 /// The supports that may break the period widen the window along its row by up to this many
 /// periods.
 const PERIOD_REACH: usize = 2;
+/// A surface followed along its row changes its disparity by at most this much per pixel (a
+/// board slanted by 60 degrees or so; a disparity gradient of 1 is the limit both views still
+/// see). The right view's period may differ from the left's by as much.
+pub(crate) const FOLLOW_SLANT: f64 = 0.25;
+/// A followed candidate still matches where its tile correlates along the rows at least this...
+const FOLLOW_MATCH: f64 = 0.8;
+/// ... and has broken below this: what it took for the surface has ended there.
+const FOLLOW_BROKEN: f64 = 0.5;
 
 /// The period of a window's pattern along its row.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -120,6 +135,134 @@ fn margin_at(curve: &[f64], d: f64, lag: usize) -> f64 {
 
 /// The ZNCC along the rows of any left support against the right one `d` pixels to its left.
 pub(crate) type SupportScore<'a> = &'a dyn Fn(Rect, usize) -> f64;
+
+/// Whether `period` explains the candidates `cands`: two of them lie a whole number of periods
+/// apart, within [`FOLLOW_SLANT`] of it (the right view's period differs from the left's on a
+/// slanted surface). A window whose own pattern repeats at another lag than its curve's peaks
+/// is not ambiguous by its period.
+pub(crate) fn explains(period: &Period, cands: &[usize]) -> bool {
+    let lag = period.lag as f64;
+    cands.iter().enumerate().any(|(i, &a)| {
+        cands[i + 1..].iter().any(|&b| {
+            let spacing = a.abs_diff(b) as f64;
+            let k = (spacing / lag).round().max(1.0);
+            (spacing - k * lag).abs() <= FOLLOW_SLANT * k * lag
+        })
+    })
+}
+
+/// The verdict of following the candidates along the row.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Followed {
+    /// Index of the one candidate nothing refuted.
+    pick: usize,
+    /// The least by which a candidate that still matched beat a refuted one where it broke.
+    margin: f64,
+    /// How far the walks reached where they refuted the last candidate, in windows.
+    reach: usize,
+}
+
+/// What following the candidates along one side of the row says of each.
+struct Walk {
+    /// Per candidate: by how much one that still matched beat it where it broke; `None` where it
+    /// was not refuted.
+    refuted: Vec<Option<f64>>,
+    /// How far the walk reached where it refuted one, in windows.
+    reach: usize,
+}
+
+/// Follows each candidate disparity `cands` of a window `rect` along its row, in an image `width`
+/// wide, to the right or to the left, its disparity kept within the range `0..=range` (a surface
+/// nearer than the range allows is none the rig can see): see the module docs.
+fn follow_side(rect: Rect, width: usize, range: usize, cands: &[usize], score: SupportScore, right: bool) -> Walk {
+    let step = (rect.w / 2).max(1);
+    let drift = ((FOLLOW_SLANT * step as f64).round() as usize).max(1);
+    let mut chain = cands.to_vec();
+    let mut walk = Walk {
+        refuted: vec![None; cands.len()],
+        reach: 0,
+    };
+    for j in 1.. {
+        let shift = j * step;
+        let x = if right {
+            rect.x + shift
+        } else if let Some(x) = rect.x.checked_sub(shift) {
+            x
+        } else {
+            break;
+        };
+        if x + rect.w > width {
+            break;
+        }
+        let tile = Rect { x, ..rect };
+        // Each candidate still standing, at its best disparity near where it was (its tile inside
+        // the right image); `-inf` where it is refuted or cannot be seen.
+        let mut scores = vec![f64::NEG_INFINITY; cands.len()];
+        for (i, c) in chain.iter_mut().enumerate() {
+            if walk.refuted[i].is_some() {
+                continue;
+            }
+            let best = (c.saturating_sub(drift)..=(*c + drift).min(x).min(range))
+                .map(|d| (d, score(tile, d)))
+                .filter(|(_, v)| v.is_finite())
+                .fold(None, |b: Option<(usize, f64)>, s| {
+                    if b.is_none_or(|b| s.1 > b.1) {
+                        Some(s)
+                    } else {
+                        b
+                    }
+                });
+            if let Some((d, v)) = best {
+                (*c, scores[i]) = (d, v);
+            }
+        }
+        if scores.iter().filter(|v| v.is_finite()).count() < 2 {
+            break;
+        }
+        let (_, top) = super::super::argmax(&scores);
+        // Every candidate has left the surface: the row says no more.
+        if top < FOLLOW_BROKEN {
+            break;
+        }
+        if top >= FOLLOW_MATCH {
+            for (i, &v) in scores.iter().enumerate() {
+                if v.is_finite() && v < FOLLOW_BROKEN {
+                    walk.refuted[i] = Some(top - v);
+                    walk.reach = (shift + rect.w).div_ceil(rect.w);
+                }
+            }
+        }
+        if walk.refuted.iter().filter(|r| r.is_none()).count() < 2 {
+            break;
+        }
+    }
+    walk
+}
+
+/// The candidates followed both ways along the row: the one candidate neither side refutes;
+/// `None` where more than one stands, or none.
+fn follow(rect: Rect, width: usize, range: usize, cands: &[usize], score: SupportScore) -> Option<Followed> {
+    let a = follow_side(rect, width, range, cands, score, true);
+    let b = follow_side(rect, width, range, cands, score, false);
+    let refuted: Vec<Option<f64>> = a
+        .refuted
+        .iter()
+        .zip(&b.refuted)
+        .map(|(x, y)| match (x, y) {
+            (Some(x), Some(y)) => Some(x.min(*y)),
+            (x, y) => x.or(*y),
+        })
+        .collect();
+    let standing: Vec<usize> = (0..cands.len()).filter(|&i| refuted[i].is_none()).collect();
+    let [pick] = standing[..] else {
+        return None;
+    };
+    Some(Followed {
+        pick,
+        margin: refuted.iter().flatten().copied().fold(f64::INFINITY, f64::min),
+        reach: a.reach.max(b.reach),
+    })
+}
 
 /// What the supports along the row say of the candidates `cands` of a window `rect` in an image
 /// `width` wide: `(index of the pick, its margin over the best other, widening factor)` of the
@@ -215,6 +358,19 @@ pub(crate) fn resolve(
     if all.len() < 2 {
         return (disparity, result);
     }
+    // The candidates followed along the row decide where the pattern ends for all but one.
+    if let Some(f) = follow(rect, width, answer_curve.len().saturating_sub(1), &all, score) {
+        if f.pick != own {
+            result.widened = Some(f.reach);
+            if ballot.is_minority() {
+                disparity = refined(all[f.pick]);
+                result.margin = margin_at(margin_curve, disparity, period.lag);
+            } else {
+                result.margin = -f.margin;
+            }
+        }
+        return (disparity, result);
+    }
     if let Some((pick, margin, factor)) = widest_verdict(rect, width, period.lag, &all, score) {
         if margin > result.margin && pick != own {
             result.widened = Some(factor);
@@ -259,6 +415,67 @@ mod tests {
             .collect();
         assert_eq!(period(&smooth), None);
         assert_eq!(period(&[]), None);
+    }
+
+    /// A row of stripes of period 20 over scene columns `0..end`, smooth texture beyond, seen by
+    /// a left view and by a right one whose disparity drifts along the row (a slanted surface):
+    /// `40 + slant (x - 100)` at left column `x`.
+    fn slanted_rig(end: f64, slant: f64) -> impl Fn(Rect, usize) -> f64 {
+        let scene = move |x: f64| {
+            if x < end {
+                (2.0 * std::f64::consts::PI * x / 20.0).sin()
+            } else {
+                (0.37 * x).sin() + (0.91 * x).sin() + (1.73 * x).cos()
+            }
+        };
+        // Right column u sees the scene column x with u = x - 40 - slant (x - 100).
+        let right = move |u: f64| scene((u + 40.0 - 100.0 * slant) / (1.0 - slant));
+        move |a: Rect, d: usize| {
+            let l: Vec<f64> = (a.x..a.right()).map(|x| scene(x as f64)).collect();
+            let r: Vec<f64> = (a.x..a.right()).map(|x| right(x as f64 - d as f64)).collect();
+            let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+            let (ml, mr) = (mean(&l), mean(&r));
+            let cov: f64 = l.iter().zip(&r).map(|(a, b)| (a - ml) * (b - mr)).sum();
+            let var = |v: &[f64], m: f64| v.iter().map(|a| (a - m) * (a - m)).sum::<f64>();
+            cov / (var(&l, ml) * var(&r, mr)).sqrt()
+        }
+    }
+
+    #[test]
+    fn following_the_candidates_along_the_row_finds_where_the_pattern_ends() {
+        let rect = Rect::new(100, 0, 20, 20);
+        // The true surface (40 px) and one a period off (60 px; the right view's period is
+        // 20 / 0.9 on this slant).
+        let cands = [62, 40];
+        let score = slanted_rig(190.0, 0.1);
+        // At one disparity over the row the slant blurs both: the stripes end 70 px to the right,
+        // 3.5 periods, beyond the widened supports.
+        let f = follow(rect, 400, 80, &cands, &score).unwrap();
+        assert_eq!(f.pick, 1, "{f:?}");
+        assert!(f.margin >= FOLLOW_MATCH - FOLLOW_BROKEN, "{f:?}");
+        assert!(f.reach >= 4, "{f:?}");
+        // Stripes everywhere: no side decides.
+        assert_eq!(follow(rect, 400, 80, &cands, &slanted_rig(f64::INFINITY, 0.1)), None);
+        // The image ends before the stripes do: nothing to tell them apart.
+        assert_eq!(follow(rect, 180, 80, &cands, &score), None);
+        // Stripes everywhere, but the candidate a period beyond the truth sits at the range's end:
+        // where the surface comes nearer along the row it cannot follow, and is refuted.
+        let f = follow(rect, 400, 62, &[40, 62], &slanted_rig(f64::INFINITY, 0.1)).unwrap();
+        assert_eq!(f.pick, 0, "{f:?}");
+    }
+
+    #[test]
+    fn a_period_explains_candidates_a_whole_number_of_periods_apart() {
+        let p = Period {
+            lag: 40,
+            self_zncc: 0.9,
+        };
+        assert!(explains(&p, &[60, 100]));
+        assert!(explains(&p, &[20, 100]));
+        // A slanted surface's right view repeats at up to a quarter more or less.
+        assert!(explains(&p, &[60, 108]));
+        assert!(!explains(&p, &[60, 75]));
+        assert!(!explains(&p, &[60]));
     }
 
     #[test]

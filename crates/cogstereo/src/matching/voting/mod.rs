@@ -203,8 +203,8 @@ impl StereoMatcher<'_> {
             support_px: self.voting.support_px,
         };
         let noise_floor = self.voting.texture.is_some_and(|t| t.window_answers(contrast));
-        let period = period::period(&self.self_curve(rect, max_d));
-        ambiguity::answer(&votes, &curves, window, noise_floor, Some(&context), period)
+        let period = || period::period(&self.self_curve(rect, max_d));
+        ambiguity::answer(&votes, &curves, window, noise_floor, Some(&context), &period)
     }
 
     /// The window's self-correlation along the rows ([`zncc::zncc_along_rows`]) at lags
