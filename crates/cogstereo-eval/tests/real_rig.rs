@@ -192,21 +192,21 @@ fn check_splits(s: &RigSummary, floors: &[(usize, BoardSplit, usize, f64)], know
 
 /// The chessboard's 54 corners x 13 pairs at 32, 48 and 64 px, both paths: the floors are the
 /// measured results, and no window is accepted wrong. Most windows see only the repeating squares:
-/// the matcher finds the window's own period (its self-correlation along the rows), answers the
-/// best peak of its curve or of a support along the row that breaks the period, and accepts only
-/// with a clear margin of the window's own curve over the peak a period away (docs/EVALUATION.md,
-/// "Every corner, border and interior").
+/// the matcher finds the window's own period (its self-correlation along the rows), follows each
+/// candidate peak of its curve along the row until the pattern ends for all but one, and accepts
+/// only with a clear margin of the window's own curve over the peak a period away
+/// (docs/EVALUATION.md, "Every corner, border and interior").
 #[test]
 #[ignore = "needs ../shared; run by .ci/run"]
 fn chessboard_every_corner_by_split() {
     use BoardSplit::{Border, Interior};
     let floors = [
-        (32, Border, 338, 95.0),
-        (32, Interior, 364, 95.0),
-        (48, Border, 338, 95.0),
-        (48, Interior, 364, 94.5),
-        (64, Border, 338, 93.0),
-        (64, Interior, 364, 91.5),
+        (32, Border, 338, 98.5),
+        (32, Interior, 364, 98.5),
+        (48, Border, 338, 99.0),
+        (48, Interior, 364, 99.0),
+        (64, Border, 338, 98.0),
+        (64, Interior, 364, 98.5),
     ];
     for path in [RigPath::Raw, RigPath::Rectified] {
         let Some(s) = corners("opencv-stereo-chessboard", path, &[32, 48, 64]) else {

@@ -308,9 +308,9 @@ fn candidates(curve: &[f64], drop: f64, noise: f64) -> Vec<usize> {
 /// word on the answer and measures its margin. Where the curve has several candidate peaks, the
 /// period must explain them ([`period::explains`]): peaks at other spacings come from other
 /// depths, not from the pattern. Where it has a single clear peak there is no rival a period
-/// away: dense votes then stand without the period being looked for (it could change
-/// nothing), and a minority of votes still yields to the window's peak on a periodic window
-/// (their sub-samples see less than a period).
+/// away: the period is looked for only where a minority of votes answers off that peak, to which
+/// it then yields on a periodic window (their sub-samples see less than a period); elsewhere the
+/// usual answer stands, and the self-correlation is not computed.
 pub(crate) fn answer(
     votes: &Votes,
     curves: &WindowCurves,
@@ -325,7 +325,11 @@ pub(crate) fn answer(
         .unwrap_or_else(|| decide(votes, curves, cfg, context));
     let cands = candidates(curves.answer, CANDIDATE_DROP, LOBE_NOISE);
     let single = cands.len() < 2;
-    if single && !votes.ballot.is_minority() {
+    // With a single peak, the period can only hand a minority's answer off the peak to the peak.
+    let off_peak = cands
+        .first()
+        .is_some_and(|&p| curves.answer[p] - period::near(curves.answer, usual.disparity) >= SWITCH_GAIN);
+    if single && !(votes.ballot.is_minority() && off_peak) {
         return usual;
     }
     let Some(period) = period().filter(|p| single || period::explains(p, &cands)) else {

@@ -108,7 +108,7 @@ impl PeriodMargin {
 }
 
 /// The best of `curve` within 1 px of `d`; `-inf` without a score.
-fn near(curve: &[f64], d: f64) -> f64 {
+pub(super) fn near(curve: &[f64], d: f64) -> f64 {
     let at = d.round().max(0.0) as usize;
     (at.saturating_sub(1)..=at + 1)
         .filter_map(|i| curve.get(i).copied())
@@ -454,8 +454,8 @@ mod tests {
         assert_eq!(f.pick, 1, "{f:?}");
         assert!(f.margin >= FOLLOW_MATCH - FOLLOW_BROKEN, "{f:?}");
         assert!(f.reach >= 4, "{f:?}");
-        // Stripes everywhere: no side decides.
-        assert_eq!(follow(rect, 400, 80, &cands, &slanted_rig(f64::INFINITY, 0.1)), None);
+        // Stripes everywhere (as far as both surfaces stay within the range): no side decides.
+        assert_eq!(follow(rect, 250, 80, &cands, &slanted_rig(f64::INFINITY, 0.1)), None);
         // The image ends before the stripes do: nothing to tell them apart.
         assert_eq!(follow(rect, 180, 80, &cands, &score), None);
         // Stripes everywhere, but the candidate a period beyond the truth sits at the range's end:
