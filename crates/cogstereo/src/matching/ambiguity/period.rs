@@ -205,13 +205,7 @@ fn follow_side(rect: Rect, width: usize, range: usize, cands: &[usize], score: S
             let best = (c.saturating_sub(drift)..=(*c + drift).min(x).min(range))
                 .map(|d| (d, score(tile, d)))
                 .filter(|(_, v)| v.is_finite())
-                .fold(None, |b: Option<(usize, f64)>, s| {
-                    if b.is_none_or(|b| s.1 > b.1) {
-                        Some(s)
-                    } else {
-                        b
-                    }
-                });
+                .reduce(|b, s| if s.1 > b.1 { s } else { b });
             if let Some((d, v)) = best {
                 (*c, scores[i]) = (d, v);
             }
