@@ -184,6 +184,12 @@ pub const STEREO_METHODS: &[StereoMethod] = &[
         config: || ablated(Ablation::NoiseSupport),
     },
     StereoMethod {
+        name: "voting-no-period",
+        summary: "ablation: default voting without the period term: a window whose own pattern repeats \
+                  within the range is answered and scored as any other",
+        config: || ablated(Ablation::NoPeriod),
+    },
+    StereoMethod {
         name: "zncc",
         summary: "baseline: grey-level ZNCC along the rows (OpenCV matchTemplate TM_CCOEFF_NORMED)",
         config: || MatchConfig {
@@ -406,7 +412,7 @@ mod tests {
             .iter()
             .filter(|m| m.name.starts_with("voting-"))
             .collect();
-        assert_eq!(ablations.len(), 16);
+        assert_eq!(ablations.len(), 17);
         let mut seen = Vec::new();
         for m in ablations {
             let c = (m.config)();

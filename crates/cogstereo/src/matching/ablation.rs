@@ -41,6 +41,9 @@ pub enum Ablation {
     /// `voting-noise-support`: at the noise floor the answer is supported by the votes alone, not
     /// also by the curve's localisation.
     NoiseSupport,
+    /// `voting-no-period`: a window whose own pattern repeats within the range is answered and
+    /// scored as any other (no period term, no following along the row).
+    NoPeriod,
 }
 
 /// A set of [`Ablation`]s: empty in both presets, and not read from configuration files.

@@ -341,3 +341,41 @@ fn split_votes_take_the_cluster_of_the_centre() {
     };
     assert_eq!(answer(&[119.0; 10], &off).disparity, 60.0);
 }
+
+/// The window's stripes end 25 px beyond it: the larger supports and the walk along the row both
+/// reach the texture there, which matches at the truth only. Two lines of evidence that see
+/// beyond the window agree, so the usual margin and the walk's stand, not the window's own
+/// (none: alone it repeats). Where the usual answer is the votes' period instead (no larger
+/// supports), the walk moves the answer, and the window's own margin is the period's term.
+#[test]
+fn a_walk_along_the_row_that_confirms_the_usual_answer_keeps_its_margin() {
+    let left = row(WIDTH + TRUE_D, WINDOW.x - 25..WINDOW.right() + 25, 1);
+    let right: Vec<f64> = (0..WIDTH).map(|x| left[x + TRUE_D]).collect();
+    let zncc = |a: Rect, d: usize| zncc_1d(&left, &right, a, d);
+    let (curve, v, ctx) = scene(&zncc);
+    let ballot = votes(&v, 70.0, 0.3);
+    let votes = Votes {
+        ballot: &ballot,
+        support_px: SUPPORT_PX,
+    };
+    let curves = WindowCurves::one(&curve);
+    let own = || {
+        Some(Period {
+            lag: PERIOD as usize,
+            self_zncc: 0.9,
+        })
+    };
+    let cfg = AmbiguityConfig::default();
+    let e = answer(&votes, &curves, &cfg, false, Some(&ctx), &own);
+    assert_eq!(e.disparity, TRUE_D as f64, "{e:?}");
+    assert!(e.period.is_some_and(|p| p.confirmed), "{e:?}");
+    assert!(e.period_scale() > 0.99 && e.margin_scale() > 0.5, "{e:?}");
+    let alone = AmbiguityConfig {
+        context_doublings: 0,
+        ..cfg
+    };
+    let e = answer(&votes, &curves, &alone, false, Some(&ctx), &own);
+    assert!((e.disparity - TRUE_D as f64).abs() < 1.0, "{e:?}");
+    assert!(e.period.is_some_and(|p| !p.confirmed), "{e:?}");
+    assert!(e.period_scale() < 0.05, "{e:?}");
+}

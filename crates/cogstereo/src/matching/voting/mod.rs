@@ -92,6 +92,7 @@ impl VotingConfig {
             margin_along_rows: !has(Ablation::PlainMargin),
             sure_margin: !has(Ablation::WeakMargin),
             curve_support: !has(Ablation::NoiseSupport),
+            period: !has(Ablation::NoPeriod),
         });
         let texture = (!has(Ablation::NoTexture)).then(|| TextureConfig {
             rival_weight: if has(Ablation::Rival) { RIVAL_WEIGHT } else { 0.0 },
