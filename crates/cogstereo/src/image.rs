@@ -333,6 +333,14 @@ impl ColorImage {
         }
     }
 
+    /// Whether the three planes hold the same values bit for bit (a grey frame stored as
+    /// R = G = B): what is computed per plane need then be computed once.
+    pub fn is_grey(&self) -> bool {
+        let [r, g, b] = &self.planes;
+        let same = |p: &[f32]| p.iter().zip(r).all(|(a, b)| a.to_bits() == b.to_bits());
+        same(g) && same(b)
+    }
+
     /// Grey levels with OpenCV's weights ([`LUMA_WEIGHTS`]).
     pub fn grey(&self) -> Vec<f32> {
         let [r, g, b] = &self.planes;
@@ -627,6 +635,14 @@ mod tests {
         assert_eq!(img.get(1, 2, 1), 15.0);
         let grey = ColorImage::from_grey8(3, 2, &[0, 1, 2, 3, 4, 5]).unwrap();
         assert_eq!(grey.plane(1), grey.plane(0));
+        assert!(grey.is_grey());
+        let mut tinted = grey.clone();
+        tinted.plane_mut(2)[5] = 5.5;
+        assert!(!tinted.is_grey());
+        // Equal as numbers is not equal in bits: -0 and 0 are told apart.
+        let mut signed = ColorImage::from_grey(2, 1, vec![0.0, 1.0]).unwrap();
+        signed.plane_mut(1)[0] = -0.0;
+        assert!(!signed.is_grey());
         assert!(ColorImage::from_rgb8(3, 2, &rgb[..17]).is_err());
         assert!(ColorImage::from_grey8(3, 2, &[0; 5]).is_err());
         assert!(ColorImage::from_rgb8(0, 0, &[]).is_err());

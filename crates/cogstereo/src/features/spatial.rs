@@ -219,8 +219,14 @@ crate::avx2_dispatch! {
 }
 
 /// The six time-domain matrices `[R0, G0, B0, R1, G1, B1]` (Eq. 3 and 6) of an image.
+/// A grey image's channels are filtered once and copied.
 pub fn time_matrices(img: &ColorImage) -> [Vec<f32>; MATRICES_PER_DOMAIN] {
     let (w, h) = (img.width(), img.height());
+    if img.is_grey() {
+        let smoothed = smooth(img.plane(0), w, h);
+        let grad = sobel_magnitude(&smoothed, w, h);
+        return [smoothed.clone(), smoothed.clone(), smoothed, grad.clone(), grad.clone(), grad];
+    }
     let smoothed: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| smooth(img.plane(c), w, h));
     let grads: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| sobel_magnitude(&smoothed[c], w, h));
     let [r0, g0, b0] = smoothed;
@@ -270,6 +276,22 @@ mod tests {
             assert!(f[m * 4].abs() < 1e-6, "gradient mean {}", f[m * 4]);
             // A zero matrix has no centroid: spreads are 0, not NaN.
             assert_eq!(f[m * 4 + 2], 0.0);
+        }
+    }
+
+    #[test]
+    fn a_grey_image_has_the_matrices_of_its_planes_filtered_one_by_one() {
+        let (w, h) = (23, 17);
+        let grey: Vec<f32> = (0..w * h).map(|i| ((i * 37 + i / w * 11) % 256) as f32).collect();
+        let img = ColorImage::from_grey(w, h, grey).unwrap();
+        assert!(img.is_grey());
+        let once = time_matrices(&img);
+        for c in 0..CHANNELS {
+            let smoothed = smooth(img.plane(c), w, h);
+            let grad = sobel_magnitude(&smoothed, w, h);
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&once[c]), bits(&smoothed));
+            assert_eq!(bits(&once[CHANNELS + c]), bits(&grad));
         }
     }
 

@@ -264,7 +264,7 @@ impl RemapPlan {
         }
         let n = self.width * self.height;
         let planes = img.planes();
-        let grey = planes.iter().all(|p| *p == planes[0]);
+        let grey = img.is_grey();
         let mut first = vec![0.0; n];
         self.plane_into(&planes[0], &mut first);
         let out = if grey {

@@ -492,11 +492,15 @@ impl<'a> StereoMatcher<'a> {
         curve
     }
 
-    /// The left camera's noise sigma per colour channel, estimated once ([`texture::noise_sigma`]).
+    /// The left camera's noise sigma per colour channel, estimated once ([`texture::noise_sigma`];
+    /// once for all three of a grey image).
     fn noise(&self) -> Option<[f64; CHANNELS]> {
         *self.noise.get_or_init(|| {
             let img = self.left.image();
             let sigma = |c: usize| texture::noise_sigma(img.plane(c), img.width(), img.height());
+            if img.is_grey() {
+                return Some([sigma(0).ok()?; CHANNELS]);
+            }
             Some([sigma(0).ok()?, sigma(1).ok()?, sigma(2).ok()?])
         })
     }

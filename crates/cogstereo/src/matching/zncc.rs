@@ -34,18 +34,18 @@ impl GreyIntegral {
     fn tables(&self) -> &[f64] {
         self.sums.get_or_init(|| {
             let stride = 2 * (self.width + 1);
-            let mut t = Vec::with_capacity(stride * (self.height + 1));
-            t.resize(stride, 0.0);
+            let mut t = vec![0.0; stride * (self.height + 1)];
             for (y, row) in self.grey.chunks_exact(self.width).enumerate() {
-                t.extend_from_slice(&[0.0, 0.0]);
+                let (before, after) = t.split_at_mut((y + 1) * stride);
+                let above = before[y * stride + 2..].chunks_exact(2);
+                let here = after[2..stride].chunks_exact_mut(2);
                 let (mut r, mut r2) = (0.0, 0.0);
-                for (x, &g) in row.iter().enumerate() {
+                for ((&g, up), out) in row.iter().zip(above).zip(here) {
                     let g = f64::from(g);
                     r += g;
                     r2 += g * g;
-                    let above = y * stride + 2 * (x + 1);
-                    let (s, s2) = (t[above] + r, t[above + 1] + r2);
-                    t.extend_from_slice(&[s, s2]);
+                    out[0] = up[0] + r;
+                    out[1] = up[1] + r2;
                 }
             }
             t
@@ -240,8 +240,40 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
+    /// The tables as first written: each row's running sums on the row above's, pushed one
+    /// pixel at a time.
+    fn pushed_tables(grey: &[f32], width: usize) -> Vec<f64> {
+        let stride = 2 * (width + 1);
+        let mut t = vec![0.0; stride];
+        for (y, row) in grey.chunks_exact(width).enumerate() {
+            t.extend_from_slice(&[0.0, 0.0]);
+            let (mut r, mut r2) = (0.0, 0.0);
+            for (x, &g) in row.iter().enumerate() {
+                let g = f64::from(g);
+                r += g;
+                r2 += g * g;
+                let above = y * stride + 2 * (x + 1);
+                let (s, s2) = (t[above] + r, t[above + 1] + r2);
+                t.extend_from_slice(&[s, s2]);
+            }
+        }
+        t
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(64))]
+        /// The tables filled in place are the pushed ones, bit for bit (weighted grey levels are
+        /// not integers: the order of the adds shows).
+        #[test]
+        fn tables_filled_in_place_are_the_pushed_ones(w in 1usize..30, h in 1usize..20, seed in 0u32..1000) {
+            let grey: Vec<f32> = (0..w * h)
+                .map(|i| ((i as u32).wrapping_mul(2_654_435_761).wrapping_add(seed) % 25_600) as f32 * 0.0131)
+                .collect();
+            let bits = |t: &[f64]| t.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            let g = GreyIntegral::new(grey.clone(), w, h);
+            prop_assert_eq!(bits(g.tables()), bits(&pushed_tables(&grey, w)));
+        }
+
         /// The curve scored side by side is every single score, bit for bit.
         #[test]
         fn scores_side_by_side_are_the_single_scores(
