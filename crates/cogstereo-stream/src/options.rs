@@ -81,7 +81,7 @@ impl TrackingOptions {
                 ..TrackerConfig::default()
             },
             full_scan_every: FullScanEvery(self.full_scan_every),
-            appearance: None,
+            ..StreamConfig::default()
         }
     }
 }

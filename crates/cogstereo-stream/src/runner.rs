@@ -4,12 +4,13 @@
 
 use cogstereo::cognition::Cognizer;
 use cogstereo::geometry::{RectifyConfig, StereoRig};
-use cogstereo::image::QuarterTurn;
+use cogstereo::image::{QuarterTurn, CHANNELS};
 use cogstereo::matching::rig::{Rectifier, RigMatch, RigMatcher};
 use cogstereo::matching::zncc::GreyIntegral;
-use cogstereo::matching::MatchConfig;
+use cogstereo::matching::{MatchConfig, MatchMethod};
 use cogstereo::pipeline::PipelineConfig;
-use cogstereo::recognition::{detect, detect_within, Detection, Possibility, Suppression};
+use cogstereo::recognition::scan::NearScan;
+use cogstereo::recognition::{detect, detect_tracked, detect_within, Detection, Possibility, Suppression};
 use cogstereo::tracking::{
     grown, Appearance, AppearanceConfig, DisparityWindow, Observation, SearchRegion, TrackId, Tracker, TrackerConfig,
 };
@@ -38,7 +39,7 @@ pub const LOST_MARGIN: f64 = 1.0;
 pub const FOLLOWED_OVERLAP: f64 = 0.3;
 
 /// The stream's parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StreamConfig {
     pub pipeline: PipelineConfig,
     pub tracker: TrackerConfig,
@@ -47,6 +48,23 @@ pub struct StreamConfig {
     /// Tracks follow their own appearance where no detection continues them
     /// ([`cogstereo::tracking::appearance`]); `None`: a track is seen only where it is detected.
     pub appearance: Option<AppearanceConfig>,
+    /// A track's region (and the wider one where it was not found) is scanned at these scales
+    /// of its last box (a window scan; top-down sampling, the paper preset's, has no scales):
+    /// between two frames an entity moves farther than it grows. `None`: at every taught size,
+    /// 0.5x-2x. Entities no track follows are found by the full scans, at every taught size.
+    pub near_scan: Option<NearScan>,
+}
+
+impl Default for StreamConfig {
+    fn default() -> Self {
+        Self {
+            pipeline: PipelineConfig::default(),
+            tracker: TrackerConfig::default(),
+            full_scan_every: FullScanEvery::default(),
+            appearance: None,
+            near_scan: Some(NearScan::default()),
+        }
+    }
 }
 
 impl StreamConfig {
@@ -166,6 +184,9 @@ pub struct Runner<'c> {
     updates: CognizerUpdates,
     /// Each live track's appearance, where [`StreamConfig::appearance`] is set.
     appearances: BTreeMap<TrackId, Appearance>,
+    /// The camera's noise sigma per channel, estimated on the last full-scan frame and handed
+    /// to the matchers of the frames between (voting weighs each window's contrast against it).
+    noise: Option<[f64; CHANNELS]>,
 }
 
 /// Where a caller that learns while the stream runs (`--learn-online`) puts the knowledge base's
@@ -188,9 +209,24 @@ pub trait WindowMatcher: Sync {
     fn match_window(&self, rect: Rect) -> Result<RigMatch>;
     /// Matches it over disparities `0..=max_d` only (a tracked entity's narrowed search).
     fn match_window_up_to(&self, rect: Rect, max_d: usize) -> Result<RigMatch>;
+    /// The left camera's noise sigma per channel that the matcher weighs contrast against,
+    /// estimated on this frame if not handed in; `None`: none (too small, or not measured).
+    fn noise_sigma(&self) -> Option<[f64; CHANNELS]> {
+        None
+    }
+    /// Takes the noise estimated on an earlier frame of the stream instead of estimating it.
+    fn reuse_noise_sigma(&self, _sigma: [f64; CHANNELS]) {}
 }
 
 impl WindowMatcher for RigMatcher<'_> {
+    fn noise_sigma(&self) -> Option<[f64; CHANNELS]> {
+        self.matcher().noise_sigma()
+    }
+
+    fn reuse_noise_sigma(&self, sigma: [f64; CHANNELS]) {
+        self.matcher().reuse_noise_sigma(sigma);
+    }
+
     fn match_window(&self, rect: Rect) -> Result<RigMatch> {
         RigMatcher::match_window(self, rect, None)
     }
@@ -251,6 +287,7 @@ impl<'c> Runner<'c> {
             since_full: 0,
             updates: CognizerUpdates::default(),
             appearances: BTreeMap::new(),
+            noise: None,
         }
     }
 
@@ -331,6 +368,17 @@ impl<'c> Runner<'c> {
         self.by_label.get(label).map_or(&[], Vec::as_slice)
     }
 
+    /// Detection of the entity of track region `r` (its own label) inside `within` (its region,
+    /// or a wider one): near its last size where [`StreamConfig::near_scan`] says so.
+    fn find_track(&self, left: &ColorImage, r: &SearchRegion, within: Rect) -> Result<Vec<Detection>> {
+        let (sampling, recognition) = (&self.config.pipeline.sampling, &self.config.pipeline.recognition);
+        let own = self.own(&r.label);
+        match self.config.near_scan {
+            Some(scan) => detect_tracked(left, within, r.last, scan, own, sampling, recognition),
+            None => detect_within(left, within, Some(r.last), own, sampling, recognition),
+        }
+    }
+
     /// Detection: each track's region, for its own label; a wider region for a track its
     /// region did not show; the whole image for every label when no track runs or a full scan
     /// is due (`regions` is then empty).
@@ -340,7 +388,7 @@ impl<'c> Runner<'c> {
             .par_iter()
             .enumerate()
             .map(|(i, r)| {
-                let found = detect_within(left, r.rect, Some(r.last), self.own(&r.label), sampling, recognition)?;
+                let found = self.find_track(left, r, r.rect)?;
                 Ok((i, found.into_iter().filter(|d| d.label == r.label).collect()))
             })
             .collect::<Result<_>>()?;
@@ -361,7 +409,7 @@ impl<'c> Runner<'c> {
                 let r = &regions[*i];
                 grown(r.rect, LOST_MARGIN, left.width(), left.height()).map(|wide| (r, wide))
             })
-            .map(|(r, wide)| detect_within(left, wide, Some(r.last), self.own(&r.label), sampling, recognition))
+            .map(|(r, wide)| self.find_track(left, r, wide))
             .collect::<Result<_>>()?;
         all.extend(widened.into_iter().flatten());
         let kept = Suppression::scan(recognition).apply(all);
@@ -447,6 +495,17 @@ impl<'c> Runner<'c> {
         );
         let (((found, full_scan), detect), ((matcher, rectify), prepared)) = (found?, matcher?);
         let start = Instant::now();
+        if let Some(m) = matcher
+            .as_ref()
+            .filter(|_| self.config.pipeline.matching.method == MatchMethod::Voting)
+        {
+            // The sensor's noise does not change from frame to frame: estimated on the full-scan
+            // frames only (an exposure change shows within a few frames).
+            match self.noise.filter(|_| !full_scan) {
+                Some(sigma) => m.reuse_noise_sigma(sigma),
+                None => self.noise = m.noise_sigma(),
+            }
+        }
         let matches: Vec<Option<RigMatch>> = match &matcher {
             Some(m) => found.par_iter().map(|f| Self::locate(m, f)).collect(),
             None => vec![None; found.len()],

@@ -225,7 +225,14 @@ pub fn time_matrices(img: &ColorImage) -> [Vec<f32>; MATRICES_PER_DOMAIN] {
     if img.is_grey() {
         let smoothed = smooth(img.plane(0), w, h);
         let grad = sobel_magnitude(&smoothed, w, h);
-        return [smoothed.clone(), smoothed.clone(), smoothed, grad.clone(), grad.clone(), grad];
+        return [
+            smoothed.clone(),
+            smoothed.clone(),
+            smoothed,
+            grad.clone(),
+            grad.clone(),
+            grad,
+        ];
     }
     let smoothed: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| smooth(img.plane(c), w, h));
     let grads: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| sobel_magnitude(&smoothed[c], w, h));

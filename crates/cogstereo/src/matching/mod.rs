@@ -493,8 +493,9 @@ impl<'a> StereoMatcher<'a> {
     }
 
     /// The left camera's noise sigma per colour channel, estimated once ([`texture::noise_sigma`];
-    /// once for all three of a grey image).
-    fn noise(&self) -> Option<[f64; CHANNELS]> {
+    /// once for all three of a grey image) unless handed in ([`StereoMatcher::reuse_noise_sigma`]);
+    /// `None` where the image is too small to estimate it.
+    pub fn noise_sigma(&self) -> Option<[f64; CHANNELS]> {
         *self.noise.get_or_init(|| {
             let img = self.left.image();
             let sigma = |c: usize| texture::noise_sigma(img.plane(c), img.width(), img.height());
@@ -505,11 +506,18 @@ impl<'a> StereoMatcher<'a> {
         })
     }
 
+    /// Takes `sigma` as the left camera's noise instead of estimating it on this pair: a stream
+    /// estimates its camera's noise once. `false` (and nothing changes) once the matcher has its
+    /// estimate.
+    pub fn reuse_noise_sigma(&self, sigma: [f64; CHANNELS]) -> bool {
+        self.noise.set(Some(sigma)).is_ok()
+    }
+
     /// The colour contrast along the rows of a left window over the noise floor
     /// ([`texture::row_contrast`]).
     fn contrast(&self, rect: Rect) -> Option<f64> {
         let img = self.left.image();
-        self.noise()
+        self.noise_sigma()
             .map(|sigma| texture::row_contrast(img.planes(), img.width(), rect, &sigma))
     }
 

@@ -78,9 +78,19 @@ fn a_pure_noise_window_is_not_accepted_and_a_textured_one_is() {
     assert!(m.possibility.0 < cfg.accept && !m.accepted, "{m:?}");
     assert!(noise.contrast(rect).unwrap() < texture::NOISE_CONTRAST);
     // One estimate per colour channel, each of sigma 2.
-    for sigma in noise.noise().unwrap() {
+    let estimate = noise.noise_sigma().unwrap();
+    for sigma in estimate {
         assert!((sigma / 2.0 - 1.0).abs() < 0.15, "{sigma}");
     }
+    // Once estimated, the matcher keeps its estimate; a fresh one takes a stream's, and then
+    // weighs the same window's contrast against it: at a tenth of the noise it is no longer
+    // noise.
+    assert!(!noise.reuse_noise_sigma([0.2; 3]));
+    assert_eq!(noise.noise_sigma(), Some(estimate));
+    let handed = StereoMatcher::new(&l, &r, None, cfg).unwrap();
+    assert!(handed.reuse_noise_sigma([0.2; 3]));
+    assert_eq!(handed.noise_sigma(), Some([0.2; 3]));
+    assert!(handed.contrast(rect).unwrap() > texture::FULL_CONTRAST);
 
     let (tl, tr) = blocky_pair(w, h, 9);
     let (tl, tr) = (with_noise(&tl, 2.0, 3), with_noise(&tr, 2.0, 4));

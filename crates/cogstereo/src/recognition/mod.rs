@@ -64,7 +64,7 @@ pub fn detect(
     sampling: &SamplingConfig,
     config: &RecognitionConfig,
 ) -> Result<Vec<Detection>> {
-    detect_seeded(img, cognizers, sampling, config, &[])
+    detect_seeded(img, cognizers, sampling, config, &[], None)
 }
 
 /// [`detect`], a scan also scoring and refining each of `seeds` (top-down sampling has no windows
@@ -75,10 +75,11 @@ fn detect_seeded(
     sampling: &SamplingConfig,
     config: &RecognitionConfig,
     seeds: &[Rect],
+    near: Option<&scan::Near>,
 ) -> Result<Vec<Detection>> {
     match sampling.mode {
         SamplingMode::TopDown => detect_top_down(img, cognizers, sampling, config),
-        SamplingMode::Scan | SamplingMode::Pyramid => scan::detect_scan(img, cognizers, sampling, config, seeds),
+        SamplingMode::Scan | SamplingMode::Pyramid => scan::detect_scan(img, cognizers, sampling, config, seeds, near),
     }
 }
 
@@ -101,6 +102,38 @@ pub fn detect_within(
     sampling: &SamplingConfig,
     config: &RecognitionConfig,
 ) -> Result<Vec<Detection>> {
+    within(img, region, expected, None, cognizers, sampling, config)
+}
+
+/// [`detect_within`] for a tracked entity last seen at `last`: a window scan looks only at the
+/// windows near `last`'s size, and hands fewer on ([`scan::NearScan`]), not at every taught
+/// size from 0.5x to 2x; `last` is scored and refined as a window of its own. Top-down sampling
+/// ignores `near`.
+pub fn detect_tracked(
+    img: &ColorImage,
+    region: Rect,
+    last: Rect,
+    near: scan::NearScan,
+    cognizers: &[Cognizer],
+    sampling: &SamplingConfig,
+    config: &RecognitionConfig,
+) -> Result<Vec<Detection>> {
+    let near = scan::Near {
+        size: crate::Extent::new(last.w, last.h),
+        scan: near,
+    };
+    within(img, region, Some(last), Some(&near), cognizers, sampling, config)
+}
+
+fn within(
+    img: &ColorImage,
+    region: Rect,
+    expected: Option<Rect>,
+    near: Option<&scan::Near>,
+    cognizers: &[Cognizer],
+    sampling: &SamplingConfig,
+    config: &RecognitionConfig,
+) -> Result<Vec<Detection>> {
     let crop = img.crop(region)?;
     // In the crop's pixels; one that leaves the crop to the right or below is dropped by the
     // scan, as any window that does not fit.
@@ -115,7 +148,7 @@ pub fn detect_within(
         })
         .into_iter()
         .collect();
-    let mut found = detect_seeded(&crop, cognizers, sampling, config, &seeds)?;
+    let mut found = detect_seeded(&crop, cognizers, sampling, config, &seeds, near)?;
     for d in &mut found {
         d.rect.x += region.x;
         d.rect.y += region.y;

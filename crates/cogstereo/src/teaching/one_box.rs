@@ -324,7 +324,7 @@ fn counter_examples(
         m => m,
     };
     let sampling = SamplingConfig { mode, ..*sampling };
-    let found = detect_scan(img, std::slice::from_ref(&cognizer), &sampling, recognition, &[])?;
+    let found = detect_scan(img, std::slice::from_ref(&cognizer), &sampling, recognition, &[], None)?;
     found
         .into_iter()
         .filter(|d| elsewhere(d.rect, rect) && d.possibility.0 < INSTANCE_P)
@@ -401,7 +401,7 @@ mod tests {
         );
         // And it is found there.
         let (positive, _) = taught.cognizers(&config.features, &config.cognition).unwrap();
-        let found = detect_scan(&img, &[positive], &config.sampling, &config.recognition, &[]).unwrap();
+        let found = detect_scan(&img, &[positive], &config.sampling, &config.recognition, &[], None).unwrap();
         assert!(
             found.iter().any(|d| d.rect.iou(&Rect::new(100, 30, 32, 32)) >= 0.5),
             "{found:?}"

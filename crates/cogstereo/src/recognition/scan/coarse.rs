@@ -8,7 +8,7 @@
 //! from its layout centre ([`coarse_cells`]), so nothing new is stored. Windows are ranked by
 //! their distance to the nearest node. Each entity scans on its own, at each of its sizes.
 
-use super::{ScanConfig, Window, MIN_WINDOW};
+use super::{Near, ScanConfig, Window, MIN_WINDOW};
 use crate::cognition::Cognizer;
 use crate::features::layout::{coarse_cells, STD_EPS};
 use crate::features::spatial::{smooth, sobel_magnitude};
@@ -194,8 +194,7 @@ pub(super) enum CoarseTables {
 
 impl CoarseTables {
     pub(super) fn new(img: &ColorImage) -> Self {
-        let grey = img.plane(0) == img.plane(1) && img.plane(1) == img.plane(2);
-        if grey {
+        if img.is_grey() {
             CoarseTables::Grey(Tables::new(img))
         } else {
             CoarseTables::Colour(Tables::new(img))
@@ -456,20 +455,45 @@ fn window_sizes(
     out
 }
 
-/// Step 1: the cheap stage for one entity: the best windows, near-duplicates suppressed.
+/// The window sizes to scan for a tracked entity last seen at `near.size`: that size at each of
+/// `near.scan`'s scales, its shape kept, with every turn of `turns` (the box already has the aspect the
+/// entity's turn gives it).
+fn near_sizes(near: &Near, turns: &[QuarterTurn], width: usize, height: usize) -> Vec<(Extent, Vec<QuarterTurn>)> {
+    let mut out: Vec<(Extent, Vec<QuarterTurn>)> = Vec::new();
+    for s in near.scan.scales() {
+        let e = Extent::new(
+            (near.size.w as f64 * s).round() as usize,
+            (near.size.h as f64 * s).round() as usize,
+        );
+        let fits = e.w >= MIN_WINDOW && e.h >= MIN_WINDOW && e.w <= width && e.h <= height;
+        if fits && !out.iter().any(|(x, _)| *x == e) {
+            out.push((e, turns.to_vec()));
+        }
+    }
+    out
+}
+
+/// Step 1: the cheap stage for one entity: the best windows, near-duplicates suppressed. The
+/// sizes are the entity's taught `extents` at the scan's scales, or, for a tracked entity
+/// (`near`), its last size at the near scales.
 pub(super) fn cheap_candidates(
     tables: &CoarseTables,
     protos: &Prototypes,
     extents: &[Extent],
+    near: Option<&Near>,
+    turns: &[QuarterTurn],
     config: &ScanConfig,
 ) -> Vec<Window> {
     let (width, height) = tables.size();
-    let sizes = window_sizes(extents, config, width, height);
+    let (sizes, min_step) = match near {
+        Some(n) => (near_sizes(n, turns, width, height), n.scan.min_step.max(1)),
+        None => (window_sizes(extents, config, width, height), 1),
+    };
     let keep = config.candidates * KEEP_PER_CANDIDATE;
     let mut ranked: Vec<Ranked> = sizes
         .par_iter()
         .flat_map_iter(|(e, turns)| {
-            let step = (e.w.min(e.h) / config.stride_div.max(1) as usize).max(1);
+            let step = (e.w.min(e.h) / config.stride_div.max(1) as usize).max(min_step);
             scan_size(tables, protos, *e, turns, step, keep)
         })
         .collect();
@@ -560,6 +584,44 @@ fn keep_best(v: &mut Vec<Ranked>, k: usize) {
 mod tests {
     use super::*;
     use crate::features::{extract_sample, Descriptor, FeatureConfig};
+    use crate::recognition::scan::NearScan;
+
+    #[test]
+    fn near_scales_run_from_four_fifths_to_five_fourths_through_one() {
+        let s = NearScan::default().scales();
+        assert_eq!(s.len(), 5, "{s:?}");
+        assert!((s[0] - 0.8).abs() < 1e-12 && (s[4] - 1.25).abs() < 1e-12, "{s:?}");
+        assert_eq!(s[2], 1.0);
+        assert!(s.windows(2).all(|p| p[0] < p[1]), "{s:?}");
+    }
+
+    #[test]
+    fn a_tracked_entity_is_scanned_near_its_last_shape_with_every_turn() {
+        let turns = QuarterTurn::ALL.to_vec();
+        let near = Near {
+            size: Extent::new(40, 20),
+            scan: NearScan::default(),
+        };
+        let sizes = near_sizes(&near, &turns, 200, 100);
+        let extents: Vec<Extent> = sizes.iter().map(|(e, _)| *e).collect();
+        assert_eq!(extents.first(), Some(&Extent::new(32, 16)));
+        assert_eq!(extents.last(), Some(&Extent::new(50, 25)));
+        assert!(extents.contains(&Extent::new(40, 20)));
+        assert!(
+            extents.iter().all(|e| e.w.abs_diff(2 * e.h) <= 1),
+            "the box keeps its shape: {extents:?}"
+        );
+        assert!(sizes.iter().all(|(_, t)| *t == turns));
+        // Sizes that leave the image or fall under the smallest window are not scanned.
+        assert!(near_sizes(&near, &turns, 45, 100).iter().all(|(e, _)| e.w <= 45));
+        let tiny = Near {
+            size: Extent::new(9, 9),
+            ..near
+        };
+        assert!(near_sizes(&tiny, &turns, 200, 100)
+            .iter()
+            .all(|(e, _)| e.w >= MIN_WINDOW));
+    }
 
     #[test]
     fn coarse_values_of_a_window_follow_its_layout_descriptor() {

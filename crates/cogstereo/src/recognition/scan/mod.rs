@@ -106,6 +106,85 @@ impl Default for ScanConfig {
     }
 }
 
+/// The smallest scale of a tracked entity's scan, in percent of its last size: between two
+/// frames an entity does not shrink by more.
+pub const DEFAULT_NEAR_MIN_PCT: u32 = 80;
+/// The largest, in percent of its last size.
+pub const DEFAULT_NEAR_MAX_PCT: u32 = 125;
+/// Scales on each side of the last size (geometric steps to each end).
+pub const DEFAULT_NEAR_STEPS: u32 = 2;
+/// The smallest step of a tracked entity's windows, in pixels: a window of a few pixels would
+/// step by one, and the refinement moves the best candidate by less anyway.
+pub const DEFAULT_NEAR_MIN_STEP: usize = 2;
+/// Windows the cheap stage hands to the full descriptor in a tracked entity's region: one
+/// entity is looked for there, and its last box is scored beside them.
+pub const DEFAULT_NEAR_CANDIDATES: usize = 6;
+/// Of those, how many are refined.
+pub const DEFAULT_NEAR_REFINED: usize = 2;
+
+/// How a tracked entity's region is scanned: at scales around its last size rather than the
+/// 0.5x-2x of the taught sizes that a scan for an unknown entity needs, and with fewer windows
+/// handed on, since one entity is looked for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct NearScan {
+    /// The smallest scale, in percent of the last size.
+    pub min_pct: u32,
+    /// The largest scale, in percent of the last size.
+    pub max_pct: u32,
+    /// Scales on each side of the last size, the ends included.
+    pub steps: u32,
+    /// The windows step by at least this many pixels.
+    pub min_step: usize,
+    /// Windows per entity that the cheap stage hands to the full descriptor
+    /// ([`ScanConfig::candidates`] of a tracked region).
+    pub candidates: usize,
+    /// Of those, how many are refined ([`ScanConfig::refined`] of a tracked region).
+    pub refined: usize,
+}
+
+impl Default for NearScan {
+    fn default() -> Self {
+        Self {
+            min_pct: DEFAULT_NEAR_MIN_PCT,
+            max_pct: DEFAULT_NEAR_MAX_PCT,
+            steps: DEFAULT_NEAR_STEPS,
+            min_step: DEFAULT_NEAR_MIN_STEP,
+            candidates: DEFAULT_NEAR_CANDIDATES,
+            refined: DEFAULT_NEAR_REFINED,
+        }
+    }
+}
+
+impl NearScan {
+    /// The scales, smallest first: 1, and `steps` geometric steps to each end.
+    pub fn scales(&self) -> Vec<f64> {
+        let n = self.steps.max(1);
+        let side = |pct: u32| (0..=n).map(move |k| (f64::from(pct) / 100.0).powf(f64::from(k) / f64::from(n)));
+        let mut out: Vec<f64> = side(self.min_pct).skip(1).collect();
+        out.reverse();
+        out.extend(side(self.max_pct));
+        out
+    }
+}
+
+/// Where a tracked entity is looked for: near its last box's size, as [`NearScan`] says.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Near {
+    pub size: crate::Extent,
+    pub scan: NearScan,
+}
+
+impl Near {
+    /// `scan` with the candidates and refined boxes of a tracked region.
+    fn narrowed(&self, scan: &ScanConfig) -> ScanConfig {
+        ScanConfig {
+            candidates: self.scan.candidates,
+            refined: self.scan.refined,
+            ..*scan
+        }
+    }
+}
+
 impl ScanConfig {
     /// The window scales of a window scan, smallest first.
     pub fn scales(&self) -> Vec<f64> {
@@ -231,12 +310,13 @@ impl Candidates {
         grid: usize,
         turns: &[QuarterTurn],
         scan: &ScanConfig,
+        near: Option<&Near>,
     ) -> Self {
         Self {
             windows: group
                 .iter()
                 .filter_map(|c| Prototypes::new(c, grid, tables.is_colour(), turns).map(|p| (c, p)))
-                .flat_map(|(c, p)| cheap_candidates(tables, &p, &c.extents, scan))
+                .flat_map(|(c, p)| cheap_candidates(tables, &p, &c.extents, near, turns, scan))
                 .collect(),
         }
     }
@@ -352,16 +432,19 @@ fn pyramid_config(cognizers: &[&Cognizer], grid: usize, scan: &ScanConfig) -> Py
 /// pyramid scan, or a window scan otherwise); the detections sorted by decreasing P. An image
 /// smaller than every taught size gives no detection. Each of `seeds` (a box where the entity
 /// is expected: a track's last one) is scored and refined beside the cheap stage's windows,
-/// upright and half turned (the turns that keep its aspect).
+/// upright and half turned (the turns that keep its aspect). With `near` (a tracked entity), a
+/// window scan looks at the windows near its last size only (a pyramid scan ignores it).
 pub fn detect_scan(
     img: &ColorImage,
     cognizers: &[Cognizer],
     sampling: &SamplingConfig,
     config: &RecognitionConfig,
     seeds: &[Rect],
+    near: Option<&Near>,
 ) -> Result<Vec<Detection>> {
-    let scan = &sampling.scan;
     let pyramid_scan = sampling.mode == SamplingMode::Pyramid;
+    let narrowed = near.filter(|_| !pyramid_scan).map(|n| n.narrowed(&sampling.scan));
+    let scan = narrowed.as_ref().unwrap_or(&sampling.scan);
     let suppression = Suppression::scan(config);
     let (scanned, rest): (Vec<&Cognizer>, Vec<&Cognizer>) = cognizers
         .iter()
@@ -414,7 +497,7 @@ pub fn detect_scan(
             Candidates::from_pyramid(p, &group, grid, scan)
         } else {
             let t = tables.get_or_insert_with(|| CoarseTables::new(img));
-            Candidates::from_tables(t, &group, grid, &turns, scan)
+            Candidates::from_tables(t, &group, grid, &turns, scan, near)
         };
         let per_label = if pyramid_scan { scan.instances } else { scan.refined };
         let refined = candidates
