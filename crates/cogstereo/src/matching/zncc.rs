@@ -30,23 +30,24 @@ impl GreyIntegral {
         }
     }
 
-    /// The tables: row by row, the previous row's sums plus this row's running sums.
+    /// The tables: row by row, the previous row's sums plus this row's running sums, each row
+    /// made in a buffer of one row and appended (the table is written once, never zeroed).
     fn tables(&self) -> &[f64] {
         self.sums.get_or_init(|| {
             let stride = 2 * (self.width + 1);
-            let mut t = vec![0.0; stride * (self.height + 1)];
-            for (y, row) in self.grey.chunks_exact(self.width).enumerate() {
-                let (before, after) = t.split_at_mut((y + 1) * stride);
-                let above = before[y * stride + 2..].chunks_exact(2);
-                let here = after[2..stride].chunks_exact_mut(2);
+            let mut t = Vec::with_capacity(stride * (self.height + 1));
+            let mut sums = vec![0.0; stride];
+            t.extend_from_slice(&sums);
+            for row in self.grey.chunks_exact(self.width) {
                 let (mut r, mut r2) = (0.0, 0.0);
-                for ((&g, up), out) in row.iter().zip(above).zip(here) {
+                for (&g, s) in row.iter().zip(sums[2..].chunks_exact_mut(2)) {
                     let g = f64::from(g);
                     r += g;
                     r2 += g * g;
-                    out[0] = up[0] + r;
-                    out[1] = up[1] + r2;
+                    s[0] += r;
+                    s[1] += r2;
                 }
+                t.extend_from_slice(&sums);
             }
             t
         })
@@ -262,10 +263,10 @@ mod tests {
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(64))]
-        /// The tables filled in place are the pushed ones, bit for bit (weighted grey levels are
-        /// not integers: the order of the adds shows).
+        /// The tables made a row at a time are the pushed ones, bit for bit (weighted grey
+        /// levels are not integers: the order of the adds shows).
         #[test]
-        fn tables_filled_in_place_are_the_pushed_ones(w in 1usize..30, h in 1usize..20, seed in 0u32..1000) {
+        fn tables_made_a_row_at_a_time_are_the_pushed_ones(w in 1usize..30, h in 1usize..20, seed in 0u32..1000) {
             let grey: Vec<f32> = (0..w * h)
                 .map(|i| ((i as u32).wrapping_mul(2_654_435_761).wrapping_add(seed) % 25_600) as f32 * 0.0131)
                 .collect();

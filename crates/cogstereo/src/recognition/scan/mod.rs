@@ -120,7 +120,7 @@ pub const DEFAULT_NEAR_MIN_STEP: usize = 2;
 /// entity is looked for there, and its last box is scored beside them.
 pub const DEFAULT_NEAR_CANDIDATES: usize = 6;
 /// Of those, how many are refined.
-pub const DEFAULT_NEAR_REFINED: usize = 2;
+pub const DEFAULT_NEAR_REFINED: usize = 1;
 
 /// How a tracked entity's region is scanned: at scales around its last size rather than the
 /// 0.5x-2x of the taught sizes that a scan for an unknown entity needs, and with fewer windows
