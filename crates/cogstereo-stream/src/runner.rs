@@ -187,6 +187,8 @@ pub struct Runner<'c> {
     /// The camera's noise sigma per channel, estimated on the last full-scan frame and handed
     /// to the matchers of the frames between (voting weighs each window's contrast against it).
     noise: Option<[f64; CHANNELS]>,
+    /// The last frame's rectified images, which the next frame is rectified into.
+    spare: Option<(ColorImage, ColorImage)>,
 }
 
 /// Where a caller that learns while the stream runs (`--learn-online`) puts the knowledge base's
@@ -216,6 +218,14 @@ pub trait WindowMatcher: Sync {
     }
     /// Takes the noise estimated on an earlier frame of the stream instead of estimating it.
     fn reuse_noise_sigma(&self, _sigma: [f64; CHANNELS]) {}
+    /// The images the matcher made (a raw pair rectified), for the next frame to be written
+    /// into; `None`: none.
+    fn into_images(self) -> Option<(ColorImage, ColorImage)>
+    where
+        Self: Sized,
+    {
+        None
+    }
 }
 
 impl WindowMatcher for RigMatcher<'_> {
@@ -227,6 +237,10 @@ impl WindowMatcher for RigMatcher<'_> {
         self.matcher().reuse_noise_sigma(sigma);
     }
 
+    fn into_images(self) -> Option<(ColorImage, ColorImage)> {
+        RigMatcher::into_images(self)
+    }
+
     fn match_window(&self, rect: Rect) -> Result<RigMatch> {
         RigMatcher::match_window(self, rect, None)
     }
@@ -236,19 +250,20 @@ impl WindowMatcher for RigMatcher<'_> {
     }
 }
 
-/// The matcher of a stereo pair (a raw pair rectified first with the stream's `rectifier`), and
-/// the time the rectification took.
+/// The matcher of a stereo pair (a raw pair rectified first with the stream's `rectifier`, into
+/// the `spare` images of the frame before), and the time the rectification took.
 fn stereo_matcher<'a>(
     left: &'a ColorImage,
     right: &'a ColorImage,
     rectifier: Option<Arc<Rectifier>>,
     rig: Option<&StereoRig>,
     config: MatchConfig,
+    spare: Option<(ColorImage, ColorImage)>,
 ) -> Result<(RigMatcher<'a>, Duration)> {
     match rectifier {
         Some(r) => {
             let start = Instant::now();
-            let (l, rr) = r.rectify_pair(left, right)?;
+            let (l, rr) = r.rectify_pair_reusing(left, right, spare)?;
             let rectify = start.elapsed();
             Ok((RigMatcher::rectified(l, rr, r, config)?, rectify))
         }
@@ -288,6 +303,7 @@ impl<'c> Runner<'c> {
             updates: CognizerUpdates::default(),
             appearances: BTreeMap::new(),
             noise: None,
+            spare: None,
         }
     }
 
@@ -455,8 +471,9 @@ impl<'c> Runner<'c> {
         left.check_same_size(right)?;
         self.prepare(left)?;
         let (rectifier, rig, config) = (self.rectifier.clone(), self.rig.clone(), self.config.pipeline.matching);
+        let spare = self.spare.take();
         self.process_with(left, move || {
-            stereo_matcher(left, right, rectifier, rig.as_ref(), config).map(|(m, d)| (Some(m), d))
+            stereo_matcher(left, right, rectifier, rig.as_ref(), config, spare).map(|(m, d)| (Some(m), d))
         })
     }
 
@@ -603,6 +620,7 @@ impl<'c> Runner<'c> {
         if let Some(frame) = &frame {
             self.adapt(frame, size, &detections);
         }
+        self.spare = matcher.and_then(WindowMatcher::into_images);
         Ok(FrameReport {
             detections,
             full_scan,

@@ -205,6 +205,12 @@ impl ColorImage {
         &self.planes
     }
 
+    /// The three planes, to write in place.
+    pub fn planes_mut(&mut self) -> [&mut [f32]; CHANNELS] {
+        let [r, g, b] = &mut self.planes;
+        [r, g, b]
+    }
+
     /// Value of channel `c` at column `x`, row `y`.
     #[inline]
     pub fn get(&self, c: usize, x: usize, y: usize) -> f32 {

@@ -231,6 +231,23 @@ impl RemapPlan {
         })
     }
 
+    /// Errors unless `img` has the plan's source size.
+    fn check_source(&self, img: &ColorImage) -> Result<()> {
+        if (img.width(), img.height()) != (self.src_width, self.src_height) {
+            return Err(Error::InvalidParameter {
+                name: "image size",
+                reason: format!(
+                    "the remap plan is for {}x{} images but this one is {}x{}",
+                    self.src_width,
+                    self.src_height,
+                    img.width(),
+                    img.height()
+                ),
+            });
+        }
+        Ok(())
+    }
+
     /// One plane remapped into `out` (the output's size).
     fn plane_into(&self, plane: &[f32], out: &mut [f32]) {
         for (o, t) in out.iter_mut().zip(&self.taps) {
@@ -247,21 +264,30 @@ impl RemapPlan {
         }
     }
 
+    /// [`RemapPlan::remap`] written into `spare`'s planes where it has the output's size (an
+    /// earlier frame's output: a stream's frames need no fresh memory); the same values.
+    pub fn remap_reusing(&self, img: &ColorImage, spare: Option<ColorImage>) -> Result<ColorImage> {
+        let Some(mut out) = spare.filter(|s| (s.width(), s.height()) == (self.width, self.height)) else {
+            return self.remap(img);
+        };
+        self.check_source(img)?;
+        self.plane_into(img.plane(0), out.plane_mut(0));
+        if img.is_grey() {
+            let [r, g, b] = out.planes_mut();
+            g.copy_from_slice(r);
+            b.copy_from_slice(r);
+        } else {
+            for c in 1..CHANNELS {
+                self.plane_into(img.plane(c), out.plane_mut(c));
+            }
+        }
+        Ok(out)
+    }
+
     /// `img` resampled through the plan: [`remap`] with the plan's table, bit for bit. A grey
     /// image (three equal planes) is resampled once and the result copied.
     pub fn remap(&self, img: &ColorImage) -> Result<ColorImage> {
-        if (img.width(), img.height()) != (self.src_width, self.src_height) {
-            return Err(Error::InvalidParameter {
-                name: "image size",
-                reason: format!(
-                    "the remap plan is for {}x{} images but this one is {}x{}",
-                    self.src_width,
-                    self.src_height,
-                    img.width(),
-                    img.height()
-                ),
-            });
-        }
+        self.check_source(img)?;
         let n = self.width * self.height;
         let planes = img.planes();
         let grey = img.is_grey();
@@ -337,6 +363,12 @@ mod tests {
                 ColorImage::from_grey(w, h, colour(w, h).plane(1).to_vec()).unwrap(),
             ] {
                 assert_eq!(plan.remap(&img).unwrap(), remap(&img, t).unwrap());
+                // Written into an earlier output (another image's, every pixel stale), or a
+                // spare of another size (not used): the same image.
+                let stale = ColorImage::filled(w, h, [f32::NAN, 7.0, -3.0]);
+                assert_eq!(plan.remap_reusing(&img, Some(stale)).unwrap(), remap(&img, t).unwrap());
+                let small = ColorImage::filled(w - 1, h, [1.0; 3]);
+                assert_eq!(plan.remap_reusing(&img, Some(small)).unwrap(), remap(&img, t).unwrap());
             }
         }
         let plan = RemapPlan::new(&table, w, h).unwrap();

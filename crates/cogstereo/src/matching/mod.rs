@@ -308,6 +308,11 @@ impl<'a> StereoMatcher<'a> {
         &self.config
     }
 
+    /// Both images, back from the matcher (copied where it borrowed them).
+    pub fn into_images(self) -> (ColorImage, ColorImage) {
+        (self.left.img.into_owned(), self.right.img.into_owned())
+    }
+
     pub fn max_disparity(&self) -> usize {
         self.max_disparity
     }

@@ -55,6 +55,17 @@ impl Rectifier {
 
     /// Both raw images undistorted and rectified with the cached tables.
     pub fn rectify_pair(&self, left: &ColorImage, right: &ColorImage) -> Result<(ColorImage, ColorImage)> {
+        self.rectify_pair_reusing(left, right, None)
+    }
+
+    /// [`Rectifier::rectify_pair`] written into `spare`, an earlier pair's rectified images
+    /// ([`RigMatcher::into_images`]), where they have the size: the same values, no fresh memory.
+    pub fn rectify_pair_reusing(
+        &self,
+        left: &ColorImage,
+        right: &ColorImage,
+        spare: Option<(ColorImage, ColorImage)>,
+    ) -> Result<(ColorImage, ColorImage)> {
         left.check_same_size(right)?;
         let raw = &self.rectification.rig;
         if (left.width(), left.height()) != (raw.width, raw.height) {
@@ -69,7 +80,11 @@ impl Rectifier {
                 ),
             });
         }
-        Ok((self.left_map.remap(left)?, self.right_map.remap(right)?))
+        let (spare_left, spare_right) = spare.map_or((None, None), |(l, r)| (Some(l), Some(r)));
+        Ok((
+            self.left_map.remap_reusing(left, spare_left)?,
+            self.right_map.remap_reusing(right, spare_right)?,
+        ))
     }
 
     /// Where a raw left pixel lies in the rectified left image.
@@ -169,6 +184,13 @@ impl<'a> RigMatcher<'a> {
     /// The matcher on the (rectified) images.
     pub fn matcher(&self) -> &StereoMatcher<'a> {
         &self.matcher
+    }
+
+    /// The rectified images of a raw pair, for the next pair of a stream to be written into
+    /// ([`Rectifier::rectify_pair_reusing`]); `None` for a pair matched as given.
+    pub fn into_images(self) -> Option<(ColorImage, ColorImage)> {
+        self.rectifier.as_ref()?;
+        Some(self.matcher.into_images())
     }
 
     /// The rectifier of a raw pair.
