@@ -205,6 +205,12 @@ impl ColorImage {
         &self.planes
     }
 
+    /// The three planes, to write in place.
+    pub fn planes_mut(&mut self) -> [&mut [f32]; CHANNELS] {
+        let [r, g, b] = &mut self.planes;
+        [r, g, b]
+    }
+
     /// Value of channel `c` at column `x`, row `y`.
     #[inline]
     pub fn get(&self, c: usize, x: usize, y: usize) -> f32 {
@@ -331,6 +337,14 @@ impl ColorImage {
             height: self.height,
             planes: std::array::from_fn(|c| self.planes[c].iter().map(|v| (v * gain).clamp(0.0, 255.0)).collect()),
         }
+    }
+
+    /// Whether the three planes hold the same values bit for bit (a grey frame stored as
+    /// R = G = B): what is computed per plane need then be computed once.
+    pub fn is_grey(&self) -> bool {
+        let [r, g, b] = &self.planes;
+        let same = |p: &[f32]| p.iter().zip(r).all(|(a, b)| a.to_bits() == b.to_bits());
+        same(g) && same(b)
     }
 
     /// Grey levels with OpenCV's weights ([`LUMA_WEIGHTS`]).
@@ -627,6 +641,14 @@ mod tests {
         assert_eq!(img.get(1, 2, 1), 15.0);
         let grey = ColorImage::from_grey8(3, 2, &[0, 1, 2, 3, 4, 5]).unwrap();
         assert_eq!(grey.plane(1), grey.plane(0));
+        assert!(grey.is_grey());
+        let mut tinted = grey.clone();
+        tinted.plane_mut(2)[5] = 5.5;
+        assert!(!tinted.is_grey());
+        // Equal as numbers is not equal in bits: -0 and 0 are told apart.
+        let mut signed = ColorImage::from_grey(2, 1, vec![0.0, 1.0]).unwrap();
+        signed.plane_mut(1)[0] = -0.0;
+        assert!(!signed.is_grey());
         assert!(ColorImage::from_rgb8(3, 2, &rgb[..17]).is_err());
         assert!(ColorImage::from_grey8(3, 2, &[0; 5]).is_err());
         assert!(ColorImage::from_rgb8(0, 0, &[]).is_err());
