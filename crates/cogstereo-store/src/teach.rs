@@ -422,10 +422,14 @@ pub fn learn_frames(
                     provenance(
                         m.frame,
                         m.counter.rect,
-                        format!(
-                            "counter-example: mined in round {}, P {:.2}{turn}",
-                            s.round, m.possibility
-                        ),
+                        if s.round == 0 {
+                            "counter-example: next to a taught box".to_string()
+                        } else {
+                            format!(
+                                "counter-example: mined in round {}, P {:.2}{turn}",
+                                s.round, m.possibility
+                            )
+                        },
                         m.counter.features.clone(),
                     )
                 })

@@ -10,8 +10,16 @@
 //! until at most [`MiningConfig::few`] such boxes remain: Dalal and Triggs' bootstrapping of hard
 //! negatives, with the RCE counter-example sessions of NeuroMem's knowledge builders.
 //!
-//! The mined counter-examples of one round and label are one counter-example session, so a
-//! knowledge base holding these sessions recognises exactly as [`FramesTaught::cognizers`] does.
+//! A mined box is one window, but the scan's refinement reaches the windows around it, and those
+//! the mined vector does not cover. So, as a taught box gives its made samples, a mined box gives
+//! the same variations ([`MiningConfig::variations`]: shifted, scaled, stretched, brighter,
+//! darker, turned, tilted), each a counter-example. And before any scan, the windows next to each
+//! taught box, overlapping it by less than [`NEAR_MISS_IOU`] ([`MiningConfig::near_misses`]),
+//! are counter-examples: what a detector must not place a box on (Dalal and Triggs' near misses).
+//!
+//! The mined counter-examples of one round and label are one counter-example session (the near
+//! misses are round 0), so a knowledge base holding these sessions recognises exactly as
+//! [`FramesTaught::cognizers`] does.
 
 use super::annotations::LabelledBox;
 use super::one_box::{self, CounterExample, MadeSample};
@@ -31,6 +39,13 @@ pub const DEFAULT_ROUNDS: usize = 2;
 /// At most this many counter-examples are taken per label from one frame in one round (the most
 /// possible first).
 pub const MAX_MINED_PER_FRAME: usize = 16;
+/// A near miss overlaps every box of its label by less than this IoU (and its own box by some:
+/// [`NEAR_MISS_SHIFT`]).
+pub const NEAR_MISS_IOU: f64 = 0.3;
+/// Near misses are a taught box shifted by this share of its side in the eight directions (IoU
+/// 0.25 for a side shift, 0.09 for a diagonal one), and the box grown twice about its centre (IoU
+/// 0.25).
+pub const NEAR_MISS_SHIFT: f64 = 0.6;
 
 /// How counter-examples are mined from the teaching frames.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -42,8 +57,12 @@ pub struct MiningConfig {
     /// A found box counts as confident, and may be mined, from this possibility up (the decision
     /// threshold p_min when lower).
     pub min_possibility: f64,
-    /// At most this many counter-examples per label, frame and round.
+    /// At most this many mined boxes per label, frame and round.
     pub max_per_frame: usize,
+    /// Each mined box also gives its made variations as counter-examples (module documentation).
+    pub variations: bool,
+    /// The windows next to each taught box are counter-examples of its label (round 0).
+    pub near_misses: bool,
 }
 
 impl Default for MiningConfig {
@@ -53,6 +72,8 @@ impl Default for MiningConfig {
             few: 0,
             min_possibility: 0.0,
             max_per_frame: MAX_MINED_PER_FRAME,
+            variations: false,
+            near_misses: false,
         }
     }
 }
@@ -90,7 +111,7 @@ pub struct MinedSample {
 #[derive(Debug, Clone)]
 pub struct MinedSession {
     pub label: String,
-    /// From 1.
+    /// From 1; 0 for the near misses of the taught boxes, taken before any scan.
     pub round: usize,
     pub samples: Vec<MinedSample>,
 }
@@ -163,6 +184,67 @@ fn is_false(found: &Detection, boxes: &[LabelledBox]) -> bool {
         .all(|b| one_box::elsewhere(found.rect, b.rect))
 }
 
+/// The near misses of `taught` in `frame` (module documentation): windows next to it inside the
+/// image that overlap every box of its label by less than [`NEAR_MISS_IOU`].
+pub fn near_misses(frame: &LabelledFrame, taught: &LabelledBox) -> Vec<Rect> {
+    let r = taught.rect;
+    let (w, h) = (r.w as i64, r.h as i64);
+    let (sx, sy) = (
+        (NEAR_MISS_SHIFT * w as f64).round() as i64,
+        (NEAR_MISS_SHIFT * h as f64).round() as i64,
+    );
+    let (x, y) = (r.x as i64, r.y as i64);
+    let mut windows: Vec<[i64; 4]> = [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (1, -1), (-1, 1), (1, 1)]
+        .iter()
+        .map(|&(dx, dy)| [x + dx * sx, y + dy * sy, w, h])
+        .collect();
+    windows.push([x - w / 2, y - h / 2, 2 * w, 2 * h]);
+    windows
+        .into_iter()
+        .filter(|q| q[0] >= 0 && q[1] >= 0)
+        .map(|q| Rect::new(q[0] as usize, q[1] as usize, q[2] as usize, q[3] as usize))
+        .filter(|q| q.fits(frame.image.width(), frame.image.height()))
+        .filter(|q| {
+            frame
+                .boxes
+                .iter()
+                .filter(|b| b.label == taught.label)
+                .all(|b| q.iou(&b.rect) < NEAR_MISS_IOU)
+        })
+        .collect()
+}
+
+/// The counter-examples one mined box `found` gives: its made variations when `variations` asks
+/// and it is upright and large enough to teach, else its own window.
+fn mined_samples(
+    frame: usize,
+    image: &ColorImage,
+    found: &Detection,
+    variations: bool,
+    features: &FeatureConfig,
+) -> Result<Vec<MinedSample>> {
+    let upright = found.turn == crate::image::QuarterTurn::None;
+    if variations && upright && one_box::check_box(image, found.rect).is_ok() {
+        return Ok(one_box::samples_from_box(image, found.rect, features)?
+            .into_iter()
+            .map(|m| MinedSample {
+                frame,
+                possibility: found.possibility.0,
+                counter: CounterExample {
+                    rect: m.rect,
+                    turn: found.turn,
+                    features: m.features,
+                },
+            })
+            .collect());
+    }
+    Ok(vec![MinedSample {
+        frame,
+        possibility: found.possibility.0,
+        counter: one_box::counter_example(image, found, features)?,
+    }])
+}
+
 /// Teaches every box of `frames`, then mines counter-examples from them (module documentation).
 pub fn teach_frames(frames: &[LabelledFrame], config: &PipelineConfig, mining: &MiningConfig) -> Result<FramesTaught> {
     if frames.iter().all(|f| f.boxes.is_empty()) {
@@ -198,10 +280,36 @@ pub fn teach_frames(frames: &[LabelledFrame], config: &PipelineConfig, mining: &
         mined: Vec::new(),
         rounds: Vec::new(),
     };
+    if mining.near_misses {
+        let mut near: BTreeMap<String, Vec<MinedSample>> = BTreeMap::new();
+        for (i, frame) in frames.iter().enumerate() {
+            for b in &frame.boxes {
+                for rect in near_misses(frame, b) {
+                    near.entry(b.label.clone()).or_default().push(MinedSample {
+                        frame: i,
+                        possibility: 0.0,
+                        counter: CounterExample {
+                            rect,
+                            turn: crate::image::QuarterTurn::None,
+                            features: crate::features::extract_sample(&frame.image, rect, &config.features)?,
+                        },
+                    });
+                }
+            }
+        }
+        taught
+            .mined
+            .extend(near.into_iter().map(|(label, samples)| MinedSession {
+                label,
+                round: 0,
+                samples,
+            }));
+    }
     let floor = mining.min_possibility.max(config.recognition.p_min);
     for round in 1..=mining.rounds {
         let cognizers = taught.cognizers(&config.features, &config.cognition)?;
         let mut found: BTreeMap<String, Vec<MinedSample>> = BTreeMap::new();
+        let mut false_boxes: BTreeMap<String, usize> = BTreeMap::new();
         for (i, frame) in frames.iter().enumerate() {
             let dets = detect(&frame.image, &cognizers, &config.sampling, &config.recognition)?;
             let mut per_label: BTreeMap<&str, usize> = BTreeMap::new();
@@ -214,11 +322,14 @@ pub fn teach_frames(frames: &[LabelledFrame], config: &PipelineConfig, mining: &
                     continue;
                 }
                 *n += 1;
-                found.entry(d.label.clone()).or_default().push(MinedSample {
-                    frame: i,
-                    possibility: d.possibility.0,
-                    counter: one_box::counter_example(&frame.image, d, &config.features)?,
-                });
+                *false_boxes.entry(d.label.clone()).or_default() += 1;
+                found.entry(d.label.clone()).or_default().extend(mined_samples(
+                    i,
+                    &frame.image,
+                    d,
+                    mining.variations,
+                    &config.features,
+                )?);
             }
         }
         let record = Round {
@@ -226,7 +337,7 @@ pub fn teach_frames(frames: &[LabelledFrame], config: &PipelineConfig, mining: &
             false_boxes: taught
                 .labels()
                 .into_iter()
-                .map(|l| (l.to_string(), found.get(l).map_or(0, Vec::len)))
+                .map(|l| (l.to_string(), false_boxes.get(l).copied().unwrap_or(0)))
                 .collect(),
         };
         let done = record.total() <= mining.few;
@@ -292,23 +403,24 @@ mod tests {
             .collect()
     }
 
+    const BOXES_ONLY: MiningConfig = MiningConfig {
+        rounds: 0,
+        few: 0,
+        min_possibility: 0.0,
+        max_per_frame: MAX_MINED_PER_FRAME,
+        variations: true,
+        near_misses: false,
+    };
+
     /// The far red buoy, left unlabelled, is what the frame says is not the label: the first
-    /// round finds it and turns it into a counter-example of the label. (Its one vector does not
-    /// yet keep the scan from finding it again, a window away: docs/EVALUATION.md.)
+    /// round finds it and turns it into counter-examples of the label, its window and its made
+    /// variations.
     #[test]
     fn mining_turns_an_unlabelled_look_alike_into_a_counter_example() {
         let config = Preset::Default.config();
         let frames = [harbour_frame_with(1)];
         assert_eq!(frames[0].boxes.len(), 1);
-        let plain = teach_frames(
-            &frames,
-            &config,
-            &MiningConfig {
-                rounds: 0,
-                ..MiningConfig::default()
-            },
-        )
-        .unwrap();
+        let plain = teach_frames(&frames, &config, &BOXES_ONLY).unwrap();
         assert!(plain.mined.is_empty() && plain.rounds.is_empty());
         let plain_cognizers = plain.cognizers(&config.features, &config.cognition).unwrap();
         let before = false_boxes(&frames[0], &plain_cognizers, &config);
@@ -317,15 +429,25 @@ mod tests {
             "the far red buoy, unlabelled, is found before mining"
         );
 
-        let mined = teach_frames(&frames, &config, &MiningConfig::default()).unwrap();
+        let mining = MiningConfig {
+            rounds: DEFAULT_ROUNDS,
+            ..BOXES_ONLY
+        };
+        let mined = teach_frames(&frames, &config, &mining).unwrap();
         assert_eq!(mined.rounds[0].round, 1);
         assert_eq!(mined.rounds[0].total(), before.len());
         let first: Vec<_> = mined.mined.iter().filter(|m| m.round == 1).collect();
         assert_eq!(first.len(), 1, "one counter-example session of the one label");
         assert_eq!(first[0].label, "red-buoy");
-        assert_eq!(first[0].samples.len(), before.len());
-        for (s, d) in first[0].samples.iter().zip(&before) {
-            assert_eq!(s.counter.rect, d.rect);
+        // Each false box gives its own window and its made variations.
+        for d in &before {
+            let from_it: Vec<_> = first[0]
+                .samples
+                .iter()
+                .filter(|s| s.counter.rect.iou(&d.rect) > 0.5)
+                .collect();
+            assert!(from_it.iter().any(|s| s.counter.rect == d.rect), "{d:?}");
+            assert!(from_it.len() > 1, "{} samples near {d:?}", from_it.len());
         }
         // The taught buoy is still found.
         let cognizers = mined.cognizers(&config.features, &config.cognition).unwrap();
@@ -334,6 +456,35 @@ mod tests {
             dets.iter().any(|d| d.rect.iou(&frames[0].boxes[0].rect) >= 0.5),
             "{dets:?}"
         );
+    }
+
+    /// Near misses lie next to their box, inside the frame, overlapping it by less than
+    /// [`NEAR_MISS_IOU`] but overlapping it; they are round 0's counter-examples.
+    #[test]
+    fn near_misses_are_counter_examples_next_to_each_box() {
+        let config = Preset::Default.config();
+        let frame = harbour_frame();
+        let taught = &frame.boxes[0];
+        let near = near_misses(&frame, taught);
+        assert!(near.len() >= 5, "{near:?}");
+        for r in &near {
+            assert!(r.fits(frame.image.width(), frame.image.height()));
+            let iou = r.iou(&taught.rect);
+            assert!(iou > 0.0 && iou < NEAR_MISS_IOU, "{r} IoU {iou}");
+        }
+        let mining = MiningConfig {
+            near_misses: true,
+            ..BOXES_ONLY
+        };
+        let t = teach_frames(std::slice::from_ref(&frame), &config, &mining).unwrap();
+        let zero: Vec<_> = t.mined.iter().filter(|m| m.round == 0).collect();
+        assert_eq!(zero.len(), 1);
+        let per_box: usize = frame.boxes.iter().map(|b| near_misses(&frame, b).len()).sum();
+        assert_eq!(zero[0].samples.len(), per_box);
+        // The taught buoy is still found.
+        let cognizers = t.cognizers(&config.features, &config.cognition).unwrap();
+        let dets = detect(&frame.image, &cognizers, &config.sampling, &config.recognition).unwrap();
+        assert!(dets.iter().any(|d| d.rect.iou(&taught.rect) >= 0.5), "{dets:?}");
     }
 
     #[test]
