@@ -154,7 +154,7 @@ fn dense_scan(
 }
 
 /// The competing label of `--background`.
-const BACKGROUND: &str = "background";
+const BACKGROUND: &str = cogstereo::cognition::BACKGROUND_LABEL;
 
 /// Raises every node's sigma to `scale` times the RMS distance from each session's samples to the
 /// nearest sample of another session of the label (a session's made copies are one example;

@@ -41,6 +41,13 @@ pub const DEFAULT_FIELD_SCALE: f64 = 1.05;
 /// sized for the session as a whole.
 pub const DUPLICATE_P: f64 = 0.99;
 
+/// The label of what labelled frames say is no entity: a cognizer of this label competes in the
+/// decision as any other (a window it recognises best is not another label's), and its windows
+/// are never reported. Counter-examples held as nodes of their own claim the windows around them
+/// with their own fields; as bounds on the labels' fields ([`resolve_conflicts`]) they only
+/// shrink the fields they lie in.
+pub const BACKGROUND_LABEL: &str = "background";
+
 /// Two taught sizes within this ratio on both sides count as one ([`Cognizer::add_extent`]).
 pub const EXTENT_TOLERANCE: f64 = 1.25;
 

@@ -458,6 +458,54 @@ mod tests {
         );
     }
 
+    /// A background label holding the look-alike's made samples competes in the decision: the
+    /// look-alike's window is decided background, the taught buoy is still found (window scan
+    /// and pyramid), and the background itself is never reported. (A window a little larger than
+    /// the look-alike is still nearer a scaled copy of the taught buoy, the same red buoy: the
+    /// scan still reports it; docs/EVALUATION.md.)
+    #[test]
+    fn a_background_label_claims_the_look_alike() {
+        let frames = [harbour_frame_with(1)];
+        for mode in [
+            crate::sampling::SamplingMode::Scan,
+            crate::sampling::SamplingMode::Pyramid,
+        ] {
+            let mut config = Preset::Default.config();
+            config.sampling.mode = mode;
+            let taught = teach_frames(&frames, &config, &BOXES_ONLY).unwrap();
+            let mut cognizers = taught.cognizers(&config.features, &config.cognition).unwrap();
+            let before = false_boxes(&frames[0], &cognizers, &config);
+            assert!(!before.is_empty(), "{mode:?}: the look-alike is found before");
+            let mut ground = Cognizer::new(crate::cognition::BACKGROUND_LABEL, config.features);
+            for d in &before {
+                let made = one_box::samples_from_box(&frames[0].image, d.rect, &config.features).unwrap();
+                let v: Vec<_> = made.iter().map(|m| m.features.clone()).collect();
+                ground.learn_session(&v, &config.cognition).unwrap();
+            }
+            for e in cognizers[0].extents.clone() {
+                ground.add_extent(e);
+            }
+            cognizers.push(ground);
+            resolve_conflicts(&mut cognizers, &[], &config.cognition);
+            let dets = detect(&frames[0].image, &cognizers, &config.sampling, &config.recognition).unwrap();
+            assert!(
+                dets.iter().all(|d| d.label != crate::cognition::BACKGROUND_LABEL),
+                "{mode:?}: {dets:?}"
+            );
+            // The mined window itself is decided background.
+            let recognizer = crate::recognition::Recognizer::new(&cognizers, &config.recognition).unwrap();
+            for b in &before {
+                let f = crate::features::extract_sample(&frames[0].image, b.rect, &config.features).unwrap();
+                let (best, _) = recognizer.best_exponent(&f).unwrap().unwrap();
+                assert_eq!(cognizers[best].label, crate::cognition::BACKGROUND_LABEL, "{mode:?}");
+            }
+            assert!(
+                dets.iter().any(|d| d.rect.iou(&frames[0].boxes[0].rect) >= 0.5),
+                "{mode:?}: the taught buoy is still found: {dets:?}"
+            );
+        }
+    }
+
     /// Near misses lie next to their box, inside the frame, overlapping it by less than
     /// [`NEAR_MISS_IOU`] but overlapping it; they are round 0's counter-examples.
     #[test]

@@ -13,7 +13,7 @@
 
 use super::coarse::{farthest_points, in_window_order, COARSE_WEIGHTS};
 use super::{ScanConfig, Window};
-use crate::cognition::Cognizer;
+use crate::cognition::{Cognizer, BACKGROUND_LABEL};
 use crate::features::layout::{coarse_cells, STD_EPS};
 use crate::image::{QuarterTurn, CHANNELS};
 use crate::recognition::pyramid::{ChannelPyramid, Level, CELL, COLOUR, GRADIENT, GRADIENT_SQUARES, SQUARES};
@@ -24,6 +24,9 @@ use crate::{Extent, Rect};
 pub const PER_CELL: usize = CHANNELS + 1;
 /// Prototypes per entity (farthest-point order over its nodes) in the first score.
 pub const CELL_PROTOTYPES: usize = 4;
+/// Prototypes of the background label ([`BACKGROUND_LABEL`]): it stands for everything else in
+/// the frames, so it needs more.
+pub const BACKGROUND_PROTOTYPES: usize = 16;
 /// The largest block side, in pyramid cells, of a layout cell: window aspects 1:3 to 3:1.
 pub const MAX_SIDE: usize = 3;
 /// A shape is scanned for an entity when at least 1 / this of the entity's taught sizes as
@@ -120,7 +123,15 @@ fn entries(cognizers: &[&Cognizer], grid: usize, pyramid: &ChannelPyramid, confi
             .filter_map(|n| coarse_cells(n.centre.as_slice(), grid, true))
             .map(|v| prototype(&v))
             .collect();
-        let chosen = farthest_points(&coarse, CELL_PROTOTYPES);
+        let background = c.label == BACKGROUND_LABEL;
+        let chosen = farthest_points(
+            &coarse,
+            if background {
+                BACKGROUND_PROTOTYPES
+            } else {
+                CELL_PROTOTYPES
+            },
+        );
         if chosen.is_empty() {
             continue;
         }
@@ -149,7 +160,8 @@ fn entries(cognizers: &[&Cognizer], grid: usize, pyramid: &ChannelPyramid, confi
                 };
                 upright = *usual;
             }
-            for &turn in turns {
+            // The background is looked at upright only: it is ranked against, never reported.
+            for &turn in turns.iter().filter(|t| !background || **t == QuarterTurn::None) {
                 let shape = if turn.transposes() {
                     upright.transposed()
                 } else {
@@ -400,10 +412,27 @@ pub fn cell_candidates(
             }
             let mut nearest = vec![0.0f32; n];
             let mut which = vec![0usize; n];
+            // The background's range here, if it has one: it competes for every window.
+            let background = ranges
+                .iter()
+                .find(|(c, _)| cognizers[*c].label == BACKGROUND_LABEL)
+                .map(|(_, r)| r.clone());
+            let mut ground = vec![0.0f32; n];
             for y in 0..=level.rows - wh {
                 debug_assert!(y + (grid - 1) * shape.b < blocks.rows);
                 row_distances(&blocks, shape, grid, y, n, &protos, &mut row);
+                if let Some(range) = &background {
+                    ground.copy_from_slice(&row.acc[range.start][..n]);
+                    for p in range.start + 1..range.end {
+                        for (g, d) in ground.iter_mut().zip(&row.acc[p][..n]) {
+                            *g = g.min(*d);
+                        }
+                    }
+                }
                 for (c, range) in &ranges {
+                    if cognizers[*c].label == BACKGROUND_LABEL {
+                        continue;
+                    }
                     // Per window, the entity's nearest (turn, prototype) pair.
                     nearest.copy_from_slice(&row.acc[range.start][..n]);
                     which.iter_mut().for_each(|w| *w = range.start);
@@ -414,6 +443,15 @@ pub fn cell_candidates(
                                 which[x] = p;
                             }
                         }
+                    }
+                    if background.is_some() {
+                        // A window nearer the background's prototypes than the entity's is not
+                        // the entity: the first score decides as the cognition does.
+                        nearest
+                            .iter_mut()
+                            .zip(&ground)
+                            .filter(|(d, g)| *g < *d)
+                            .for_each(|(d, _)| *d = f32::INFINITY);
                     }
                     for x in 0..n {
                         if nearest[x] <= limits[*c] {
@@ -471,7 +509,7 @@ fn push(
     });
     if best[c].len() > 4 * keep {
         keep_best(&mut best[c], keep);
-        limits[c] = best[c].iter().map(|r| r.distance).fold(0.0, f32::max);
+        limits[c] = best[c].iter().map(|r| r.distance).fold(f32::NEG_INFINITY, f32::max);
     }
 }
 

@@ -318,7 +318,7 @@ impl RefinedBoxes {
             .iter()
             .filter_map(|s| {
                 let p = s.exponent.exp();
-                (p > p_min).then(|| Detection {
+                (p > p_min && group[s.cognizer].label != crate::cognition::BACKGROUND_LABEL).then(|| Detection {
                     label: group[s.cognizer].label.clone(),
                     possibility: Possibility(p),
                     rect: s.window.rect,
