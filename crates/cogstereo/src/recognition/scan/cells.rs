@@ -454,7 +454,9 @@ pub fn cell_candidates(
                             .for_each(|(d, _)| *d = f32::INFINITY);
                     }
                     for x in 0..n {
-                        if nearest[x] <= limits[*c] {
+                        // A dropped window is infinitely far, and no candidate even while the
+                        // limit is still infinite.
+                        if nearest[x] <= limits[*c] && nearest[x].is_finite() {
                             let turn = pairs[which[x]].0.turn;
                             push(
                                 &mut best,
