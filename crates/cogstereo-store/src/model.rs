@@ -188,7 +188,8 @@ pub(crate) fn hex(bytes: &[u8]) -> String {
     })
 }
 
-/// Checks a label: non-empty, printable, no surrounding white space, at most [`MAX_LABEL_CHARS`].
+/// Checks a label: non-empty, printable, no surrounding white space, at most [`MAX_LABEL_CHARS`],
+/// not [`cogstereo::cognition::BACKGROUND_LABEL`].
 pub fn validate_label(label: &str) -> Result<(), StoreError> {
     let reason = if label.is_empty() {
         Some("it is empty")
@@ -198,6 +199,8 @@ pub fn validate_label(label: &str) -> Result<(), StoreError> {
         Some("it contains control characters")
     } else if label.chars().count() > MAX_LABEL_CHARS {
         Some("it is longer than 200 characters")
+    } else if label == cogstereo::cognition::BACKGROUND_LABEL {
+        Some("it is reserved for what no taught label is (its detections are never reported)")
     } else {
         None
     };
@@ -303,6 +306,11 @@ mod tests {
     #[test]
     fn labels_are_checked() {
         assert!(validate_label("red buoy").is_ok());
+        let reserved = validate_label("background").unwrap_err().to_string();
+        assert!(
+            reserved.contains("'background'") && reserved.contains("reserved"),
+            "{reserved}"
+        );
         for bad in ["", " x", "x ", "a\nb", &"x".repeat(MAX_LABEL_CHARS + 1)] {
             assert!(validate_label(bad).is_err(), "{bad:?}");
         }
