@@ -145,10 +145,9 @@ impl Answer {
     }
 
     /// The margin's term of the possibility: 1 from [`FULL_MARGIN`] (or without a margin), in
-    /// proportion below; 1 on a periodic window, whose margin is the period's term, unless the
-    /// walk along the row confirmed the usual answer ([`PeriodMargin::confirmed`]).
+    /// proportion below; 1 on a periodic window, whose margin is the period's term.
     pub fn margin_scale(&self) -> f64 {
-        if self.period.is_some_and(|p| !p.confirmed) {
+        if self.period.is_some() {
             return 1.0;
         }
         self.margin.map_or(1.0, |m| (m / FULL_MARGIN).clamp(0.0, 1.0))
@@ -309,14 +308,12 @@ fn candidates(curve: &[f64], drop: f64, noise: f64) -> Vec<usize> {
 ///
 /// A period of the window's own pattern within the range (`period()`, taken only where it is
 /// needed) makes it ambiguous by construction: [`period::resolve`] then has the last
-/// word on the answer and measures its margin. The period must explain the usual answer's
-/// ambiguity ([`period::explains`]): a candidate peak a whole number of periods from it. Peaks
-/// at other spacings come from other depths, not from the pattern, and a pattern beside the
-/// answer's surface (a row of placards over the sea a window also holds) gives that answer no
-/// rival a period away. Where the curve has a single clear peak, the period is looked for only
-/// where a minority of votes answers off that peak, to which it then yields on a periodic window
-/// (their sub-samples see less than a period); elsewhere the usual answer stands, and the
-/// self-correlation is not computed.
+/// word on the answer and measures its margin. Where the curve has several candidate peaks, the
+/// period must explain them ([`period::explains`]): peaks at other spacings come from other
+/// depths, not from the pattern. Where it has a single clear peak there is no rival a period
+/// away: the period is looked for only where a minority of votes answers off that peak, to which
+/// it then yields on a periodic window (their sub-samples see less than a period); elsewhere the
+/// usual answer stands, and the self-correlation is not computed.
 pub(crate) fn answer(
     votes: &Votes,
     curves: &WindowCurves,
@@ -338,7 +335,7 @@ pub(crate) fn answer(
     if !cfg.period || single && !(votes.ballot.is_minority() && off_peak) {
         return usual;
     }
-    let Some(period) = period().filter(|p| period::explains(p, usual.disparity, &cands)) else {
+    let Some(period) = period().filter(|p| single || period::explains(p, &cands)) else {
         return usual;
     };
     let along_row = context.map(|c| (c.rect, c.width, c.zncc_along_rows));
@@ -350,12 +347,6 @@ pub(crate) fn answer(
         period,
         along_row,
     );
-    if margin.confirmed {
-        return Answer {
-            period: Some(margin),
-            ..usual
-        };
-    }
     Answer {
         disparity,
         margin: Some(margin.margin),

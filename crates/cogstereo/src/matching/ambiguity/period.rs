@@ -29,16 +29,7 @@
 //!   scaled by its share of [`PERIOD_MARGIN`] ([`PeriodMargin::scale`]), 0 for an answer that is
 //!   not the window's best peak, whatever the votes say. A break that only a wider support sees
 //!   moves the answer, not its possibility: the break may lie at another depth (the wall behind a
-//!   board), and one period of the pattern may match it as well as the truth does. Where the
-//!   walk moves a minority's answer and the widened supports pick yet another candidate,
-//!   nothing breaks the period for sure, and the possibility is 0.
-//! - **Evidence that agrees is kept.** Two lines of evidence that look beyond the window may
-//!   agree: where the walk picks the usual decision's own answer (its votes and the larger
-//!   supports of [`super::context`]), that answer stands with its usual margin, the walk's margin
-//!   (by how much its surface still matched where the others broke) as the period's term
-//!   ([`PeriodMargin::confirmed`]). Dense votes on the window's own best peak are the votes and
-//!   the whole window agreeing: a walk or a widened support that picks another candidate does
-//!   not overrule them, and the window's own margin stands.
+//!   board), and one period of the pattern may match it as well as the truth does.
 
 use super::{candidates, lobe, Votes, CANDIDATE_DROP, CONTEXT_REFINE_PX, LOBE_NOISE, SWITCH_GAIN};
 use crate::Rect;
@@ -107,11 +98,6 @@ pub(crate) struct PeriodMargin {
     /// The width of the wider support that picked another candidate over the window's, in
     /// windows, where one did.
     pub widened: Option<usize>,
-    /// The walk along the row picked the usual decision's answer: two lines of evidence that see
-    /// beyond the window (its votes and larger supports, and where the pattern ends) agree, and
-    /// the margin is the walk's (by how much the answer's surface still matched where the
-    /// others broke), the usual margin applying as on any window.
-    pub confirmed: bool,
 }
 
 impl PeriodMargin {
@@ -150,21 +136,19 @@ fn margin_at(curve: &[f64], d: f64, lag: usize) -> f64 {
 /// The ZNCC along the rows of any left support against the right one `d` pixels to its left.
 pub(crate) type SupportScore<'a> = &'a dyn Fn(Rect, usize) -> f64;
 
-/// Whether `a` and `b` lie a whole number of periods apart, within [`FOLLOW_SLANT`] of it (the
-/// right view's period differs from the left's on a slanted surface).
-fn periods_apart(period: &Period, a: f64, b: f64) -> bool {
+/// Whether `period` explains the candidates `cands`: two of them lie a whole number of periods
+/// apart, within [`FOLLOW_SLANT`] of it (the right view's period differs from the left's on a
+/// slanted surface). A window whose own pattern repeats at another lag than its curve's peaks
+/// is not ambiguous by its period.
+pub(crate) fn explains(period: &Period, cands: &[usize]) -> bool {
     let lag = period.lag as f64;
-    let spacing = (a - b).abs();
-    let k = (spacing / lag).round().max(1.0);
-    (spacing - k * lag).abs() <= FOLLOW_SLANT * k * lag
-}
-
-/// Whether `period` explains the ambiguity of the usual `answer`: a candidate peak `cands` lies
-/// a whole number of periods from it. A window whose candidates repeat at another spacing than
-/// its answer's (a placard's row beside the answer's surface, at another depth) is not made
-/// ambiguous by its period: that answer has no rival a period away.
-pub(crate) fn explains(period: &Period, answer: f64, cands: &[usize]) -> bool {
-    cands.iter().any(|&c| periods_apart(period, answer, c as f64))
+    cands.iter().enumerate().any(|(i, &a)| {
+        cands[i + 1..].iter().any(|&b| {
+            let spacing = a.abs_diff(b) as f64;
+            let k = (spacing / lag).round().max(1.0);
+            (spacing - k * lag).abs() <= FOLLOW_SLANT * k * lag
+        })
+    })
 }
 
 /// The verdict of following the candidates along the row.
@@ -336,7 +320,6 @@ pub(crate) fn resolve(
         }
     };
     let cands = candidates(answer_curve, CANDIDATE_DROP, LOBE_NOISE);
-    let usual = disparity;
     let mut disparity = disparity;
     // A minority of votes cannot tell the periods apart: the window's best peak answers where it
     // beats the curve at the votes' answer.
@@ -349,55 +332,33 @@ pub(crate) fn resolve(
         period,
         margin: margin_at(margin_curve, disparity, period.lag),
         widened: None,
-        confirmed: false,
     };
     let Some((rect, width, score)) = along_row else {
         return (disparity, result);
     };
-    // A disparity's candidate: the one whose lobe holds it.
-    let holding = |d: f64| {
-        let at = d.round().max(0.0) as usize;
-        cands.iter().position(|&c| {
+    // The answer's own candidate: the one whose lobe holds it, else the answer itself.
+    let at = disparity.round().max(0.0) as usize;
+    let mut all = cands.clone();
+    let own = cands
+        .iter()
+        .position(|&c| {
             let (a, b) = lobe(answer_curve, c, LOBE_NOISE);
             (a..=b).contains(&at)
         })
-    };
-    // The answer's own candidate, else the answer itself.
-    let mut all = cands.clone();
-    let own = holding(disparity).unwrap_or_else(|| {
-        all.push(disparity.round().max(0.0) as usize);
-        all.len() - 1
-    });
+        .unwrap_or_else(|| {
+            all.push(at);
+            all.len() - 1
+        });
     if all.len() < 2 {
         return (disparity, result);
     }
-    // Dense votes on the window's own best peak: the votes and the whole window agree, and a
-    // walk or a wider support that picks another candidate is outvoted; the window's own margin
-    // stands.
-    let agreed = !ballot.is_minority() && holding(usual) == Some(0);
     // The candidates followed along the row decide where the pattern ends for all but one.
     if let Some(f) = follow(rect, width, answer_curve.len().saturating_sub(1), &all, score) {
-        if holding(usual) == Some(f.pick) {
-            let confirmed = PeriodMargin {
-                margin: f.margin,
-                widened: Some(f.reach),
-                confirmed: true,
-                ..result
-            };
-            return (usual, confirmed);
-        }
-        if f.pick != own && !agreed {
+        if f.pick != own {
             result.widened = Some(f.reach);
             if ballot.is_minority() {
                 disparity = refined(all[f.pick]);
                 result.margin = margin_at(margin_curve, disparity, period.lag);
-                // The widened supports see beyond the window too: where they pick yet another
-                // candidate, nothing breaks the period for sure.
-                if let Some((pick, margin, _)) = widest_verdict(rect, width, period.lag, &all, score) {
-                    if pick != f.pick {
-                        result.margin = result.margin.min(-margin);
-                    }
-                }
             } else {
                 result.margin = -f.margin;
             }
@@ -405,7 +366,7 @@ pub(crate) fn resolve(
         return (disparity, result);
     }
     if let Some((pick, margin, factor)) = widest_verdict(rect, width, period.lag, &all, score) {
-        if margin > result.margin && pick != own && !agreed {
+        if margin > result.margin && pick != own {
             result.widened = Some(factor);
             if ballot.is_minority() {
                 disparity = refined(all[pick]);
@@ -498,19 +459,17 @@ mod tests {
     }
 
     #[test]
-    fn a_period_explains_candidates_a_whole_number_of_periods_from_the_answer() {
+    fn a_period_explains_candidates_a_whole_number_of_periods_apart() {
         let p = Period {
             lag: 40,
             self_zncc: 0.9,
         };
-        assert!(explains(&p, 60.0, &[60, 100]));
-        assert!(explains(&p, 100.4, &[20, 100]));
+        assert!(explains(&p, &[60, 100]));
+        assert!(explains(&p, &[20, 100]));
         // A slanted surface's right view repeats at up to a quarter more or less.
-        assert!(explains(&p, 60.0, &[108]));
-        assert!(!explains(&p, 60.0, &[60, 75]));
-        assert!(!explains(&p, 60.0, &[60]));
-        // Candidates a period apart, but the answer lies between them, on another surface.
-        assert!(!explains(&p, 38.0, &[20, 60]));
+        assert!(explains(&p, &[60, 108]));
+        assert!(!explains(&p, &[60, 75]));
+        assert!(!explains(&p, &[60]));
     }
 
     #[test]
@@ -533,7 +492,6 @@ mod tests {
             },
             margin: -0.1,
             widened: None,
-            confirmed: false,
         };
         assert_eq!(m.scale(), 0.0);
     }
