@@ -267,9 +267,20 @@ impl RemapPlan {
     /// [`RemapPlan::remap`] written into `spare`'s planes where it has the output's size (an
     /// earlier frame's output: a stream's frames need no fresh memory); the same values.
     pub fn remap_reusing(&self, img: &ColorImage, spare: Option<ColorImage>) -> Result<ColorImage> {
-        let Some(mut out) = spare.filter(|s| (s.width(), s.height()) == (self.width, self.height)) else {
-            return self.remap(img);
-        };
+        let out = spare
+            .filter(|s| (s.width(), s.height()) == (self.width, self.height))
+            .unwrap_or_else(|| ColorImage::filled(self.width, self.height, [0.0; CHANNELS]));
+        self.remap_into(img, out)
+    }
+
+    /// `img` resampled through the plan: [`remap`] with the plan's table, bit for bit. A grey
+    /// image (three equal planes) is resampled once and the result copied.
+    pub fn remap(&self, img: &ColorImage) -> Result<ColorImage> {
+        self.remap_reusing(img, None)
+    }
+
+    /// `img` resampled into `out`, of the output's size; every pixel is written.
+    fn remap_into(&self, img: &ColorImage, mut out: ColorImage) -> Result<ColorImage> {
         self.check_source(img)?;
         self.plane_into(img.plane(0), out.plane_mut(0));
         if img.is_grey() {
@@ -282,28 +293,6 @@ impl RemapPlan {
             }
         }
         Ok(out)
-    }
-
-    /// `img` resampled through the plan: [`remap`] with the plan's table, bit for bit. A grey
-    /// image (three equal planes) is resampled once and the result copied.
-    pub fn remap(&self, img: &ColorImage) -> Result<ColorImage> {
-        self.check_source(img)?;
-        let n = self.width * self.height;
-        let planes = img.planes();
-        let grey = img.is_grey();
-        let mut first = vec![0.0; n];
-        self.plane_into(&planes[0], &mut first);
-        let out = if grey {
-            [first.clone(), first.clone(), first]
-        } else {
-            let mut rest = [vec![0.0; n], vec![0.0; n]];
-            for (c, o) in rest.iter_mut().enumerate() {
-                self.plane_into(&planes[c + 1], o);
-            }
-            let [g, b] = rest;
-            [first, g, b]
-        };
-        ColorImage::from_planes(self.width, self.height, out)
     }
 }
 
