@@ -37,12 +37,17 @@ fn scene(seed: u64) -> StereoDataset {
     }
 }
 
-fn default_report(seed: u64) -> MethodReport {
+/// The reports of `methods` (a comma-separated list) on the scene of `seed`, in that order.
+fn reports(seed: u64, methods: &str) -> Vec<MethodReport> {
     let ds = scene(seed);
     let windows = WindowProtocol::default().windows(&ds.ground_truth, MAX_DISPARITY);
-    let methods = parse_methods(DEFAULT_STEREO_METHOD).unwrap();
-    let report = evaluate_stereo(&ds, &windows, &methods, MAX_DISPARITY, &NoProgress).unwrap();
-    *report.methods.get(DEFAULT_STEREO_METHOD).unwrap()
+    let list = parse_methods(methods).unwrap();
+    let report = evaluate_stereo(&ds, &windows, &list, MAX_DISPARITY, &NoProgress).unwrap();
+    list.iter().map(|m| *report.methods.get(m.name).unwrap()).collect()
+}
+
+fn default_report(seed: u64) -> MethodReport {
+    reports(seed, DEFAULT_STEREO_METHOD)[0]
 }
 
 /// The floors sit under what docs/EVALUATION.md ("Texture: the synthetic maritime scenes")
@@ -58,5 +63,26 @@ fn the_possibility_ranks_the_synthetic_scenes_and_the_sky_is_answered() {
         assert!(no_edge <= 20.0, "seed {seed}: non-edge bad-2 {no_edge:.1} %");
         let right = m.accepted_correct.unwrap();
         assert!(right >= 90.0, "seed {seed}: accepted right {right:.1} %");
+    }
+}
+
+/// The rule for periodic windows must cost the held-out scenes (seeds 3 and 4, whose dock of
+/// three placards is a pattern along the rows beside the sea) nothing: against the same matcher
+/// without it (`voting-no-period`), no more bad-2 and no less AUC (docs/EVALUATION.md, "Where
+/// the period rule costs the synthetic scenes").
+#[test]
+#[ignore = "pixel-heavy (two 640 x 480 scenes, two methods each): run in release by .ci/run"]
+fn the_period_rule_costs_the_held_out_scenes_nothing() {
+    for seed in [3, 4] {
+        let [with, without] = reports(seed, "default,voting-no-period")[..] else {
+            panic!("two reports");
+        };
+        let (a, b) = (with.all.unwrap().bad2, without.all.unwrap().bad2);
+        assert!(
+            a <= b,
+            "seed {seed}: bad-2 {a:.2} % with the period rule, {b:.2} % without"
+        );
+        let (a, b) = (with.possibility_auc.unwrap(), without.possibility_auc.unwrap());
+        assert!(a >= b, "seed {seed}: AUC {a:.4} with the period rule, {b:.4} without");
     }
 }

@@ -145,9 +145,10 @@ impl Answer {
     }
 
     /// The margin's term of the possibility: 1 from [`FULL_MARGIN`] (or without a margin), in
-    /// proportion below; 1 on a periodic window, whose margin is the period's term.
+    /// proportion below; 1 on a periodic window, whose margin is the period's term, unless the
+    /// walk along the row confirmed the usual decision.
     pub fn margin_scale(&self) -> f64 {
-        if self.period.is_some() {
+        if self.period.is_some_and(|p| !p.confirmed) {
             return 1.0;
         }
         self.margin.map_or(1.0, |m| (m / FULL_MARGIN).clamp(0.0, 1.0))
@@ -310,10 +311,13 @@ fn candidates(curve: &[f64], drop: f64, noise: f64) -> Vec<usize> {
 /// needed) makes it ambiguous by construction: [`period::resolve`] then has the last
 /// word on the answer and measures its margin. Where the curve has several candidate peaks, the
 /// period must explain them ([`period::explains`]): peaks at other spacings come from other
-/// depths, not from the pattern. Where it has a single clear peak there is no rival a period
-/// away: the period is looked for only where a minority of votes answers off that peak, to which
-/// it then yields on a periodic window (their sub-samples see less than a period); elsewhere the
-/// usual answer stands, and the self-correlation is not computed.
+/// depths, not from the pattern; and the usual answer must not lie on another surface beside
+/// their pattern ([`period::beside`]). Where it has a single clear peak there is no rival a
+/// period away: the period is looked for only where a minority of votes answers off that peak,
+/// to which it then yields on a periodic window (their sub-samples see less than a period);
+/// elsewhere the usual answer stands, and the self-correlation is not computed. Where the walk
+/// along the row confirms the usual decision ([`period::PeriodMargin::confirmed`]), the usual
+/// margin applies as on any window.
 pub(crate) fn answer(
     votes: &Votes,
     curves: &WindowCurves,
@@ -335,7 +339,9 @@ pub(crate) fn answer(
     if !cfg.period || single && !(votes.ballot.is_minority() && off_peak) {
         return usual;
     }
-    let Some(period) = period().filter(|p| single || period::explains(p, &cands)) else {
+    let Some(period) = period().filter(|p| {
+        single || period::explains(p, &cands) && !period::beside(p, usual.disparity, curves.answer, &cands)
+    }) else {
         return usual;
     };
     let along_row = context.map(|c| (c.rect, c.width, c.zncc_along_rows));
@@ -347,6 +353,13 @@ pub(crate) fn answer(
         period,
         along_row,
     );
+    if margin.confirmed {
+        return Answer {
+            disparity,
+            period: Some(margin),
+            ..usual
+        };
+    }
     Answer {
         disparity,
         margin: Some(margin.margin),

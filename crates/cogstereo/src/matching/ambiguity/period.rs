@@ -30,6 +30,16 @@
 //!   not the window's best peak, whatever the votes say. A break that only a wider support sees
 //!   moves the answer, not its possibility: the break may lie at another depth (the wall behind a
 //!   board), and one period of the pattern may match it as well as the truth does.
+//! - **Evidence that agrees is kept.** Where the walk refutes every other candidate within
+//!   [`CONFIRM_REACH`] windows and keeps the usual decision's own (its votes and the larger
+//!   supports of [`super::context`]), two lines of evidence that see beyond the window agree:
+//!   the answer keeps the usual margin, and the walk's margin (by how much its surface still
+//!   matched where the others broke) is the period's term ([`PeriodMargin::confirmed`]). Dense
+//!   votes on the window's own best peak are the votes and the whole window agreeing: a walk or a
+//!   widened support that picks another candidate does not overrule them.
+//! - **A pattern beside the answer's surface** does not make the answer ambiguous: a window
+//!   holding a row of placards and the sea below has candidates a period apart, and the votes'
+//!   answer, the sea's, between them ([`beside`]); the usual answer stands.
 
 use super::{candidates, lobe, Votes, CANDIDATE_DROP, CONTEXT_REFINE_PX, LOBE_NOISE, SWITCH_GAIN};
 use crate::Rect;
@@ -57,6 +67,16 @@ pub(crate) const FOLLOW_SLANT: f64 = 0.25;
 const FOLLOW_MATCH: f64 = 0.8;
 /// ... and has broken below this: what it took for the surface has ended there.
 const FOLLOW_BROKEN: f64 = 0.5;
+/// A walk confirms the usual answer only where it refuted the others within this many window
+/// widths, the side of the widest support the usual decision looks at
+/// ([`super::CONTEXT_DOUBLINGS`]): a break farther along the row lies beyond what that decision
+/// saw, and each step of half a window lets the followed disparity drift, so a surface followed
+/// farther may no longer be the window's own.
+const CONFIRM_REACH: usize = 1 << super::CONTEXT_DOUBLINGS;
+/// A window whose rows hold a second surface beside a pattern correlates at that surface's
+/// disparity about as far as the surface's share of what varies along its rows: at least this
+/// where it holds a fair part of the window; an answer below it matches no part of the window.
+const OTHER_SURFACE: f64 = 0.3;
 
 /// The period of a window's pattern along its row.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -98,6 +118,11 @@ pub(crate) struct PeriodMargin {
     /// The width of the wider support that picked another candidate over the window's, in
     /// windows, where one did.
     pub widened: Option<usize>,
+    /// The walk along the row picked the usual decision's answer: two lines of evidence that see
+    /// beyond the window (its votes and larger supports, and where the pattern ends) agree. The
+    /// margin is then the walk's (by how much the answer's surface still matched where the
+    /// others broke), and the usual margin applies as on any window.
+    pub confirmed: bool,
 }
 
 impl PeriodMargin {
@@ -149,6 +174,22 @@ pub(crate) fn explains(period: &Period, cands: &[usize]) -> bool {
             (spacing - k * lag).abs() <= FOLLOW_SLANT * k * lag
         })
     })
+}
+
+/// Whether the usual `answer` lies on another surface beside the pattern of the candidates
+/// `cands`: the window's own ZNCC `curve` there reaches [`OTHER_SURFACE`], yet it lies neither on a
+/// candidate nor a whole number of periods from one (within [`FOLLOW_SLANT`] of a period either
+/// way). A window that holds a row of placards and the sea below has candidates a period apart,
+/// and the sea's answer between them: the pattern gives that answer no rival a period away. An
+/// answer the window does not match at all is no surface it sees.
+pub(crate) fn beside(period: &Period, answer: f64, curve: &[f64], cands: &[usize]) -> bool {
+    let lag = period.lag as f64;
+    let on_pattern = cands.iter().any(|&c| {
+        let spacing = (answer - c as f64).abs();
+        let k = (spacing / lag).round();
+        (spacing - k * lag).abs() <= FOLLOW_SLANT * k.max(1.0) * lag
+    });
+    !on_pattern && near(curve, answer) >= OTHER_SURFACE
 }
 
 /// The verdict of following the candidates along the row.
@@ -320,6 +361,7 @@ pub(crate) fn resolve(
         }
     };
     let cands = candidates(answer_curve, CANDIDATE_DROP, LOBE_NOISE);
+    let usual = disparity;
     let mut disparity = disparity;
     // A minority of votes cannot tell the periods apart: the window's best peak answers where it
     // beats the curve at the votes' answer.
@@ -332,29 +374,46 @@ pub(crate) fn resolve(
         period,
         margin: margin_at(margin_curve, disparity, period.lag),
         widened: None,
+        confirmed: false,
     };
     let Some((rect, width, score)) = along_row else {
         return (disparity, result);
     };
-    // The answer's own candidate: the one whose lobe holds it, else the answer itself.
-    let at = disparity.round().max(0.0) as usize;
-    let mut all = cands.clone();
-    let own = cands
-        .iter()
-        .position(|&c| {
+    // A disparity's candidate: the one whose lobe holds it.
+    let holding = |d: f64| {
+        let at = d.round().max(0.0) as usize;
+        cands.iter().position(|&c| {
             let (a, b) = lobe(answer_curve, c, LOBE_NOISE);
             (a..=b).contains(&at)
         })
-        .unwrap_or_else(|| {
-            all.push(at);
-            all.len() - 1
-        });
+    };
+    // The answer's own candidate, else the answer itself.
+    let mut all = cands.clone();
+    let own = holding(disparity).unwrap_or_else(|| {
+        all.push(disparity.round().max(0.0) as usize);
+        all.len() - 1
+    });
     if all.len() < 2 {
         return (disparity, result);
     }
+    // Dense votes on the window's own best peak: the votes and the whole window agree, and a
+    // walk or a wider support that picks another candidate is outvoted.
+    let agreed = !ballot.is_minority() && holding(usual) == Some(0);
     // The candidates followed along the row decide where the pattern ends for all but one.
     if let Some(f) = follow(rect, width, answer_curve.len().saturating_sub(1), &all, score) {
-        if f.pick != own {
+        // The usual decision and a walk that breaks the period near the window agree.
+        if holding(usual) == Some(f.pick) && f.reach <= CONFIRM_REACH {
+            let confirmed = PeriodMargin {
+                margin: f.margin,
+                widened: Some(f.reach),
+                confirmed: true,
+                ..result
+            };
+            // A minority handed to another peak goes back to the one the walk kept.
+            let at = if f.pick == own { disparity } else { refined(all[f.pick]) };
+            return (at, confirmed);
+        }
+        if f.pick != own && !agreed {
             result.widened = Some(f.reach);
             if ballot.is_minority() {
                 disparity = refined(all[f.pick]);
@@ -366,7 +425,7 @@ pub(crate) fn resolve(
         return (disparity, result);
     }
     if let Some((pick, margin, factor)) = widest_verdict(rect, width, period.lag, &all, score) {
-        if margin > result.margin && pick != own {
+        if margin > result.margin && pick != own && !agreed {
             result.widened = Some(factor);
             if ballot.is_minority() {
                 disparity = refined(all[pick]);
@@ -473,6 +532,26 @@ mod tests {
     }
 
     #[test]
+    fn an_answer_between_the_candidates_that_the_window_matches_is_another_surface() {
+        let p = Period {
+            lag: 40,
+            self_zncc: 0.9,
+        };
+        // The window matches 0.5 everywhere: only the answers off the pattern are beside it.
+        let curve = vec![0.5; 200];
+        // On a candidate, or a few pixels beside it (a minority's answer off the peak).
+        assert!(!beside(&p, 60.0, &curve, &[60, 100]));
+        assert!(!beside(&p, 66.0, &curve, &[60, 100]));
+        // Two periods from one.
+        assert!(!beside(&p, 140.0, &curve, &[60]));
+        // Between two candidates a period apart.
+        assert!(beside(&p, 80.0, &curve, &[60, 100]));
+        assert!(beside(&p, 80.0, &curve, &[]));
+        // Where the window does not match its answer at all, that answer is no surface.
+        assert!(!beside(&p, 80.0, &vec![0.1; 200], &[60, 100]));
+    }
+
+    #[test]
     fn a_margin_is_measured_half_a_period_away() {
         let c: Vec<f64> = (0..200)
             .map(|d| 0.9 * (2.0 * std::f64::consts::PI * (d as f64 - 50.0) / 40.0).cos())
@@ -492,6 +571,7 @@ mod tests {
             },
             margin: -0.1,
             widened: None,
+            confirmed: false,
         };
         assert_eq!(m.scale(), 0.0);
     }

@@ -341,3 +341,44 @@ fn split_votes_take_the_cluster_of_the_centre() {
     };
     assert_eq!(answer(&[119.0; 10], &off).disparity, 60.0);
 }
+
+/// [`answer`] of [`WINDOW`] on a left row whose stripes cover `periodic`, with dense votes at the
+/// truth, the stripes' period taken as the window's own.
+fn answer_with_dense_votes(periodic: std::ops::Range<usize>) -> Answer {
+    let left = row(WIDTH + TRUE_D, periodic, 1);
+    let right: Vec<f64> = (0..WIDTH).map(|x| left[x + TRUE_D]).collect();
+    let zncc = |a: Rect, d: usize| zncc_1d(&left, &right, a, d);
+    let (curve, _, ctx) = scene(&zncc);
+    let ballot = votes(&[TRUE_D as f64; 360], TRUE_D as f64, 0.9);
+    assert!(!ballot.is_minority());
+    let own = Period {
+        lag: PERIOD as usize,
+        self_zncc: 0.9,
+    };
+    answer(
+        &Votes {
+            ballot: &ballot,
+            support_px: SUPPORT_PX,
+        },
+        &WindowCurves::one(&curve),
+        &AmbiguityConfig::default(),
+        false,
+        Some(&ctx),
+        &|| Some(own),
+    )
+}
+
+#[test]
+fn a_walk_along_the_row_that_confirms_the_votes_keeps_their_margin() {
+    // The stripes end 25 px beside the window: followed along the row, the candidates a period
+    // off break there, the truth goes on matching, and the walk confirms the dense votes.
+    let e = answer_with_dense_votes(WINDOW.x - 25..WINDOW.right() + 25);
+    assert_eq!(e.disparity, TRUE_D as f64, "{e:?}");
+    let p = e.period.unwrap();
+    assert!(p.confirmed, "{e:?}");
+    assert!(p.scale() > 0.5, "{e:?}");
+    // Stripes everywhere: nothing breaks the period, and its term leaves the possibility near 0.
+    let e = answer_with_dense_votes(0..WIDTH + TRUE_D);
+    assert!(e.period.is_some_and(|p| !p.confirmed), "{e:?}");
+    assert!(e.period_scale() < 0.05, "{e:?}");
+}
