@@ -493,8 +493,7 @@ fn outcome(w: &RigWindow, truth_z: f64, plane_truth_z: Option<f64>, m: Option<&R
 fn quantised(img: ColorImage) -> Result<ColorImage> {
     let planes = img
         .planes()
-        .clone()
-        .map(|p| p.into_iter().map(|v| v.round().clamp(0.0, 255.0)).collect());
+        .map(|p| p.iter().map(|v| v.round().clamp(0.0, 255.0)).collect());
     Ok(ColorImage::from_planes(img.width(), img.height(), planes)?)
 }
 

@@ -34,12 +34,43 @@ pub const LUMA_WEIGHTS: [f32; CHANNELS] = [0.299, 0.587, 0.114];
 
 /// A colour image as three planar channels, row-major, values on a 0..255 scale.
 ///
-/// Grayscale input is stored as R = G = B, as the core pipeline issue asks.
-#[derive(Debug, Clone, PartialEq)]
+/// Grayscale input is R = G = B, as the core pipeline issue asks: an image made grey
+/// ([`ColorImage::from_grey`], a decoded grey file, [`ColorImage::grey_plane_mut`]) stores its one
+/// plane once and hands it out as each channel, so a grey frame is never copied into three.
+#[derive(Debug, Clone)]
 pub struct ColorImage {
     width: usize,
     height: usize,
+    /// R, G, B; of a grey image only R, the other two empty.
     planes: [Vec<f32>; CHANNELS],
+    /// The image is grey and stores R alone.
+    grey: bool,
+}
+
+impl PartialEq for ColorImage {
+    /// The same size and values, however each is stored.
+    fn eq(&self, other: &Self) -> bool {
+        (self.width, self.height) == (other.width, other.height)
+            && (0..CHANNELS).all(|c| self.plane(c) == other.plane(c))
+    }
+}
+
+/// Errors when a `width` x `height` image is empty or one of `planes` does not hold its pixels.
+fn check_planes(width: usize, height: usize, planes: &[Vec<f32>]) -> Result<()> {
+    let n = width * height;
+    if width == 0 || height == 0 {
+        return Err(Error::InvalidParameter {
+            name: "image size",
+            reason: format!("{width}x{height} is empty"),
+        });
+    }
+    if planes.iter().any(|p| p.len() != n) {
+        return Err(Error::InvalidParameter {
+            name: "image planes",
+            reason: format!("each plane must hold {width}x{height} = {n} values"),
+        });
+    }
+    Ok(())
 }
 
 impl ColorImage {
@@ -50,30 +81,30 @@ impl ColorImage {
             width,
             height,
             planes: rgb.map(|v| vec![v; n]),
+            grey: false,
         }
     }
 
     /// Builds an image from three planes of `width * height` values each.
     pub fn from_planes(width: usize, height: usize, planes: [Vec<f32>; CHANNELS]) -> Result<Self> {
-        let n = width * height;
-        if width == 0 || height == 0 {
-            return Err(Error::InvalidParameter {
-                name: "image size",
-                reason: format!("{width}x{height} is empty"),
-            });
-        }
-        if planes.iter().any(|p| p.len() != n) {
-            return Err(Error::InvalidParameter {
-                name: "image planes",
-                reason: format!("each plane must hold {width}x{height} = {n} values"),
-            });
-        }
-        Ok(Self { width, height, planes })
+        check_planes(width, height, &planes)?;
+        Ok(Self {
+            width,
+            height,
+            planes,
+            grey: false,
+        })
     }
 
-    /// A grey image (R = G = B) from one plane.
+    /// A grey image (R = G = B) from one plane, stored once.
     pub fn from_grey(width: usize, height: usize, grey: Vec<f32>) -> Result<Self> {
-        Self::from_planes(width, height, [grey.clone(), grey.clone(), grey])
+        check_planes(width, height, std::slice::from_ref(&grey))?;
+        Ok(Self {
+            width,
+            height,
+            planes: [grey, Vec::new(), Vec::new()],
+            grey: true,
+        })
     }
 
     /// Converts a decoded `image` crate image. Grey, 16-bit and alpha images are brought to RGB 0..255.
@@ -165,7 +196,7 @@ impl ColorImage {
     pub fn to_rgb8(&self) -> ::image::RgbImage {
         let mut out = ::image::RgbImage::new(self.width as u32, self.height as u32);
         for (i, px) in out.pixels_mut().enumerate() {
-            px.0 = std::array::from_fn(|c| self.planes[c][i].round().clamp(0.0, 255.0) as u8);
+            px.0 = std::array::from_fn(|c| self.plane(c)[i].round().clamp(0.0, 255.0) as u8);
         }
         out
     }
@@ -193,46 +224,83 @@ impl ColorImage {
     }
 
     /// Channel `c` (0 = R, 1 = G, 2 = B), row-major.
+    #[inline]
     pub fn plane(&self, c: usize) -> &[f32] {
-        &self.planes[c]
+        &self.planes[if self.grey { 0 } else { c }]
     }
 
+    /// Channel `c` to write in place (a grey image's planes become three, which it then no
+    /// longer shares).
     pub fn plane_mut(&mut self, c: usize) -> &mut [f32] {
+        self.store_colour();
         &mut self.planes[c]
     }
 
-    pub fn planes(&self) -> &[Vec<f32>; CHANNELS] {
-        &self.planes
+    /// The three planes (a grey image's one plane three times).
+    pub fn planes(&self) -> [&[f32]; CHANNELS] {
+        std::array::from_fn(|c| self.plane(c))
     }
 
-    /// The three planes, to write in place.
+    /// The three planes, to write in place (see [`ColorImage::plane_mut`]).
     pub fn planes_mut(&mut self) -> [&mut [f32]; CHANNELS] {
+        self.store_colour();
         let [r, g, b] = &mut self.planes;
         [r, g, b]
+    }
+
+    /// The one plane of the image made grey, to write in place: R = G = B from now on (an image
+    /// that stored three planes keeps R's memory and drops the other two).
+    pub fn grey_plane_mut(&mut self) -> &mut [f32] {
+        if !self.grey {
+            self.planes[1] = Vec::new();
+            self.planes[2] = Vec::new();
+            self.grey = true;
+        }
+        &mut self.planes[0]
+    }
+
+    /// A grey image's planes stored three times, each to be written on its own.
+    fn store_colour(&mut self) {
+        if self.grey {
+            self.planes[1] = self.planes[0].clone();
+            self.planes[2] = self.planes[0].clone();
+            self.grey = false;
+        }
+    }
+
+    /// An image of this one's kind, `width` x `height`, whose channel `c` is `plane(c)`: `plane`
+    /// is asked once, for channel 0, where this image is grey (every channel the same).
+    fn with_planes(&self, width: usize, height: usize, plane: impl Fn(usize) -> Vec<f32>) -> Self {
+        let planes = if self.grey {
+            [plane(0), Vec::new(), Vec::new()]
+        } else {
+            std::array::from_fn(plane)
+        };
+        Self {
+            width,
+            height,
+            planes,
+            grey: self.grey,
+        }
     }
 
     /// Value of channel `c` at column `x`, row `y`.
     #[inline]
     pub fn get(&self, c: usize, x: usize, y: usize) -> f32 {
-        self.planes[c][y * self.width + x]
+        self.plane(c)[y * self.width + x]
     }
 
     /// The pixels inside `rect`, as a new image. Errors when the window is empty or outside.
     pub fn crop(&self, rect: Rect) -> Result<Self> {
         rect.check_inside(self.width, self.height)?;
-        let planes = std::array::from_fn(|c| {
-            let src = &self.planes[c];
+        Ok(self.with_planes(rect.w, rect.h, |c| {
+            let src = self.plane(c);
             let mut out = Vec::with_capacity(rect.area());
             for y in rect.y..rect.bottom() {
                 out.extend_from_slice(&src[y * self.width + rect.x..y * self.width + rect.right()]);
             }
             out
-        });
-        Ok(Self {
-            width: rect.w,
-            height: rect.h,
-            planes,
-        })
+        }))
     }
 
     /// The image turned by `turn` (an exact permutation of its pixels).
@@ -242,8 +310,8 @@ impl ColorImage {
             QuarterTurn::None | QuarterTurn::Half => (w, h),
             QuarterTurn::Clockwise | QuarterTurn::Anticlockwise => (h, w),
         };
-        let planes = std::array::from_fn(|c| {
-            let src = &self.planes[c];
+        self.with_planes(ow, oh, |c| {
+            let src = self.plane(c);
             let mut out = Vec::with_capacity(w * h);
             for y in 0..oh {
                 for x in 0..ow {
@@ -252,12 +320,7 @@ impl ColorImage {
                 }
             }
             out
-        });
-        Self {
-            width: ow,
-            height: oh,
-            planes,
-        }
+        })
     }
 
     /// The pixels of `rect` turned by `angle` radians (anticlockwise on screen) about its centre,
@@ -266,7 +329,7 @@ impl ColorImage {
         rect.check_inside(self.width, self.height)?;
         let (cx, cy) = rect.centre();
         let (sin, cos) = angle.sin_cos();
-        let planes = std::array::from_fn(|c| {
+        Ok(self.with_planes(rect.w, rect.h, |c| {
             let mut out = Vec::with_capacity(rect.area());
             for y in 0..rect.h {
                 for x in 0..rect.w {
@@ -278,12 +341,7 @@ impl ColorImage {
                 }
             }
             out
-        });
-        Ok(Self {
-            width: rect.w,
-            height: rect.h,
-            planes,
-        })
+        }))
     }
 
     /// A `w` x `h` image whose corners (top-left, top-right, bottom-right, bottom-left) sample the
@@ -297,7 +355,7 @@ impl ColorImage {
             });
         }
         let [tl, tr, br, bl] = quad;
-        let planes = std::array::from_fn(|c| {
+        Ok(self.with_planes(w, h, |c| {
             let mut out = Vec::with_capacity(w * h);
             for y in 0..h {
                 let v = (y as f64 + 0.5) / h as f64;
@@ -309,12 +367,7 @@ impl ColorImage {
                 }
             }
             out
-        });
-        Ok(Self {
-            width: w,
-            height: h,
-            planes,
-        })
+        }))
     }
 
     /// Channel `c` at continuous pixel coordinates (pixel centres at integers), clamped to the edge.
@@ -332,16 +385,17 @@ impl ColorImage {
 
     /// Every value multiplied by `gain` and clamped to 0..255, as a brighter or darker exposure.
     pub fn with_gain(&self, gain: f32) -> Self {
-        Self {
-            width: self.width,
-            height: self.height,
-            planes: std::array::from_fn(|c| self.planes[c].iter().map(|v| (v * gain).clamp(0.0, 255.0)).collect()),
-        }
+        self.with_planes(self.width, self.height, |c| {
+            self.plane(c).iter().map(|v| (v * gain).clamp(0.0, 255.0)).collect()
+        })
     }
 
     /// Whether the three planes hold the same values bit for bit (a grey frame stored as
     /// R = G = B): what is computed per plane need then be computed once.
     pub fn is_grey(&self) -> bool {
+        if self.grey {
+            return true;
+        }
         let [r, g, b] = &self.planes;
         let same = |p: &[f32]| p.iter().zip(r).all(|(a, b)| a.to_bits() == b.to_bits());
         same(g) && same(b)
@@ -349,7 +403,7 @@ impl ColorImage {
 
     /// Grey levels with OpenCV's weights ([`LUMA_WEIGHTS`]).
     pub fn grey(&self) -> Vec<f32> {
-        let [r, g, b] = &self.planes;
+        let [r, g, b] = self.planes();
         r.iter()
             .zip(g)
             .zip(b)
@@ -652,6 +706,42 @@ mod tests {
         assert!(ColorImage::from_rgb8(3, 2, &rgb[..17]).is_err());
         assert!(ColorImage::from_grey8(3, 2, &[0; 5]).is_err());
         assert!(ColorImage::from_rgb8(0, 0, &[]).is_err());
+    }
+
+    #[test]
+    fn a_grey_image_stored_once_is_its_three_plane_image() {
+        let (w, h) = (5, 4);
+        let grey: Vec<f32> = (0..w * h).map(|i| (i * 7 % 13) as f32 + 0.25).collect();
+        let once = ColorImage::from_grey(w, h, grey.clone()).unwrap();
+        let three = ColorImage::from_planes(w, h, [grey.clone(), grey.clone(), grey]).unwrap();
+        assert_eq!(once, three);
+        assert!(once.is_grey() && three.is_grey());
+        assert_eq!(once.planes(), three.planes());
+        let rect = Rect::new(1, 1, 3, 2);
+        assert_eq!(once.crop(rect).unwrap(), three.crop(rect).unwrap());
+        assert!(once.crop(rect).unwrap().is_grey());
+        assert_eq!(
+            once.turned(QuarterTurn::Clockwise),
+            three.turned(QuarterTurn::Clockwise)
+        );
+        assert_eq!(
+            once.rotated_crop(rect, 0.3).unwrap(),
+            three.rotated_crop(rect, 0.3).unwrap()
+        );
+        assert_eq!(once.with_gain(1.5), three.with_gain(1.5));
+        assert_eq!(once.grey(), three.grey());
+        assert_eq!(once.to_rgb8(), three.to_rgb8());
+        // Written as one plane, an image is grey; one channel written alone, it is not.
+        let mut written = three.clone();
+        written.grey_plane_mut()[3] = 100.0;
+        assert!(written.is_grey());
+        assert_eq!(written.get(2, 3, 0), 100.0);
+        let mut tinted = once.clone();
+        tinted.planes_mut()[1][0] = -1.0;
+        assert!(!tinted.is_grey());
+        assert_eq!((tinted.get(0, 0, 0), tinted.get(1, 0, 0)), (once.get(0, 0, 0), -1.0));
+        assert!(ColorImage::from_grey(w, h, vec![0.0; w * h - 1]).is_err());
+        assert!(ColorImage::from_grey(0, h, Vec::new()).is_err());
     }
 
     #[test]

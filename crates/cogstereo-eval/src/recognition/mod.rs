@@ -129,7 +129,7 @@ type Encoded = Vec<Vec<FeatureVector>>;
 fn pixel_vector(img: &ColorImage, config: &FeatureConfig) -> Result<FeatureVector> {
     let small = resize(img, img.rect(), config.size.unwrap_or(DEFAULT_SAMPLE_SIZE))?;
     Ok(FeatureVector::new(
-        small.planes().iter().flatten().map(|&v| f64::from(v)).collect(),
+        small.planes().into_iter().flatten().map(|&v| f64::from(v)).collect(),
     )?)
 }
 

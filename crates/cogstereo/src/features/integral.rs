@@ -13,7 +13,7 @@
 //! origin (the rows above and the columns left of the region are passed through, not kept), so a
 //! window's features do not depend on which cells were kept: bit for bit.
 
-use super::spatial::time_matrices;
+use super::spatial::{time_matrices, TimeMatrices};
 use super::stats::Moments;
 use super::{DOMAIN_LEN, MATRICES_PER_DOMAIN, STATS_PER_MATRIX};
 use crate::image::ColorImage;
@@ -162,7 +162,7 @@ impl TimeIntegrals {
     /// Tables over the whole image.
     pub fn new(img: &ColorImage) -> Self {
         let (w, h) = (img.width(), img.height());
-        Self::from_parts(&time_matrices(img), w, h, &TableRegion::whole(w, h))
+        Self::from_parts(TimeMatrices::of(img).all(), w, h, &TableRegion::whole(w, h))
     }
 
     /// Tables over table rows `band.start..=band.end` (windows inside rows `band`), every
@@ -177,12 +177,12 @@ impl TimeIntegrals {
         for x in 0..=w {
             region.add_col(x);
         }
-        Self::from_parts(&time_matrices(img), w, h, &region)
+        Self::from_parts(TimeMatrices::of(img).all(), w, h, &region)
     }
 
     /// The cells `region` keeps of the tables of six already computed `w` x `h` matrices (see
     /// [`time_matrices`]): equal, cell for cell and bit for bit, to those of the whole tables.
-    pub fn build(mats: &[Vec<f32>; MATRICES_PER_DOMAIN], w: usize, h: usize, region: &TableRegion) -> Result<Self> {
+    pub fn build(mats: [&[f32]; MATRICES_PER_DOMAIN], w: usize, h: usize, region: &TableRegion) -> Result<Self> {
         if region.image_size() != (w, h) || mats.iter().any(|m| m.len() != w * h) {
             return Err(Error::InvalidParameter {
                 name: "summed-area tables",
@@ -209,8 +209,7 @@ impl TimeIntegrals {
     }
 
     /// [`TimeIntegrals::build`] on sizes known to agree.
-    fn from_parts(mats: &[Vec<f32>; MATRICES_PER_DOMAIN], w: usize, h: usize, region: &TableRegion) -> Self {
-        let planes: [&[f32]; MATRICES_PER_DOMAIN] = std::array::from_fn(|m| mats[m].as_slice());
+    fn from_parts(planes: [&[f32]; MATRICES_PER_DOMAIN], w: usize, h: usize, region: &TableRegion) -> Self {
         let cols = kept(&region.cols);
         Self {
             width: w,
@@ -512,9 +511,9 @@ mod tests {
         assert_eq!(a.cells(), 3 * 3);
         assert!(TableRegion::empty(50, 40).is_empty());
         let img = noise_image(50, 40, 1);
-        let t = TimeIntegrals::build(&time_matrices(&img), 50, 40, &a).unwrap();
+        let t = TimeIntegrals::build(TimeMatrices::of(&img).all(), 50, 40, &a).unwrap();
         assert_eq!(t.bytes(), a.bytes());
-        assert!(TimeIntegrals::build(&time_matrices(&img), 50, 40, &TableRegion::empty(49, 40)).is_err());
+        assert!(TimeIntegrals::build(TimeMatrices::of(&img).all(), 50, 40, &TableRegion::empty(49, 40)).is_err());
     }
 
     proptest! {
@@ -549,8 +548,8 @@ mod tests {
                 })
                 .collect();
             let region = TableRegion::of_rects(w, h, rects.iter().copied());
-            let mats = time_matrices(&img);
-            let part = TimeIntegrals::build(&mats, w, h, &region).unwrap();
+            let mats = TimeMatrices::of(&img);
+            let part = TimeIntegrals::build(mats.all(), w, h, &region).unwrap();
             let whole = TimeIntegrals::new(&img);
             prop_assert_eq!(part.bytes(), region.bytes());
             prop_assert!(whole.covers(&region) && part.covers(&region));

@@ -218,27 +218,44 @@ crate::avx2_dispatch! {
     }
 }
 
-/// The six time-domain matrices `[R0, G0, B0, R1, G1, B1]` (Eq. 3 and 6) of an image.
-/// A grey image's channels are filtered once and copied.
-pub fn time_matrices(img: &ColorImage) -> [Vec<f32>; MATRICES_PER_DOMAIN] {
-    let (w, h) = (img.width(), img.height());
-    if img.is_grey() {
-        let smoothed = smooth(img.plane(0), w, h);
-        let grad = sobel_magnitude(&smoothed, w, h);
-        return [
-            smoothed.clone(),
-            smoothed.clone(),
-            smoothed,
-            grad.clone(),
-            grad.clone(),
-            grad,
-        ];
+/// The six time-domain matrices `[R0, G0, B0, R1, G1, B1]` (Eq. 3 and 6) of an image, a grey
+/// image's equal ones stored once: its channels are filtered once, `R0 = G0 = B0` and
+/// `R1 = G1 = B1`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimeMatrices {
+    /// The six matrices; of a grey image only the smoothed plane and its gradient.
+    stored: Vec<Vec<f32>>,
+}
+
+impl TimeMatrices {
+    /// The matrices of `img`.
+    pub fn of(img: &ColorImage) -> Self {
+        let (w, h) = (img.width(), img.height());
+        if img.is_grey() {
+            let smoothed = smooth(img.plane(0), w, h);
+            let grad = sobel_magnitude(&smoothed, w, h);
+            return Self {
+                stored: vec![smoothed, grad],
+            };
+        }
+        let smoothed: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| smooth(img.plane(c), w, h));
+        let grads: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| sobel_magnitude(&smoothed[c], w, h));
+        Self {
+            stored: smoothed.into_iter().chain(grads).collect(),
+        }
     }
-    let smoothed: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| smooth(img.plane(c), w, h));
-    let grads: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| sobel_magnitude(&smoothed[c], w, h));
-    let [r0, g0, b0] = smoothed;
-    let [r1, g1, b1] = grads;
-    [r0, g0, b0, r1, g1, b1]
+
+    /// The six matrices, in order.
+    pub fn all(&self) -> [&[f32]; MATRICES_PER_DOMAIN] {
+        let grey = self.stored.len() < MATRICES_PER_DOMAIN;
+        std::array::from_fn(|m| self.stored[if grey { m / CHANNELS } else { m }].as_slice())
+    }
+}
+
+/// The six time-domain matrices `[R0, G0, B0, R1, G1, B1]` (Eq. 3 and 6) of an image, each its
+/// own plane ([`TimeMatrices`] keeps a grey image's once).
+pub fn time_matrices(img: &ColorImage) -> [Vec<f32>; MATRICES_PER_DOMAIN] {
+    TimeMatrices::of(img).all().map(<[f32]>::to_vec)
 }
 
 /// Eq. 7-10 on one matrix in sample coordinates (u = column, v = row, from 0).

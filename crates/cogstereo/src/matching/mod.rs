@@ -523,7 +523,7 @@ impl<'a> StereoMatcher<'a> {
     fn contrast(&self, rect: Rect) -> Option<f64> {
         let img = self.left.image();
         self.noise_sigma()
-            .map(|sigma| texture::row_contrast(img.planes(), img.width(), rect, &sigma))
+            .map(|sigma| texture::row_contrast(&img.planes(), img.width(), rect, &sigma))
     }
 
     /// The 3D point of a match's window centre (OpenCV's pixel-centre convention, that of the

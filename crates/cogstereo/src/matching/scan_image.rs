@@ -19,8 +19,8 @@
 //! scan of a window reads, and the windows announced) is at the end of this file.
 
 use crate::features::integral::{TableRegion, TimeIntegrals};
-use crate::features::spatial::time_matrices;
-use crate::features::{frequency, Domain, FeatureVector, MATRICES_PER_DOMAIN};
+use crate::features::spatial::TimeMatrices;
+use crate::features::{frequency, Domain, FeatureVector};
 use crate::image::ColorImage;
 use crate::sampling::{resize, SampleSize};
 use crate::{Error, Rect, Result};
@@ -99,7 +99,7 @@ pub type ScanTables<'s> = Cow<'s, TimeIntegrals>;
 /// (which reads the matrices) never pays for them.
 pub struct ScanImage<'a> {
     pub(super) img: Cow<'a, ColorImage>,
-    pub(super) matrices: [Vec<f32>; MATRICES_PER_DOMAIN],
+    pub(super) matrices: TimeMatrices,
     config: TableConfig,
     shared: OnceLock<TimeIntegrals>,
     /// Scans that asked for tables so far.
@@ -119,7 +119,7 @@ impl<'a> ScanImage<'a> {
 
     pub(super) fn with_config(img: Cow<'a, ColorImage>, config: TableConfig) -> Self {
         Self {
-            matrices: time_matrices(&img),
+            matrices: TimeMatrices::of(&img),
             img,
             config,
             shared: OnceLock::new(),
@@ -150,7 +150,7 @@ impl<'a> ScanImage<'a> {
 
     /// The cells of `region` over the whole image's matrices.
     fn build(&self, region: &TableRegion) -> Result<TimeIntegrals> {
-        TimeIntegrals::build(&self.matrices, self.img.width(), self.img.height(), region)
+        TimeIntegrals::build(self.matrices.all(), self.img.width(), self.img.height(), region)
     }
 
     /// Tables that hold `region`, the cells one scan of `window` reads: the shared tables where

@@ -128,12 +128,13 @@ pub(crate) fn noise_sigma(grey: &[f32], width: usize, height: usize) -> Result<f
 /// colour `planes` (each `width` wide), and `n = 2 sum_c sigma_c^2` what the noise of
 /// `noise_sigma` (per plane) alone gives them. Colour, because the votes match colour: a red buoy
 /// on water of its grey level has contrast. 0 for a window narrower than 2 pixels.
-pub(crate) fn row_contrast(planes: &[Vec<f32>], width: usize, rect: Rect, noise_sigma: &[f64]) -> f64 {
+pub(crate) fn row_contrast(planes: &[impl AsRef<[f32]>], width: usize, rect: Rect, noise_sigma: &[f64]) -> f64 {
     if rect.w < 2 || rect.h == 0 {
         return 0.0;
     }
     let mut sum = 0.0f64;
     for plane in planes {
+        let plane = plane.as_ref();
         for y in rect.y..rect.bottom() {
             let row = &plane[y * width + rect.x..y * width + rect.right()];
             let s: f32 = row.windows(2).map(|p| (p[1] - p[0]) * (p[1] - p[0])).sum();

@@ -31,23 +31,22 @@ impl GreyIntegral {
     }
 
     /// The tables: row by row, the previous row's sums plus this row's running sums, each row
-    /// made in a buffer of one row and appended (the table is written once, never zeroed).
+    /// written in place from the one above it (fresh zeroed memory, written once, never copied).
     fn tables(&self) -> &[f64] {
         self.sums.get_or_init(|| {
             let stride = 2 * (self.width + 1);
-            let mut t = Vec::with_capacity(stride * (self.height + 1));
-            let mut sums = vec![0.0; stride];
-            t.extend_from_slice(&sums);
-            for row in self.grey.chunks_exact(self.width) {
+            let mut t = vec![0.0; stride * (self.height + 1)];
+            for (y, row) in self.grey.chunks_exact(self.width).enumerate() {
+                let (done, rest) = t.split_at_mut((y + 1) * stride);
+                let above = &done[y * stride + 2..];
                 let (mut r, mut r2) = (0.0, 0.0);
-                for (&g, s) in row.iter().zip(sums[2..].chunks_exact_mut(2)) {
+                for ((s, a), &g) in rest[2..stride].chunks_exact_mut(2).zip(above.chunks_exact(2)).zip(row) {
                     let g = f64::from(g);
                     r += g;
                     r2 += g * g;
-                    s[0] += r;
-                    s[1] += r2;
+                    s[0] = a[0] + r;
+                    s[1] = a[1] + r2;
                 }
-                t.extend_from_slice(&sums);
             }
             t
         })

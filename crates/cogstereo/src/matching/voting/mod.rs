@@ -160,8 +160,8 @@ impl StereoMatcher<'_> {
     pub(super) fn ballot(&self, rect: Rect, max_d: usize) -> Option<Ballot> {
         let (w, h) = (self.left.img.width(), self.left.img.height());
         let matrices = votes::Matrices {
-            left: &self.left.matrices,
-            right: &self.right.matrices,
+            left: self.left.matrices.all(),
+            right: self.right.matrices.all(),
             width: w,
             height: h,
         };

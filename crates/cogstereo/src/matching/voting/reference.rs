@@ -96,8 +96,8 @@ pub(super) fn reference_vote(m: Matrices<'_>, win: crate::Rect, max_d: usize, cf
         h: lreg.h,
     };
     let weights = cfg.weights();
-    let lm: Vec<Vec<f32>> = (0..6).map(|c| crop(&left[c], width, lreg, weights[c])).collect();
-    let rm: Vec<Vec<f32>> = (0..6).map(|c| crop(&right[c], width, rreg, weights[c])).collect();
+    let lm: Vec<Vec<f32>> = (0..6).map(|c| crop(left[c], width, lreg, weights[c])).collect();
+    let rm: Vec<Vec<f32>> = (0..6).map(|c| crop(right[c], width, rreg, weights[c])).collect();
     let n = ((2 * r + 1) * (2 * r + 1)) as f32;
 
     // Per-channel box sums of both images (needed once), pooled variances.

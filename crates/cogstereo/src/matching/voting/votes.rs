@@ -52,8 +52,8 @@ impl VoteParams {
 /// what the pixels vote on.
 #[derive(Clone, Copy)]
 pub(crate) struct Matrices<'a> {
-    pub left: &'a [Vec<f32>; MATRICES],
-    pub right: &'a [Vec<f32>; MATRICES],
+    pub left: [&'a [f32]; MATRICES],
+    pub right: [&'a [f32]; MATRICES],
     pub width: usize,
     pub height: usize,
 }
@@ -308,14 +308,7 @@ fn lanes_argmax(scores: &[f32], step: usize, nd: usize, base: usize) -> ([f32; L
 
 /// Row `y`, columns `x0 .. x0 + len` of the six matrices, weighted and centred, into `slot`.
 #[inline(always)]
-fn load_row(
-    mats: &[Vec<f32>; MATRICES],
-    width: usize,
-    y: usize,
-    x0: usize,
-    weights: &[f32; MATRICES],
-    slot: &mut [f32],
-) {
+fn load_row(mats: &[&[f32]; MATRICES], width: usize, y: usize, x0: usize, weights: &[f32; MATRICES], slot: &mut [f32]) {
     let len = slot.len() / MATRICES;
     for (c, dst) in slot.chunks_exact_mut(len).enumerate() {
         let centre = if c < COLOUR_MATRICES { COLOUR_CENTRE } else { 0.0 };
@@ -492,8 +485,8 @@ fn vote_with(m: Matrices<'_>, win: crate::Rect, max_d: usize, cfg: &VoteParams, 
 
 /// The arguments of [`vote`] that the row loop reads.
 struct VoteInput<'a> {
-    left: &'a [Vec<f32>; MATRICES],
-    right: &'a [Vec<f32>; MATRICES],
+    left: [&'a [f32]; MATRICES],
+    right: [&'a [f32]; MATRICES],
     width: usize,
     win: crate::Rect,
     max_d: usize,
@@ -598,9 +591,9 @@ fn vote_in(s: &mut Scratch, sp: &Span, input: &VoteInput) -> Option<Ballot> {
         for yn in first_new..=y + r {
             let slot = yn % k;
             let lslot = &mut s.left_rows[slot * MATRICES * sp.lw..(slot + 1) * MATRICES * sp.lw];
-            load_row(left, width, yn, sp.lx0, &weights, lslot);
+            load_row(&left, width, yn, sp.lx0, &weights, lslot);
             let rslot = &mut s.right_rows[slot * MATRICES * sp.rw..(slot + 1) * MATRICES * sp.rw];
-            load_row(right, width, yn, sp.rx0, &weights, rslot);
+            load_row(&right, width, yn, sp.rx0, &weights, rslot);
             let lslot = &s.left_rows[slot * MATRICES * sp.lw..(slot + 1) * MATRICES * sp.lw];
             let rslot = &s.right_rows[slot * MATRICES * sp.rw..(slot + 1) * MATRICES * sp.rw];
             for d in 0..nd {

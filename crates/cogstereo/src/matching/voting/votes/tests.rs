@@ -11,8 +11,8 @@ use proptest::prelude::*;
 /// a flat patch (textureless) and noise from `seed`.
 fn mats<'a>(l: &'a [Vec<f32>; 6], r: &'a [Vec<f32>; 6], width: usize, height: usize) -> Matrices<'a> {
     Matrices {
-        left: l,
-        right: r,
+        left: std::array::from_fn(|m| l[m].as_slice()),
+        right: std::array::from_fn(|m| r[m].as_slice()),
         width,
         height,
     }
