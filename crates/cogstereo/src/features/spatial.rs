@@ -131,11 +131,15 @@ pub fn separable3(src: &[f32], width: usize, height: usize, kx: [f32; 3], ky: [f
 crate::avx2_dispatch! {
     /// [`separable3`] streaming through a ring of row passes.
     fn separable3_rows(src: &[f32], width: usize, height: usize, kx: [f32; 3], ky: [f32; 3]) -> Vec<f32> {
-        let mut out = vec![0.0f32; width * height];
+        // Each row is made in a buffer of one row and appended: the plane is written once,
+        // never zeroed first.
+        let mut out = Vec::with_capacity(width * height);
         let mut ring = RowRing::new(width, kx);
-        for (y, dst) in out.chunks_exact_mut(width).enumerate() {
+        let mut dst = vec![0.0f32; width];
+        for y in 0..height {
             let [a, b, c] = ring.slots(src, width, height, y);
-            column_pass(&ring.rows[a], &ring.rows[b], &ring.rows[c], ky, dst);
+            column_pass(&ring.rows[a], &ring.rows[b], &ring.rows[c], ky, &mut dst);
+            out.extend_from_slice(&dst);
         }
         out
     }
@@ -201,18 +205,20 @@ crate::avx2_dispatch! {
     /// one row at a time, and are never stored whole.
     fn sobel_magnitude_rows(src: &[f32], width: usize, height: usize) -> Vec<f32> {
         // C_h differentiates across rows, C_v across columns.
-        let mut out = vec![0.0f32; width * height];
+        // Each row is made in a buffer of one row and appended, as in `separable3_rows`.
+        let mut out = Vec::with_capacity(width * height);
         let mut h_ring = RowRing::new(width, SOBEL_SMOOTH);
         let mut v_ring = RowRing::new(width, SOBEL_DIFF);
-        let mut gv = vec![0.0f32; width];
-        for (y, dst) in out.chunks_exact_mut(width).enumerate() {
+        let (mut dst, mut gv) = (vec![0.0f32; width], vec![0.0f32; width]);
+        for y in 0..height {
             let [a, b, c] = h_ring.slots(src, width, height, y);
-            column_pass(&h_ring.rows[a], &h_ring.rows[b], &h_ring.rows[c], SOBEL_DIFF, dst);
+            column_pass(&h_ring.rows[a], &h_ring.rows[b], &h_ring.rows[c], SOBEL_DIFF, &mut dst);
             let [a, b, c] = v_ring.slots(src, width, height, y);
             column_pass(&v_ring.rows[a], &v_ring.rows[b], &v_ring.rows[c], SOBEL_SMOOTH, &mut gv);
             for (h, v) in dst.iter_mut().zip(&gv) {
                 *h = (*h * *h + v * v).sqrt();
             }
+            out.extend_from_slice(&dst);
         }
         out
     }

@@ -153,19 +153,14 @@ pub fn remap(img: &ColorImage, table: &RemapTable) -> Result<ColorImage> {
 /// A source pixel that no output pixel reads (the output is 0 there).
 const OUTSIDE: u32 = u32::MAX;
 
-/// Bits of [`Tap::at`] above the source index: whether the right neighbour, and the lower one,
-/// are read (they are not on the last column or row, as [`bilinear`] clamps them).
-const STEP_RIGHT: u32 = 1 << 31;
-const STEP_DOWN: u32 = 1 << 30;
-/// A source of this many pixels or more cannot be planned: its indices would reach the step bits.
-const MAX_SOURCE_PIXELS: usize = STEP_DOWN as usize;
-
-/// One output pixel of a [`RemapPlan`]: the index of its top-left source pixel with the steps to
-/// its right and lower neighbours in its top bits ([`STEP_RIGHT`], [`STEP_DOWN`]), and the
-/// weights; 12 bytes, since a frame's remap streams through one per output pixel.
+/// One output pixel of a [`RemapPlan`]: the index of its top-left source pixel, the steps to the
+/// right and lower neighbours (0 on the last column or row, as [`bilinear`] clamps them), and
+/// the weights.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Tap {
     at: u32,
+    right: u32,
+    down: u32,
     fx: f32,
     fy: f32,
 }
@@ -193,7 +188,7 @@ impl RemapPlan {
                 reason: format!("maps must hold {}x{} = {n} entries", table.width, table.height),
             });
         }
-        if src_width == 0 || src_height == 0 || src_width.saturating_mul(src_height) >= MAX_SOURCE_PIXELS {
+        if src_width == 0 || src_height == 0 || src_width.saturating_mul(src_height) >= OUTSIDE as usize {
             return Err(Error::InvalidParameter {
                 name: "remap source",
                 reason: format!("a {src_width}x{src_height} source cannot be remapped"),
@@ -210,15 +205,18 @@ impl RemapPlan {
                 if !(p.x >= 0.0 && p.y >= 0.0 && p.x <= max_x && p.y <= max_y) {
                     return Tap {
                         at: OUTSIDE,
+                        right: 0,
+                        down: 0,
                         fx: 0.0,
                         fy: 0.0,
                     };
                 }
                 let (x0, y0) = (p.x.floor() as usize, p.y.floor() as usize);
                 let (x1, y1) = ((x0 + 1).min(src_width - 1), (y0 + 1).min(src_height - 1));
-                let steps = if x1 > x0 { STEP_RIGHT } else { 0 } | if y1 > y0 { STEP_DOWN } else { 0 };
                 Tap {
-                    at: (y0 * src_width + x0) as u32 | steps,
+                    at: (y0 * src_width + x0) as u32,
+                    right: (x1 - x0) as u32,
+                    down: ((y1 - y0) * src_width) as u32,
                     fx: (p.x - x0 as f64) as f32,
                     fy: (p.y - y0 as f64) as f32,
                 }
@@ -252,14 +250,12 @@ impl RemapPlan {
 
     /// One plane remapped into `out` (the output's size).
     fn plane_into(&self, plane: &[f32], out: &mut [f32]) {
-        let down = self.src_width;
         for (o, t) in out.iter_mut().zip(&self.taps) {
             *o = if t.at == OUTSIDE {
                 0.0
             } else {
-                let i = (t.at & !(STEP_RIGHT | STEP_DOWN)) as usize;
-                let r = usize::from(t.at & STEP_RIGHT != 0);
-                let d = if t.at & STEP_DOWN != 0 { down } else { 0 };
+                let i = t.at as usize;
+                let (r, d) = (t.right as usize, t.down as usize);
                 let (a, b, c, e) = (plane[i], plane[i + r], plane[i + d], plane[i + d + r]);
                 let top = a + t.fx * (b - a);
                 let bottom = c + t.fx * (e - c);

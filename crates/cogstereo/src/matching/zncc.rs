@@ -31,21 +31,23 @@ impl GreyIntegral {
     }
 
     /// The tables: row by row, the previous row's sums plus this row's running sums, each row
-    /// written in place from the one above it (fresh zeroed memory, written once, never copied).
+    /// appended as a copy of the row above (still in cache) and added to in place: the table's
+    /// memory is written once, never zeroed first.
     fn tables(&self) -> &[f64] {
         self.sums.get_or_init(|| {
             let stride = 2 * (self.width + 1);
-            let mut t = vec![0.0; stride * (self.height + 1)];
-            for (y, row) in self.grey.chunks_exact(self.width).enumerate() {
-                let (done, rest) = t.split_at_mut((y + 1) * stride);
-                let above = &done[y * stride + 2..];
+            let mut t = Vec::with_capacity(stride * (self.height + 1));
+            t.resize(stride, 0.0);
+            for row in self.grey.chunks_exact(self.width) {
+                let above = t.len() - stride;
+                t.extend_from_within(above..);
                 let (mut r, mut r2) = (0.0, 0.0);
-                for ((s, a), &g) in rest[2..stride].chunks_exact_mut(2).zip(above.chunks_exact(2)).zip(row) {
+                for (&g, s) in row.iter().zip(t[above + stride + 2..].chunks_exact_mut(2)) {
                     let g = f64::from(g);
                     r += g;
                     r2 += g * g;
-                    s[0] = a[0] + r;
-                    s[1] = a[1] + r2;
+                    s[0] += r;
+                    s[1] += r2;
                 }
             }
             t
