@@ -310,6 +310,12 @@ impl ColorImage {
             QuarterTurn::None | QuarterTurn::Half => (w, h),
             QuarterTurn::Clockwise | QuarterTurn::Anticlockwise => (h, w),
         };
+        match turn {
+            QuarterTurn::None => return self.clone(),
+            // Pixel (x, y) takes (w-1-x, h-1-y): index i takes n-1-i, the plane reversed.
+            QuarterTurn::Half => return self.with_planes(w, h, |c| self.plane(c).iter().rev().copied().collect()),
+            QuarterTurn::Clockwise | QuarterTurn::Anticlockwise => {}
+        }
         self.with_planes(ow, oh, |c| {
             let src = self.plane(c);
             let mut out = Vec::with_capacity(w * h);
@@ -706,6 +712,24 @@ mod tests {
         assert!(ColorImage::from_rgb8(3, 2, &rgb[..17]).is_err());
         assert!(ColorImage::from_grey8(3, 2, &[0; 5]).is_err());
         assert!(ColorImage::from_rgb8(0, 0, &[]).is_err());
+    }
+
+    #[test]
+    fn every_turn_takes_each_pixel_from_its_source() {
+        let (w, h) = (5, 3);
+        let plane = |k: usize| (0..w * h).map(|i| (i * 3 + k * 50) as f32).collect();
+        let img = ColorImage::from_planes(w, h, [plane(0), plane(1), plane(2)]).unwrap();
+        for turn in QuarterTurn::ALL {
+            let out = img.turned(turn);
+            for c in 0..CHANNELS {
+                for y in 0..out.height() {
+                    for x in 0..out.width() {
+                        let (sx, sy) = turn.source(x, y, w, h);
+                        assert_eq!(out.get(c, x, y), img.get(c, sx, sy), "{turn:?} ({x}, {y})");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
