@@ -15,6 +15,7 @@ use crate::features::FeatureConfig;
 use crate::image::{ColorImage, QuarterTurn};
 use crate::recognition::{Possibility, RecognitionConfig, Recognizer};
 use crate::{Rect, Result};
+use std::collections::HashMap;
 
 /// The first step, as a share of the window's side; it halves when nothing improves.
 pub const REFINE_STEP: f64 = 1.0 / 12.0;
@@ -53,12 +54,25 @@ pub struct Placed {
 /// than the best so far; a round without a gain halves the step, and the climb ends after
 /// `rounds` rounds or once the step is under half a pixel on both sides. `eval` gives `None` for
 /// a window that is not a candidate.
-fn climb<T>(
+///
+/// `eval` is a function of the window: each window is scored once and its score remembered. A
+/// step under a pixel still moves by one, so the last rounds of a climb that no longer gains
+/// try the same windows again, and a move back to an earlier box asks for it again.
+fn climb<T: Clone>(
     (width, height): (usize, usize),
     start: (Rect, T, f64),
     rounds: usize,
     mut eval: impl FnMut(Rect) -> Result<Option<(T, f64)>>,
 ) -> Result<(Rect, T, f64)> {
+    let mut scored: HashMap<Rect, Option<(T, f64)>> = HashMap::new();
+    let mut eval = |rect: Rect| -> Result<Option<(T, f64)>> {
+        if let Some(known) = scored.get(&rect) {
+            return Ok(known.clone());
+        }
+        let value = eval(rect)?;
+        scored.insert(rect, value.clone());
+        Ok(value)
+    };
     let mut best = start;
     let mut step = REFINE_STEP;
     for _ in 0..rounds {
@@ -202,6 +216,28 @@ mod tests {
     use super::*;
     use crate::pipeline::Preset;
     use crate::teaching::one_box::teach;
+
+    #[test]
+    fn a_climb_scores_each_window_once_and_reaches_the_peak() {
+        let target = Rect::new(40, 30, 52, 69);
+        let value = |r: Rect| {
+            let d = |a: usize, b: usize| (a as f64 - b as f64).powi(2);
+            -(d(r.x, target.x) + d(r.y, target.y) + d(r.w, target.w) + d(r.h, target.h))
+        };
+        let mut seen = std::collections::HashSet::new();
+        let mut twice = 0;
+        // Sizes move by two: the start has the peak's parities.
+        let start = Rect::new(44, 25, 50, 75);
+        let (rect, (), v) = climb((200, 150), (start, (), value(start)), 16, |r| {
+            if !seen.insert(r) {
+                twice += 1;
+            }
+            Ok(Some(((), value(r))))
+        })
+        .unwrap();
+        assert_eq!((rect, v), (target, 0.0));
+        assert_eq!(twice, 0, "a window scored twice");
+    }
 
     /// A grey image with a tall textured patch (hash noise, repeating nowhere else) at `at`.
     fn scene(at: Rect) -> ColorImage {
