@@ -131,11 +131,15 @@ pub fn separable3(src: &[f32], width: usize, height: usize, kx: [f32; 3], ky: [f
 crate::avx2_dispatch! {
     /// [`separable3`] streaming through a ring of row passes.
     fn separable3_rows(src: &[f32], width: usize, height: usize, kx: [f32; 3], ky: [f32; 3]) -> Vec<f32> {
-        let mut out = vec![0.0f32; width * height];
+        // Each row is made in a buffer of one row and appended: the plane is written once,
+        // never zeroed first.
+        let mut out = Vec::with_capacity(width * height);
         let mut ring = RowRing::new(width, kx);
-        for (y, dst) in out.chunks_exact_mut(width).enumerate() {
+        let mut dst = vec![0.0f32; width];
+        for y in 0..height {
             let [a, b, c] = ring.slots(src, width, height, y);
-            column_pass(&ring.rows[a], &ring.rows[b], &ring.rows[c], ky, dst);
+            column_pass(&ring.rows[a], &ring.rows[b], &ring.rows[c], ky, &mut dst);
+            out.extend_from_slice(&dst);
         }
         out
     }
@@ -201,44 +205,63 @@ crate::avx2_dispatch! {
     /// one row at a time, and are never stored whole.
     fn sobel_magnitude_rows(src: &[f32], width: usize, height: usize) -> Vec<f32> {
         // C_h differentiates across rows, C_v across columns.
-        let mut out = vec![0.0f32; width * height];
+        // Each row is made in a buffer of one row and appended, as in `separable3_rows`.
+        let mut out = Vec::with_capacity(width * height);
         let mut h_ring = RowRing::new(width, SOBEL_SMOOTH);
         let mut v_ring = RowRing::new(width, SOBEL_DIFF);
-        let mut gv = vec![0.0f32; width];
-        for (y, dst) in out.chunks_exact_mut(width).enumerate() {
+        let (mut dst, mut gv) = (vec![0.0f32; width], vec![0.0f32; width]);
+        for y in 0..height {
             let [a, b, c] = h_ring.slots(src, width, height, y);
-            column_pass(&h_ring.rows[a], &h_ring.rows[b], &h_ring.rows[c], SOBEL_DIFF, dst);
+            column_pass(&h_ring.rows[a], &h_ring.rows[b], &h_ring.rows[c], SOBEL_DIFF, &mut dst);
             let [a, b, c] = v_ring.slots(src, width, height, y);
             column_pass(&v_ring.rows[a], &v_ring.rows[b], &v_ring.rows[c], SOBEL_SMOOTH, &mut gv);
             for (h, v) in dst.iter_mut().zip(&gv) {
                 *h = (*h * *h + v * v).sqrt();
             }
+            out.extend_from_slice(&dst);
         }
         out
     }
 }
 
-/// The six time-domain matrices `[R0, G0, B0, R1, G1, B1]` (Eq. 3 and 6) of an image.
-/// A grey image's channels are filtered once and copied.
-pub fn time_matrices(img: &ColorImage) -> [Vec<f32>; MATRICES_PER_DOMAIN] {
-    let (w, h) = (img.width(), img.height());
-    if img.is_grey() {
-        let smoothed = smooth(img.plane(0), w, h);
-        let grad = sobel_magnitude(&smoothed, w, h);
-        return [
-            smoothed.clone(),
-            smoothed.clone(),
-            smoothed,
-            grad.clone(),
-            grad.clone(),
-            grad,
-        ];
+/// The six time-domain matrices `[R0, G0, B0, R1, G1, B1]` (Eq. 3 and 6) of an image, a grey
+/// image's equal ones stored once: its channels are filtered once, `R0 = G0 = B0` and
+/// `R1 = G1 = B1`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimeMatrices {
+    /// The six matrices; of a grey image only the smoothed plane and its gradient.
+    stored: Vec<Vec<f32>>,
+}
+
+impl TimeMatrices {
+    /// The matrices of `img`.
+    pub fn of(img: &ColorImage) -> Self {
+        let (w, h) = (img.width(), img.height());
+        if img.is_grey() {
+            let smoothed = smooth(img.plane(0), w, h);
+            let grad = sobel_magnitude(&smoothed, w, h);
+            return Self {
+                stored: vec![smoothed, grad],
+            };
+        }
+        let smoothed: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| smooth(img.plane(c), w, h));
+        let grads: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| sobel_magnitude(&smoothed[c], w, h));
+        Self {
+            stored: smoothed.into_iter().chain(grads).collect(),
+        }
     }
-    let smoothed: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| smooth(img.plane(c), w, h));
-    let grads: [Vec<f32>; CHANNELS] = std::array::from_fn(|c| sobel_magnitude(&smoothed[c], w, h));
-    let [r0, g0, b0] = smoothed;
-    let [r1, g1, b1] = grads;
-    [r0, g0, b0, r1, g1, b1]
+
+    /// The six matrices, in order.
+    pub fn all(&self) -> [&[f32]; MATRICES_PER_DOMAIN] {
+        let grey = self.stored.len() < MATRICES_PER_DOMAIN;
+        std::array::from_fn(|m| self.stored[if grey { m / CHANNELS } else { m }].as_slice())
+    }
+}
+
+/// The six time-domain matrices `[R0, G0, B0, R1, G1, B1]` (Eq. 3 and 6) of an image, each its
+/// own plane ([`TimeMatrices`] keeps a grey image's once).
+pub fn time_matrices(img: &ColorImage) -> [Vec<f32>; MATRICES_PER_DOMAIN] {
+    TimeMatrices::of(img).all().map(<[f32]>::to_vec)
 }
 
 /// Eq. 7-10 on one matrix in sample coordinates (u = column, v = row, from 0).

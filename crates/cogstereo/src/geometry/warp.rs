@@ -274,7 +274,7 @@ impl RemapPlan {
     }
 
     /// `img` resampled through the plan: [`remap`] with the plan's table, bit for bit. A grey
-    /// image (three equal planes) is resampled once and the result copied.
+    /// image (three equal planes) is resampled once, into a grey image.
     pub fn remap(&self, img: &ColorImage) -> Result<ColorImage> {
         self.remap_reusing(img, None)
     }
@@ -282,12 +282,10 @@ impl RemapPlan {
     /// `img` resampled into `out`, of the output's size; every pixel is written.
     fn remap_into(&self, img: &ColorImage, mut out: ColorImage) -> Result<ColorImage> {
         self.check_source(img)?;
-        self.plane_into(img.plane(0), out.plane_mut(0));
         if img.is_grey() {
-            let [r, g, b] = out.planes_mut();
-            g.copy_from_slice(r);
-            b.copy_from_slice(r);
+            self.plane_into(img.plane(0), out.grey_plane_mut());
         } else {
+            self.plane_into(img.plane(0), out.plane_mut(0));
             for c in 1..CHANNELS {
                 self.plane_into(img.plane(c), out.plane_mut(c));
             }

@@ -31,23 +31,24 @@ impl GreyIntegral {
     }
 
     /// The tables: row by row, the previous row's sums plus this row's running sums, each row
-    /// made in a buffer of one row and appended (the table is written once, never zeroed).
+    /// appended as a copy of the row above (still in cache) and added to in place: the table's
+    /// memory is written once, never zeroed first.
     fn tables(&self) -> &[f64] {
         self.sums.get_or_init(|| {
             let stride = 2 * (self.width + 1);
             let mut t = Vec::with_capacity(stride * (self.height + 1));
-            let mut sums = vec![0.0; stride];
-            t.extend_from_slice(&sums);
+            t.resize(stride, 0.0);
             for row in self.grey.chunks_exact(self.width) {
+                let above = t.len() - stride;
+                t.extend_from_within(above..);
                 let (mut r, mut r2) = (0.0, 0.0);
-                for (&g, s) in row.iter().zip(sums[2..].chunks_exact_mut(2)) {
+                for (&g, s) in row.iter().zip(t[above + stride + 2..].chunks_exact_mut(2)) {
                     let g = f64::from(g);
                     r += g;
                     r2 += g * g;
                     s[0] += r;
                     s[1] += r2;
                 }
-                t.extend_from_slice(&sums);
             }
             t
         })
