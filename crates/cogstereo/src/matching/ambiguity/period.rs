@@ -405,7 +405,6 @@ pub(crate) fn resolve(
         if holding(usual) == Some(f.pick) && f.reach <= CONFIRM_REACH {
             let confirmed = PeriodMargin {
                 margin: f.margin,
-                widened: Some(f.reach),
                 confirmed: true,
                 ..result
             };
