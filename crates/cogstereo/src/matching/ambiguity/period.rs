@@ -166,14 +166,19 @@ pub(crate) type SupportScore<'a> = &'a dyn Fn(Rect, usize) -> f64;
 /// slanted surface). A window whose own pattern repeats at another lag than its curve's peaks
 /// is not ambiguous by its period.
 pub(crate) fn explains(period: &Period, cands: &[usize]) -> bool {
-    let lag = period.lag as f64;
     cands.iter().enumerate().any(|(i, &a)| {
-        cands[i + 1..].iter().any(|&b| {
-            let spacing = a.abs_diff(b) as f64;
-            let k = (spacing / lag).round().max(1.0);
-            (spacing - k * lag).abs() <= FOLLOW_SLANT * k * lag
-        })
+        cands[i + 1..]
+            .iter()
+            .any(|&b| whole_periods(period, a.abs_diff(b) as f64, 1.0))
     })
+}
+
+/// Whether `spacing` is a whole number of periods, at least `least` of them, within
+/// [`FOLLOW_SLANT`] of a period per period (at least one period's worth either way).
+fn whole_periods(period: &Period, spacing: f64, least: f64) -> bool {
+    let lag = period.lag as f64;
+    let k = (spacing / lag).round().max(least);
+    (spacing - k * lag).abs() <= FOLLOW_SLANT * k.max(1.0) * lag
 }
 
 /// Whether the usual `answer` lies on another surface beside the pattern of the candidates
@@ -183,12 +188,9 @@ pub(crate) fn explains(period: &Period, cands: &[usize]) -> bool {
 /// and the sea's answer between them: the pattern gives that answer no rival a period away. An
 /// answer the window does not match at all is no surface it sees.
 pub(crate) fn beside(period: &Period, answer: f64, curve: &[f64], cands: &[usize]) -> bool {
-    let lag = period.lag as f64;
-    let on_pattern = cands.iter().any(|&c| {
-        let spacing = (answer - c as f64).abs();
-        let k = (spacing / lag).round();
-        (spacing - k * lag).abs() <= FOLLOW_SLANT * k.max(1.0) * lag
-    });
+    let on_pattern = cands
+        .iter()
+        .any(|&c| whole_periods(period, (answer - c as f64).abs(), 0.0));
     !on_pattern && near(curve, answer) >= OTHER_SURFACE
 }
 
@@ -398,11 +400,12 @@ pub(crate) fn resolve(
     }
     // Dense votes on the window's own best peak: the votes and the whole window agree, and a
     // walk or a wider support that picks another candidate is outvoted.
-    let agreed = !ballot.is_minority() && holding(usual) == Some(0);
+    let usual_cand = holding(usual);
+    let agreed = !ballot.is_minority() && usual_cand == Some(0);
     // The candidates followed along the row decide where the pattern ends for all but one.
     if let Some(f) = follow(rect, width, answer_curve.len().saturating_sub(1), &all, score) {
         // The usual decision and a walk that breaks the period near the window agree.
-        if holding(usual) == Some(f.pick) && f.reach <= CONFIRM_REACH {
+        if usual_cand == Some(f.pick) && f.reach <= CONFIRM_REACH {
             let confirmed = PeriodMargin {
                 margin: f.margin,
                 confirmed: true,
